@@ -2,9 +2,11 @@
 // tensions zero, one body welded to ground (the head, or what a small model has), the body
 // hangs and stretches down under gravity. Prints the energy budget and the final tensions.
 //
-//   gravity_drop [model.xml] [fixed body or "-"] [duration_s] [virtual link mass kg] [integrator]
+//   gravity_drop [model.xml] [fixed body or "-"] [duration_s] [virtual link mass kg, or "qs"]
+//                [integrator] [accuracy] [link drag fraction]
 // Defaults: models/human53.xml if it exists (fixing "head"), else models/arm_biceps.xml
-// (whose ground is the thorax, so nothing extra is fixed); 2 s; 0.01 kg; rkmerson.
+// (whose ground is the thorax, so nothing extra is fixed); 2 s; quasi-static virtual links
+// ("qs"; a mass in kg gives them that regularising mass instead); rkmerson; 1e-6; 1e-4.
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
@@ -25,8 +27,13 @@ int main(int argc, char** argv) {
   if (argc > 2) fixed = argv[2];
   const double duration = argc > 3 ? std::stod(argv[3]) : 2.0;
   SimulationOptions opt;
-  if (argc > 4) opt.virtual_link_mass_kg = std::stod(argv[4]);
+  if (argc > 4 && std::string(argv[4]) != "qs") {
+    opt.virtual_link_mass_kg = std::stod(argv[4]);
+    opt.quasi_static_virtual_links = false;
+  }
   if (argc > 5) opt.integrator = integratorFromString(argv[5]);
+  if (argc > 6) opt.accuracy = std::stod(argv[6]);
+  if (argc > 7) opt.forces.link_drag_fraction = std::stod(argv[7]);
   if (fixed != "-") opt.fixed_bodies.push_back(fixed);
   try {
     Simulation sim(loadModel(path), opt);
@@ -39,9 +46,10 @@ int main(int argc, char** argv) {
     std::printf("model %s: %d DOF, %zu wires, %zu cartilages, %zu virtual links; fixed: %s\n",
                 m.name.c_str(), sim.system().ndof(), m.wires.size(), m.cartilages.size(),
                 m.virtual_links.size(), fixed.c_str());
-    std::printf("simulated %.3f s in %.3f s wall (real-time factor %.2f), %d steps, integrator %s "
-                "accuracy %g\n", st.time_s, wall, st.time_s / wall, st.steps,
-                toString(opt.integrator), opt.accuracy);
+    std::printf("simulated %.3f s in %.3f s wall (real-time factor %.3g), %d steps, integrator %s "
+                "accuracy %g, virtual links %s\n", st.time_s, wall, st.time_s / wall, st.steps,
+                toString(opt.integrator), opt.accuracy,
+                sim.quasiStaticVirtualLinks() ? "quasi-static" : "with regularising mass");
     if (!st.ok) std::printf("FAILED: %s\n", st.message.c_str());
     const auto& e0 = rec.energy_J.front();
     const auto& e1 = rec.energy_J.back();

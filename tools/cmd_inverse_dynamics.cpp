@@ -1,21 +1,49 @@
 // somato inverse-dynamics --model M.xml --motion Q.sto [--cutoff HZ] [--rate HZ]
-//                          [--loads L.sto] --out DIR [--digits N]
+//                          [--loads L.sto] [--external-loads X.xml [--grf G.mot]]
+//                          [--c3d T.c3d --platform N=body,...] ... --out DIR [--digits N]
 #include "cli.h"
 #include "id_pipeline.h"
 
+#include <somato/core/c3d.h>
+#include <somato/core/external_loads.h>
 #include <somato/core/model_xml.h>
 #include <somato/core/pose_table.h>
 #include <somato/core/table.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <limits>
 
 namespace somato::cli {
 
 std::vector<std::string> idOptionNames() {
-  return {"--model", "--motion", "--cutoff", "--rate", "--loads"};
+  return {"--model",  "--motion",   "--cutoff",    "--rate",       "--loads",       "--external-loads",
+          "--grf",    "--c3d",      "--platform",  "--body-map",   "--lab-frame",   "--lab-origin",
+          "--loads-cutoff"};
 }
+
+namespace {
+
+/// Splits "a=b,c=d" into pairs (UsageError naming the option on a malformed item).
+std::vector<std::pair<std::string, std::string>> pairList(const std::string& option,
+                                                          const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::size_t i = 0;
+  while (i <= text.size()) {
+    std::size_t j = text.find(',', i);
+    if (j == std::string::npos) j = text.size();
+    const std::string item = text.substr(i, j - i);
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+      throw UsageError(option + ": expected from=to[,from=to...], got '" + item + "'");
+    out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+    i = j + 1;
+  }
+  return out;
+}
+
+}  // namespace
 
 IdInputs idInputsFromArgs(const Args& args) {
   IdInputs in;
@@ -25,57 +53,140 @@ IdInputs idInputsFromArgs(const Args& args) {
   in.filter.cutoff_Hz = args.number("--cutoff", 6.0);
   in.filter.resample_rate_Hz = args.number("--rate", 0.0);
   if (in.filter.resample_rate_Hz < 0) throw UsageError("--rate must be >= 0");
+  in.external_loads_path = args.get("--external-loads", "");
+  in.grf_path = args.get("--grf", "");
+  in.c3d_path = args.get("--c3d", "");
+  if (!in.grf_path.empty() && in.external_loads_path.empty())
+    throw UsageError("--grf needs --external-loads (the ExternalLoads .xml says which columns act on which body)");
+  if (args.has("--platform")) {
+    if (in.c3d_path.empty()) throw UsageError("--platform needs --c3d");
+    for (const auto& [n, body] : pairList("--platform", args.get("--platform", ""))) {
+      char* end = nullptr;
+      const long k = std::strtol(n.c_str(), &end, 10);
+      if (*end != 0 || k < 1 || k > 1000) throw UsageError("--platform: '" + n + "' is not a platform number (1, 2, ...)");
+      in.platforms.emplace_back(static_cast<int>(k), body);
+    }
+  }
+  if (!in.c3d_path.empty() && in.platforms.empty())
+    throw UsageError("--c3d needs --platform N=body[,N=body...] (which body stands on which plate)");
+  if (args.has("--body-map")) in.body_map = pairList("--body-map", args.get("--body-map", ""));
+  in.lab_frame = args.get("--lab-frame", "z-up");
+  try {
+    labToModelRotation(in.lab_frame);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--lab-frame: ") + e.what());
+  }
+  if (args.has("--lab-origin")) {
+    const std::string t = args.get("--lab-origin", "");
+    double v[3];
+    int k = 0;
+    std::size_t i = 0;
+    while (k < 3 && i <= t.size()) {
+      std::size_t j = t.find(',', i);
+      if (j == std::string::npos) j = t.size();
+      if (!parseDouble(t.substr(i, j - i), v[k]) || !std::isfinite(v[k])) break;
+      ++k;
+      i = j + 1;
+    }
+    if (k != 3 || i <= t.size()) throw UsageError("--lab-origin: expected x,y,z in metres, got '" + t + "'");
+    in.lab_origin_m = Vec3(v[0], v[1], v[2]);
+  }
+  in.loads_cutoff_Hz = args.number("--loads-cutoff", 0.0);
+  if (in.loads_cutoff_Hz < 0) throw UsageError("--loads-cutoff must be >= 0");
   return in;
 }
 
 namespace {
 
-// External loads: columns "<body>.fx .fy .fz" (N), optional ".mx .my .mz" (N m) and
-// ".px .py .pz" (m, point of application, e.g. centre of pressure; default: body origin),
-// all in ground. Interpolated linearly onto the motion's time grid.
-struct LoadTrack {
-  int link = -1;
-  int col[9];  // fx fy fz mx my mz px py pz (-1 absent)
+/// A load track resolved against the model and sampled on the motion's grid.
+struct ResolvedLoad {
+  int link = -1, force_link = -1, point_link = -1;  // -1 for the frames: ground
+  bool has_force = true, has_point = false, has_torque = false;
+  Eigen::MatrixXd values;  // frames x 9 (force, point, torque in their frames)
 };
 
-std::vector<LoadTrack> readLoads(const Table& t, const InverseDynamics& id,
-                                 const std::string& file) {
-  static const char* suffix[9] = {"fx", "fy", "fz", "mx", "my", "mz", "px", "py", "pz"};
-  std::vector<Diagnostic> problems;
-  std::vector<std::string> bodies;
-  for (const std::string& label : t.labels) {
-    const auto dot = label.rfind('.');
-    const std::string s = dot == std::string::npos ? "" : label.substr(dot + 1);
-    bool known = false;
-    for (const char* x : suffix) known = known || s == x;
-    if (!known) {
-      problems.push_back({file, 0, "column", label,
-                          "expected <body>.fx/.fy/.fz/.mx/.my/.mz/.px/.py/.pz"});
-      continue;
-    }
-    const std::string body = label.substr(0, dot);
-    bool seen = false;
-    for (const std::string& b : bodies) seen = seen || b == body;
-    if (!seen) bodies.push_back(body);
-  }
+std::vector<LoadTrack> gatherTracks(const IdInputs& in, const InverseDynamics& id,
+                                    std::vector<Diagnostic>& warnings) {
   std::vector<LoadTrack> tracks;
-  for (const std::string& b : bodies) {
-    LoadTrack tr;
+  if (!in.loads_path.empty()) {
+    const Table t = readSto(in.loads_path);
+    warnings.insert(warnings.end(), t.warnings.begin(), t.warnings.end());
+    auto body_problem = [&](const std::string& body) -> std::string {
+      try {
+        id.loadLink(body);
+        return "";
+      } catch (const std::invalid_argument& e) {
+        return e.what();
+      }
+    };
+    for (LoadTrack& tr : loadTracksFromSomatoTable(t, in.loads_path, body_problem)) tracks.push_back(std::move(tr));
+  }
+  if (!in.external_loads_path.empty())
+    for (LoadTrack& tr : readExternalLoads(in.external_loads_path, in.grf_path, &warnings))
+      tracks.push_back(std::move(tr));
+  if (!in.c3d_path.empty()) {
+    const C3dFile c3d = readC3d(in.c3d_path);
+    warnings.insert(warnings.end(), c3d.warnings.begin(), c3d.warnings.end());
+    C3dLoadOptions o;
+    o.plate_bodies = in.platforms;
+    o.R_model_lab = labToModelRotation(in.lab_frame);
+    o.lab_origin_in_model_m = in.lab_origin_m;
+    for (LoadTrack& tr : loadTracksFromC3d(c3d, o)) tracks.push_back(std::move(tr));
+  }
+  for (LoadTrack& tr : tracks)
+    for (const auto& [from, to] : in.body_map) {
+      if (tr.body == from) tr.body = to;
+      if (tr.force_frame == from) tr.force_frame = to;
+      if (tr.point_frame == from) tr.point_frame = to;
+    }
+  return tracks;
+}
+
+std::vector<ResolvedLoad> resolveLoads(const std::vector<LoadTrack>& tracks, const InverseDynamics& id,
+                                       const Eigen::VectorXd& time_s, double cutoff_Hz,
+                                       std::vector<std::string>& labels) {
+  std::vector<Diagnostic> problems;
+  std::vector<ResolvedLoad> out;
+  auto frameLink = [&](const std::string& name, const LoadTrack& tr, const char* what) {
+    if (name == "ground") return -1;
     try {
-      tr.link = id.loadLink(b);
-    } catch (const std::exception& e) {
-      problems.push_back({file, 0, "column", b, e.what()});
+      return id.loadLink(name);
+    } catch (const std::invalid_argument& e) {
+      problems.push_back({"", 0, "", "", tr.source + ": " + what + ": " + e.what()});
+      return -2;
+    }
+  };
+  for (const LoadTrack& tr : tracks) {
+    ResolvedLoad r;
+    int bad = 0;
+    try {
+      r.link = id.loadLink(tr.body);
+    } catch (const std::invalid_argument& e) {
+      problems.push_back({"", 0, "", "", tr.source + ": applied to body: " + e.what()});
+      bad = 1;
+    }
+    r.force_link = frameLink(tr.force_frame, tr, "force expressed in");
+    r.point_link = tr.has_point ? frameLink(tr.point_frame, tr, "point expressed in") : -1;
+    if (bad || r.force_link == -2 || r.point_link == -2) continue;
+    r.has_force = tr.has_force;
+    r.has_point = tr.has_point;
+    r.has_torque = tr.has_torque;
+    try {
+      r.values = resampleLoadTrack(tr, time_s, cutoff_Hz);
+    } catch (const InputError& e) {
+      problems.insert(problems.end(), e.problems().begin(), e.problems().end());
       continue;
     }
-    for (int i = 0; i < 9; ++i) tr.col[i] = t.findColumn(b + "." + suffix[i]);
-    if (tr.col[0] < 0 || tr.col[1] < 0 || tr.col[2] < 0)
-      problems.push_back({file, 0, "column", b, "needs all of .fx .fy .fz"});
-    if ((tr.col[6] < 0) != (tr.col[7] < 0) || (tr.col[6] < 0) != (tr.col[8] < 0))
-      problems.push_back({file, 0, "column", b, "give all or none of .px .py .pz"});
-    tracks.push_back(tr);
+    out.push_back(std::move(r));
   }
   if (!problems.empty()) throw InputError(problems);
-  return tracks;
+  // Output labels: the body, or body_<name> when several loads act on one body.
+  for (std::size_t k = 0; k < tracks.size(); ++k) {
+    int same = 0;
+    for (const LoadTrack& o : tracks) same += o.body == tracks[k].body;
+    labels.push_back(same > 1 ? tracks[k].body + "_" + tracks[k].name : tracks[k].body);
+  }
+  return out;
 }
 
 }  // namespace
@@ -85,8 +196,9 @@ IdResults runIdPipeline(const SomatoSystem& system, const IdInputs& in,
                                                  const Eigen::VectorXd&)>& per_frame) {
   const Topology& topo = system.topology();
   const Table table = readSto(in.motion_path);
-  const Eigen::MatrixXd coords = poseCoordinatesFromTable(table, system.model(), topo, in.motion_path);
   IdResults r;
+  r.warnings = table.warnings;
+  const Eigen::MatrixXd coords = poseCoordinatesFromTable(table, system.model(), topo, in.motion_path);
   try {
     r.motion = filterMotion(topo, table.time_s, coords, in.filter);
   } catch (const std::invalid_argument& e) {
@@ -94,29 +206,23 @@ IdResults runIdPipeline(const SomatoSystem& system, const IdInputs& in,
   }
   InverseDynamics id(system);
   VirtualLinkBalance vl(system);
-  std::vector<LoadTrack> tracks;
-  Table loads;
   const int n = static_cast<int>(r.motion.time_s.size());
-  if (!in.loads_path.empty()) {
-    loads = readSto(in.loads_path);
-    tracks = readLoads(loads, id, in.loads_path);
-    if (loads.rows() < 1 || loads.time_s[0] > r.motion.time_s[0] + 1e-9 ||
-        loads.time_s[loads.rows() - 1] < r.motion.time_s[n - 1] - 1e-9)
-      throw InputError({{in.loads_path, 0, "", "",
-                         "its time range does not cover the motion's (" +
-                             std::to_string(r.motion.time_s[0]) + " to " +
-                             std::to_string(r.motion.time_s[n - 1]) + " s)"}});
-  }
-  std::vector<ExternalLoad> frame_loads(tracks.size());
+  const std::vector<LoadTrack> tracks = gatherTracks(in, id, r.warnings);
+  const std::vector<ResolvedLoad> loads =
+      resolveLoads(tracks, id, r.motion.time_s, in.loads_cutoff_Hz, r.load_labels);
+  for (const Diagnostic& w : r.warnings) std::cerr << "somato: warning: " << w.str() << "\n";
+  r.applied_loads = Eigen::MatrixXd::Constant(n, 9 * static_cast<Eigen::Index>(loads.size()),
+                                              std::numeric_limits<double>::quiet_NaN());
+  std::vector<ExternalLoad> frame_loads(loads.size());
   r.tau = Eigen::MatrixXd::Constant(n, topo.ndof, std::numeric_limits<double>::quiet_NaN());
   r.failure.assign(n, "");
   r.vl_pose.resize(n);
   r.vl_speed.resize(n);
   SimTK::State state = system.makeDefaultState();
   Eigen::VectorXd q_links = system.getCoordinates(state), q(topo.ncoord), u(topo.ndof), tau;
-  int lo = 0;
+  auto toEigen = [](const SimTK::Vec3& v) { return Vec3(v[0], v[1], v[2]); };
+  auto toSimTK = [](const Eigen::Vector3d& v) { return SimTK::Vec3(v[0], v[1], v[2]); };
   for (int f = 0; f < n; ++f) {
-    const double t = r.motion.time_s[f];
     try {
       q = r.motion.coordinates.row(f).transpose();
       for (const Link& L : topo.links)
@@ -129,22 +235,32 @@ IdResults runIdPipeline(const SomatoSystem& system, const IdInputs& in,
       q_links = system.getCoordinates(state);
       r.motion.coordinates.row(f) = q_links.transpose();
       r.motion.speeds.row(f) = system.getSpeeds(state).transpose();
-      for (size_t k = 0; k < tracks.size(); ++k) {
-        while (lo + 1 < loads.rows() - 1 && loads.time_s[lo + 1] <= t) ++lo;
-        const int hi = std::min(lo + 1, loads.rows() - 1);
-        const double span = loads.time_s[hi] - loads.time_s[lo];
-        const double a = span > 0 ? std::min(std::max((t - loads.time_s[lo]) / span, 0.0), 1.0) : 0.0;
-        auto val = [&](int c) { return c < 0 ? 0.0 : (1 - a) * loads.data(lo, c) + a * loads.data(hi, c); };
-        const LoadTrack& tr = tracks[k];
-        frame_loads[k].link = tr.link;
-        frame_loads[k].force_G_N = Vec3(val(tr.col[0]), val(tr.col[1]), val(tr.col[2]));
-        frame_loads[k].moment_G_Nm = Vec3(val(tr.col[3]), val(tr.col[4]), val(tr.col[5]));
-        if (tr.col[6] >= 0) {
-          frame_loads[k].point_G_m = Vec3(val(tr.col[6]), val(tr.col[7]), val(tr.col[8]));
-        } else {
-          const SimTK::Vec3 o = system.mobilizedBody(tr.link).getBodyOriginLocation(state);
-          frame_loads[k].point_G_m = Vec3(o[0], o[1], o[2]);
+      for (std::size_t k = 0; k < loads.size(); ++k) {
+        const ResolvedLoad& L = loads[k];
+        const Eigen::Matrix<double, 1, 9> v = L.values.row(f);
+        ExternalLoad& e = frame_loads[k];
+        e.link = L.link;
+        Vec3 F = v.segment<3>(0).transpose(), T = v.segment<3>(6).transpose();
+        if (!L.has_force) F.setZero();
+        if (!L.has_torque) T.setZero();
+        if (L.force_link >= 0) {
+          const SimTK::Rotation& R = system.mobilizedBody(L.force_link).getBodyRotation(state);
+          F = toEigen(R * toSimTK(F));
+          T = toEigen(R * toSimTK(T));
         }
+        e.force_G_N = F;
+        e.moment_G_Nm = T;
+        if (L.has_point) {
+          const Vec3 p = v.segment<3>(3).transpose();
+          e.point_G_m = L.point_link >= 0
+                            ? toEigen(system.mobilizedBody(L.point_link).getBodyTransform(state) * toSimTK(p))
+                            : p;
+        } else {
+          e.point_G_m = toEigen(system.mobilizedBody(L.link).getBodyOriginLocation(state));
+        }
+        r.applied_loads.block<1, 3>(f, 9 * k) = e.force_G_N.transpose();
+        r.applied_loads.block<1, 3>(f, 9 * k + 3) = e.point_G_m.transpose();
+        r.applied_loads.block<1, 3>(f, 9 * k + 6) = e.moment_G_Nm.transpose();
       }
       id.compute(state, r.motion.accelerations.row(f).transpose(), frame_loads, tau);
       r.max_virtual_row = std::max(r.max_virtual_row, id.virtualLinkRowMaxAbs());
@@ -165,15 +281,27 @@ int runInverseDynamics(int argc, char** argv) {
   if (args.has("--help")) {
     std::cout
         << "usage: somato inverse-dynamics --model M.xml --motion Q.sto [--cutoff HZ] [--rate HZ]\n"
-           "         [--loads L.sto] --out DIR [--digits N]\n"
+           "         [--loads L.sto] [--external-loads X.xml [--grf G.mot]]\n"
+           "         [--c3d T.c3d --platform N=body[,N=body...] [--lab-frame z-up|y-up|R]\n"
+           "          [--lab-origin x,y,z]] [--body-map from=to[,...]] [--loads-cutoff HZ]\n"
+           "         --out DIR [--digits N]\n"
            "  Q.sto: pose coordinates per frame (as `somato kinematics --pose`), any rate, may\n"
            "  be irregular (resampled at --rate Hz, default 1/median step). --cutoff: zero-lag\n"
            "  4th-order Butterworth cut-off (Hz, default 6; 0 = no filtering).\n"
-           "  L.sto: external loads in ground, columns <body>.fx .fy .fz (N), optional\n"
-           "  .mx .my .mz (N m) and .px .py .pz (m, point of application; default body origin).\n"
+           "  External loads (any combination; see docs/inverse-dynamics.md, External loads):\n"
+           "  L.sto: columns <body>.fx .fy .fz (N), optional .mx .my .mz (N m) and .px .py .pz\n"
+           "  (m, point of application; default body origin), all in ground.\n"
+           "  X.xml: OpenSim ExternalLoads (ExternalForce: applied_to_body, *_expressed_in_body,\n"
+           "  force/point/torque_identifier); data from its <datafile> or --grf G.mot.\n"
+           "  T.c3d: force platforms, platform N (1-based) on the named body; lab axes to model\n"
+           "  axes by --lab-frame (default z-up: lab Z up -> model Y up, X kept), lab origin at\n"
+           "  --lab-origin (m, in model coordinates; default 0).\n"
+           "  --body-map renames the loads' bodies (e.g. calcn_r=foot_r). --loads-cutoff: low-pass\n"
+           "  of the loads at their own rate before interpolation (Hz; default 0 = none, as OpenSim).\n"
            "  Writes DIR/tau.sto (generalized forces per DOF, N m / N), residuals.sto (free\n"
            "  joints' rows of tau), virtual_links.sto (balanced link poses, speeds and solver\n"
-           "  status), motion.sto, speeds.sto, accelerations.sto (the smoothed motion).\n";
+           "  status), motion.sto, speeds.sto, accelerations.sto (the smoothed motion), and with\n"
+           "  loads loads.sto (applied loads in ground per frame: force N, point m, moment N m).\n";
     return 0;
   }
   if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
@@ -190,6 +318,13 @@ int runInverseDynamics(int argc, char** argv) {
   writeSto(makeTable("smoothed pose coordinates (rad, m)", topo.coordinate_names, time, r.motion.coordinates), out + "/motion.sto", digits);
   writeSto(makeTable("generalized speeds (rad/s, m/s)", topo.dof_names, time, r.motion.speeds), out + "/speeds.sto", digits);
   writeSto(makeTable("generalized accelerations (rad/s^2, m/s^2)", topo.dof_names, time, r.motion.accelerations), out + "/accelerations.sto", digits);
+  if (!r.load_labels.empty()) {
+    std::vector<std::string> labels;
+    for (const std::string& b : r.load_labels)
+      for (const char* x : {".fx", ".fy", ".fz", ".px", ".py", ".pz", ".mx", ".my", ".mz"}) labels.push_back(b + x);
+    writeSto(makeTable("applied external loads in ground: force (N), point (m), moment (N m)", labels, time, r.applied_loads),
+             out + "/loads.sto", digits);
+  }
   std::vector<std::string> free_names;
   std::vector<int> free_dofs;
   std::vector<std::string> vl_names;

@@ -57,7 +57,7 @@ std::string listSome(const std::vector<std::string>& names, size_t max = 12) {
 
 const char* kMomentArmsUsage =
     "usage: somato model moment-arms --model M.xml --wire W --dof D --range a:b:n\n"
-    "                                [--out F.csv] [--digits N]\n"
+    "                                [--out F.csv] [--digits N] [--virtual-links balanced|fixed]\n"
     "  Length and moment arm -dl/dq of wire (or cartilage) W while the pose coordinate of\n"
     "  DOF D (a DOF name such as shoulder.wz or elbow.angle, or a coordinate name such as\n"
     "  shoulder.rz) goes from a to b in n equal steps (rad; m for a free joint's position);\n"
@@ -65,12 +65,16 @@ const char* kMomentArmsUsage =
     "  <coordinate>_rad (or _m), length_m, moment_arm_m (m/rad; m/m for a position).\n"
     "  Written to F.csv, or to standard output without --out. W may be several paths\n"
     "  joined by '+' (e.g. a muscle and its tendons through virtual links): their lengths\n"
-    "  and moment arms are summed, virtual links held in their default pose.\n";
+    "  and moment arms are summed. --virtual-links balanced (default): the virtual links are\n"
+    "  re-balanced at every sample and the moment arm is the total derivative -dl/dq along\n"
+    "  the balanced motion; fixed: the links stay at their default pose relative to their\n"
+    "  parent (the partial derivative).\n";
 
 }  // namespace
 
 int runModelMomentArms(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--model", "--wire", "--dof", "--range", "--out", "--digits"},
+  Args args(argc, argv, 3,
+            {"--model", "--wire", "--dof", "--range", "--out", "--digits", "--virtual-links"},
             {"--help"});
   if (args.has("--help")) {
     std::cout << kMomentArmsUsage;
@@ -82,11 +86,16 @@ int runModelMomentArms(int argc, char** argv) {
   const std::string dof = args.required("--dof");
   const Range range = parseRange(args.required("--range"));
   const int digits = args.digits();
+  MomentArmOptions options;
+  const std::string vl_mode = args.get("--virtual-links", "balanced");
+  if (vl_mode == "fixed") options.virtual_links = VirtualLinkMode::Fixed;
+  else if (vl_mode != "balanced")
+    throw UsageError("--virtual-links '" + vl_mode + "': expected balanced or fixed");
 
   SomatoSystem system(loadModel(model_path));
   const Model& m = system.model();
   const Topology& t = system.topology();
-  MomentArms arms(system);
+  MomentArms arms(system, options);
   const std::vector<std::string>& paths = arms.kinematics().paths().names();
   // W may be several paths joined by '+': their lengths and moment arms are summed (e.g. a
   // muscle and the tendons it drives through virtual links, the links held in their pose).
@@ -111,12 +120,19 @@ int runModelMomentArms(int argc, char** argv) {
                        "no DOF or pose coordinate named '" + dof + "' in the model (DOFs: " +
                            listSome(t.dof_names) + ")"}});
   MomentArmSweep sweep(range.n);
+  int unconverged = 0;
   Eigen::VectorXd q = defaultCoordinates(m, t);
   for (int k = 0; k < range.n; ++k) {
     const double v =
         range.n == 1 ? range.from : range.from + (range.to - range.from) * k / (range.n - 1);
     q[c] = v;
     arms.compute(q, c);
+    if (!arms.status().converged) {
+      ++unconverged;
+      std::cerr << "moment-arms: warning: at " << t.coordinate_names[c] << " = " << v
+                << " the virtual-link balance did not converge (" << arms.status().reason
+                << "); the sample uses its best iterate\n";
+    }
     sweep[k].coordinate = v;
     for (int i : selected) {
       sweep[k].length_m += arms.length_m()[i];
@@ -145,7 +161,10 @@ int runModelMomentArms(int argc, char** argv) {
   f << csv.str();
   if (!f) throw std::runtime_error("error writing '" + out + "'");
   std::cout << "moment-arms: " << wire << " about " << t.coordinate_names[c] << ", "
-            << sweep.size() << " samples -> " << out << '\n';
+            << sweep.size() << " samples"
+            << (arms.balanced() ? ", virtual links balanced" : ", virtual links fixed")
+            << (unconverged ? " (" + std::to_string(unconverged) + " not converged)" : std::string())
+            << " -> " << out << '\n';
   return 0;
 }
 

@@ -1,16 +1,25 @@
 // somato motion synth --model M.xml --out P.sto [--speeds-out U.sto] [--duration S] [--rate HZ]
+// somato motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [--start S] [--end S]
+//                        [--clamp] [--violations V.tsv] [--digits N]
 //
+// synth:
 // A smooth synthetic motion: every skeletal pose coordinate oscillates about its default (or
 // the middle of its range) with its own frequency and phase; virtual links keep their default
 // pose. Speeds are the exact generalized speeds of that motion (for rotation vectors,
 // w_FM = J_left(r) rdot).
 #include "cli.h"
 
+#include <somato/core/bvh.h>
 #include <somato/core/model_xml.h>
 #include <somato/core/pose_table.h>
+#include <somato/core/retarget.h>
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <map>
 
 namespace somato::cli {
 
@@ -22,10 +31,106 @@ struct Oscillation {
 
 }  // namespace
 
+namespace {
+
+const char* kRetargetUsage =
+    "usage: somato motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto\n"
+    "         [--start S] [--end S] [--clamp] [--violations V.tsv] [--digits N]\n"
+    "  Turns a BVH motion into pose coordinates of the model (docs/retargeting.md) through a\n"
+    "  retargeting map (models/retarget/*.map.tsv). --start/--end: BVH time window (s; default:\n"
+    "  the map's first_frame to the end). Joint-range violations are reported per coordinate\n"
+    "  (all frames and amounts in V.tsv); --clamp clamps the coordinates into their ranges.\n"
+    "  Q.sto loads in `somato inverse-dynamics` and `somato distribute`.\n";
+
+int runRetarget(int argc, char** argv) {
+  Args args(argc, argv, 3,
+            {"--bvh", "--map", "--model", "--out", "--start", "--end", "--violations", "--digits"},
+            {"--clamp", "--help"});
+  if (args.has("--help")) {
+    std::cout << kRetargetUsage;
+    return 0;
+  }
+  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  const std::string out = args.required("--out");
+  const int digits = args.digits();
+  const Model model = loadModel(args.required("--model"));
+  const Topology topo = buildTopology(model);
+  const BvhFile bvh = readBvh(args.required("--bvh"));
+  const RetargetMap map = readRetargetMap(args.required("--map"));
+  const Retargeter retargeter(map, bvh, model, topo);
+  RetargetOptions opt;
+  opt.start_s = args.number("--start", -1);
+  opt.end_s = args.number("--end", -1);
+  opt.clamp = args.has("--clamp");
+  if (args.has("--start") && opt.start_s < 0) throw UsageError("--start must be >= 0");
+  if (args.has("--end") && opt.end_s < 0) throw UsageError("--end must be >= 0");
+  RetargetResult res;
+  try {
+    res = retargeter.run(opt);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  Eigen::MatrixXd data(res.q.rows(), res.labels.size());
+  for (size_t c = 0; c < res.labels.size(); ++c) data.col(c) = res.q.col(res.label_coordinate[c]);
+  writeSto(makeTable("pose coordinates (rad, m) retargeted from " + bvh.path + " with " + map.path,
+                     res.labels, res.time_s, data),
+           out, digits);
+  const int rows = static_cast<int>(res.time_s.size());
+  std::cout << "retarget: " << rows << " frames (" << res.time_s[0] << " to " << res.time_s[rows - 1]
+            << " s, BVH frames " << res.bvh_frame.front() << " to " << res.bvh_frame.back() << ") of "
+            << res.labels.size() << " coordinates -> " << out << '\n';
+  if (!res.unused_bvh_joints.empty()) {
+    std::cout << "  BVH joints not used (" << res.unused_bvh_joints.size() << "):";
+    for (const std::string& j : res.unused_bvh_joints) std::cout << ' ' << j;
+    std::cout << '\n';
+  }
+  // Per coordinate: frames outside, largest excess and where.
+  struct Worst {
+    int frames = 0;
+    double excess = 0, time = 0, value = 0, min = 0, max = 0;
+  };
+  std::map<std::string, Worst> worst;
+  for (const RangeViolation& v : res.violations) {
+    Worst& w = worst[v.coordinate];
+    ++w.frames;
+    if (v.excess() > w.excess) w = {w.frames, v.excess(), v.time_s, v.value, v.min, v.max};
+  }
+  if (worst.empty()) {
+    std::cout << "  joint ranges: no coordinate outside its range\n";
+  } else {
+    std::cout << "  joint ranges: " << worst.size() << " coordinates outside their range in "
+              << res.violations.size() << " coordinate-frames" << (opt.clamp ? " (clamped)" : "") << ":\n";
+    for (const auto& [name, w] : worst) {
+      const bool angle = name.find(".p") == std::string::npos;
+      const double s = angle ? 180.0 / M_PI : 1.0;
+      std::cout << "    " << std::left << std::setw(26) << name << std::right << std::setw(5) << w.frames
+                << " frames, worst " << std::setprecision(3) << w.excess * s << (angle ? " deg" : " m")
+                << " outside at " << w.time << " s (value " << w.value * s << ", range " << w.min * s
+                << " to " << w.max * s << ")\n";
+    }
+  }
+  if (args.has("--violations")) {
+    const std::string vpath = args.get("--violations", "");
+    std::ofstream f(vpath);
+    if (!f) throw std::runtime_error("cannot write " + vpath);
+    f << "# joint-range violations of the unclamped retargeted motion; SI units (rad, m)\n"
+         "time_s\tbvh_frame\tcoordinate\tvalue\tmin\tmax\texcess\n";
+    f << std::setprecision(10);
+    for (const RangeViolation& v : res.violations)
+      f << v.time_s << '\t' << res.bvh_frame[v.frame] << '\t' << v.coordinate << '\t' << v.value << '\t'
+        << v.min << '\t' << v.max << '\t' << v.excess() << '\n';
+    std::cout << "  violations -> " << vpath << '\n';
+  }
+  return 0;
+}
+
+}  // namespace
+
 int runMotion(int argc, char** argv) {
+  if (argc >= 3 && std::string(argv[2]) == "retarget") return runRetarget(argc, argv);
   if (argc < 3 || std::string(argv[2]) != "synth")
     throw UsageError("usage: somato motion synth --model M.xml --out P.sto [--speeds-out U.sto]"
-                     " [--duration S] [--rate HZ]");
+                     " [--duration S] [--rate HZ]\n" + std::string(kRetargetUsage));
   Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"});
   const Model model = loadModel(args.required("--model"));
   const Topology topo = buildTopology(model);

@@ -31,8 +31,10 @@ int runSimulate(int argc, char** argv) {
            "         [--interval S] [--vl-mass KG] [--no-dampers] [--digits N]\n"
            "  Forward dynamics from the default pose at rest, all active muscle tensions zero\n"
            "  (the gravity-drop test). --fix welds bodies to ground (besides the model's\n"
-           "  <fixed> bodies). Defaults: accuracy 1e-6, rkmerson, interval 0.01 s, virtual\n"
-           "  link mass 0.01 kg. Writes DIR/states.sto (pose coordinates, rad and m, then\n"
+           "  <fixed> bodies; the first becomes the root of the simulated tree). Defaults:\n"
+           "  accuracy 1e-6, rkmerson, interval 0.01 s, massless quasi-static virtual links\n"
+           "  (--vl-mass KG gives them a regularising mass instead; --no-dampers implies\n"
+           "  0.01 kg). Writes DIR/states.sto (model pose coordinates, rad and m, then\n"
            "  generalized speeds, rad/s and m/s), tensions.sto (N), lengths.sto (m) and\n"
            "  energy.sto (J: kinetic, gravity, elastic, dissipated, active work, total).\n"
            "  On a failure every frame before it is written and the exit status is 1.\n";
@@ -51,6 +53,7 @@ int runSimulate(int argc, char** argv) {
   if (!(opt.report_interval_s > 0)) throw UsageError("--interval must be > 0 s");
   opt.virtual_link_mass_kg = args.number("--vl-mass", opt.virtual_link_mass_kg);
   if (!(opt.virtual_link_mass_kg > 0)) throw UsageError("--vl-mass must be > 0 kg");
+  if (args.has("--vl-mass")) opt.quasi_static_virtual_links = false;
   try {
     opt.integrator = integratorFromString(args.get("--integrator", "rkmerson"));
   } catch (const std::invalid_argument& e) {

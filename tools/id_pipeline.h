@@ -4,20 +4,32 @@
 
 #include "cli.h"
 
+#include <somato/core/diagnostics.h>
 #include <somato/core/filter.h>
 #include <somato/plugin/inverse_dynamics.h>
 #include <somato/plugin/virtual_links.h>
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace somato::cli {
 
-/// Options common to both commands: --model, --motion, --cutoff, --rate, --loads.
+/// Options common to both commands: --model, --motion, --cutoff, --rate, and the external
+/// loads: --loads (somato's <body>.fx table), --external-loads (OpenSim ExternalLoads .xml)
+/// with optional --grf (its data file, overriding <datafile>), --c3d with --platform
+/// N=body,..., --body-map from=to,... (renames the loads' bodies onto the model's),
+/// --lab-frame and --lab-origin (C3D lab -> model), --loads-cutoff (Hz, 0 = unfiltered).
 struct IdInputs {
   std::string model_path, motion_path, loads_path;
   MotionFilterOptions filter;
+  std::string external_loads_path, grf_path, c3d_path;
+  std::vector<std::pair<int, std::string>> platforms;              ///< 1-based plate -> body
+  std::vector<std::pair<std::string, std::string>> body_map;       ///< load body -> model body
+  std::string lab_frame = "z-up";                                  ///< labToModelRotation spec
+  Vec3 lab_origin_m = Vec3::Zero();                                ///< lab origin in model (m)
+  double loads_cutoff_Hz = 0;                                      ///< low-pass of the loads
 };
 /// Option names the pipeline reads (to list in Args).
 std::vector<std::string> idOptionNames();
@@ -31,6 +43,11 @@ struct IdResults {
   std::vector<std::string> failure;  ///< per frame: empty, or why the frame failed
   std::vector<VirtualLinkStatus> vl_pose, vl_speed;  ///< per frame
   double max_virtual_row = 0;   ///< largest |tau| on virtual-link rows before zeroing
+  /// Applied external loads per frame, in ground: per load 9 columns <label>.fx .fy .fz (N),
+  /// .px .py .pz (m, point of application), .mx .my .mz (N m); labels in load_labels.
+  Eigen::MatrixXd applied_loads;
+  std::vector<std::string> load_labels;
+  std::vector<Diagnostic> warnings;  ///< from reading the motion and the loads (also printed)
 };
 
 /// Runs the pipeline on `system`; calls `per_frame(frame, state, tau)` after each frame that

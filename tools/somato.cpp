@@ -1,7 +1,7 @@
 // somato -- the command-line program. Subcommands:
 //   somato model info|check|export-mjcf ...   model files (cmd_model.cpp)
 //   somato kinematics ...                      wire lengths, speeds, Jacobian (cmd_kinematics.cpp)
-//   somato motion synth ...                    synthetic motions (cmd_motion.cpp)
+//   somato motion synth|retarget ...           synthetic motions, BVH retargeting (cmd_motion.cpp)
 #include "cli.h"
 
 #include <somato/core/diagnostics.h>
@@ -16,6 +16,7 @@ int runMotion(int argc, char** argv);      // argv[1] == "motion"
 int runSimulate(int argc, char** argv);    // argv[1] == "simulate" (cmd_simulate.cpp)
 int runInverseDynamics(int argc, char** argv);  // "inverse-dynamics" (cmd_inverse_dynamics.cpp)
 int runDistribute(int argc, char** argv);  // argv[1] == "distribute" (cmd_distribute.cpp)
+int runIk(int argc, char** argv);          // argv[1] == "ik" (cmd_ik.cpp)
 }  // namespace somato::cli
 
 namespace {
@@ -32,11 +33,15 @@ const char* kUsage =
     "  simulate ...              forward dynamics (gravity drop): see 'somato simulate --help'\n"
     "  inverse-dynamics ...      joint torques from a motion\n"
     "  distribute ...            wire tensions from a motion (QP/LP force distribution)\n"
+    "  ik --model M.xml --markers T.trc|T.c3d --out DIR\n"
+    "                            marker inverse kinematics: see 'somato ik --help'\n"
     "  kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR [--digits N]\n"
     "                            wire lengths (lengths.sto), lengthening speeds (speeds.sto)\n"
     "                            and the length Jacobian of the first frame (jacobian.csv)\n"
     "  motion synth --model M.xml --out P.sto [--speeds-out U.sto] [--duration S]\n"
     "               [--rate HZ]  a smooth synthetic motion of every joint\n"
+    "  motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [--start S] [--end S]\n"
+    "                            a BVH motion as pose coordinates of the model\n"
     "\n"
     "Units are SI (m, kg, s, N, rad). Run 'somato <command> --help' for details.\n";
 }  // namespace
@@ -55,6 +60,7 @@ int main(int argc, char** argv) {
     if (cmd == "simulate") return runSimulate(argc, argv);
     if (cmd == "inverse-dynamics") return runInverseDynamics(argc, argv);
     if (cmd == "distribute") return runDistribute(argc, argv);
+    if (cmd == "ik") return runIk(argc, argv);
     if (cmd == "--version") {
       std::cout << "somato 0.1.0\n";
       return 0;

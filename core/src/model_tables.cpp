@@ -365,8 +365,13 @@ Model generateModelFromTables(const std::string& directory) {
             w.slack_length_m = length;
           } else if (kind == "ligament") {
             w.kind = WireKind::Ligament;
-            allowed = {"parts"};
-            w.slack_length_m = length * ligament_slack_ratio;
+            allowed = {"parts", "slack_ratio"};
+            // slack_ratio= overrides the model's ligament_slack_ratio for this ligament.
+            const double ratio = keys.count("slack_ratio")
+                                     ? rd.number(r, keys["slack_ratio"], "slack_ratio")
+                                     : ligament_slack_ratio;
+            if (!(ratio > 0)) rd.problem(r, "slack_ratio must be > 0 (slack length / neutral length)");
+            w.slack_length_m = length * ratio;
           } else {
             rd.problem(r, "unknown kind '" + kind + "' (muscle, tendon, ligament, cartilage)");
             break;

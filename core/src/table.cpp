@@ -225,12 +225,24 @@ Table parseSto(const std::string& text, const std::string& file_label) {
                  "'endheader' before the column labels");
     problems.raise();
   }
+  bool have_in_degrees = false, simm_header = false;
+  int simm_line = 0;
   for (std::size_t i = 0; i < endheader; ++i) {
     const int line_no = static_cast<int>(i) + 1;
     const std::string_view line = trim(lines[i]);
     if (line.empty()) continue;
     const auto eq = line.find('=');
     const bool is_kv = eq != std::string_view::npos && eq > 0;
+    if (!is_kv && !simm_header) {
+      const std::string first = splitWhitespace(line).empty() ? std::string()
+                                                              : lower(splitWhitespace(line)[0]);
+      if (lower(line).find("simm motion file header") != std::string::npos ||
+          first == "datacolumns" || first == "datarows" || first == "range" ||
+          first == "otherdata") {
+        simm_header = true;
+        simm_line = line_no;
+      }
+    }
     if (!is_kv) {
       // The first line is the table's name (OpenSim style 1); other free text (units notes,
       // SIMM "name"/"datacolumns" lines) is a comment.
@@ -240,6 +252,7 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     std::string key(trim(line.substr(0, eq)));
     std::string value(trim(line.substr(eq + 1)));
     if (key == "inDegrees") {
+      have_in_degrees = true;
       const std::string v = lower(value);
       if (v == "yes" || v == "true")
         table.in_degrees = true;
@@ -249,6 +262,12 @@ Table parseSto(const std::string& text, const std::string& file_label) {
         problems.add(line_no, "header", "inDegrees must be 'yes' or 'no', got '" + value + "'");
     }
     table.header.emplace_back(std::move(key), std::move(value));
+  }
+  if (simm_header && !have_in_degrees) {
+    table.in_degrees = true;
+    table.warnings.push_back({file_label, simm_line, "header", "",
+                              "SIMM motion header without inDegrees: angles read as degrees "
+                              "(the SIMM convention)"});
   }
 
   // ---- labels -------------------------------------------------------------------------
@@ -265,13 +284,32 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     problems.add(label_line_no, "labels",
                  "the first column label must be 'time', got '" + labels.front() + "'");
   {
-    std::unordered_map<std::string, std::size_t> seen;
+    // A repeated label is renamed "<k>_<label>" for its k-th repeat (OpenSim's GRF naming:
+    // the second plate's ground_force_vx is 1_ground_force_vx), "<k>_<label>_<n>" if taken.
+    std::unordered_map<std::string, std::size_t> seen, repeats;
+    for (std::size_t c = 0; c < labels.size(); ++c) seen.emplace(labels[c], c);
+    std::unordered_map<std::string, bool> used;
+    for (const auto& l : labels) used[l] = true;
     for (std::size_t c = 0; c < labels.size(); ++c) {
-      auto [it, inserted] = seen.emplace(labels[c], c);
-      if (!inserted)
+      const auto it = seen.find(labels[c]);
+      if (it->second == c) continue;
+      if (c == 0 || it->second == 0) {
         problems.add(label_line_no, "labels",
                      "duplicate column label '" + labels[c] + "' (columns " +
                          std::to_string(it->second + 1) + " and " + std::to_string(c + 1) + ")");
+        continue;
+      }
+      const std::size_t k = ++repeats[labels[c]];
+      std::string renamed = std::to_string(k) + "_" + labels[c];
+      for (int n = 2; used.count(renamed); ++n)
+        renamed = std::to_string(k) + "_" + labels[c] + "_" + std::to_string(n);
+      used[renamed] = true;
+      table.warnings.push_back({file_label, label_line_no, "labels", labels[c],
+                                "duplicate column label '" + labels[c] + "' (columns " +
+                                    std::to_string(it->second + 1) + " and " +
+                                    std::to_string(c + 1) + "): column " +
+                                    std::to_string(c + 1) + " renamed '" + renamed + "'"});
+      labels[c] = renamed;
     }
   }
   table.labels.assign(labels.begin() + 1, labels.end());
@@ -287,6 +325,9 @@ Table parseSto(const std::string& text, const std::string& file_label) {
   bool have_prev_time = false;
   double prev_time = 0;
   int prev_time_line = 0;
+  std::size_t last_row_line = label_line;
+  for (std::size_t i = label_line + 1; i < lines.size(); ++i)
+    if (!isBlank(lines[i])) last_row_line = i;
   for (std::size_t i = label_line + 1; i < lines.size() && !problems.full(); ++i) {
     const int line_no = static_cast<int>(i) + 1;
     if (isBlank(lines[i])) continue;
@@ -326,6 +367,13 @@ Table parseSto(const std::string& text, const std::string& file_label) {
       ok = false;
     }
     if (time_finite) {
+      if (have_prev_time && i == last_row_line && ok && !times.empty() && times.back() == row[0]) {
+        table.warnings.push_back({file_label, line_no, "row", "",
+                                  "the last row repeats the time " + shortest(row[0]) +
+                                      " of line " + std::to_string(prev_time_line) +
+                                      ": dropped"});
+        continue;
+      }
       if (have_prev_time && !(row[0] > prev_time))
         problems.add(line_no, "row",
                      "time " + shortest(row[0]) + " is not greater than the time " +

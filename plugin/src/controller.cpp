@@ -48,7 +48,7 @@ double MuscleTensionController::desiredTension(int path, double time_s) const {
 }
 
 void MuscleTensionController::apply(const Simulation& sim, SimTK::State& state) const {
-  sim.system().system().realize(state, SimTK::Stage::Velocity);
+  sim.simulatedSystem().system().realize(state, SimTK::Stage::Velocity);
   const WireForceElement& f = sim.forces();
   f.evaluate(state, l_, ldot_, passive_, total_);
   const SimTK::Vector& a = f.activeTensions(state);

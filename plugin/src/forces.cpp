@@ -1,6 +1,11 @@
 #include <somato/plugin/forces.h>
 
+#include <somato/plugin/convert.h>
+
 #include "number_text.h"
+
+#include <algorithm>
+#include <Eigen/Dense>
 
 #include <cmath>
 #include <sstream>
@@ -85,41 +90,325 @@ double elasticEnergy(const PathForceParameters& p, double l) {
 // ---------------------------------------------------------------------------------------
 class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
  public:
-  Impl(const SomatoSystem& sys, std::vector<PathForceParameters> params, ForceElementOptions opt)
-      : sys_(sys),
-        paths_(sys.model(), sys.topology()),
-        params_(std::move(params)),
-        options_(opt),
-        data_(paths_) {
-    pose_.resize(sys.topology());
-    u_ = Eigen::VectorXd::Zero(sys.ndof());
-    lengths_ = Eigen::VectorXd::Zero(paths_.size());
-    passive_ = total_ = lengths_;
+  /// A path point: on a Simbody body (mobod valid; ground = invalid and vl < 0) or on a
+  /// quasi-static virtual link vl.
+  struct Pt {
+    SimTK::MobilizedBodyIndex mobod;
+    int vl = -1;
+    SimTK::Vec3 p_L;
+  };
+  struct VL {
+    std::string name;
+    SimTK::MobilizedBodyIndex parent;  ///< invalid = ground
+    SimTK::Transform X_FM0;            ///< default pose
+  };
+  /// A group of quasi-static links coupled by shared paths.
+  struct Group {
+    std::vector<int> vls;
+    std::vector<int> paths;
+  };
+
+  Impl(const SomatoSystem& sys, const Model& paths_model, std::vector<PathForceParameters> params,
+       ForceElementOptions opt)
+      : sys_(sys), params_(std::move(params)), options_(opt) {
+    const Topology ftopo = buildTopology(paths_model);
+    const WirePaths paths(paths_model, ftopo);
+    np_ = paths.size();
+    if (static_cast<int>(params_.size()) != np_)
+      throw std::invalid_argument("WireForceElement: expected " + std::to_string(np_) +
+                                  " path parameters, got " + std::to_string(params_.size()));
+    const Topology& st = sys.topology();
+    std::vector<int> vl_of_link(ftopo.links.size(), -1);
+    auto mobodOf = [&](int flink) -> SimTK::MobilizedBodyIndex {
+      if (flink < 0) return SimTK::MobilizedBodyIndex();
+      const int sl = st.findLink(ftopo.links[flink].name);
+      if (sl < 0) return SimTK::MobilizedBodyIndex();
+      return sys.mobilizedBody(sl).getMobilizedBodyIndex();
+    };
+    for (size_t k = 0; k < ftopo.links.size(); ++k) {
+      const Link& L = ftopo.links[k];
+      if (st.findLink(L.name) >= 0) continue;
+      if (!L.is_virtual)
+        throw std::invalid_argument("WireForceElement: body '" + L.name +
+                                    "' of the paths model is not in the Simbody system");
+      if (L.parent >= 0 && st.findLink(ftopo.links[L.parent].name) < 0)
+        throw std::invalid_argument("WireForceElement: virtual link '" + L.name +
+                                    "' has a virtual link as parent (not supported quasi-statically)");
+      vl_of_link[k] = static_cast<int>(vls_.size());
+      VL v;
+      v.name = L.name;
+      v.parent = mobodOf(L.parent);
+      v.X_FM0 = toSimTK(paths_model.virtual_links[L.element].default_pose);
+      vls_.push_back(v);
+    }
+    path_offset_.push_back(0);
+    for (int i = 0; i < np_; ++i) {
+      for (const WirePaths::Point& q : paths.points(i)) {
+        Pt pt;
+        pt.p_L = toSimTK(q.p_L_m);
+        if (q.link >= 0 && vl_of_link[q.link] >= 0)
+          pt.vl = vl_of_link[q.link];
+        else
+          pt.mobod = mobodOf(q.link);
+        pts_.push_back(pt);
+      }
+      path_offset_.push_back(static_cast<int>(pts_.size()));
+    }
+    // Links touched per path (jx slots) and groups (union-find over shared paths).
+    const int nv = static_cast<int>(vls_.size());
+    std::vector<int> uf(nv);
+    for (int v = 0; v < nv; ++v) uf[v] = v;
+    auto find = [&](int v) {
+      while (uf[v] != v) v = uf[v] = uf[uf[v]];
+      return v;
+    };
+    jx_offset_.push_back(0);
+    for (int i = 0; i < np_; ++i) {
+      std::vector<int> touched;
+      for (int j = path_offset_[i]; j < path_offset_[i + 1]; ++j)
+        if (pts_[j].vl >= 0 && std::find(touched.begin(), touched.end(), pts_[j].vl) == touched.end())
+          touched.push_back(pts_[j].vl);
+      for (size_t t = 1; t < touched.size(); ++t) uf[find(touched[t])] = find(touched[0]);
+      jx_vl_.insert(jx_vl_.end(), touched.begin(), touched.end());
+      jx_offset_.push_back(static_cast<int>(jx_vl_.size()));
+    }
+    std::vector<int> group_of_root(nv, -1);
+    vl_group_.assign(nv, -1);
+    vl_slot_.assign(nv, -1);
+    for (int v = 0; v < nv; ++v) {
+      const int r = find(v);
+      if (group_of_root[r] < 0) {
+        group_of_root[r] = static_cast<int>(groups_.size());
+        groups_.emplace_back();
+      }
+      Group& g = groups_[group_of_root[r]];
+      vl_group_[v] = group_of_root[r];
+      vl_slot_[v] = static_cast<int>(g.vls.size());
+      g.vls.push_back(v);
+    }
+    for (int i = 0; i < np_; ++i)
+      if (jx_offset_[i + 1] > jx_offset_[i]) groups_[vl_group_[jx_vl_[jx_offset_[i]]]].paths.push_back(i);
+    jx_.assign(jx_vl_.size(), SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
+    scratch_.resize(groups_.size());
+    for (size_t gi = 0; gi < groups_.size(); ++gi) {
+      const int n = 6 * static_cast<int>(groups_[gi].vls.size());
+      scratch_[gi].A.resize(n, n);
+      scratch_[gi].rhs.resize(n);
+      scratch_[gi].row.resize(n);
+      scratch_[gi].xd.resize(n);
+      scratch_[gi].ldlt = Eigen::LDLT<Eigen::MatrixXd>(n);
+    }
+    pos_.resize(pts_.size());
+    vel_.resize(pts_.size());
+    arm_.resize(pts_.size());
+    dir_.resize(pts_.size());
+    X_GL_.resize(nv);
+    X_FM_.resize(nv);
+    R_GF_.resize(nv);
+    V_FM_.assign(nv, SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
+    length_ = Eigen::VectorXd::Zero(np_);
+    ldot_ = passive_ = total_ = ldot0_ = length_;
+    active_.assign(np_, 0);
     if (!options_.dampers)
       for (auto& p : params_) p.damping_Ns_per_m = 0;
   }
 
   void realizeTopology(SimTK::State& state) const override {
     dv_ = state.allocateDiscreteVariable(sub_, SimTK::Stage::Dynamics,
-                                         new SimTK::Value<SimTK::Vector>(SimTK::Vector(paths_.size(), 0.0)));
-    z_ = state.allocateZ(sub_, SimTK::Vector(2, 0.0));
+                                         new SimTK::Value<SimTK::Vector>(SimTK::Vector(np_, 0.0)));
+    SimTK::Vector z0(2 + 7 * static_cast<int>(vls_.size()), 0.0);
+    for (size_t v = 0; v < vls_.size(); ++v) {
+      const SimTK::Quaternion q = vls_[v].X_FM0.R().convertRotationToQuaternion();
+      for (int a = 0; a < 4; ++a) z0[2 + 7 * v + a] = q[a];
+      for (int a = 0; a < 3; ++a) z0[2 + 7 * v + 4 + a] = vls_[v].X_FM0.p()[a];
+    }
+    z_ = state.allocateZ(sub_, z0);
   }
 
   bool dependsOnlyOnPositions() const override { return false; }
 
-  /// Kinematics and tensions of a state (Velocity) into data_, passive_, total_; returns
-  /// (dissipation power, active power on the body).
+  /// Poses of the quasi-static links (from z) and of every point; with velocities: the
+  /// points' velocities with the links held to their parents (xdot = 0).
+  void computePositions(const SimTK::State& state, bool velocities) const {
+    const SimTK::SimbodyMatterSubsystem& matter = sys_.matter();
+    // Every body's pose and velocity once (each Simbody accessor is a checked cache lookup).
+    const int nb = matter.getNumBodies();
+    body_X_.resize(nb);
+    body_V_.resize(nb);
+    for (SimTK::MobilizedBodyIndex b(0); b < nb; ++b) {
+      const SimTK::MobilizedBody& mb = matter.getMobilizedBody(b);
+      body_X_[b] = mb.getBodyTransform(state);
+      if (velocities) body_V_[b] = mb.getBodyVelocity(state);
+    }
+    const SimTK::Vector& z = state.getZ(sub_);
+    for (size_t v = 0; v < vls_.size(); ++v) {
+      const int o = z_ + 2 + 7 * static_cast<int>(v);
+      SimTK::Quaternion q(SimTK::Vec4(z[o], z[o + 1], z[o + 2], z[o + 3]));  // normalises
+      X_FM_[v] = SimTK::Transform(SimTK::Rotation(q), SimTK::Vec3(z[o + 4], z[o + 5], z[o + 6]));
+      const SimTK::MobilizedBodyIndex p = vls_[v].parent.isValid() ? vls_[v].parent : SimTK::GroundIndex;
+      R_GF_[v] = body_X_[p].R();
+      X_GL_[v] = body_X_[p] * X_FM_[v];
+    }
+    for (size_t j = 0; j < pts_.size(); ++j) {
+      const Pt& pt = pts_[j];
+      SimTK::MobilizedBodyIndex body = pt.mobod;
+      if (pt.vl >= 0) {
+        const SimTK::Transform& X = X_GL_[pt.vl];
+        arm_[j] = X.R() * pt.p_L;  // from the link origin
+        pos_[j] = X.p() + arm_[j];
+        body = vls_[pt.vl].parent;
+      } else if (body.isValid()) {
+        const SimTK::Transform& X = body_X_[body];
+        arm_[j] = X.R() * pt.p_L;
+        pos_[j] = X.p() + arm_[j];
+      } else {
+        arm_[j] = SimTK::Vec3(0);
+        pos_[j] = pt.p_L;
+      }
+      if (!velocities) continue;
+      if (!body.isValid()) {
+        vel_[j] = SimTK::Vec3(0);
+        continue;
+      }
+      const SimTK::SpatialVec& V = body_V_[body];
+      vel_[j] = V[1] + V[0] % (pos_[j] - body_X_[body].p());
+    }
+  }
+
+  /// Lengths of all paths (and unit segment directions) from pos_.
+  void computeLengths() const {
+    for (int i = 0; i < np_; ++i) {
+      double l = 0;
+      const int b = path_offset_[i], e = path_offset_[i + 1];
+      for (int j = b; j + 1 < e; ++j) {
+        const SimTK::Vec3 d = pos_[j + 1] - pos_[j];
+        const double n = d.norm();
+        l += n;
+        dir_[j] = n > 0 ? d / n : SimTK::Vec3(0);
+      }
+      dir_[e - 1] = SimTK::Vec3(0);
+      length_[i] = l;
+    }
+  }
+
+  /// Velocities of the quasi-static links from the balance J_x^T T = 0 (see forces.h).
+  void solveLinks(const SimTK::Vector& a) const {
+    // J_x rows (rotation part, translation part; in F = the parent's body frame).
+    for (int i = 0; i < np_; ++i) {
+      for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t) {
+        const int v = jx_vl_[t];
+        SimTK::Vec3 m(0), f(0);
+        const int b = path_offset_[i], e = path_offset_[i + 1];
+        for (int j = b; j < e; ++j) {
+          if (pts_[j].vl != v) continue;
+          const SimTK::Vec3 g = (j > b ? dir_[j - 1] : SimTK::Vec3(0)) - dir_[j];  // dl/dp_j
+          m += arm_[j] % g;
+          f += g;
+        }
+        jx_[t] = SimTK::SpatialVec(~R_GF_[v] * m, ~R_GF_[v] * f);
+      }
+    }
+    link_dissipation_ = 0;
+    for (size_t gi = 0; gi < groups_.size(); ++gi) {
+      const Group& g = groups_[gi];
+      const int n = 6 * static_cast<int>(g.vls.size());
+      GroupScratch& gs = scratch_[gi];
+      Eigen::MatrixXd& A = gs.A;
+      Eigen::VectorXd& rhs = gs.rhs;
+      Eigen::VectorXd& row = gs.row;
+      Eigen::VectorXd& xd = gs.xd;
+      double cmax = 0;
+      for (int i : g.paths) cmax = std::max(cmax, params_[i].damping_Ns_per_m);
+      const double eps = options_.link_drag_fraction * std::max(cmax, 1e-3);
+      auto fillRow = [&](int i) {
+        row.setZero();
+        for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t) {
+          const int s = 6 * vl_slot_[jx_vl_[t]];
+          for (int k = 0; k < 3; ++k) {
+            row[s + k] = jx_[t][0][k];
+            row[s + 3 + k] = jx_[t][1][k];
+          }
+        }
+      };
+      // Initial active set: taut paths pulling at xdot = 0 (cartilages always).
+      for (int i : g.paths) {
+        const PathForceParameters& p = params_[i];
+        const double s = length_[i] - p.slack_length_m;
+        active_[i] = p.is_cartilage ||
+                     (s > 0 && p.stiffness_N_per_m * s + p.damping_Ns_per_m * ldot0_[i] > 0);
+      }
+      for (int iter = 0; iter < 20; ++iter) {
+        A.setZero();
+        for (int k = 0; k < n; ++k) A(k, k) = eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0);
+        rhs.setZero();
+        for (int i : g.paths) {
+          const PathForceParameters& p = params_[i];
+          double t0 = a[i];
+          fillRow(i);
+          if (active_[i]) {
+            t0 += p.stiffness_N_per_m * (length_[i] - p.slack_length_m) +
+                  p.damping_Ns_per_m * ldot0_[i];
+            A.noalias() += p.damping_Ns_per_m * row * row.transpose();
+          }
+          rhs.noalias() -= t0 * row;
+        }
+        gs.ldlt.compute(A);
+        xd = gs.ldlt.solve(rhs);
+        bool changed = false;
+        for (int i : g.paths) {
+          const PathForceParameters& p = params_[i];
+          if (p.is_cartilage) continue;
+          const double s = length_[i] - p.slack_length_m;
+          if (s <= 0) continue;
+          fillRow(i);
+          const double trial =
+              p.stiffness_N_per_m * s + p.damping_Ns_per_m * (ldot0_[i] + row.dot(xd));
+          const char want = trial > 0;
+          if (want != active_[i]) {
+            active_[i] = want;
+            changed = true;
+          }
+        }
+        if (!changed) break;
+      }
+      // The regularisation's drag eps xdot^2 is dissipated too (it closes the energy budget).
+      for (int k = 0; k < n; ++k) link_dissipation_ += eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0) * xd[k] * xd[k];
+      for (int v : g.vls) {
+        const int s = 6 * vl_slot_[v];
+        V_FM_[v] = SimTK::SpatialVec(SimTK::Vec3(xd[s], xd[s + 1], xd[s + 2]),
+                                     SimTK::Vec3(xd[s + 3], xd[s + 4], xd[s + 5]));
+      }
+    }
+    for (int i = 0; i < np_; ++i) {
+      double ld = ldot0_[i];
+      for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t)
+        ld += ~jx_[t][0] * V_FM_[jx_vl_[t]][0] + ~jx_[t][1] * V_FM_[jx_vl_[t]][1];
+      ldot_[i] = ld;
+    }
+  }
+
+  /// Kinematics and tensions of a state (Velocity) into length_, ldot_, passive_, total_;
+  /// returns (dissipation power, active power on the body).
   std::pair<double, double> compute(const SimTK::State& state) const {
-    sys_.fillPoseGeometry(state, pose_);
-    computeWireKinematics(paths_, pose_, data_);
-    const SimTK::Vector& U = state.getU();
-    for (int i = 0; i < u_.size(); ++i) u_[i] = U[i];
-    computeLengtheningSpeeds(u_, data_);
+    computePositions(state, true);
+    computeLengths();
+    for (int i = 0; i < np_; ++i) {
+      double ld = 0;
+      for (int j = path_offset_[i]; j + 1 < path_offset_[i + 1]; ++j)
+        ld += ~dir_[j] * (vel_[j + 1] - vel_[j]);
+      ldot0_[i] = ld;
+    }
     const SimTK::Vector& a = active(state);
     double dissipation = 0, active_power = 0;
-    for (int i = 0; i < paths_.size(); ++i) {
+    if (!vls_.empty()) {
+      solveLinks(a);
+      dissipation = link_dissipation_;
+    } else {
+      ldot_ = ldot0_;
+    }
+    for (int i = 0; i < np_; ++i) {
       const PathForceParameters& p = params_[i];
-      const double l = data_.length_m[i], ldot = data_.lengthening_speed_m_per_s[i];
+      const double l = length_[i], ldot = ldot_[i];
       const double tp = passiveTension(p, l, ldot);
       const double t = tp + a[i];
       if (!std::isfinite(l) || !std::isfinite(ldot) || !std::isfinite(t)) {
@@ -139,29 +428,58 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     return {dissipation, active_power};
   }
 
-  void addGeneralizedForces(SimTK::Vector& mobility) const {
-    const SparseMatrixRM& J = data_.J;
-    for (int r = 0; r < J.outerSize(); ++r) {
-      const double t = total_[r];
+  /// Point forces of the tensions total_ as body spatial forces (about body origins, in G);
+  /// points on quasi-static links act on the link's parent (their sum is ~0).
+  void addBodyForces(SimTK::Vector_<SimTK::SpatialVec>& F) const {
+    for (int i = 0; i < np_; ++i) {
+      const double t = total_[i];
       if (t == 0) continue;
-      for (SparseMatrixRM::InnerIterator it(J, r); it; ++it) mobility[it.col()] -= it.value() * t;
+      const int b = path_offset_[i], e = path_offset_[i + 1];
+      for (int j = b; j < e; ++j) {
+        const Pt& pt = pts_[j];
+        const SimTK::Vec3 f = t * (dir_[j] - (j > b ? dir_[j - 1] : SimTK::Vec3(0)));
+        if (pt.vl >= 0) {
+          // Onto the link's parent: the balanced link's wrench is only the regularising drag's
+          // reaction (-E xdot), which belongs to the parent (it keeps the energy budget exact).
+          const SimTK::MobilizedBodyIndex p = vls_[pt.vl].parent;
+          if (!p.isValid()) continue;
+          F[p][0] += (pos_[j] - body_X_[p].p()) % f;
+          F[p][1] += f;
+          continue;
+        }
+        if (!pt.mobod.isValid()) continue;
+        F[pt.mobod][0] += arm_[j] % f;
+        F[pt.mobod][1] += f;
+      }
     }
   }
 
-  void calcForce(const SimTK::State& state, SimTK::Vector_<SimTK::SpatialVec>&,
-                 SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector& mobility) const override {
+  void calcForce(const SimTK::State& state, SimTK::Vector_<SimTK::SpatialVec>& bodyForces,
+                 SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector&) const override {
     const auto powers = compute(state);
-    addGeneralizedForces(mobility);
+    addBodyForces(bodyForces);
     SimTK::Vector& zdot = state.updZDot(sub_);
     zdot[z_] = powers.first;
     zdot[SimTK::ZIndex(z_ + 1)] = powers.second;
+    const SimTK::Vector& z = state.getZ(sub_);
+    for (size_t v = 0; v < vls_.size(); ++v) {
+      const int o = z_ + 2 + 7 * static_cast<int>(v);
+      // qdot = 1/2 (0, w) * q  (w in F: dR_FM/dt = [w] R_FM), pdot = v (in F).
+      const SimTK::Vec3& w = V_FM_[v][0];
+      const double q0 = z[o], q1 = z[o + 1], q2 = z[o + 2], q3 = z[o + 3];
+      zdot[o] = 0.5 * (-w[0] * q1 - w[1] * q2 - w[2] * q3);
+      zdot[o + 1] = 0.5 * (w[0] * q0 + w[1] * q3 - w[2] * q2);
+      zdot[o + 2] = 0.5 * (-w[0] * q3 + w[1] * q0 + w[2] * q1);
+      zdot[o + 3] = 0.5 * (w[0] * q2 - w[1] * q1 + w[2] * q0);
+      for (int k = 0; k < 3; ++k) zdot[o + 4 + k] = V_FM_[v][1][k];
+    }
   }
 
   SimTK::Real calcPotentialEnergy(const SimTK::State& state) const override {
-    sys_.fillPoseGeometry(state, pose_);
-    computeWireLengths(paths_, pose_, lengths_);
+    computePositions(state, false);
+    computeLengths();
     double e = 0;
-    for (int i = 0; i < paths_.size(); ++i) e += elasticEnergy(params_[i], lengths_[i]);
+    for (int i = 0; i < np_; ++i) e += elasticEnergy(params_[i], length_[i]);
     return e;
   }
 
@@ -173,29 +491,78 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   }
 
   const SomatoSystem& sys_;
-  WirePaths paths_;
   std::vector<PathForceParameters> params_;
   ForceElementOptions options_;
+  int np_ = 0;
+  std::vector<Pt> pts_;
+  std::vector<int> path_offset_;
+  std::vector<VL> vls_;
+  std::vector<Group> groups_;
+  std::vector<int> vl_group_, vl_slot_;
+  std::vector<int> jx_offset_, jx_vl_;
   SimTK::SubsystemIndex sub_;
   mutable SimTK::DiscreteVariableIndex dv_;
   mutable SimTK::ZIndex z_;
-  mutable WireKinematicsData data_;
-  mutable PoseGeometry pose_;
-  mutable Eigen::VectorXd u_, lengths_, passive_, total_;
+  mutable std::vector<SimTK::SpatialVec> jx_;
+  mutable std::vector<SimTK::Vec3> pos_, vel_, arm_, dir_;
+  mutable std::vector<SimTK::Transform> X_GL_, X_FM_, body_X_;
+  mutable std::vector<SimTK::SpatialVec> body_V_;
+  mutable std::vector<SimTK::Rotation> R_GF_;
+  mutable std::vector<SimTK::SpatialVec> V_FM_;
+  mutable std::vector<char> active_;
+  mutable double link_dissipation_ = 0;
+  struct GroupScratch {
+    Eigen::MatrixXd A;
+    Eigen::VectorXd rhs, row, xd;
+    Eigen::LDLT<Eigen::MatrixXd> ldlt;
+  };
+  mutable std::vector<GroupScratch> scratch_;
+  mutable Eigen::VectorXd length_, ldot_, ldot0_, passive_, total_;
   mutable std::string last_problem_;
 };
 
-WireForceElement::WireForceElement(SomatoSystem& system, std::vector<PathForceParameters> params,
-                                   ForceElementOptions options) {
+namespace {
+std::vector<PathForceParameters> checked(const SomatoSystem& system,
+                                         std::vector<PathForceParameters> params) {
   const int nl = static_cast<int>(system.model().wires.size() + system.model().cartilages.size());
   if (static_cast<int>(params.size()) != nl)
     throw std::invalid_argument("WireForceElement: expected " + std::to_string(nl) +
                                 " path parameters, got " + std::to_string(params.size()));
-  impl_ = new Impl(system, std::move(params), options);
+  return params;
+}
+}  // namespace
+
+WireForceElement::WireForceElement(SomatoSystem& system, std::vector<PathForceParameters> params,
+                                   ForceElementOptions options)
+    : WireForceElement(system, system.model(), checked(system, std::move(params)), options) {}
+
+WireForceElement::WireForceElement(SomatoSystem& system, const Model& paths_model,
+                                   std::vector<PathForceParameters> params,
+                                   ForceElementOptions options) {
+  impl_ = new Impl(system, paths_model, std::move(params), options);
   impl_->sub_ = system.updForces().getMySubsystemIndex();
   SimTK::Force::Custom force(system.updForces(), impl_);  // the subsystem owns impl_
   index_ = force.getForceIndex();
   subsystem_ = &system.updForces();
+}
+
+int WireForceElement::quasiStaticLinkCount() const { return static_cast<int>(impl_->vls_.size()); }
+const std::string& WireForceElement::quasiStaticLinkName(int k) const { return impl_->vls_.at(k).name; }
+
+void WireForceElement::quasiStaticLinkMotion(const SimTK::State& state, int k,
+                                             SimTK::Transform& X_FM, SimTK::SpatialVec& V_FM) const {
+  impl_->compute(state);
+  X_FM = impl_->X_FM_.at(k);
+  V_FM = impl_->V_FM_.at(k);
+}
+
+void WireForceElement::setQuasiStaticLinkPose(SimTK::State& state, int k,
+                                              const SimTK::Transform& X_FM) const {
+  SimTK::Vector& z = state.updZ(impl_->sub_);
+  const int o = impl_->z_ + 2 + 7 * k;
+  const SimTK::Quaternion q = X_FM.R().convertRotationToQuaternion();
+  for (int a = 0; a < 4; ++a) z[o + a] = q[a];
+  for (int a = 0; a < 3; ++a) z[o + 4 + a] = X_FM.p()[a];
 }
 
 void WireForceElement::setDisabled(SimTK::State& state, bool disabled) const {
@@ -207,7 +574,7 @@ WireForceElement::~WireForceElement() = default;
 const std::vector<PathForceParameters>& WireForceElement::parameters() const {
   return impl_->params_;
 }
-int WireForceElement::size() const { return impl_->paths_.size(); }
+int WireForceElement::size() const { return impl_->np_; }
 
 void WireForceElement::setActiveTension(SimTK::State& state, int path, double tension_N) const {
   if (path < 0 || path >= size()) throw std::invalid_argument("setActiveTension: no path " + std::to_string(path));
@@ -243,16 +610,20 @@ void WireForceElement::evaluate(const SimTK::State& state, Eigen::VectorXd& leng
                                 Eigen::VectorXd& speed_m_per_s, Eigen::VectorXd& passive_N,
                                 Eigen::VectorXd& total_N) const {
   impl_->compute(state);
-  length_m = impl_->data_.length_m;
-  speed_m_per_s = impl_->data_.lengthening_speed_m_per_s;
+  length_m = impl_->length_;
+  speed_m_per_s = impl_->ldot_;
   passive_N = impl_->passive_;
   total_N = impl_->total_;
 }
 
 Eigen::VectorXd WireForceElement::generalizedForces(const SimTK::State& state) const {
   impl_->compute(state);
-  SimTK::Vector f(impl_->sys_.ndof(), 0.0);
-  impl_->addGeneralizedForces(f);
+  const SimTK::SimbodyMatterSubsystem& matter = impl_->sys_.matter();
+  SimTK::Vector_<SimTK::SpatialVec> F(matter.getNumBodies());
+  F.setToZero();
+  impl_->addBodyForces(F);
+  SimTK::Vector f;
+  matter.multiplyBySystemJacobianTranspose(state, F, f);
   Eigen::VectorXd out(f.size());
   for (int i = 0; i < f.size(); ++i) out[i] = f[i];
   return out;

@@ -55,20 +55,47 @@ void speedsPerCoordinateRate(const Topology& t, const Eigen::VectorXd& q, int c,
   }
 }
 
-MomentArms::MomentArms(const SomatoSystem& system)
+MomentArms::MomentArms(const SomatoSystem& system, MomentArmOptions options)
     : system_(system), kin_(system), state_(system.makeDefaultState()) {
   du_dq_ = Eigen::VectorXd::Zero(system.ndof());
+  u_ = Eigen::VectorXd::Zero(system.ndof());
   length_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
   moment_arm_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+  if (options.virtual_links == VirtualLinkMode::Balanced && !system.model().virtual_links.empty())
+    balance_ = std::make_unique<VirtualLinkBalance>(system, options.balance);
 }
 
 void MomentArms::compute(const Eigen::VectorXd& q, int coordinate) {
-  speedsPerCoordinateRate(system_.topology(), q, coordinate, du_dq_);
-  system_.setCoordinates(state_, q);
-  system_.system().realize(state_, SimTK::Stage::Position);
+  const Topology& t = system_.topology();
+  speedsPerCoordinateRate(t, q, coordinate, du_dq_);
+  if (!balance_) {
+    system_.setCoordinates(state_, q);
+    system_.system().realize(state_, SimTK::Stage::Position);
+    kin_.compute(state_, false);
+    length_m_ = kin_.data().length_m;
+    moment_arm_m_.noalias() = kin_.data().J * du_dq_;
+    moment_arm_m_ = -moment_arm_m_;
+    return;
+  }
+  // Skeletal coordinates from q; the links' from the previous balance (warm start).
+  q_ = q;
+  if (warm_) {
+    const Eigen::VectorXd previous = system_.getCoordinates(state_);
+    for (const Link& L : t.links)
+      if (L.is_virtual) q_.segment(L.coord_offset, L.coord_count) = previous.segment(L.coord_offset, L.coord_count);
+  }
+  system_.setCoordinates(state_, q_);
+  status_ = balance_->solvePoses(state_);
+  // du_VL/dq_c: the balanced links' speeds for the skeletal speeds du/dq_c.
+  u_ = du_dq_;
+  system_.setSpeeds(state_, u_);
+  const VirtualLinkStatus speeds = balance_->solveSpeeds(state_);
+  if (status_.converged && !speeds.converged) status_ = speeds;
+  warm_ = true;
+  u_ = system_.getSpeeds(state_);
   kin_.compute(state_, false);
   length_m_ = kin_.data().length_m;
-  moment_arm_m_.noalias() = kin_.data().J * du_dq_;
+  moment_arm_m_.noalias() = kin_.data().J * u_;
   moment_arm_m_ = -moment_arm_m_;
 }
 

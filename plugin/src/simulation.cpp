@@ -1,5 +1,7 @@
 #include <somato/plugin/simulation.h>
 
+#include <somato/plugin/convert.h>
+
 #include "number_text.h"
 
 #include <cmath>
@@ -20,6 +22,55 @@ std::unique_ptr<SimTK::Integrator> makeIntegrator(IntegratorKind kind, const Sim
     case IntegratorKind::Verlet: return std::make_unique<SimTK::VerletIntegrator>(sys);
   }
   throw std::logic_error("unknown integrator");
+}
+
+FramePose framePose(const SimTK::Transform& X) {
+  FramePose f;
+  f.position_m = toEigen(X.p());
+  f.rotation_rad = vectorFromRotation(toEigen(X.R()));
+  return f;
+}
+
+/// The model re-rooted at `body`: a Weld joint from ground (at X_G_body) to the body, the
+/// joints on the body's path to ground reversed (parent <-> child, F <-> M, default pose
+/// inverted, ranges dropped), the path's joint from ground removed. Bodies, virtual links,
+/// wires and cartilages are untouched (they name bodies, not joints).
+Model rerootedModel(const Model& m, const std::string& body, const SimTK::Transform& X_G_body) {
+  Model r = m;
+  r.fixed_bodies.clear();
+  std::vector<int> path;  // joints from `body` up to ground
+  for (std::string b = body; b != "ground";) {
+    int j = -1;
+    for (size_t k = 0; k < m.joints.size(); ++k)
+      if (m.joints[k].child == b) j = static_cast<int>(k);
+    if (j < 0) throw std::logic_error("reroot: body '" + b + "' has no joint");
+    path.push_back(j);
+    b = m.joints[j].parent;
+  }
+  std::vector<char> drop(m.joints.size(), 0);
+  drop[path.back()] = 1;  // the old root's joint to ground
+  for (size_t k = 0; k + 1 < path.size(); ++k) {
+    Joint& J = r.joints[path[k]];
+    std::swap(J.parent, J.child);
+    std::swap(J.parent_frame, J.child_frame);
+    const Mat3 R = rotationFromVector(J.default_rotation_rad);  // R_FM
+    J.default_rotation_rad = -J.default_rotation_rad;           // R_MF = R_FM^T
+    J.default_position_m = -(R.transpose() * J.default_position_m);
+    J.default_angle_rad = -J.default_angle_rad;  // pin: the axis is the same in F and M
+    J.ranges.clear();
+  }
+  Joint weld;
+  weld.type = JointType::Weld;
+  weld.parent = "ground";
+  weld.child = body;
+  weld.parent_frame = framePose(X_G_body);
+  weld.name = body + "_to_ground";
+  while (r.findJoint(weld.name) >= 0 || r.findVirtualLink(weld.name) >= 0) weld.name += "_";
+  std::vector<Joint> joints = {weld};
+  for (size_t k = 0; k < r.joints.size(); ++k)
+    if (!drop[k]) joints.push_back(r.joints[k]);
+  r.joints = std::move(joints);
+  return r;
 }
 
 }  // namespace
@@ -53,7 +104,8 @@ const std::vector<std::string>& SimulationRecord::energyLabels() {
 }
 
 Simulation::Simulation(Model model, SimulationOptions options) : options_(std::move(options)) {
-  if (!(options_.virtual_link_mass_kg > 0) && !model.virtual_links.empty())
+  if (!(options_.virtual_link_mass_kg > 0) && !model.virtual_links.empty() &&
+      !(options_.quasi_static_virtual_links && options_.forces.dampers))
     throw std::invalid_argument("Simulation: virtual_link_mass_kg must be > 0 (the mass matrix "
                                 "is singular with massless virtual links)");
   SystemOptions so;
@@ -61,7 +113,7 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
   so.virtual_link_radius_m = options_.virtual_link_radius_m;
   system_ = std::make_unique<SomatoSystem>(std::move(model), so);
   const Model& m = system_->model();
-  const Topology& topo = system_->topology();
+  const Topology& topo = system_->topology();  // the model's (used before re-rooting)
 
   // Fixed bodies: the model's, then the API's.
   std::vector<Diagnostic> problems;
@@ -135,17 +187,124 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
     }
   }
 
-  forces_ = std::make_unique<WireForceElement>(*system_, std::move(params), options_.forces);
+  // The simulated model: re-rooted at the first fixed body, and without the virtual links
+  // when they are quasi-static. The model's system stays for the coordinate mapping.
+  std::vector<SimTK::Transform> X_G_fixed;
+  for (int link : fixed_links_) X_G_fixed.push_back(system_->mobilizedBody(link).getBodyTransform(s0));
+  rerooted_ = options_.fixed_body_as_root && !fixed_links_.empty();
+  const bool quasi_static =
+      options_.quasi_static_virtual_links && options_.forces.dampers && !m.virtual_links.empty();
+  std::unique_ptr<Model> paths_model;
+  if (rerooted_ || quasi_static) {
+    std::vector<std::string> fixed_names;
+    for (int link : fixed_links_) fixed_names.push_back(topo.links[link].name);
+    paths_model = std::make_unique<Model>(rerooted_ ? rerootedModel(m, fixed_names[0], X_G_fixed[0]) : m);
+    paths_model->fixed_bodies.clear();
+    Model dyn = *paths_model;
+    if (quasi_static) {
+      dyn.virtual_links.clear();
+      dyn.wires.clear();
+      dyn.cartilages.clear();
+      dyn.markers.clear();
+    }
+    model_system_ = std::move(system_);
+    system_ = std::make_unique<SomatoSystem>(std::move(dyn), so);
+    const Topology& mt = model_system_->topology();
+    const Topology& st = system_->topology();
+    fixed_links_.clear();
+    for (const std::string& n : fixed_names) fixed_links_.push_back(st.findLink(n));
+    for (const Link& L : mt.links) {
+      map_link_.push_back(st.findLink(L.name));
+      map_parent_.push_back(L.parent < 0 ? -1 : st.findLink(mt.links[L.parent].name));
+    }
+    model_scratch_ = model_system_->makeDefaultState();
+  }
+  if (quasi_static) {
+    forces_ = std::make_unique<WireForceElement>(*system_, *paths_model, std::move(params), options_.forces);
+    const Topology& mt = model_system_->topology();
+    map_vl_.assign(mt.links.size(), -1);
+    for (int k = 0; k < forces_->quasiStaticLinkCount(); ++k)
+      map_vl_[mt.findLink(forces_->quasiStaticLinkName(k))] = k;
+  } else {
+    forces_ = std::make_unique<WireForceElement>(*system_, std::move(params), options_.forces);
+    map_vl_.assign(map_link_.size(), -1);
+  }
   SimTK::SimbodyMatterSubsystem& matter = system_->updMatter();
-  for (int link : fixed_links_) {
-    const SimTK::MobilizedBody& mb = system_->mobilizedBody(link);
-    const SimTK::Transform X_GB = mb.getBodyTransform(s0);
-    SimTK::Constraint::Weld weld(matter.updGround(), X_GB,
+  for (size_t k = 0; k < fixed_links_.size(); ++k) {
+    if (k == 0 && rerooted_) {
+      welds_.push_back(SimTK::ConstraintIndex());  // the root's Weld mobilizer
+      continue;
+    }
+    const SimTK::MobilizedBody& mb = system_->mobilizedBody(fixed_links_[k]);
+    SimTK::Constraint::Weld weld(matter.updGround(), X_G_fixed[k],
                                  const_cast<SimTK::MobilizedBody&>(mb), SimTK::Transform());
     welds_.push_back(weld.getConstraintIndex());
   }
   system_->updSystem().realizeTopology();
   reset();
+}
+
+void Simulation::toModelState(const SimTK::State& state, SimTK::State& ms) const {
+  if (!model_system_) {
+    ms = state;
+    system_->system().realize(ms, SimTK::Stage::Velocity);
+    return;
+  }
+  const Topology& mt = model_system_->topology();
+  auto X_G = [&](int link) {
+    return link < 0 ? SimTK::Transform() : system_->mobilizedBody(link).getBodyTransform(state);
+  };
+  auto V_G = [&](int link) {
+    return link < 0 ? SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0))
+                    : system_->mobilizedBody(link).getBodyVelocity(state);
+  };
+  ms.setTime(state.getTime());
+  std::vector<SimTK::SpatialVec> V_vl(mt.links.size());
+  for (size_t k = 0; k < mt.links.size(); ++k) {
+    const SimTK::MobilizedBody& mb = model_system_->mobilizedBody(static_cast<int>(k));
+    if (map_vl_[k] >= 0) {  // quasi-static link: F = parent body frame, M = link frame
+      SimTK::Transform X_FM;
+      forces_->quasiStaticLinkMotion(state, map_vl_[k], X_FM, V_vl[k]);
+      mb.setQToFitTransform(ms, X_FM);
+      continue;
+    }
+    const SimTK::Transform X_GF = X_G(map_parent_[k]) * mb.getDefaultInboardFrame();
+    const SimTK::Transform X_GM = X_G(map_link_[k]) * mb.getDefaultOutboardFrame();
+    mb.setQToFitTransform(ms, ~X_GF * X_GM);
+  }
+  model_system_->system().realize(ms, SimTK::Stage::Position);
+  for (size_t k = 0; k < mt.links.size(); ++k) {
+    if (mt.links[k].dof_count == 0) continue;
+    const SimTK::MobilizedBody& mb = model_system_->mobilizedBody(static_cast<int>(k));
+    if (map_vl_[k] >= 0) {
+      mb.setUToFitVelocity(ms, V_vl[k]);
+      continue;
+    }
+    const SimTK::Transform XP = X_G(map_parent_[k]), XC = X_G(map_link_[k]);
+    const SimTK::Transform X_GF = XP * mb.getDefaultInboardFrame();
+    const SimTK::Transform X_GM = XC * mb.getDefaultOutboardFrame();
+    const SimTK::SpatialVec VP = V_G(map_parent_[k]), VC = V_G(map_link_[k]);
+    const SimTK::Vec3 v_F = VP[1] + VP[0] % (X_GF.p() - XP.p());
+    const SimTK::Vec3 v_M = VC[1] + VC[0] % (X_GM.p() - XC.p());
+    const SimTK::Vec3 w_FM = VC[0] - VP[0];
+    const SimTK::Vec3 v_FM = v_M - v_F - VP[0] % (X_GM.p() - X_GF.p());
+    mb.setUToFitVelocity(ms, SimTK::SpatialVec(~X_GF.R() * w_FM, ~X_GF.R() * v_FM));
+  }
+  // Energy integrals and active tensions are the force element's; the model state only
+  // carries the pose and speeds.
+  model_system_->system().realize(ms, SimTK::Stage::Velocity);
+}
+
+Eigen::VectorXd Simulation::modelCoordinates(const SimTK::State& state) const {
+  if (!model_system_) return system_->getCoordinates(state);
+  toModelState(state, model_scratch_);
+  return model_system_->getCoordinates(model_scratch_);
+}
+
+Eigen::VectorXd Simulation::modelSpeeds(const SimTK::State& state) const {
+  if (!model_system_) return system_->getSpeeds(state);
+  toModelState(state, model_scratch_);
+  return model_system_->getSpeeds(model_scratch_);
 }
 
 Simulation::~Simulation() = default;
@@ -158,6 +317,7 @@ void Simulation::reset() {
 double Simulation::totalMass() const {
   double mass = 0;
   for (const Body& b : system_->model().bodies) mass += b.mass_kg;
+  if (quasiStaticVirtualLinks()) return mass;
   return mass + options_.virtual_link_mass_kg * system_->model().virtual_links.size();
 }
 
@@ -168,8 +328,14 @@ void Simulation::recordFrame(const SimTK::State& state_in, SimulationRecord& rec
   Eigen::VectorXd l, ldot, tp, t;
   forces_->evaluate(s, l, ldot, tp, t);
   rec.time_s.push_back(s.getTime());
-  rec.coordinates.push_back(system_->getCoordinates(s));
-  rec.speeds.push_back(system_->getSpeeds(s));
+  if (model_system_) {
+    toModelState(s, model_scratch_);
+    rec.coordinates.push_back(model_system_->getCoordinates(model_scratch_));
+    rec.speeds.push_back(model_system_->getSpeeds(model_scratch_));
+  } else {
+    rec.coordinates.push_back(system_->getCoordinates(s));
+    rec.speeds.push_back(system_->getSpeeds(s));
+  }
   rec.tensions_N.push_back(t);
   rec.lengths_m.push_back(l);
   Eigen::Matrix<double, 6, 1> e;
@@ -183,6 +349,16 @@ void Simulation::recordFrame(const SimTK::State& state_in, SimulationRecord& rec
 
 void Simulation::fixedBodyReaction(const SimTK::State& state, int k, Vec3& force_G_N,
                                    Vec3& moment_G_Nm) const {
+  if (!welds_.at(k).isValid()) {  // the root's Weld mobilizer: its reaction on the body at M
+    SimTK::Vector_<SimTK::SpatialVec> R;
+    system_->matter().calcMobilizerReactionForces(state, R);
+    const SimTK::MobilizedBody& mb = system_->mobilizedBody(fixed_links_[k]);
+    const SimTK::SpatialVec& f = R[mb.getMobilizedBodyIndex()];
+    // At M = the body origin (the weld's child frame is the body frame), in ground.
+    moment_G_Nm = Vec3(f[0][0], f[0][1], f[0][2]);
+    force_G_N = Vec3(f[1][0], f[1][1], f[1][2]);
+    return;
+  }
   const SimTK::Constraint& c = system_->matter().getConstraint(welds_.at(k));
   const SimTK::Vector_<SimTK::SpatialVec> F = c.getConstrainedBodyForcesAsVector(state);
   // Constrained bodies: 0 = ground, 1 = the fixed body. Constraint forces carry the opposite

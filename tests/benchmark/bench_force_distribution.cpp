@@ -1,9 +1,16 @@
-// Speed of force distribution (method.md section 5) on a human-sized problem (N_l = 547
-// paths, human-sized DOF count) over a sequence of smoothly varying poses, warm-started frame
-// to frame: somato's active-set relaxed QP against Ipopt on the same frames (ratio measured
-// here), GLPK's simplex on the relaxed LP, Ipopt on the relaxed LP.
+// Speed of force distribution (method.md section 5) over whole motions, warm-started frame to
+// frame: somato's active-set relaxed QP and weighted squares against Ipopt on the same frames
+// (ratio measured here), GLPK's simplex on the relaxed LP, Ipopt on the relaxed LP.
+// Cases:
+//   human53     models/human53.xml over 100 frames (1 s at 100 Hz) of the smooth synthetic
+//               motion of `somato motion synth`, tau_G from Simbody's inverse dynamics
+//               (tests/core/fd_human53_motion.h; free-joint rows are residuals, a_tau = 0)
+//   human_sized the synthetic human-sized model (547 paths, 323 DOF, J 3.7x denser than
+//               human53's) over 20 smoothly varying poses, torques a reachable part -J^T T(s)
+//               plus an unreachable part
 // Each benchmark iteration solves one whole pass over the sequence; the counters report the
 // per-frame median solve time (ms), mean iterations and failures.
+#include "../core/fd_human53_motion.h"
 #include "../core/fd_test_problems.h"
 
 #include <benchmark/benchmark.h>
@@ -11,6 +18,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -20,29 +28,33 @@ namespace {
 using namespace somato;
 
 struct Sequence {
-  test::FdCase c;
+  std::string name;
+  DistributionProblem problem;
   std::vector<SparseMatrixRM> J;
   std::vector<Eigen::VectorXd> tau;
 };
 
-Sequence& sequence() {
-  static Sequence s = [] {
-    Sequence q{test::makeHumanSizedCase(), {}, {}};
-    const int frames = 20;
-    // torques: a smoothly varying mix of reachable (-J^T T*) and unreachable parts, the
-    // paper's situation (exact equality often infeasible)
-    const Eigen::VectorXd T0 = test::randomTensions(q.c.problem, 5, 200, 0.3);
-    const Eigen::VectorXd T1 = test::randomTensions(q.c.problem, 6, 200, 0.3);
-    const Eigen::VectorXd extra = test::randomTorques(q.c.ng(), 7, 5.0);
-    for (int f = 0; f < frames; ++f) {
-      const double s = static_cast<double>(f) / frames;
-      q.J.push_back(q.c.jacobian(3, 0.25 * s, 0.8));
-      const Eigen::VectorXd T = (1 - s) * T0 + s * T1;
-      q.tau.push_back(-(q.J.back().transpose() * T) + std::sin(3 * s) * extra);
-    }
-    return q;
-  }();
+std::vector<Sequence>& sequences() {
+  static std::vector<Sequence> s;
   return s;
+}
+
+Sequence humanSizedSequence() {
+  test::FdCase c = test::makeHumanSizedCase();
+  Sequence q{"human_sized", c.problem, {}, {}};
+  const int frames = 20;
+  // torques: a smoothly varying mix of reachable (-J^T T*) and unreachable parts, the
+  // paper's situation (exact equality often infeasible)
+  const Eigen::VectorXd T0 = test::randomTensions(c.problem, 5, 200, 0.3);
+  const Eigen::VectorXd T1 = test::randomTensions(c.problem, 6, 200, 0.3);
+  const Eigen::VectorXd extra = test::randomTorques(c.ng(), 7, 5.0);
+  for (int f = 0; f < frames; ++f) {
+    const double s = static_cast<double>(f) / frames;
+    q.J.push_back(c.jacobian(3, 0.25 * s, 0.8));
+    const Eigen::VectorXd T = (1 - s) * T0 + s * T1;
+    q.tau.push_back(-(q.J.back().transpose() * T) + std::sin(3 * s) * extra);
+  }
+  return q;
 }
 
 double threadCpuSeconds() {
@@ -57,21 +69,22 @@ std::map<std::string, double>& medians() {
   return m;
 }
 
-void run(benchmark::State& st, const char* name, DistributionFormulation f,
+void run(benchmark::State& st, const Sequence* q, std::string name, DistributionFormulation f,
          DistributionSolver solver) {
-  Sequence& q = sequence();
-  ForceDistributor fd(q.c.problem, f, solver);
+  ForceDistributor fd(q->problem, f, solver);
   std::vector<double> times, cpu;
-  double iterations = 0;
+  double iterations = 0, worst_kkt = 0;
   int failures = 0, solves = 0;
   for (auto _ : st) {
-    for (size_t k = 0; k < q.J.size(); ++k) {
+    fd.resetWarmStart();  // every pass starts cold at frame 0, then warm frame to frame
+    for (size_t k = 0; k < q->J.size(); ++k) {
       const double c0 = threadCpuSeconds();
-      const DistributionResult& r = fd.solve(q.J[k], q.tau[k]);
+      const DistributionResult& r = fd.solve(q->J[k], q->tau[k]);
       cpu.push_back(threadCpuSeconds() - c0);
       times.push_back(r.solve_time_s);
       iterations += r.iterations;
       failures += r.status != DistributionStatus::Solved;
+      worst_kkt = std::max(worst_kkt, r.kkt_residual);
       ++solves;
     }
   }
@@ -83,44 +96,56 @@ void run(benchmark::State& st, const char* name, DistributionFormulation f,
   st.counters["frame_max_ms"] = 1e3 * times.back();
   st.counters["mean_iterations"] = iterations / solves;
   st.counters["failures"] = failures;
-  st.counters["frames"] = static_cast<double>(q.J.size());
+  st.counters["frames"] = static_cast<double>(q->J.size());
+  if (solver == DistributionSolver::ActiveSet) st.counters["max_kkt"] = worst_kkt;
 }
-
-void BM_RelaxedQP_ActiveSet(benchmark::State& st) {
-  run(st, "RelaxedQP_ActiveSet", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);
-}
-void BM_RelaxedQP_Ipopt(benchmark::State& st) {
-  run(st, "RelaxedQP_Ipopt", DistributionFormulation::RelaxedQP, DistributionSolver::Ipopt);
-}
-void BM_WeightedSquares_ActiveSet(benchmark::State& st) {
-  run(st, "WeightedSquares_ActiveSet", DistributionFormulation::WeightedSquares, DistributionSolver::ActiveSet);
-}
-void BM_RelaxedLP_Glpk(benchmark::State& st) {
-  run(st, "RelaxedLP_Glpk", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk);
-}
-void BM_RelaxedLP_Ipopt(benchmark::State& st) {
-  run(st, "RelaxedLP_Ipopt", DistributionFormulation::RelaxedLP, DistributionSolver::Ipopt);
-}
-
-BENCHMARK(BM_RelaxedQP_ActiveSet)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_WeightedSquares_ActiveSet)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RelaxedQP_Ipopt)->Unit(benchmark::kMillisecond)->Iterations(1);
-BENCHMARK(BM_RelaxedLP_Glpk)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_RelaxedLP_Ipopt)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
+  namespace fs = std::filesystem;
+  const fs::path human53 = fs::path(SOMATO_SOURCE_DIR) / "models" / "human53.xml";
+  try {
+    test::ModelMotionFrames m = test::makeModelMotionFrames(human53.string(), 100, 100);
+    sequences().push_back({"human53", m.problem, std::move(m.J), std::move(m.tau)});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "skipping human53: %s\n", e.what());
+  }
+  sequences().push_back(humanSizedSequence());
+  using DF = DistributionFormulation;
+  using DS = DistributionSolver;
+  struct Method {
+    const char* name;
+    DF f;
+    DS s;
+    bool once;  // slow baseline: one pass only
+  };
+  const Method methods[] = {
+      {"RelaxedQP_ActiveSet", DF::RelaxedQP, DS::ActiveSet, false},
+      {"WeightedSquares_ActiveSet", DF::WeightedSquares, DS::ActiveSet, false},
+      {"RelaxedQP_Ipopt", DF::RelaxedQP, DS::Ipopt, true},
+      {"RelaxedLP_Glpk", DF::RelaxedLP, DS::Glpk, false},
+      {"RelaxedLP_Ipopt", DF::RelaxedLP, DS::Ipopt, true},
+  };
+  for (const Sequence& q : sequences())
+    for (const Method& m : methods) {
+      const std::string name = std::string(m.name) + "/" + q.name;
+      auto* b = benchmark::RegisterBenchmark(("BM_" + name).c_str(), run, &q, name, m.f, m.s);
+      b->Unit(benchmark::kMillisecond);
+      if (m.once) b->Iterations(1);
+    }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  const auto& m = medians();
-  auto ratio = [&](const char* base, const char* fast) {
-    if (m.count(base) && m.count(fast))
-      std::printf("ratio %s / %s (per-frame CPU medians, this run): %.1f\n", base, fast,
-                  m.at(base) / m.at(fast));
+  const auto& med = medians();
+  auto ratio = [&](const std::string& base, const std::string& fast) {
+    if (med.count(base) && med.count(fast))
+      std::printf("ratio %s / %s (per-frame CPU medians, this run): %.1f\n", base.c_str(),
+                  fast.c_str(), med.at(base) / med.at(fast));
   };
-  ratio("RelaxedQP_Ipopt", "RelaxedQP_ActiveSet");
-  ratio("RelaxedLP_Ipopt", "RelaxedLP_Glpk");
+  for (const Sequence& q : sequences()) {
+    ratio("RelaxedQP_Ipopt/" + q.name, "RelaxedQP_ActiveSet/" + q.name);
+    ratio("RelaxedLP_Ipopt/" + q.name, "RelaxedLP_Glpk/" + q.name);
+  }
   return 0;
 }

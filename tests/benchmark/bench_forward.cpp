@@ -1,6 +1,8 @@
 // Speed of forward dynamics: one force-and-acceleration evaluation (all wires and cartilages
-// + Simbody's O(N) accelerations), the same without the wires (baseline, same run), one
-// integration step and the real-time factor of the gravity drop.
+// + Simbody's O(N) accelerations), the same without the wires, one integration step and the
+// real-time factor of the gravity drop. Each with the default options (fixed body as the
+// tree's root, quasi-static virtual links) and with the baseline options of stop 7 (Weld
+// constraint, 0.01 kg regularising virtual-link mass), in the same run.
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
@@ -9,6 +11,7 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 
@@ -18,7 +21,18 @@ struct Case {
   std::string name;
   somato::Model model;
   std::vector<std::string> fixed;
+  bool baseline = false;  ///< Weld constraint + regularising virtual-link mass
 };
+
+somato::SimulationOptions optionsOf(const Case* c) {
+  somato::SimulationOptions opt;
+  opt.fixed_bodies = c->fixed;
+  if (c->baseline) {
+    opt.fixed_body_as_root = false;
+    opt.quasi_static_virtual_links = false;
+  }
+  return opt;
+}
 
 std::vector<Case>& cases() {
   static std::vector<Case> all;
@@ -27,11 +41,9 @@ std::vector<Case>& cases() {
 
 /// Forces + accelerations: perturb u (invalidates Velocity), realize Acceleration.
 void BM_ForceAndAcceleration(benchmark::State& st, const Case* c) {
-  somato::SimulationOptions opt;
-  opt.fixed_bodies = c->fixed;
-  somato::Simulation sim(c->model, opt);
+  somato::Simulation sim(c->model, optionsOf(c));
   SimTK::State s = sim.state();
-  const SimTK::MultibodySystem& sys = sim.system().system();
+  const SimTK::MultibodySystem& sys = sim.simulatedSystem().system();
   double sign = 1;
   for (auto _ : st) {
     s.updU()[0] += sign * 1e-9;
@@ -39,19 +51,17 @@ void BM_ForceAndAcceleration(benchmark::State& st, const Case* c) {
     sys.realize(s, SimTK::Stage::Acceleration);
     benchmark::DoNotOptimize(s.getUDot()[0]);
   }
-  st.counters["dof"] = sim.system().ndof();
+  st.counters["dof"] = sim.simulatedSystem().ndof();
   st.counters["paths"] = sim.forces().size();
 }
 
 /// Baseline: the same simulation (virtual-link masses, gravity, welds) with the wire force
 /// element disabled: what the wires add is the difference.
 void BM_AccelerationNoWires(benchmark::State& st, const Case* c) {
-  somato::SimulationOptions opt;
-  opt.fixed_bodies = c->fixed;
-  somato::Simulation sim(c->model, opt);
+  somato::Simulation sim(c->model, optionsOf(c));
   SimTK::State s = sim.state();
   sim.forces().setDisabled(s, true);
-  const SimTK::MultibodySystem& sys = sim.system().system();
+  const SimTK::MultibodySystem& sys = sim.simulatedSystem().system();
   double sign = 1;
   for (auto _ : st) {
     s.updU()[0] += sign * 1e-9;
@@ -63,28 +73,28 @@ void BM_AccelerationNoWires(benchmark::State& st, const Case* c) {
 
 /// The wires' part alone: lengths, J, speeds, tensions and -J^T T for a realized state.
 void BM_WireForcesOnly(benchmark::State& st, const Case* c) {
-  somato::SimulationOptions opt;
-  opt.fixed_bodies = c->fixed;
-  somato::Simulation sim(c->model, opt);
+  somato::Simulation sim(c->model, optionsOf(c));
   SimTK::State s = sim.state();
-  sim.system().system().realize(s, SimTK::Stage::Velocity);
+  sim.simulatedSystem().system().realize(s, SimTK::Stage::Velocity);
   for (auto _ : st) benchmark::DoNotOptimize(sim.forces().generalizedForces(s).data());
 }
 
-/// The gravity drop for 0.05 s at the default accuracy: time per step and real-time factor.
+/// The gravity drop for 0.05 s (baseline on human models: 0.01 s) at the default accuracy:
+/// time per step and real-time factor.
 void BM_GravityDrop(benchmark::State& st, const Case* c) {
-  somato::SimulationOptions opt;
-  opt.fixed_bodies = c->fixed;
+  somato::SimulationOptions opt = optionsOf(c);
   opt.report_interval_s = 0.01;
-  const double duration = 0.05;
-  double steps = 0, wall = 0, runs = 0;
+  const double duration = c->baseline && c->name.rfind("human", 0) == 0 ? 0.01 : 0.05;
+  double steps = 0, wall = 0, cpu = 0, runs = 0;
   for (auto _ : st) {
     st.PauseTiming();
     somato::Simulation sim(c->model, opt);
     somato::SimulationRecord rec;
     st.ResumeTiming();
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     const somato::SimulationStatus s = sim.run(duration, rec);
+    cpu += double(std::clock() - c0) / CLOCKS_PER_SEC;
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     steps += s.steps;
     runs += 1;
@@ -93,6 +103,7 @@ void BM_GravityDrop(benchmark::State& st, const Case* c) {
   st.counters["steps_per_sim_s"] = steps / runs / duration;
   st.counters["us_per_step"] = 1e6 * wall / steps;
   st.counters["realtime_factor"] = duration * runs / wall;
+  st.counters["realtime_factor_cpu"] = duration * runs / cpu;  // process CPU time
 }
 
 }  // namespace
@@ -114,11 +125,18 @@ int main(int argc, char** argv) {
     }
   }
   cases().push_back({"human_sized", somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53), {}});
+  const size_t n = cases().size();
+  for (size_t k = 0; k < n; ++k) {
+    Case b = cases()[k];
+    b.baseline = true;
+    cases().push_back(std::move(b));
+  }
   for (const Case& c : cases()) {
-    benchmark::RegisterBenchmark(("BM_ForceAndAcceleration/" + c.name).c_str(), BM_ForceAndAcceleration, &c);
-    benchmark::RegisterBenchmark(("BM_AccelerationNoWires/" + c.name).c_str(), BM_AccelerationNoWires, &c);
-    benchmark::RegisterBenchmark(("BM_WireForcesOnly/" + c.name).c_str(), BM_WireForcesOnly, &c);
-    benchmark::RegisterBenchmark(("BM_GravityDrop/" + c.name).c_str(), BM_GravityDrop, &c)
+    const std::string suffix = (c.baseline ? "_Baseline/" : "/") + c.name;
+    benchmark::RegisterBenchmark(("BM_ForceAndAcceleration" + suffix).c_str(), BM_ForceAndAcceleration, &c);
+    benchmark::RegisterBenchmark(("BM_AccelerationNoWires" + suffix).c_str(), BM_AccelerationNoWires, &c);
+    benchmark::RegisterBenchmark(("BM_WireForcesOnly" + suffix).c_str(), BM_WireForcesOnly, &c);
+    benchmark::RegisterBenchmark(("BM_GravityDrop" + suffix).c_str(), BM_GravityDrop, &c)
         ->Unit(benchmark::kMillisecond)->Iterations(1);
   }
   benchmark::Initialize(&argc, argv);

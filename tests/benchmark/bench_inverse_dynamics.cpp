@@ -1,6 +1,8 @@
 // Inverse dynamics per frame (target <= 50 us on a human-sized model) and the virtual-link
-// pose solve per frame. Baseline in the same run: Simbody's forward dynamics
-// (realize(Acceleration)) on the same state.
+// pose solve per frame. Baselines in the same run: Simbody's forward dynamics
+// (realize(Acceleration)) on the same state; for human53's virtual links, the Simbody
+// realizations a frame cannot avoid (q and u written, Position and Velocity realized twice).
+#include <somato/core/model_xml.h>
 #include <somato/plugin/inverse_dynamics.h>
 #include <somato/plugin/virtual_links.h>
 
@@ -9,6 +11,7 @@
 #include "random_model.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 namespace {
@@ -64,10 +67,16 @@ BENCHMARK(BM_ForwardDynamicsBaseline)->Unit(benchmark::kMicrosecond);
 // previous frame, then poses and speeds.
 void BM_VirtualLinkSolvePerFrame(benchmark::State& st) {
   Fixture fx;
-  somato::VirtualLinkBalance vl(fx.sys);
+  somato::VirtualLinkOptions options;
+  options.max_iterations = static_cast<int>(st.range(0));  // Newton iterations per start
+  somato::VirtualLinkBalance vl(fx.sys, options);
   const somato::Topology& topo = fx.sys.topology();
   Eigen::VectorXd q = fx.sys.getCoordinates(fx.state);
-  vl.solvePoses(fx.state);
+  const somato::VirtualLinkStatus s0 = vl.solvePoses(fx.state);
+  // A random model's links may hang on one or two random wires: say what did not converge.
+  std::fprintf(stderr, "max_iterations %d, first (cold) frame: %d iterations, %d restarts, %s\n",
+               options.max_iterations, s0.iterations, s0.restarts,
+               s0.converged ? "converged" : s0.reason.c_str());
   int frame = 0, failed = 0, iterations = 0;
   for (auto _ : st) {
     st.PauseTiming();
@@ -89,7 +98,98 @@ void BM_VirtualLinkSolvePerFrame(benchmark::State& st) {
   st.counters["mean_iterations"] = frame ? double(iterations) / frame : 0;
   st.counters["links"] = vl.count();
 }
-BENCHMARK(BM_VirtualLinkSolvePerFrame)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_VirtualLinkSolvePerFrame)->Arg(100)->Arg(300)->Unit(benchmark::kMicrosecond);
+
+// human53 (28 virtual links) over a smooth large-range motion like `somato motion synth`:
+// every skeletal coordinate oscillates about the middle of its range with 0.4 of the range
+// (else 0.3 rad / 0.02 m), 0.4-1.0 Hz, 100 frames per second; links warm-started from the
+// previous frame; poses then speeds.
+struct Human53 {
+  somato::SomatoSystem sys;
+  SimTK::State state;
+  Eigen::VectorXd centre, amplitude, omega, phase;
+  Human53() : sys(somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml")) {
+    state = sys.makeDefaultState();
+    const somato::Topology& topo = sys.topology();
+    centre = somato::defaultCoordinates(sys.model(), topo);
+    amplitude = omega = phase = Eigen::VectorXd::Zero(topo.ncoord);
+    for (const somato::Link& L : topo.links) {
+      if (L.is_virtual) continue;
+      const somato::Joint& J = sys.model().joints[L.joint];
+      for (int k = 0; k < L.coord_count; ++k) {
+        const int i = L.coord_offset + k;
+        const std::string coord = topo.coordinate_names[i].substr(J.name.size() + 1);
+        amplitude[i] = coord[0] == 'p' ? 0.02 : 0.3;
+        for (const somato::CoordinateRange& r : J.ranges)
+          if (r.coordinate == coord) centre[i] = 0.5 * (r.min + r.max), amplitude[i] = 0.4 * (r.max - r.min);
+        omega[i] = 2 * M_PI * (0.4 + 0.15 * (i % 5));
+        phase[i] = 0.9 * i;
+      }
+    }
+  }
+  // Simbody q and u of the skeleton at time t (links' entries untouched in `q`).
+  void frame(double t, SimTK::Vector& q, SimTK::Vector& u) {
+    Eigen::VectorXd c = sys.getCoordinates(state);
+    for (const somato::Link& L : sys.topology().links)
+      if (!L.is_virtual)
+        for (int k = 0; k < L.coord_count; ++k) {
+          const int i = L.coord_offset + k;
+          c[i] = centre[i] + amplitude[i] * std::sin(omega[i] * t + phase[i]);
+        }
+    SimTK::State tmp = state;
+    sys.setCoordinates(tmp, c);
+    q = tmp.getQ();
+    u = SimTK::Vector(tmp.getNU(), 0.0);
+    for (int d = 0; d < tmp.getNU(); ++d) u[d] = 0.5 * std::cos(t + d);
+  }
+};
+
+void BM_VirtualLinksHuman53PosesAndSpeeds(benchmark::State& st) {
+  Human53 h;
+  somato::VirtualLinkBalance vl(h.sys);
+  const somato::Topology& topo = h.sys.topology();
+  SimTK::Vector q, u;
+  int frame = 0, failed = 0, iterations = 0;
+  for (auto _ : st) {
+    st.PauseTiming();
+    h.frame(0.01 * frame++, q, u);
+    SimTK::Vector qs = h.state.getQ();
+    for (const somato::Link& L : topo.links) {
+      if (L.is_virtual) continue;
+      const SimTK::MobilizedBody& mb = h.sys.mobilizedBody(&L - &topo.links[0]);
+      for (int i = mb.getFirstQIndex(h.state); i < mb.getFirstQIndex(h.state) + mb.getNumQ(h.state); ++i) qs[i] = q[i];
+    }
+    st.ResumeTiming();
+    h.state.updQ() = qs;
+    const somato::VirtualLinkStatus s = vl.solvePoses(h.state);
+    h.state.updU() = u;
+    vl.solveSpeeds(h.state);
+    failed += s.converged ? 0 : 1;
+    iterations += s.iterations;
+  }
+  st.counters["nonconverged_frames"] = failed;
+  st.counters["mean_iterations"] = frame ? double(iterations) / frame : 0;
+  st.counters["links"] = vl.count();
+}
+BENCHMARK(BM_VirtualLinksHuman53PosesAndSpeeds)->Unit(benchmark::kMicrosecond);
+
+void BM_Human53RealizeBaseline(benchmark::State& st) {
+  Human53 h;
+  SimTK::Vector q, u;
+  h.frame(0.37, q, u);
+  for (auto _ : st) {
+    for (int k = 0; k < 2; ++k) {
+      h.state.updQ() = q;
+      h.sys.system().realize(h.state, SimTK::Stage::Position);
+    }
+    for (int k = 0; k < 2; ++k) {
+      h.state.updU() = u;
+      h.sys.system().realize(h.state, SimTK::Stage::Velocity);
+    }
+    benchmark::DoNotOptimize(h.state.getU()[0]);
+  }
+}
+BENCHMARK(BM_Human53RealizeBaseline)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -1,6 +1,8 @@
 // somato's active-set solver (core/src/fd_active_set.cpp) against Ipopt on human-sized
 // problems, with KKT conditions checked independently here.
+#include "fd_human53_motion.h"
 #include "fd_test_problems.h"
+#include "test_support.h"
 
 #include <gtest/gtest.h>
 
@@ -12,20 +14,22 @@ namespace {
 
 using test::FdCase;
 
-/// Independent KKT check of min sum h_i (T_i - c_i)^2 + w sum b_j r_j^2, T_pull >= 0:
+/// Independent KKT check of min sum h_i (T_i - c_i)^2 + w sum b_j r_j^2, T_pull >= 0
+/// (b = problem.a_tau, empty = 1):
 /// returns the worst of stationarity on free paths, dual sign on bound paths and primal
 /// infeasibility, relative to the size of the gradient's two terms.
-double kktError(const FdCase& c, const SparseMatrixRM& J, const Eigen::VectorXd& tau,
-                const Eigen::VectorXd& h, const Eigen::VectorXd& cvec, double w,
-                const Eigen::VectorXd& T) {
+double kktError(const DistributionProblem& problem, const SparseMatrixRM& J,
+                const Eigen::VectorXd& tau, const Eigen::VectorXd& h,
+                const Eigen::VectorXd& cvec, double w, const Eigen::VectorXd& T) {
   // dense, in long double: an independent evaluation (r is a small difference of large terms)
   const Eigen::MatrixXd Jd(J);
-  const int nl = c.nl(), ng = static_cast<int>(J.cols());
+  const int nl = static_cast<int>(problem.kind.size()), ng = static_cast<int>(J.cols());
+  const Eigen::VectorXd b = problem.a_tau.size() ? problem.a_tau : Eigen::VectorXd::Ones(ng);
   std::vector<long double> r(ng);
   for (int j = 0; j < ng; ++j) {
     long double s = tau[j];
     for (int i = 0; i < nl; ++i) s += static_cast<long double>(Jd(i, j)) * T[i];
-    r[j] = s;
+    r[j] = s * b[j];  // B r
   }
   Eigen::VectorXd g1(nl), g2(nl);
   for (int i = 0; i < nl; ++i) {
@@ -38,14 +42,14 @@ double kktError(const FdCase& c, const SparseMatrixRM& J, const Eigen::VectorXd&
   // included): the backward-error scale that double precision can meet
   const Eigen::MatrixXd Ja = Jd.cwiseAbs();
   const Eigen::VectorXd terms =
-      2 * w * Ja * (tau.cwiseAbs() + Ja.transpose() * T.cwiseAbs());
+      2 * w * Ja * b.asDiagonal() * (tau.cwiseAbs() + Ja.transpose() * T.cwiseAbs());
   const double scale = std::max({1.0, g1.cwiseAbs().maxCoeff(), g2.cwiseAbs().maxCoeff(),
                                  terms.maxCoeff()});
   const double tmax = T.cwiseAbs().maxCoeff();
   double worst = 0;
-  for (int i = 0; i < c.nl(); ++i) {
+  for (int i = 0; i < nl; ++i) {
     const double g = g1[i] + g2[i];
-    if (c.problem.kind[i] == PathKind::FreeSign) { worst = std::max(worst, std::abs(g)); continue; }
+    if (problem.kind[i] == PathKind::FreeSign) { worst = std::max(worst, std::abs(g)); continue; }
     worst = std::max(worst, std::max(0.0, -T[i]) * scale / (1 + tmax));  // feasibility
     if (T[i] > 1e-9 * (1 + tmax)) worst = std::max(worst, std::abs(g));   // stationarity
     else worst = std::max(worst, std::max(0.0, -g));                      // dual sign
@@ -92,7 +96,7 @@ TEST_F(ActiveSetHuman, MatchesIpoptRelaxedQP) {
     EXPECT_LE(a.kkt_residual, 1e-9);
     const Eigen::VectorXd h = Eigen::VectorXd::Ones(c_->nl());
     const Eigen::VectorXd zero = Eigen::VectorXd::Zero(c_->nl());
-    EXPECT_LE(kktError(*c_, J, tau, h, zero, c_->problem.w_QP, a.tension_N), 1e-9);
+    EXPECT_LE(kktError(c_->problem, J, tau, h, zero, c_->problem.w_QP, a.tension_N), 1e-9);
     EXPECT_LE((a.tension_N - b.tension_N).cwiseAbs().maxCoeff(),
               1e-4 * (1 + b.tension_N.cwiseAbs().maxCoeff()));
     EXPECT_GT(a.at_bound, 0);
@@ -117,7 +121,7 @@ TEST_F(ActiveSetHuman, MatchesIpoptWeightedSquares) {
   EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
   EXPECT_LE(a.kkt_residual, 1e-9);
   const Eigen::VectorXd h = p.max_force_N.array().square().inverse().matrix();
-  EXPECT_LE(kktError(*c_, J, tau, h, Eigen::VectorXd::Zero(c_->nl()), p.w_residual,
+  EXPECT_LE(kktError(c_->problem, J, tau, h, Eigen::VectorXd::Zero(c_->nl()), p.w_residual,
                      a.tension_N), 1e-9);
 }
 
@@ -190,6 +194,46 @@ TEST(ActiveSet, NominalTensionsAndWeightsMatchIpopt) {
   // the metric uses T_s of this frame: 1.5 * constant
   const Eigen::VectorXd Ts = 1.5 * p.nominal_tension_N;
   EXPECT_NEAR(a.tension_deviation_sq, (a.tension_N - Ts).squaredNorm(), 1e-9 * a.tension_deviation_sq);
+}
+
+
+// The real model: human53 over a smooth motion (the synthetic motion of `somato motion synth`,
+// tau_G from inverse dynamics; free-joint rows are residuals, a_tau = 0). Its J is sparse,
+// so the active set runs on the sparse LDL^T with rank-one updates. Warm-started frame to
+// frame, every frame reaches Ipopt's optimum (objective within 1e-8 relative, independent
+// KKT <= 1e-9), for the relaxed QP and the weighted squares.
+TEST(ActiveSetHuman53, MotionFramesMatchIpopt) {
+  const std::string path = test::modelPath("human53.xml");
+  test::ModelMotionFrames m = test::makeModelMotionFrames(path, 8, 100);
+  ASSERT_EQ(m.J[0].rows(), m.nl());
+  ASSERT_EQ(m.J[0].cols(), m.ng());
+  DistributionProblem p = m.problem;
+  for (DistributionFormulation f :
+       {DistributionFormulation::RelaxedQP, DistributionFormulation::WeightedSquares}) {
+    SCOPED_TRACE(toString(f));
+    ForceDistributor fast(p, f, DistributionSolver::ActiveSet);
+    ForceDistributor ref(p, f, DistributionSolver::Ipopt);
+    const bool qp = f == DistributionFormulation::RelaxedQP;
+    const Eigen::VectorXd h =
+        qp ? Eigen::VectorXd::Ones(m.nl())
+           : Eigen::VectorXd(p.max_force_N.array().square().inverse().matrix());
+    for (size_t k = 0; k < m.J.size(); ++k) {
+      SCOPED_TRACE("frame " + std::to_string(k));
+      const DistributionResult a = fast.solve(m.J[k], m.tau[k]);
+      ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+      EXPECT_LE(a.kkt_residual, 1e-9);
+      EXPECT_LE(kktError(p, m.J[k], m.tau[k], h, Eigen::VectorXd::Zero(m.nl()),
+                         qp ? p.w_QP : p.w_residual, a.tension_N),
+                1e-9);
+      EXPECT_GT(a.at_bound, 0);
+      EXPECT_GT(a.tension_N.maxCoeff(), 1.0);  // the wires carry the motion's torques
+      if (k % 3 != 0) continue;  // Ipopt on every third frame (about 0.3 s each)
+      const DistributionResult b = ref.solve(m.J[k], m.tau[k]);
+      ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+      EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
+      EXPECT_LE(a.objective, b.objective * (1 + 1e-12));
+    }
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // GLPK's simplex on the LPs (core/src/fd_glpk.cpp) against Ipopt, infeasible exact LPs, the
 // warm start over a sequence, non-zero nominal tensions.
+#include "fd_human53_motion.h"
 #include "fd_test_problems.h"
+#include "test_support.h"
 
 #include <gtest/gtest.h>
 
@@ -133,6 +135,42 @@ TEST(Glpk, NominalTensionsMatchIpopt) {
   ASSERT_EQ(g.status, DistributionStatus::Solved) << g.reason;
   ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
   EXPECT_NEAR(g.objective, i.objective, 1e-6 * i.objective);
+}
+
+// human53 over the synthetic motion (tests/core/fd_human53_motion.h), frames 66-79 whose
+// torques are largely unreachable (round 1: frames 75-78 ended "unbounded" or with a wrong
+// "optimal"), then the same frames with 5x the torques: every frame solves, passes the
+// solver's own long-double optimality check (duality gap / dual infeasibility <= 1e-7; the floor is ~1e-8, tensions in double
+// times w_LP = 1e8), and a
+// warm primal-simplex run and a cold dual-simplex run (different bases, different paths)
+// reach the same objective within 1e-8 relative.
+TEST(GlpkHuman53, UnreachableMotionFramesSolveExactly) {
+  const std::string path = test::modelPath("human53.xml");
+  test::ModelMotionFrames m = test::makeModelMotionFrames(path, 80, 100);
+  const DistributionProblem& p = m.problem;
+  ASSERT_EQ(p.w_LP, 1e8);
+  DistributionOptions cold_opt;
+  cold_opt.warm_start = false;
+  for (double scale : {1.0, 5.0}) {
+    ForceDistributor warm(p, DF::RelaxedLP, DS::Glpk);
+    ForceDistributor cold(p, DF::RelaxedLP, DS::Glpk, cold_opt);
+    int unreachable = 0;
+    for (size_t k = 66; k < m.J.size(); ++k) {
+      SCOPED_TRACE("x" + std::to_string(scale) + " frame " + std::to_string(k));
+      const Eigen::VectorXd tau = scale * m.tau[k];
+      const DistributionResult a = warm.solve(m.J[k], tau);
+      ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+      EXPECT_LE(a.kkt_residual, 1e-7);
+      const DistributionResult b = cold.solve(m.J[k], tau);
+      ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+      EXPECT_LE(b.kkt_residual, 1e-7);
+      EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
+      for (int i = 0; i < m.nl(); ++i)
+        if (p.kind[i] == PathKind::PullOnly) EXPECT_GE(a.tension_N[i], -1e-9);
+      unreachable += a.torque_residual_sq > 1;
+    }
+    EXPECT_GT(unreachable, 0);  // the test is about frames with an unreachable part
+  }
 }
 
 }  // namespace

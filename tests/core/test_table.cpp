@@ -257,7 +257,8 @@ TEST(Sto, ReadsKeyValueOnlyStyleWithSpaces) {
 
 TEST(Sto, ReadsOldSimmMotionHeader) {
   // Pre-version-1 .mot: name, nRows/nColumns, a SIMM block with "name"/"datacolumns" text,
-  // no inDegrees (recorded as false), trailing tabs on lines, a label line with a trailing tab.
+  // no inDegrees (SIMM convention: degrees, with a warning), trailing tabs on lines, a label
+  // line with a trailing tab.
   const std::string text =
       "inverse kinematics\t\t\n"
       "nRows=2\n"
@@ -274,7 +275,15 @@ TEST(Sto, ReadsOldSimmMotionHeader) {
       "1\t3\t4\t\n";
   const Table t = somato::parseSto(text, "simm.mot");
   EXPECT_EQ(t.name, "inverse kinematics");
-  EXPECT_FALSE(t.in_degrees);
+  EXPECT_TRUE(t.in_degrees);
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0].line, 5);
+  // With an explicit inDegrees=no the SIMM block changes nothing.
+  std::string with_flag = text;
+  with_flag.insert(with_flag.find("nRows"), "inDegrees=no\n");
+  const Table r = somato::parseSto(with_flag, "simm_rad.mot");
+  EXPECT_FALSE(r.in_degrees);
+  EXPECT_TRUE(r.warnings.empty());
   ASSERT_EQ(t.labels, (std::vector<std::string>{"r_shoulder_elev", "r_elbow_flex"}));
   ASSERT_EQ(t.rows(), 2);
   EXPECT_EQ(t.data(1, 0), 3);
@@ -358,16 +367,17 @@ TEST(StoErrors, FirstLabelMustBeTime) {
   EXPECT_NE(what.find("'frame'"), std::string::npos) << what;
 }
 
-TEST(StoErrors, DuplicateLabels) {
-  std::string what;
-  auto p = parseErrors(kHeader + "time\tknee\thip\tknee\n0\t1\t2\t3\n", &what);
-  ASSERT_EQ(p.size(), 1u);
-  EXPECT_EQ(p[0].element, "labels");
-  EXPECT_EQ(p[0].line, 5);
+TEST(StoErrors, DuplicateLabelsAreRenamedWithAWarning) {
+  const Table t = somato::parseSto(kHeader + "time\tknee\thip\tknee\n0\t1\t2\t3\n", "hand.sto");
+  EXPECT_EQ(t.labels, (std::vector<std::string>{"knee", "hip", "1_knee"}));
+  EXPECT_EQ(t.data(0, 2), 3.0);
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0].element, "labels");
+  EXPECT_EQ(t.warnings[0].line, 5);
+  const std::string what = t.warnings[0].str();
   EXPECT_NE(what.find("hand.sto:5"), std::string::npos) << what;
-  EXPECT_NE(what.find("duplicate"), std::string::npos) << what;
-  EXPECT_NE(what.find("'knee'"), std::string::npos) << what;
-  EXPECT_NE(what.find("columns 2 and 4"), std::string::npos) << what;
+  EXPECT_NE(what.find("duplicate column label 'knee' (columns 2 and 4): column 4 renamed '1_knee'"),
+            std::string::npos) << what;
 }
 
 TEST(StoErrors, WrongFieldCountSaysExpectedAndGot) {
@@ -446,7 +456,7 @@ TEST(StoErrors, BadInDegrees) {
 TEST(StoErrors, AllProblemsAreReportedAtOnce) {
   std::string what;
   auto p = parseErrors(kHeader +
-                           "time\ta\ta\n"      // line 5: duplicate
+                           "frame\ta\tb\n"     // line 5: first label not time
                            "0\t1\t2\n"
                            "0.1\tx\t2\n"       // line 7: not a number
                            "0.2\t1\n"          // line 8: field count
@@ -526,7 +536,12 @@ TEST(StoSharedData, Arm26OldSimmHeader) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const Table t = somato::readSto(data + "/opensim/arm26_core_test/arm26_InverseKinematics.mot");
   EXPECT_EQ(t.name, "inverse kinematics");
-  EXPECT_FALSE(t.in_degrees);  // no inDegrees line in this format
+  // No inDegrees line, but a SIMM motion header: SIMM stores angles in degrees (the elbow
+  // flexes to 90.1, which would be 14 turns in radians).
+  EXPECT_TRUE(t.in_degrees);
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0].line, 5);  // "# SIMM Motion File Header:"
+  EXPECT_NE(t.warnings[0].str().find("angles read as degrees"), std::string::npos);
   EXPECT_EQ(t.rows(), headerInt(t, "nRows"));
   EXPECT_EQ(static_cast<int>(t.labels.size()) + 1, headerInt(t, "nColumns"));
   EXPECT_EQ(t.rows(), 121);
@@ -534,6 +549,10 @@ TEST(StoSharedData, Arm26OldSimmHeader) {
   EXPECT_EQ(t.labels.front(), "r_shoulder_elev");
   EXPECT_EQ(t.labels.back(), "r_radius_styloid_tz");
   EXPECT_EQ(t.data(120, t.findColumn("r_elbow_flex")), 90.10762135);
+  // A version=1 file without inDegrees and without a SIMM header stays in radians.
+  const Table so = somato::readSto(data + "/opensim/arm26_core_test/std_arm26_InverseDynamics.sto");
+  EXPECT_FALSE(so.in_degrees);
+  EXPECT_TRUE(so.warnings.empty());
 }
 
 TEST(StoSharedData, GaitInverseKinematicsAndDynamics) {
@@ -577,38 +596,71 @@ TEST(StoSharedData, GroundReactionFilesWithTrailingTabs) {
   EXPECT_EQ(b.labels.front(), "ground_force_vx");
 }
 
-TEST(StoSharedData, RealFileWithDuplicateLabelsIsRejected) {
+TEST(StoSharedData, RealFileWithDuplicateLabelsRenamesTheRepeats) {
   SOMATO_REQUIRE_SHARED_DATA(data);
-  // The gait2392 IK reference repeats the ground_force_* columns (one set per foot).
+  // The gait2392 IK reference repeats the ground_force_* columns (one set per foot): the
+  // repeats become 1_ground_force_* (OpenSim's GRF naming), each with a warning.
   const std::string path = data + "/opensim/gait2392_pipeline/subject01_walk1_ik.mot";
-  try {
-    somato::readSto(path);
-    FAIL() << "no exception";
-  } catch (const InputError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(path + ":12"), std::string::npos) << what;
-    EXPECT_NE(what.find("duplicate column label 'ground_force_vx'"), std::string::npos) << what;
-    EXPECT_EQ(e.problems().size(), 9u) << what;  // vx vy vz px py pz, torque x y z
-  }
+  const Table t = somato::readSto(path);
+  EXPECT_EQ(t.rows(), 211);
+  EXPECT_EQ(t.labels.size(), 164u);
+  EXPECT_TRUE(t.in_degrees);  // SIMM header, no inDegrees
+  ASSERT_EQ(t.warnings.size(), 10u);
+  int renamed = 0;
+  for (const auto& w : t.warnings)
+    if (w.str().find("duplicate column label") != std::string::npos) {
+      ++renamed;
+      EXPECT_EQ(w.line, 12);
+      EXPECT_NE(w.str().find(path + ":12"), std::string::npos);
+    }
+  EXPECT_EQ(renamed, 9);
+  const int a = t.findColumn("ground_force_vy"), b = t.findColumn("1_ground_force_vy");
+  ASSERT_GE(a, 0);
+  EXPECT_EQ(b, a + 6);
+  EXPECT_GE(t.findColumn("1_ground_torque_z"), 0);
 }
 
-TEST(StoSharedData, RealFileWithRepeatedTimeIsRejected) {
+TEST(StoSharedData, RealFileWithRepeatedLastTimeDropsTheLastRow) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   // OpenSim's walking kinematics end with two rows at t = 2.499 s (values differing in the
-  // last digit): time does not increase strictly, which somato rejects.
+  // last digit): the last row is dropped with a warning.
   const std::string path = data + "/opensim/gait10dof18musc/subject_adjusted_Kinematics_q.sto";
+  const Table t = somato::readSto(path);
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0].line, 2548);
+  EXPECT_NE(t.warnings[0].str().find(path + ":2548"), std::string::npos);
+  EXPECT_NE(t.warnings[0].str().find("the last row repeats the time 2.499 of line 2547: dropped"),
+            std::string::npos)
+      << t.warnings[0].str();
+  EXPECT_EQ(t.time_s[t.rows() - 1], 2.499);
+  EXPECT_LT(t.time_s[t.rows() - 2], 2.499);
+}
+
+TEST(Sto, RelaxationsAreNarrow) {
+  // A repeated time before the last row is still an error.
+  std::string what;
   try {
-    somato::readSto(path);
-    FAIL() << "no exception";
+    somato::parseSto("t\nendheader\ntime\ta\n0\t1\n0\t2\n1\t3\n", "mid.sto");
+    ADD_FAILURE() << "no exception";
   } catch (const InputError& e) {
-    const std::string what = e.what();
-    ASSERT_EQ(e.problems().size(), 1u) << what;
-    EXPECT_EQ(e.problems()[0].line, 2548);
-    EXPECT_NE(what.find(path + ":2548"), std::string::npos) << what;
-    EXPECT_NE(what.find("time 2.499 is not greater than the time 2.499 on line 2547"),
-              std::string::npos)
-        << what;
+    what = e.what();
   }
+  EXPECT_NE(what.find("mid.sto:5"), std::string::npos) << what;
+  EXPECT_NE(what.find("time must increase strictly"), std::string::npos) << what;
+  // A repeated last time is dropped; a last time going backwards is an error.
+  const Table t = somato::parseSto("t\nendheader\ntime\ta\n0\t1\n1\t2\n1\t3\n\n", "end.sto");
+  EXPECT_EQ(t.rows(), 2);
+  EXPECT_EQ(t.data(1, 0), 2.0);
+  ASSERT_EQ(t.warnings.size(), 1u);
+  EXPECT_EQ(t.warnings[0].line, 6);
+  EXPECT_THROW(somato::parseSto("t\nendheader\ntime\ta\n0\t1\n1\t2\n0.5\t3\n", "back.sto"), InputError);
+  // Duplicate labels: renamed k_label, skipping names already taken.
+  const Table d = somato::parseSto("t\nendheader\ntime\ta\tb\ta\t1_a\ta\n0\t1\t2\t3\t4\t5\n", "dup.sto");
+  EXPECT_EQ(d.labels, (std::vector<std::string>{"a", "b", "1_a_2", "1_a", "2_a"}));
+  EXPECT_EQ(d.warnings.size(), 2u);
+  EXPECT_EQ(d.data(0, d.findColumn("2_a")), 5.0);
+  // "time" repeated is still an error.
+  EXPECT_THROW(somato::parseSto("t\nendheader\ntime\ttime\n0\t1\n", "tt.sto"), InputError);
 }
 
 TEST(StoSharedData, EveryOpenSimTableReadsOrFailsCleanly) {
@@ -618,25 +670,18 @@ TEST(StoSharedData, EveryOpenSimTableReadsOrFailsCleanly) {
     const auto ext = entry.path().extension().string();
     if (ext != ".sto" && ext != ".mot") continue;
     const std::string path = entry.path().string();
-    try {
-      const Table t = somato::readSto(path);
-      EXPECT_GT(t.rows(), 0) << path;
-      EXPECT_EQ(t.data.rows(), t.rows()) << path;
-      for (const auto& [k, v] : t.header) {
-        if (k == "nRows") {
-          EXPECT_EQ(t.rows(), std::stoi(v)) << path;
-        }
+    // Every file loads (the relaxations cover the three that used to be rejected).
+    const Table t = somato::readSto(path);
+    EXPECT_GT(t.rows(), 0) << path;
+    EXPECT_EQ(t.data.rows(), t.rows()) << path;
+    for (const auto& [k, v] : t.header) {
+      if (k == "nRows") {
+        // The two kinematics files count the dropped repeated last row in nRows.
+        const bool dropped = !t.warnings.empty() && t.warnings.back().element == "row";
+        EXPECT_EQ(t.rows() + (dropped ? 1 : 0), std::stoi(v)) << path;
       }
-      ++read;
-    } catch (const InputError& e) {
-      // Only the file with repeated labels and the two with a repeated last time stamp
-      // are expected to fail.
-      const std::string what = e.what();
-      EXPECT_TRUE(what.find("duplicate column label") != std::string::npos ||
-                  what.find("time 2.499 is not greater than the time 2.499") !=
-                      std::string::npos)
-          << what;
     }
+    ++read;
   }
-  EXPECT_GE(read, 30);
+  EXPECT_EQ(read, 37);
 }

@@ -6,6 +6,8 @@
 #include <somato/core/model_tables.h>
 #include <somato/core/model_xml.h>
 #include <somato/plugin/kinematics.h>
+#include <somato/plugin/moment_arms.h>
+#include <somato/plugin/virtual_links.h>
 
 #include "test_support.h"
 
@@ -13,10 +15,13 @@
 #include <Eigen/LU>
 #include <tinyxml2.h>
 
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <sstream>
 
+#include <array>
 #include <chrono>
 #include <map>
 #include <set>
@@ -233,11 +238,16 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
                  pose.pointInGround(pts[j].link, pts[j].p_L_m)).norm(), 0.005)
           << h.kin.paths().names()[i] << " segment " << j;
   }
-  // Slack lengths are the neutral lengths (ligaments 3 % longer).
+  // Slack lengths are the neutral lengths (ligaments 3 % longer, or as the row's slack_ratio=
+  // says: 1.0 for those taut in the anatomical position).
   const Model& m = human();
   for (size_t w = 0; w < m.wires.size(); ++w) {
-    const double ratio = m.wires[w].kind == WireKind::Ligament ? 1.03 : 1.0;
-    EXPECT_NEAR(*m.wires[w].slack_length_m, ratio * h.kin.data().length_m[w], 1e-12) << m.wires[w].name;
+    const double l = h.kin.data().length_m[w], slack = *m.wires[w].slack_length_m;
+    if (m.wires[w].kind == WireKind::Ligament) {
+      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12) << m.wires[w].name;
+    } else {
+      EXPECT_NEAR(slack, l, 1e-12) << m.wires[w].name;
+    }
     if (m.wires[w].kind == WireKind::Muscle) EXPECT_GT(m.wires[w].max_isometric_force_N.value_or(0), 0);
   }
   // The neutral pose is the anatomical position: all body frames aligned with the world.
@@ -276,6 +286,160 @@ TEST(Human53, MuscleLengthsStayWithin50To150PercentOverEachJointRange) {
   std::printf("human53: %d range samples; muscle length / neutral in [%.3f (%s), %.3f (%s)]\n",
               samples, lo, lo_what.c_str(), hi, hi_what.c_str());
   EXPECT_GT(samples, 100);
+}
+
+// ---------------------------------------------------------------------------------------
+// Ligaments and tendons that pull: every ligament and tendon is stretched beyond its slack
+// length somewhere in the ranges of the joints it spans (bodies.tsv), virtual links held at
+// their default pose relative to their parent. Poses: for every joint with ranges, the 3^k
+// grid {min, 0, max} of its k coordinates (the rest neutral); and the 3^3 "whole body" poses
+// with every ball joint at the same grid corner (e.g. the whole spine flexed at once).
+
+struct RangeExtremes {
+  Eigen::VectorXd max_m, min_m;  ///< per path (wires then cartilages)
+  int poses = 0;
+};
+
+RangeExtremes lengthExtremesOverRanges(Human& h) {
+  const Model& m = human();
+  const Topology& t = h.system.topology();
+  const Eigen::VectorXd c0 = defaultCoordinates(m, t);
+  RangeExtremes e;
+  e.max_m = e.min_m = h.kin.data().length_m;
+  auto visit = [&](const Eigen::VectorXd& q) {
+    h.pose(q);
+    e.max_m = e.max_m.cwiseMax(h.kin.data().length_m);
+    e.min_m = e.min_m.cwiseMin(h.kin.data().length_m);
+    ++e.poses;
+  };
+  // Per joint: the grid of its ranges.
+  std::vector<std::vector<std::pair<int, std::array<double, 3>>>> joint_values;
+  for (const Joint& j : m.joints) {
+    std::vector<std::pair<int, std::array<double, 3>>> v;
+    for (const CoordinateRange& r : j.ranges)
+      v.push_back({t.findCoordinate(j.name + "." + r.coordinate), {r.min, 0.0, r.max}});
+    if (v.empty()) continue;
+    joint_values.push_back(v);
+    int combos = 1;
+    for (size_t i = 0; i < v.size(); ++i) combos *= 3;
+    for (int k = 0; k < combos; ++k) {
+      Eigen::VectorXd q = c0;
+      for (size_t i = 0, code = k; i < v.size(); ++i, code /= 3) q[v[i].first] = v[i].second[code % 3];
+      visit(q);
+    }
+  }
+  // Whole body: every joint at the same corner (coordinate i of each joint at value code_i).
+  for (int k = 0; k < 27; ++k) {
+    Eigen::VectorXd q = c0;
+    for (const auto& v : joint_values)
+      for (size_t i = 0; i < v.size(); ++i) {
+        int code = k;
+        for (size_t s = 0; s < i % 3; ++s) code /= 3;
+        q[v[i].first] = v[i].second[code % 3];
+      }
+    visit(q);
+  }
+  return e;
+}
+
+TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
+  Human h;
+  const Model& m = human();
+  const RangeExtremes e = lengthExtremesOverRanges(h);
+  // Peak strain over the ranges, links held at their default pose (fixed).
+  std::vector<double> peak(m.wires.size(), -1);
+  for (size_t w = 0; w < m.wires.size(); ++w) peak[w] = e.max_m[w] / *m.wires[w].slack_length_m - 1;
+  // Wires with a point on a virtual link: their length depends on where the link sits, so
+  // check them with the links re-balanced (VirtualLinkBalance, the rule of inverse dynamics)
+  // at the ends of the range of every coordinate of the joints they span.
+  {
+    VirtualLinkBalance vl(h.system);
+    const Topology& t = h.system.topology();
+    std::vector<int> vl_wires;
+    std::set<int> joints;  // Model::joints
+    for (size_t w = 0; w < m.wires.size(); ++w) {
+      bool on_link = false;
+      for (const auto& p : h.kin.paths().points(static_cast<int>(w)))
+        on_link = on_link || (p.link >= 0 && t.links[p.link].is_virtual);
+      if (!on_link) continue;
+      vl_wires.push_back(static_cast<int>(w));
+      for (int d : h.kin.paths().dofsOf(static_cast<int>(w)))
+        if (!t.links[t.dof_link[d]].is_virtual) joints.insert(t.links[t.dof_link[d]].joint);
+    }
+    const Eigen::VectorXd c0 = defaultCoordinates(m, t);
+    Eigen::VectorXd max_b = Eigen::VectorXd::Zero(m.wires.size());
+    SimTK::State s = h.system.makeDefaultState();
+    int solves = 0, failed = 0;
+    for (int j : joints)
+      for (const CoordinateRange& r : m.joints[j].ranges)
+        for (double v : {r.min, r.max}) {
+          Eigen::VectorXd q = c0;
+          q[t.findCoordinate(m.joints[j].name + "." + r.coordinate)] = v;
+          h.system.setCoordinates(s, q);
+          const VirtualLinkStatus st = vl.solvePoses(s);
+          ++solves;
+          failed += !st.converged;
+          // Near balance is enough for lengths (the solver's tolerance is 1e-9 N).
+          EXPECT_LT(st.max_residual, 1e-2) << m.joints[j].name << "." << r.coordinate << " = " << v << ": " << st.reason;
+          h.kin.computeLengths(s);
+          for (int w : vl_wires) max_b[w] = std::max(max_b[w], h.kin.data().length_m[w]);
+        }
+    int taut = 0;
+    std::string slack_list;
+    for (int w : vl_wires) {
+      const double strain = max_b[w] / *m.wires[w].slack_length_m - 1;
+      if (strain > 1e-4) ++taut;
+      else if (m.wires[w].kind != WireKind::Muscle) slack_list += " " + m.wires[w].name;
+      if (strain > peak[w]) peak[w] = strain;
+    }
+    std::printf("human53: %zu wires on virtual links, %d balance solves over %zu joints (%d not converged); "
+                "%d taut with the links balanced; ligaments and tendons never taut so:%s\n", vl_wires.size(), solves, joints.size(),
+                failed, taut, slack_list.c_str());
+  }
+
+  // Listed: the annular composite (Figures 7-8). The ring round the radial head and its four
+  // spokes to the head's centre span no skeletal DOF by construction -- the radius's ball joint
+  // is centred in the ring, so no joint rotation changes their lengths (checked: constant to
+  // 1e-5 m over the ranges). They are loaded only through the pose of vl_anulare, i.e. when
+  // the radial collateral ligament pulls the ring or a force pushes the radial head off-centre.
+  const std::set<std::string> no_dof = {"lig_anulare_radii", "lig_anulare_radii_000", "lig_anulare_radii_060",
+                                        "lig_anulare_radii_120", "lig_anulare_radii_180"};
+  int listed = 0;
+  std::set<int> listed_wires;
+  for (size_t w = 0; w < m.wires.size(); ++w) {
+    const std::string& n = m.wires[w].name;
+    if (!no_dof.count(n.substr(0, n.size() - 2))) continue;
+    ++listed;
+    EXPECT_LT(e.max_m[w] - e.min_m[w], 1e-5) << n << " changes length with the skeleton";
+    listed_wires.insert(static_cast<int>(w));
+  }
+  EXPECT_EQ(listed, 10);
+  int ligaments = 0, tendons = 0, never = 0, slack_at_neutral = 0;
+  double min_peak = 1e9;
+  std::string min_peak_what, list;
+  for (size_t w = 0; w < m.wires.size(); ++w) {
+    const Wire& wire = m.wires[w];
+    if (wire.kind != WireKind::Ligament && wire.kind != WireKind::Tendon) continue;
+    (wire.kind == WireKind::Ligament ? ligaments : tendons)++;
+    if (listed_wires.count(static_cast<int>(w))) continue;
+    if (peak[w] < min_peak) { min_peak = peak[w]; min_peak_what = wire.name; }
+    if (peak[w] <= 1e-4) { ++never; list += " " + wire.name; }
+    EXPECT_GT(peak[w], 1e-4) << wire.name << ": longest " << e.max_m[w] << " m over the ranges, slack "
+                             << *wire.slack_length_m << " m: it never pulls";
+    // At the anatomical position ligaments are slack or just engaging (strain <= 0).
+    if (wire.kind == WireKind::Ligament) {
+      const double neutral_strain = neutral().kin.data().length_m[w] / *wire.slack_length_m - 1;
+      EXPECT_LE(neutral_strain, 1e-12) << wire.name << " is stretched at the neutral pose";
+      slack_at_neutral += neutral_strain < -1e-9;
+    }
+  }
+  std::printf("human53: %d poses; %d ligaments (%d slack at neutral, the rest engaging there; %d "
+              "listed as spanning no DOF), %d tendons; %d never taut:%s; smallest peak strain "
+              "%.4f (%s)\n", e.poses, ligaments, slack_at_neutral, listed, tendons, never,
+              list.c_str(), min_peak, min_peak_what.c_str());
+  EXPECT_EQ(ligaments, 91);
+  EXPECT_EQ(tendons, 56);
+  EXPECT_EQ(never, 0);
 }
 
 struct Action {
@@ -737,6 +901,321 @@ TEST(Human53, MomentArmsAgreeWithOpenSimGait10dof18musc) {
       ++compared;
     }
   }
+  EXPECT_GE(compared, 20);
+}
+
+// ---------------------------------------------------------------------------------------
+// Maximum isometric forces against independent models (read here, never copied): our F_max
+// (PCSA x 61 N/cm^2, summed over a muscle's wires) against
+//   * OpenSim gait2392 (Delp et al. 1990 IEEE TBME 37:757, forces from the PCSAs of
+//     Wickiewicz et al. 1983 and Friederich & Brand 1990; `max_isometric_force`),
+//   * OpenSim arm26 (Holzbaur, Murray & Delp 2005 forces),
+//   * MASS (Lee et al. 2019 ACM TOG 38(4):73, `f0` of mass_muscle284.xml, units of a muscle
+//     summed; its upper-body and small hip-rotator units carry the placeholder values 1000 N
+//     and 50 N and are not compared).
+// Within a factor 2 of every source, except biceps femoris short head against gait2392
+// (804 N there, 2.6x Ward et al. 2009's 5.1 cm^2 x 61 N/cm^2; MASS has 316 N, like ours).
+
+std::map<std::string, double> osimForces(const std::string& file) {
+  tinyxml2::XMLDocument doc;
+  std::map<std::string, double> f;
+  if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) throw std::runtime_error("cannot read " + file);
+  std::function<void(const tinyxml2::XMLElement*)> walk = [&](const tinyxml2::XMLElement* e) {
+    for (const auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
+      const auto* m = c->FirstChildElement("max_isometric_force");
+      if (m && c->Attribute("name") && m->GetText()) f[c->Attribute("name")] = std::stod(m->GetText());
+      walk(c);
+    }
+  };
+  walk(doc.RootElement());
+  return f;
+}
+
+/// True if `name` is base_r or base_<n>_r (a muscle or one of its parts, right side).
+bool isPartOf(const std::string& name, const std::string& base) {
+  if (name == base + "_r") return true;
+  if (name.size() < base.size() + 4 || name.rfind(base + "_", 0) != 0 || !hasSuffix(name, "_r")) return false;
+  const std::string mid = name.substr(base.size() + 1, name.size() - base.size() - 3);
+  return mid.find_first_not_of("0123456789") == std::string::npos;
+}
+
+/// Sum of F_max over our muscle wires named base_r or base_<n>_r.
+double ourForce(const std::string& base) {
+  double sum = 0;
+  for (const Wire& w : human().wires)
+    if (w.kind == WireKind::Muscle && isPartOf(w.name, base)) sum += w.max_isometric_force_N.value_or(0);
+  return sum;
+}
+
+TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const auto g = osimForces(data + "/opensim/gait2392_pipeline/gait2392_thelen2003muscle.osim");
+  const auto a = osimForces(data + "/opensim/arm26_tutorial/arm26.osim");
+  std::map<std::string, double> mass;
+  std::set<std::string> placeholder;
+  {
+    tinyxml2::XMLDocument doc;
+    const std::string file = data + "/mocap_kick/mass_snu/mass_muscle284.xml";
+    ASSERT_EQ(doc.LoadFile(file.c_str()), tinyxml2::XML_SUCCESS) << file;
+    for (const auto* u = doc.RootElement()->FirstChildElement("Unit"); u; u = u->NextSiblingElement("Unit")) {
+      std::string n = u->Attribute("name");
+      if (n.rfind("R_", 0) != 0) continue;
+      n = n.substr(2);
+      while (!n.empty() && std::isdigit(static_cast<unsigned char>(n.back()))) n.pop_back();
+      const double f0 = u->DoubleAttribute("f0");
+      mass[n] += f0;
+      if (f0 == 1000 || f0 == 50) placeholder.insert(n);
+    }
+  }
+  struct Match { const char* ours; std::vector<const char*> gait2392, arm26, mass; };
+  const Match matches[] = {
+      {"m_gluteus_maximus", {"glut_max1_r", "glut_max2_r", "glut_max3_r"}, {}, {"Gluteus_Maximus"}},
+      {"m_gluteus_medius", {"glut_med1_r", "glut_med2_r", "glut_med3_r"}, {}, {"Gluteus_Medius"}},
+      {"m_gluteus_minimus", {"glut_min1_r", "glut_min2_r", "glut_min3_r"}, {}, {"Gluteus_Minimus"}},
+      {"m_semimembranosus", {"semimem_r"}, {}, {"Semimembranosus"}},
+      {"m_semitendinosus", {"semiten_r"}, {}, {"Semitendinosus"}},
+      {"m_biceps_femoris_caput_longum", {"bifemlh_r"}, {}, {"Bicep_Femoris_Longus"}},
+      {"m_biceps_femoris_caput_breve", {"bifemsh_r"}, {}, {"Bicep_Femoris_Short"}},
+      {"m_sartorius", {"sar_r"}, {}, {"Sartorius"}},
+      {"m_adductor_longus", {"add_long_r"}, {}, {"Adductor_Longus"}},
+      {"m_adductor_brevis", {"add_brev_r"}, {}, {"Adductor_Brevis"}},
+      {"m_adductor_magnus", {"add_mag1_r", "add_mag2_r", "add_mag3_r"}, {}, {"Adductor_Magnus"}},
+      {"m_tensor_fasciae_latae", {"tfl_r"}, {}, {"Tensor_Fascia_Lata"}},
+      {"m_pectineus", {"pect_r"}, {}, {"Pectineus"}},
+      {"m_gracilis", {"grac_r"}, {}, {"Gracilis"}},
+      {"m_iliacus", {"iliacus_r"}, {}, {"iliacus"}},
+      {"m_psoas_major", {"psoas_r"}, {}, {"Psoas_Major"}},
+      {"m_psoas_minor", {}, {}, {"Psoas_Minor"}},
+      {"m_quadratus_femoris", {"quad_fem_r"}, {}, {"Quadratus_Femoris"}},
+      {"m_piriformis", {"peri_r"}, {}, {"Piriformis"}},
+      {"m_rectus_femoris", {"rect_fem_r"}, {}, {"Rectus_Femoris"}},
+      {"m_vastus_medialis", {"vas_med_r"}, {}, {"Vastus_Medialis"}},
+      {"m_vastus_intermedius", {"vas_int_r"}, {}, {"Vastus_Intermedius"}},
+      {"m_vastus_lateralis", {"vas_lat_r"}, {}, {"Vastus_Lateralis"}},
+      {"m_gastrocnemius_caput_mediale", {"med_gas_r"}, {}, {"Gastrocnemius_Medial_Head"}},
+      {"m_gastrocnemius_caput_laterale", {"lat_gas_r"}, {}, {"Gastrocnemius_Lateral_Head"}},
+      {"m_soleus", {"soleus_r"}, {}, {"Soleus"}},
+      {"m_tibialis_posterior", {"tib_post_r"}, {}, {"Tibialis_Posterior"}},
+      {"m_flexor_digitorum_longus", {"flex_dig_r"}, {}, {"Flexor_Digitorum_Longus"}},
+      {"m_flexor_hallucis_longus", {"flex_hal_r"}, {}, {"Flexor_Hallucis"}},
+      {"m_tibialis_anterior", {"tib_ant_r"}, {}, {"Tibialis_Anterior"}},
+      {"m_fibularis_brevis", {"per_brev_r"}, {}, {"Peroneus_Brevis"}},
+      {"m_fibularis_longus", {"per_long_r"}, {}, {"Peroneus_Longus"}},
+      {"m_extensor_digitorum_longus", {"ext_dig_r"}, {}, {"Extensor_Digitorum_Longus"}},
+      {"m_extensor_hallucis_longus", {"ext_hal_r"}, {}, {"Extensor_Hallucis_Longus"}},
+      {"m_obliquus_internus_abdominis", {"intobl_r"}, {}, {}},
+      {"m_obliquus_externus_abdominis", {"extobl_r"}, {}, {}},
+      {"m_triceps_brachii_caput_longum", {}, {"TRIlong"}, {}},
+      {"m_triceps_brachii_caput_laterale", {}, {"TRIlat"}, {}},
+      {"m_triceps_brachii_caput_mediale", {}, {"TRImed"}, {}},
+      {"m_biceps_brachii_caput_longum", {}, {"BIClong"}, {}},
+      {"m_biceps_brachii_caput_breve", {}, {"BICshort"}, {}},
+      {"m_brachialis", {}, {"BRA"}, {}},
+  };
+  int compared = 0;
+  double lo = 1e9, hi = 0;
+  std::string lo_what, hi_what;
+  auto check = [&](const std::string& ours, double f, const char* source, const std::vector<const char*>& names,
+                   const std::map<std::string, double>& table) {
+    if (names.empty()) return;
+    double theirs = 0;
+    for (const char* n : names) {
+      const auto it = table.find(n);
+      ASSERT_NE(it, table.end()) << source << " has no " << n;
+      theirs += it->second;
+    }
+    const double ratio = f / theirs;
+    std::printf("  %-34s %7.0f N   %-8s %7.0f N   ratio %.2f\n", ours.c_str(), f, source, theirs, ratio);
+    ++compared;
+    if (ours == "m_biceps_femoris_caput_breve" && std::string(source) == "gait2392") {
+      EXPECT_GT(ratio, 0.3);  // the documented exception (Delp 1990's high value)
+      return;
+    }
+    if (ratio < lo) { lo = ratio; lo_what = ours + " vs " + source; }
+    if (ratio > hi) { hi = ratio; hi_what = ours + " vs " + source; }
+    EXPECT_GT(ratio, 0.5) << ours << " vs " << source;
+    EXPECT_LT(ratio, 2.0) << ours << " vs " << source;
+  };
+  for (const Match& m : matches) {
+    const double f = ourForce(m.ours);
+    ASSERT_GT(f, 0) << m.ours;
+    check(m.ours, f, "gait2392", m.gait2392, g);
+    check(m.ours, f, "arm26", m.arm26, a);
+    std::vector<const char*> ms;
+    for (const char* n : m.mass) if (!placeholder.count(n)) ms.push_back(n);
+    check(m.ours, f, "MASS", ms, mass);
+  }
+  // Erector spinae: gait2392's ercspn_r is one lumbar actuator for iliocostalis lumborum and
+  // longissimus thoracis.
+  {
+    const double f = ourForce("m_iliocostalis_lumborum") + ourForce("m_longissimus_thoracis");
+    check("iliocostalis+longissimus (ES)", f, "gait2392", {"ercspn_r"}, g);
+  }
+  std::printf("human53: %d F_max comparisons; ratio ours/theirs in [%.2f (%s), %.2f (%s)] "
+              "(excluding the one exception)\n", compared, lo, lo_what.c_str(), hi, hi_what.c_str());
+  EXPECT_GE(compared, 60);
+}
+
+// ---------------------------------------------------------------------------------------
+// MASS oracle for the trunk and the elbow (mass_human.xml + mass_muscle284.xml, read here).
+// MASS's frame: x to the subject's left, y up, z forward; waypoints are world positions at
+// its rest pose (a T-pose). The moment arm of a MASS muscle about a joint axis a (world)
+// is -dL/dtheta with the joint's child subtree rotated about a through the joint centre
+// (central differences). Matching joints: MASS "ForeArmR" revolute (axis +y, flexion +) vs
+// our elbow_r.wz (flexion +); MASS "Spine" (pelvis -> lumbar; 0.134 m above its hip centres)
+// vs our L4_L5 (0.156 m above ours), MASS "Torso" (0.242 m) vs our L2_L3 (0.228 m), about the
+// mediolateral axis (our +Z = MASS -x: extension +) and the anteroposterior axis (our +X =
+// MASS +z: bending to the right +). Our moment arms: links balanced (MomentArms), averaged
+// over a muscle's wires that span the joint; MASS's averaged over its units that cross it.
+struct MassModel {
+  std::map<std::string, std::string> parent;
+  std::map<std::string, Vec3> joint;  // child body -> joint centre (world, rest pose)
+  struct Unit { std::string name; std::vector<std::pair<std::string, Vec3>> points; };
+  std::vector<Unit> units;
+  explicit MassModel(const std::string& dir) {
+    tinyxml2::XMLDocument sk, mu;
+    if (sk.LoadFile((dir + "/mass_human.xml").c_str()) != tinyxml2::XML_SUCCESS ||
+        mu.LoadFile((dir + "/mass_muscle284.xml").c_str()) != tinyxml2::XML_SUCCESS)
+      throw std::runtime_error("cannot read the MASS files in " + dir);
+    auto vec = [](const char* t) { std::istringstream s(t ? t : ""); Vec3 v; s >> v.x() >> v.y() >> v.z(); return v; };
+    for (const auto* n = sk.RootElement()->FirstChildElement("Node"); n; n = n->NextSiblingElement("Node")) {
+      parent[n->Attribute("name")] = n->Attribute("parent");
+      joint[n->Attribute("name")] =
+          vec(n->FirstChildElement("Joint")->FirstChildElement("Transformation")->Attribute("translation"));
+    }
+    for (const auto* u = mu.RootElement()->FirstChildElement("Unit"); u; u = u->NextSiblingElement("Unit")) {
+      Unit x{u->Attribute("name"), {}};
+      for (const auto* w = u->FirstChildElement("Waypoint"); w; w = w->NextSiblingElement("Waypoint"))
+        x.points.push_back({w->Attribute("body"), vec(w->Attribute("p"))});
+      units.push_back(x);
+    }
+  }
+  bool below(std::string body, const std::string& joint_child) const {
+    for (; body != "None" && parent.count(body); body = parent.at(body))
+      if (body == joint_child) return true;
+    return false;
+  }
+  double length(const Unit& u, const std::string& child, const Vec3& axis, double theta) const {
+    const Mat3 R = Eigen::AngleAxisd(theta, axis.normalized()).toRotationMatrix();
+    const Vec3 c = joint.at(child);
+    double L = 0;
+    for (size_t i = 0; i + 1 < u.points.size(); ++i) {
+      auto at = [&](size_t k) {
+        const auto& [b, p] = u.points[k];
+        return below(b, child) ? Vec3(c + R * (p - c)) : p;
+      };
+      L += (at(i + 1) - at(i)).norm();
+    }
+    return L;
+  }
+  /// Mean moment arm over the right-side units R_<base>[digits] that cross the joint.
+  double momentArm(const std::string& base, const std::string& child, const Vec3& axis, int* n) const {
+    double sum = 0;
+    *n = 0;
+    for (const Unit& u : units) {
+      if (u.name.rfind("R_" + base, 0) != 0) continue;
+      const std::string rest = u.name.substr(2 + base.size());
+      if (rest.find_first_not_of("0123456789") != std::string::npos) continue;
+      bool in = false, out = false;
+      for (const auto& p : u.points) (below(p.first, child) ? in : out) = true;
+      if (!in || !out) continue;
+      const double h = 1e-5;
+      sum += -(length(u, child, axis, h) - length(u, child, axis, -h)) / (2 * h);
+      ++*n;
+    }
+    return *n ? sum / *n : 0;
+  }
+};
+
+TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const MassModel mass(data + "/mocap_kick/mass_snu");
+  SomatoSystem sys(human());
+  const Topology& t = sys.topology();
+  MomentArms arms(sys);
+  MomentArmOptions fixed_opt;
+  fixed_opt.virtual_links = VirtualLinkMode::Fixed;
+  MomentArms fixed(sys, fixed_opt);
+  const WirePaths& paths = arms.kinematics().paths();
+  struct Pair { const char* mass; const char* ours; const char* child; Vec3 axis; const char* coordinate; };
+  const Vec3 flex_elbow(0, 1, 0), ml(-1, 0, 0), ap(0, 0, 1);
+  const Pair pairs[] = {
+      {"Bicep_Brachii_Long_Head", "m_biceps_brachii_caput_longum+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Bicep_Brachii_Short_Head", "m_biceps_brachii_caput_breve+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Brachialis", "m_brachialis", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Brachioradialis", "m_brachioradialis", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Extensor_Carpi_Radialis_Longus", "m_extensor_carpi_radialis_longus", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Triceps_Long_Head", "m_triceps_brachii_caput_longum+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Triceps_Lateral_Head", "m_triceps_brachii_caput_laterale+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Triceps_Medial_Head", "m_triceps_brachii_caput_mediale+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Anconeous", "m_anconeus", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Rectus_Abdominis", "m_rectus_abdominis", "Spine", ml, "L4_L5.rz"},
+      {"iliocostalis", "m_iliocostalis_lumborum", "Spine", ml, "L4_L5.rz"},
+      {"Longissimus_Thoracis", "m_longissimus_thoracis", "Spine", ml, "L4_L5.rz"},
+      {"Multifidus", "m_multifidus_lumborum", "Spine", ml, "L4_L5.rz"},
+      {"Quadratus_Lumborum", "m_quadratus_lumborum", "Spine", ap, "L4_L5.rx"},
+      {"iliocostalis", "m_iliocostalis_lumborum", "Spine", ap, "L4_L5.rx"},
+      {"Longissimus_Thoracis", "m_longissimus_thoracis", "Spine", ap, "L4_L5.rx"},
+      {"Rectus_Abdominis", "m_rectus_abdominis", "Torso", ml, "L2_L3.rz"},
+      {"iliocostalis", "m_iliocostalis_lumborum", "Torso", ml, "L2_L3.rz"},
+      {"Longissimus_Thoracis", "m_longissimus_thoracis", "Torso", ml, "L2_L3.rz"},
+      {"Quadratus_Lumborum", "m_quadratus_lumborum", "Torso", ap, "L2_L3.rx"},
+      {"iliocostalis", "m_iliocostalis_lumborum", "Torso", ap, "L2_L3.rx"},
+  };
+  const Eigen::VectorXd q0 = defaultCoordinates(human(), t);
+  int compared = 0;
+  double lo = 1e9, hi = 0;
+  for (const Pair& p : pairs) {
+    const int c = t.findCoordinate(p.coordinate);
+    ASSERT_GE(c, 0) << p.coordinate;
+    arms.compute(q0, c);
+    ASSERT_TRUE(arms.status().converged) << arms.status().reason;
+    const int dof = t.findDof(std::string(p.coordinate).substr(0, std::string(p.coordinate).size() - 2) + "w" +
+                              std::string(p.coordinate).substr(std::string(p.coordinate).size() - 1));
+    // "muscle+tendon+...": the muscle-tendon unit through virtual links, compared as a
+    // via-point path like MASS's (one path from origin to insertion): the links held as
+    // via-points (Fixed), the muscle's mean plus the tendons' moment arms. (With the links
+    // balanced a furcated unit's moment arm also depends on how the split shares the tension
+    // -- at the neutral pose only the balance's 1 N pretensions -- which MASS has no notion of.)
+    std::vector<std::string> unit;
+    {
+      std::stringstream ss(p.ours);
+      for (std::string x; std::getline(ss, x, '+');) unit.push_back(x);
+    }
+    fixed.compute(q0, c);
+    const MomentArms& src = unit.size() > 1 ? fixed : arms;
+    double tendons = 0;
+    for (size_t k = 1; k < unit.size(); ++k) {
+      const auto it = std::find(paths.names().begin(), paths.names().end(), unit[k]);
+      ASSERT_NE(it, paths.names().end()) << unit[k];
+      tendons += src.moment_arm_m()[it - paths.names().begin()];
+    }
+    double ours = 0;
+    int n_ours = 0;
+    for (int i = 0; i < paths.size(); ++i) {
+      const std::string& name = paths.names()[i];
+      if (!isPartOf(name, unit[0])) continue;
+      const std::vector<int> d = paths.dofsOf(i);
+      // Spans the joint (directly, or through a virtual link the balance moves).
+      if (unit.size() == 1 && std::find(d.begin(), d.end(), dof) == d.end() && src.moment_arm_m()[i] == 0) continue;
+      ours += src.moment_arm_m()[i];
+      ++n_ours;
+    }
+    int n_mass = 0;
+    const double theirs = mass.momentArm(p.mass, p.child, p.axis, &n_mass);
+    ASSERT_GT(n_ours, 0) << p.ours << " " << p.coordinate;
+    ASSERT_GT(n_mass, 0) << p.mass << " " << p.child;
+    ours = ours / n_ours + tendons;
+    const double ratio = ours / theirs;
+    std::printf("  %-34.34s %-9s ours %6.1f mm (%d)   MASS %-26s %6.1f mm (%d)  ratio %.2f\n", p.ours,
+                p.coordinate, 1e3 * ours, n_ours, p.mass, 1e3 * theirs, n_mass, ratio);
+    EXPECT_GT(ratio, 0.5) << p.ours << " vs MASS " << p.mass << " about " << p.coordinate;
+    EXPECT_LT(ratio, 2.0) << p.ours << " vs MASS " << p.mass << " about " << p.coordinate;
+    lo = std::min(lo, ratio);
+    hi = std::max(hi, ratio);
+    ++compared;
+  }
+  std::printf("human53: %d moment-arm comparisons with MASS, ratio ours/MASS in [%.2f, %.2f]\n", compared, lo, hi);
   EXPECT_GE(compared, 20);
 }
 

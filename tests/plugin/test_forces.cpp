@@ -63,11 +63,20 @@ void checkVirtualWork(Model model, const std::string& label) {
     worst_j = std::max(worst_j, (tau - tau_j).cwiseAbs().maxCoeff() / scale);
     worst_simbody = std::max(worst_simbody, (tau - tau_simbody).cwiseAbs().maxCoeff() / scale);
     EXPECT_GT(t.cwiseAbs().maxCoeff(), 1.0) << label << ": the check needs nonzero tensions";
-    // What Simbody integrates: the mobility forces it collected at Stage::Dynamics (gravity
-    // goes into the body forces, so these are the wires' alone).
-    rig.sys.system().realize(s, SimTK::Stage::Dynamics);
-    const SimTK::Vector& mf = rig.sys.system().getMobilityForces(s, SimTK::Stage::Dynamics);
-    for (int i = 0; i < tau.size(); ++i) EXPECT_NEAR(mf[i], tau[i], 1e-9 * scale) << label;
+    // What Simbody integrates: the body and mobility forces it collected at Stage::Dynamics,
+    // with the element on minus with it off (gravity cancels), through Simbody's J^T.
+    auto collected = [&](bool disabled) {
+      SimTK::State c = s;
+      rig.forces->setDisabled(c, disabled);
+      rig.sys.system().realize(c, SimTK::Stage::Dynamics);
+      SimTK::Vector f;
+      rig.sys.matter().multiplyBySystemJacobianTranspose(
+          c, rig.sys.system().getRigidBodyForces(c, SimTK::Stage::Dynamics), f);
+      f += rig.sys.system().getMobilityForces(c, SimTK::Stage::Dynamics);
+      return f;
+    };
+    const SimTK::Vector on = collected(false), off = collected(true);
+    for (int i = 0; i < tau.size(); ++i) EXPECT_NEAR(on[i] - off[i], tau[i], 1e-9 * scale) << label;
   }
   EXPECT_LT(worst_j, 1e-12) << label;
   EXPECT_LT(worst_simbody, 1e-10) << label;

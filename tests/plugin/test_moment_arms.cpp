@@ -90,11 +90,14 @@ TEST(MomentArms, NamesAndBadArguments) {
 // Every path x every pose coordinate, at a general pose (ball rotation vectors not along any
 // axis, so du/dq is not a unit vector): analytic -J du/dq against a central difference of the
 // lengths. The truncation error of the difference is O(h^2 l''') ~ 1e-10 m.
+// Virtual links fixed (their coordinates are part of q): the partial derivative.
 void checkAgainstFiniteDifferences(const std::string& file, unsigned seed) {
   SCOPED_TRACE(file);
   SomatoSystem sys(loadModel(modelPath(file)));
   const Topology& t = sys.topology();
-  MomentArms ma(sys);
+  MomentArmOptions fixed;
+  fixed.virtual_links = VirtualLinkMode::Fixed;
+  MomentArms ma(sys, fixed);
   Eigen::VectorXd q = defaultCoordinates(sys.model(), t);
   std::srand(seed);
   for (int c = 0; c < t.ncoord; ++c)
@@ -129,12 +132,116 @@ TEST(MomentArms, MatchFiniteDifferencesOfTheLengths) {
   checkAgainstFiniteDifferences("pectoralis.xml", 4);
 }
 
+// Balanced virtual links (the default): the moment arm is the total derivative of the length
+// with the links re-balanced. Checked against central differences of the lengths, each side
+// re-balanced by a separate VirtualLinkBalance (tight tolerance), for every path and every
+// skeletal coordinate at a general skeletal pose. h = 1e-4 rad: truncation error
+// O(h^2 d3l/dq3) ~ 1e-9 m.
+struct BalancedCheck {
+  double worst = 0, largest_link_effect = 0;
+  int compared = 0;
+};
+BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys, const Eigen::VectorXd& q,
+                                                    const std::vector<int>& coordinates, double tol) {
+  const Topology& t = sys.topology();
+  MomentArmOptions opt;
+  opt.balance.tolerance_N = 1e-11;
+  MomentArms ma(sys, opt);
+  MomentArmOptions fixed_opt;
+  fixed_opt.virtual_links = VirtualLinkMode::Fixed;
+  MomentArms fixed(sys, fixed_opt);
+  EXPECT_TRUE(ma.balanced());
+  EXPECT_FALSE(fixed.balanced());
+  VirtualLinkOptions vo;
+  vo.tolerance_N = 1e-11;
+  VirtualLinkBalance vl(sys, vo);
+  SimTK::State s = sys.makeDefaultState();
+  WireKinematics kin(sys);
+  // Lengths at skeletal pose qq with the links re-balanced, starting from the links in warm.
+  auto balancedLengths = [&](const Eigen::VectorXd& qq, const Eigen::VectorXd& warm) {
+    Eigen::VectorXd c = warm;
+    for (const Link& L : t.links)
+      if (!L.is_virtual) c.segment(L.coord_offset, L.coord_count) = qq.segment(L.coord_offset, L.coord_count);
+    sys.setCoordinates(s, c);
+    const VirtualLinkStatus st = vl.solvePoses(s);
+    EXPECT_TRUE(st.converged) << st.reason;
+    kin.computeLengths(s);
+    return Eigen::VectorXd(kin.data().length_m);
+  };
+  BalancedCheck out;
+  const double h = 1e-4;
+  for (int c : coordinates) {
+    ma.compute(q, c);
+    EXPECT_TRUE(ma.status().converged) << ma.status().reason;
+    const Eigen::VectorXd r = ma.moment_arm_m(), warm = ma.coordinates();
+    // The same pose with the links held where the balance put them: the partial derivative.
+    fixed.compute(warm, c);
+    Eigen::VectorXd qp = q, qm = q;
+    qp[c] += h;
+    qm[c] -= h;
+    const Eigen::VectorXd fd = -(balancedLengths(qp, warm) - balancedLengths(qm, warm)) / (2 * h);
+    for (int i = 0; i < r.size(); ++i) {
+      EXPECT_NEAR(r[i], fd[i], tol) << t.coordinate_names[c] << " path " << i;
+      out.worst = std::max(out.worst, std::abs(r[i] - fd[i]));
+      out.largest_link_effect = std::max(out.largest_link_effect, std::abs(r[i] - fixed.moment_arm_m()[i]));
+      ++out.compared;
+    }
+  }
+  return out;
+}
+
+TEST(MomentArms, BalancedVirtualLinksMatchFiniteDifferencesOfRebalancedLengths) {
+  for (const char* file : {"arm_biceps.xml", "elbow_ligaments.xml"}) {
+    SCOPED_TRACE(file);
+    SomatoSystem sys(loadModel(modelPath(file)));
+    const Topology& t = sys.topology();
+    Eigen::VectorXd q = defaultCoordinates(sys.model(), t);
+    std::srand(7);
+    std::vector<int> skeletal;
+    for (const Link& L : t.links)
+      if (!L.is_virtual)
+        for (int k = 0; k < L.coord_count; ++k) {
+          const int c = L.coord_offset + k;
+          skeletal.push_back(c);
+          q[c] += (isRotationalCoordinate(t, c) ? 0.4 : 0.01) * (2.0 * std::rand() / RAND_MAX - 1);
+        }
+    const BalancedCheck b = checkBalancedAgainstFiniteDifferences(sys, q, skeletal, 1e-7);
+    std::printf("%s balanced: %d comparisons, worst |analytic - fd| = %.3g m; largest change vs "
+                "links fixed %.3g m\n", file, b.compared, b.worst, b.largest_link_effect);
+    EXPECT_GT(b.largest_link_effect, 1e-4);  // the links' motion matters: not a vacuous check
+  }
+}
+
+// With balanced links the biceps long head alone (which ends on the junction link) has an
+// elbow flexion moment arm over the range; with the link fixed to the humerus it has none.
+TEST(MomentArms, BalancedBicepsHeadFlexesTheElbow) {
+  SomatoSystem sys(loadModel(modelPath("arm_biceps.xml")));
+  const Topology& t = sys.topology();
+  MomentArms balanced(sys);
+  MomentArmOptions fixed_opt;
+  fixed_opt.virtual_links = VirtualLinkMode::Fixed;
+  MomentArms fixed(sys, fixed_opt);
+  const int c = t.findCoordinate("elbow.angle");
+  const int head = sys.model().findWire("biceps_long_head");
+  const Eigen::VectorXd q0 = defaultCoordinates(sys.model(), t);
+  const MomentArmSweep b = balanced.sweep(head, c, q0, 0, 2.0, 11);
+  const MomentArmSweep f = fixed.sweep(head, c, q0, 0, 2.0, 11);
+  for (size_t k = 0; k < b.size(); ++k) {
+    std::printf("  elbow %.2f rad: biceps long head %.2f mm balanced, %.2f mm fixed\n",
+                b[k].coordinate, 1e3 * b[k].moment_arm_m, 1e3 * f[k].moment_arm_m);
+    EXPECT_GT(b[k].moment_arm_m, 0.002) << b[k].coordinate;  // flexor over the range
+    EXPECT_EQ(f[k].moment_arm_m, 0) << f[k].coordinate;      // link fixed to the humerus
+  }
+}
+
 // At the default pose (rotation vectors zero) the moment arm about a ball coordinate is
 // exactly minus the J column of the matching DOF.
 TEST(MomentArms, EqualMinusJacobianColumnAtZeroRotation) {
   SomatoSystem sys(loadModel(modelPath("arm_biceps.xml")));
   const Topology& t = sys.topology();
-  MomentArms ma(sys);
+  MomentArmOptions fixed;  // the links at their default pose: J's own column
+  fixed.virtual_links = VirtualLinkMode::Fixed;
+  MomentArms ma(sys, fixed);
   const Eigen::VectorXd q0 = defaultCoordinates(sys.model(), t);
   const int c = t.findCoordinate("shoulder.rz"), d = t.findDof("shoulder.wz");
   ma.compute(q0, c);

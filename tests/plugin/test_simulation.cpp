@@ -5,6 +5,7 @@
 #include <somato/plugin/simulation.h>
 
 #include <cmath>
+#include <random>
 
 #include "test_support.h"
 
@@ -14,12 +15,12 @@ namespace {
 Model armModel() { return loadModel(test::modelPath("arm_biceps.xml")); }
 
 void setArmSpeeds(Simulation& sim) {
-  Eigen::VectorXd u = Eigen::VectorXd::Zero(sim.system().ndof());
-  const Topology& t = sim.system().topology();
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(sim.simulatedSystem().ndof());
+  const Topology& t = sim.simulatedSystem().topology();
   u[t.findDof("shoulder.wx")] = 0.6;
   u[t.findDof("shoulder.wz")] = 1.2;
   u[t.findDof("elbow.angle")] = 2.0;
-  sim.system().setSpeeds(sim.updState(), u);
+  sim.simulatedSystem().setSpeeds(sim.updState(), u);
 }
 
 TEST(Simulation, EnergyConservedWithoutDampers) {
@@ -56,15 +57,19 @@ TEST(Simulation, EnergyBudgetWithDampers) {
   ASSERT_TRUE(st.ok) << st.message;
   const double e0 = rec.energy_J.front()[5];
   double prev = rec.energy_J.front()[0] + rec.energy_J.front()[1] + rec.energy_J.front()[2];
-  double worst = 0;
+  double worst = 0, largest_rise = 0;
   for (const auto& e : rec.energy_J) {
     const double mech = e[0] + e[1] + e[2];
-    EXPECT_LE(mech, prev + 1e-9 * std::abs(e0));  // monotone decrease
+    // Monotone decrease, up to the integration error of the budget (every dissipation term is
+    // >= 0; at 1e-6 accuracy the budget itself closes to ~5e-6 of |E0|).
+    largest_rise = std::max(largest_rise, mech - prev);
+    EXPECT_LE(mech, prev + 1e-7 * std::abs(e0));
     prev = mech;
     worst = std::max(worst, std::abs(mech - (e0 - e[3])) / std::abs(e0));
   }
-  std::printf("dissipated %.6g J, worst |KE+PE - (E0 - D)| / |E0| = %.3g\n",
-              rec.energy_J.back()[3], worst);
+  std::printf("dissipated %.6g J, worst |KE+PE - (E0 - D)| / |E0| = %.3g, largest rise of "
+              "KE+PE between frames %.3g of |E0|, %d steps\n", rec.energy_J.back()[3], worst,
+              largest_rise / std::abs(e0), st.steps);
   EXPECT_GT(rec.energy_J.back()[3], 1e-2);  // dampers did work
   EXPECT_LE(worst, 1e-5);
 }
@@ -131,9 +136,9 @@ TEST(Simulation, StaticsAfterSettling) {
   const SimulationStatus st = sim.run(8.0, rec);
   ASSERT_TRUE(st.ok) << st.message;
   SimTK::State s = sim.state();
-  const SimTK::MultibodySystem& mbs = sim.system().system();
+  const SimTK::MultibodySystem& mbs = sim.simulatedSystem().system();
   mbs.realize(s, SimTK::Stage::Acceleration);
-  EXPECT_LT(sim.system().getSpeeds(s).cwiseAbs().maxCoeff(), 1e-3) << sim.system().getSpeeds(s).transpose() << "\n" << rec.tensions_N.back().transpose();  // settled
+  EXPECT_LT(sim.simulatedSystem().getSpeeds(s).cwiseAbs().maxCoeff(), 1e-3) << sim.simulatedSystem().getSpeeds(s).transpose() << "\n" << rec.tensions_N.back().transpose();  // settled
   Vec3 f, mom;
   sim.fixedBodyReaction(s, 0, f, mom);
   const double weight = sim.totalMass() * 9.80665;
@@ -143,19 +148,19 @@ TEST(Simulation, StaticsAfterSettling) {
   EXPECT_NEAR(f.z(), 0, 0.005 * weight);
   // Tensions balance gravity on the hanging trunk: tau_wires + tau_gravity = 0 on its DOFs.
   const Eigen::VectorXd tau = sim.forces().generalizedForces(s);
-  const SimTK::SimbodyMatterSubsystem& matter = sim.system().matter();
+  const SimTK::SimbodyMatterSubsystem& matter = sim.simulatedSystem().matter();
   SimTK::Vector_<SimTK::SpatialVec> bf(matter.getNumBodies());
   bf.setToZero();
   for (int k = 0; k < 2; ++k) {
-    const Body& b = sim.system().model().bodies[k];
-    const int link = sim.system().topology().findLink(b.name);
-    matter.addInStationForce(s, sim.system().mobilizedBody(link).getMobilizedBodyIndex(),
+    const Body& b = sim.simulatedSystem().model().bodies[k];
+    const int link = sim.simulatedSystem().topology().findLink(b.name);
+    matter.addInStationForce(s, sim.simulatedSystem().mobilizedBody(link).getMobilizedBodyIndex(),
                              SimTK::Vec3(b.com_B_m.x(), b.com_B_m.y(), b.com_B_m.z()),
                              SimTK::Vec3(0, -9.80665 * b.mass_kg, 0), bf);
   }
   SimTK::Vector tg;
   matter.multiplyBySystemJacobianTranspose(s, bf, tg);
-  const Link& trunk = sim.system().topology().links[sim.system().topology().findLink("trunk")];
+  const Link& trunk = sim.simulatedSystem().topology().links[sim.simulatedSystem().topology().findLink("trunk")];
   double residual = 0;
   for (int d = trunk.dof_offset; d < trunk.dof_offset + trunk.dof_count; ++d)
     residual = std::max(residual, std::abs(tau[d] + tg[d]));
@@ -172,6 +177,7 @@ TEST(Simulation, VirtualLinkMassError) {
   std::vector<SimulationRecord> recs(3);
   for (int k = 0; k < 3; ++k) {
     SimulationOptions opt;
+    opt.quasi_static_virtual_links = false;
     opt.virtual_link_mass_kg = masses[k];
     opt.accuracy = 1e-8;
     opt.report_interval_s = 0.01;
@@ -202,6 +208,143 @@ TEST(Simulation, VirtualLinkMassError) {
   EXPECT_GT(d1 / d2, 1.5);  // first order in the mass
   EXPECT_LT(d1 / d2, 2.7);
   EXPECT_LT(2 * d2, 0.05 * motion);  // the default (0.01 kg): measured 4 % of the motion
+}
+
+// Quasi-static (massless) virtual links against the massless limit of the regularising mass,
+// extrapolated from the 0.01 and 0.005 kg runs (first order: q0 = 2 q(m/2) - q(m)).
+TEST(Simulation, QuasiStaticVirtualLinksAreTheMasslessLimit) {
+  auto runWith = [](bool quasi_static, double mass, SimulationRecord& rec) {
+    SimulationOptions opt;
+    opt.quasi_static_virtual_links = quasi_static;
+    opt.virtual_link_mass_kg = mass;
+    opt.accuracy = 1e-8;
+    Simulation sim(armModel(), opt);
+    EXPECT_EQ(sim.quasiStaticVirtualLinks(), quasi_static);
+    setArmSpeeds(sim);
+    const SimulationStatus st = sim.run(0.3, rec);
+    EXPECT_TRUE(st.ok) << st.message;
+    return st.steps;
+  };
+  SimulationRecord r1, r2, rq;
+  runWith(false, 0.01, r1);
+  runWith(false, 0.005, r2);
+  const int steps_qs = runWith(true, 0, rq);
+  ASSERT_EQ(rq.time_s.size(), r1.time_s.size());
+  Simulation probe(armModel());
+  const Topology& topo = probe.system().topology();
+  double mass_error = 0, qs_error = 0, motion = 0;
+  for (const Link& L : topo.links) {
+    if (L.is_virtual) continue;
+    for (int c = L.coord_offset; c < L.coord_offset + L.coord_count; ++c)
+      for (size_t f = 0; f < rq.time_s.size(); ++f) {
+        const double q0 = 2 * r2.coordinates[f][c] - r1.coordinates[f][c];
+        mass_error = std::max(mass_error, std::abs(r1.coordinates[f][c] - q0));
+        qs_error = std::max(qs_error, std::abs(rq.coordinates[f][c] - q0));
+        motion = std::max(motion, std::abs(rq.coordinates[f][c] - rq.coordinates[0][c]));
+      }
+  }
+  std::printf("massless limit (extrapolated): error of 0.01 kg %.3g rad, of quasi-static %.3g rad "
+              "(motion %.3g rad; quasi-static %d steps)\n", mass_error, qs_error, motion, steps_qs);
+  EXPECT_GT(mass_error, 0.01 * motion);       // the regularising mass does matter here
+  EXPECT_LT(qs_error, 0.05 * mass_error);     // quasi-static is the massless limit
+  // Energy budget of the quasi-static run (dampers on): E0 - dissipated.
+  const double e0 = rq.energy_J.front()[5];
+  double worst = 0;
+  for (const auto& e : rq.energy_J) worst = std::max(worst, std::abs(e[5] - e0) / std::abs(e0));
+  EXPECT_LT(worst, 1e-6);
+}
+
+// Re-rooting at the fixed body (Weld mobilizer) against the Weld constraint on the model's own
+// tree: the same motion in model coordinates, the same support reaction.
+TEST(Simulation, RerootedFixedBodyMatchesWeldConstraint) {
+  SimulationRecord rec[2];
+  Vec3 force[2], moment[2];
+  for (int k = 0; k < 2; ++k) {
+    SimulationOptions opt;
+    opt.fixed_body_as_root = k == 0;
+    opt.accuracy = 1e-9;
+    Simulation sim(hangingModel(), opt);
+    EXPECT_EQ(sim.rerooted(), k == 0);
+    ASSERT_TRUE(sim.run(0.5, rec[k]).ok);
+    SimTK::State s = sim.state();
+    sim.simulatedSystem().system().realize(s, SimTK::Stage::Acceleration);
+    sim.fixedBodyReaction(s, 0, force[k], moment[k]);
+  }
+  ASSERT_EQ(rec[0].time_s.size(), rec[1].time_s.size());
+  double dq = 0, du = 0, motion = 0;
+  for (size_t f = 0; f < rec[0].time_s.size(); ++f) {
+    dq = std::max(dq, (rec[0].coordinates[f] - rec[1].coordinates[f]).cwiseAbs().maxCoeff());
+    du = std::max(du, (rec[0].speeds[f] - rec[1].speeds[f]).cwiseAbs().maxCoeff());
+    motion = std::max(motion, (rec[1].coordinates[f] - rec[1].coordinates[0]).cwiseAbs().maxCoeff());
+  }
+  std::printf("rerooted vs constraint: max |dq| %.3g, |du| %.3g (motion %.3g); reaction "
+              "(%.6f %.6f %.6f) vs (%.6f %.6f %.6f) N\n", dq, du, motion, force[0].x(),
+              force[0].y(), force[0].z(), force[1].x(), force[1].y(), force[1].z());
+  EXPECT_GT(motion, 1e-3);
+  EXPECT_LT(dq, 1e-6);
+  EXPECT_LT(du, 1e-5);
+  EXPECT_LT((force[0] - force[1]).norm(), 1e-4 * force[1].norm());
+  EXPECT_LT((moment[0] - moment[1]).norm(), 1e-4 * force[1].norm());
+}
+
+// human53, head fixed (re-rooted, quasi-static links): a perturbed simulated state mapped to the
+// model's coordinates has the same body poses and velocities and the same path lengths.
+TEST(Simulation, ModelStateMappingHuman53) {
+  const std::string path = test::modelPath("human53.xml");
+  SimulationOptions opt;
+  opt.fixed_bodies = {"head"};
+  Simulation sim(loadModel(path), opt);
+  ASSERT_TRUE(sim.rerooted());
+  ASSERT_TRUE(sim.quasiStaticVirtualLinks());
+  const SomatoSystem& ss = sim.simulatedSystem();
+  const SomatoSystem& ms = sim.system();
+  SimTK::State s = sim.state();
+  ss.system().realize(s, SimTK::Stage::Velocity);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0, 0.1);
+  Eigen::VectorXd c = ss.getCoordinates(s), u(ss.ndof());
+  for (int i = 0; i < c.size(); ++i) c[i] += n(rng);
+  for (int i = 0; i < u.size(); ++i) u[i] = n(rng);
+  ss.setCoordinates(s, c);
+  ss.setSpeeds(s, u);
+  for (int k = 0; k < sim.forces().quasiStaticLinkCount(); ++k) {
+    SimTK::Transform X;
+    SimTK::SpatialVec V;
+    ss.system().realize(s, SimTK::Stage::Velocity);
+    sim.forces().quasiStaticLinkMotion(s, k, X, V);
+    X.updP() += SimTK::Vec3(n(rng), n(rng), n(rng)) * 0.01;
+    sim.forces().setQuasiStaticLinkPose(s, k, X);
+  }
+  ss.system().realize(s, SimTK::Stage::Velocity);
+  SimTK::State m = ms.makeDefaultState();
+  sim.toModelState(s, m);
+  double dX = 0, dV = 0;
+  for (const Link& L : ss.topology().links) {
+    const int ml = ms.topology().findLink(L.name);
+    ASSERT_GE(ml, 0) << L.name;
+    const int sl = ss.topology().findLink(L.name);
+    const SimTK::Transform Xa = ss.mobilizedBody(sl).getBodyTransform(s);
+    const SimTK::Transform Xb = ms.mobilizedBody(ml).getBodyTransform(m);
+    dX = std::max(dX, (Xa.p() - Xb.p()).norm());
+    dX = std::max(dX, (Xa.R().asMat33() - Xb.R().asMat33()).norm());
+    const SimTK::SpatialVec Va = ss.mobilizedBody(sl).getBodyVelocity(s);
+    const SimTK::SpatialVec Vb = ms.mobilizedBody(ml).getBodyVelocity(m);
+    dV = std::max(dV, std::max((Va[0] - Vb[0]).norm(), (Va[1] - Vb[1]).norm()));
+  }
+  // Path lengths and lengthening speeds: the force element's (quasi-static links from its
+  // state) against the model system's own kinematics at the mapped state.
+  Eigen::VectorXd l, ldot, tp, t;
+  sim.forces().evaluate(s, l, ldot, tp, t);
+  WireKinematics kin(ms);
+  kin.compute(m);
+  const double dl = (l - kin.data().length_m).cwiseAbs().maxCoeff();
+  const double dld = (ldot - kin.data().lengthening_speed_m_per_s).cwiseAbs().maxCoeff();
+  std::printf("mapping: body poses %.3g, velocities %.3g, lengths %.3g m, speeds %.3g m/s\n", dX,
+              dV, dl, dld);
+  EXPECT_LT(dX, 1e-12);
+  EXPECT_LT(dV, 1e-12);
+  EXPECT_LT(dl, 1e-12);
+  EXPECT_LT(dld, 1e-11);
 }
 
 TEST(Simulation, UnknownFixedBody) {

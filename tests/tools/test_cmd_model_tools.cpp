@@ -130,7 +130,7 @@ TEST(ModelMomentArms, BallDofNameAndStdout) {
 TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   const std::string dir = test::tempDir("cmd_moment_arms_sum");
   const std::string base = bin() + " model moment-arms --model " + modelPath("arm_biceps.xml") +
-                           " --dof elbow.angle --range 0:2.4:7 --out " + dir;
+                           " --dof elbow.angle --range 0:2.4:7 --virtual-links fixed --out " + dir;
   std::string out;
   ASSERT_EQ(run(base + "/a.csv --wire biceps_long_head", &out), 0) << out;
   ASSERT_EQ(run(base + "/b.csv --wire biceps_tendon", &out), 0) << out;
@@ -149,6 +149,26 @@ TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   // distal tendon carries the elbow moment arm (positive: flexion, in extension).
   for (size_t k = 0; k < 7; ++k) EXPECT_EQ(a.rows[k][2], 0);
   EXPECT_GT(sum.rows[0][2], 0.01);
+  // Balanced (the default): the junction link moves with the tendons, so the head alone has
+  // an elbow flexion moment arm, equal to the library's balanced sweep.
+  const std::string balanced = bin() + " model moment-arms --model " + modelPath("arm_biceps.xml") +
+                               " --dof elbow.angle --range 0:2.4:7 --wire biceps_long_head --out " +
+                               dir + "/h.csv";
+  ASSERT_EQ(run(balanced, &out), 0) << out;
+  EXPECT_NE(out.find("virtual links balanced"), std::string::npos) << out;
+  const Csv h = readCsv(dir + "/h.csv");
+  SomatoSystem sys(loadModel(modelPath("arm_biceps.xml")));
+  MomentArms ma(sys);
+  const MomentArmSweep ref =
+      ma.sweep(sys.model().findWire("biceps_long_head"), sys.topology().findCoordinate("elbow.angle"),
+               defaultCoordinates(sys.model(), sys.topology()), 0, 2.4, 7);
+  ASSERT_EQ(h.rows.size(), 7u);
+  for (size_t k = 0; k < 7; ++k) {
+    EXPECT_EQ(h.rows[k][2], ref[k].moment_arm_m);
+    EXPECT_GT(h.rows[k][2], 0.005) << h.rows[k][0];
+  }
+  EXPECT_EQ(run(balanced + " --virtual-links loose", &out), 2);
+  EXPECT_NE(out.find("expected balanced or fixed"), std::string::npos) << out;
   EXPECT_EQ(run(base + "/x.csv --wire biceps_long_head+", &out), 2);
   EXPECT_NE(out.find("joined by '+'"), std::string::npos) << out;
   EXPECT_EQ(run(base + "/x.csv --wire biceps_long_head+nope", &out), 1);

@@ -5,6 +5,14 @@
 // space-separated column labels whose first is "time", then one row per frame.
 // The reader accepts both OpenSim header styles (with or without the leading name line,
 // key=value lines in any order) and tabs or spaces between fields.
+// Relaxations for files OpenSim itself writes or reads (each leaves a warning in
+// Table::warnings): (1) the last two rows share a time stamp (OpenSim analyses often append
+// the final state twice) -- the last row is dropped; (2) a repeated column label (SIMM-era
+// .mot files repeat ground_force_* once per foot) -- the k-th repeat is renamed "<k>_<label>"
+// (OpenSim's GRF convention: 1_ground_force_vx for the second plate), or "<k>_<label>_<n>"
+// if that name is taken; (3) no inDegrees key but a SIMM motion header ("# SIMM Motion File
+// Header", or "datacolumns"/"datarows"/"range"/"otherdata" lines): SIMM motion files store
+// angles in degrees, so in_degrees is set to true.
 #pragma once
 
 #include <somato/core/diagnostics.h>
@@ -20,7 +28,8 @@ namespace somato {
 struct Table {
   std::string name;                 ///< first header line (OpenSim "name")
   std::vector<std::pair<std::string, std::string>> header;  ///< key=value header entries
-  bool in_degrees = false;          ///< header inDegrees=yes (angles in degrees)
+  bool in_degrees = false;          ///< header inDegrees=yes, or a SIMM header without it
+  std::vector<Diagnostic> warnings; ///< relaxations applied while reading (see above)
   std::vector<std::string> labels;  ///< column labels, excluding "time"
   Eigen::VectorXd time_s;           ///< nframes
   Eigen::MatrixXd data;             ///< nframes x labels.size()
@@ -31,7 +40,8 @@ struct Table {
 
 /// Reads a .sto/.mot file. Throws InputError naming file:line for: missing file, missing
 /// "endheader" or labels, a row with the wrong number of fields, text that is not a number,
-/// NaN or infinite values, time not strictly increasing, duplicate labels.
+/// NaN or infinite values, time not strictly increasing (except a repeated last time, see
+/// above).
 Table readSto(const std::string& path);
 Table parseSto(const std::string& text, const std::string& file_label = "<string>");
 

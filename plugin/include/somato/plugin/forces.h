@@ -21,6 +21,23 @@
 //   active_work_J  = int -a ldot dt                  (work of the active tensions on the body)
 // so that  kinetic + potential + dissipated - active_work  is constant.
 // Parameters and their defaults: resolveForceParameters() and docs/forward-dynamics.md.
+//
+// Evaluation: per path the points' positions and velocities come from Simbody's body poses
+// and velocities; l, ldot and T follow, and the point forces go to Simbody as body spatial
+// forces (no J is formed; Simbody's O(N) pass turns them into -J^T T).
+//
+// Quasi-static (massless) virtual links (the constructor with a paths model): the Simbody
+// system has no virtual links; the element carries each link's pose X_FM (F = the parent
+// body's frame) as 7 continuous state variables (unit quaternion, position in F) and
+// obtains its velocity (w, v in F) from the massless-link balance  J_x^T T = 0,  T the
+// spring || damper tensions with ldot = ldot(skeleton) + J_x xdot: a linear system per group
+// of links sharing paths, with an active set for the tension-only clamp, regularised by a
+// small drag (ForceElementOptions::link_drag_fraction; a link with every path slack keeps its
+// pose). The
+// net wrench of a balanced link is zero up to that drag's reaction, which its points' forces
+// carry to the link's parent body.
+// This needs damping on the paths through each link (a massless link on undamped springs is
+// an algebraic constraint, not an ODE); see docs/forward-dynamics.md.
 #pragma once
 
 #include <somato/core/diagnostics.h>
@@ -75,6 +92,11 @@ double elasticEnergy(const PathForceParameters& p, double length_m);
 
 struct ForceElementOptions {
   bool dampers = true;  ///< false: every damping coefficient is treated as 0
+  /// Quasi-static virtual links: the regularising drag of a link, as a fraction of the
+  /// largest damping coefficient of its group's paths (N s/m; N m s/rad with a 0.05 m lever
+  /// for rotations). It fixes directions no damper sees (all paths slack, collinear paths)
+  /// and slows the link there by this fraction; its power is counted as dissipated.
+  double link_drag_fraction = 1e-4;
 };
 
 /// The Simbody force element applying all wires and cartilages of a SomatoSystem. Create it
@@ -91,6 +113,12 @@ class WireForceElement {
   /// mismatch.
   WireForceElement(SomatoSystem& system, std::vector<PathForceParameters> params,
                    ForceElementOptions options = {});
+  /// Quasi-static virtual links: `system` has the bodies and joints of `paths_model` but
+  /// none of its virtual links (they are massless and carried by this element); the paths
+  /// (wires, cartilages, virtual links) are paths_model's. Throws std::invalid_argument if a
+  /// body of the paths is not in `system` or a virtual link's parent is a virtual link.
+  WireForceElement(SomatoSystem& system, const Model& paths_model,
+                   std::vector<PathForceParameters> params, ForceElementOptions options = {});
   ~WireForceElement();
   WireForceElement(const WireForceElement&) = delete;
   WireForceElement& operator=(const WireForceElement&) = delete;
@@ -112,9 +140,21 @@ class WireForceElement {
   void evaluate(const SimTK::State& state, Eigen::VectorXd& length_m,
                 Eigen::VectorXd& speed_m_per_s, Eigen::VectorXd& passive_N,
                 Eigen::VectorXd& total_N) const;
-  /// The generalized forces tau = -J^T T (size N_G) this element applies in the state
-  /// (Stage::Velocity), as Simbody adds them.
+  /// The generalized forces tau = -J^T T (size N_G of the Simbody system) this element
+  /// applies in the state (Stage::Velocity): its body forces through Simbody's J^T.
   Eigen::VectorXd generalizedForces(const SimTK::State& state) const;
+
+  /// Quasi-static virtual links carried by this element (0 for the first constructor).
+  int quasiStaticLinkCount() const;
+  /// Name of quasi-static link k.
+  const std::string& quasiStaticLinkName(int k) const;
+  /// Pose X_FM of quasi-static link k (F = its parent's body frame, M = the link frame) and
+  /// its velocity (w, v of M in F, expressed in F; rad/s, m/s) in a state realized to
+  /// Stage::Velocity.
+  void quasiStaticLinkMotion(const SimTK::State& state, int k, SimTK::Transform& X_FM,
+                             SimTK::SpatialVec& V_FM) const;
+  /// Sets the pose of quasi-static link k in the state (invalidates Stage::Position).
+  void setQuasiStaticLinkPose(SimTK::State& state, int k, const SimTK::Transform& X_FM) const;
   /// Elastic energy (J) of all paths (Stage::Position).
   double potentialEnergy(const SimTK::State& state) const;
   /// Integrated dissipated energy (J) and work of the active tensions (J) in the state.

@@ -6,6 +6,14 @@
 // the mass matrix is not singular; docs/forward-dynamics.md quantifies the error this causes
 // against the massless limit on models/arm_biceps.xml.
 //
+// Fixed bodies (fixed_body_as_root, the default): the first fixed body becomes the root of the
+// simulated tree, welded to ground by a Weld *mobilizer* -- the joints on its path to ground
+// are reversed (parent and child swapped) and the old root's joint to ground is dropped -- so
+// no constraint is needed (a Weld constraint makes Simbody's accelerations ~2.5x dearer).
+// The simulated system (simulatedSystem()) then has its own coordinates; everything recorded
+// (SimulationRecord, states.sto) is in the model's coordinates (system()), mapped through the
+// body poses and velocities (toModelState).
+//
 //   Simulation sim(loadModel("models/arm_biceps.xml"));
 //   SimulationRecord rec;
 //   SimulationStatus st = sim.run(2.0, rec);   // 2 s; rec keeps every frame computed
@@ -37,13 +45,22 @@ struct SimulationOptions {
   double fixed_step_s = 0;         ///< > 0: fixed step size (no error control)
   double max_step_s = 0;           ///< > 0: upper limit of the step
   double report_interval_s = 0.01; ///< recording (and control) interval
-  /// Bodies welded to ground (Constraint::Weld at the initial pose), in addition to the
-  /// model's <fixed> bodies when use_model_fixed_bodies.
+  /// Bodies welded to ground at the initial pose, in addition to the model's <fixed> bodies
+  /// when use_model_fixed_bodies.
   std::vector<std::string> fixed_bodies;
   bool use_model_fixed_bodies = true;
-  /// Regularising mass of every virtual link; the error against the massless limit is
-  /// first order in it (arm_biceps, fast swing: ~4 % of the motion at 0.01 kg; see
-  /// docs/forward-dynamics.md).
+  /// true: the first fixed body is made the root of the simulated tree (Weld mobilizer to
+  /// ground, no constraint); further fixed bodies get a Constraint::Weld. false: every fixed
+  /// body gets a Constraint::Weld (the model's tree is simulated as it is).
+  bool fixed_body_as_root = true;
+  /// true (default): virtual links are massless and quasi-static (forces.h: their pose is
+  /// carried by the force element, their velocity follows from zero net wrench), so they are
+  /// not in Simbody's tree. This needs dampers: with forces.dampers = false the regularising
+  /// mass below is used instead. false: always the regularising mass.
+  bool quasi_static_virtual_links = true;
+  /// Regularising mass of every virtual link (when not quasi-static); the error against the
+  /// massless limit is first order in it (arm_biceps, fast swing: ~4 % of the motion at
+  /// 0.01 kg; see docs/forward-dynamics.md).
   double virtual_link_mass_kg = 0.01;
   double virtual_link_radius_m = 0.01; ///< inertia = m r^2 I about the link origin
   ForceElementOptions forces;
@@ -79,13 +96,32 @@ class Simulation {
   Simulation(const Simulation&) = delete;
   Simulation& operator=(const Simulation&) = delete;
 
-  const SomatoSystem& system() const { return *system_; }
+  /// The system of the model as given: its Model has the wires, its Topology names the
+  /// recorded coordinates and speeds (SimulationRecord, states.sto).
+  const SomatoSystem& system() const { return model_system_ ? *model_system_ : *system_; }
+  /// The simulated Simbody system: state() and the states given to controls belong to it.
+  /// The same object as system() unless rerooted() or quasiStaticVirtualLinks(); then its
+  /// Model has the bodies and joints only (re-rooted), and its coordinates are its own.
+  const SomatoSystem& simulatedSystem() const { return *system_; }
+  /// Writes the model-system state with the same body poses and velocities as a simulated
+  /// state realized to Stage::Velocity (realizes model_state to Velocity). model_state must
+  /// come from system() (e.g. system().makeDefaultState()).
+  void toModelState(const SimTK::State& state, SimTK::State& model_state) const;
+  /// Model pose coordinates and speeds (system() names) of a simulated state realized to
+  /// Stage::Velocity.
+  Eigen::VectorXd modelCoordinates(const SimTK::State& state) const;
+  Eigen::VectorXd modelSpeeds(const SimTK::State& state) const;
+  /// True if a fixed body was made the root of the simulated tree.
+  bool rerooted() const { return rerooted_; }
+  /// True if the virtual links are quasi-static (not Simbody bodies) in this simulation.
+  bool quasiStaticVirtualLinks() const { return forces_->quasiStaticLinkCount() > 0; }
   const WireForceElement& forces() const { return *forces_; }
   const SimulationOptions& options() const { return options_; }
   /// Warnings found on set-up (e.g. a wire whose slack length exceeds its length at every
   /// sampled pose: it never pulls).
   const std::vector<Diagnostic>& warnings() const { return warnings_; }
-  /// Link indices of the welded bodies, in the order given (model's, then options').
+  /// Link indices (in simulatedSystem()) of the welded bodies, in the order given (model's,
+  /// then options').
   const std::vector<int>& fixedLinks() const { return fixed_links_; }
 
   /// The current state (initially the default pose, zero speeds, t = 0).
@@ -113,15 +149,22 @@ class Simulation {
   /// exerts on fixed body k (index into fixedLinks()); state realized to Acceleration.
   void fixedBodyReaction(const SimTK::State& state, int k, Vec3& force_G_N,
                          Vec3& moment_G_Nm) const;
-  /// Total mass (kg) of all bodies and virtual links (with their regularising mass).
+  /// Total mass (kg) of all bodies and virtual links (with their regularising mass unless
+  /// quasi-static).
   double totalMass() const;
 
  private:
   SimulationOptions options_;
+  std::unique_ptr<SomatoSystem> model_system_;  ///< the model's tree, only when rerooted
   std::unique_ptr<SomatoSystem> system_;
   std::unique_ptr<WireForceElement> forces_;
+  bool rerooted_ = false;
+  /// With model_system_: per model-system link, the simulated link of the same body (and of
+  /// its parent, -1 ground), and the quasi-static link index (-1 if none)
+  std::vector<int> map_link_, map_parent_, map_vl_;
+  mutable SimTK::State model_scratch_;
   std::vector<int> fixed_links_;
-  std::vector<SimTK::ConstraintIndex> welds_;
+  std::vector<SimTK::ConstraintIndex> welds_;  ///< per fixed link (invalid for the root)
   std::vector<Diagnostic> warnings_;
   SimTK::State state_;
   Control control_;

@@ -1,0 +1,583 @@
+// Tests for BVH retargeting (core/src/retarget.cpp) and `somato motion retarget`.
+#include <somato/core/retarget.h>
+
+#include <somato/core/model_xml.h>
+#include <somato/core/table.h>
+#include <somato/plugin/system.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <map>
+
+#include "test_support.h"
+
+namespace somato {
+namespace {
+
+using test::expectInputError;
+constexpr double kDeg = M_PI / 180.0;
+
+const Model& human53() {
+  static const Model m = loadModel(test::modelPath("human53.xml"));
+  return m;
+}
+const Topology& topo53() {
+  static const Topology t = buildTopology(human53());
+  return t;
+}
+double coord(const Eigen::VectorXd& q, const std::string& name) {
+  const int i = topo53().findCoordinate(name);
+  EXPECT_GE(i, 0) << name;
+  return i >= 0 ? q[i] : NAN;
+}
+
+// A small BVH in CMU's axes (Y up, Z forward, X left), centimetres. Frame 0: T-pose rest.
+// Frame 1: arm down (Zrotation 90 about the forward axis), spine flexed 12 deg (Xrotation
+// about the left axis), chest extended 6 deg, root moved to (10, 91, 20). Frame 2: arm down,
+// forearm flexed 90 deg (local Y = the model's Z after the arm turned) and twisted 20 deg
+// about its long axis (local X).
+const char* kSmall = R"(HIERARCHY
+ROOT hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT spine
+  {
+    OFFSET 0 10 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT chest
+    {
+      OFFSET 0 20 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT rarm
+      {
+        OFFSET -17 20 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        JOINT rforearm
+        {
+          OFFSET -28 0 0
+          CHANNELS 3 Zrotation Xrotation Yrotation
+          End Site
+          {
+            OFFSET -27 0 5
+          }
+        }
+      }
+    }
+  }
+  JOINT rthigh
+  {
+    OFFSET -8.5 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -41.5 0
+    }
+  }
+  JOINT lthigh
+  {
+    OFFSET 8.5 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+  }
+}
+MOTION
+Frames: 3
+Frame Time: 0.01
+0 91 0 0 0 0  0 0 0  0 0 0   0 0 0  0 0 0  0 0 0  0 0 0
+10 91 20 0 0 0  0 12 0  0 -6 0   90 0 0  0 0 0  0 0 0  0 0 0
+0 91 0 0 0 0  0 0 0  0 0 0   90 0 0  0 20 90  0 0 0  0 0 0
+)";
+
+const char* kSmallMap = R"(# test map
+axes +Z +Y -X
+unit 0.01
+root hips pelvis origin=rthigh,lthigh
+body pelvis hips
+body L1 spine
+body T1 chest spread=range
+body humerus_r rarm rest=x:-90
+body ulna_r rforearm rest=x:-90 keep=z
+body femur_r rthigh
+)";
+
+TEST(Retarget, SyntheticMotionMapsExactly) {
+  const BvhFile bvh = parseBvh(kSmall, "small.bvh");
+  const RetargetMap map = parseRetargetMap(kSmallMap, "small.map.tsv");
+  const Retargeter rt(map, bvh, human53(), topo53());
+  const double tol = 1e-12;
+
+  // Frame 0, rest: the T-pose arm's 90 deg abduction (-x on the right) is spread evenly over
+  // the chain sternoclavicular, acromioclavicular, glenohumeral (the chest's free joint gets 0).
+  const Eigen::VectorXd q0 = rt.frame(0);
+  for (const char* j : {"sternoclavicular_r", "acromioclavicular_r", "glenohumeral_r"})
+    EXPECT_NEAR(coord(q0, std::string(j) + ".rx"), -30 * kDeg, tol) << j;
+  EXPECT_NEAR(coord(q0, "thorax.rx"), 0, tol);
+  EXPECT_NEAR(coord(q0, "pelvis.py"), 0, tol);  // hip centres at 0.91 m = the model's
+
+  // Frame 1: 12 deg spine flexion (model -z) over the 6 joints pelvis..L1 (sacroiliac,
+  // L5_S1 ... L1_L2) evenly.
+  const Eigen::VectorXd q1 = rt.frame(1);
+  for (const char* j : {"sacroiliac", "L5_S1", "L4_L5", "L3_L4", "L2_L3", "L1_L2"}) {
+    EXPECT_NEAR(coord(q1, std::string(j) + ".rz"), -2 * kDeg, tol) << j;
+    EXPECT_NEAR(coord(q1, std::string(j) + ".rx"), 0, tol) << j;
+  }
+  // Chest extended 6 deg relative to the spine segment: over T12_L1 ... T1_T2 in proportion
+  // to each joint's extension limit (rz max: 4 deg at T12_L1, 3 at T11_T12 and T10_T11, 3 at
+  // T9..T1: total 37 deg).
+  EXPECT_NEAR(coord(q1, "T12_L1.rz"), 6 * kDeg * 4 / 37, 1e-12);
+  EXPECT_NEAR(coord(q1, "T5_T6.rz"), 6 * kDeg * 3 / 37, 1e-12);
+  // Root: the hip centres' midpoint (10, 91, 20) cm -> model (0.20, 0.91, -0.10) m; the
+  // joint's parent frame is at (0, 0.91, 0).
+  EXPECT_NEAR(coord(q1, "pelvis.px"), 0.20, tol);
+  EXPECT_NEAR(coord(q1, "pelvis.py"), 0.0, tol);
+  EXPECT_NEAR(coord(q1, "pelvis.pz"), -0.10, tol);
+
+  // Global orientations: T1 and humerus equal their targets (the chain's last joint takes
+  // the exact remainder). T1 = chest global = (12 deg flexion)(6 deg extension) = 6 deg flexion;
+  // the arm hangs from the chest (local Zrotation 90 undoes the T-pose), so it is flexed 6 deg too.
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Eigen::Vector3d> p;
+  linkPoses(topo53(), q1, R, p);
+  const Eigen::Matrix3d expect_T1 = Eigen::AngleAxisd(-6 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT((R[topo53().findLink("T1")] - expect_T1).norm(), 1e-12);
+  EXPECT_LT((R[topo53().findLink("humerus_r")] - expect_T1).norm(), 1e-12);
+
+  // Frame 2: no spine rotation, arm down: the arm chain is neutral.
+  const Eigen::VectorXd q2 = rt.frame(2);
+  for (const char* j : {"sternoclavicular_r", "acromioclavicular_r", "glenohumeral_r"})
+    EXPECT_LT(q2.segment<3>(topo53().findCoordinate(std::string(j) + ".rx")).norm(), tol) << j;
+  // keep=z keeps the 90 deg elbow flexion and drops the 20 deg twist.
+  EXPECT_NEAR(coord(q2, "elbow_r.rz"), 90 * kDeg, tol);
+  EXPECT_NEAR(coord(q2, "elbow_r.rx"), 0, tol);
+  EXPECT_NEAR(coord(q2, "elbow_r.ry"), 0, tol);
+  // Without keep= the same frame keeps the twist (about the forearm's long axis, model y).
+  std::string m2 = kSmallMap;
+  m2.replace(m2.find(" keep=z"), 7, "");
+  const Retargeter all(parseRetargetMap(m2, "m2.tsv"), bvh, human53(), topo53());
+  const Eigen::VectorXd q2b = all.frame(2);
+  const Eigen::Matrix3d want = Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                               Eigen::AngleAxisd(90 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT((rotationFromVector(q2b.segment<3>(topo53().findCoordinate("elbow_r.rx"))) - want).norm(), 1e-12);
+}
+
+TEST(Retarget, AlignLaysModelBonesOnBvhBones) {
+  // The forearm's End Site points 10.5 deg forward of lateral; align= makes the model's
+  // forearm (ulna origin -> hand origin) point there in the rest frame.
+  std::string m = kSmallMap;
+  m.replace(m.find("keep=z"), 6, "align=hand_r:rforearm/end");
+  const BvhFile bvh = parseBvh(kSmall, "small.bvh");
+  const Retargeter rt(parseRetargetMap(m, "align.tsv"), bvh, human53(), topo53());
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Eigen::Vector3d> p;
+  linkPoses(topo53(), rt.frame(0), R, p);
+  const Eigen::Vector3d bone = p[topo53().findLink("hand_r")] - p[topo53().findLink("ulna_r")];
+  const Eigen::Vector3d want = Eigen::Vector3d(5, 0, 27).normalized();  // C * (-27, 0, 5)
+  EXPECT_LT((bone.normalized() - want).norm(), 1e-12);
+}
+
+TEST(Retarget, ReportsAndClampsRangeViolations) {
+  // Rest frame: 30 deg abduction per joint; acromioclavicular_r.rx range is +-10 deg,
+  // sternoclavicular_r.rx -25..8, glenohumeral_r.rx -80..10.
+  const BvhFile bvh = parseBvh(kSmall, "small.bvh");
+  const Retargeter rt(parseRetargetMap(kSmallMap, "small.map.tsv"), bvh, human53(), topo53());
+  RetargetOptions o;
+  o.start_s = 0;
+  o.end_s = 0;
+  const RetargetResult r = rt.run(o);
+  ASSERT_EQ(r.q.rows(), 1);
+  double ac = -1, sc = -1;
+  for (const RangeViolation& v : r.violations) {
+    if (v.coordinate == "acromioclavicular_r.rx") ac = v.excess();
+    if (v.coordinate == "sternoclavicular_r.rx") sc = v.excess();
+    EXPECT_NE(v.coordinate, "glenohumeral_r.rx");
+  }
+  EXPECT_NEAR(ac, 20 * kDeg, 1e-9);
+  EXPECT_NEAR(sc, 5 * kDeg, 1e-9);
+  o.clamp = true;
+  const RetargetResult c = rt.run(o);
+  EXPECT_EQ(c.violations.size(), r.violations.size());  // reported before clamping
+  const int i = topo53().findCoordinate("acromioclavicular_r.rx");
+  EXPECT_NEAR(c.q(0, i), -10 * kDeg, 1e-12);
+  // The arm still reaches its target: glenohumeral takes the remainder (-30 - 5 - 20).
+  EXPECT_NEAR(c.q(0, topo53().findCoordinate("glenohumeral_r.rx")), -55 * kDeg, 1e-9);
+}
+
+TEST(Retarget, MapErrorsNameFileAndLine) {
+  const std::string text =
+      "axes +Z +Y +X\n"                 // 1: left-handed
+      "unit -1\n"                       // 2
+      "root hips pelvis scale=abc\n"    // 3
+      "body pelvis hips rest=q:10\n"    // 4
+      "bogus line\n"                    // 5
+      "body L1 spine spread=L1_L2:x\n"  // 6
+      "body L1 spine keep=w\n";         // 7
+  expectInputError([&] { parseRetargetMap(text, "bad.map.tsv"); },
+                   {"bad.map.tsv:1: axes: the axes form a left-handed frame", "bad.map.tsv:2: unit",
+                    "bad.map.tsv:3: root: scale='abc'", "bad.map.tsv:4: body 'pelvis': rest: rotation 'q:10'",
+                    "bad.map.tsv:5: unknown directive 'bogus'", "bad.map.tsv:6: body 'L1': spread",
+                    "bad.map.tsv:7: body 'L1' is mapped twice (first on line 6)", "bad.map.tsv:7: body 'L1': keep='w'"});
+  // Names checked against the BVH and the model.
+  const BvhFile bvh = parseBvh(kSmall, "small.bvh");
+  const std::string names =
+      "axes +Z +Y -X\nunit 0.01\nroot hips pelvis\nbody pelvis hips\n"
+      "body femur_r rthigh spread=hip_r:0.5\n"   // 5: weights sum to 0.5
+      "body humerus_r rArm\n"                    // 6: unknown BVH joint
+      "body humerous_r rarm\n"                   // 7: unknown body
+      "body vl_quadriceps_r rthigh\n"            // 8: virtual link
+      "body tibia_r rthigh keep=z spread=L1_L2:1\n";  // 9: L1_L2 not in the chain
+  expectInputError([&] { Retargeter(parseRetargetMap(names, "names.tsv"), bvh, human53(), topo53()); },
+                   {"names.tsv:6: BVH joint 'rArm' is not in small.bvh", "names.tsv:7: body 'humerous_r' is not a body",
+                    "names.tsv:8: body 'vl_quadriceps_r' is not a body of the model (it is a virtual link"});
+  const std::string chain =
+      "axes +Z +Y -X\nunit 0.01\nroot hips pelvis\nbody pelvis hips\n"
+      "body femur_r rthigh spread=hip_r:0.5\n"
+      "body tibia_r rthigh spread=L1_L2:1\n";
+  expectInputError([&] { Retargeter(parseRetargetMap(chain, "chain.tsv"), bvh, human53(), topo53()); },
+                   {"chain.tsv:5: body 'femur_r': spread weights sum to 0.5", "chain.tsv:6: body 'tibia_r': spread: joint 'L1_L2' is not in its chain (knee_r)"});
+  expectInputError([&] { readRetargetMap("/nonexistent/x.map.tsv"); }, {"/nonexistent/x.map.tsv", "cannot open"});
+  expectInputError([&] { parseRetargetMap("unit 1\n", "empty.tsv"); }, {"empty.tsv: no 'axes' line"});
+}
+
+// A leg in CMU's axes: thigh, shin, foot (toes forward, +Z). Frame 0: rest. Frame 1: the
+// right foot turned 40 deg about the vertical against the straight shin (ankle, knee and hip
+// rotation can share it). Frame 2: knee flexed 30 deg, foot turned 22 deg against the shin (a
+// flexed knee passes little to the hip: turning the thigh about its axis no longer turns the
+// shank about its own, so ankle and knee take it). Frame 3: the foot turned 120 deg (beyond what ankle, knee and
+// hip can take together). Frame 4: foot turned 10 deg (inside the ankle's range).
+const char* kLeg = R"(HIERARCHY
+ROOT hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT rthigh
+  {
+    OFFSET -8.5 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT rshin
+    {
+      OFFSET 0 -41.5 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT rfoot
+      {
+        OFFSET 0 -42 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        End Site
+        {
+          OFFSET 0 -5 15
+        }
+      }
+    }
+  }
+  JOINT lthigh
+  {
+    OFFSET 8.5 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+  }
+}
+MOTION
+Frames: 5
+Frame Time: 0.01
+0 91 0 0 0 0  0 0 0  0 0 0  0 0 0    0 0 0
+0 91 0 0 0 0  0 0 0  0 0 0  0 0 -40  0 0 0
+0 91 0 0 0 0  0 0 0  0 30 0  0 0 -22  0 0 0
+0 91 0 0 0 0  0 0 0  0 0 0  0 0 -120  0 0 0
+0 91 0 0 0 0  0 0 0  0 0 0  0 0 -10  0 0 0
+)";
+
+const char* kLegMap = R"(axes +Z +Y -X
+unit 0.01
+root hips pelvis origin=rthigh,lthigh
+body pelvis hips
+body femur_r rthigh
+body tibia_r rshin
+body foot_r rfoot
+)";
+
+TEST(Retarget, LimbRedistributesTwistWithinRanges) {
+  const BvhFile bvh = parseBvh(kLeg, "leg.bvh");
+  const Retargeter plain(parseRetargetMap(kLegMap, "leg.map.tsv"), bvh, human53(), topo53());
+  const Retargeter limb(parseRetargetMap(std::string(kLegMap) + "limb hip_r knee_r ankle_r\n", "leg.map.tsv"),
+                        bvh, human53(), topo53());
+  ASSERT_EQ(limb.limbs().size(), 1u);
+  const char* joints[] = {"hip_r", "knee_r", "ankle_r"};
+  auto outside = [&](const Eigen::VectorXd& q) {  // largest excess over the leg's ranges (rad)
+    double worst = 0;
+    for (const char* jn : joints) {
+      const Link& L = topo53().links[topo53().findLink(std::string(jn) == "hip_r" ? "femur_r"
+                                                       : std::string(jn) == "knee_r" ? "tibia_r" : "foot_r")];
+      for (const CoordinateRange& r : human53().joints[L.joint].ranges) {
+        const double v = coord(q, std::string(jn) + "." + r.coordinate);
+        worst = std::max(worst, std::max(r.min - v, v - r.max));
+      }
+    }
+    return worst;
+  };
+  const int foot = topo53().findLink("foot_r"), tibia = topo53().findLink("tibia_r"),
+            femur = topo53().findLink("femur_r"), pelvis = topo53().findLink("pelvis");
+  for (int f : {1, 2, 3, 4}) {
+    const Eigen::VectorXd qp = plain.frame(f), ql = limb.frame(f);
+    std::vector<Eigen::Matrix3d> Rp, Rl;
+    std::vector<Eigen::Vector3d> pp, pl;
+    linkPoses(topo53(), qp, Rp, pp);
+    linkPoses(topo53(), ql, Rl, pl);
+    // Always: the foot's and pelvis's orientations and every joint centre are unchanged; the
+    // thigh and shank only turn about their long axes (model Y at neutral: hip to knee to ankle).
+    EXPECT_LT((Rl[foot] - Rp[foot]).norm(), 1e-9) << "frame " << f;
+    EXPECT_LT((Rl[pelvis] - Rp[pelvis]).norm(), 1e-12) << "frame " << f;
+    for (int l : {femur, tibia, foot}) EXPECT_LT((pl[l] - pp[l]).norm(), 1e-9) << "frame " << f;
+    for (int l : {femur, tibia}) {
+      const Eigen::Matrix3d D = Rp[l].transpose() * Rl[l];  // in the body frame
+      EXPECT_NEAR(std::abs(twistAngle(D, Eigen::Vector3d::UnitY())), Eigen::AngleAxisd(D).angle(), 1e-9);
+    }
+    if (f == 4) {  // inside the ranges already: nothing changes
+      EXPECT_LT((ql - qp).norm(), 1e-15);
+      EXPECT_EQ(outside(qp), 0);
+      continue;
+    }
+    EXPECT_GT(outside(qp), 5 * kDeg) << "frame " << f;  // the ankle alone cannot take it
+    if (f == 3) {
+      // 120 deg: more than ankle (15), knee (10) and hip (45) allow; still better than before.
+      EXPECT_GT(outside(ql), 0);
+      EXPECT_LT(outside(ql), outside(qp));
+    } else {
+      EXPECT_EQ(outside(ql), 0) << "frame " << f << ": " << outside(ql) / kDeg << " deg";
+      // The turn is shared: the ankle takes its range less the margin, the rest goes up.
+      EXPECT_LE(std::abs(coord(ql, "ankle_r.ry")), 14.75 * kDeg + 1e-9);
+      EXPECT_GT(std::abs(coord(ql, "ankle_r.ry")), 10 * kDeg);
+      if (f == 1) EXPECT_GT(std::abs(coord(ql, "hip_r.ry")), 15 * kDeg);  // 40 - 14.75 - 9.75
+    }
+  }
+  // The whole run: no violations on frames 1, 2 and 4.
+  const RetargetResult r = limb.run();
+  for (const RangeViolation& v : r.violations) EXPECT_EQ(v.frame, 3) << v.coordinate;
+  // Map errors.
+  const std::string bad = std::string(kLegMap) + "limb hip_r ankle_r\nlimb hip_r knee_r mtp_r\n";
+  expectInputError([&] { Retargeter(parseRetargetMap(bad, "bad.tsv"), bvh, human53(), topo53()); },
+                   {"bad.tsv:8: limb: joint 'ankle_r' does not move a child of the body moved by 'hip_r'",
+                    "bad.tsv:9: limb: joint 'mtp_r' is pin, not a ball joint"});
+  const std::string short_limb = std::string(kLegMap) + "limb hip_r\nlimb\n";
+  expectInputError([&] { parseRetargetMap(short_limb, "short.tsv"); },
+                   {"short.tsv:8: limb: expected two or more model joints", "short.tsv:9: limb: expected two"});
+}
+
+// --- the shipped maps on the shared kick files ---------------------------------------------
+
+struct Trial {
+  const char* bvh;
+  const char* map;
+  const char* toe_joint;   // BVH joint whose End Site (or origin) is the right toe
+  bool end_site;
+  double bvh_peak_s;       // docs/motion-capture.md (measured by tests/core/test_bvh.cpp)
+};
+const Trial kTrials[] = {
+    {"mocap_kick/cmu_bvh/cmu_10_01.bvh", "cmu.map.tsv", "rFoot", true, 4.96},
+    {"mocap_kick/cmu_bvh/cmu_10_03.bvh", "cmu.map.tsv", "rFoot", true, 1.12},
+    {"mocap_kick/mass_snu/mass_kick.bvh", "mass.map.tsv", "Character1_RightToeBase", false, 0.51},
+};
+
+std::string mapPath(const char* map) { return test::sourceDir() + "/models/retarget/" + map; }
+
+/// Peak of |central difference over +-5 frames| of a trajectory (frames x 3): index.
+int peakSpeedFrame(const std::vector<Eigen::Vector3d>& x, double dt, double* peak = nullptr) {
+  int best = -1;
+  double vmax = -1;
+  for (int f = 5; f + 5 < static_cast<int>(x.size()); ++f) {
+    const double v = (x[f + 5] - x[f - 5]).norm() / (10 * dt);
+    if (v > vmax) {
+      vmax = v;
+      best = f;
+    }
+  }
+  if (peak) *peak = vmax;
+  return best;
+}
+
+TEST(RetargetKick, CmuKicksJointRanges) {
+  // With human53's ranges checked against normative data (docs/human53.md, "Joint ranges and
+  // sources") and the map's `limb` lines moving the feet's turn-out into knee and hip
+  // rotation, the CMU kicks are inside every range except two places where the motion needs
+  // more than the ranges allow (docs/retargeting.md): the kicking foot turned out against the
+  // shank at impact, which the 45-50 deg flexed knee cannot pass on to the hip (in
+  // rotation-vector coordinates its axial rotation a shows as knee rx = tan(flexion/2) a, and
+  // rx is limited to +-3 deg; the same, 3.8 deg, for the left foot in 10_03's first frames),
+  // and the left arm swung up and across after the kick (about the
+  // vertical: glenohumeral internal rotation plus the girdle's share, more than 95 deg in
+  // total). Nothing else may be outside in any frame; with clamping, nothing at all.
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const std::map<std::string, double> allowed_deg = {  // measured worst excess + 1 deg
+      {"ankle_r.ry", 25.0}, {"ankle_l.ry", 4.9}, {"glenohumeral_l.ry", 8.0}, {"acromioclavicular_l.ry", 1.8},
+      {"sternoclavicular_l.ry", 2.2}};
+  for (int t = 0; t < 2; ++t) {
+    const BvhFile bvh = readBvh(data + "/" + kTrials[t].bvh);
+    const Retargeter rt(readRetargetMap(mapPath(kTrials[t].map)), bvh, human53(), topo53());
+    ASSERT_EQ(rt.limbs().size(), 2u);
+    const RetargetResult r = rt.run();
+    EXPECT_EQ(r.q.rows(), bvh.frames() - 1);  // frame 0 is the rest pose (first_frame 1)
+    std::map<std::string, double> worst;
+    for (const RangeViolation& v : r.violations) worst[v.coordinate] = std::max(worst[v.coordinate], v.excess());
+    for (const auto& [name, excess] : worst) {
+      std::cout << kTrials[t].bvh << ": " << name << " up to " << excess / kDeg << " deg outside\n";
+      const auto a = allowed_deg.find(name);
+      EXPECT_TRUE(a != allowed_deg.end()) << kTrials[t].bvh << ": " << name << " " << excess / kDeg
+                                          << " deg outside its range";
+      if (a != allowed_deg.end()) EXPECT_LT(excess / kDeg, a->second) << kTrials[t].bvh << ": " << name;
+    }
+    RetargetOptions clamp;
+    clamp.clamp = true;
+    const RetargetResult c = rt.run(clamp);
+    for (const Link& L : topo53().links) {
+      if (L.joint < 0) continue;
+      for (const CoordinateRange& range : human53().joints[L.joint].ranges) {
+        const int i = topo53().findCoordinate(L.joint_name + "." + range.coordinate);
+        EXPECT_GE(c.q.col(i).minCoeff(), range.min - 1e-12) << L.joint_name;
+        EXPECT_LE(c.q.col(i).maxCoeff(), range.max + 1e-12) << L.joint_name;
+      }
+    }
+  }
+}
+
+TEST(RetargetKick, KickingFootPeakSpeedAtTheKick) {
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const SomatoSystem system(human53());
+  SimTK::State state = system.makeDefaultState();
+  const Model& m = human53();
+  int toe = -1;
+  for (size_t i = 0; i < m.markers.size(); ++i)
+    if (m.markers[i].name == "RTOE") toe = static_cast<int>(i);
+  ASSERT_GE(toe, 0);
+  const int toe_link = topo53().findLink(m.markers[toe].body);
+  const Vec3 p_marker = m.markers[toe].position_m;
+  for (const Trial& trial : kTrials) {
+    const BvhFile bvh = readBvh(data + "/" + trial.bvh);
+    const Retargeter rt(readRetargetMap(mapPath(trial.map)), bvh, human53(), topo53());
+    for (const bool clamped : {false, true}) {
+    if (clamped && std::string(trial.map) != "cmu.map.tsv") continue;  // MASS: see docs
+    RetargetOptions opt;
+    opt.clamp = clamped;
+    const RetargetResult r = rt.run(opt);
+    const double dt = bvh.frame_time_s;
+    // The BVH's own right toe, and the model's RTOE marker through Simbody.
+    std::vector<Eigen::Vector3d> x_bvh, x_model;
+    BvhPose pose;
+    const int j = bvh.findJoint(trial.toe_joint);
+    for (int row = 0; row < r.q.rows(); ++row) {
+      bvhPose(bvh, r.bvh_frame[row], pose);
+      x_bvh.push_back(trial.end_site ? bvhEndSitePosition(bvh, pose, j) : pose.p_GJ[j]);
+      system.setCoordinates(state, r.q.row(row).transpose());
+      system.system().realize(state, SimTK::Stage::Position);
+      const SimTK::Vec3 s = system.mobilizedBody(toe_link).findStationLocationInGround(
+          state, SimTK::Vec3(p_marker[0], p_marker[1], p_marker[2]));
+      x_model.emplace_back(s[0], s[1], s[2]);
+    }
+    double v_bvh, v_model;
+    const int f_bvh = peakSpeedFrame(x_bvh, dt, &v_bvh), f_model = peakSpeedFrame(x_model, dt, &v_model);
+    const double t_bvh = r.time_s[f_bvh], t_model = r.time_s[f_model];
+    std::cout << trial.bvh << (clamped ? " (clamped)" : "") << ": BVH toe peak " << v_bvh << " units/s at "
+              << t_bvh << " s; model RTOE peak " << v_model << " m/s at " << t_model << " s\n";
+    EXPECT_NEAR(t_bvh, trial.bvh_peak_s, 0.005) << trial.bvh;
+    EXPECT_LE(std::abs(f_model - f_bvh), 3) << trial.bvh << ": model peak at " << t_model << " s";
+    // A kick: the toe moves several m/s.
+    EXPECT_GT(v_model, 5.0) << trial.bvh;
+    }
+  }
+}
+
+TEST(RetargetKick, LimbsPointWhereTheBvhBonesPoint) {
+  // With align=, the model's thigh, shank, upper arm and foot bones lie along the BVH's bones
+  // in every frame (no keep= or clamping on those bodies), and in the rest frame the ankles
+  // and wrists are where the scaled BVH puts them, up to the difference in proportions.
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const BvhFile bvh = readBvh(data + "/mocap_kick/cmu_bvh/cmu_10_01.bvh");
+  const RetargetMap map = readRetargetMap(mapPath("cmu.map.tsv"));
+  const Retargeter rt(map, bvh, human53(), topo53());
+  struct Bone {
+    const char* body;
+    const char* child;
+    const char* bvh;
+    const char* bvh_child;
+  };
+  const Bone bones[] = {{"femur_r", "tibia_r", "rThigh", "rShin"},   {"tibia_r", "foot_r", "rShin", "rFoot"},
+                        {"femur_l", "tibia_l", "lThigh", "lShin"},   {"tibia_l", "foot_l", "lShin", "lFoot"},
+                        {"humerus_r", "ulna_r", "rShldr", "rForeArm"}, {"humerus_l", "ulna_l", "lShldr", "lForeArm"}};
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Eigen::Vector3d> p;
+  BvhPose pose;
+  double worst = 0;
+  for (int f = 0; f < bvh.frames(); f += 7) {
+    linkPoses(topo53(), rt.frame(f), R, p);
+    bvhPose(bvh, f, pose);
+    for (const Bone& b : bones) {
+      const Eigen::Vector3d dm = p[topo53().findLink(b.child)] - p[topo53().findLink(b.body)];
+      const Eigen::Vector3d db = map.C * (pose.p_GJ[bvh.findJoint(b.bvh_child)] - pose.p_GJ[bvh.findJoint(b.bvh)]);
+      worst = std::max(worst, std::acos(std::min(1.0, dm.normalized().dot(db.normalized()))));
+    }
+  }
+  EXPECT_LT(worst, 1e-6) << "largest angle between a model bone and its BVH bone: " << worst / kDeg << " deg";
+
+  // Rest frame (T-pose): ankle centres relative to the pelvis origin (the legs are scaled to
+  // the model's), wrist centres relative to the shoulder centres (the arms are not: the
+  // model's upper arm + forearm is 0.551 m, CMU's 0.508 m * scale).
+  linkPoses(topo53(), rt.frame(0), R, p);
+  bvhPose(bvh, 0, pose);
+  const Eigen::Vector3d o = 0.5 * (pose.p_GJ[bvh.findJoint("rThigh")] + pose.p_GJ[bvh.findJoint("lThigh")]);
+  const double s = map.unit_m * map.root_scale;
+  struct End {
+    const char* body;
+    const char* from_body;
+    const char* bvh;
+    const char* from_bvh;
+    double tol_m;
+  };
+  for (const End& e : {End{"foot_r", "pelvis", "rFoot", "", 0.02}, End{"foot_l", "pelvis", "lFoot", "", 0.02},
+                       End{"hand_r", "humerus_r", "rHand", "rShldr", 0.06},
+                       End{"hand_l", "humerus_l", "lHand", "lShldr", 0.06}}) {
+    const Eigen::Vector3d model = p[topo53().findLink(e.body)] - p[topo53().findLink(e.from_body)];
+    const Eigen::Vector3d from = *e.from_bvh ? pose.p_GJ[bvh.findJoint(e.from_bvh)] : o;
+    const Eigen::Vector3d bvhp = s * (map.C * (pose.p_GJ[bvh.findJoint(e.bvh)] - from));
+    std::cout << e.body << " from " << e.from_body << ": model " << model.transpose() << "  BVH "
+              << bvhp.transpose() << "  |d| " << (model - bvhp).norm() << " m, angle "
+              << std::acos(model.normalized().dot(bvhp.normalized())) / kDeg << " deg\n";
+    EXPECT_LT((model - bvhp).norm(), e.tol_m) << e.body;
+    EXPECT_LT(std::acos(model.normalized().dot(bvhp.normalized())), 2 * kDeg) << e.body;
+  }
+}
+
+TEST(RetargetCli, OutputLoadsInInverseDynamicsAndDistribute) {
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const std::string dir = test::tempDir("retarget_cli");
+  std::string out;
+  const std::string cmd = test::somatoBinary() + " motion retarget --bvh " + data +
+                          "/mocap_kick/cmu_bvh/cmu_10_03.bvh --map " + mapPath("cmu.map.tsv") + " --model " +
+                          test::modelPath("human53.xml") + " --out " + dir + "/q.sto --start 1.0 --end 1.2" +
+                          " --violations " + dir + "/v.tsv";
+  ASSERT_EQ(test::run(cmd, &out), 0) << out;
+  EXPECT_NE(out.find("25 frames"), std::string::npos) << out;
+  const Table q = readSto(dir + "/q.sto");
+  EXPECT_EQ(q.rows(), 25);
+  EXPECT_NEAR(q.time_s[0], 1.0, 1e-5);  // frame 120 of 1/120 s (0.00833333 in the file)
+  EXPECT_GE(q.findColumn("knee_r.rz"), 0);
+  EXPECT_LT(q.findColumn("vl_quadriceps_r.rx"), 0);  // virtual links are left to the pipeline
+  const std::string id = test::somatoBinary() + " inverse-dynamics --model " + test::modelPath("human53.xml") +
+                         " --motion " + dir + "/q.sto --out " + dir + "/id";
+  ASSERT_EQ(test::run(id, &out), 0) << out;
+  const Table tau = readSto(dir + "/id/tau.sto");
+  EXPECT_EQ(tau.rows(), 25);
+  // ... and in `somato distribute` (relaxed QP; exit 0 = every frame solved).
+  const std::string dist = test::somatoBinary() + " distribute --model " + test::modelPath("human53.xml") +
+                           " --motion " + dir + "/q.sto --method qp --out " + dir + "/dist";
+  ASSERT_EQ(test::run(dist, &out), 0) << out;
+  EXPECT_EQ(readSto(dir + "/dist/tensions.sto").rows(), 25);
+  // Bad map: the error names the file and line, exit status 1.
+  const std::string bad = dir + "/bad.map.tsv";
+  { std::ofstream(bad) << "axes +Z +Y -X\nunit 0.01\nroot hip pelvis\nbody pelvis hip\nbody femur_r rthigh\n"; }
+  const std::string cmd2 = test::somatoBinary() + " motion retarget --bvh " + data +
+                           "/mocap_kick/cmu_bvh/cmu_10_03.bvh --map " + bad + " --model " +
+                           test::modelPath("human53.xml") + " --out " + dir + "/q2.sto";
+  EXPECT_EQ(test::run(cmd2, &out), 1) << out;
+  EXPECT_NE(out.find(bad + ":5: BVH joint 'rthigh' is not in"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace somato

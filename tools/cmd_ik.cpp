@@ -1,0 +1,210 @@
+// somato ik --model M.xml --markers trial.trc|trial.c3d [--weights W.tsv] [--weight N=w,...]
+//           [--solver gn|assembler] [--joints auto|all|J1,J2,...] [--regularization L]
+//           --out DIR [--digits N]
+#include "cli.h"
+
+#include <somato/core/c3d.h>
+#include <somato/core/model_xml.h>
+#include <somato/core/pose_table.h>
+#include <somato/core/trc.h>
+#include <somato/plugin/marker_ik.h>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace somato::cli {
+
+namespace {
+
+std::vector<std::string> splitComma(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+double parseWeight(const std::string& text, const std::string& where) {
+  char* end = nullptr;
+  const double w = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(w) || w < 0)
+    throw InputError({{where, 0, "weight", "", "'" + text + "' is not a weight (finite, >= 0)"}});
+  return w;
+}
+
+/// W.tsv: one "<marker> <weight>" per line (tabs or blanks); '#' starts a comment.
+void readWeights(const std::string& path, std::map<std::string, double>& weights) {
+  std::ifstream in(path);
+  if (!in) throw InputError({{path, 0, "", "", "cannot open the weights file"}});
+  std::string line;
+  std::vector<Diagnostic> problems;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::stringstream ss(line);
+    std::string name, value, extra;
+    if (!(ss >> name)) continue;
+    if (!(ss >> value) || (ss >> extra)) {
+      problems.push_back({path, n, "weight", name, "expected '<marker> <weight>'"});
+      continue;
+    }
+    try {
+      weights[name] = parseWeight(value, path + ":" + std::to_string(n));
+    } catch (const InputError& e) {
+      problems.push_back({path, n, "weight", name, "'" + value + "' is not a weight (finite, >= 0)"});
+    }
+  }
+  if (!problems.empty()) throw InputError(problems);
+}
+
+struct MarkerData {
+  std::vector<std::string> names;
+  Eigen::VectorXd time_s;
+  Eigen::MatrixXd xyz_m;  ///< frames x 3*markers (m), NaN where missing
+  std::string units;
+};
+
+MarkerData readMarkers(const std::string& path) {
+  MarkerData d;
+  const auto dot = path.find_last_of('.');
+  std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == "c3d") {
+    const C3dFile c3d = readC3d(path);
+    for (const Diagnostic& w : c3d.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
+    d.names = c3d.point_labels;
+    d.time_s.resize(c3d.frames);
+    for (int f = 0; f < c3d.frames; ++f) d.time_s[f] = f / c3d.point_rate_Hz;
+    d.xyz_m = c3d.points * c3d.point_to_m;
+    d.units = c3d.point_units;
+  } else if (ext == "trc") {
+    const TrcFile trc = readTrc(path);
+    for (const Diagnostic& w : trc.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
+    d.names = trc.marker_names;
+    d.time_s = trc.time_s;
+    d.xyz_m = trc.positions * trc.unit_to_m;
+    d.units = trc.units;
+  } else {
+    throw InputError({{path, 0, "", "", "unknown marker file type '." + ext + "' (expected .trc or .c3d)"}});
+  }
+  return d;
+}
+
+}  // namespace
+
+int runIk(int argc, char** argv) {
+  Args args(argc, argv, 2,
+            {"--model", "--markers", "--weights", "--weight", "--solver", "--joints",
+             "--regularization", "--out", "--digits"},
+            {"--help"});
+  if (args.has("--help")) {
+    std::cout
+        << "usage: somato ik --model M.xml --markers trial.trc|trial.c3d --out DIR\n"
+           "         [--weights W.tsv] [--weight NAME=w,NAME2=w2] [--solver gn|assembler]\n"
+           "         [--joints auto|all|J1,J2,...] [--regularization L] [--digits N]\n"
+           "  Marker-based inverse kinematics (docs/inverse-kinematics.md). Units of the marker\n"
+           "  file (TRC Units, C3D POINT:UNITS) are converted to metres. W.tsv: '<marker> <weight>'\n"
+           "  per line; weights replace the model's. --joints: auto (default: the joints the\n"
+           "  markers determine), all (every joint with a marker beyond it; use with\n"
+           "  --regularization, m^2/rad^2) or a list. Other joints and virtual links stay at the\n"
+           "  model's default pose. Writes DIR/coordinates.sto (pose coordinates, rad and m;\n"
+           "  input of 'somato inverse-dynamics --motion'; failed frames left out) and\n"
+           "  DIR/ik_errors.sto (every frame: RMS\n"
+           "  and max marker error (m, -1 if none), markers used, iterations, status 0 converged,\n"
+           "  1 underdetermined, 2 max-iterations, 3 no markers, 4 failed).\n";
+    return 0;
+  }
+  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  const std::string model_path = args.required("--model"), marker_path = args.required("--markers");
+  const std::string out = args.required("--out");
+  const int digits = args.digits();
+
+  IkOptions opt;
+  const std::string solver = args.get("--solver", "gn");
+  if (solver == "gn") opt.solver = IkSolver::GaussNewton;
+  else if (solver == "assembler") opt.solver = IkSolver::Assembler;
+  else throw UsageError("--solver must be gn or assembler, got '" + solver + "'");
+  opt.regularization = args.number("--regularization", 0);
+  if (!(opt.regularization >= 0)) throw UsageError("--regularization must be >= 0");
+  if (args.has("--weights")) readWeights(args.get("--weights", ""), opt.weights);
+  if (args.has("--weight"))
+    for (const std::string& item : splitComma(args.get("--weight", ""))) {
+      const size_t eq = item.find('=');
+      if (eq == std::string::npos || eq == 0) throw UsageError("--weight expects NAME=w, got '" + item + "'");
+      opt.weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
+    }
+
+  SomatoSystem system(loadModel(model_path));
+  const std::string joints = args.get("--joints", "auto");
+  if (joints == "auto") opt.joints = determinedJoints(system);
+  else if (joints != "all") opt.joints = splitComma(joints);
+
+  const MarkerData data = readMarkers(marker_path);
+  MarkerIk ik(system, data.names, opt);
+  if (!ik.unknownNames().empty()) {
+    std::cerr << "somato ik: warning: " << marker_path << ": " << ik.unknownNames().size()
+              << " marker(s) not in the model, ignored:";
+    for (const std::string& n : ik.unknownNames()) std::cerr << " " << n;
+    std::cerr << "\n";
+  }
+  if (!ik.unobservedMarkers().empty()) {
+    std::cerr << "somato ik: warning: " << ik.unobservedMarkers().size()
+              << " model marker(s) not in " << marker_path << ":";
+    for (const std::string& n : ik.unobservedMarkers()) std::cerr << " " << n;
+    std::cerr << "\n";
+  }
+  makeDirectory(out);
+
+  const int nframes = static_cast<int>(data.time_s.size());
+  const int nobs = static_cast<int>(data.names.size());
+  const Topology& topo = system.topology();
+  Eigen::MatrixXd coords(nframes, topo.ncoord), errors(nframes, 5);
+  SimTK::State state = system.makeDefaultState();
+  Eigen::MatrixX3d obs(nobs, 3);
+  int bad = 0, warned = 0;
+  for (int f = 0; f < nframes; ++f) {
+    for (int k = 0; k < nobs; ++k) obs.row(k) = data.xyz_m.block<1, 3>(f, 3 * k);
+    const IkFrameResult r = ik.solveFrame(obs, state);
+    const bool failed = r.status == IkStatus::NoMarkers || r.status == IkStatus::Failed;
+    coords.row(f) = failed ? Eigen::RowVectorXd::Constant(topo.ncoord, std::nan(""))
+                           : Eigen::RowVectorXd(system.getCoordinates(state).transpose());
+    // -1 where there is no error to report (no markers): .sto files hold finite numbers.
+    errors.row(f) << (std::isfinite(r.rms_error_m) ? r.rms_error_m : -1),
+        (std::isfinite(r.max_error_m) ? r.max_error_m : -1), r.markers_used, r.iterations,
+        statusCode(r.status);
+    if (r.status != IkStatus::Converged) {
+      failed ? ++bad : ++warned;
+      std::cerr << "somato ik: " << (failed ? "frame failed: " : "warning: ") << marker_path
+                << ": frame " << f << " (time " << data.time_s[f] << " s): " << toString(r.status)
+                << ": " << r.message << "\n";
+    }
+  }
+  // Failed frames (no markers, solver failure) are left out of coordinates.sto, which
+  // must hold finite numbers; ik_errors.sto lists every frame with its status.
+  std::vector<int> good;
+  for (int f = 0; f < nframes; ++f)
+    if (errors(f, 4) != statusCode(IkStatus::NoMarkers) && errors(f, 4) != statusCode(IkStatus::Failed))
+      good.push_back(f);
+  Eigen::MatrixXd good_coords(good.size(), topo.ncoord);
+  Eigen::VectorXd good_time(good.size());
+  for (size_t k = 0; k < good.size(); ++k) {
+    good_coords.row(k) = coords.row(good[k]);
+    good_time[k] = data.time_s[good[k]];
+  }
+  writeSto(makeTable("inverse kinematics coordinates (rad, m)", topo.coordinate_names, good_time, good_coords),
+           out + "/coordinates.sto", digits);
+  writeSto(makeTable("inverse kinematics marker errors (m)",
+                     {"rms_error_m", "max_error_m", "markers_used", "iterations", "status"},
+                     data.time_s, errors),
+           out + "/ik_errors.sto", digits);
+  std::cout << "ik (" << toString(opt.solver) << ", " << ik.solvedJoints().size() << " joints, "
+            << ik.solvedDofCount() << " DOF): " << nframes << " frames, " << warned << " with warnings, "
+            << bad << " failed; marker units '" << data.units << "' -> m; wrote " << out
+            << "/coordinates.sto, ik_errors.sto\n";
+  return bad == nframes && nframes > 0 ? 1 : 0;
+}
+
+}  // namespace somato::cli
