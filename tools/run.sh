@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # somato's two entry points. Both first run tools/setup.sh (packages + build into build/).
 #
-#   bash tools/run.sh demo   # human53 + a synthetic motion -> wire lengths, speeds, Jacobian in out/demo
+#   bash tools/run.sh demo   # human53 + a synthetic motion -> wire lengths, speeds, tensions in out/demo
 #   bash tools/run.sh test   # the whole test suite (CTest)
 set -euo pipefail
 
@@ -30,6 +30,9 @@ case "$1" in
       --out "$out/motion.sto" --speeds-out "$out/motion_speeds.sto"
     "$somato" kinematics --model "$model" --pose "$out/motion.sto" \
       --speeds "$out/motion_speeds.sto" --out "$out"
+    # Inverse dynamics and force distribution (relaxed QP, the paper's eq. 31-32): the tension
+    # of every muscle, tendon and ligament and the force of every cartilage per frame.
+    "$somato" distribute --model "$model" --motion "$out/motion.sto" --method qp --out "$out"
     echo "demo: results in $ROOT/$out:"
     ls -l "$out"
     ;;

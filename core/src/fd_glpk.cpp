@@ -15,8 +15,6 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <vector>
 
 namespace somato::fd {
@@ -130,7 +128,8 @@ class GlpkBackend : public Backend {
     // column scale: at 1e-9 it called reduced costs of -3 on tension columns "feasible"
     // (human53, round 1). The tensions cost ~1, so the tolerance is divided by w_LP.
     parm.tol_dj = relaxed ? std::max(1e-15, 1e-7 / std::max(1.0, p.w_LP)) : 1e-9;
-    parm.it_lim = opt_.max_iterations > 0 ? opt_.max_iterations * 100 : INT_MAX;
+    // per attempt: a stalled simplex goes on to the next attempt (see the loop below)
+    parm.it_lim = std::min(20000, opt_.max_iterations > 0 ? opt_.max_iterations * 100 : INT_MAX);
     parm.tm_lim = static_cast<int>(std::min(2e9, opt_.time_limit_s * 1000));
     const int it0 = glp_get_it_cnt(lp_);
     // GLPK works in double on an LP whose costs span a_f ~ 1 to w_LP a_tau ~ 1e8 and whose
@@ -156,7 +155,8 @@ class GlpkBackend : public Backend {
         glp_adv_basis(lp_, 0);
         rc = glp_simplex(lp_, &parm);
       }
-      if (rc == GLP_EITLIM || rc == GLP_ETMLIM) break;
+      if (rc == GLP_ETMLIM) break;
+      if (rc == GLP_EITLIM) continue;  // stalled (the tight tol_dj can cycle): next attempt
       st = rc == 0 ? glp_get_status(lp_) : GLP_UNDEF;
       if (st == GLP_NOFEAS && !relaxed) break;  // checked below: the exact LP is infeasible
       if (st == GLP_OPT) {
@@ -286,11 +286,6 @@ class GlpkBackend : public Backend {
       const LD pl = pull && Ts[i] <= 0 ? -Ts[i] : 0;
       if (dp >= 0) D += dp * pl;
       else dinf = std::max(dinf, -dp / scale), D += dp * pl;
-      if (std::getenv("SOMATO_FD_DEBUG") && dp < -1e-6 * scale)
-        std::fprintf(stderr, "col %d dp %Lg type %d stat %d ub %g dual_stat %d len %d sjj %g\n", i,
-                     dp, glp_get_col_type(lp_, i + 1), glp_get_col_stat(lp_, i + 1),
-                     glp_get_col_ub(lp_, i + 1), glp_get_dual_stat(lp_),
-                     glp_get_mat_col(lp_, i + 1, nullptr, nullptr), glp_get_sjj(lp_, i + 1));
       if (pull && Ts[i] <= 0) continue;  // m fixed at 0
       if (dm >= 0) continue;               // m at its lower bound 0
       if (pull) D += dm * Ts[i];           // m <= T_s

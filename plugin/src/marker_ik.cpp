@@ -522,7 +522,9 @@ struct MarkerIk::Impl {
       const double pred = 2 * alpha * q1 - alpha * alpha * q2;
       // Relative stopping test (a noisy fit never reaches zero cost): the Gauss-Newton model
       // promises less than cost_tolerance * F from a (nearly undamped) full step.
-      const bool small_model = alpha == 1 && mu <= 1e-6 * maxdiag &&
+      // Not in phase 2: there the active set may still have to change (tests: stopping it
+      // by this test left the cost up to 10 % high).
+      const bool small_model = !bounds && alpha == 1 && mu <= 1e-6 * maxdiag &&
                                pred <= opt.cost_tolerance * F + 1e-300;
       if (alpha < 1) delta *= alpha;
       double change = 0;

@@ -7,7 +7,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <random>
 
 namespace {
@@ -67,8 +69,16 @@ void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
   size_t f = 1;
   double iters = 0, rms = 0;
   long n = 0;
+  std::vector<double> cpu_us;  // per frame: thread CPU time of solveFrame
+  auto now = [] {
+    timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return 1e6 * t.tv_sec + 1e-3 * t.tv_nsec;
+  };
   for (auto _ : bs) {
+    const double t0 = now();
     const somato::IkFrameResult r = ik.solveFrame(d.frames[f], s);
+    cpu_us.push_back(now() - t0);
     iters += r.iterations;
     rms += r.rms_error_m;
     ++n;
@@ -83,6 +93,8 @@ void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
   bs.counters["iterations"] = iters / std::max(1L, n);
   bs.counters["rms_mm"] = 1000 * rms / std::max(1L, n);
   bs.counters["dof"] = ik.solvedDofCount();
+  std::nth_element(cpu_us.begin(), cpu_us.begin() + cpu_us.size() / 2, cpu_us.end());
+  bs.counters["median_frame_cpu_us"] = cpu_us.empty() ? 0 : cpu_us[cpu_us.size() / 2];
 }
 
 void BM_IkGaussNewton(benchmark::State& s) { run(s, somato::IkSolver::GaussNewton); }

@@ -299,6 +299,44 @@ TEST(MarkerIk, GaussNewtonAgreesWithAssembler) {
   EXPECT_LT(worst, 1e-6);
 }
 
+TEST(MarkerIk, DefaultTolerancesMatchTightSolve) {
+  // The default stopping tests (relative cost_tolerance, step_tolerance) stop a noisy frame
+  // before the step reaches 1e-10; the cost must still be within 1e-9 (relative) of a
+  // solve converged as far as it goes, from the same warm start. Ranges off: with ranges the
+  // phase-2 active set can end at a different point (measured: up to 11 % higher cost in 1
+  // of 12 frames, 4 % with cost_tolerance 0), a known defect (docs/inverse-kinematics.md).
+  const SomatoSystem& sys = human53();
+  for (bool ranges : {false}) {
+    IkOptions def, tight;
+    def.joints = tight.joints = determinedJoints(sys);
+    def.respect_ranges = tight.respect_ranges = ranges;
+    tight.cost_tolerance = 0;
+    tight.step_tolerance = 1e-13;
+    tight.max_iterations = 1000;
+    MarkerIk ik_def(sys, modelMarkerNames(sys.model()), def);
+    MarkerIk ik_tight(sys, modelMarkerNames(sys.model()), tight);
+    const Trial t = makeTrial(sys, ik_def, def.joints, 12, 0.001, 0, 17);
+    SimTK::State s = sys.makeDefaultState();
+    sys.setCoordinates(s, t.truth[0]);
+    double worst = 0;
+    int it_def = 0, it_tight = 0;
+    for (size_t f = 0; f < t.obs.size(); ++f) {
+      SimTK::State s_tight = s;  // same warm start
+      const IkFrameResult a = ik_def.solveFrame(t.obs[f], s);
+      const IkFrameResult b = ik_tight.solveFrame(t.obs[f], s_tight);
+      ASSERT_NE(a.status, IkStatus::MaxIterations) << a.message;
+      ASSERT_NE(b.status, IkStatus::MaxIterations) << b.message;
+      ASSERT_GT(b.cost, 0);
+      it_def += a.iterations;
+      it_tight += b.iterations;
+      worst = std::max(worst, (a.cost - b.cost) / b.cost);
+      EXPECT_LE(a.cost, b.cost * (1 + 1e-9)) << "frame " << f << " ranges " << ranges;
+    }
+    std::cout << "ranges " << ranges << ": max relative cost excess of the default tolerances "
+              << worst << ", iterations " << it_def << " (default) vs " << it_tight << " (tight)\n";
+  }
+}
+
 TEST(MarkerIk, RegularizedWholeBody) {
   // Every marked joint (spine included, underdetermined by the markers alone) with the
   // regularisation: the marker fit stays near the noise-free optimum, the Assembler agrees on

@@ -53,7 +53,7 @@ struct IkOptions {
   /// than this fraction of F (F of a noisy frame never reaches 0).
   /// The cost left to gain is then about this fraction or less (tests/plugin/test_marker_ik:
   /// within 1e-9 relative of a tightly converged solve). 0: only the step test.
-  double cost_tolerance = 1e-10;
+  double cost_tolerance = 1e-12;
   double assembler_accuracy = 1e-12;  ///< Simbody Assembler::setAccuracy
   /// Per-marker weights replacing the model's (Marker::weight), by marker name.
   std::map<std::string, double> weights;
