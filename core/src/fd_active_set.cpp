@@ -407,18 +407,7 @@ class ActiveSetBackend : public Backend {
         }
       }
       for (int j = 0; j < ng_; ++j) mv[dslot_[j]] += Dinv_[j];
-      ++factorisations_total_;
-      if (!ldl_.factorise()) {
-        out.status = DistributionStatus::NumericalFailure;
-        out.reason = "active set: sparse LDL^T factorisation of W^-1 + J_F^T H^-1 J_F failed";
-        out.iterations = solves_;
-        reset();
-        return false;
-      }
-      have_factor_ = true;
-      factor_current_ = true;
-      factor_free_ = free_;
-      return true;
+      return factorised(ldl_.factorise(), "sparse LDL^T", out);
     }
     M_.triangularView<Eigen::Lower>().setZero();
     double* mv = M_.data();
@@ -436,10 +425,15 @@ class ActiveSetBackend : public Backend {
     }
     for (int j = 0; j < ng_; ++j) M_(j, j) += Dinv_[j];
     llt_.compute(M_);
+    return factorised(llt_.info() == Eigen::Success, "Cholesky", out);
+  }
+
+  /// Bookkeeping after a factorisation of M (`kind` names it in the failure reason).
+  bool factorised(bool ok, const char* kind, BackendResult& out) {
     ++factorisations_total_;
-    if (llt_.info() != Eigen::Success) {
+    if (!ok) {
       out.status = DistributionStatus::NumericalFailure;
-      out.reason = "active set: Cholesky factorisation of W^-1 + J_F^T H^-1 J_F failed";
+      out.reason = std::string("active set: ") + kind + " factorisation of W^-1 + J_F^T H^-1 J_F failed";
       out.iterations = solves_;
       reset();
       return false;

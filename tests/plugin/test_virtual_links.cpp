@@ -83,6 +83,16 @@ SimTK::State copyState(const SomatoSystem& sys, const SimTK::State& s, SimTK::St
   return c;
 }
 
+// A copy of s with the links' unknowns moved by dx (VirtualLinkBalance::perturb), realized
+// to Position: one side of a central difference.
+SimTK::State perturbedState(const SomatoSystem& sys, const VirtualLinkBalance& vl, const SimTK::State& s,
+                            const Eigen::VectorXd& dx) {
+  SimTK::State c = copyState(sys, s, SimTK::Stage::Position);
+  vl.perturb(c, dx);
+  sys.system().realize(c, SimTK::Stage::Position);
+  return c;
+}
+
 // Sets the skeletal coordinates of q into the state, keeping the links' current poses.
 void setSkeleton(const SomatoSystem& sys, SimTK::State& s, const Eigen::VectorXd& q) {
   Eigen::VectorXd full = q;
@@ -300,11 +310,7 @@ TEST(VirtualLinks, JacobianMatchesFiniteDifferences) {
   for (int c = 0; c < J.cols(); ++c) {
     Eigen::VectorXd e = Eigen::VectorXd::Zero(J.cols());
     e[c] = h;
-    SimTK::State sp = copyState(sys, s, SimTK::Stage::Position), sm = copyState(sys, s, SimTK::Stage::Position);
-    vl.perturb(sp, e);
-    vl.perturb(sm, -e);
-    sys.system().realize(sp, SimTK::Stage::Position);
-    sys.system().realize(sm, SimTK::Stage::Position);
+    const SimTK::State sp = perturbedState(sys, vl, s, e), sm = perturbedState(sys, vl, s, -e);
     vl.residual(sp, gp, nullptr);
     vl.residual(sm, gm, nullptr);
     Jfd.col(c) = (gp - gm) / (2 * h);
@@ -371,11 +377,7 @@ TEST(VirtualLinks, EnergyGradientOnHuman53) {
   for (int c = 0; c < g.size(); ++c) {
     Eigen::VectorXd e = Eigen::VectorXd::Zero(g.size());
     e[c] = h;
-    SimTK::State sp = copyState(sys, s, SimTK::Stage::Position), sm = copyState(sys, s, SimTK::Stage::Position);
-    vl.perturb(sp, e);
-    vl.perturb(sm, -e);
-    sys.system().realize(sp, SimTK::Stage::Position);
-    sys.system().realize(sm, SimTK::Stage::Position);
+    const SimTK::State sp = perturbedState(sys, vl, s, e), sm = perturbedState(sys, vl, s, -e);
     err = std::max(err, std::abs((vl.energy(sp) - vl.energy(sm)) / (2 * h) - g[c]));
   }
   std::cout << "[ measured ] human53: |g - dV/dx (central differences)| " << err << " of |g| "
