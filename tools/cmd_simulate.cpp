@@ -29,20 +29,20 @@ int runSimulate(int argc, char** argv) {
   if (args.has("--help")) {
     std::cout
         << "usage: somato simulate --model M.xml [--fix B1,B2,...] --duration S --out DIR\n"
-           "         [--accuracy A] [--integrator rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
+           "         [--accuracy A] [--integrator dopri5|rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
            "         [--interval S] [--vl-mass KG] [--no-dampers] [--toe-stretch M] [--digits N]\n"
            "  Forward dynamics from the default pose at rest, all active muscle tensions zero\n"
            "  (the gravity-drop test). --fix welds bodies to ground (besides the model's\n"
            "  <fixed> bodies; the first becomes the root of the simulated tree). Defaults:\n"
-           "  accuracy 1e-6, rkmerson, interval 0.01 s, massless quasi-static virtual links\n"
-           "  (--vl-mass KG gives them a regularising mass instead; --no-dampers implies\n"
-           "  0.01 kg). --toe-stretch M (m, default 0 = none) gives every wire a toe region:\n"
-           "  spring and damper engage linearly over the first M of stretch, T = min(1, s/M)\n"
-           "  (k s + c ldot), so tensions are continuous at slack (it changes the force law;\n"
-           "  1e-3 made the human53 drop ~2x faster). Writes DIR/states.sto (model pose\n"
-           "  coordinates, rad and m, then generalized speeds, rad/s and m/s), tensions.sto\n"
-           "  (N), lengths.sto (m) and energy.sto (J: kinetic, gravity, elastic, dissipated,\n"
-           "  active work, total).\n"
+           "  accuracy 1e-6, dopri5 (explicit Dormand-Prince 5(4)), interval 0.01 s, massless\n"
+           "  quasi-static virtual links (--vl-mass KG gives them a regularising mass instead;\n"
+           "  --no-dampers implies 0.01 kg), toe region 0.001 m. --toe-stretch M (m): spring\n"
+           "  and damper of every wire engage linearly over the first M of stretch,\n"
+           "  T = min(1, s/M) (k s + c ldot), so tensions are continuous at slack; 0 = none\n"
+           "  (the linear law; the human53 drop then takes ~3x longer). Writes DIR/states.sto\n"
+           "  (model pose coordinates, rad and m, then generalized speeds, rad/s and m/s),\n"
+           "  tensions.sto (N), lengths.sto (m) and energy.sto (J: kinetic, gravity, elastic,\n"
+           "  dissipated, active work, total).\n"
            "  On a failure every frame before it is written and the exit status is 1.\n";
     return 0;
   }
@@ -107,7 +107,8 @@ int runSimulate(int argc, char** argv) {
   writeSto(makeTable("lengths (m)", path_names, time, stack(rec.lengths_m, nl)), out + "/lengths.sto", digits);
   writeSto(makeTable("energy budget (J)", SimulationRecord::energyLabels(), time, energy), out + "/energy.sto", digits);
   std::cout << "simulate: " << n << " frames to t = " << st.time_s << " s, " << st.steps
-            << " steps (" << toString(opt.integrator) << ", accuracy " << opt.accuracy << "), "
+            << " steps, " << st.rejected_steps << " rejected, " << st.evaluations
+            << " evaluations (" << toString(opt.integrator) << ", accuracy " << opt.accuracy << "), "
             << topo.ndof << " DOF, " << nl << " wires+cartilages -> " << out
             << "/states.sto, tensions.sto, lengths.sto, energy.sto\n";
   if (!st.ok) throw std::runtime_error(model_path + ": " + st.message);

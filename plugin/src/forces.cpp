@@ -75,31 +75,81 @@ std::vector<PathForceParameters> resolveForceParameters(const Model& model,
 }
 
 namespace {
+/// Solves A x = b in place (x overwrites b) for a small symmetric positive definite n x n A
+/// (column-major; only the lower triangle is read, and overwritten by its Cholesky factor).
+void choleskySolve(double* A, int n, double* b) {
+  for (int j = 0; j < n; ++j) {
+    double d = A[j + j * n];
+    for (int k = 0; k < j; ++k) d -= A[j + k * n] * A[j + k * n];
+    d = std::sqrt(d);
+    A[j + j * n] = d;
+    for (int i = j + 1; i < n; ++i) {
+      double v = A[i + j * n];
+      for (int k = 0; k < j; ++k) v -= A[i + k * n] * A[j + k * n];
+      A[i + j * n] = v / d;
+    }
+  }
+  for (int i = 0; i < n; ++i) {  // L y = b
+    double v = b[i];
+    for (int k = 0; k < i; ++k) v -= A[i + k * n] * b[k];
+    b[i] = v / A[i + i * n];
+  }
+  for (int i = n - 1; i >= 0; --i) {  // L^T x = y
+    double v = b[i];
+    for (int k = i + 1; k < n; ++k) v -= A[k + i * n] * b[k];
+    b[i] = v / A[i + i * n];
+  }
+}
+
 /// Engagement factor of a wire at stretch s: min(1, s / delta) (1 without a toe region).
 double engagement(const PathForceParameters& p, double s) {
   return p.toe_stretch_m > 0 && s < p.toe_stretch_m ? s / p.toe_stretch_m : 1.0;
 }
 }  // namespace
 
-double springTension(const PathForceParameters& p, double l) {
+namespace {
+/// The law at length l: spring tension (N) and damping in effect (N s/m); false for a slack
+/// wire (both 0).
+inline bool lawAt(const PathForceParameters& p, double l, double& spring, double& damping) {
   const double s = l - p.slack_length_m;
-  if (p.is_cartilage) return p.stiffness_N_per_m * s;
-  if (s <= 0) return 0;
-  return engagement(p, s) * p.stiffness_N_per_m * s;
+  if (p.is_cartilage) {
+    spring = p.stiffness_N_per_m * s;
+    damping = p.damping_Ns_per_m;
+    return true;
+  }
+  if (!(s > 0)) {
+    spring = damping = 0;
+    return false;
+  }
+  const double e = engagement(p, s);
+  spring = e * p.stiffness_N_per_m * s;
+  damping = e * p.damping_Ns_per_m;
+  return true;
+}
+/// Passive tension from lawAt's values: cartilages push and pull, wires never push.
+inline double passiveFrom(const PathForceParameters& p, bool engaged, double spring,
+                          double damping, double ldot) {
+  if (p.is_cartilage) return spring + damping * ldot;
+  return engaged ? std::max(0.0, spring + damping * ldot) : 0.0;
+}
+}  // namespace
+
+double springTension(const PathForceParameters& p, double l) {
+  double k, c;
+  lawAt(p, l, k, c);
+  return k;
 }
 
 double dampingCoefficient(const PathForceParameters& p, double l) {
-  if (p.is_cartilage) return p.damping_Ns_per_m;
-  const double s = l - p.slack_length_m;
-  if (s <= 0) return 0;
-  return engagement(p, s) * p.damping_Ns_per_m;
+  double k, c;
+  lawAt(p, l, k, c);
+  return c;
 }
 
 double passiveTension(const PathForceParameters& p, double l, double ldot) {
-  const double s = l - p.slack_length_m;
-  if (p.is_cartilage) return p.stiffness_N_per_m * s + p.damping_Ns_per_m * ldot;
-  if (s <= 0) return 0;
-  return std::max(0.0, springTension(p, l) + dampingCoefficient(p, l) * ldot);
+  double k, c;
+  const bool engaged = lawAt(p, l, k, c);
+  return passiveFrom(p, engaged, k, c, ldot);
 }
 
 double elasticEnergy(const PathForceParameters& p, double l) {
@@ -220,9 +270,12 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int n = 6 * static_cast<int>(groups_[gi].vls.size());
       scratch_[gi].A.resize(n, n);
       scratch_[gi].rhs.resize(n);
-      scratch_[gi].row.resize(n);
       scratch_[gi].xd.resize(n);
-      scratch_[gi].ldlt = Eigen::LDLT<Eigen::MatrixXd>(n);
+      const int m = static_cast<int>(groups_[gi].paths.size());
+      scratch_[gi].R.resize(m, n);
+      scratch_[gi].spring.resize(m);
+      scratch_[gi].damping.resize(m);
+      scratch_[gi].taut.resize(m);
     }
     pos_.resize(pts_.size());
     vel_.resize(pts_.size());
@@ -239,7 +292,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       for (auto& p : params_) p.damping_Ns_per_m = 0;
     if (options_.toe_stretch_m > 0)
       for (auto& p : params_)
-        if (!p.is_cartilage) p.toe_stretch_m = options_.toe_stretch_m;
+        if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = options_.toe_stretch_m;
   }
 
   void realizeTopology(SimTK::State& state) const override {
@@ -269,7 +322,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       body_X_[b] = mb.getBodyTransform(state);
       if (velocities) body_V_[b] = mb.getBodyVelocity(state);
     }
-    const SimTK::Vector& z = state.getZ(sub_);
+    const double* z = state.getZ(sub_).getContiguousScalarData();
     for (size_t v = 0; v < vls_.size(); ++v) {
       const int o = z_ + 2 + 7 * static_cast<int>(v);
       SimTK::Quaternion q(SimTK::Vec4(z[o], z[o + 1], z[o + 2], z[o + 3]));  // normalises
@@ -321,7 +374,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   }
 
   /// Velocities of the quasi-static links from the balance J_x^T T = 0 (see forces.h).
-  void solveLinks(const SimTK::Vector& a) const {
+  /// a: the active tensions (N), one per path.
+  void solveLinks(const double* a) const {
     // J_x rows (rotation part, translation part; in F = the parent's body frame).
     for (int i = 0; i < np_; ++i) {
       for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t) {
@@ -341,59 +395,75 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (size_t gi = 0; gi < groups_.size(); ++gi) {
       const Group& g = groups_[gi];
       const int n = 6 * static_cast<int>(g.vls.size());
+      const int m = static_cast<int>(g.paths.size());
       GroupScratch& gs = scratch_[gi];
       Eigen::MatrixXd& A = gs.A;
+      Eigen::MatrixXd& R = gs.R;  // m x n: the group's paths' rows of J_x
       Eigen::VectorXd& rhs = gs.rhs;
-      Eigen::VectorXd& row = gs.row;
       Eigen::VectorXd& xd = gs.xd;
-      double cmax = 0;
-      for (int i : g.paths) cmax = std::max(cmax, params_[i].damping_Ns_per_m);
-      const double eps = options_.link_drag_fraction * std::max(cmax, 1e-3);
-      auto fillRow = [&](int i) {
-        row.setZero();
+      double cmax = 0, rate = 0;
+      for (int r = 0; r < m; ++r) {
+        const int i = g.paths[r];
+        const PathForceParameters& p = params_[i];
+        cmax = std::max(cmax, p.damping_Ns_per_m);
+        if (p.damping_Ns_per_m > 0) rate = std::max(rate, p.stiffness_N_per_m / p.damping_Ns_per_m);
+        R.row(r).setZero();
         for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t) {
-          const int s = 6 * vl_slot_[jx_vl_[t]];
+          const int o = 6 * vl_slot_[jx_vl_[t]];
           for (int k = 0; k < 3; ++k) {
-            row[s + k] = jx_[t][0][k];
-            row[s + 3 + k] = jx_[t][1][k];
+            R(r, o + k) = jx_[t][0][k];
+            R(r, o + 3 + k) = jx_[t][1][k];
           }
         }
-      };
+        // Per path: the spring tension, the damping in effect, whether it can pull.
+        gs.taut[r] = lawAt(p, length_[i], gs.spring[r], gs.damping[r]);
+      }
+      double eps = options_.link_drag_fraction * std::max(cmax, 1e-3);
+      if (options_.link_drag_limits_rates && rate > 0) {
+        // Lateral (geometric) stiffness of the group's points: a point of a path under
+        // tension T between segments of lengths a and b resists a sideways move with
+        // T (1/a + 1/b); no damper acts sideways, so with the drag alone that mode relaxes
+        // at G / eps. The drag is raised to G / rate: no faster than the paths' own k/c.
+        double G = 0;
+        for (int r = 0; r < m; ++r) {
+          const int i = g.paths[r];
+          const double T = gs.spring[r] + a[i];
+          if (!(T > 0)) continue;
+          const int b = path_offset_[i], e = path_offset_[i + 1];
+          for (int j = b; j < e; ++j) {
+            if (pts_[j].vl < 0) continue;
+            if (j > b) G += T / std::max((pos_[j] - pos_[j - 1]).norm(), 1e-4);
+            if (j + 1 < e) G += T / std::max((pos_[j + 1] - pos_[j]).norm(), 1e-4);
+          }
+        }
+        eps = std::max(eps, G / rate);
+      }
       // Initial active set: taut paths pulling at xdot = 0 (cartilages always).
-      for (int i : g.paths) {
-        const PathForceParameters& p = params_[i];
-        const double s = length_[i] - p.slack_length_m;
-        active_[i] = p.is_cartilage ||
-                     (s > 0 && springTension(p, length_[i]) +
-                                   dampingCoefficient(p, length_[i]) * ldot0_[i] > 0);
+      for (int r = 0; r < m; ++r) {
+        const int i = g.paths[r];
+        active_[i] = params_[i].is_cartilage ||
+                     (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0_[i] > 0);
       }
       for (int iter = 0; iter < 20; ++iter) {
         A.setZero();
         for (int k = 0; k < n; ++k) A(k, k) = eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0);
         rhs.setZero();
-        for (int i : g.paths) {
-          const PathForceParameters& p = params_[i];
+        for (int r = 0; r < m; ++r) {
+          const int i = g.paths[r];
           double t0 = a[i];
-          fillRow(i);
           if (active_[i]) {
-            const double c = dampingCoefficient(p, length_[i]);
-            t0 += springTension(p, length_[i]) + c * ldot0_[i];
-            A.noalias() += c * row * row.transpose();
+            t0 += gs.spring[r] + gs.damping[r] * ldot0_[i];
+            A.selfadjointView<Eigen::Lower>().rankUpdate(R.row(r).transpose(), gs.damping[r]);
           }
-          rhs.noalias() -= t0 * row;
+          rhs.noalias() -= t0 * R.row(r).transpose();
         }
-        gs.ldlt.compute(A);
-        xd = gs.ldlt.solve(rhs);
+        xd = rhs;
+        choleskySolve(A.data(), n, xd.data());  // A is SPD (drag > 0); reads the lower part
         bool changed = false;
-        for (int i : g.paths) {
-          const PathForceParameters& p = params_[i];
-          if (p.is_cartilage) continue;
-          const double s = length_[i] - p.slack_length_m;
-          if (s <= 0) continue;
-          fillRow(i);
-          const double trial =
-              springTension(p, length_[i]) +
-              dampingCoefficient(p, length_[i]) * (ldot0_[i] + row.dot(xd));
+        for (int r = 0; r < m; ++r) {
+          const int i = g.paths[r];
+          if (params_[i].is_cartilage || !gs.taut[r]) continue;
+          const double trial = gs.spring[r] + gs.damping[r] * (ldot0_[i] + R.row(r).dot(xd));
           const char want = trial > 0;
           if (want != active_[i]) {
             active_[i] = want;
@@ -405,9 +475,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       // The regularisation's drag eps xdot^2 is dissipated too (it closes the energy budget).
       for (int k = 0; k < n; ++k) link_dissipation_ += eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0) * xd[k] * xd[k];
       for (int v : g.vls) {
-        const int s = 6 * vl_slot_[v];
-        V_FM_[v] = SimTK::SpatialVec(SimTK::Vec3(xd[s], xd[s + 1], xd[s + 2]),
-                                     SimTK::Vec3(xd[s + 3], xd[s + 4], xd[s + 5]));
+        const int o = 6 * vl_slot_[v];
+        V_FM_[v] = SimTK::SpatialVec(SimTK::Vec3(xd[o], xd[o + 1], xd[o + 2]),
+                                     SimTK::Vec3(xd[o + 3], xd[o + 4], xd[o + 5]));
       }
     }
     for (int i = 0; i < np_; ++i) {
@@ -429,7 +499,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         ld += ~dir_[j] * (vel_[j + 1] - vel_[j]);
       ldot0_[i] = ld;
     }
-    const SimTK::Vector& a = active(state);
+    const SimTK::Vector& av = active(state);
+    const double* a = av.getContiguousScalarData();  // one Vector(np_): contiguous
     double dissipation = 0, active_power = 0;
     if (!vls_.empty()) {
       solveLinks(a);
@@ -440,7 +511,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (int i = 0; i < np_; ++i) {
       const PathForceParameters& p = params_[i];
       const double l = length_[i], ldot = ldot_[i];
-      const double tp = passiveTension(p, l, ldot);
+      double spring, damping;
+      const bool engaged = lawAt(p, l, spring, damping);
+      const double tp = passiveFrom(p, engaged, spring, damping, ldot);
       const double t = tp + a[i];
       if (!std::isfinite(l) || !std::isfinite(ldot) || !std::isfinite(t)) {
         last_problem_ = std::string(p.is_cartilage ? "cartilage" : "wire") + " '" + p.name +
@@ -451,7 +524,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       }
       passive_[i] = tp;
       total_[i] = t;
-      dissipation += (tp - springTension(p, l)) * ldot;
+      dissipation += (tp - spring) * ldot;
       active_power -= a[i] * ldot;
     }
     return {dissipation, active_power};
@@ -459,7 +532,22 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
 
   /// Point forces of the tensions total_ as body spatial forces (about body origins, in G);
   /// points on quasi-static links act on the link's parent (their sum is ~0).
-  void addBodyForces(SimTK::Vector_<SimTK::SpatialVec>& F) const {
+  void addBodyForces(SimTK::Vector_<SimTK::SpatialVec>& Fv) const {
+    // Simbody's body-force Vector_ is contiguous; indexing it element by element goes through
+    // a virtual helper per access.
+    SimTK::SpatialVec* F = Fv.hasContiguousData()
+                               ? reinterpret_cast<SimTK::SpatialVec*>(Fv.updContiguousScalarData())
+                               : nullptr;
+    if (!F) {
+      std::vector<SimTK::SpatialVec> tmp(Fv.size());
+      for (int b = 0; b < Fv.size(); ++b) tmp[b] = Fv[b];
+      addBodyForcesTo(tmp.data());
+      for (int b = 0; b < Fv.size(); ++b) Fv[b] = tmp[b];
+      return;
+    }
+    addBodyForcesTo(F);
+  }
+  void addBodyForcesTo(SimTK::SpatialVec* F) const {
     for (int i = 0; i < np_; ++i) {
       const double t = total_[i];
       if (t == 0) continue;
@@ -487,10 +575,12 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
                  SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector&) const override {
     const auto powers = compute(state);
     addBodyForces(bodyForces);
-    SimTK::Vector& zdot = state.updZDot(sub_);
+    SimTK::Vector& zdot_v = state.updZDot(sub_);
+    const SimTK::Vector& z_v = state.getZ(sub_);
+    double* zdot = zdot_v.updContiguousScalarData();  // the State's z: contiguous
+    const double* z = z_v.getContiguousScalarData();
     zdot[z_] = powers.first;
-    zdot[SimTK::ZIndex(z_ + 1)] = powers.second;
-    const SimTK::Vector& z = state.getZ(sub_);
+    zdot[z_ + 1] = powers.second;
     for (size_t v = 0; v < vls_.size(); ++v) {
       const int o = z_ + 2 + 7 * static_cast<int>(v);
       // qdot = 1/2 (0, w) * q  (w in F: dR_FM/dt = [w] R_FM), pdot = v (in F).
@@ -652,9 +742,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   mutable std::vector<char> active_;
   mutable double link_dissipation_ = 0;
   struct GroupScratch {
-    Eigen::MatrixXd A;
-    Eigen::VectorXd rhs, row, xd;
-    Eigen::LDLT<Eigen::MatrixXd> ldlt;
+    Eigen::MatrixXd A, R;
+    Eigen::VectorXd rhs, xd, spring, damping;
+    std::vector<char> taut;
   };
   mutable std::vector<GroupScratch> scratch_;
   mutable Eigen::VectorXd length_, ldot_, ldot0_, passive_, total_;
@@ -794,6 +884,10 @@ double WireForceElement::potentialEnergy(const SimTK::State& state) const {
 
 double WireForceElement::dissipatedEnergy(const SimTK::State& state) const {
   return state.getZ(impl_->sub_)[impl_->z_];
+}
+
+int WireForceElement::energyIntegralZIndex(const SimTK::State& state) const {
+  return static_cast<int>(state.getZStart(impl_->sub_)) + impl_->z_;
 }
 
 double WireForceElement::activeWork(const SimTK::State& state) const {

@@ -26,8 +26,48 @@ std::unique_ptr<SimTK::Integrator> makeIntegrator(IntegratorKind kind, const Sim
     case IntegratorKind::CPodes: return std::make_unique<SimTK::CPodesIntegrator>(sys, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
     case IntegratorKind::Verlet: return std::make_unique<SimTK::VerletIntegrator>(sys);
     case IntegratorKind::Rosenbrock: break;  // Simulation::RosenbrockStepper
+    case IntegratorKind::DormandPrince: break;  // Simulation::DormandPrinceStepper
   }
   throw std::logic_error("unknown integrator");
+}
+
+/// The step one of our steppers tries from t toward t_end: the controller's h (or the fixed
+/// step), at most max_step_s; within 5 % of t_end it lands there, within two steps it halves
+/// what is left.
+double stepToTry(const SimulationOptions& opt, double h, double t, double t_end) {
+  if (opt.fixed_step_s > 0) h = opt.fixed_step_s;
+  if (opt.max_step_s > 0) h = std::min(h, opt.max_step_s);
+  const double left = t_end - t;
+  if (h > 0.95 * left) return left;
+  if (h > 0.5 * left) return 0.5 * left;
+  return h;
+}
+
+/// A trial step's verdict from its error (x accuracy; not finite if the trial failed) and the
+/// message of a failed evaluation ("" if none). True: accept. A failed fixed step throws.
+bool acceptTrial(const SimulationOptions& opt, double h, double err, std::string& why) {
+  if (!std::isfinite(err) && why.empty()) why = "non-finite state";
+  if (opt.fixed_step_s > 0) {
+    if (!why.empty()) throw std::runtime_error("fixed step " + timeText(h) + " s failed: " + why);
+    return true;
+  }
+  return err <= 1;
+}
+
+/// After a rejection: throws if the next step size is below its floor or the step was tried
+/// too often.
+void checkStepFloor(const char* integrator, double h_next, double t, int attempt, double err,
+                    const std::string& why) {
+  if (h_next < 1e-14 * std::max(1.0, t) || attempt > 60)
+    throw std::runtime_error(std::string(integrator) + ": step size " + timeText(h_next) +
+                             " s below its floor (last error " + timeText(err) + " x accuracy" +
+                             (why.empty() ? "" : "; " + why) + ")");
+}
+
+/// The next step size after an accepted step h: the controller's h_next, except that a step
+/// cut short to land on a report time keeps the size tried before (h_prev).
+double nextStepSize(double h, double h_prev, double h_next) {
+  return h < h_prev ? std::max(h_prev, h_next) : h_next;
 }
 
 }  // namespace
@@ -70,11 +110,7 @@ class Simulation::RosenbrockStepper {
         for (int j = 0; j < nu; ++j) M_(i, j) = Msim_(i, j);
       sim_.forces_->tensionLinearization(s, K_, C_);
       for (int attempt = 0;; ++attempt) {
-        double h = opt.fixed_step_s > 0 ? opt.fixed_step_s : h_;
-        if (opt.max_step_s > 0) h = std::min(h, opt.max_step_s);
-        const double left = t_end - t;
-        if (h > 0.95 * left) h = left;  // land on the report time (stretch <= 5 %)
-        else if (h > 0.5 * left) h = 0.5 * left;
+        const double h = stepToTry(opt, h_, t, t_end);
         S_ = M_ + (g * h) * C_ + (g * h) * (g * h) * K_;
         llt_.compute(S_);
         solve(s, f0_, k1_, g * h, nq, nu);
@@ -93,26 +129,17 @@ class Simulation::RosenbrockStepper {
         } catch (const std::exception& ex) {
           why = ex.what();
         }
-        if (!std::isfinite(err) && why.empty()) why = "non-finite state";
-        const bool accept = opt.fixed_step_s > 0 ? why.empty() : err <= 1;
-        if (accept) {
+        if (acceptTrial(opt, h, err, why)) {
           s.setTime(t + h);
           s.updY() = ynew_;
           sys.project(s, opt.accuracy);  // unit quaternions; constraints if any
           ++steps;
-          if (opt.fixed_step_s <= 0) {
-            const double hn = h * std::min(4.0, std::max(0.2, 0.9 / std::sqrt(std::max(err, 1e-12))));
-            h_ = h < h_ ? std::max(h_, hn) : hn;  // a step cut to land on t_end keeps h_
-          }
+          if (opt.fixed_step_s <= 0)
+            h_ = nextStepSize(h, h_, h * std::min(4.0, std::max(0.2, 0.9 / std::sqrt(std::max(err, 1e-12)))));
           break;
         }
-        if (opt.fixed_step_s > 0)
-          throw std::runtime_error("fixed step " + timeText(h) + " s failed: " + why);
         h_ = h * (std::isfinite(err) ? std::max(0.1, 0.9 / std::sqrt(err)) : 0.1);
-        if (h_ < 1e-14 * std::max(1.0, t) || attempt > 60)
-          throw std::runtime_error("rosenbrock: step size " + timeText(h_) +
-                                   " s below its floor (last error " + timeText(err) +
-                                   " x accuracy" + (why.empty() ? "" : "; " + why) + ")");
+        checkStepFloor("rosenbrock", h_, t, attempt, err, why);
       }
     }
   }
@@ -163,7 +190,153 @@ class Simulation::RosenbrockStepper {
   SimTK::Vector y0_, f0_, k1_, k2_, r_, ytmp_, ynew_, e_, rq_, v_, nku_, ku_;
 };
 
+// ---------------------------------------------------------------------------------------
+// Dormand & Prince 5(4) (J Comput Appl Math 6:19, 1980; Hairer, Norsett & Wanner, Solving ODEs
+// I, section II.5): 7 stages, the 7th is the first of the next step (FSAL), so 6 evaluations
+// per step; local extrapolation (the 5th-order solution is kept), error estimate from the
+// embedded 4th-order one. Step size by Gustafsson's PI controller as in Hairer's DOPRI5
+// (exponents 0.17 and 0.04, safety 0.9, growth in [0.2, 5], no growth right after a
+// rejection). Error norm as the Rosenbrock stepper's: RMS over q (mapped to u units by N^-1),
+// u and z, u and z relative to max(1, |y|).
+class Simulation::DormandPrinceStepper {
+ public:
+  explicit DormandPrinceStepper(const Simulation& sim) : sim_(sim) {}
+
+  void advance(SimTK::State& s, double t_end, SimulationStatus& st) {
+    const SimulationOptions& opt = sim_.options_;
+    const SimTK::MultibodySystem& sys = sim_.system_->system();
+    const int nq = s.getNQ(), nu = s.getNU(), nz = s.getNZ(), ny = s.getNY();
+    w_ = s;  // the discrete variables (active tensions) as the control left them
+    y_ = map(s.getY());
+    // FSAL: the last accepted stage is this state's derivative unless a control may have
+    // changed the state since (or this is the first call).
+    if (!(have_k1_ && !sim_.control_ && s.getTime() == t_k1_ && y_ == y_k1_)) {
+      eval(s.getTime(), y_, k_[0]);
+      ++st.evaluations;
+    }
+    if (!(h_ > 0)) h_ = std::min(1e-4, std::max(t_end - s.getTime(), 1e-12));
+    static const double c[7] = {0, 1. / 5, 3. / 10, 4. / 5, 8. / 9, 1, 1};
+    static const double a[7][6] = {
+        {0, 0, 0, 0, 0, 0},
+        {1. / 5, 0, 0, 0, 0, 0},
+        {3. / 40, 9. / 40, 0, 0, 0, 0},
+        {44. / 45, -56. / 15, 32. / 9, 0, 0, 0},
+        {19372. / 6561, -25360. / 2187, 64448. / 6561, -212. / 729, 0, 0},
+        {9017. / 3168, -355. / 33, 46732. / 5247, 49. / 176, -5103. / 18656, 0},
+        {35. / 384, 0, 500. / 1113, 125. / 192, -2187. / 6784, 11. / 84}};
+    // 5th-order weights minus the embedded 4th-order ones (the 7th stage's weight included).
+    static const double e[7] = {71. / 57600, 0, -71. / 16695, 71. / 1920, -17253. / 339200,
+                                22. / 525, -1. / 40};
+    bool rejected_last = false;
+    while (s.getTime() < t_end * (1 - 1e-15) - 1e-15) {
+      const double t = s.getTime();
+      for (int attempt = 0;; ++attempt) {
+        const double h = stepToTry(opt, h_, t, t_end);
+        double err = std::numeric_limits<double>::infinity();
+        std::string why;
+        try {
+          for (int i = 1; i < 7; ++i) {
+            yt_ = y_;
+            for (int j = 0; j < i; ++j)
+              if (a[i][j] != 0) yt_.noalias() += (h * a[i][j]) * k_[j];
+            eval(t + c[i] * h, yt_, k_[i]);
+            ++st.evaluations;
+          }
+          // yt_ is now the 5th-order solution (stage 7's argument), k_[6] its derivative.
+          err_.noalias() = (h * e[0]) * k_[0];
+          for (int j = 2; j < 7; ++j) err_.noalias() += (h * e[j]) * k_[j];
+          err = errorNorm(s, nq, nu, nz) / opt.accuracy;
+        } catch (const std::exception& ex) {
+          why = ex.what();
+        }
+        if (acceptTrial(opt, h, err, why)) {
+          s.setTime(t + h);
+          map(s.updY()) = yt_;
+          sys.project(s, opt.accuracy);  // unit quaternions; constraints if any
+          y_ = map(s.getY());
+          // FSAL unless the projection moved the state more than round-off.
+          double moved = 0;
+          for (int i = 0; i < ny; ++i)
+            moved = std::max(moved, std::abs(y_[i] - yt_[i]) / std::max(1.0, std::abs(y_[i])));
+          if (moved > 1e-13) {
+            eval(t + h, y_, k_[0]);
+            ++st.evaluations;
+          } else {
+            std::swap(k_[0], k_[6]);
+          }
+          have_k1_ = true;
+          t_k1_ = s.getTime();
+          y_k1_ = y_;
+          ++st.steps;
+          if (opt.fixed_step_s <= 0) {
+            double fac = 0.9 * std::pow(std::max(err, 1e-12), -0.17) * std::pow(err_old_, 0.04);
+            fac = std::min(rejected_last ? 1.0 : 5.0, std::max(0.2, fac));
+            h_ = nextStepSize(h, h_, h * fac);
+            err_old_ = std::max(err, 1e-4);
+          }
+          rejected_last = false;
+          break;
+        }
+        ++st.rejected_steps;
+        rejected_last = true;
+        h_ = h * (std::isfinite(err) ? std::max(0.2, 0.9 * std::pow(err, -0.2)) : 0.1);
+        checkStepFloor("dopri5", h_, t, attempt, err, why);
+      }
+    }
+  }
+
+ private:
+  static Eigen::Map<const Eigen::VectorXd> map(const SimTK::Vector& v) {
+    return {v.getContiguousScalarData(), static_cast<Eigen::Index>(v.size())};
+  }
+  static Eigen::Map<Eigen::VectorXd> map(SimTK::Vector& v) {
+    return {v.updContiguousScalarData(), static_cast<Eigen::Index>(v.size())};
+  }
+  /// f = y' at (t, y), through the work state.
+  void eval(double t, const Eigen::VectorXd& y, Eigen::VectorXd& f) {
+    w_.setTime(t);
+    map(w_.updY()) = y;
+    sim_.system_->system().realize(w_, SimTK::Stage::Acceleration);  // throws on non-finite
+    f = map(w_.getYDot());
+  }
+  /// RMS of err_ over q (mapped to u units by N^-1 at the step's start), u and z, each
+  /// relative to max(1, |y|) of the start and the end of the step -- except the two energy
+  /// integrals (dissipated, active work), which are held to the accuracy each on its own:
+  /// they feed nothing back, so an RMS would let their error accumulate unseen (sqrt(n) x
+  /// larger per step) and the energy budget would not close.
+  double errorNorm(const SimTK::State& s, int nq, int nu, int nz) {
+    sim_.system_->system().realize(s, SimTK::Stage::Position);  // no-op unless invalidated
+    rq_.resize(nq);
+    for (int i = 0; i < nq; ++i) rq_[i] = err_[i];
+    sim_.system_->matter().multiplyByNInv(s, false, rq_, v_);
+    const int ze = nq + nu + sim_.forces_->energyIntegralZIndex(s);
+    double sum = 0, worst = 0;
+    for (int i = 0; i < nu; ++i) sum += v_[i] * v_[i];
+    for (int i = nq; i < nq + nu + nz; ++i) {
+      const double sc = std::max(1.0, std::max(std::abs(y_[i]), std::abs(yt_[i])));
+      const double r = err_[i] / sc;
+      if (i == ze || i == ze + 1)
+        worst = std::max(worst, std::abs(r));
+      else
+        sum += r * r;
+    }
+    const int n = 2 * nu + nz - 2;
+    return std::max(worst, n > 0 ? std::sqrt(sum / n) : 0.0);
+  }
+
+  const Simulation& sim_;
+  double h_ = 0;        ///< the next step size to try (s), kept across report intervals
+  double err_old_ = 1e-4;
+  bool have_k1_ = false;
+  double t_k1_ = 0;
+  Eigen::VectorXd y_k1_;
+  SimTK::State w_;
+  Eigen::VectorXd y_, yt_, err_, k_[7];
+  SimTK::Vector rq_, v_;
+};
+
 IntegratorKind integratorFromString(const std::string& name) {
+  if (name == "dopri5") return IntegratorKind::DormandPrince;
   if (name == "rosenbrock" || name == "ros2") return IntegratorKind::Rosenbrock;
   if (name == "rkmerson") return IntegratorKind::RungeKuttaMerson;
   if (name == "rkfeldberg") return IntegratorKind::RungeKuttaFeldberg;
@@ -171,7 +344,7 @@ IntegratorKind integratorFromString(const std::string& name) {
   if (name == "cpodes") return IntegratorKind::CPodes;
   if (name == "verlet") return IntegratorKind::Verlet;
   throw std::invalid_argument("unknown integrator '" + name +
-                              "' (rosenbrock, rkmerson, rkfeldberg, rk3, cpodes, verlet)");
+                              "' (dopri5, rosenbrock, rkmerson, rkfeldberg, rk3, cpodes, verlet)");
 }
 
 const char* toString(IntegratorKind kind) {
@@ -182,6 +355,7 @@ const char* toString(IntegratorKind kind) {
     case IntegratorKind::CPodes: return "cpodes";
     case IntegratorKind::Verlet: return "verlet";
     case IntegratorKind::Rosenbrock: return "rosenbrock";
+    case IntegratorKind::DormandPrince: return "dopri5";
   }
   return "?";
 }
@@ -402,6 +576,8 @@ Eigen::VectorXd Simulation::modelSpeeds(const SimTK::State& state) const {
 Simulation::~Simulation() = default;
 
 void Simulation::reset() {
+  ros_.reset();  // step sizes and stages start afresh
+  dopri_.reset();
   state_ = system_->makeDefaultState();
   system_->system().realize(state_, SimTK::Stage::Velocity);
 }
@@ -463,10 +639,14 @@ void Simulation::fixedBodyReaction(const SimTK::State& state, int k, Vec3& force
 SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
   SimulationStatus status;
   const SimTK::MultibodySystem& sys = system_->system();
-  const bool ros = options_.integrator == IntegratorKind::Rosenbrock;
+  // Our own steppers advance state_ itself; Simbody's integrators their own state.
+  const bool ros = options_.integrator == IntegratorKind::Rosenbrock ||
+                   options_.integrator == IntegratorKind::DormandPrince;
   std::unique_ptr<SimTK::Integrator> integ;
-  if (ros) {
+  if (options_.integrator == IntegratorKind::Rosenbrock) {
     if (!ros_) ros_ = std::make_unique<RosenbrockStepper>(*this);
+  } else if (options_.integrator == IntegratorKind::DormandPrince) {
+    if (!dopri_) dopri_ = std::make_unique<DormandPrinceStepper>(*this);
   } else {
     integ = makeIntegrator(options_.integrator, sys);
     integ->setAccuracy(options_.accuracy);
@@ -486,6 +666,11 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     if (!ros) state_ = integ->getState();
     sys.realize(state_, SimTK::Stage::Velocity);
   };
+  auto countSteps = [&]() {
+    status.steps = integ->getNumStepsTaken();
+    status.rejected_steps = integ->getNumStepsAttempted() - integ->getNumStepsTaken();
+    status.evaluations = integ->getNumRealizations();
+  };
   auto fail = [&](const std::string& why) {
     try {
       realizeState();
@@ -493,7 +678,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     }
     status.ok = false;
     status.time_s = current().getTime();
-    if (!ros) status.steps = integ->getNumStepsTaken();
+    if (!ros) countSteps();
     std::string msg = "simulation failed at time " + timeText(status.time_s) + " s: " + why;
     if (!forces_->lastProblem().empty() && why.find(forces_->lastProblem()) == std::string::npos)
       msg += " (last force problem: " + forces_->lastProblem() + ")";
@@ -535,7 +720,9 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
       if (!ros) integ->reinitialize(SimTK::Stage::Dynamics, false);
     }
     try {
-      if (ros) {
+      if (dopri_ && options_.integrator == IntegratorKind::DormandPrince) {
+        dopri_->advance(state_, t_next, status);
+      } else if (ros) {
         ros_->advance(state_, t_next, status.steps);
       } else {
         while (integ->getTime() < t_next * (1 - 1e-15) - 1e-15) {
@@ -566,7 +753,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     }
     status.time_s = s.getTime();
   }
-  if (!ros) status.steps = integ->getNumStepsTaken();
+  if (!ros) countSteps();
   try {
     realizeState();
   } catch (const std::exception& e) {

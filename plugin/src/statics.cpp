@@ -45,6 +45,8 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
       throw std::invalid_argument("StaticsOptions: smoothing widths must be finite and > 0 (m)");
   if (!(options_.smoothed_relative_tolerance > 0))
     throw std::invalid_argument("StaticsOptions: smoothed_relative_tolerance must be > 0");
+  if (!(options_.toe_stretch_m >= 0 && std::isfinite(options_.toe_stretch_m)))
+    throw std::invalid_argument("StaticsOptions: toe_stretch_m must be finite and >= 0 (m)");
   model_system_ = std::make_unique<SomatoSystem>(std::move(model));
   const Model& m = model_system_->model();
   const Topology& topo = model_system_->topology();
@@ -102,6 +104,9 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
     kin.computeLengths(s0);
     params_ = resolveForceParameters(m, kin.data().length_m);
   }
+  if (options_.toe_stretch_m > 0)  // as WireForceElement applies ForceElementOptions
+    for (PathForceParameters& p : params_)
+      if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = options_.toe_stretch_m;
   Model solved = m;
   if (!fixed.empty()) {
     fixed_body_ = fixed[0];
@@ -160,7 +165,10 @@ void StaticSolver::gradient(const SimTK::State& state, Eigen::VectorXd& g) const
   if (frozen_)  // the Hessian's smooth extension: each wire keeps its taut/slack state
     for (int i = 0; i < l.size(); ++i) {
       const PathForceParameters& p = params_[i];
-      T_[i] = p.is_cartilage || taut_[i] ? p.stiffness_N_per_m * (l[i] - p.slack_length_m) : 0.0;
+      const double st = l[i] - p.slack_length_m;
+      T_[i] = p.is_cartilage || taut_[i] == 2 ? p.stiffness_N_per_m * st
+              : taut_[i] == 1                ? p.stiffness_N_per_m * st * st / p.toe_stretch_m
+                                             : 0.0;
     }
   else
     for (int i = 0; i < l.size(); ++i) {
@@ -252,8 +260,11 @@ void StaticSolver::hessian(SimTK::State& state, const Eigen::VectorXd& g0, int* 
   // with every wire's taut/slack state frozen at the current pose instead.
   kin_->computeLengths(state);
   taut_.resize(params_.size());
-  for (size_t i = 0; i < params_.size(); ++i)
-    taut_[i] = kin_->data().length_m[i] > params_[i].slack_length_m;
+  for (size_t i = 0; i < params_.size(); ++i) {  // 0 slack, 1 in the toe region, 2 beyond
+    const PathForceParameters& p = params_[i];
+    const double st = kin_->data().length_m[i] - p.slack_length_m;
+    taut_[i] = !(st > 0) ? 0 : (p.toe_stretch_m > 0 && st < p.toe_stretch_m ? 1 : 2);
+  }
   frozen_ = smoothing_m_ == 0;  // the smoothed law is C1: difference it as it is
   for (int d = 0; d < n; ++d) {
     du[d] = h;

@@ -1,11 +1,13 @@
 // Speed of forward dynamics: one force-and-acceleration evaluation (all wires and cartilages
 // + Simbody's O(N) accelerations), the same without the wires, one integration step and the
 // real-time factor of the gravity drop. Each with the default options (fixed body as the
-// tree's root, quasi-static virtual links, RK-Merson) and with the baseline options of stop 7
-// (Weld constraint, 0.01 kg regularising virtual-link mass), in the same run; the gravity
-// drop also with the default options but somato's Rosenbrock integrator (_Rosenbrock) or the
-// 1 mm toe region on every wire (_Toe1mm), and
-// that integrator's per-step linearisation alone (BM_TensionLinearization).
+// tree's root, quasi-static virtual links with the drag bound, 1 mm toe region, our
+// Dormand-Prince 5(4)) and with the baseline options of stop 7 (Weld constraint, 0.01 kg
+// regularising virtual-link mass), in the same run. The gravity drop also with stop 9's
+// defaults (_Stop9: Simbody's RK-Merson, no toe region, no drag bound) and with the default
+// options but one thing changed: _RKMerson (Simbody's RK-Merson), _NoToe, _NoDragBound,
+// _Rosenbrock (somato's ROS2); and that integrator's per-step linearisation alone
+// (BM_TensionLinearization).
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
@@ -20,25 +22,46 @@
 
 namespace {
 
+enum class Variant { Default, Baseline, Stop9, RKMerson, NoToe, NoDragBound, Rosenbrock };
+
+const char* suffixOf(Variant v) {
+  switch (v) {
+    case Variant::Default: return "/";
+    case Variant::Baseline: return "_Baseline/";
+    case Variant::Stop9: return "_Stop9/";
+    case Variant::RKMerson: return "_RKMerson/";
+    case Variant::NoToe: return "_NoToe/";
+    case Variant::NoDragBound: return "_NoDragBound/";
+    case Variant::Rosenbrock: return "_Rosenbrock/";
+  }
+  return "?";
+}
+
 struct Case {
   std::string name;
   somato::Model model;
   std::vector<std::string> fixed;
-  bool baseline = false;  ///< Weld constraint + regularising virtual-link mass
-  /// Default options but somato's Rosenbrock (ROS2) integrator: BM_GravityDrop only.
-  bool rosenbrock = false;
-  /// Default options with the 1 mm toe region on every wire: BM_GravityDrop only.
-  bool toe = false;
+  Variant variant = Variant::Default;
 };
 
 somato::SimulationOptions optionsOf(const Case* c) {
   somato::SimulationOptions opt;
   opt.fixed_bodies = c->fixed;
-  if (c->rosenbrock) opt.integrator = somato::IntegratorKind::Rosenbrock;
-  if (c->toe) opt.forces.toe_stretch_m = 1e-3;
-  if (c->baseline) {
-    opt.fixed_body_as_root = false;
-    opt.quasi_static_virtual_links = false;
+  switch (c->variant) {
+    case Variant::Default: break;
+    case Variant::Baseline:  // stop 7
+      opt.fixed_body_as_root = false;
+      opt.quasi_static_virtual_links = false;
+      break;
+    case Variant::Stop9:
+      opt.integrator = somato::IntegratorKind::RungeKuttaMerson;
+      opt.forces.toe_stretch_m = 0;
+      opt.forces.link_drag_limits_rates = false;
+      break;
+    case Variant::RKMerson: opt.integrator = somato::IntegratorKind::RungeKuttaMerson; break;
+    case Variant::NoToe: opt.forces.toe_stretch_m = 0; break;
+    case Variant::NoDragBound: opt.forces.link_drag_limits_rates = false; break;
+    case Variant::Rosenbrock: opt.integrator = somato::IntegratorKind::Rosenbrock; break;
   }
   return opt;
 }
@@ -62,6 +85,22 @@ void BM_ForceAndAcceleration(benchmark::State& st, const Case* c) {
   }
   st.counters["dof"] = sim.simulatedSystem().ndof();
   st.counters["paths"] = sim.forces().size();
+}
+
+/// The same at a new pose, as every integrator stage has: perturb q (invalidates Position:
+/// Simbody's position kinematics and articulated-body inertias are redone too).
+void BM_ForceAndAccelerationNewPose(benchmark::State& st, const Case* c) {
+  somato::Simulation sim(c->model, optionsOf(c));
+  SimTK::State s = sim.state();
+  const SimTK::MultibodySystem& sys = sim.simulatedSystem().system();
+  double sign = 1;
+  const int i = s.getNQ() > 4 ? 4 : 0;  // a joint angle, not a root quaternion component
+  for (auto _ : st) {
+    s.updQ()[i] += sign * 1e-9;
+    sign = -sign;
+    sys.realize(s, SimTK::Stage::Acceleration);
+    benchmark::DoNotOptimize(s.getUDot()[0]);
+  }
 }
 
 /// Baseline: the same simulation (virtual-link masses, gravity, welds) with the wire force
@@ -101,15 +140,15 @@ void BM_TensionLinearization(benchmark::State& st, const Case* c) {
   }
 }
 
-/// The gravity drop for 0.05 s (baseline and Rosenbrock on human models: 0.01 s) at the
-/// default accuracy:
-/// time per step and real-time factor.
+/// The gravity drop at the default accuracy for 2 s, the duration (stop 7's baseline
+/// and Rosenbrock on human-sized models: 0.01 s, they are ~50x slower): time per step and
+/// evaluation, evaluations per step, rejected steps and the real-time factor.
 void BM_GravityDrop(benchmark::State& st, const Case* c) {
   somato::SimulationOptions opt = optionsOf(c);
   opt.report_interval_s = 0.01;
-  const double duration =
-      (c->baseline || c->rosenbrock) && c->name.rfind("human", 0) == 0 ? 0.01 : 0.05;
-  double steps = 0, wall = 0, cpu = 0, runs = 0;
+  const bool slow = c->variant == Variant::Baseline || c->variant == Variant::Rosenbrock;
+  const double duration = slow && c->name.rfind("human", 0) == 0 ? 0.01 : 2.0;
+  double steps = 0, rejected = 0, evals = 0, wall = 0, cpu = 0, runs = 0;
   for (auto _ : st) {
     st.PauseTiming();
     somato::Simulation sim(c->model, opt);
@@ -121,11 +160,17 @@ void BM_GravityDrop(benchmark::State& st, const Case* c) {
     cpu += double(std::clock() - c0) / CLOCKS_PER_SEC;
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     steps += s.steps;
+    rejected += s.rejected_steps;
+    evals += static_cast<double>(s.evaluations);
     runs += 1;
     if (!s.ok) st.SkipWithError(s.message.c_str());
   }
+  st.counters["sim_s"] = duration;
   st.counters["steps_per_sim_s"] = steps / runs / duration;
-  st.counters["us_per_step"] = 1e6 * wall / steps;
+  st.counters["rejected_per_sim_s"] = rejected / runs / duration;
+  st.counters["evals_per_step"] = evals / steps;
+  st.counters["us_per_step_cpu"] = 1e6 * cpu / steps;
+  st.counters["us_per_eval_cpu"] = 1e6 * cpu / evals;
   st.counters["realtime_factor"] = duration * runs / wall;
   st.counters["realtime_factor_cpu"] = duration * runs / cpu;  // process CPU time
 }
@@ -150,30 +195,24 @@ int main(int argc, char** argv) {
   }
   cases().push_back({"human_sized", somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53), {}});
   const size_t n = cases().size();
-  for (size_t k = 0; k < n; ++k) {
-    Case b = cases()[k];
-    b.baseline = true;
-    cases().push_back(b);
-    b.baseline = false;
-    b.rosenbrock = true;
-    cases().push_back(b);
-    b.rosenbrock = false;
-    b.toe = true;
-    cases().push_back(std::move(b));
-  }
-  for (const Case& c : cases()) {
-    const std::string suffix =
-        (c.baseline ? "_Baseline/" : c.rosenbrock ? "_Rosenbrock/" : c.toe ? "_Toe1mm/" : "/") + c.name;
-    if (c.rosenbrock || c.toe) {  // only the gravity drop
-      benchmark::RegisterBenchmark(("BM_GravityDrop" + suffix).c_str(), BM_GravityDrop, &c)
-          ->Unit(benchmark::kMillisecond)->Iterations(1);
-      continue;
+  for (size_t k = 0; k < n; ++k)
+    for (Variant v : {Variant::Baseline, Variant::Stop9, Variant::RKMerson, Variant::NoToe,
+                      Variant::NoDragBound, Variant::Rosenbrock}) {
+      Case b = cases()[k];
+      b.variant = v;
+      cases().push_back(std::move(b));
     }
-    if (!c.baseline)
-      benchmark::RegisterBenchmark(("BM_TensionLinearization" + suffix).c_str(), BM_TensionLinearization, &c);
-    benchmark::RegisterBenchmark(("BM_ForceAndAcceleration" + suffix).c_str(), BM_ForceAndAcceleration, &c);
-    benchmark::RegisterBenchmark(("BM_AccelerationNoWires" + suffix).c_str(), BM_AccelerationNoWires, &c);
-    benchmark::RegisterBenchmark(("BM_WireForcesOnly" + suffix).c_str(), BM_WireForcesOnly, &c);
+  for (const Case& c : cases()) {
+    const std::string suffix = std::string(suffixOf(c.variant)) + c.name;
+    const bool full = c.variant == Variant::Default || c.variant == Variant::Baseline;
+    if (full) {
+      if (c.variant == Variant::Default)
+        benchmark::RegisterBenchmark(("BM_TensionLinearization" + suffix).c_str(), BM_TensionLinearization, &c);
+      benchmark::RegisterBenchmark(("BM_ForceAndAcceleration" + suffix).c_str(), BM_ForceAndAcceleration, &c);
+      benchmark::RegisterBenchmark(("BM_ForceAndAccelerationNewPose" + suffix).c_str(), BM_ForceAndAccelerationNewPose, &c);
+      benchmark::RegisterBenchmark(("BM_AccelerationNoWires" + suffix).c_str(), BM_AccelerationNoWires, &c);
+      benchmark::RegisterBenchmark(("BM_WireForcesOnly" + suffix).c_str(), BM_WireForcesOnly, &c);
+    }
     benchmark::RegisterBenchmark(("BM_GravityDrop" + suffix).c_str(), BM_GravityDrop, &c)
         ->Unit(benchmark::kMillisecond)->Iterations(1);
   }

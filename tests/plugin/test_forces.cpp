@@ -206,11 +206,16 @@ void checkLinearization(Model model, const std::string& label) {
     rig.forces->evaluate(s, l, ldot, tp, t);
     rig.kin->compute(s);
     const Eigen::MatrixXd J(rig.kin->data().J);
+    // The element's own parameters: the default 1 mm toe region included (in it the spring's
+    // slope is 2 k s / delta and the damping c s / delta).
+    const std::vector<PathForceParameters>& P = rig.forces->parameters();
     Eigen::VectorXd k = Eigen::VectorXd::Zero(t.size()), c = k;
     for (int i = 0; i < t.size(); ++i)
-      if (rig.params[i].is_cartilage || tp[i] > 0) {
-        k[i] = rig.params[i].stiffness_N_per_m;
-        c[i] = rig.params[i].damping_Ns_per_m;
+      if (P[i].is_cartilage || tp[i] > 0) {
+        const double st = l[i] - P[i].slack_length_m;
+        const bool toe = !P[i].is_cartilage && P[i].toe_stretch_m > 0 && st < P[i].toe_stretch_m;
+        k[i] = P[i].stiffness_N_per_m * (toe ? 2 * st / P[i].toe_stretch_m : 1.0);
+        c[i] = P[i].damping_Ns_per_m * (toe ? st / P[i].toe_stretch_m : 1.0);
         ++engaged_total;
       }
     const Eigen::MatrixXd K_ref = J.transpose() * k.asDiagonal() * J;

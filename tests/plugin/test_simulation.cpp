@@ -4,6 +4,8 @@
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cmath>
 #include <random>
 
@@ -255,6 +257,49 @@ TEST(Simulation, RerootedFixedBodyMatchesWeldConstraint) {
   EXPECT_LT((moment[0] - moment[1]).norm(), 1e-4 * force[1].norm());
 }
 
+// The quasi-static links' drag bound (ForceElementOptions::link_drag_limits_rates): after
+// 0.05 s of the human53 drop, the spectral radius of the whole ODE's Jacobian (central
+// differences of y' over all 544 states: q, u, and the links' z) stays near the skeleton's
+// own fastest modes, ~1.3e3 /s (a 200 Hz spine mode). Without the bound a link held by taut
+// paths relaxes sideways against the small drag alone, at up to ~1e4-1e5 /s: the mode that
+// limited every explicit step.
+TEST(Simulation, QuasiStaticLinksAddNoStiffModes) {
+  auto spectralRadius = [](bool limit) {
+    SimulationOptions opt;
+    opt.fixed_bodies = {"head"};
+    opt.forces.link_drag_limits_rates = limit;
+    Simulation sim(loadModel(test::modelPath("human53.xml")), opt);
+    SimulationRecord rec;
+    const SimulationStatus st = sim.run(0.05, rec);
+    EXPECT_TRUE(st.ok) << st.message;
+    SimTK::State s = sim.state();
+    const SimTK::MultibodySystem& sys = sim.simulatedSystem().system();
+    const int ny = s.getNY();
+    const SimTK::Vector y0 = s.getY();
+    Eigen::MatrixXd A(ny, ny);
+    SimTK::State w = s;
+    for (int j = 0; j < ny; ++j) {
+      const double h = 1e-7 * std::max(1.0, std::abs(y0[j]));
+      SimTK::Vector y = y0;
+      y[j] = y0[j] + h;
+      w.updY() = y;
+      sys.realize(w, SimTK::Stage::Acceleration);
+      const SimTK::Vector fp = w.getYDot();
+      y[j] = y0[j] - h;
+      w.updY() = y;
+      sys.realize(w, SimTK::Stage::Acceleration);
+      const SimTK::Vector& fm = w.getYDot();
+      for (int i = 0; i < ny; ++i) A(i, j) = (fp[i] - fm[i]) / (2 * h);
+    }
+    return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues().cwiseAbs().maxCoeff();
+  };
+  const double with = spectralRadius(true), without = spectralRadius(false);
+  std::printf("human53 drop at 0.05 s: spectral radius of the ODE Jacobian %.4g /s with the "
+              "drag bound, %.4g /s without\n", with, without);
+  EXPECT_LT(with, 2000);
+  EXPECT_GT(without, 5 * with);
+}
+
 // human53, head fixed (re-rooted, quasi-static links): a perturbed simulated state mapped to the
 // model's coordinates has the same body poses and velocities and the same path lengths.
 TEST(Simulation, ModelStateMappingHuman53) {
@@ -402,6 +447,68 @@ TEST(Simulation, RosenbrockIsSecondOrder) {
     EXPECT_GT(err[1] / err[2], 3.5);
     EXPECT_LT(err[1] / err[2], 4.5);
   }
+}
+
+// The default integrator (Dormand-Prince 5(4), our own stepper) is fifth order: halving a
+// fixed step divides the error by ~32, on leg_cartilage without its wires (smooth: the
+// cartilages push and pull) set swinging, against its own run at a 4x finer step (itself
+// checked against Simbody's RK-Merson at 1e-12). FSAL: one evaluation to start, then 6 per
+// step.
+TEST(Simulation, DormandPrinceIsFifthOrder) {
+  Model model = loadModel(test::modelPath("leg_cartilage.xml"));
+  model.wires.clear();
+  ASSERT_FALSE(model.cartilages.empty());
+  auto drop = [&](const SimulationOptions& opt, SimulationStatus* status = nullptr) {
+    SimulationOptions o = opt;
+    o.report_interval_s = 0.04;
+    Simulation sim(model, o);
+    // Set swinging (2 rad/s or m/s on every DOF, alternating signs): nonlinear motion.
+    Eigen::VectorXd u(sim.simulatedSystem().ndof());
+    for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
+    sim.simulatedSystem().setSpeeds(sim.updState(), u);
+    SimulationRecord rec;
+    const SimulationStatus st = sim.run(0.2, rec);
+    EXPECT_TRUE(st.ok) << st.message;
+    if (status) *status = st;
+    return Eigen::VectorXd(rec.coordinates.back());
+  };
+  SimulationOptions ref;  // independent: Simbody's RK-Merson
+  ref.integrator = IntegratorKind::RungeKuttaMerson;
+  ref.accuracy = 1e-12;
+  const Eigen::VectorXd q_ref = drop(ref);
+  SimulationOptions fine;  // for the order: a 4x finer step (its error is ~1000x smaller)
+  fine.fixed_step_s = 2.5e-4;
+  const Eigen::VectorXd q_fine = drop(fine);
+  std::printf("dopri5 at 0.25 ms against rkmerson at 1e-12: %.3g\n",
+              (q_fine - q_ref).cwiseAbs().maxCoeff());
+  EXPECT_LT((q_fine - q_ref).cwiseAbs().maxCoeff(), 1e-9);
+  double err[3];
+  const double h[3] = {2e-3, 1e-3, 5e-4};
+  for (int k = 0; k < 3; ++k) {
+    SimulationOptions opt;
+    ASSERT_EQ(opt.integrator, IntegratorKind::DormandPrince);  // the default
+    opt.fixed_step_s = h[k];
+    SimulationStatus st;
+    err[k] = (drop(opt, &st) - q_fine).cwiseAbs().maxCoeff();
+    EXPECT_EQ(st.steps, static_cast<int>(std::lround(0.2 / h[k])));
+    EXPECT_EQ(st.rejected_steps, 0);
+    EXPECT_EQ(st.evaluations, 1 + 6L * st.steps);
+  }
+  std::printf("dopri5, fixed step 2, 1, 0.5 ms: errors %.3g %.3g %.3g, ratios %.3g %.3g\n",
+              err[0], err[1], err[2], err[0] / err[1], err[1] / err[2]);
+  // Measured 22.3 and 29.6 (approaching 2^5 = 32; a 4th-order method gives <= 16).
+  EXPECT_GT(err[0] / err[1], 20);
+  EXPECT_LT(err[0] / err[1], 45);
+  EXPECT_GT(err[1] / err[2], 24);
+  EXPECT_LT(err[1] / err[2], 40);
+  // With error control at 1e-8 it lands close to the reference.
+  SimulationOptions opt;
+  opt.accuracy = 1e-8;
+  SimulationStatus st;
+  const double e = (drop(opt, &st) - q_ref).cwiseAbs().maxCoeff();
+  std::printf("dopri5 at 1e-8: error %.3g (%d steps, %d rejected, %ld evaluations)\n", e,
+              st.steps, st.rejected_steps, st.evaluations);
+  EXPECT_LT(e, 1e-7);
 }
 
 // With error control at 1e-6: close to the 4th-order reference. (On the stiff cartilage

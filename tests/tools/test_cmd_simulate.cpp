@@ -49,6 +49,7 @@ TEST(CmdSimulate, ToeStretch) {
   const Table energy = readSto(dir + "/energy.sto");
   SimulationOptions opt;
   opt.forces.dampers = false;  // the parameters as resolved, without the toe region
+  opt.forces.toe_stretch_m = 0;
   const Simulation sim(loadModel(model), opt);
   const std::vector<PathForceParameters>& params = sim.forces().parameters();
   ASSERT_EQ(params.size(), tensions.labels.size());

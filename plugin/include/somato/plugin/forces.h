@@ -107,9 +107,19 @@ struct ForceElementOptions {
   /// for rotations). It fixes directions no damper sees (all paths slack, collinear paths)
   /// and slows the link there by this fraction; its power is counted as dissipated.
   double link_drag_fraction = 1e-4;
-  /// > 0: gives every wire this toe region (PathForceParameters::toe_stretch_m, m), making
-  /// its tension continuous at slack. 0 (default): the parameters' own value (0 = none).
-  double toe_stretch_m = 0;
+  /// Quasi-static virtual links: raise a group's drag to G / r, G (N/m) the lateral
+  /// (geometric) stiffness sum T (1/a + 1/b) over its link points (a, b the adjacent segment
+  /// lengths), r (1/s) the largest k/c of its paths. Without it a link held by taut paths
+  /// relaxes sideways at G / (fraction c), up to ~3.5e5 /s on human53: a stiff mode that
+  /// limited every explicit step. Its power is counted as dissipated too.
+  bool link_drag_limits_rates = true;
+  /// Toe region (m) of every wire whose parameters give none (PathForceParameters::
+  /// toe_stretch_m = 0): spring and damper engage linearly over the first toe_stretch_m of
+  /// stretch, so tensions are continuous at slack. Default 1 mm (tendons and ligaments have a
+  /// toe region of a few percent strain, Zajac 1989; the value is a numerical choice that
+  /// makes the human53 drop ~3x cheaper to integrate). 0: only the parameters' own (the
+  /// linear law, T jumps by c ldot when a lengthening wire becomes taut).
+  double toe_stretch_m = 1e-3;
 };
 
 /// The Simbody force element applying all wires and cartilages of a SomatoSystem. Create it
@@ -190,6 +200,8 @@ class WireForceElement {
   /// Integrated dissipated energy (J) and work of the active tensions (J) in the state.
   double dissipatedEnergy(const SimTK::State& state) const;
   double activeWork(const SimTK::State& state) const;
+  /// Index in state.getZ() of the dissipated energy integral; the active work is the next.
+  int energyIntegralZIndex(const SimTK::State& state) const;
   /// Switches the whole element off (or on) in the state (Simbody's per-state force
   /// disabling; invalidates Stage::Instance). For baselines and experiments.
   void setDisabled(SimTK::State& state, bool disabled) const;

@@ -29,7 +29,11 @@
 namespace somato {
 
 enum class IntegratorKind {
-  RungeKuttaMerson,    ///< explicit 4th order, error control (default)
+  /// somato's explicit Dormand-Prince 5(4) (FSAL: 6 evaluations per step) with a PI step
+  /// controller and the RMS error norm of Rosenbrock below (default; docs/forward-dynamics.md
+  /// "Integrator" says why).
+  DormandPrince,
+  RungeKuttaMerson,    ///< Simbody's explicit 4th order, error control
   RungeKuttaFeldberg,  ///< explicit 4/5th order, error control
   RungeKutta3,         ///< explicit 3rd order, error control
   CPodes,              ///< implicit BDF (stiff), error control
@@ -41,15 +45,16 @@ enum class IntegratorKind {
   /// 1e-6 it takes ~30x more steps than RK-Merson (docs/forward-dynamics.md, "Integrator").
   Rosenbrock,
 };
-/// "rosenbrock" (or "ros2"), "rkmerson", "rkfeldberg", "rk3", "cpodes", "verlet". Throws
+/// "dopri5", "rosenbrock" (or "ros2"), "rkmerson", "rkfeldberg", "rk3", "cpodes", "verlet". Throws
 /// std::invalid_argument.
 IntegratorKind integratorFromString(const std::string& name);
 const char* toString(IntegratorKind kind);
 
 struct SimulationOptions {
-  IntegratorKind integrator = IntegratorKind::RungeKuttaMerson;
-  /// Integrator relative accuracy (Rosenbrock: RMS over q (in u units), u and the element's
-  /// z of the local error estimate, each relative to max(1, |y_i|)).
+  IntegratorKind integrator = IntegratorKind::DormandPrince;
+  /// Integrator relative accuracy, per step (dopri5 and rosenbrock: the RMS over q (in u units,
+  /// rad or m), u (rad/s, m/s) and the element's z of the local error estimate, u and z each
+  /// relative to max(1, |y_i|); Simbody's integrators: their own norm).
   double accuracy = 1e-6;
   double fixed_step_s = 0;         ///< > 0: fixed step size (no error control)
   double max_step_s = 0;           ///< > 0: upper limit of the step
@@ -92,7 +97,9 @@ struct SimulationRecord {
 struct SimulationStatus {
   bool ok = true;
   double time_s = 0;       ///< time reached
-  int steps = 0;           ///< integrator steps taken
+  int steps = 0;           ///< integrator steps taken (accepted)
+  int rejected_steps = 0;  ///< steps rejected by the error control (and retried)
+  long evaluations = 0;    ///< force-and-acceleration evaluations (Simbody: realizations)
   std::string message;     ///< failure: names the time and the element if known
 };
 
@@ -184,6 +191,9 @@ class Simulation {
   /// IntegratorKind::Rosenbrock's stepping of state_ to t_next (the caller records frames).
   class RosenbrockStepper;
   std::unique_ptr<RosenbrockStepper> ros_;
+  /// IntegratorKind::DormandPrince's stepping of state_ (the default).
+  class DormandPrinceStepper;
+  std::unique_ptr<DormandPrinceStepper> dopri_;
 };
 
 }  // namespace somato

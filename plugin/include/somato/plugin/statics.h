@@ -69,12 +69,17 @@ struct StaticsOptions {
   /// of the translation increment (m); the whole step is scaled down to meet them.
   double max_rotation_step_rad = 0.5;
   double max_translation_step_m = 0.05;
-  /// Continuation of the wires' max(0, k s) law (s = l - l0, wires without a toe region): one
-  /// Newton stage per width e (m), in this order, with the C1 law k (s + e)^2 / (4 e) on
-  /// |s| < e (0 below, k s above), each to max |g| <= smoothed_relative_tolerance * W * 1 m *
-  /// e / smoothing_widths_m[0] (W the weight, N); then the exact law to relative_tolerance.
-  /// Empty: the exact law from the start (round 1: 218 iterations on human53 instead of 54).
+  /// Continuation of the wires' law (s = l - l0): one Newton stage per width e (m), in this
+  /// order, with the C1 law k (s + e)^2 / (4 e) on |s| < e (0 below, k s above) for every wire
+  /// (also those with a toe region), each to max |g| <= smoothed_relative_tolerance * W * 1 m *
+  /// e / smoothing_widths_m[0] (W the weight, N); then the exact law (with its toe region) to
+  /// relative_tolerance. Empty: the exact law from the start (human53 with the default toe
+  /// region: 196 iterations instead of 61; linear law: 218 instead of 54).
   std::vector<double> smoothing_widths_m = {1e-3, 1e-4, 1e-5};
+  /// Toe region (m) of every wire whose parameters give none, exactly as
+  /// ForceElementOptions::toe_stretch_m (same default), so statics and Simulation share one
+  /// force law. 0: the linear law.
+  double toe_stretch_m = 1e-3;
   double smoothed_relative_tolerance = 3e-3;
 };
 
@@ -181,11 +186,11 @@ class StaticSolver {
   mutable Eigen::VectorXd T_, g_scratch_;
   mutable Eigen::MatrixXd H_;
   mutable Eigen::LDLT<Eigen::MatrixXd> ldlt_;
-  mutable std::vector<char> taut_;  ///< per path, taut at the Hessian's pose
+  mutable std::vector<char> taut_;  ///< per path at the Hessian's pose: 0 slack, 1 toe, 2 taut
   mutable bool frozen_ = false;     ///< gradient() with taut_ frozen (Hessian columns)
   mutable double smoothing_m_ = 0;  ///< solve()'s current width (m); 0 = the exact law
   bool smoothed(const PathForceParameters& p) const {
-    return smoothing_m_ > 0 && !p.is_cartilage && !(p.toe_stretch_m > 0);
+    return smoothing_m_ > 0 && !p.is_cartilage;
   }
   mutable SimTK::State model_scratch_;
 };
