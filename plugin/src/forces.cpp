@@ -281,6 +281,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     vel_.resize(pts_.size());
     arm_.resize(pts_.size());
     dir_.resize(pts_.size());
+    seg_.resize(pts_.size());
     X_GL_.resize(nv);
     X_FM_.resize(nv);
     R_GF_.resize(nv);
@@ -366,9 +367,11 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         const SimTK::Vec3 d = pos_[j + 1] - pos_[j];
         const double n = d.norm();
         l += n;
+        seg_[j] = n;
         dir_[j] = n > 0 ? d / n : SimTK::Vec3(0);
       }
       dir_[e - 1] = SimTK::Vec3(0);
+      seg_[e - 1] = 0;
       length_[i] = l;
     }
   }
@@ -397,22 +400,23 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int n = 6 * static_cast<int>(g.vls.size());
       const int m = static_cast<int>(g.paths.size());
       GroupScratch& gs = scratch_[gi];
-      Eigen::MatrixXd& A = gs.A;
-      Eigen::MatrixXd& R = gs.R;  // m x n: the group's paths' rows of J_x
-      Eigen::VectorXd& rhs = gs.rhs;
-      Eigen::VectorXd& xd = gs.xd;
+      double* A = gs.A.data();    // n x n, column-major
+      double* R = gs.R.data();    // m x n, row-major: the group's paths' rows of J_x
+      double* rhs = gs.rhs.data();
+      double* xd = gs.xd.data();
       double cmax = 0, rate = 0;
       for (int r = 0; r < m; ++r) {
         const int i = g.paths[r];
         const PathForceParameters& p = params_[i];
         cmax = std::max(cmax, p.damping_Ns_per_m);
         if (p.damping_Ns_per_m > 0) rate = std::max(rate, p.stiffness_N_per_m / p.damping_Ns_per_m);
-        R.row(r).setZero();
+        double* row = R + r * n;
+        std::fill(row, row + n, 0.0);
         for (int t = jx_offset_[i]; t < jx_offset_[i + 1]; ++t) {
           const int o = 6 * vl_slot_[jx_vl_[t]];
           for (int k = 0; k < 3; ++k) {
-            R(r, o + k) = jx_[t][0][k];
-            R(r, o + 3 + k) = jx_[t][1][k];
+            row[o + k] = jx_[t][0][k];
+            row[o + 3 + k] = jx_[t][1][k];
           }
         }
         // Per path: the spring tension, the damping in effect, whether it can pull.
@@ -432,8 +436,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
           const int b = path_offset_[i], e = path_offset_[i + 1];
           for (int j = b; j < e; ++j) {
             if (pts_[j].vl < 0) continue;
-            if (j > b) G += T / std::max((pos_[j] - pos_[j - 1]).norm(), 1e-4);
-            if (j + 1 < e) G += T / std::max((pos_[j + 1] - pos_[j]).norm(), 1e-4);
+            if (j > b) G += T / std::max(seg_[j - 1], 1e-4);
+            if (j + 1 < e) G += T / std::max(seg_[j], 1e-4);
           }
         }
         eps = std::max(eps, G / rate);
@@ -445,25 +449,34 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
                      (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0_[i] > 0);
       }
       for (int iter = 0; iter < 20; ++iter) {
-        A.setZero();
-        for (int k = 0; k < n; ++k) A(k, k) = eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0);
-        rhs.setZero();
+        std::fill(A, A + n * n, 0.0);
+        for (int k = 0; k < n; ++k) A[k + k * n] = eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0);
+        std::fill(rhs, rhs + n, 0.0);
         for (int r = 0; r < m; ++r) {
           const int i = g.paths[r];
+          const double* row = R + r * n;
           double t0 = a[i];
           if (active_[i]) {
             t0 += gs.spring[r] + gs.damping[r] * ldot0_[i];
-            A.selfadjointView<Eigen::Lower>().rankUpdate(R.row(r).transpose(), gs.damping[r]);
+            const double c = gs.damping[r];
+            for (int col = 0; col < n; ++col) {  // lower triangle of A += c row row^T
+              const double cv = c * row[col];
+              if (cv == 0) continue;
+              for (int k = col; k < n; ++k) A[k + col * n] += cv * row[k];
+            }
           }
-          rhs.noalias() -= t0 * R.row(r).transpose();
+          for (int k = 0; k < n; ++k) rhs[k] -= t0 * row[k];
         }
-        xd = rhs;
-        choleskySolve(A.data(), n, xd.data());  // A is SPD (drag > 0); reads the lower part
+        std::copy(rhs, rhs + n, xd);
+        choleskySolve(A, n, xd);  // A is SPD (drag > 0); reads the lower part
         bool changed = false;
         for (int r = 0; r < m; ++r) {
           const int i = g.paths[r];
           if (params_[i].is_cartilage || !gs.taut[r]) continue;
-          const double trial = gs.spring[r] + gs.damping[r] * (ldot0_[i] + R.row(r).dot(xd));
+          const double* row = R + r * n;
+          double jv = 0;
+          for (int k = 0; k < n; ++k) jv += row[k] * xd[k];
+          const double trial = gs.spring[r] + gs.damping[r] * (ldot0_[i] + jv);
           const char want = trial > 0;
           if (want != active_[i]) {
             active_[i] = want;
@@ -735,6 +748,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   mutable SimTK::ZIndex z_;
   mutable std::vector<SimTK::SpatialVec> jx_;
   mutable std::vector<SimTK::Vec3> pos_, vel_, arm_, dir_;
+  mutable std::vector<double> seg_;  ///< per point: length of the segment to the next (m)
   mutable std::vector<SimTK::Transform> X_GL_, X_FM_, body_X_;
   mutable std::vector<SimTK::SpatialVec> body_V_;
   mutable std::vector<SimTK::Rotation> R_GF_;

@@ -86,11 +86,11 @@ class Simulation::RosenbrockStepper {
  public:
   explicit RosenbrockStepper(const Simulation& sim) : sim_(sim) {}
 
-  /// Advances `s` by accepted steps to t_end (counted in `steps`). `s` is only ever
-  /// overwritten by an accepted step. Throws std::runtime_error when the step size falls
+  /// Advances `s` by accepted steps to t_end (counted in st: steps, rejections,
+  /// evaluations). `s` is only ever overwritten by an accepted step. Throws std::runtime_error when the step size falls
   /// below its floor (naming it) or a fixed step fails; evaluation errors of a trial step
   /// (e.g. a non-finite tension) reject it and shrink the step.
-  void advance(SimTK::State& s, double t_end, int& steps) {
+  void advance(SimTK::State& s, double t_end, SimulationStatus& st) {
     const SimulationOptions& opt = sim_.options_;
     const SimTK::MultibodySystem& sys = sim_.system_->system();
     const SimTK::SimbodyMatterSubsystem& matter = sim_.system_->matter();
@@ -101,6 +101,7 @@ class Simulation::RosenbrockStepper {
     while (s.getTime() < t_end * (1 - 1e-15) - 1e-15) {
       const double t = s.getTime();
       sys.realize(s, SimTK::Stage::Acceleration);  // throws on a non-finite force
+      ++st.evaluations;
       const SimTK::Vector& f0 = s.getYDot();
       y0_ = s.getY();
       f0_ = f0;
@@ -120,6 +121,7 @@ class Simulation::RosenbrockStepper {
           w_.setTime(t + h);
           ytmp_ = y0_ + h * k1_;
           w_.updY() = ytmp_;
+          ++st.evaluations;
           sys.realize(w_, SimTK::Stage::Acceleration);
           r_ = w_.getYDot() - 2.0 * k1_;
           solve(s, r_, k2_, g * h, nq, nu);
@@ -133,11 +135,12 @@ class Simulation::RosenbrockStepper {
           s.setTime(t + h);
           s.updY() = ynew_;
           sys.project(s, opt.accuracy);  // unit quaternions; constraints if any
-          ++steps;
+          ++st.steps;
           if (opt.fixed_step_s <= 0)
             h_ = nextStepSize(h, h_, h * std::min(4.0, std::max(0.2, 0.9 / std::sqrt(std::max(err, 1e-12)))));
           break;
         }
+        ++st.rejected_steps;
         h_ = h * (std::isfinite(err) ? std::max(0.1, 0.9 / std::sqrt(err)) : 0.1);
         checkStepFloor("rosenbrock", h_, t, attempt, err, why);
       }
@@ -197,24 +200,39 @@ class Simulation::RosenbrockStepper {
 // embedded 4th-order one. Step size by Gustafsson's PI controller as in Hairer's DOPRI5
 // (exponents 0.17 and 0.04, safety 0.9, growth in [0.2, 5], no growth right after a
 // rejection). Error norm as the Rosenbrock stepper's: RMS over q (mapped to u units by N^-1),
-// u and z, u and z relative to max(1, |y|).
+// u and z, u and z relative to max(1, |y|), and the two energy integrals each on their own.
+//
+// Report times inside a step are filled by the method's 4th-order continuous extension
+// (Dormand & Prince 1986; Hairer et al. II.6) instead of shortening steps to land on them,
+// unless the caller asks to land (the end of a run, or a control changes the state there).
+// The stepper then carries the integration state (t_n, y_n, y'_n) ahead of the reported one.
 class Simulation::DormandPrinceStepper {
  public:
   explicit DormandPrinceStepper(const Simulation& sim) : sim_(sim) {}
 
-  void advance(SimTK::State& s, double t_end, SimulationStatus& st) {
+  /// Forget the integration state: the next advance() starts from the state it is given
+  /// (at the start of a run: the state may have been changed since, discrete variables too).
+  void restart() { have_ = false; }
+
+  /// Brings `s` to t_next. land: by steps that end exactly there (then `s` is the integration
+  /// state); else by free steps, `s` getting the continuous extension's value at t_next
+  /// (projected: unit quaternions). A state other than the one last given back (or after
+  /// restart()) restarts the integration from it. Throws as RosenbrockStepper::advance.
+  void advance(SimTK::State& s, double t_next, bool land, SimulationStatus& st) {
     const SimulationOptions& opt = sim_.options_;
     const SimTK::MultibodySystem& sys = sim_.system_->system();
     const int nq = s.getNQ(), nu = s.getNU(), nz = s.getNZ(), ny = s.getNY();
-    w_ = s;  // the discrete variables (active tensions) as the control left them
-    y_ = map(s.getY());
-    // FSAL: the last accepted stage is this state's derivative unless a control may have
-    // changed the state since (or this is the first call).
-    if (!(have_k1_ && !sim_.control_ && s.getTime() == t_k1_ && y_ == y_k1_)) {
-      eval(s.getTime(), y_, k_[0]);
+    // A control may have changed the state's discrete variables (active tensions): restart.
+    if (!(have_ && !sim_.control_ && s.getTime() == t_out_ && map(s.getY()) == y_out_)) {
+      w_ = s;  // the discrete variables (active tensions) as the control left them
+      t_ = s.getTime();
+      y_ = map(s.getY());
+      eval(t_, y_, k_[0]);
       ++st.evaluations;
+      have_ = true;
+      last_h_ = 0;
     }
-    if (!(h_ > 0)) h_ = std::min(1e-4, std::max(t_end - s.getTime(), 1e-12));
+    if (!(h_ > 0)) h_ = std::min(1e-4, std::max(t_next - t_, 1e-12));
     static const double c[7] = {0, 1. / 5, 3. / 10, 4. / 5, 8. / 9, 1, 1};
     static const double a[7][6] = {
         {0, 0, 0, 0, 0, 0},
@@ -227,11 +245,13 @@ class Simulation::DormandPrinceStepper {
     // 5th-order weights minus the embedded 4th-order ones (the 7th stage's weight included).
     static const double e[7] = {71. / 57600, 0, -71. / 16695, 71. / 1920, -17253. / 339200,
                                 22. / 525, -1. / 40};
-    bool rejected_last = false;
-    while (s.getTime() < t_end * (1 - 1e-15) - 1e-15) {
-      const double t = s.getTime();
+    const double t_goal = t_next * (1 - 1e-15) - 1e-15;
+    while (land ? t_ < t_goal : t_ < t_goal && !(last_h_ > 0 && t_next <= t_)) {
+      const double t = t_;
       for (int attempt = 0;; ++attempt) {
-        const double h = stepToTry(opt, h_, t, t_end);
+        const double h = land ? stepToTry(opt, h_, t, t_next)
+                              : (opt.fixed_step_s > 0 ? opt.fixed_step_s
+                                 : opt.max_step_s > 0 ? std::min(h_, opt.max_step_s) : h_);
         double err = std::numeric_limits<double>::infinity();
         std::string why;
         try {
@@ -245,44 +265,56 @@ class Simulation::DormandPrinceStepper {
           // yt_ is now the 5th-order solution (stage 7's argument), k_[6] its derivative.
           err_.noalias() = (h * e[0]) * k_[0];
           for (int j = 2; j < 7; ++j) err_.noalias() += (h * e[j]) * k_[j];
-          err = errorNorm(s, nq, nu, nz) / opt.accuracy;
+          err = errorNorm(nq, nu, nz) / opt.accuracy;
         } catch (const std::exception& ex) {
           why = ex.what();
         }
         if (acceptTrial(opt, h, err, why)) {
-          s.setTime(t + h);
-          map(s.updY()) = yt_;
-          sys.project(s, opt.accuracy);  // unit quaternions; constraints if any
-          y_ = map(s.getY());
+          dense(h);  // the step's continuous extension, before y_ and k_ move on
+          // Project the new state (unit quaternions; constraints if any) in the work state.
+          w_.setTime(t + h);
+          map(w_.updY()) = yt_;
+          sys.project(w_, opt.accuracy);
+          t_ = t + h;
+          y_ = map(w_.getY());
           // FSAL unless the projection moved the state more than round-off.
           double moved = 0;
           for (int i = 0; i < ny; ++i)
             moved = std::max(moved, std::abs(y_[i] - yt_[i]) / std::max(1.0, std::abs(y_[i])));
           if (moved > 1e-13) {
-            eval(t + h, y_, k_[0]);
+            eval(t_, y_, k_[0]);
             ++st.evaluations;
           } else {
             std::swap(k_[0], k_[6]);
           }
-          have_k1_ = true;
-          t_k1_ = s.getTime();
-          y_k1_ = y_;
           ++st.steps;
           if (opt.fixed_step_s <= 0) {
             double fac = 0.9 * std::pow(std::max(err, 1e-12), -0.17) * std::pow(err_old_, 0.04);
-            fac = std::min(rejected_last ? 1.0 : 5.0, std::max(0.2, fac));
-            h_ = nextStepSize(h, h_, h * fac);
+            fac = std::min(rejected_last_ ? 1.0 : 5.0, std::max(0.2, fac));
+            h_ = land ? nextStepSize(h, h_, h * fac) : h * fac;
             err_old_ = std::max(err, 1e-4);
           }
-          rejected_last = false;
+          rejected_last_ = false;
           break;
         }
         ++st.rejected_steps;
-        rejected_last = true;
+        rejected_last_ = true;
         h_ = h * (std::isfinite(err) ? std::max(0.2, 0.9 * std::pow(err, -0.2)) : 0.1);
         checkStepFloor("dopri5", h_, t, attempt, err, why);
       }
     }
+    // Give the state at t_next back: the integration state, or the extension's value.
+    s.setTime(t_next);
+    if (land || std::abs(t_ - t_next) <= 1e-15 * std::max(1.0, std::abs(t_next))) {
+      s.setTime(t_);
+      map(s.updY()) = y_;
+    } else {
+      const double th = (t_next - (t_ - last_h_)) / last_h_, th1 = 1 - th;
+      map(s.updY()) = r_[0] + th * (r_[1] + th1 * (r_[2] + th * (r_[3] + th1 * r_[4])));
+      sys.project(s, opt.accuracy);
+    }
+    t_out_ = s.getTime();
+    y_out_ = map(s.getY());
   }
 
  private:
@@ -299,17 +331,29 @@ class Simulation::DormandPrinceStepper {
     sim_.system_->system().realize(w_, SimTK::Stage::Acceleration);  // throws on non-finite
     f = map(w_.getYDot());
   }
-  /// RMS of err_ over q (mapped to u units by N^-1 at the step's start), u and z, each
-  /// relative to max(1, |y|) of the start and the end of the step -- except the two energy
-  /// integrals (dissipated, active work), which are held to the accuracy each on its own:
-  /// they feed nothing back, so an RMS would let their error accumulate unseen (sqrt(n) x
-  /// larger per step) and the energy budget would not close.
-  double errorNorm(const SimTK::State& s, int nq, int nu, int nz) {
-    sim_.system_->system().realize(s, SimTK::Stage::Position);  // no-op unless invalidated
+  /// The continuous extension of the accepted step h from y_ to yt_ (stages k_), Hairer's
+  /// dense output of DOPRI5: y(t_n + th h) = r0 + th (r1 + (1-th) (r2 + th (r3 + (1-th) r4))).
+  void dense(double h) {
+    static const double d1 = -12715105075. / 11282082432., d3 = 87487479700. / 32700410799.,
+                        d4 = -10690763975. / 1880347072., d5 = 701980252875. / 199316789632.,
+                        d6 = -1453857185. / 822651844., d7 = 69997945. / 29380423.;
+    r_[0] = y_;
+    r_[1] = yt_ - y_;
+    r_[2] = h * k_[0] - r_[1];
+    r_[3] = r_[1] - h * k_[6] - r_[2];
+    r_[4] = h * (d1 * k_[0] + d3 * k_[2] + d4 * k_[3] + d5 * k_[4] + d6 * k_[5] + d7 * k_[6]);
+    last_h_ = h;
+  }
+  /// RMS of err_ over q (mapped to u units by N^-1 at the step's end: w_ holds the 7th
+  /// stage, realized there), u and z, each relative to max(1, |y|) of the start and the end
+  /// of the step -- except the two energy integrals (dissipated, active work), which are held
+  /// to the accuracy each on its own: they feed nothing back, so an RMS would let their error
+  /// accumulate unseen (sqrt(n) x larger per step) and the energy budget would not close.
+  double errorNorm(int nq, int nu, int nz) {
     rq_.resize(nq);
     for (int i = 0; i < nq; ++i) rq_[i] = err_[i];
-    sim_.system_->matter().multiplyByNInv(s, false, rq_, v_);
-    const int ze = nq + nu + sim_.forces_->energyIntegralZIndex(s);
+    sim_.system_->matter().multiplyByNInv(w_, false, rq_, v_);
+    const int ze = nq + nu + sim_.forces_->energyIntegralZIndex(w_);
     double sum = 0, worst = 0;
     for (int i = 0; i < nu; ++i) sum += v_[i] * v_[i];
     for (int i = nq; i < nq + nu + nz; ++i) {
@@ -325,13 +369,16 @@ class Simulation::DormandPrinceStepper {
   }
 
   const Simulation& sim_;
-  double h_ = 0;        ///< the next step size to try (s), kept across report intervals
+  double h_ = 0;  ///< the next step size to try (s), kept across report intervals
   double err_old_ = 1e-4;
-  bool have_k1_ = false;
-  double t_k1_ = 0;
-  Eigen::VectorXd y_k1_;
+  bool rejected_last_ = false;
+  bool have_ = false;     ///< (t_, y_, k_[0]) is the integration state
+  double t_ = 0;          ///< integration time (s), >= the last reported time
+  double last_h_ = 0;     ///< the last accepted step (its extension is r_), 0 = none
+  double t_out_ = 0;      ///< the state last given back
+  Eigen::VectorXd y_out_;
   SimTK::State w_;
-  Eigen::VectorXd y_, yt_, err_, k_[7];
+  Eigen::VectorXd y_, yt_, err_, k_[7], r_[5];
   SimTK::Vector rq_, v_;
 };
 
@@ -589,10 +636,9 @@ double Simulation::totalMass() const {
   return mass + options_.virtual_link_mass_kg * system_->model().virtual_links.size();
 }
 
-void Simulation::recordFrame(const SimTK::State& state_in, SimulationRecord& rec) const {
-  SimTK::State s = state_in;
+void Simulation::recordFrame(const SimTK::State& s, SimulationRecord& rec) const {
   const SimTK::MultibodySystem& sys = system_->system();
-  sys.realize(s, SimTK::Stage::Acceleration);
+  sys.realize(s, SimTK::Stage::Acceleration);  // fills the (mutable) cache only: no copy
   Eigen::VectorXd l, ldot, tp, t;
   forces_->evaluate(s, l, ldot, tp, t);
   rec.time_s.push_back(s.getTime());
@@ -647,6 +693,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     if (!ros_) ros_ = std::make_unique<RosenbrockStepper>(*this);
   } else if (options_.integrator == IntegratorKind::DormandPrince) {
     if (!dopri_) dopri_ = std::make_unique<DormandPrinceStepper>(*this);
+    dopri_->restart();  // the state (and its discrete variables) may have changed since
   } else {
     integ = makeIntegrator(options_.integrator, sys);
     integ->setAccuracy(options_.accuracy);
@@ -721,9 +768,11 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     }
     try {
       if (dopri_ && options_.integrator == IntegratorKind::DormandPrince) {
-        dopri_->advance(state_, t_next, status);
+        // Land on report times only where the state must be exact: the end, and before a
+        // control changes it; elsewhere the continuous extension fills them.
+        dopri_->advance(state_, t_next, k == n || static_cast<bool>(control_), status);
       } else if (ros) {
-        ros_->advance(state_, t_next, status.steps);
+        ros_->advance(state_, t_next, status);
       } else {
         while (integ->getTime() < t_next * (1 - 1e-15) - 1e-15) {
           const SimTK::Integrator::SuccessfulStepStatus st = integ->stepTo(t_next);

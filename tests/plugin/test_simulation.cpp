@@ -511,6 +511,111 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
   EXPECT_LT(e, 1e-7);
 }
 
+// Report times inside a step come from the continuous extension (4th order): with fixed
+// steps that do not divide the 10 ms report interval (3, 1.5, 0.75 ms), the recorded frames
+// converge like the method itself (~2^5 per halving) to a fine run's frames, and the last
+// frame (t = 0.2 s) is landed on exactly.
+TEST(Simulation, DormandPrinceFillsReportTimes) {
+  Model model = loadModel(test::modelPath("leg_cartilage.xml"));
+  model.wires.clear();
+  auto swing = [&](double h, SimulationStatus* status = nullptr) {
+    SimulationOptions opt;
+    opt.fixed_step_s = h;
+    Simulation sim(model, opt);
+    Eigen::VectorXd u(sim.simulatedSystem().ndof());
+    for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
+    sim.simulatedSystem().setSpeeds(sim.updState(), u);
+    SimulationRecord rec;
+    const SimulationStatus st = sim.run(0.2, rec);
+    EXPECT_TRUE(st.ok) << st.message;
+    EXPECT_EQ(rec.time_s.size(), 21u);
+    EXPECT_DOUBLE_EQ(sim.state().getTime(), 0.2);
+    if (status) *status = st;
+    return rec;
+  };
+  const SimulationRecord ref = swing(1e-4);
+  double err[3];
+  const double h[3] = {3e-3, 1.5e-3, 7.5e-4};
+  for (int k = 0; k < 3; ++k) {
+    SimulationStatus st;
+    const SimulationRecord rec = swing(h[k], &st);
+    err[k] = 0;
+    for (size_t f = 1; f + 1 < rec.time_s.size(); ++f) {  // the interpolated frames
+      EXPECT_NEAR(rec.time_s[f], ref.time_s[f], 1e-15);
+      err[k] = std::max(err[k], (rec.coordinates[f] - ref.coordinates[f]).cwiseAbs().maxCoeff());
+    }
+    // Free steps: no step is shortened to land except the last ones before t = 0.2 s.
+    EXPECT_LE(st.steps, static_cast<int>(std::ceil(0.2 / h[k])) + 1);
+  }
+  std::printf("dopri5 frames between steps (3, 1.5, 0.75 ms): errors %.3g %.3g %.3g, ratios "
+              "%.3g %.3g\n", err[0], err[1], err[2], err[0] / err[1], err[1] / err[2]);
+  // Measured 29.8 and 28.3; without the 5th term of the extension (a Hermite-like fill of
+  // the step's ends and slopes) 18.8 and 17.1, and with d7 off by 1 % about 2.
+  EXPECT_GT(err[0] / err[1], 24);
+  EXPECT_GT(err[1] / err[2], 24);
+}
+
+// The stepper carries its integration state ahead of the reported one between report times;
+// a run() starts afresh from state(): changing the state in between (here the active
+// tensions) is seen, and two runs of 0.05 s equal one of 0.1 s to the accuracy (the landing at 0.05 s
+// changes the steps).
+TEST(Simulation, RunsContinueFromTheStateGiven) {
+  const Model model = loadModel(test::modelPath("leg_cartilage.xml"));
+  Simulation a(model), b(model);
+  SimulationRecord ra, rb;
+  ASSERT_TRUE(a.run(0.1, ra).ok);
+  ASSERT_TRUE(b.run(0.05, rb).ok);
+  ASSERT_TRUE(b.run(0.05, rb).ok);
+  ASSERT_EQ(ra.time_s.size(), rb.time_s.size());
+  const double d = (ra.coordinates.back() - rb.coordinates.back()).cwiseAbs().maxCoeff();
+  EXPECT_LT(d, 1e-6);
+  // At 0.1 s turn on 200 N in every muscle of b (a discrete variable: y is unchanged, so
+  // only the restart at run() sees it): the next run follows a new simulation from there.
+  Simulation c(model);
+  for (size_t i = 0; i < model.wires.size(); ++i)
+    if (model.wires[i].kind == WireKind::Muscle)
+      b.forces().setActiveTension(b.updState(), static_cast<int>(i), 200.0);
+  c.updState() = b.state();
+  SimulationRecord ra2, rb2, rc;
+  ASSERT_TRUE(a.run(0.05, ra2).ok);  // a keeps moving
+  ASSERT_TRUE(b.run(0.05, rb2).ok);
+  ASSERT_TRUE(c.run(0.05, rc).ok);
+  // b and c differ only by their step-size histories (accuracy level); had b kept its stale
+  // derivative it would not follow c.
+  const double bc = (rb2.coordinates.back() - rc.coordinates.back()).cwiseAbs().maxCoeff();
+  const double ac = (ra2.coordinates.back() - rc.coordinates.back()).cwiseAbs().maxCoeff();
+  std::printf("two runs vs one: %.3g; after the muscles engage: b vs a new simulation %.3g, "
+              "vs the passive one %.3g\n", d, bc, ac);
+  EXPECT_LT(bc, 1e-4);
+  EXPECT_GT(ac, 100 * bc);
+}
+
+// A control that changes the active tensions between report intervals changes the dynamics
+// from there on: the same as stopping the run, setting them and running on.
+TEST(Simulation, ControlChangesTheDynamics) {
+  const Model model = loadModel(test::modelPath("leg_cartilage.xml"));
+  auto engage = [&](const Simulation& sim, SimTK::State& state) {
+    for (size_t i = 0; i < model.wires.size(); ++i)
+      if (model.wires[i].kind == WireKind::Muscle)
+        sim.forces().setActiveTension(state, static_cast<int>(i), 200.0);
+  };
+  Simulation e(model), f(model), passive(model);
+  e.setControl([&](const Simulation& sim, SimTK::State& state) {
+    if (state.getTime() >= 0.05 - 1e-12) engage(sim, state);
+  });
+  SimulationRecord re, rf, rp;
+  ASSERT_TRUE(e.run(0.1, re).ok);
+  ASSERT_TRUE(f.run(0.05, rf).ok);
+  engage(f, f.updState());
+  ASSERT_TRUE(f.run(0.05, rf).ok);
+  ASSERT_TRUE(passive.run(0.1, rp).ok);
+  const double ef = (re.coordinates.back() - rf.coordinates.back()).cwiseAbs().maxCoeff();
+  const double ep = (re.coordinates.back() - rp.coordinates.back()).cwiseAbs().maxCoeff();
+  std::printf("controlled vs stopped-and-set: %.3g; vs passive: %.3g\n", ef, ep);
+  EXPECT_LT(ef, 1e-4);
+  EXPECT_GT(ep, 100 * ef);
+}
+
 // With error control at 1e-6: close to the 4th-order reference. (On the stiff cartilage
 // model it takes more steps than RK-Merson, not fewer: the step is accuracy-limited, see
 // docs/forward-dynamics.md; the counts are printed, not asserted.)
