@@ -454,23 +454,29 @@ TEST(Simulation, RosenbrockIsSecondOrder) {
 // cartilages push and pull) set swinging, against its own run at a 4x finer step (itself
 // checked against Simbody's RK-Merson at 1e-12). FSAL: one evaluation to start, then 6 per
 // step.
-TEST(Simulation, DormandPrinceIsFifthOrder) {
+/// leg_cartilage without its wires (smooth forces: the cartilages push and pull) set swinging
+/// (2 rad/s or m/s on every DOF, alternating signs: nonlinear motion) for 0.2 s.
+SimulationRecord swingLegWithoutWires(const SimulationOptions& opt, SimulationStatus* status) {
   Model model = loadModel(test::modelPath("leg_cartilage.xml"));
   model.wires.clear();
-  ASSERT_FALSE(model.cartilages.empty());
+  EXPECT_FALSE(model.cartilages.empty());
+  Simulation sim(model, opt);
+  Eigen::VectorXd u(sim.simulatedSystem().ndof());
+  for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
+  sim.simulatedSystem().setSpeeds(sim.updState(), u);
+  SimulationRecord rec;
+  const SimulationStatus st = sim.run(0.2, rec);
+  EXPECT_TRUE(st.ok) << st.message;
+  EXPECT_DOUBLE_EQ(sim.state().getTime(), 0.2);
+  if (status) *status = st;
+  return rec;
+}
+
+TEST(Simulation, DormandPrinceIsFifthOrder) {
   auto drop = [&](const SimulationOptions& opt, SimulationStatus* status = nullptr) {
     SimulationOptions o = opt;
     o.report_interval_s = 0.04;
-    Simulation sim(model, o);
-    // Set swinging (2 rad/s or m/s on every DOF, alternating signs): nonlinear motion.
-    Eigen::VectorXd u(sim.simulatedSystem().ndof());
-    for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
-    sim.simulatedSystem().setSpeeds(sim.updState(), u);
-    SimulationRecord rec;
-    const SimulationStatus st = sim.run(0.2, rec);
-    EXPECT_TRUE(st.ok) << st.message;
-    if (status) *status = st;
-    return Eigen::VectorXd(rec.coordinates.back());
+    return Eigen::VectorXd(swingLegWithoutWires(o, status).coordinates.back());
   };
   SimulationOptions ref;  // independent: Simbody's RK-Merson
   ref.integrator = IntegratorKind::RungeKuttaMerson;
@@ -516,21 +522,11 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
 // converge like the method itself (~2^5 per halving) to a fine run's frames, and the last
 // frame (t = 0.2 s) is landed on exactly.
 TEST(Simulation, DormandPrinceFillsReportTimes) {
-  Model model = loadModel(test::modelPath("leg_cartilage.xml"));
-  model.wires.clear();
   auto swing = [&](double h, SimulationStatus* status = nullptr) {
     SimulationOptions opt;
     opt.fixed_step_s = h;
-    Simulation sim(model, opt);
-    Eigen::VectorXd u(sim.simulatedSystem().ndof());
-    for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
-    sim.simulatedSystem().setSpeeds(sim.updState(), u);
-    SimulationRecord rec;
-    const SimulationStatus st = sim.run(0.2, rec);
-    EXPECT_TRUE(st.ok) << st.message;
+    const SimulationRecord rec = swingLegWithoutWires(opt, status);
     EXPECT_EQ(rec.time_s.size(), 21u);
-    EXPECT_DOUBLE_EQ(sim.state().getTime(), 0.2);
-    if (status) *status = st;
     return rec;
   };
   const SimulationRecord ref = swing(1e-4);
