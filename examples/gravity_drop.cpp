@@ -6,7 +6,8 @@
 //                [integrator] [accuracy] [link drag fraction] [wire toe region m]
 // Defaults: models/human53.xml if it exists (fixing "head"), else models/arm_biceps.xml
 // (whose ground is the thorax, so nothing extra is fixed); 2 s; quasi-static virtual links
-// ("qs"; a mass in kg gives them that regularising mass instead); rkmerson; 1e-6; 1e-4; 0 (none).
+// ("qs"; a mass in kg gives them that regularising mass instead); dopri5; 1e-6; 1e-4; 0.001 m
+// (0 = the linear law).
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
   if (argc > 5) opt.integrator = integratorFromString(argv[5]);
   if (argc > 6) opt.accuracy = std::stod(argv[6]);
   if (argc > 7) opt.forces.link_drag_fraction = std::stod(argv[7]);
-  if (argc > 8) opt.forces.toe_stretch_m = std::stod(argv[8]);
+  if (argc > 8) opt.forces.toe_stretch_m = std::stod(argv[8]);  // 0: no toe region
   if (fixed != "-") opt.fixed_bodies.push_back(fixed);
   try {
     Simulation sim(loadModel(path), opt);
@@ -47,8 +48,9 @@ int main(int argc, char** argv) {
     std::printf("model %s: %d DOF, %zu wires, %zu cartilages, %zu virtual links; fixed: %s\n",
                 m.name.c_str(), sim.system().ndof(), m.wires.size(), m.cartilages.size(),
                 m.virtual_links.size(), fixed.c_str());
-    std::printf("simulated %.3f s in %.3f s wall (real-time factor %.3g), %d steps, integrator %s "
-                "accuracy %g, virtual links %s\n", st.time_s, wall, st.time_s / wall, st.steps,
+    std::printf("simulated %.3f s in %.3f s wall (real-time factor %.3g), %d steps (%d rejected, "
+                "%ld evaluations), integrator %s accuracy %g, virtual links %s\n", st.time_s, wall,
+                st.time_s / wall, st.steps, st.rejected_steps, st.evaluations,
                 toString(opt.integrator), opt.accuracy,
                 sim.quasiStaticVirtualLinks() ? "quasi-static" : "with regularising mass");
     if (!st.ok) std::printf("FAILED: %s\n", st.message.c_str());

@@ -214,11 +214,12 @@ class Simulation::DormandPrinceStepper {
   /// (at the start of a run: the state may have been changed since, discrete variables too).
   void restart() { have_ = false; }
 
-  /// Brings `s` to t_next. land: by steps that end exactly there (then `s` is the integration
-  /// state); else by free steps, `s` getting the continuous extension's value at t_next
-  /// (projected: unit quaternions). A state other than the one last given back (or after
-  /// restart()) restarts the integration from it. Throws as RosenbrockStepper::advance.
-  void advance(SimTK::State& s, double t_next, bool land, SimulationStatus& st) {
+  /// Brings `s` to t_next by steps that never pass t_limit (>= t_next; the end of the run or
+  /// the next control instant) and end exactly there when they reach it. If a step ends on
+  /// t_next, `s` is the integration state; else `s` gets the continuous extension's value at
+  /// t_next (projected: unit quaternions). A state other than the one last given back (or
+  /// after restart()) restarts the integration from it. Throws as RosenbrockStepper::advance.
+  void advance(SimTK::State& s, double t_next, double t_limit, SimulationStatus& st) {
     const SimulationOptions& opt = sim_.options_;
     const SimTK::MultibodySystem& sys = sim_.system_->system();
     const int nq = s.getNQ(), nu = s.getNU(), nz = s.getNZ(), ny = s.getNY();
@@ -246,12 +247,10 @@ class Simulation::DormandPrinceStepper {
     static const double e[7] = {71. / 57600, 0, -71. / 16695, 71. / 1920, -17253. / 339200,
                                 22. / 525, -1. / 40};
     const double t_goal = t_next * (1 - 1e-15) - 1e-15;
-    while (land ? t_ < t_goal : t_ < t_goal && !(last_h_ > 0 && t_next <= t_)) {
+    while (t_ < t_goal) {
       const double t = t_;
       for (int attempt = 0;; ++attempt) {
-        const double h = land ? stepToTry(opt, h_, t, t_next)
-                              : (opt.fixed_step_s > 0 ? opt.fixed_step_s
-                                 : opt.max_step_s > 0 ? std::min(h_, opt.max_step_s) : h_);
+        const double h = stepToTry(opt, h_, t, t_limit);
         double err = std::numeric_limits<double>::infinity();
         std::string why;
         try {
@@ -291,7 +290,7 @@ class Simulation::DormandPrinceStepper {
           if (opt.fixed_step_s <= 0) {
             double fac = 0.9 * std::pow(std::max(err, 1e-12), -0.17) * std::pow(err_old_, 0.04);
             fac = std::min(rejected_last_ ? 1.0 : 5.0, std::max(0.2, fac));
-            h_ = land ? nextStepSize(h, h_, h * fac) : h * fac;
+            h_ = nextStepSize(h, h_, h * fac);
             err_old_ = std::max(err, 1e-4);
           }
           rejected_last_ = false;
@@ -305,7 +304,7 @@ class Simulation::DormandPrinceStepper {
     }
     // Give the state at t_next back: the integration state, or the extension's value.
     s.setTime(t_next);
-    if (land || std::abs(t_ - t_next) <= 1e-15 * std::max(1.0, std::abs(t_next))) {
+    if (!(t_ > t_next * (1 + 1e-15) + 1e-15)) {  // a step ended on t_next
       s.setTime(t_);
       map(s.updY()) = y_;
     } else {
@@ -770,7 +769,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
       if (dopri_ && options_.integrator == IntegratorKind::DormandPrince) {
         // Land on report times only where the state must be exact: the end, and before a
         // control changes it; elsewhere the continuous extension fills them.
-        dopri_->advance(state_, t_next, k == n || static_cast<bool>(control_), status);
+        dopri_->advance(state_, t_next, control_ ? t_next : t_end, status);
       } else if (ros) {
         ros_->advance(state_, t_next, status);
       } else {

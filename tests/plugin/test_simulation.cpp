@@ -586,6 +586,21 @@ TEST(Simulation, RunsContinueFromTheStateGiven) {
   EXPECT_GT(ac, 100 * bc);
 }
 
+// Steps longer than the report interval (arm_biceps hanging at rest: a few steps for 0.5 s):
+// every report time is filled from the extension, and the run ends exactly on its end.
+TEST(Simulation, LongStepsFillManyFramesAndStopAtTheEnd) {
+  Simulation sim(armModel());
+  SimulationRecord rec;
+  const SimulationStatus st = sim.run(0.5, rec);
+  ASSERT_TRUE(st.ok) << st.message;
+  EXPECT_LT(st.steps, 25);
+  ASSERT_EQ(rec.time_s.size(), 51u);
+  for (size_t f = 0; f < rec.time_s.size(); ++f) EXPECT_NEAR(rec.time_s[f], 0.01 * f, 1e-12);
+  EXPECT_DOUBLE_EQ(sim.state().getTime(), 0.5);
+  EXPECT_DOUBLE_EQ(st.time_s, 0.5);
+  std::printf("arm at rest: %d steps for 0.5 s (51 frames)\n", st.steps);
+}
+
 // A control that changes the active tensions between report intervals changes the dynamics
 // from there on: the same as stopping the run, setting them and running on.
 TEST(Simulation, ControlChangesTheDynamics) {

@@ -11,11 +11,13 @@
 // fixed to (checked in tests/plugin/test_forces.cpp against
 // WireKinematics::generalizedForcesFromTensions).
 //
-// Force laws per path, s = l - l0 (stretch, m), ldot = lengthening speed (m/s):
-//   muscle            T = a + max(0, k s + c ldot) if s > 0, else a    (soft spring, active a >= 0)
-//   tendon, ligament  T =     max(0, k s + c ldot) if s > 0, else 0    (hard spring)
-//   cartilage         T = k s + c ldot                                  (push and pull)
-// Potential energy: 1/2 k max(0, s)^2 for wires, 1/2 k s^2 for cartilages.
+// Force laws per path, s = l - l0 (stretch, m), ldot = lengthening speed (m/s), and for wires
+// the toe region's engagement e = min(1, s / delta) (delta = 1 mm by default; e = 1 without):
+//   muscle            T = a + max(0, e (k s + c ldot)) if s > 0, else a  (soft, active a >= 0)
+//   tendon, ligament  T =     max(0, e (k s + c ldot)) if s > 0, else 0  (hard spring)
+//   cartilage         T = k s + c ldot                                    (push and pull)
+// Potential energy: the integral of e k s for wires (1/2 k max(0, s)^2 without a toe region),
+// 1/2 k s^2 for cartilages.
 // Energy budget (two auxiliary state variables z, integrated with the motion):
 //   dissipated_J   = int (T_passive - k s+) ldot dt  (>= 0; = c ldot^2 while not clamped)
 //   active_work_J  = int -a ldot dt                  (work of the active tensions on the body)
@@ -33,7 +35,8 @@
 // spring || damper tensions with ldot = ldot(skeleton) + J_x xdot: a linear system per group
 // of links sharing paths, with an active set for the tension-only clamp, regularised by a
 // small drag (ForceElementOptions::link_drag_fraction; a link with every path slack keeps its
-// pose). The
+// pose), raised where taut paths hold a link sideways so that no link mode is faster than its
+// paths' k/c (ForceElementOptions::link_drag_limits_rates). The
 // net wrench of a balanced link is zero up to that drag's reaction, which its points' forces
 // carry to the link's parent body.
 // This needs damping on the paths through each link (a massless link on undamped springs is

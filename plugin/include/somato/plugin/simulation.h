@@ -2,9 +2,11 @@
 // the SomatoSystem with all wire/cartilage force elements (forces.h), gravity, bodies welded
 // to ground, an integrator, and recording of states, tensions, lengths and the energy budget.
 //
-// Virtual links get a small regularising mass (SimulationOptions::virtual_link_mass_kg) so
-// the mass matrix is not singular; docs/forward-dynamics.md quantifies the error this causes
-// against the massless limit on models/arm_biceps.xml.
+// Virtual links are massless and quasi-static by default (carried by the force element, not
+// in Simbody's tree); with SimulationOptions::quasi_static_virtual_links = false (or no
+// dampers) they get a small regularising mass instead. docs/forward-dynamics.md quantifies
+// both against the massless limit on models/arm_biceps.xml. The default integrator is our
+// Dormand-Prince 5(4) at accuracy 1e-6 (docs/forward-dynamics.md, "Integrator").
 //
 // Fixed bodies (fixed_body_as_root, the default): the first fixed body becomes the root of the
 // simulated tree, welded to ground by a Weld *mobilizer* -- the joints on its path to ground
