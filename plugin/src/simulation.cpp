@@ -270,9 +270,9 @@ class Simulation::DormandPrinceStepper {
         }
         if (acceptTrial(opt, h, err, why)) {
           dense(h);  // the step's continuous extension, before y_ and k_ move on
-          // Project the new state (unit quaternions; constraints if any) in the work state.
-          w_.setTime(t + h);
-          map(w_.updY()) = yt_;
+          // Project the new state (unit quaternions; constraints if any) in the work state,
+          // which the 7th stage left at (t + h, yt_), realized: nothing to recompute unless
+          // the projection moves it.
           sys.project(w_, opt.accuracy);
           t_ = t + h;
           y_ = map(w_.getY());
