@@ -1,8 +1,9 @@
 // MuJoCo as an independent oracle for forward dynamics: a pendulum held by a spatial tendon
 // (spring + damper) built in MJCF here and in somato from the same initial state; the joint
-// angle trajectories must agree to 1e-4 rad over 1 s. MuJoCo: RK4, 1e-4 s steps; somato:
-// Runge-Kutta-Merson at accuracy 1e-10. The tendon stays taut throughout (asserted), where
-// MuJoCo's linear tendon spring -k (l - l0) - c ldot equals somato's ligament law.
+// angle trajectories must agree to 1e-4 rad over 1 s. MuJoCo: RK4, 1e-4 s steps; somato: its
+// default Dormand-Prince at accuracy 1e-10, the linear law (no toe region). The tendon stays
+// taut throughout (asserted), where MuJoCo's linear tendon spring -k (l - l0) - c ldot equals
+// somato's ligament law.
 #include <somato/plugin/simulation.h>
 
 #include <mujoco/mujoco.h>
@@ -76,6 +77,7 @@ TEST(MujocoForward, TendonPendulumAgrees) {
   SimulationOptions opt;
   opt.accuracy = 1e-10;
   opt.report_interval_s = 0.01;
+  opt.forces.toe_stretch_m = 0;  // MuJoCo's tendon spring is linear
   Simulation sim(somatoPendulum(), opt);
   Eigen::VectorXd c(1);
   c[0] = kAngle0;

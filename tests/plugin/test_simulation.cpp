@@ -34,10 +34,10 @@ TEST(Simulation, EnergyConservedWithoutDampers) {
   Simulation sim(armModel(), opt);
   setArmSpeeds(sim);
   SimulationRecord rec;
-  // 0.4 s: the 0.01 kg links limit the step (~28k steps per s), 1 s took 2-4 s.
-  const SimulationStatus st = sim.run(0.4, rec);
+  // The 1 s (with Simbody's RK-Merson it was cut to 0.4 s: 2-4 s of test time).
+  const SimulationStatus st = sim.run(1.0, rec);
   ASSERT_TRUE(st.ok) << st.message;
-  EXPECT_NEAR(rec.time_s.back(), 0.4, 1e-12);
+  EXPECT_NEAR(rec.time_s.back(), 1.0, 1e-12);
   const double e0 = rec.energy_J.front()[5];
   double drift = 0, ke_max = 0, elastic_max = 0;
   for (const auto& e : rec.energy_J) {
