@@ -163,6 +163,12 @@ double elasticEnergy(const PathForceParameters& p, double l) {
   return 0.5 * k * s * s;
 }
 
+void applyToeRegion(std::vector<PathForceParameters>& params, double toe_stretch_m) {
+  if (!(toe_stretch_m > 0)) return;
+  for (PathForceParameters& p : params)
+    if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = toe_stretch_m;
+}
+
 // ---------------------------------------------------------------------------------------
 class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
  public:
@@ -268,11 +274,11 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     scratch_.resize(groups_.size());
     for (size_t gi = 0; gi < groups_.size(); ++gi) {
       const int n = 6 * static_cast<int>(groups_[gi].vls.size());
-      scratch_[gi].A.resize(n, n);
+      scratch_[gi].A.resize(n * n);
       scratch_[gi].rhs.resize(n);
       scratch_[gi].xd.resize(n);
       const int m = static_cast<int>(groups_[gi].paths.size());
-      scratch_[gi].R.resize(m, n);
+      scratch_[gi].R.resize(m * n);
       scratch_[gi].spring.resize(m);
       scratch_[gi].damping.resize(m);
       scratch_[gi].taut.resize(m);
@@ -291,9 +297,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     active_.assign(np_, 0);
     if (!options_.dampers)
       for (auto& p : params_) p.damping_Ns_per_m = 0;
-    if (options_.toe_stretch_m > 0)
-      for (auto& p : params_)
-        if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = options_.toe_stretch_m;
+    applyToeRegion(params_, options_.toe_stretch_m);
   }
 
   void realizeTopology(SimTK::State& state) const override {
@@ -400,8 +404,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int n = 6 * static_cast<int>(g.vls.size());
       const int m = static_cast<int>(g.paths.size());
       GroupScratch& gs = scratch_[gi];
-      double* A = gs.A.data();    // n x n, column-major
-      double* R = gs.R.data();    // m x n, row-major: the group's paths' rows of J_x
+      double* A = gs.A.data();
+      double* R = gs.R.data();
       double* rhs = gs.rhs.data();
       double* xd = gs.xd.data();
       double cmax = 0, rate = 0;
@@ -548,17 +552,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   void addBodyForces(SimTK::Vector_<SimTK::SpatialVec>& Fv) const {
     // Simbody's body-force Vector_ is contiguous; indexing it element by element goes through
     // a virtual helper per access.
-    SimTK::SpatialVec* F = Fv.hasContiguousData()
-                               ? reinterpret_cast<SimTK::SpatialVec*>(Fv.updContiguousScalarData())
-                               : nullptr;
-    if (!F) {
-      std::vector<SimTK::SpatialVec> tmp(Fv.size());
-      for (int b = 0; b < Fv.size(); ++b) tmp[b] = Fv[b];
-      addBodyForcesTo(tmp.data());
-      for (int b = 0; b < Fv.size(); ++b) Fv[b] = tmp[b];
-      return;
-    }
-    addBodyForcesTo(F);
+    if (!Fv.hasContiguousData())
+      throw std::logic_error("WireForceElement: Simbody's body forces are not contiguous");
+    addBodyForcesTo(reinterpret_cast<SimTK::SpatialVec*>(Fv.updContiguousScalarData()));
   }
   void addBodyForcesTo(SimTK::SpatialVec* F) const {
     for (int i = 0; i < np_; ++i) {
@@ -755,10 +751,11 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   mutable std::vector<SimTK::SpatialVec> V_FM_;
   mutable std::vector<char> active_;
   mutable double link_dissipation_ = 0;
-  struct GroupScratch {
-    Eigen::MatrixXd A, R;
-    Eigen::VectorXd rhs, xd, spring, damping;
-    std::vector<char> taut;
+  struct GroupScratch {  // per group of n = 6 x links dofs and m paths
+    std::vector<double> A;  ///< n x n, column-major (lower triangle used)
+    std::vector<double> R;  ///< m x n, row-major: the paths' rows of J_x
+    std::vector<double> rhs, xd, spring, damping;  ///< n, n, m, m
+    std::vector<char> taut;                        ///< m
   };
   mutable std::vector<GroupScratch> scratch_;
   mutable Eigen::VectorXd length_, ldot_, ldot0_, passive_, total_;

@@ -654,7 +654,8 @@ void Simulation::recordFrame(const SimTK::State& s, SimulationRecord& rec) const
   Eigen::Matrix<double, 6, 1> e;
   const double ke = sys.calcKineticEnergy(s);
   const double pe = sys.calcPotentialEnergy(s);
-  const double elastic = forces_->potentialEnergy(s);
+  double elastic = 0;  // from the lengths just evaluated (no second pass over the paths)
+  for (int i = 0; i < l.size(); ++i) elastic += elasticEnergy(forces_->parameters()[i], l[i]);
   const double diss = forces_->dissipatedEnergy(s), work = forces_->activeWork(s);
   e << ke, pe - elastic, elastic, diss, work, ke + pe + diss - work;
   rec.energy_J.push_back(e);
@@ -685,7 +686,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
   SimulationStatus status;
   const SimTK::MultibodySystem& sys = system_->system();
   // Our own steppers advance state_ itself; Simbody's integrators their own state.
-  const bool ros = options_.integrator == IntegratorKind::Rosenbrock ||
+  const bool own = options_.integrator == IntegratorKind::Rosenbrock ||
                    options_.integrator == IntegratorKind::DormandPrince;
   std::unique_ptr<SimTK::Integrator> integ;
   if (options_.integrator == IntegratorKind::Rosenbrock) {
@@ -701,15 +702,15 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     integ->setAllowInterpolation(false);
     integ->setReturnEveryInternalStep(false);
   }
-  // The advancing state: state_ itself (Rosenbrock) or the integrator's.
-  auto current = [&]() -> const SimTK::State& { return ros ? state_ : integ->getState(); };
+  // The advancing state: state_ itself (our steppers) or the Simbody integrator's.
+  auto current = [&]() -> const SimTK::State& { return own ? state_ : integ->getState(); };
   const double t0 = state_.getTime(), t_end = t0 + duration_s;
   // No setFinalTime: CPodes then ends the simulation one report early; the loop ends it.
   // A copied SimTK::State keeps only its Instance-stage cache, so state_ is realized again
   // after the integrator's state is copied into it (the Rosenbrock stepper may leave it at
   // Position after its projection): state() is realized to Velocity after run().
   auto realizeState = [&]() {
-    if (!ros) state_ = integ->getState();
+    if (!own) state_ = integ->getState();
     sys.realize(state_, SimTK::Stage::Velocity);
   };
   auto countSteps = [&]() {
@@ -724,7 +725,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     }
     status.ok = false;
     status.time_s = current().getTime();
-    if (!ros) countSteps();
+    if (!own) countSteps();
     std::string msg = "simulation failed at time " + timeText(status.time_s) + " s: " + why;
     if (!forces_->lastProblem().empty() && why.find(forces_->lastProblem()) == std::string::npos)
       msg += " (last force problem: " + forces_->lastProblem() + ")";
@@ -740,7 +741,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     status.message = msg;
   };
   try {
-    if (ros)
+    if (own)
       sys.realize(state_, SimTK::Stage::Acceleration);
     else
       integ->initialize(state_);
@@ -756,21 +757,21 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
   for (int k = 1; k <= n; ++k) {
     const double t_next = k == n ? t_end : t0 + k * dt;
     if (control_) {
-      SimTK::State& adv = ros ? state_ : integ->updAdvancedState();
+      SimTK::State& adv = own ? state_ : integ->updAdvancedState();
       try {
         control_(*this, adv);
       } catch (const std::exception& e) {
         fail(std::string("control: ") + e.what());
         return status;
       }
-      if (!ros) integ->reinitialize(SimTK::Stage::Dynamics, false);
+      if (!own) integ->reinitialize(SimTK::Stage::Dynamics, false);
     }
     try {
       if (dopri_ && options_.integrator == IntegratorKind::DormandPrince) {
         // Land on report times only where the state must be exact: the end, and before a
         // control changes it; elsewhere the continuous extension fills them.
         dopri_->advance(state_, t_next, control_ ? t_next : t_end, status);
-      } else if (ros) {
+      } else if (own) {
         ros_->advance(state_, t_next, status);
       } else {
         while (integ->getTime() < t_next * (1 - 1e-15) - 1e-15) {
@@ -801,7 +802,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     }
     status.time_s = s.getTime();
   }
-  if (!ros) countSteps();
+  if (!own) countSteps();
   try {
     realizeState();
   } catch (const std::exception& e) {

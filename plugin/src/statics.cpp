@@ -104,9 +104,7 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
     kin.computeLengths(s0);
     params_ = resolveForceParameters(m, kin.data().length_m);
   }
-  if (options_.toe_stretch_m > 0)  // as WireForceElement applies ForceElementOptions
-    for (PathForceParameters& p : params_)
-      if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = options_.toe_stretch_m;
+  applyToeRegion(params_, options_.toe_stretch_m);  // as WireForceElement applies its options
   Model solved = m;
   if (!fixed.empty()) {
     fixed_body_ = fixed[0];

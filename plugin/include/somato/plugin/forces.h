@@ -102,6 +102,9 @@ double dampingCoefficient(const PathForceParameters& p, double length_m);
 double passiveTension(const PathForceParameters& p, double length_m, double ldot_m_per_s);
 /// Elastic potential energy (J) of one path at length l (m).
 double elasticEnergy(const PathForceParameters& p, double length_m);
+/// Gives every wire without a toe region of its own (toe_stretch_m = 0) the toe region
+/// toe_stretch_m (m; 0: none), as WireForceElement and StaticSolver apply their options.
+void applyToeRegion(std::vector<PathForceParameters>& params, double toe_stretch_m);
 
 struct ForceElementOptions {
   bool dampers = true;  ///< false: every damping coefficient is treated as 0
