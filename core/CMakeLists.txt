@@ -1,6 +1,7 @@
 # somato::core -- model description, file I/O and optimisation on Eigen. No Simbody here.
-# Sources: every core/src/*.cpp (new files are picked up when CMake re-runs).
-file(GLOB SOMATO_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# Sources: every core/src/<module>/**.cpp (new files are picked up when CMake re-runs); public
+# headers mirror them in include/somato/core/<module>/, private headers sit beside the sources.
+file(GLOB_RECURSE SOMATO_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(somato_core SHARED ${SOMATO_CORE_SOURCES})
 add_library(somato::core ALIAS somato_core)
 set_target_properties(somato_core PROPERTIES OUTPUT_NAME somato_core EXPORT_NAME core
@@ -10,7 +11,7 @@ target_include_directories(somato_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(somato_core PUBLIC Eigen3::Eigen
   PRIVATE tinyxml2::tinyxml2 PkgConfig::IPOPT NLopt::nlopt ${GLPK_LIBRARY})
-target_include_directories(somato_core PRIVATE ${GLPK_INCLUDE_DIR})
+target_include_directories(somato_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${GLPK_INCLUDE_DIR})
 target_compile_options(somato_core PRIVATE -Wall -Wextra)
 install(TARGETS somato_core EXPORT somatoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

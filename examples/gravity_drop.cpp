@@ -8,8 +8,8 @@
 // (whose ground is the thorax, so nothing extra is fixed); 2 s; quasi-static virtual links
 // ("qs"; a mass in kg gives them that regularising mass instead); dopri5; 1e-6; 1e-4; 0.001 m
 // (0 = the linear law).
-#include <somato/core/model_xml.h>
-#include <somato/plugin/simulation.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/simulation/simulation.h>
 
 #include <chrono>
 #include <cstdio>

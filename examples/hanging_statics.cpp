@@ -10,8 +10,8 @@
 // Defaults: models/human53.xml fixing "head" if it exists, else models/arm_biceps.xml (whose
 // ground is the thorax, so nothing extra is fixed); tolerance 1e-9 (of weight x 1 m).
 // Exit status 1 if the solve does not converge (the message names iterations and residual).
-#include <somato/core/model_xml.h>
-#include <somato/plugin/statics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/dynamics/statics.h>
 
 #include <algorithm>
 #include <chrono>

@@ -9,9 +9,9 @@
 // positive moment arm and, pulling with tension T, produces the generalized force r T.
 // A wire between a bone and a virtual link (the biceps heads and their common tendon in
 // arm_biceps.xml) has no elbow moment arm of its own: the link's 6 DOF carry its motion.
-#include <somato/core/model_xml.h>
-#include <somato/plugin/kinematics.h>
-#include <somato/plugin/system.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/kinematics/kinematics.h>
+#include <somato/plugin/system/system.h>
 
 #include <cstdio>
 #include <exception>

@@ -1,5 +1,7 @@
-# somato::plugin -- the Simbody side: system builder, kinematics (later: force elements, IK/ID).
-file(GLOB SOMATO_PLUGIN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# somato::plugin -- the Simbody side: system builder, kinematics, virtual links, force elements,
+# inverse dynamics and statics, simulation, the analysis pipeline. Sources: every
+# plugin/src/<module>/**.cpp; public headers mirror them in include/somato/plugin/<module>/.
+file(GLOB_RECURSE SOMATO_PLUGIN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(somato_plugin SHARED ${SOMATO_PLUGIN_SOURCES})
 add_library(somato::plugin ALIAS somato_plugin)
 set_target_properties(somato_plugin PROPERTIES OUTPUT_NAME somato_plugin EXPORT_NAME plugin
@@ -7,12 +9,15 @@ set_target_properties(somato_plugin PROPERTIES OUTPUT_NAME somato_plugin EXPORT_
 target_include_directories(somato_plugin PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(somato_plugin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(somato_plugin PUBLIC somato_core SimTKsimbody SimTKmath SimTKcommon)
 target_compile_options(somato_plugin PRIVATE -Wall -Wextra)
 # Debian builds Simbody without NDEBUG, and some of its classes (State internals) change layout
 # with NDEBUG. Every translation unit that includes Simbody's headers must match, or inline
 # code from the headers corrupts states. So NDEBUG is undefined for us and for our users.
 target_compile_options(somato_plugin PUBLIC -UNDEBUG)
+# Simbody's umbrella header dominates every translation unit's compile time: precompile it.
+target_precompile_headers(somato_plugin PRIVATE <Simbody.h> <Eigen/Core>)
 install(TARGETS somato_plugin EXPORT somatoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

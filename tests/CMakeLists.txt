@@ -1,4 +1,14 @@
-# Unit tests: GoogleTest through CTest, one test file per source file.
+# Unit tests: GoogleTest through CTest. The folders mirror the library's modules; each area is one
+# test program (fewer links, one precompiled header each), and every TEST is its own CTest test.
+#
+#   core/<module>/     -> somato_core_tests         links somato::core only (no Simbody)
+#   plugin/<module>/   -> somato_plugin_tests       the Simbody side
+#   plugin/oracle/     -> somato_oracle_tests       MuJoCo as an independent oracle (test-only)
+#   integration/       -> somato_integration_tests  core's solvers on problems built through Simbody
+#   models/            -> somato_model_tests        the shipped models
+#   tools/             -> somato_tool_tests         the command-line program, end to end
+#
+# New test files are picked up automatically (CMake re-runs on a changed glob).
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -13,34 +23,40 @@ target_include_directories(somato_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(somato_test_support PUBLIC somato_core GTest::gtest tinyxml2::tinyxml2)
 target_compile_definitions(somato_test_support PUBLIC ${SOMATO_TEST_DEFS})
 
-# somato_add_test(<name> <source> <libs...>)
-function(somato_add_test name source)
-  add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE somato_test_support GTest::gtest_main ${ARGN})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
-endfunction()
-
-# One test program per test file: tests/<area>/test_<source>.cpp tests <area>/.../<source>.cpp.
-# New test files are picked up automatically (re-run CMake). Every test links the plugin (and
-# so core); tests named *mujoco* also link MuJoCo, the test-only oracle.
-file(GLOB SOMATO_TEST_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/core/test_*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/plugin/test_*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/models/test_*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_*.cpp)
-list(SORT SOMATO_TEST_SOURCES)
-foreach(source IN LISTS SOMATO_TEST_SOURCES)
-  get_filename_component(name ${source} NAME_WE)
-  if(name MATCHES "mujoco")
-    if(mujoco_FOUND)
-      somato_add_test(${name} ${source} somato_plugin somato_mujoco)
-    else()
-      message(WARNING "MuJoCo (libmujoco-dev) not found: ${name} is not built")
-    endif()
-  else()
-    somato_add_test(${name} ${source} somato_plugin)
+# somato_add_tests(<name> GLOBS <globs...> [EXCLUDE <regex>] [LIBS <libs...>] [PCH <headers...>])
+function(somato_add_tests name)
+  cmake_parse_arguments(T "" "EXCLUDE" "GLOBS;LIBS;PCH" ${ARGN})
+  set(globs)
+  foreach(g IN LISTS T_GLOBS)
+    list(APPEND globs ${CMAKE_CURRENT_SOURCE_DIR}/${g})
+  endforeach()
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${globs})
+  if(T_EXCLUDE)
+    list(FILTER sources EXCLUDE REGEX "${T_EXCLUDE}")
   endif()
+  list(SORT sources)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE somato_test_support GTest::gtest_main ${T_LIBS})
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <Eigen/Core> ${T_PCH})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
   if(EXISTS ${CMAKE_SOURCE_DIR}/tools/CMakeLists.txt)
     add_dependencies(${name} somato)  # tests may run the command-line program
   endif()
-endforeach()
+endfunction()
+
+somato_add_tests(somato_core_tests GLOBS core/test_*.cpp)
+somato_add_tests(somato_plugin_tests GLOBS plugin/test_*.cpp EXCLUDE "/plugin/oracle/" LIBS somato_plugin PCH <Simbody.h>)
+if(mujoco_FOUND)
+  somato_add_tests(somato_oracle_tests GLOBS plugin/oracle/test_*.cpp
+    LIBS somato_plugin somato_mujoco PCH <Simbody.h>)
+else()
+  message(WARNING "MuJoCo (libmujoco-dev) not found: the oracle tests are not built")
+endif()
+somato_add_tests(somato_integration_tests GLOBS integration/test_*.cpp
+  LIBS somato_plugin PCH <Simbody.h>)
+somato_add_tests(somato_model_tests GLOBS models/test_*.cpp LIBS somato_plugin PCH <Simbody.h>)
+somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_plugin)

@@ -1,6 +1,6 @@
 #include "cli.h"
 
-#include <somato/core/table.h>
+#include <somato/core/io/table.h>
 
 #include <algorithm>
 #include <filesystem>

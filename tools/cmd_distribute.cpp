@@ -2,11 +2,11 @@
 #include "cli.h"
 #include "id_pipeline.h"
 
-#include <somato/core/force_distribution.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
-#include <somato/plugin/kinematics.h>
+#include <somato/core/distribution/force_distribution.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/kinematics/kinematics.h>
 
 #include <algorithm>
 #include <cmath>

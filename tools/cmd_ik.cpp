@@ -3,11 +3,11 @@
 //           --out DIR [--digits N]
 #include "cli.h"
 
-#include <somato/core/c3d.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/trc.h>
-#include <somato/plugin/marker_ik.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/motion/trc.h>
+#include <somato/plugin/kinematics/marker_ik.h>
 
 #include <cmath>
 #include <fstream>

@@ -4,11 +4,11 @@
 #include "cli.h"
 #include "id_pipeline.h"
 
-#include <somato/core/c3d.h>
-#include <somato/core/external_loads.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/external_loads.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
 
 #include <algorithm>
 #include <cctype>

@@ -1,10 +1,10 @@
 // somato kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR [--digits N]
 #include "cli.h"
 
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/plugin/kinematics.h>
-#include <somato/plugin/moment_arms.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/plugin/kinematics/kinematics.h>
+#include <somato/plugin/kinematics/moment_arms.h>
 
 #include <cmath>
 #include <iostream>

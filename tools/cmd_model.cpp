@@ -1,9 +1,9 @@
 // somato model info | check | export-mjcf
 #include "cli.h"
 
-#include <somato/core/mjcf_export.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/topology.h>
+#include <somato/core/io/mjcf_export.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/model/topology.h>
 
 #include <algorithm>
 #include <cstdio>

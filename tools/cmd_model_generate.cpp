@@ -1,9 +1,9 @@
 // somato model generate | mirror -- model authoring (docs/human53.md).
 #include "cli.h"
 
-#include <somato/core/mirror.h>
-#include <somato/core/model_tables.h>
-#include <somato/core/model_xml.h>
+#include <somato/core/model/mirror.h>
+#include <somato/core/model/model_tables.h>
+#include <somato/core/model/model_xml.h>
 
 #include <fstream>
 #include <iostream>

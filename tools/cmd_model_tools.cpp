@@ -3,10 +3,10 @@
 // (docs/model-tools.md)
 #include "cli.h"
 
-#include <somato/core/model_xml.h>
-#include <somato/core/picture.h>
-#include <somato/core/pose_table.h>
-#include <somato/plugin/moment_arms.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/picture.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/plugin/kinematics/moment_arms.h>
 
 #include <Eigen/Eigenvalues>
 

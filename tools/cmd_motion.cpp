@@ -9,10 +9,10 @@
 // w_FM = J_left(r) rdot).
 #include "cli.h"
 
-#include <somato/core/bvh.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/retarget.h>
+#include <somato/core/motion/bvh.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/motion/retarget.h>
 
 #include <algorithm>
 #include <cmath>

@@ -3,9 +3,9 @@
 //                 [--toe-stretch M] [--digits N]
 #include "cli.h"
 
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/plugin/simulation.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/plugin/simulation/simulation.h>
 
 #include <cmath>
 #include <iostream>

@@ -4,10 +4,10 @@
 
 #include "cli.h"
 
-#include <somato/core/diagnostics.h>
-#include <somato/core/filter.h>
-#include <somato/plugin/inverse_dynamics.h>
-#include <somato/plugin/virtual_links.h>
+#include <somato/core/model/diagnostics.h>
+#include <somato/core/motion/filter.h>
+#include <somato/plugin/dynamics/inverse_dynamics.h>
+#include <somato/plugin/virtual_links/virtual_links.h>
 
 #include <functional>
 #include <string>

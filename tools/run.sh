@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# somato's two entry points. Both first run tools/setup.sh (packages + build into build/).
+# somato's two entry points. Both first run tools/setup.sh (packages + build into build/): the
+# demo builds the library and the program only, the tests also build the test suite.
 #
 #   bash tools/run.sh demo   # human53 + a synthetic motion -> wire lengths, speeds, tensions in out/demo
 #   bash tools/run.sh test   # the whole test suite (CTest)
@@ -18,7 +19,7 @@ usage() {
 
 case "$1" in
   demo)
-    bash "$ROOT/tools/setup.sh"
+    bash "$ROOT/tools/setup.sh" demo
     cd "$ROOT"
     somato="$BUILD_DIR/bin/somato"
     model=models/human53.xml
@@ -37,7 +38,7 @@ case "$1" in
     ls -l "$out"
     ;;
   test)
-    bash "$ROOT/tools/setup.sh"
+    bash "$ROOT/tools/setup.sh" test
     ctest --test-dir "$BUILD_DIR" --output-on-failure -j2
     ;;
   *)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Installs what somato's build and tests need (Debian 12 packages) and builds it into build/.
+# Installs what somato needs (Debian 12 packages) and builds it into build/.
 #
-#   bash tools/setup.sh
+#   bash tools/setup.sh demo   # the library and the `somato` program only
+#   bash tools/setup.sh test   # also the tests, the benchmarks and the examples (the default)
 #
 # Idempotent: packages are checked with dpkg-query first; apt-get (update + install) only
 # runs when something is missing. Works as root, or through sudo when that is available.
@@ -12,13 +13,20 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${SOMATO_BUILD_DIR:-$ROOT/build}"
 JOBS="${SOMATO_JOBS:-$(nproc 2>/dev/null || echo 2)}"
 
+MODE="${1:-test}"
+case "$MODE" in
+  demo|test) ;;
+  *) echo "usage: bash tools/setup.sh [demo|test]" >&2; exit 2 ;;
+esac
+
 PACKAGES=(
   build-essential cmake ninja-build
   libsimbody-dev libeigen3-dev libtinyxml2-dev
   coinor-libipopt-dev libnlopt-cxx-dev libglpk-dev pkg-config
-  libgtest-dev libgmock-dev googletest libbenchmark-dev
-  libmujoco-dev
 )
+# Tests and benchmarks only: GoogleTest, Google Benchmark, MuJoCo (an independent oracle).
+TEST_PACKAGES=(libgtest-dev libgmock-dev googletest libbenchmark-dev libmujoco-dev)
+[[ "$MODE" == test ]] && PACKAGES+=("${TEST_PACKAGES[@]}")
 
 install_packages() {
   if ! command -v dpkg-query >/dev/null 2>&1; then
@@ -55,8 +63,21 @@ configure_and_build() {
     echo "setup: $BUILD_DIR was configured with another generator; remove it and re-run" >&2
     exit 1
   fi
-  cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release --log-level=WARNING
-  cmake --build "$BUILD_DIR" -j "$JOBS"
+  # The demo configures without the test options' dependencies only when the build tree is new;
+  # a tree that was configured for the tests keeps them (and builds just the program).
+  local options=()
+  if [[ "$MODE" == demo && ! -f "$cache" ]]; then
+    options=(-DSOMATO_BUILD_TESTS=OFF -DSOMATO_BUILD_BENCHMARKS=OFF -DSOMATO_BUILD_EXAMPLES=OFF)
+  elif [[ "$MODE" == test ]]; then
+    options=(-DSOMATO_BUILD_TESTS=ON -DSOMATO_BUILD_BENCHMARKS=ON -DSOMATO_BUILD_EXAMPLES=ON)
+  fi
+  cmake -S "$ROOT" -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release --log-level=WARNING \
+    "${options[@]}"
+  if [[ "$MODE" == demo ]]; then
+    cmake --build "$BUILD_DIR" -j "$JOBS" --target somato
+  else
+    cmake --build "$BUILD_DIR" -j "$JOBS"
+  fi
 }
 
 install_packages

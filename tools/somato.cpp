@@ -4,7 +4,7 @@
 //   somato motion synth|retarget ...           synthetic motions, BVH retargeting (cmd_motion.cpp)
 #include "cli.h"
 
-#include <somato/core/diagnostics.h>
+#include <somato/core/model/diagnostics.h>
 
 #include <cstring>
 #include <iostream>

@@ -1,7 +1,7 @@
 // Loads a somato model, builds its Simbody system and prints its size:
 //   somato_consumer model.xml   ->   "ndof <N>" and "nwires <M>" on two lines
-#include <somato/core/model_xml.h>
-#include <somato/plugin/system.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/system/system.h>
 
 #include <exception>
 #include <iostream>

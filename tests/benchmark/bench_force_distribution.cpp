@@ -4,10 +4,10 @@
 // Cases:
 //   human53     models/human53.xml over 100 frames (1 s at 100 Hz) of the smooth synthetic
 //               motion of `somato motion synth`, tau_G from Simbody's inverse dynamics
-//               (tests/core/fd_human53_motion.h; free-joint rows are residuals, a_tau = 0)
+//               (tests/integration/human53_motion.h; free-joint rows are residuals, a_tau = 0)
 //   kick        models/human53.xml over the CMU 10_01 kick (BVH 4.5-5.4 s, 109 frames at
 //               120 Hz), retargeted and run through the `somato distribute` pipeline
-//               (tests/core/fd_kick_motion.h: 6 Hz Butterworth, balanced virtual links,
+//               (tests/integration/kick_motion.h: 6 Hz Butterworth, balanced virtual links,
 //               Simbody inverse dynamics); only when ../shared/data is present
 //   human_sized the synthetic human-sized model (547 paths, 323 DOF, J 3.7x denser than
 //               human53's) over 20 smoothly varying poses, torques a reachable part -J^T T(s)
@@ -15,9 +15,9 @@
 // Each benchmark iteration solves one whole pass over the sequence; the counters report the
 // per-frame median solve time (ms), mean iterations and failures; the frames that failed in
 // the first pass are listed with their reasons at the end.
-#include "../core/fd_human53_motion.h"
-#include "../core/fd_kick_motion.h"
-#include "../core/fd_test_problems.h"
+#include "../integration/human53_motion.h"
+#include "../integration/kick_motion.h"
+#include "../integration/distribution_problems.h"
 
 #include <benchmark/benchmark.h>
 

@@ -8,8 +8,8 @@
 // options but one thing changed: _RKMerson (Simbody's RK-Merson), _NoToe, _NoDragBound,
 // _Rosenbrock (somato's ROS2); and that integrator's per-step linearisation alone
 // (BM_TensionLinearization).
-#include <somato/core/model_xml.h>
-#include <somato/plugin/simulation.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/simulation/simulation.h>
 
 #include "random_model.h"
 

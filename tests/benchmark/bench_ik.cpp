@@ -3,8 +3,8 @@
 // damped Newton / Levenberg-Marquardt, with and without ranges (target <= 1 ms median), and
 // Simbody's Assembler (the baseline) on the same frames
 // in the same run, for the determined joint set (default of `somato ik`).
-#include <somato/core/model_xml.h>
-#include <somato/plugin/marker_ik.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/kinematics/marker_ik.h>
 
 #include <benchmark/benchmark.h>
 

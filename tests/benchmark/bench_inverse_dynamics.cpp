@@ -2,14 +2,14 @@
 // pose solve per frame. Baselines in the same run: Simbody's forward dynamics
 // (realize(Acceleration)) on the same state; for human53's virtual links, the Simbody
 // realizations a frame cannot avoid (q and u written, Position and Velocity realized twice).
-// On the CMU 10_01 kick (human53, 109 frames; tests/core/fd_kick_motion.h, only when
+// On the CMU 10_01 kick (human53, 109 frames; tests/integration/kick_motion.h, only when
 // ../shared/data is present): inverse dynamics per frame of the real motion, with and without
 // the state update and realization to Velocity it needs; per-frame thread-CPU medians.
-#include "../core/fd_kick_motion.h"
+#include "../integration/kick_motion.h"
 
-#include <somato/core/model_xml.h>
-#include <somato/plugin/inverse_dynamics.h>
-#include <somato/plugin/virtual_links.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/dynamics/inverse_dynamics.h>
+#include <somato/plugin/virtual_links/virtual_links.h>
 
 #include <benchmark/benchmark.h>
 

@@ -1,7 +1,7 @@
 // Speed of the wire kinematics: the full length Jacobian J on the bundled models and on a
 // model of the reference human's size, against a generic station-Jacobian baseline.
-#include <somato/core/model_xml.h>
-#include <somato/plugin/kinematics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/kinematics/kinematics.h>
 
 #include "random_model.h"
 

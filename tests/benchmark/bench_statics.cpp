@@ -6,8 +6,8 @@
 // iterations per stage. Report medians of CPU time (the machine is shared).
 //
 //   bench_statics --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
-#include <somato/core/model_xml.h>
-#include <somato/plugin/statics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/dynamics/statics.h>
 
 #include <benchmark/benchmark.h>
 

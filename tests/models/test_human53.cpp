@@ -2,13 +2,13 @@
 // from models/human53/, it has the paper's Table 1 dimensions, the de Leva (1996) masses, an
 // exact mirror-image left side, sound wires over the joint ranges, and plausible actions:
 // the sign of >= 80 textbook muscle actions and a dozen published moment-arm magnitudes.
-#include <somato/core/joint_limit.h>
-#include <somato/core/mirror.h>
-#include <somato/core/model_tables.h>
-#include <somato/core/model_xml.h>
-#include <somato/plugin/kinematics.h>
-#include <somato/plugin/moment_arms.h>
-#include <somato/plugin/virtual_links.h>
+#include <somato/core/model/joint_limit.h>
+#include <somato/core/model/mirror.h>
+#include <somato/core/model/model_tables.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/kinematics/kinematics.h>
+#include <somato/plugin/kinematics/moment_arms.h>
+#include <somato/plugin/virtual_links/virtual_links.h>
 
 #include "test_support.h"
 

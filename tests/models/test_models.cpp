@@ -2,8 +2,8 @@
 // wire at the default pose, and each model has what its comment promises (the biceps
 // furcation, the annular ring that lets the radius turn, the pectoralis fan, the knee's
 // cartilage springs and extensor mechanism), with plausible moment arms.
-#include <somato/core/model_xml.h>
-#include <somato/plugin/kinematics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/plugin/kinematics/kinematics.h>
 
 #include <filesystem>
 #include <random>

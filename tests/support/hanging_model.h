@@ -1,7 +1,7 @@
 // The hanging test model shared by the simulation and statics tests.
 #pragma once
 
-#include <somato/core/model.h>
+#include <somato/core/model/model.h>
 
 namespace somato::test {
 

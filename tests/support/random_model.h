@@ -1,7 +1,7 @@
 // Random but valid models for property tests and benchmarks.
 #pragma once
 
-#include <somato/core/model.h>
+#include <somato/core/model/model.h>
 
 #include <random>
 

@@ -1,7 +1,7 @@
 // Shared helpers for somato's tests.
 #pragma once
 
-#include <somato/core/diagnostics.h>
+#include <somato/core/model/diagnostics.h>
 
 #include <gtest/gtest.h>
 

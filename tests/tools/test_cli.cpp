@@ -1,8 +1,8 @@
 // Tests of the `somato` program (tools/*.cpp): runs the built binary as a user would.
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
-#include <somato/core/topology.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/core/model/topology.h>
 
 #include "test_support.h"
 

@@ -1,8 +1,8 @@
 // Tests of tools/cmd_distribute.cpp: `somato distribute` on arm_biceps with a synthetic
 // motion: files, the reported metrics recomputed from the written tensions, bad inputs.
-#include <somato/core/model_xml.h>
-#include <somato/core/table.h>
-#include <somato/plugin/kinematics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/kinematics/kinematics.h>
 
 #include <gtest/gtest.h>
 

@@ -3,13 +3,13 @@
 // foot, by C3D foot markers or by the body origins of the motion, and the bad inputs.
 //
 // Oracles: the trial's own foot strike / foot off events say plate 1 is the left foot and
-// plate 2 the right (tests/core/test_external_loads.cpp checks the core function against
+// plate 2 the right (tests/core/motion/test_external_loads.cpp checks the core function against
 // them); here the loads the command applies must be exactly the reader's plate loads on
 // the assigned foot inside its contact and zero outside.
-#include <somato/core/c3d.h>
-#include <somato/core/external_loads.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/external_loads.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>

@@ -7,12 +7,12 @@
 // Its free-joint residual must vanish and its joint torques must equal the statics oracle
 //   tau = -sum_b J_com,b^T m_b g - sum_loads (J_p^T F + J_w^T T)
 // built from Simbody's station and frame Jacobians (not the inverse dynamics code path).
-#include <somato/core/c3d.h>
-#include <somato/core/external_loads.h>
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
-#include <somato/plugin/system.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/external_loads.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/system/system.h>
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>

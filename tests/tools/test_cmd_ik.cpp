@@ -1,11 +1,11 @@
 // Tests of tools/cmd_ik.cpp: `somato ik` on a synthetic TRC of human53 (markers from forward
 // kinematics of a known pose sequence, in mm); coordinates.sto recovers the poses and loads as
 // a pose table; ik_errors.sto; unknown names, NaN-only frames, truncated files, bad options.
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
-#include <somato/core/trc.h>
-#include <somato/plugin/marker_ik.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/core/motion/trc.h>
+#include <somato/plugin/kinematics/marker_ik.h>
 
 #include <gtest/gtest.h>
 

@@ -1,9 +1,9 @@
 // Tests of tools/cmd_inverse_dynamics.cpp: run `somato inverse-dynamics` on arm_biceps with a
 // synthetic motion; check its files against the in-process computation and bad inputs.
-#include <somato/core/model_xml.h>
-#include <somato/core/pose_table.h>
-#include <somato/core/table.h>
-#include <somato/plugin/inverse_dynamics.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/dynamics/inverse_dynamics.h>
 
 #include <gtest/gtest.h>
 

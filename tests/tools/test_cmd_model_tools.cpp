@@ -1,9 +1,9 @@
 // Tests of tools/cmd_model_tools.cpp: `somato model moment-arms` and `somato model picture`,
 // run as a user would; numbers checked against the library and against finite differences,
 // pictures decoded (stored-deflate PNG decoder below) and checked for content.
-#include <somato/core/model_xml.h>
-#include <somato/core/table.h>
-#include <somato/plugin/moment_arms.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/kinematics/moment_arms.h>
 
 #include "test_support.h"
 

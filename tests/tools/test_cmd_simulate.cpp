@@ -1,7 +1,7 @@
 // `somato simulate`: runs the built binary on a small model and on bad input.
-#include <somato/core/model_xml.h>
-#include <somato/core/table.h>
-#include <somato/plugin/simulation.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/io/table.h>
+#include <somato/plugin/simulation/simulation.h>
 
 #include <cmath>
 

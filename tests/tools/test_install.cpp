@@ -1,7 +1,7 @@
 // The installed package works: `cmake --install` the build tree into a temporary prefix,
 // then configure, build and run the out-of-tree project examples/consumer against it.
-#include <somato/core/model_xml.h>
-#include <somato/core/topology.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/model/topology.h>
 
 #include "test_support.h"
 
@@ -62,10 +62,10 @@ TEST(Install, ConsumerBuildsAgainstTheInstalledPackage) {
   for (const std::string& f :
        {libdir + "/cmake/somato/somatoConfig.cmake",
         libdir + "/cmake/somato/somatoConfigVersion.cmake",
-        libdir + "/cmake/somato/somatoTargets.cmake", std::string("include/somato/core/table.h"),
-        std::string("include/somato/core/model_xml.h"),
-        std::string("include/somato/plugin/system.h"),
-        std::string("include/somato/plugin/kinematics.h"), std::string("bin/somato"),
+        libdir + "/cmake/somato/somatoTargets.cmake", std::string("include/somato/core/io/table.h"),
+        std::string("include/somato/core/model/model_xml.h"),
+        std::string("include/somato/plugin/system/system.h"),
+        std::string("include/somato/plugin/kinematics/kinematics.h"), std::string("bin/somato"),
         std::string("share/somato/models/arm_biceps.xml")})
     EXPECT_TRUE(fs::exists(prefix + "/" + f)) << "not installed: " << f;
   // The package must not point back into the build or source tree.

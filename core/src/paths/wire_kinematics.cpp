@@ -1,0 +1,188 @@
+#include <somato/core/paths/wire_kinematics.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <stdexcept>
+#include <unordered_map>
+
+namespace somato {
+
+void PoseGeometry::resize(const Topology& topology) {
+  const size_t nl = topology.links.size(), nd = static_cast<size_t>(topology.ndof);
+  R_GL.assign(nl, Mat3::Identity());
+  p_GL_m.assign(nl, Vec3::Zero());
+  dof_axis_G.assign(nd, Vec3::UnitZ());
+  joint_origin_G_m.assign(nl, Vec3::Zero());
+  dof_prismatic.assign(nd, 0);
+  for (size_t d = 0; d < nd; ++d) {
+    const Link& L = topology.links[topology.dof_link[d]];
+    dof_prismatic[d] = (L.type == JointType::Free && int(d) - L.dof_offset >= 3) ? 1 : 0;
+  }
+}
+
+WirePaths::WirePaths(const Model& model, const Topology& topology) : ndof_(topology.ndof) {
+  auto resolve = [&](const std::string& owner, const AttachmentPoint& a) {
+    const int link = topology.findLink(a.body);
+    if (link == -2)
+      throw std::invalid_argument("path '" + owner + "': unknown body '" + a.body + "'");
+    return Point{link, a.position_m};
+  };
+  for (const Wire& w : model.wires) {
+    names_.push_back(w.name);
+    std::vector<Point> pts;
+    for (const AttachmentPoint& a : w.points) pts.push_back(resolve(w.name, a));
+    points_.push_back(std::move(pts));
+  }
+  for (const Cartilage& c : model.cartilages) {
+    names_.push_back(c.name);
+    points_.push_back({resolve(c.name, c.a), resolve(c.name, c.b)});
+  }
+
+  revolute_.resize(ndof_);
+  for (int d = 0; d < ndof_; ++d) {
+    const Link& L = topology.links[topology.dof_link[d]];
+    revolute_[d] = !(L.type == JointType::Free && d - L.dof_offset >= 3);
+  }
+
+  const int npaths = size();
+  links_.resize(npaths);
+  point_slot_.resize(npaths);
+  std::vector<int> row_nnz(npaths, 0);
+  std::vector<std::vector<int>> row_cols(npaths);
+  for (int i = 0; i < npaths; ++i) {
+    const auto& pts = points_[i];
+    int lca = pts.empty() ? -1 : pts[0].link;
+    for (const Point& p : pts) lca = topology.commonAncestor(lca, p.link);
+    // Links strictly below the common ancestor on the way to each point's link.
+    std::vector<int> set;
+    for (const Point& p : pts)
+      for (int k = p.link; k != lca && k >= 0; k = topology.links[k].parent)
+        if (std::find(set.begin(), set.end(), k) == set.end()) set.push_back(k);
+    std::sort(set.begin(), set.end());  // ascending: parents first, columns ascending
+    std::unordered_map<int, int> value_offset;
+    int nv = 0;
+    for (int k : set) {
+      value_offset[k] = nv;
+      for (int d = 0; d < topology.links[k].dof_count; ++d)
+        row_cols[i].push_back(topology.links[k].dof_offset + d);
+      nv += topology.links[k].dof_count;
+    }
+    row_nnz[i] = nv;
+    // Deepest first for the accumulation.
+    std::vector<int> order(set.rbegin(), set.rend());
+    std::unordered_map<int, int> slot;
+    for (size_t s = 0; s < order.size(); ++s) slot[order[s]] = static_cast<int>(s);
+    for (int k : order) {
+      const Link& L = topology.links[k];
+      auto ps = slot.find(L.parent);
+      links_[i].push_back(PathLink{k, ps == slot.end() ? -1 : ps->second, L.dof_offset,
+                                   L.dof_count, value_offset[k]});
+    }
+    for (const Point& p : pts) {
+      auto s = slot.find(p.link);
+      point_slot_[i].push_back(PathPoint{s == slot.end() ? -1 : s->second});
+    }
+    max_links_ = std::max<int>(max_links_, static_cast<int>(order.size()));
+  }
+
+  pattern_.resize(npaths, ndof_);
+  pattern_.reserve(row_nnz);
+  for (int i = 0; i < npaths; ++i)
+    for (int c : row_cols[i]) pattern_.insert(i, c) = 0.0;
+  pattern_.makeCompressed();
+}
+
+std::vector<int> WirePaths::dofsOf(int path) const {
+  std::vector<int> cols;
+  for (SparseMatrixRM::InnerIterator it(pattern_, path); it; ++it) cols.push_back(it.col());
+  return cols;
+}
+
+WireKinematicsData::WireKinematicsData(const WirePaths& paths)
+    : length_m(Eigen::VectorXd::Zero(paths.size())),
+      J(paths.jacobianPattern()),
+      lengthening_speed_m_per_s(Eigen::VectorXd::Zero(paths.size())) {
+  size_t max_points = 0;
+  for (int i = 0; i < paths.size(); ++i) max_points = std::max(max_points, paths.points(i).size());
+  seg_dir_.resize(2 * max_points + 1);  // positions then directions
+  force_.resize(paths.max_links_ + 1);
+  moment_.resize(paths.max_links_ + 1);
+}
+
+void computeWireLengths(const WirePaths& paths, const PoseGeometry& pose,
+                        Eigen::Ref<Eigen::VectorXd> lengths_m) {
+  for (int i = 0; i < paths.size(); ++i) {
+    const auto& pts = paths.points_[i];
+    double l = 0;
+    Vec3 prev = pose.pointInGround(pts[0].link, pts[0].p_L_m);
+    for (size_t k = 1; k < pts.size(); ++k) {
+      const Vec3 p = pose.pointInGround(pts[k].link, pts[k].p_L_m);
+      l += (p - prev).norm();
+      prev = p;
+    }
+    lengths_m[i] = l;
+  }
+}
+
+void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
+                           WireKinematicsData& data) {
+  double* values = data.J.valuePtr();
+  const int* row_start = data.J.outerIndexPtr();
+  Vec3* P = data.seg_dir_.data();  // positions of the points
+  for (int i = 0; i < paths.size(); ++i) {
+    const auto& pts = paths.points_[i];
+    const int n = static_cast<int>(pts.size());
+    Vec3* dir = P + n;  // n-1 unit segment directions
+    double l = 0;
+    for (int k = 0; k < n; ++k) P[k] = pose.pointInGround(pts[k].link, pts[k].p_L_m);
+    for (int k = 0; k + 1 < n; ++k) {
+      const Vec3 d = P[k + 1] - P[k];
+      const double len = d.norm();
+      l += len;
+      dir[k] = len > 0 ? Vec3(d / len) : Vec3(Vec3::Zero());
+    }
+    data.length_m[i] = l;
+
+    const auto& links = paths.links_[i];
+    const int nl = static_cast<int>(links.size());
+    if (nl == 0) continue;
+    for (int s = 0; s < nl; ++s) {
+      data.force_[s].setZero();
+      data.moment_[s].setZero();
+    }
+    // Spatial force of point k: g_k = u_{k-1} - u_k at P[k]; moment about Ground's origin.
+    const auto& slot = paths.point_slot_[i];
+    for (int k = 0; k < n; ++k) {
+      const int s = slot[k].slot;
+      if (s < 0) continue;
+      Vec3 g = Vec3::Zero();
+      if (k > 0) g += dir[k - 1];
+      if (k + 1 < n) g -= dir[k];
+      data.force_[s] += g;
+      data.moment_[s] += P[k].cross(g);
+    }
+    double* row = values + row_start[i];
+    for (int s = 0; s < nl; ++s) {  // deepest first: children before parents
+      const auto& pl = links[s];
+      const Vec3& F = data.force_[s];
+      const Vec3& M = data.moment_[s];
+      // Moment about the joint origin, shared by the mobilizer's rotational DOFs.
+      const Vec3 M_o = M - pose.joint_origin_G_m[pl.link].cross(F);
+      for (int q = 0; q < pl.dof_count; ++q) {
+        const int d = pl.dof_offset + q;
+        row[pl.value_offset + q] = pose.dof_axis_G[d].dot(paths.revolute_[d] ? M_o : F);
+      }
+      if (pl.parent_slot >= 0) {
+        data.force_[pl.parent_slot] += F;
+        data.moment_[pl.parent_slot] += M;
+      }
+    }
+  }
+}
+
+void computeLengtheningSpeeds(const Eigen::Ref<const Eigen::VectorXd>& u,
+                              WireKinematicsData& data) {
+  data.lengthening_speed_m_per_s.noalias() = data.J * u;
+}
+
+}  // namespace somato

@@ -1,0 +1,201 @@
+// somato/plugin/virtual_links/virtual_links.h -- poses and speeds of the virtual links, which motion
+// capture does not observe (method.md sections 1 and 5).
+//
+// Rule (docs/inverse-dynamics.md, "Virtual-link poses and speeds"): with the skeleton held,
+// the massless virtual links sit at a minimum of the potential energy of the paths that
+// touch them,
+//     V = sum_i phi_i(l_i),
+//   wires (muscle, tendon, ligament; pull only):  phi_i = k_i psi(l_i - l0_i) + T_nom,i l_i,
+//   cartilage (pushes and pulls):                 phi_i = 1/2 k_i (l_i - l0_i)^2 + T_nom,i l_i,
+// whose path tension is T_i = dphi_i/dl_i: for a wire T_i = k_i max(0, l_i - l0_i) + T_nom,i
+// (psi blends the kink over |l - l0| < delta/2 with a quadratic, so T is C1; delta =
+// slack_blend_m), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i. k_i: the path's stiffness
+// (the wire's, else the model's per-kind default, else 1 N/m), l0_i its slack / rest length
+// (else its length at the default pose), T_nom,i a constant nominal tension: the pretension
+// (default 1 N for wires, 0 for cartilage) that keeps a link determined when all its wires are
+// slack. At a minimum the paths' forces on every link balance: zero net force and moment.
+// For a link whose points all sit at its origin (27 of human53's 28) V is a convex function of
+// the link positions when no cartilage touches it, so the balanced pose is unique and varies
+// continuously with the skeleton.
+//
+// Coordinates: each virtual link's implicit Free mobilizer (F = parent body frame, M = link
+// frame). Perturbations and speeds are the mobilizer's: (dtheta, dp) = rotation vector of the
+// left increment R_FM <- exp(dtheta) R_FM and position increment, both in F. The balance
+// residual g (6 per link, N m then N) is the gradient of V in those coordinates (the
+// generalized force of the paths on the link's DOFs, with the sign of dV):
+//     g = (R_GP^T sum_Q a_Q x c_Q ; R_GP^T sum_Q c_Q),  c_Q = dV/dp_Q = -(force on point Q),
+// a_Q = p_Q - origin of the link (ground). g = 0 is the balance.
+// A link whose points all sit at its origin has no rotational stiffness: its rotation rows of
+// g are zero, it keeps its orientation relative to its parent and its angular speed is 0.
+//
+// Poses: per group of links that share a path, Newton's method on V with the Hessian's
+// eigenvalues floored at 1e-10 of the largest (absolute values: a saddle is left downhill);
+// groups of more than kEigenMax unknowns use a shifted Cholesky of H + tau I instead,
+// steps limited to 0.05 m and 0.5 rad per link, backtracking (Armijo) line search on V.
+// Warm-started from the state's link poses (the previous frame); a group that does not
+// converge is restarted once from its links' default poses relative to their parents.
+// Converged when max |g| <= tolerance_N + 1e-10 sum |T_i| and, where V may be non-convex
+// (cartilage, rotating links), the Hessian has no negative eigenvalue (a saddle is left
+// along its most negative direction).
+// Speeds: the time derivative of the balance, H u_VL = -(dg/dt at u_VL = 0) (H the Hessian of
+// V, the Jacobian of g at the balance), solved by pseudo-inverse given the skeletal speeds, so
+// that the lengthening speeds J u of the paths are those of the balanced motion.
+// No memory is allocated per frame (workspaces are made by the constructor; only a failure's
+// reason text allocates).
+#pragma once
+
+#include <somato/plugin/kinematics/kinematics.h>
+
+#include <Eigen/Cholesky>
+
+#include <string>
+#include <vector>
+
+namespace somato {
+
+struct VirtualLinkOptions {
+  int max_iterations = 300;  ///< Newton iterations per group and start (a cold start of
+                             ///< a 168-unknown group needs ~210)
+  /// Convergence: max |g| <= tolerance_N + 1e-10 * (sum of |T_i| at the link), N and N m.
+  double tolerance_N = 1e-9;
+  /// N_l constant nominal tensions T_nom (N), wires then cartilages; empty = pretension_N for
+  /// every wire and 0 for every cartilage.
+  Eigen::VectorXd nominal_tension_N;
+  /// Pretension of wires (N) when nominal_tension_N is empty; > 0 keeps links determined.
+  double pretension_N = 1.0;
+  /// Width (m) of the quadratic blend of a wire's tension law about its slack length.
+  double slack_blend_m = 1e-4;
+};
+
+/// Outcome of one frame's solve.
+struct VirtualLinkStatus {
+  bool converged = true;
+  int iterations = 0;        ///< largest Newton iteration count over the link groups
+  int restarts = 0;          ///< groups restarted from their default poses
+  double max_residual = 0;   ///< max |g| at the end (N, N m); speeds: max |H u + dg/dt|
+  std::string reason;        ///< empty if converged; else which link and why
+};
+
+/// The balance rule for all virtual links of one SomatoSystem. Holds scratch: one object per
+/// thread. Example:
+///   VirtualLinkBalance vl(system);
+///   system.setCoordinates(state, q);                  // skeletal q; link q = warm start
+///   VirtualLinkStatus st = vl.solvePoses(state);     // writes the links' q, realizes Position
+///   system.setSpeeds(state, u);                       // skeletal u
+///   st = vl.solveSpeeds(state);                       // writes the links' u, realizes Velocity
+class VirtualLinkBalance {
+ public:
+  /// A link closer than this (m) to a neighbouring point of one of its wires (a junction
+  /// pulled onto a via-point) is held there: the segment's length is r/2 + d^2/(2r) below r.
+  static constexpr double kContactRadius_m = 1e-4;
+  /// Groups with more unknowns than this use a shifted Cholesky (H + tau I, tau raised until
+  /// positive definite) per Newton step instead of an eigen-decomposition.
+  static constexpr int kEigenMax = 24;
+  /// Throws std::invalid_argument if an option is out of range or nominal_tension_N has a
+  /// wrong size.
+  explicit VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOptions options = {});
+
+  /// Number of virtual links and their topology link indices.
+  int count() const { return static_cast<int>(vl_link_.size()); }
+  const std::vector<int>& links() const { return vl_link_; }
+  /// Per path (N_l, wires then cartilages): the spring constant k_i (N/m), reference length
+  /// l0_i (m) and nominal tension T_nom,i (N) of the rule.
+  const Eigen::VectorXd& stiffness() const { return k_; }
+  const Eigen::VectorXd& referenceLength() const { return l0_; }
+  const Eigen::VectorXd& nominalTension() const { return t_nom_; }
+  /// Tension T_i (N) of the rule for path i at length l (m), and its derivative (N/m).
+  double tension(int path, double length_m, double* dT_dl = nullptr) const;
+  /// Whether a virtual link's rotation is part of the rule (some of its points off its origin).
+  bool rotates(int vl) const { return vl_rot_[vl] != 0; }
+
+  /// Solves the poses of all virtual links for the state's skeletal pose, starting from the
+  /// state's current link poses; writes them into the state and realizes Stage::Position.
+  /// Never throws for non-convergence: the status says what happened (the links keep the
+  /// best iterate).
+  VirtualLinkStatus solvePoses(SimTK::State& state) const;
+
+  /// With the links balanced (solvePoses) and the skeletal speeds set, solves and writes the
+  /// links' speeds; realizes Stage::Velocity.
+  VirtualLinkStatus solveSpeeds(SimTK::State& state) const;
+
+  /// The balance residual g (size 6 count(), N m then N per link, in F) at a state realized
+  /// to Stage::Position, and if J is given its Jacobian dg/d(dtheta, dp) (6 count() square).
+  void residual(const SimTK::State& state, Eigen::VectorXd& g, Eigen::MatrixXd* J) const;
+  /// The potential V (J) of the paths that touch a virtual link, at a state realized to
+  /// Stage::Position (g is its gradient).
+  double energy(const SimTK::State& state) const;
+
+  /// Applies increments (size 6 count(): dtheta, dp per link, in F) to the links' poses in
+  /// the state (for finite-difference checks); invalidates Stage::Position.
+  void perturb(SimTK::State& state, const Eigen::VectorXd& delta) const;
+
+ private:
+  struct PathPoint {
+    int link;      ///< topology link (-1 ground)
+    int vl;        ///< index among the virtual links, -1 for a skeletal point
+    Vec3 p_L;      ///< in the link frame (m)
+  };
+  struct Path {
+    int index;        ///< row of J
+    int begin, end;   ///< its points in points_
+  };
+  struct Group {
+    std::vector<int> vls;    ///< virtual link indices (0..count-1)
+    std::vector<int> paths;  ///< indices into paths_
+    int n = 0;               ///< unknowns: 6 per rotating link, 3 per point link
+    bool convex = true;      ///< V convex: point links and wires only (no saddles)
+    // Workspaces (sized n).
+    Eigen::MatrixXd H, E, Q;  ///< Hessian (or Jacobian); its eigen-decomposition Q diag(E) Q^T
+    Eigen::LLT<Eigen::MatrixXd> llt;  ///< shifted Cholesky of H (groups above kEigenMax)
+    Eigen::MatrixXd S;                ///< H + shift I
+    Eigen::VectorXd g, step, dl, rhs, x, tmp;
+  };
+  /// Ground poses of every virtual link and of its parent: X_GP, and the link's R_GM, p_GM.
+  struct Poses {
+    std::vector<Mat3> R_GP, R_G;
+    std::vector<Vec3> p_GP, o_G;
+  };
+  enum class Derivative { None, Hessian, Jacobian };
+  void readPoses(const SimTK::State& state, Poses& poses) const;
+  void readFixedPoints(const SimTK::State& state, bool velocities) const;
+  void writePoses(SimTK::State& state, const Poses& poses) const;
+  /// Per-path energy phi, tension T = phi', and dT/dl.
+  void law(int row, double l, double* phi, double* T, double* dT) const;
+  /// V (returned), gradient g (group-local, ground frame) and, as asked, the symmetric
+  /// Hessian or the Jacobian of g into grp.H; with rate: grp.rhs = dg/dt from the skeletal
+  /// points' velocities (links held still in ground). scale: sum |T|.
+  double evaluate(Group& grp, const Poses& poses, Derivative d, bool rate, double* scale,
+                  Eigen::VectorXd& g) const;
+  /// Newton from the given poses; returns converged; writes iterations and the reason.
+  bool newton(Group& grp, Poses& poses, int* iterations, double* residual,
+              const char** why) const;
+  /// Modified Newton / pseudo-inverse solve of grp.H x = -b into x (floor: relative
+  /// eigenvalue floor; pinv: drop small eigenvalues instead of flooring them).
+  void solveModified(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool pinv) const;
+  /// Shifted Cholesky solve (H + tau I) x = -b, tau >= tau_min the smallest of a geometric
+  /// sequence that makes the matrix positive definite; returns tau.
+  double solveShifted(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                      double tau_min) const;
+
+  const SomatoSystem& system_;
+  VirtualLinkOptions options_;
+  std::vector<int> vl_link_;    ///< per virtual link, topology link
+  std::vector<int> vl_group_;   ///< per virtual link, group index
+  std::vector<int> vl_offset_;  ///< per virtual link, first unknown inside its group
+  std::vector<char> vl_rot_;    ///< per virtual link, whether its rotation is an unknown
+  std::vector<Mat3> R_FM0_;     ///< per virtual link, default pose relative to its parent
+  std::vector<Vec3> p_FM0_;
+  std::vector<PathPoint> points_;
+  std::vector<Path> paths_;
+  Eigen::VectorXd k_, l0_, t_nom_;
+  std::vector<char> pull_only_;  ///< per row of J: wire (pull only) or cartilage
+  // Scratch (mutable: solves are const; one object per thread).
+  mutable std::vector<Group> groups_;
+  mutable Poses poses_, trial_, start_;
+  mutable std::vector<Vec3> fixed_p_, fixed_v_;      ///< per point: ground position, velocity
+  mutable std::vector<Vec3> wp_, wu_, we_;           ///< per point: position, segment dir, dl/dp
+  mutable std::vector<double> wlen_;                 ///< per point: segment length
+  mutable std::vector<Vec3> w_P_, v_P_;              ///< per link: parent's angular velocity, origin velocity as fixed on the parent
+};
+
+}  // namespace somato

@@ -1,0 +1,155 @@
+#include <somato/plugin/kinematics/moment_arms.h>
+
+#include <stdexcept>
+
+namespace somato {
+
+namespace {
+
+// The link owning pose coordinate c.
+const Link& linkOfCoordinate(const Topology& t, int c) {
+  if (c < 0 || c >= t.ncoord)
+    throw std::out_of_range("pose coordinate index " + std::to_string(c) + " outside 0.." +
+                            std::to_string(t.ncoord - 1));
+  for (const Link& L : t.links)
+    if (c >= L.coord_offset && c < L.coord_offset + L.coord_count) return L;
+  throw std::out_of_range("pose coordinate " + std::to_string(c) + " belongs to no link");
+}
+
+}  // namespace
+
+int findSweepCoordinate(const Topology& t, const std::string& name) {
+  const int c = t.findCoordinate(name);
+  if (c >= 0) return c;
+  if (t.findDof(name) < 0) return -1;
+  const size_t dot = name.rfind('.');
+  if (dot == std::string::npos) return -1;
+  const std::string joint = name.substr(0, dot), suffix = name.substr(dot + 1);
+  if (suffix.size() == 2 && (suffix[0] == 'w' || suffix[0] == 'v'))
+    return t.findCoordinate(joint + "." + std::string(1, suffix[0] == 'w' ? 'r' : 'p') +
+                            suffix[1]);
+  return -1;
+}
+
+bool isRotationalCoordinate(const Topology& t, int c) {
+  const Link& L = linkOfCoordinate(t, c);
+  return !(L.type == JointType::Free && c - L.coord_offset >= 3);
+}
+
+void speedsPerCoordinateRate(const Topology& t, const Eigen::VectorXd& q, int c,
+                             Eigen::VectorXd& du_dq) {
+  const Link& L = linkOfCoordinate(t, c);
+  if (q.size() != t.ncoord)
+    throw std::invalid_argument("speedsPerCoordinateRate: " + std::to_string(q.size()) +
+                                " coordinates given, the model has " + std::to_string(t.ncoord));
+  if (du_dq.size() != t.ndof) du_dq.resize(t.ndof);
+  du_dq.setZero();
+  const int k = c - L.coord_offset;
+  if (L.type == JointType::Pin) {
+    du_dq[L.dof_offset] = 1;
+  } else if (k >= 3) {  // free joint position: v_FM = d/dt p_FM
+    du_dq[L.dof_offset + k] = 1;
+  } else {  // rotation vector component k: w_FM = J_l(r) e_k
+    const Vec3 r = q.segment<3>(L.coord_offset);
+    du_dq.segment<3>(L.dof_offset) = angularVelocityFromRotationVectorRate(r, Vec3::Unit(k));
+  }
+}
+
+MomentArms::MomentArms(const SomatoSystem& system, MomentArmOptions options)
+    : system_(system), kin_(system), state_(system.makeDefaultState()) {
+  du_dq_ = Eigen::VectorXd::Zero(system.ndof());
+  u_ = Eigen::VectorXd::Zero(system.ndof());
+  length_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+  moment_arm_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+  if (options.virtual_links == VirtualLinkMode::Balanced && !system.model().virtual_links.empty())
+    balance_ = std::make_unique<VirtualLinkBalance>(system, options.balance);
+}
+
+void MomentArms::compute(const Eigen::VectorXd& q, int coordinate) {
+  const Topology& t = system_.topology();
+  speedsPerCoordinateRate(t, q, coordinate, du_dq_);
+  if (!balance_) {
+    system_.setCoordinates(state_, q);
+    system_.system().realize(state_, SimTK::Stage::Position);
+    kin_.compute(state_, false);
+    length_m_ = kin_.data().length_m;
+    moment_arm_m_.noalias() = kin_.data().J * du_dq_;
+    moment_arm_m_ = -moment_arm_m_;
+    return;
+  }
+  // Skeletal coordinates from q; the links' from the previous balance (warm start).
+  q_ = q;
+  if (warm_) {
+    const Eigen::VectorXd previous = system_.getCoordinates(state_);
+    for (const Link& L : t.links)
+      if (L.is_virtual) q_.segment(L.coord_offset, L.coord_count) = previous.segment(L.coord_offset, L.coord_count);
+  }
+  system_.setCoordinates(state_, q_);
+  status_ = balance_->solvePoses(state_);
+  // du_VL/dq_c: the balanced links' speeds for the skeletal speeds du/dq_c.
+  u_ = du_dq_;
+  system_.setSpeeds(state_, u_);
+  const VirtualLinkStatus speeds = balance_->solveSpeeds(state_);
+  if (status_.converged && !speeds.converged) status_ = speeds;
+  warm_ = true;
+  u_ = system_.getSpeeds(state_);
+  kin_.compute(state_, false);
+  length_m_ = kin_.data().length_m;
+  moment_arm_m_.noalias() = kin_.data().J * u_;
+  moment_arm_m_ = -moment_arm_m_;
+}
+
+MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd& base,
+                                 double from, double to, int n) {
+  if (path < 0 || path >= kin_.paths().size())
+    throw std::out_of_range("path index " + std::to_string(path) + " outside 0.." +
+                            std::to_string(kin_.paths().size() - 1));
+  if (n < 1) throw std::invalid_argument("sweep: need at least 1 sample, got " + std::to_string(n));
+  linkOfCoordinate(system_.topology(), coordinate);  // validates the index
+  MomentArmSweep out(n);
+  Eigen::VectorXd q = base;
+  for (int s = 0; s < n; ++s) {
+    const double v = n == 1 ? from : from + (to - from) * s / (n - 1);
+    q[coordinate] = v;
+    compute(q, coordinate);
+    out[s] = {v, length_m_[path], moment_arm_m_[path]};
+  }
+  return out;
+}
+
+void computeBodyPoses(const SomatoSystem& system, const SimTK::State& state,
+                      std::vector<Mat3>& R_GB, std::vector<Vec3>& p_GB_m) {
+  const Model& m = system.model();
+  const Topology& t = system.topology();
+  R_GB.resize(m.bodies.size());
+  p_GB_m.resize(m.bodies.size());
+  for (size_t k = 0; k < t.links.size(); ++k) {
+    const Link& L = t.links[k];
+    if (L.is_virtual) continue;
+    const SimTK::Transform& X = system.mobilizedBody(static_cast<int>(k)).getBodyTransform(state);
+    for (int i = 0; i < 3; ++i) {
+      p_GB_m[L.element][i] = X.p()[i];
+      for (int j = 0; j < 3; ++j) R_GB[L.element](i, j) = X.R()[i][j];
+    }
+  }
+}
+
+std::vector<std::string> bodyPoseLabels(const Model& model) {
+  std::vector<std::string> labels;
+  labels.reserve(6 * model.bodies.size());
+  for (const Body& b : model.bodies)
+    for (const char* s : {".px", ".py", ".pz", ".rx", ".ry", ".rz"}) labels.push_back(b.name + s);
+  return labels;
+}
+
+void bodyPoseRow(const std::vector<Mat3>& R_GB, const std::vector<Vec3>& p_GB_m,
+                 Eigen::Ref<Eigen::VectorXd> row) {
+  if (R_GB.size() != p_GB_m.size() || row.size() != static_cast<Eigen::Index>(6 * R_GB.size()))
+    throw std::invalid_argument("bodyPoseRow: sizes do not match");
+  for (size_t b = 0; b < R_GB.size(); ++b) {
+    row.segment<3>(6 * b) = p_GB_m[b];
+    row.segment<3>(6 * b + 3) = vectorFromRotation(R_GB[b]);
+  }
+}
+
+}  // namespace somato

@@ -1,0 +1,678 @@
+// Balance of the virtual links (see virtual_links.h and docs/inverse-dynamics.md).
+#include <somato/plugin/virtual_links/virtual_links.h>
+#include <somato/plugin/system/convert.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+namespace somato {
+namespace {
+
+// A segment shorter than r = kContactRadius_m (a link reaching one of its wire's other
+// points, e.g. a junction pulled onto a via-point) has the length r/2 + |d|^2/(2r): C1, so
+// Newton converges; longer segments have their exact length.
+constexpr double kR = VirtualLinkBalance::kContactRadius_m;
+// Per-iteration step limits per link (m, rad).
+constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
+
+Mat3 skew(const Vec3& v) {
+  Mat3 K;
+  K << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return K;
+}
+int findRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+SimTK::Rotation toRotation(const Mat3& R) {
+  SimTK::Rotation Rs;
+  Rs.setRotationFromApproximateMat33(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
+                                                  R(1, 2), R(2, 0), R(2, 1), R(2, 2)));
+  return Rs;
+}
+
+// Cyclic Jacobi eigen-decomposition of a small symmetric matrix, in place and without
+// allocation: on return A is diagonal (the eigenvalues) and A_in = Q A Q^T.
+void symmetricEigen(Eigen::MatrixXd& A, Eigen::MatrixXd& Q) {
+  const int n = static_cast<int>(A.rows());
+  Q.setIdentity();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    double off = 0, diag = 0;
+    for (int p = 0; p < n; ++p) {
+      diag += A(p, p) * A(p, p);
+      for (int q = p + 1; q < n; ++q) off += A(p, q) * A(p, q);
+    }
+    if (!(off > 1e-32 * diag)) break;  // also stops on NaN
+    for (int p = 0; p < n; ++p)
+      for (int q = p + 1; q < n; ++q) {
+        const double apq = A(p, q);
+        if (apq == 0) continue;
+        const double theta = (A(q, q) - A(p, p)) / (2 * apq);
+        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+        const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+        for (int k = 0; k < n; ++k) {
+          const double akp = A(k, p), akq = A(k, q);
+          A(k, p) = c * akp - s * akq;
+          A(k, q) = s * akp + c * akq;
+        }
+        for (int k = 0; k < n; ++k) {
+          const double apk = A(p, k), aqk = A(q, k);
+          A(p, k) = c * apk - s * aqk;
+          A(q, k) = s * apk + c * aqk;
+        }
+        for (int k = 0; k < n; ++k) {
+          const double vkp = Q(k, p), vkq = Q(k, q);
+          Q(k, p) = c * vkp - s * vkq;
+          Q(k, q) = s * vkp + c * vkq;
+        }
+        A(p, q) = A(q, p) = 0;
+      }
+  }
+}
+
+}  // namespace
+
+VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOptions options)
+    : system_(system), options_(std::move(options)) {
+  if (options_.max_iterations < 1)
+    throw std::invalid_argument("virtual links: max_iterations must be >= 1");
+  if (!(options_.tolerance_N >= 0))
+    throw std::invalid_argument("virtual links: tolerance_N must be >= 0");
+  if (!(options_.pretension_N >= 0) || !std::isfinite(options_.pretension_N))
+    throw std::invalid_argument("virtual links: pretension_N must be finite and >= 0");
+  if (!(options_.slack_blend_m > 0) || !std::isfinite(options_.slack_blend_m))
+    throw std::invalid_argument("virtual links: slack_blend_m must be finite and > 0");
+  const Topology& topo = system.topology();
+  const Model& model = system.model();
+  std::vector<int> vl_of_link(topo.links.size(), -1);
+  for (int l = 0; l < static_cast<int>(topo.links.size()); ++l)
+    if (topo.links[l].is_virtual) {
+      vl_of_link[l] = static_cast<int>(vl_link_.size());
+      vl_link_.push_back(l);
+      const VirtualLink& V = model.virtual_links[topo.links[l].element];
+      R_FM0_.push_back(rotationFromVector(V.default_pose.rotation_rad));
+      p_FM0_.push_back(V.default_pose.position_m);
+    }
+  WireKinematics kin(system);
+  const int nl = kin.paths().size();
+  const int nw = static_cast<int>(model.wires.size());
+  if (options_.nominal_tension_N.size() != 0 && options_.nominal_tension_N.size() != nl)
+    throw std::invalid_argument("virtual links: nominal_tension_N has " +
+                                std::to_string(options_.nominal_tension_N.size()) +
+                                " entries, the model has " + std::to_string(nl) + " paths");
+  if (options_.nominal_tension_N.size() != 0 && !options_.nominal_tension_N.allFinite())
+    throw std::invalid_argument("virtual links: nominal_tension_N has a non-finite entry");
+  t_nom_.resize(nl);
+  for (int i = 0; i < nl; ++i)
+    t_nom_[i] = options_.nominal_tension_N.size() ? options_.nominal_tension_N[i]
+                                                  : (i < nw ? options_.pretension_N : 0.0);
+  const SimTK::State s0 = system.makeDefaultState();
+  kin.computeLengths(s0);
+  k_.resize(nl);
+  l0_.resize(nl);
+  pull_only_.assign(nl, 1);
+  for (int i = 0; i < nl; ++i) {
+    double k = 0;
+    std::optional<double> rest;
+    if (i < nw) {
+      const Wire& w = model.wires[i];
+      const KindDefaults& d = w.kind == WireKind::Muscle   ? model.muscle_defaults
+                              : w.kind == WireKind::Tendon ? model.tendon_defaults
+                                                           : model.ligament_defaults;
+      k = w.stiffness_N_per_m ? *w.stiffness_N_per_m : d.stiffness_N_per_m.value_or(0);
+      rest = w.slack_length_m;
+    } else {
+      const Cartilage& c = model.cartilages[i - nw];
+      k = c.stiffness_N_per_m;
+      rest = c.rest_length_m;
+      pull_only_[i] = 0;
+    }
+    k_[i] = k > 0 ? k : 1.0;
+    l0_[i] = rest ? *rest : kin.data().length_m[i];
+  }
+  // Paths with a point on a virtual link, and groups of links that share a path.
+  const int nv = count();
+  vl_rot_.assign(nv, 0);
+  std::vector<int> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (int i = 0; i < nl; ++i) {
+    int first_vl = -1;
+    for (const WirePaths::Point& pt : kin.paths().points(i)) {
+      const int vl = pt.link >= 0 ? vl_of_link[pt.link] : -1;
+      if (vl < 0) continue;
+      if (first_vl < 0) first_vl = vl;
+      parent[findRoot(parent, vl)] = findRoot(parent, first_vl);
+    }
+    if (first_vl < 0) continue;
+    Path p;
+    p.index = i;
+    p.begin = static_cast<int>(points_.size());
+    for (const WirePaths::Point& pt : kin.paths().points(i)) {
+      const int vl = pt.link >= 0 ? vl_of_link[pt.link] : -1;
+      points_.push_back({pt.link, vl, pt.p_L_m});
+      if (vl >= 0 && pt.p_L_m.norm() > 1e-12) vl_rot_[vl] = 1;
+    }
+    p.end = static_cast<int>(points_.size());
+    paths_.push_back(p);
+  }
+  vl_group_.assign(nv, -1);
+  vl_offset_.assign(nv, -1);
+  std::vector<int> group_of_root(nv, -1);
+  for (int v = 0; v < nv; ++v) {
+    const int r = findRoot(parent, v);
+    if (group_of_root[r] < 0) {
+      group_of_root[r] = static_cast<int>(groups_.size());
+      groups_.emplace_back();
+    }
+    Group& g = groups_[group_of_root[r]];
+    vl_group_[v] = group_of_root[r];
+    vl_offset_[v] = g.n;
+    g.n += vl_rot_[v] ? 6 : 3;
+    g.vls.push_back(v);
+  }
+  for (int p = 0; p < static_cast<int>(paths_.size()); ++p)
+    for (int j = paths_[p].begin; j < paths_[p].end; ++j)
+      if (points_[j].vl >= 0) {
+        groups_[vl_group_[points_[j].vl]].paths.push_back(p);
+        break;
+      }
+  for (Group& g : groups_) {
+    for (int v : g.vls) g.convex = g.convex && !vl_rot_[v];
+    for (int p : g.paths) g.convex = g.convex && pull_only_[paths_[p].index];
+    g.H.setZero(g.n, g.n);
+    for (Eigen::VectorXd* v : {&g.g, &g.step, &g.dl, &g.rhs, &g.x, &g.tmp}) v->setZero(g.n);
+    g.E.setZero(g.n, g.n);
+    g.Q.setZero(g.n, g.n);
+    if (g.n > kEigenMax) {
+      g.S.setZero(g.n, g.n);
+      g.llt = Eigen::LLT<Eigen::MatrixXd>(g.n);
+    }
+  }
+  for (Poses* P : {&poses_, &trial_, &start_}) {
+    P->R_GP.assign(nv, Mat3::Identity());
+    P->R_G.assign(nv, Mat3::Identity());
+    P->p_GP.assign(nv, Vec3::Zero());
+    P->o_G.assign(nv, Vec3::Zero());
+  }
+  const size_t np = points_.size();
+  for (std::vector<Vec3>* v : {&fixed_p_, &fixed_v_, &wp_, &wu_, &we_}) v->assign(np, Vec3::Zero());
+  wlen_.assign(np, 0.0);
+  w_P_.assign(nv, Vec3::Zero());
+  v_P_.assign(nv, Vec3::Zero());
+}
+
+void VirtualLinkBalance::law(int row, double l, double* phi, double* T, double* dT) const {
+  const double k = k_[row], s = l - l0_[row], tn = t_nom_[row];
+  if (pull_only_[row]) {
+    const double d = options_.slack_blend_m, h = 0.5 * d;
+    if (s <= -h) {
+      *phi = 0, *T = 0, *dT = 0;
+    } else if (s < h) {
+      const double w = s + h;
+      *phi = k * w * w * w / (6 * d), *T = k * w * w / (2 * d), *dT = k * w / d;
+    } else {
+      *phi = k * (0.5 * s * s + d * d / 24), *T = k * s, *dT = k;
+    }
+  } else {
+    *phi = 0.5 * k * s * s, *T = k * s, *dT = k;
+  }
+  *phi += tn * l;
+  *T += tn;
+}
+
+double VirtualLinkBalance::tension(int path, double length_m, double* dT_dl) const {
+  if (path < 0 || path >= k_.size())
+    throw std::out_of_range("virtual links: path index " + std::to_string(path) + " out of range");
+  double phi, T, dT;
+  law(path, length_m, &phi, &T, &dT);
+  if (dT_dl) *dT_dl = dT;
+  return T;
+}
+
+void VirtualLinkBalance::readPoses(const SimTK::State& state, Poses& poses) const {
+  for (int v = 0; v < count(); ++v) {
+    const SimTK::MobilizedBody& mb = system_.mobilizedBody(vl_link_[v]);
+    // F is the parent's body frame and M the link's frame (virtual links' implicit joints).
+    const SimTK::Transform& X_GP = mb.getParentMobilizedBody().getBodyTransform(state);
+    const SimTK::Transform& X_GM = mb.getBodyTransform(state);
+    poses.R_GP[v] = toEigen(X_GP.R());
+    poses.p_GP[v] = toEigen(X_GP.p());
+    poses.R_G[v] = toEigen(X_GM.R());
+    poses.o_G[v] = toEigen(X_GM.p());
+  }
+}
+
+void VirtualLinkBalance::readFixedPoints(const SimTK::State& state, bool velocities) const {
+  for (size_t j = 0; j < points_.size(); ++j) {
+    const PathPoint& pt = points_[j];
+    if (pt.vl >= 0) continue;
+    if (pt.link < 0) {
+      fixed_p_[j] = pt.p_L;
+      fixed_v_[j].setZero();
+      continue;
+    }
+    const SimTK::MobilizedBody& mb = system_.mobilizedBody(pt.link);
+    const SimTK::Transform& X = mb.getBodyTransform(state);
+    const Vec3 r = toEigen(X.R() * toSimTK(pt.p_L));
+    fixed_p_[j] = toEigen(X.p()) + r;
+    if (velocities) {
+      const SimTK::SpatialVec& V = mb.getBodyVelocity(state);
+      fixed_v_[j] = toEigen(V[1]) + toEigen(V[0]).cross(r);
+    }
+  }
+  if (!velocities) return;
+  for (int v = 0; v < count(); ++v) {
+    const SimTK::MobilizedBody& parent = system_.mobilizedBody(vl_link_[v]).getParentMobilizedBody();
+    const SimTK::SpatialVec& V = parent.getBodyVelocity(state);
+    w_P_[v] = toEigen(V[0]);
+    // Velocity of the link's origin if it were fixed on its parent.
+    const Vec3 o = toEigen(system_.mobilizedBody(vl_link_[v]).getBodyTransform(state).p());
+    v_P_[v] = toEigen(V[1]) + w_P_[v].cross(o - toEigen(parent.getBodyTransform(state).p()));
+  }
+}
+
+void VirtualLinkBalance::writePoses(SimTK::State& state, const Poses& poses) const {
+  for (int v = 0; v < count(); ++v) {
+    const Mat3 R_FM = poses.R_GP[v].transpose() * poses.R_G[v];
+    const Vec3 p_FM = poses.R_GP[v].transpose() * (poses.o_G[v] - poses.p_GP[v]);
+    system_.mobilizedBody(vl_link_[v]).setQToFitTransform(
+        state, SimTK::Transform(toRotation(R_FM), toSimTK(p_FM)));
+  }
+}
+
+double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative der, bool rate,
+                                    double* scale, Eigen::VectorXd& g) const {
+  g.setZero();
+  Eigen::MatrixXd& H = grp.H;
+  if (der != Derivative::None) H.setZero();
+  if (rate) grp.rhs.setZero();
+  double V = 0, sum_T = 0;
+  // Adds B_X^T M B_Y to H for path points X, Y on virtual links, B = dp/d(dtheta, dp) =
+  // [-skew(a), I] (rotating link) or [I] (point link).
+  auto addBlock = [&](int X, int Y, const Mat3& M) {
+    const int vx = points_[X].vl, vy = points_[Y].vl;
+    const int ox = vl_offset_[vx], oy = vl_offset_[vy];
+    const bool rx = vl_rot_[vx], ry = vl_rot_[vy];
+    const int tx = ox + (rx ? 3 : 0), ty = oy + (ry ? 3 : 0);
+    H.block<3, 3>(tx, ty) += M;
+    if (!rx && !ry) return;
+    const Vec3 ax = wp_[X] - poses.o_G[vx], ay = wp_[Y] - poses.o_G[vy];
+    if (rx) H.block<3, 3>(ox, ty) += skew(ax) * M;
+    if (ry) H.block<3, 3>(tx, oy) -= M * skew(ay);
+    if (rx && ry) H.block<3, 3>(ox, oy) -= skew(ax) * M * skew(ay);
+  };
+  // Adds B_X^T w to the rows of X in v.
+  auto addRows = [&](int X, const Vec3& w, Eigen::VectorXd& v) {
+    const int vx = points_[X].vl, ox = vl_offset_[vx];
+    if (vl_rot_[vx]) {
+      v.segment<3>(ox) += (wp_[X] - poses.o_G[vx]).cross(w);
+      v.segment<3>(ox + 3) += w;
+    } else {
+      v.segment<3>(ox) += w;
+    }
+  };
+  for (int pi : grp.paths) {
+    const Path& P = paths_[pi];
+    const int b = P.begin, e = P.end;
+    for (int j = b; j < e; ++j) {
+      const PathPoint& pt = points_[j];
+      wp_[j] = pt.vl >= 0 ? Vec3(poses.o_G[pt.vl] + poses.R_G[pt.vl] * pt.p_L) : fixed_p_[j];
+    }
+    double l = 0;
+    for (int j = b; j + 1 < e; ++j) {
+      const Vec3 d = wp_[j + 1] - wp_[j];
+      const double n2 = d.squaredNorm();
+      if (n2 >= kR * kR) {
+        wlen_[j] = std::sqrt(n2);
+        wu_[j] = d / wlen_[j];
+        l += wlen_[j];
+      } else {
+        wlen_[j] = -1;  // marks the contact form: dlen/dd = d / r, d2len/dd2 = I / r
+        wu_[j] = d / kR;
+        l += 0.5 * kR + 0.5 * n2 / kR;
+      }
+    }
+    double phi, T, dT;
+    law(P.index, l, &phi, &T, &dT);
+    V += phi;
+    sum_T += std::abs(T);
+    for (int j = b; j < e; ++j)
+      we_[j] = (j > b ? wu_[j - 1] : Vec3::Zero()) - (j + 1 < e ? wu_[j] : Vec3::Zero());
+    const bool second = der != Derivative::None;
+    if (second) grp.dl.setZero();
+    double ldot = 0;  // dl/dt from the skeletal points, links held still
+    for (int j = b; j < e; ++j) {
+      const PathPoint& pt = points_[j];
+      if (pt.vl < 0) {
+        if (rate) ldot += we_[j].dot(fixed_v_[j]);
+        continue;
+      }
+      const int v = pt.vl, o = vl_offset_[v];
+      const Vec3 c = T * we_[j];
+      if (vl_rot_[v]) {
+        const Vec3 a = wp_[j] - poses.o_G[v];
+        g.segment<3>(o) += a.cross(c);
+        g.segment<3>(o + 3) += c;
+        if (second) {
+          grp.dl.segment<3>(o) += a.cross(we_[j]);
+          grp.dl.segment<3>(o + 3) += we_[j];
+          // d(a x c)/dtheta through a = skew(c) skew(a); V's Hessian has its symmetric part.
+          const Mat3 M = skew(c) * skew(a);
+          if (der == Derivative::Hessian) H.block<3, 3>(o, o) += 0.5 * (M + M.transpose());
+          else H.block<3, 3>(o, o) += M;
+        }
+      } else {
+        g.segment<3>(o) += c;
+        if (second) grp.dl.segment<3>(o) += we_[j];
+      }
+    }
+    if (!second) continue;
+    H.noalias() += dT * grp.dl * grp.dl.transpose();
+    if (rate) grp.rhs += (dT * ldot) * grp.dl;
+    // Curvature of the segments: T (I - u u^T) / len.
+    for (int j = b; j + 1 < e; ++j) {
+      const int A = j, B = j + 1;
+      const bool va = points_[A].vl >= 0, vb = points_[B].vl >= 0;
+      if (!va && !vb) continue;
+      const Mat3 Pm = wlen_[j] > 0 ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
+                                    : Mat3((T / kR) * Mat3::Identity());
+      if (va) addBlock(A, A, Pm);
+      if (vb) addBlock(B, B, Pm);
+      if (va && vb) {
+        addBlock(A, B, -Pm);
+        addBlock(B, A, -Pm);
+      }
+      if (rate) {
+        if (va && !vb) addRows(A, -Pm * fixed_v_[B], grp.rhs);
+        if (vb && !va) addRows(B, -Pm * fixed_v_[A], grp.rhs);
+      }
+    }
+  }
+  if (scale) *scale = sum_T;
+  return V;
+}
+
+void VirtualLinkBalance::solveModified(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                                       bool pinv) const {
+  grp.E = grp.H;
+  symmetricEigen(grp.E, grp.Q);
+  const auto lam = grp.E.diagonal();
+  const Eigen::MatrixXd& Q = grp.Q;
+  const double lmax = lam.cwiseAbs().maxCoeff();
+  const double floor = std::max(1e-10 * lmax, 1e-300);
+  grp.tmp.noalias() = Q.transpose() * b;
+  for (int i = 0; i < grp.n; ++i) {
+    if (pinv) grp.tmp[i] = std::abs(lam[i]) > floor ? grp.tmp[i] / lam[i] : 0.0;
+    else grp.tmp[i] /= std::max(std::abs(lam[i]), floor);
+  }
+  x.noalias() = Q * grp.tmp;
+  x = -x;
+}
+
+double VirtualLinkBalance::solveShifted(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                                       double tau_min) const {
+  const double dmax = std::max(grp.H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+  double tau = tau_min;
+  for (int k = 0; k < 60; ++k) {
+    grp.S = grp.H;
+    grp.S.diagonal().array() += tau;
+    grp.llt.compute(grp.S);
+    if (grp.llt.info() == Eigen::Success) break;
+    tau = std::max(10 * tau, 1e-8 * dmax);
+  }
+  x = b;
+  grp.llt.solveInPlace(x);
+  x = -x;
+  return tau;
+}
+
+bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, double* residual,
+                                const char** why) const {
+  double scale = 0;
+  double V = evaluate(grp, poses, Derivative::Hessian, false, &scale, grp.g);
+  int escapes = 0;
+  for (int it = 0;; ++it) {
+    *iterations = it;
+    const double res = grp.g.lpNorm<Eigen::Infinity>();
+    *residual = res;
+    if (!std::isfinite(res) || !std::isfinite(V)) {
+      *why = "residual is not finite";
+      return false;
+    }
+    const bool small = res <= options_.tolerance_N + 1e-10 * scale;
+    if (small && grp.convex) return true;
+    if (it >= options_.max_iterations) {
+      *why = "no convergence";
+      return false;
+    }
+    const bool large = grp.n > kEigenMax;
+    bool indefinite = false;
+    if (large) {
+      const double tau_min = 1e-10 * grp.H.diagonal().cwiseAbs().maxCoeff();
+      indefinite = solveShifted(grp, grp.g, grp.step, tau_min) > tau_min;
+      if (small && !indefinite) return true;  // a minimum: H + tau_min I is positive definite
+    }
+    if (!large || small) solveModified(grp, grp.g, grp.step, false);
+    if (small) {
+      // Stationary: a minimum unless H has a clearly negative eigenvalue (then leave the
+      // saddle downhill along its eigenvector).
+      int imin = 0;
+      const double lmin = grp.E.diagonal().minCoeff(&imin);
+      const double lmax = grp.E.diagonal().cwiseAbs().maxCoeff();
+      if (!(lmin < -1e-8 * lmax) || escapes >= 5) return true;
+      ++escapes;
+      grp.step = grp.Q.col(imin);
+      if (grp.step.dot(grp.g) > 0) grp.step = -grp.step;
+      grp.step *= 1e-3 / grp.step.norm();  // 1 mm or 1 mrad, then the line search decides
+    }
+    double limit = 1;
+    for (int v : grp.vls) {
+      const int o = vl_offset_[v];
+      if (vl_rot_[v]) {
+        limit = std::min(limit, kMaxStep_rad / std::max(grp.step.segment<3>(o).norm(), 1e-300));
+        limit = std::min(limit, kMaxStep_m / std::max(grp.step.segment<3>(o + 3).norm(), 1e-300));
+      } else {
+        limit = std::min(limit, kMaxStep_m / std::max(grp.step.segment<3>(o).norm(), 1e-300));
+      }
+    }
+    grp.step *= limit;
+    const double slope = grp.g.dot(grp.step), gnorm = grp.g.norm();
+    // Round-off band of V: below it, V cannot tell better from worse and |g| decides.
+    const double band = 1e-12 * (std::abs(V) + scale * 1e-2);
+    double alpha = 1;
+    bool accepted = false;
+    for (int ls = 0; ls < 40 && !accepted; ++ls) {
+      for (int v : grp.vls) {
+        const int o = vl_offset_[v];
+        if (vl_rot_[v]) {
+          trial_.R_G[v] = rotationFromVector(alpha * grp.step.segment<3>(o)) * poses.R_G[v];
+          trial_.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o + 3);
+        } else {
+          trial_.R_G[v] = poses.R_G[v];
+          trial_.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o);
+        }
+      }
+      double st = 0;
+      const double Vt = evaluate(grp, trial_, Derivative::None, false, &st, grp.x);
+      if (Vt <= V + 1e-4 * alpha * slope ||
+          (std::abs(Vt - V) <= band && grp.x.norm() < gnorm))
+        accepted = true;
+      else
+        alpha *= 0.5;
+    }
+    if (!accepted) {
+      *why = "line search failed";
+      return false;
+    }
+    for (int v : grp.vls) {
+      poses.R_G[v] = trial_.R_G[v];
+      poses.o_G[v] = trial_.o_G[v];
+    }
+    V = evaluate(grp, poses, Derivative::Hessian, false, &scale, grp.g);
+  }
+}
+
+VirtualLinkStatus VirtualLinkBalance::solvePoses(SimTK::State& state) const {
+  VirtualLinkStatus status;
+  system_.system().realize(state, SimTK::Stage::Position);
+  if (count() == 0) return status;
+  readPoses(state, poses_);
+  readFixedPoints(state, false);
+  for (Group& grp : groups_) {
+    int it = 0;
+    double res = 0;
+    const char* why = nullptr;
+    bool ok = newton(grp, poses_, &it, &res, &why);
+    int total = it;
+    if (!ok) {
+      // Restart from the default poses relative to the parents (the model's neutral).
+      const double res_warm = res;
+      const char* why_warm = why;
+      for (int v : grp.vls) {
+        start_.R_G[v] = poses_.R_G[v];
+        start_.o_G[v] = poses_.o_G[v];
+        poses_.R_G[v] = poses_.R_GP[v] * R_FM0_[v];
+        poses_.o_G[v] = poses_.p_GP[v] + poses_.R_GP[v] * p_FM0_[v];
+      }
+      ++status.restarts;
+      ok = newton(grp, poses_, &it, &res, &why);
+      total += it;
+      if (!ok) {
+        if (res_warm < res) {  // keep the better iterate
+          for (int v : grp.vls) {
+            poses_.R_G[v] = start_.R_G[v];
+            poses_.o_G[v] = start_.o_G[v];
+          }
+          res = res_warm;
+        }
+        // The link with the largest unbalance in the kept iterate.
+        evaluate(grp, poses_, Derivative::None, false, nullptr, grp.g);
+        int worst_row = 0, worst = grp.vls[0];
+        grp.g.cwiseAbs().maxCoeff(&worst_row);
+        for (int v : grp.vls)
+          if (vl_offset_[v] <= worst_row) worst = v;
+        status.converged = false;
+        if (!status.reason.empty()) status.reason += "; ";
+        const int m = static_cast<int>(grp.vls.size());
+        status.reason += "virtual link '" + system_.topology().links[vl_link_[grp.vls[0]]].name +
+                         "'" + (m > 1 ? " (and " + std::to_string(m - 1) + " linked)" : "") +
+                         ": warm start: " + why_warm + ", restart from the default pose: " +
+                         why + " after " + std::to_string(options_.max_iterations) +
+                         " iterations each (max |g| = " + std::to_string(res) + " at '" +
+                         system_.topology().links[vl_link_[worst]].name + "')";
+      }
+    }
+    status.iterations = std::max(status.iterations, total);
+    status.max_residual = std::max(status.max_residual, res);
+  }
+  writePoses(state, poses_);
+  system_.system().realize(state, SimTK::Stage::Position);
+  return status;
+}
+
+VirtualLinkStatus VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
+  VirtualLinkStatus status;
+  system_.system().realize(state, SimTK::Stage::Velocity);
+  if (count() == 0) return status;
+  // Everything the solve needs is read first: writing u invalidates Stage::Velocity.
+  readPoses(state, poses_);
+  readFixedPoints(state, true);
+  const Topology& topo = system_.topology();
+  for (Group& grp : groups_) {
+    double scale = 0;
+    evaluate(grp, poses_, Derivative::Hessian, true, &scale, grp.g);
+    // Links riding on their parents (u_VL = 0) move with x_P: dg/dt = rhs + H x_P.
+    for (int v : grp.vls) {
+      const int o = vl_offset_[v];
+      if (vl_rot_[v]) {
+        grp.x.segment<3>(o) = w_P_[v];
+        grp.x.segment<3>(o + 3) = v_P_[v];
+      } else {
+        grp.x.segment<3>(o) = v_P_[v];
+      }
+    }
+    grp.rhs.noalias() += grp.H * grp.x;
+    // step = relative motion (ground frame)
+    if (grp.n > kEigenMax) solveShifted(grp, grp.rhs, grp.step, 1e-12 * grp.H.diagonal().cwiseAbs().maxCoeff());
+    else solveModified(grp, grp.rhs, grp.step, true);
+    grp.x.noalias() = grp.H * grp.step;
+    grp.x += grp.rhs;
+    status.max_residual = std::max(status.max_residual, grp.x.lpNorm<Eigen::Infinity>());
+    if (!grp.step.allFinite()) {
+      status.converged = false;
+      status.reason += "virtual link '" + topo.links[vl_link_[grp.vls[0]]].name +
+                       "': speeds are not finite; ";
+      continue;
+    }
+    for (int v : grp.vls) {
+      const int o = vl_offset_[v], d = topo.links[vl_link_[v]].dof_offset;
+      const Mat3& R = poses_.R_GP[v];
+      Vec3 w = Vec3::Zero(), p = R.transpose() * grp.step.segment<3>(vl_rot_[v] ? o + 3 : o);
+      if (vl_rot_[v]) w = R.transpose() * grp.step.segment<3>(o);
+      SimTK::Vector& u = state.updU();
+      for (int i = 0; i < 3; ++i) {
+        u[d + i] = w[i];
+        u[d + 3 + i] = p[i];
+      }
+    }
+  }
+  system_.system().realize(state, SimTK::Stage::Velocity);
+  return status;
+}
+
+void VirtualLinkBalance::residual(const SimTK::State& state, Eigen::VectorXd& g,
+                                  Eigen::MatrixXd* J) const {
+  readPoses(state, poses_);
+  readFixedPoints(state, false);
+  g.setZero(6 * count());
+  if (J) J->setZero(6 * count(), 6 * count());
+  for (Group& grp : groups_) {
+    evaluate(grp, poses_, J ? Derivative::Jacobian : Derivative::None, false, nullptr, grp.g);
+    // Group-local ground-frame layout -> 6 per link in F (point links: rotation rows 0).
+    for (int a : grp.vls) {
+      const Mat3& Ra = poses_.R_GP[a];
+      const int oa = vl_offset_[a], ta = oa + (vl_rot_[a] ? 3 : 0);
+      if (vl_rot_[a]) g.segment<3>(6 * a) = Ra.transpose() * grp.g.segment<3>(oa);
+      g.segment<3>(6 * a + 3) = Ra.transpose() * grp.g.segment<3>(ta);
+      if (!J) continue;
+      for (int b : grp.vls) {
+        const Mat3& Rb = poses_.R_GP[b];
+        const int ob = vl_offset_[b], tb = ob + (vl_rot_[b] ? 3 : 0);
+        auto put = [&](int r, int c, int gr, int gc) {
+          J->block<3, 3>(6 * a + r, 6 * b + c) = Ra.transpose() * grp.H.block<3, 3>(gr, gc) * Rb;
+        };
+        put(3, 3, ta, tb);
+        if (vl_rot_[a]) put(0, 3, oa, tb);
+        if (vl_rot_[b]) put(3, 0, ta, ob);
+        if (vl_rot_[a] && vl_rot_[b]) put(0, 0, oa, ob);
+      }
+    }
+  }
+}
+
+double VirtualLinkBalance::energy(const SimTK::State& state) const {
+  readPoses(state, poses_);
+  readFixedPoints(state, false);
+  double V = 0;
+  for (Group& grp : groups_) V += evaluate(grp, poses_, Derivative::None, false, nullptr, grp.g);
+  return V;
+}
+
+void VirtualLinkBalance::perturb(SimTK::State& state, const Eigen::VectorXd& delta) const {
+  if (delta.size() != 6 * count())
+    throw std::invalid_argument("virtual links: perturbation must have 6 entries per link");
+  readPoses(state, poses_);
+  for (int v = 0; v < count(); ++v) {
+    const Mat3& R = poses_.R_GP[v];
+    // Increments in F: R_FM <- exp(dtheta) R_FM, p_FM <- p_FM + dp.
+    poses_.R_G[v] = R * rotationFromVector(delta.segment<3>(6 * v)) * R.transpose() * poses_.R_G[v];
+    poses_.o_G[v] += R * delta.segment<3>(6 * v + 3);
+  }
+  writePoses(state, poses_);
+}
+
+}  // namespace somato
