@@ -1,4 +1,4 @@
-// Speed of force distribution (method.md section 5) over whole motions, warm-started frame to
+// Speed of force distribution (docs/method.md section 5) over whole motions, warm-started frame to
 // frame: somato's active-set relaxed QP and weighted squares against Ipopt on the same frames
 // (ratio measured here), GLPK's simplex on the relaxed LP, Ipopt on the relaxed LP.
 // Cases:
@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
     ratio("RelaxedQP_Ipopt/" + q.name, "RelaxedQP_ActiveSet/" + q.name);
     ratio("RelaxedLP_Ipopt/" + q.name, "RelaxedLP_Glpk/" + q.name);
   }
-  // Same optimum as the reference, frame by frame (issue 4: objective within 1e-8 relative).
+  // Same optimum as the reference, frame by frame (required: objective within 1e-8 relative).
   auto agreement = [&](const std::string& ref, const std::string& fast) {
     const auto &o = objectives();
     if (!o.count(ref) || !o.count(fast) || o.at(ref).size() != o.at(fast).size()) return;

@@ -2,12 +2,12 @@
 // + Simbody's O(N) accelerations), the same without the wires, one integration step and the
 // real-time factor of the gravity drop. Each with the default options (fixed body as the
 // tree's root, quasi-static virtual links with the drag bound, 1 mm toe region, our
-// Dormand-Prince 5(4)) and with the baseline options of stop 7 (Weld constraint, 0.01 kg
-// regularising virtual-link mass), in the same run. The gravity drop also with stop 9's
-// defaults (_Stop9: Simbody's RK-Merson, no toe region, no drag bound) and with the default
-// options but one thing changed: _RKMerson (Simbody's RK-Merson), _NoToe, _NoDragBound,
-// _Rosenbrock (somato's ROS2); and that integrator's per-step linearisation alone
-// (BM_TensionLinearization).
+// Dormand-Prince 5(4)) and, in the same run, with _WeldMassiveLinks (the fixed body held by a
+// Weld constraint, 0.01 kg regularising virtual-link mass). The gravity drop also with
+// _RKMersonNoToeNoDragBound (Simbody's RK-Merson, the linear law, drag without the rate bound)
+// and with the default options but one thing changed: _RKMerson (Simbody's RK-Merson), _NoToe,
+// _NoDragBound, _Rosenbrock (somato's ROS2); and that integrator's per-step linearisation
+// alone (BM_TensionLinearization).
 #include <somato/core/model_xml.h>
 #include <somato/plugin/simulation.h>
 
@@ -22,13 +22,13 @@
 
 namespace {
 
-enum class Variant { Default, Baseline, Stop9, RKMerson, NoToe, NoDragBound, Rosenbrock };
+enum class Variant { Default, WeldMassiveLinks, RKMersonNoToeNoDragBound, RKMerson, NoToe, NoDragBound, Rosenbrock };
 
 const char* suffixOf(Variant v) {
   switch (v) {
     case Variant::Default: return "/";
-    case Variant::Baseline: return "_Baseline/";
-    case Variant::Stop9: return "_Stop9/";
+    case Variant::WeldMassiveLinks: return "_WeldMassiveLinks/";
+    case Variant::RKMersonNoToeNoDragBound: return "_RKMersonNoToeNoDragBound/";
     case Variant::RKMerson: return "_RKMerson/";
     case Variant::NoToe: return "_NoToe/";
     case Variant::NoDragBound: return "_NoDragBound/";
@@ -49,11 +49,11 @@ somato::SimulationOptions optionsOf(const Case* c) {
   opt.fixed_bodies = c->fixed;
   switch (c->variant) {
     case Variant::Default: break;
-    case Variant::Baseline:  // stop 7
+    case Variant::WeldMassiveLinks:  // Weld constraint, 0.01 kg virtual links
       opt.fixed_body_as_root = false;
       opt.quasi_static_virtual_links = false;
       break;
-    case Variant::Stop9:
+    case Variant::RKMersonNoToeNoDragBound:
       opt.integrator = somato::IntegratorKind::RungeKuttaMerson;
       opt.forces.toe_stretch_m = 0;
       opt.forces.link_drag_limits_rates = false;
@@ -140,13 +140,13 @@ void BM_TensionLinearization(benchmark::State& st, const Case* c) {
   }
 }
 
-/// The gravity drop at the default accuracy for 2 s, the duration (stop 7's baseline
-/// and Rosenbrock on human-sized models: 0.01 s, they are ~50x slower): time per step and
+/// The gravity drop at the default accuracy for 2 s (_WeldMassiveLinks and _Rosenbrock on
+/// human-sized models: 0.01 s, they are ~50x slower): time per step and
 /// evaluation, evaluations per step, rejected steps and the real-time factor.
 void BM_GravityDrop(benchmark::State& st, const Case* c) {
   somato::SimulationOptions opt = optionsOf(c);
   opt.report_interval_s = 0.01;
-  const bool slow = c->variant == Variant::Baseline || c->variant == Variant::Rosenbrock;
+  const bool slow = c->variant == Variant::WeldMassiveLinks || c->variant == Variant::Rosenbrock;
   const double duration = slow && c->name.rfind("human", 0) == 0 ? 0.01 : 2.0;
   double steps = 0, rejected = 0, evals = 0, wall = 0, cpu = 0, runs = 0;
   for (auto _ : st) {
@@ -196,15 +196,16 @@ int main(int argc, char** argv) {
   cases().push_back({"human_sized", somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53), {}});
   const size_t n = cases().size();
   for (size_t k = 0; k < n; ++k)
-    for (Variant v : {Variant::Baseline, Variant::Stop9, Variant::RKMerson, Variant::NoToe,
-                      Variant::NoDragBound, Variant::Rosenbrock}) {
+    for (Variant v : {Variant::WeldMassiveLinks, Variant::RKMersonNoToeNoDragBound,
+                      Variant::RKMerson, Variant::NoToe, Variant::NoDragBound,
+                      Variant::Rosenbrock}) {
       Case b = cases()[k];
       b.variant = v;
       cases().push_back(std::move(b));
     }
   for (const Case& c : cases()) {
     const std::string suffix = std::string(suffixOf(c.variant)) + c.name;
-    const bool full = c.variant == Variant::Default || c.variant == Variant::Baseline;
+    const bool full = c.variant == Variant::Default || c.variant == Variant::WeldMassiveLinks;
     if (full) {
       if (c.variant == Variant::Default)
         benchmark::RegisterBenchmark(("BM_TensionLinearization" + suffix).c_str(), BM_TensionLinearization, &c);

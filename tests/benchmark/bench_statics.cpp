@@ -1,7 +1,7 @@
 // Speed of the static equilibrium solve (plugin/statics.h): human53 hanging from its head,
 // from the default pose to max |g| <= 1e-9 W * 1 m, with the default smoothing continuation of
 // the wire law (StaticsOptions::smoothing_widths_m) against the baseline in the same run, the
-// exact law from the start (round 1's solver). Each benchmark iteration is one whole solve
+// exact law from the start (no continuation). Each benchmark iteration is one whole solve
 // (solver construction excluded); counters: Newton iterations, gradient evaluations, and the
 // iterations per stage. Report medians of CPU time (the machine is shared).
 //
