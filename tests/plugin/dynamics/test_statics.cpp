@@ -1,4 +1,4 @@
-// Static equilibrium (plugin/statics.h), issue 3 "Statics": on human53 hanging from its head,
+// Static equilibrium (plugin/dynamics/statics.h), issue 3 "Statics": on human53 hanging from its head,
 // (a) the generalized-force residual vanishes at the solution, (b) the head reaction equals the
 // total weight (from the path geometry and from Simulation::fixedBodyReaction), (c) a
 // Simulation started at rest there stays there, (d) the gradient equals finite differences of

@@ -1,4 +1,4 @@
-// Force elements (plugin/forces.h): virtual work (the element's generalized forces equal
+// Force elements (plugin/forces/forces.h): virtual work (the element's generalized forces equal
 // -J^T T and Simbody's own point-force accounting), the spring laws, the potential
 // energy's derivative against finite differences, and the stiffness/damping linearisation
 // (J^T diag(k) J with the foundation's J; damping against finite differences).

@@ -1,4 +1,4 @@
-// The muscle-tension feedback controller (plugin/controller.h): tracks desired tensions by
+// The muscle-tension feedback controller (plugin/simulation/controller.h): tracks desired tensions by
 // computing the active input; tensions are measured independently from the recorded states.
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/simulation/controller.h>

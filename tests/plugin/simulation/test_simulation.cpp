@@ -1,4 +1,4 @@
-// Forward dynamics (plugin/simulation.h): the energy budget (conservative and dissipative),
+// Forward dynamics (plugin/simulation/simulation.h): the energy budget (conservative and dissipative),
 // statics of a hanging body (weld reaction = total weight, tensions balance gravity), the
 // virtual-link regularisation error, and bad input.
 #include <somato/core/model/model_xml.h>

@@ -1,6 +1,6 @@
 // somato/core/distribution/force_distribution.h -- distribute generalized forces over wires and cartilages
 // (method.md section 5): find path tensions T (N_l) that produce given generalized forces
-// tau_G (N_G) through the length Jacobian J (N_l x N_G, core/wire_kinematics.h).
+// tau_G (N_G) through the length Jacobian J (N_l x N_G, core/paths/wire_kinematics.h).
 //
 // SIGN CONVENTION (docs/coordinates.md, docs/force-distribution.md)
 //   somato:  T_i >= 0 is a pull (newtons); the paths produce tau = -J^T T.

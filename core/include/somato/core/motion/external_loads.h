@@ -224,7 +224,7 @@ std::vector<LoadTrack> loadTracksFromC3dAssignment(const C3dFile& c3d, const C3d
                                                    const PlateAssignment& assignment);
 
 /// The track's values at `time_s` (frames x 9). With cutoff_Hz > 0 the track is first
-/// low-passed (zero-lag 4th-order Butterworth, core/filter.h) at its own sample rate
+/// low-passed (zero-lag 4th-order Butterworth, core/motion/filter.h) at its own sample rate
 /// (irregular samples are first put on a uniform grid at the median step); 0 = no filtering
 /// (OpenSim's inverse dynamics does not filter loads). Interpolation: natural cubic spline
 /// with >= 4 samples (OpenSim fits a GCV spline), linear with 2-3, constant with 1. Times
