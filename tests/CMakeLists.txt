@@ -6,7 +6,7 @@
 #   plugin/oracle/     -> somato_oracle_tests       MuJoCo as an independent oracle (test-only)
 #   integration/       -> somato_integration_tests  core's solvers on problems built through Simbody
 #   models/            -> somato_model_tests        the shipped models
-#   tools/             -> somato_tool_tests         the command-line program, end to end
+#   tools/             -> somato_tool_tests         the command-line program: end to end, and its helpers
 #
 # New test files are picked up automatically (CMake re-runs on a changed glob).
 find_package(GTest REQUIRED)
@@ -59,4 +59,4 @@ endif()
 somato_add_tests(somato_integration_tests GLOBS integration/test_*.cpp
   LIBS somato_plugin PCH <Simbody.h>)
 somato_add_tests(somato_model_tests GLOBS models/test_*.cpp LIBS somato_plugin PCH <Simbody.h>)
-somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_plugin)
+somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_cli tinyxml2::tinyxml2)

@@ -4,7 +4,7 @@
 #include "cli.h"
 
 #include <somato/core/model/model_xml.h>
-#include <somato/core/io/picture.h>
+#include "picture/picture.h"
 #include <somato/core/io/pose_table.h>
 #include <somato/plugin/kinematics/moment_arms.h>
 

@@ -1,4 +1,5 @@
-// somato/core/io/picture.h -- a small raster canvas with PNG and SVG writers (for model pictures).
+// tools/picture/picture.h -- a small raster canvas with PNG and SVG writers (for model pictures;
+// part of the command-line program, not of the libraries).
 //
 // Coordinates are pixels: x to the right, y downwards, origin at the top-left corner of the
 // image; a pixel (i, j) covers [i, i+1) x [j, j+1) and is painted when its centre

@@ -1,4 +1,4 @@
-#include <somato/core/io/picture.h>
+#include "picture/picture.h"
 
 #include <algorithm>
 #include <array>

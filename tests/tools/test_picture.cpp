@@ -1,6 +1,6 @@
 // Tests of core/picture.cpp: the raster canvas, the PNG encoder (decoded here by an independent
 // minimal decoder for stored deflate blocks, with bitwise CRC-32 and plain Adler-32) and SVG.
-#include <somato/core/io/picture.h>
+#include "picture/picture.h"
 
 #include "test_support.h"
 
