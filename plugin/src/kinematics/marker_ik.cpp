@@ -1,5 +1,6 @@
 #include <somato/plugin/kinematics/marker_ik.h>
 
+#include <somato/core/math/so3.h>
 #include <somato/core/model/diagnostics.h>
 #include <somato/plugin/system/convert.h>
 
@@ -38,37 +39,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-Mat3 skew(const Vec3& v) {
-  Mat3 S;
-  S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return S;
-}
-
-/// Inverse of the left Jacobian of SO(3): rdot = Jl^-1(r) w (w in the frame R maps to).
-Mat3 leftJacobianInverse(const Vec3& r) {
-  const double t = r.norm();
-  const Mat3 S = skew(r);
-  double c;  // coefficient of S^2: 1/t^2 - (1 + cos t) / (2 t sin t)
-  if (t < 1e-4) c = 1.0 / 12 + t * t / 720;
-  else c = 1 / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
-  return Mat3::Identity() - 0.5 * S + c * S * S;
-}
-
-/// Left Jacobian of SO(3): exp(r + dr) = exp([Jl(r) dr]x) exp(r) to first order.
-Mat3 leftJacobian(const Vec3& r) {
-  const double t = r.norm();
-  const Mat3 S = skew(r);
-  double a, b;  // (1 - cos t) / t^2, (t - sin t) / t^3
-  if (t < 1e-4) {
-    a = 0.5 - t * t / 24;
-    b = 1.0 / 6 - t * t / 120;
-  } else {
-    a = (1 - std::cos(t)) / (t * t);
-    b = (t - std::sin(t)) / (t * t * t);
-  }
-  return Mat3::Identity() + a * S + b * S * S;
-}
 
 /// A solved joint: its link, DOF block in the reduced vector, coordinate layout, ranges.
 struct FreeJoint {

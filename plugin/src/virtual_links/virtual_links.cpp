@@ -1,6 +1,7 @@
 // Balance of the virtual links (see virtual_links.h and docs/inverse-dynamics.md).
 #include <somato/plugin/virtual_links/virtual_links.h>
 #include <somato/plugin/system/convert.h>
+#include <somato/core/math/so3.h>
 
 #include <Eigen/Geometry>
 
@@ -19,11 +20,6 @@ constexpr double kR = VirtualLinkBalance::kContactRadius_m;
 // Per-iteration step limits per link (m, rad).
 constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
 
-Mat3 skew(const Vec3& v) {
-  Mat3 K;
-  K << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return K;
-}
 int findRoot(std::vector<int>& parent, int i) {
   while (parent[i] != i) i = parent[i] = parent[parent[i]];
   return i;

@@ -10,6 +10,8 @@
 // guarantees the consistency rules listed in docs/model-format.md.
 #pragma once
 
+#include <somato/core/math/so3.h>  // rotation vectors: rotationFromVector, vectorFromRotation
+
 #include <Eigen/Core>
 #include <limits>
 #include <optional>
@@ -227,14 +229,5 @@ const char* toString(Geometry::Shape);
 
 /// Number of degrees of freedom (generalized speeds) of a joint type: 6, 3, 1, 0.
 int dofCount(JointType);
-
-/// Rotation matrix from a rotation vector (rad) and back (angle in [0, pi]).
-Mat3 rotationFromVector(const Vec3& r_rad);
-Vec3 vectorFromRotation(const Mat3& R);
-
-/// Angular velocity w (rad/s) with dR/dt = [w]x R, i.e. expressed in the frame R maps *to*
-/// (for R = R_FM: w_FM in F, the ball/free generalized speeds), from the rate of the
-/// rotation vector r: w = J_left(r) rdot, J_left = I + (1-cos t)/t^2 [r]x + (t-sin t)/t^3 [r]x^2.
-Vec3 angularVelocityFromRotationVectorRate(const Vec3& r_rad, const Vec3& rdot_rad_per_s);
 
 }  // namespace somato
