@@ -15,6 +15,7 @@
 //            qpos = (p_FM in F, quaternion of R_FM).
 #include <somato/core/io/mjcf_export.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/io/text.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -39,14 +40,7 @@ struct Pose {
 Pose toPose(const FramePose& f) { return {rotationFromVector(f.rotation_rad), f.position_m}; }
 
 std::string num(double v) {
-  if (v == 0) return "0";  // also turns -0 into 0
-  // Shortest of 15..17 significant digits that reads back exactly.
-  char buf[40];
-  for (int digits = 15; digits <= 17; ++digits) {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  return buf;
+  return v == 0 ? "0" : text::roundTripNumber(v);  // "0" also for -0
 }
 
 std::string vec(const Vec3& v) { return num(v.x()) + " " + num(v.y()) + " " + num(v.z()); }

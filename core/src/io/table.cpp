@@ -1,9 +1,9 @@
 // Time series tables: OpenSim .sto/.mot reader and writer, CSV writer (somato/core/io/table.h).
 #include <somato/core/io/table.h>
+#include <somato/core/io/text.h>
 
 #include <cctype>
 #include <cerrno>
-#include <charconv>
 #include <clocale>
 #include <cmath>
 #include <cstdlib>
@@ -25,31 +25,11 @@ namespace {
 /// At most this many problems are collected before the reader gives up.
 constexpr std::size_t kMaxProblems = 50;
 
-constexpr std::string_view kWhitespace = " \t\r\n\v\f";
-
-std::string_view trim(std::string_view s) {
-  const auto b = s.find_first_not_of(kWhitespace);
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(kWhitespace);
-  return s.substr(b, e - b + 1);
-}
+using text::lower;
+using text::splitWhitespace;
+using text::trim;
 
 bool isBlank(std::string_view s) { return trim(s).empty(); }
-
-/// Splits on runs of spaces and tabs (leading/trailing ones ignored).
-std::vector<std::string_view> splitWhitespace(std::string_view s) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    i = s.find_first_not_of(kWhitespace, i);
-    if (i == std::string_view::npos) break;
-    std::size_t j = s.find_first_of(kWhitespace, i);
-    if (j == std::string_view::npos) j = s.size();
-    out.push_back(s.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
 
 /// Column labels: tab-separated if the line has a tab (so labels may contain spaces),
 /// otherwise whitespace-separated. Each label trimmed.
@@ -69,20 +49,6 @@ std::vector<std::string> splitLabels(std::string_view line) {
   } else {
     for (auto f : splitWhitespace(line)) out.emplace_back(f);
   }
-  return out;
-}
-
-/// Shortest text that reads back as the same double (for messages).
-std::string shortest(double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
-
-std::string lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out)
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
   return out;
 }
 
@@ -132,12 +98,6 @@ void checkLabelText(const std::string& label, const char* what) {
   if (label.empty() || label.find_first_of("\t\r\n") != std::string::npos)
     throw std::invalid_argument(std::string(what) + ": label '" + label +
                                 "' is empty or contains a tab or line break");
-}
-
-void appendNumber(std::string& out, double v, int digits) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, digits);
-  out.append(buf, r.ptr);
 }
 
 void writeTextFile(const std::string& path, const std::string& text) {
@@ -361,7 +321,7 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     for (std::size_t c = 1; c < nfields && ok; ++c) {
       if (std::isfinite(row[c])) continue;
       problems.add(line_no, "row",
-                   "column '" + labels[c] + "' at time " + shortest(row[0]) + ": value is " +
+                   "column '" + labels[c] + "' at time " + text::shortestNumber(row[0]) + ": value is " +
                        (std::isnan(row[c]) ? "NaN" : "infinite") +
                        " (only finite numbers are allowed)");
       ok = false;
@@ -369,15 +329,15 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     if (time_finite) {
       if (have_prev_time && i == last_row_line && ok && !times.empty() && times.back() == row[0]) {
         table.warnings.push_back({file_label, line_no, "row", "",
-                                  "the last row repeats the time " + shortest(row[0]) +
+                                  "the last row repeats the time " + text::shortestNumber(row[0]) +
                                       " of line " + std::to_string(prev_time_line) +
                                       ": dropped"});
         continue;
       }
       if (have_prev_time && !(row[0] > prev_time))
         problems.add(line_no, "row",
-                     "time " + shortest(row[0]) + " is not greater than the time " +
-                         shortest(prev_time) + " on line " + std::to_string(prev_time_line) +
+                     "time " + text::shortestNumber(row[0]) + " is not greater than the time " +
+                         text::shortestNumber(prev_time) + " on line " + std::to_string(prev_time_line) +
                          " (time must increase strictly)");
       have_prev_time = true;
       prev_time = row[0];
@@ -450,10 +410,10 @@ std::string formatSto(const Table& table, int digits) {
   }
   out += '\n';
   for (Eigen::Index r = 0; r < n; ++r) {
-    appendNumber(out, table.time_s[r], digits);
+    text::appendSignificant(out, table.time_s[r], digits);
     for (Eigen::Index c = 0; c < m; ++c) {
       out += '\t';
-      appendNumber(out, table.data(r, c), digits);
+      text::appendSignificant(out, table.data(r, c), digits);
     }
     out += '\n';
   }
@@ -487,7 +447,7 @@ void writeCsv(const std::string& path, const std::vector<std::string>& header,
     out += csvField(row_names[static_cast<std::size_t>(r)]);
     for (Eigen::Index c = 0; c < values.cols(); ++c) {
       out += ',';
-      appendNumber(out, values(r, c), digits);
+      text::appendSignificant(out, values(r, c), digits);
     }
     out += '\n';
   }

@@ -1,11 +1,11 @@
 // Anatomical joint limits in joint angles (somato/core/model/joint_limit.h, docs/model-format.md).
 #include <somato/core/model/joint_limit.h>
+#include <somato/core/io/text.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -20,11 +20,7 @@ void axesOrThrow(const std::string& sequence, int axes[3]) {
   if (!parseAngleSequence(sequence, axes, &why)) throw std::invalid_argument(why);
 }
 
-std::string degrees(double rad) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", rad * 180.0 / M_PI);
-  return buf;
-}
+std::string degrees(double rad) { return text::significantNumber(rad * 180.0 / M_PI, 6); }
 
 /// Range of a coupled angle at `by_value` (piecewise linear, constant outside the knots).
 void couplingRange(const JointAngleCoupling& c, double by_value, double* lo, double* hi) {

@@ -10,6 +10,7 @@
 // does not report the same problem a second time.
 #include <somato/core/model/model_xml.h>
 #include <somato/core/model/joint_limit.h>
+#include <somato/core/io/text.h>
 #include <tinyxml2.h>
 
 #include <Eigen/Eigenvalues>
@@ -67,60 +68,37 @@ const KindDefaults& defaultsOf(const Model& model, int kind) {
 // ---------------------------------------------------------------------------------------
 // Small text helpers (locale-independent).
 
-// Shortest text that reads back to the same double ("0.1", "-1", "1e-09").
-std::string shortNumber(double value) {
-  char buffer[64];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  return std::string(buffer, result.ptr);
-}
-
-// 17 significant digits, exactly as printf("%.17g") in the C locale.
-std::string exactNumber(double value) {
-  char buffer[64];
-  const auto result =
-      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::general, 17);
-  return std::string(buffer, result.ptr);
-}
+using text::exactNumber;
+using text::shortestNumber;
 
 std::string exactVector(const Vec3& v) {
   return exactNumber(v.x()) + ' ' + exactNumber(v.y()) + ' ' + exactNumber(v.z());
 }
 
 std::string shortVector(const Vec3& v) {
-  return shortNumber(v.x()) + ' ' + shortNumber(v.y()) + ' ' + shortNumber(v.z());
+  return shortestNumber(v.x()) + ' ' + shortestNumber(v.y()) + ' ' + shortestNumber(v.z());
 }
 
-bool isXmlSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
-
-std::vector<std::string> splitWhitespace(const std::string& text) {
-  std::vector<std::string> tokens;
-  size_t i = 0;
-  while (i < text.size()) {
-    while (i < text.size() && isXmlSpace(text[i])) ++i;
-    const size_t start = i;
-    while (i < text.size() && !isXmlSpace(text[i])) ++i;
-    if (i > start) tokens.push_back(text.substr(start, i - start));
-  }
-  return tokens;
-}
+// XML white space (space, tab, line feed, carriage return).
+constexpr std::string_view kXmlSpace = " \t\n\r";
 
 // Parses one whole token as a finite double. On failure returns false and says why.
-bool parseNumber(const std::string& token, double* value, std::string* why) {
+bool parseNumber(std::string_view token, double* value, std::string* why) {
   const char* first = token.data();
   const char* last = token.data() + token.size();
   if (first != last && *first == '+') ++first;  // from_chars does not take a leading '+'
   double parsed = 0;
   const auto result = std::from_chars(first, last, parsed, std::chars_format::general);
   if (result.ec == std::errc::result_out_of_range) {
-    *why = "'" + token + "' is out of range";
+    *why = "'" + std::string(token) + "' is out of range";
     return false;
   }
   if (result.ec != std::errc() || result.ptr != last || first == last) {
-    *why = "'" + token + "' is not a number";
+    *why = "'" + std::string(token) + "' is not a number";
     return false;
   }
   if (!std::isfinite(parsed)) {
-    *why = "'" + token + "' is not a finite number";
+    *why = "'" + std::string(token) + "' is not a finite number";
     return false;
   }
   *value = parsed;
@@ -266,10 +244,10 @@ class Validator {
   void checkPositive(double value, const SourceLocation& where, const char* element,
                      const std::string& name, const std::string& what, bool allow_zero) {
     if (!std::isfinite(value))
-      report(where, element, name, what + " is not finite (" + shortNumber(value) + ")");
+      report(where, element, name, what + " is not finite (" + shortestNumber(value) + ")");
     else if (allow_zero ? value < 0 : value <= 0)
       report(where, element, name,
-             what + (allow_zero ? " must be >= 0" : " must be > 0") + " (is " + shortNumber(value) +
+             what + (allow_zero ? " must be >= 0" : " must be > 0") + " (is " + shortestNumber(value) +
                  ")");
   }
 
@@ -384,15 +362,15 @@ class Validator {
         if (std::abs(I(r, c) - I(c, r)) > 1e-9 * scale) {
           report(b.where, "body", b.name,
                  "inertia is not symmetric: I(" + std::to_string(r) + "," + std::to_string(c) +
-                     ") = " + shortNumber(I(r, c)) + " but I(" + std::to_string(c) + "," +
-                     std::to_string(r) + ") = " + shortNumber(I(c, r)));
+                     ") = " + shortestNumber(I(r, c)) + " but I(" + std::to_string(c) + "," +
+                     std::to_string(r) + ") = " + shortestNumber(I(c, r)));
           return;
         }
     const Eigen::SelfAdjointEigenSolver<Mat3> eigen(0.5 * (I + I.transpose()),
                                                     Eigen::EigenvaluesOnly);
     const Vec3 m = eigen.eigenvalues();  // ascending
     const std::string moments =
-        shortNumber(m(0)) + ", " + shortNumber(m(1)) + ", " + shortNumber(m(2));
+        shortestNumber(m(0)) + ", " + shortestNumber(m(1)) + ", " + shortestNumber(m(2));
     if (!(m(0) > 0))
       report(b.where, "body", b.name,
              "inertia is not positive definite (principal moments " + moments + " kg m^2)");
@@ -431,7 +409,7 @@ class Validator {
             if (k < used && !(g.size_m(k) > 0)) {
               report(b.where, "body", b.name,
                      prefix + "size " + std::to_string(k + 1) + " must be > 0 (is " +
-                         shortNumber(g.size_m(k)) + ")");
+                         shortestNumber(g.size_m(k)) + ")");
               break;
             }
             if (k >= used && g.size_m(k) != 0) {
@@ -489,7 +467,7 @@ class Validator {
         else if (n == 0)
           report(w, "joint", j.name, "axis is zero");
         else if (std::abs(n - 1) > 1e-9)
-          report(w, "joint", j.name, "axis is not a unit vector (norm " + shortNumber(n) + ")");
+          report(w, "joint", j.name, "axis is not a unit vector (norm " + shortestNumber(n) + ")");
       } else if (j.axis != Vec3::UnitZ()) {
         report(w, "joint", j.name, "axis applies to pin joints only (this is a " + type + ")");
       }
@@ -524,8 +502,8 @@ class Validator {
           report(w, "joint", j.name, prefix + "min and max must be finite");
         else if (!(r.min < r.max))
           report(w, "joint", j.name,
-                 prefix + "min must be < max (min " + shortNumber(r.min) + ", max " +
-                     shortNumber(r.max) + ")");
+                 prefix + "min must be < max (min " + shortestNumber(r.min) + ", max " +
+                     shortestNumber(r.max) + ")");
       }
     }
   }
@@ -844,7 +822,7 @@ class Parser {
   std::optional<double> number(const XMLElement* e, const char* attr, const Context& c) {
     const char* text = e->Attribute(attr);
     if (!text) return std::nullopt;
-    const std::vector<std::string> tokens = splitWhitespace(text);
+    const std::vector<std::string_view> tokens = text::splitWhitespace(text, kXmlSpace);
     double value = 0;
     std::string why;
     if (tokens.size() != 1)
@@ -870,7 +848,7 @@ class Parser {
                                              const Context& c, const std::vector<int>& counts) {
     const char* text = e->Attribute(attr);
     if (!text) return std::nullopt;
-    const std::vector<std::string> tokens = splitWhitespace(text);
+    const std::vector<std::string_view> tokens = text::splitWhitespace(text, kXmlSpace);
     std::vector<double> values(tokens.size());
     bool ok = true;
     for (size_t i = 0; i < tokens.size(); ++i) {

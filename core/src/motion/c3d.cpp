@@ -1,5 +1,6 @@
 // C3D reader (somato/core/motion/c3d.h). Every byte read goes through Reader, which checks bounds.
 #include <somato/core/motion/c3d.h>
+#include <somato/core/io/text.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -18,16 +19,11 @@ namespace {
 constexpr std::size_t kBlock = 512;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string upper(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  return s;
-}
+using text::upper;
 
+/// Without leading and trailing spaces, NULs and tabs (C3D's padding).
 std::string trimBlanks(const std::string& s) {
-  std::size_t b = 0, e = s.size();
-  while (b < e && (s[b] == ' ' || s[b] == '\0' || s[b] == '\t')) ++b;
-  while (e > b && (s[e - 1] == ' ' || s[e - 1] == '\0' || s[e - 1] == '\t')) --e;
-  return s.substr(b, e - b);
+  return std::string(text::trim(s, std::string_view(" \0\t", 3)));
 }
 
 /// A parameter number as an int: truncated toward zero, `fallback` if not finite or

@@ -2,6 +2,7 @@
 // load tables, resampling onto a motion (somato/core/motion/external_loads.h).
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
+#include <somato/core/io/text.h>
 
 #include <tinyxml2.h>
 
@@ -22,27 +23,16 @@ namespace {
 
 using tinyxml2::XMLElement;
 
-std::string trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
+// White space around XML text and option values.
+constexpr std::string_view kSpace = " \t\r\n";
 
-std::string lower(std::string s) {
-  for (char& c : s)
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  return s;
-}
+std::string trim(const std::string& s) { return std::string(text::trim(s, kSpace)); }
 
-std::string text(const XMLElement* e) { return e && e->GetText() ? trim(e->GetText()) : ""; }
+using text::lower;
 
-std::string num(double v) {
-  std::ostringstream o;
-  o.precision(10);
-  o << v;
-  return o.str();
-}
+std::string elementText(const XMLElement* e) { return e && e->GetText() ? trim(e->GetText()) : ""; }
+
+std::string num(double v) { return text::significantNumber(v, 10); }
 
 std::string describe(const ExternalLoadsFile& f, const ExternalForceSpec& s) {
   return f.path + ":" + std::to_string(s.line) + ": ExternalForce name='" + s.name + "'";
@@ -74,11 +64,11 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
                        "or <ExternalLoads> as the root)"}});
   out.name = el->Attribute("name") ? el->Attribute("name") : "";
   std::vector<Diagnostic> problems;
-  if (const XMLElement* d = el->FirstChildElement("datafile")) out.datafile = text(d);
+  if (const XMLElement* d = el->FirstChildElement("datafile")) out.datafile = elementText(d);
   if (const XMLElement* d = el->FirstChildElement("external_loads_model_kinematics_file"))
-    out.model_kinematics_file = text(d);
+    out.model_kinematics_file = elementText(d);
   if (const XMLElement* d = el->FirstChildElement("lowpass_cutoff_frequency_for_load_kinematics")) {
-    const std::string t = text(d);
+    const std::string t = elementText(d);
     char* end = nullptr;
     const double v = std::strtod(t.c_str(), &end);
     if (t.empty() || *end != 0)
@@ -104,7 +94,7 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
     s.name = fname;
     s.line = f->GetLineNum();
     for (const XMLElement* c = f->FirstChildElement(); c; c = c->NextSiblingElement()) {
-      const std::string tag = c->Name(), v = text(c);
+      const std::string tag = c->Name(), v = elementText(c);
       if (tag == "isDisabled") {
         const std::string b = lower(v);
         if (b == "true" || b == "1") s.disabled = true;

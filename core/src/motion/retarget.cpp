@@ -3,6 +3,7 @@
 
 #include <somato/core/model/joint_limit.h>
 #include <somato/core/io/table.h>  // parseDouble
+#include <somato/core/io/text.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -18,20 +19,7 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
+using text::split;  // every field, empty ones included
 
 /// "+X", "-z", "Y" -> axis index and sign.
 bool parseAxis(const std::string& s, int& axis, double& sign) {

@@ -3,9 +3,9 @@
 
 #include <somato/core/motion/c3d.h>  // lengthUnitToMetres
 #include <somato/core/io/table.h>  // parseDouble
+#include <somato/core/io/text.h>
 
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -16,13 +16,6 @@ namespace somato {
 
 namespace {
 
-std::string trim(const std::string& s) {
-  const char* ws = " \t\r\n\v\f";
-  const auto b = s.find_first_not_of(ws);
-  if (b == std::string::npos) return "";
-  return s.substr(b, s.find_last_not_of(ws) - b + 1);
-}
-
 /// Fields separated by tabs (empty fields kept) or, in a line without tabs, by spaces.
 std::vector<std::string> splitFields(const std::string& line) {
   std::vector<std::string> out;
@@ -30,22 +23,14 @@ std::vector<std::string> splitFields(const std::string& line) {
     std::size_t i = 0;
     while (true) {
       const std::size_t j = line.find('\t', i);
-      out.push_back(trim(line.substr(i, j == std::string::npos ? std::string::npos : j - i)));
+      out.emplace_back(text::trim(std::string_view(line).substr(i, j == std::string::npos ? j : j - i)));
       if (j == std::string::npos) break;
       i = j + 1;
     }
   } else {
-    std::istringstream in(line);
-    std::string f;
-    while (in >> f) out.push_back(f);
+    for (const std::string_view f : text::splitWhitespace(line)) out.emplace_back(f);
   }
   return out;
-}
-
-std::string fmt(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
 }
 
 }  // namespace
@@ -154,7 +139,7 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
   int short_rows = 0, first_short = 0;
   for (std::size_t li = 5; li < lines.size(); ++li) {
     const int line_no = static_cast<int>(li + 1);
-    if (trim(lines[li]).empty()) continue;
+    if (text::trim(lines[li]).empty()) continue;
     std::vector<std::string> f = splitFields(lines[li]);
     while (f.size() > nfields && f.back().empty()) f.pop_back();  // trailing tabs
     if (f.size() > nfields) {
@@ -211,7 +196,7 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
   // A last data row without a line break may have been cut inside a number.
   if (!text.empty() && text.back() != '\n') {
     int last = static_cast<int>(lines.size());
-    while (last > 5 && trim(lines[last - 1]).empty()) --last;
+    while (last > 5 && text::trim(lines[last - 1]).empty()) --last;
     if (last > 5 && last == static_cast<int>(lines.size()))
       out.warnings.push_back({file, last, "row", "",
                               "the file does not end with a line break: the last row may be cut short "
@@ -253,10 +238,10 @@ std::string formatTrc(const TrcFile& trc, int digits) {
   std::ostringstream o;
   o << "PathFileType\t4\t(X/Y/Z)\t" << (trc.name.empty() ? "somato.trc" : trc.name) << "\n";
   o << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
-  o << fmt(trc.data_rate_Hz, digits) << '\t'
-    << fmt(trc.camera_rate_Hz > 0 ? trc.camera_rate_Hz : trc.data_rate_Hz, digits) << '\t' << n << '\t'
+  o << text::significantNumber(trc.data_rate_Hz, digits) << '\t'
+    << text::significantNumber(trc.camera_rate_Hz > 0 ? trc.camera_rate_Hz : trc.data_rate_Hz, digits) << '\t' << n << '\t'
     << nm << '\t' << trc.units << '\t'
-    << fmt(trc.orig_data_rate_Hz > 0 ? trc.orig_data_rate_Hz : trc.data_rate_Hz, digits) << '\t'
+    << text::significantNumber(trc.orig_data_rate_Hz > 0 ? trc.orig_data_rate_Hz : trc.data_rate_Hz, digits) << '\t'
     << trc.orig_data_start_frame << '\t' << (trc.orig_num_frames > 0 ? trc.orig_num_frames : n) << "\n";
   o << "Frame#\tTime";
   for (const std::string& m : trc.marker_names) o << '\t' << m << "\t\t";
@@ -264,10 +249,10 @@ std::string formatTrc(const TrcFile& trc, int digits) {
   for (int m = 1; m <= nm; ++m) o << "\tX" << m << "\tY" << m << "\tZ" << m;
   o << "\n\n";
   for (int f = 0; f < n; ++f) {
-    o << (trc.frame_numbers.size() ? trc.frame_numbers(f) : f + 1) << '\t' << fmt(trc.time_s(f), digits);
+    o << (trc.frame_numbers.size() ? trc.frame_numbers(f) : f + 1) << '\t' << text::significantNumber(trc.time_s(f), digits);
     for (int k = 0; k < 3 * nm; ++k) {
       o << '\t';
-      if (!std::isnan(trc.positions(f, k))) o << fmt(trc.positions(f, k), digits);
+      if (!std::isnan(trc.positions(f, k))) o << text::significantNumber(trc.positions(f, k), digits);
     }
     o << "\n";
   }
