@@ -4,6 +4,7 @@
 #include "cli.h"
 
 #include <somato/core/motion/c3d.h>
+#include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/motion/trc.h>
@@ -17,15 +18,6 @@
 namespace somato::cli {
 
 namespace {
-
-std::vector<std::string> splitComma(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 double parseWeight(const std::string& text, const std::string& where) {
   char* end = nullptr;
@@ -70,8 +62,7 @@ struct MarkerData {
 MarkerData readMarkers(const std::string& path) {
   MarkerData d;
   const auto dot = path.find_last_of('.');
-  std::string ext = dot == std::string::npos ? "" : path.substr(dot + 1);
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = text::lower(dot == std::string::npos ? "" : path.substr(dot + 1));
   if (ext == "c3d") {
     const C3dFile c3d = readC3d(path);
     for (const Diagnostic& w : c3d.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
@@ -131,7 +122,7 @@ int runIk(int argc, char** argv) {
   if (!(opt.regularization >= 0)) throw UsageError("--regularization must be >= 0");
   if (args.has("--weights")) readWeights(args.get("--weights", ""), opt.weights);
   if (args.has("--weight"))
-    for (const std::string& item : splitComma(args.get("--weight", ""))) {
+    for (const std::string& item : text::splitNonEmpty(args.get("--weight", ""), ',')) {
       const size_t eq = item.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError("--weight expects NAME=w, got '" + item + "'");
       opt.weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
@@ -140,7 +131,7 @@ int runIk(int argc, char** argv) {
   SomatoSystem system(loadModel(model_path));
   const std::string joints = args.get("--joints", "auto");
   if (joints == "auto") opt.joints = determinedJoints(system);
-  else if (joints != "all") opt.joints = splitComma(joints);
+  else if (joints != "all") opt.joints = text::splitNonEmpty(joints, ',');
 
   const MarkerData data = readMarkers(marker_path);
   MarkerIk ik(system, data.names, opt);

@@ -9,6 +9,7 @@
 #include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/io/text.h>
 
 #include <algorithm>
 #include <cctype>
@@ -32,15 +33,9 @@ namespace {
 /// what was expected.
 std::vector<std::string> splitList(const std::string& option, const std::string& text, char sep,
                                    const std::string& expected) {
-  std::vector<std::string> out;
-  std::size_t i = 0;
-  while (i <= text.size()) {
-    std::size_t j = text.find(sep, i);
-    if (j == std::string::npos) j = text.size();
-    if (j == i) throw UsageError(option + ": expected " + expected + ", got '" + text + "'");
-    out.push_back(text.substr(i, j - i));
-    i = j + 1;
-  }
+  std::vector<std::string> out = text::split(text, sep);
+  for (const std::string& item : out)
+    if (item.empty()) throw UsageError(option + ": expected " + expected + ", got '" + text + "'");
   return out;
 }
 

@@ -3,6 +3,7 @@
 // (docs/model-tools.md)
 #include "cli.h"
 
+#include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/io/picture.h>
 #include <somato/core/io/pose_table.h>
@@ -32,10 +33,7 @@ struct Range {
 Range parseRange(const std::string& text) {
   const std::string what = "--range '" + text + "': expected from:to:count (e.g. 0:2.5:26; " +
                            "radians, or metres for a position coordinate)";
-  std::vector<std::string> parts;
-  std::stringstream s(text);
-  std::string f;
-  while (std::getline(s, f, ':')) parts.push_back(f);
+  const std::vector<std::string> parts = text::split(text, ':');
   if (parts.size() != 3 || text.back() == ':') throw UsageError(what);
   Range r;
   double n = 0;

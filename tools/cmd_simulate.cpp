@@ -3,6 +3,7 @@
 //                 [--toe-stretch M] [--digits N]
 #include "cli.h"
 
+#include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/plugin/simulation/simulation.h>
@@ -70,10 +71,8 @@ int runSimulate(int argc, char** argv) {
   if (!(opt.forces.toe_stretch_m >= 0 && std::isfinite(opt.forces.toe_stretch_m)))
     throw UsageError("--toe-stretch must be >= 0 m (0 = no toe region)");
   if (args.has("--fix")) {
-    std::stringstream ss(args.get("--fix", ""));
-    std::string b;
-    while (std::getline(ss, b, ','))
-      if (!b.empty()) opt.fixed_bodies.push_back(b);
+    for (std::string& b : text::splitNonEmpty(args.get("--fix", ""), ','))
+      opt.fixed_bodies.push_back(std::move(b));
   }
   Model model = loadModel(model_path);
   for (const std::string& b : opt.fixed_bodies)

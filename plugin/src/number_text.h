@@ -1,16 +1,12 @@
 // Internal: numbers in messages (times, tensions) with 9 significant digits.
 #pragma once
 
-#include <sstream>
+#include <somato/core/io/text.h>
+
 #include <string>
 
 namespace somato {
 
-inline std::string timeText(double t) {
-  std::ostringstream os;
-  os.precision(9);
-  os << t;
-  return os.str();
-}
+inline std::string timeText(double t) { return text::significantNumber(t, 9); }
 
 }  // namespace somato
