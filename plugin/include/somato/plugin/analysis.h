@@ -1,0 +1,297 @@
+// somato/plugin/analysis.h -- the analysis pipeline: a motion in; per frame inverse dynamics,
+// balanced virtual links and force distribution; generalized forces, tensions, metrics and
+// per-frame statuses out. `somato inverse-dynamics` and `somato distribute` are this object
+// plus argument parsing and file writing.
+//
+// Model and data: an Analysis is built once from a SomatoSystem and AnalysisOptions and is
+// immutable (const methods only); everything a frame mutates -- the Simbody state, the
+// virtual-link warm start, the solvers' scratch and warm-start state -- lives in an
+// AnalysisWorkspace, one per thread or per stream of frames.
+//
+// A whole motion (run):
+//   1. prepare: read the pose table, map it onto the model, filterMotion (core/filter.h);
+//      gather the external loads of AnalysisOptions::loads (somato table, OpenSim
+//      ExternalLoads, C3D force platforms with a given or an automatic plate assignment),
+//      rename their bodies (body_map) and resample them onto the motion's frames;
+//   2. every frame through analyzeFrame, in order, with one workspace.
+// One frame (analyzeFrame), in this order:
+//   1. the skeletal pose q; the virtual links start from the workspace's last balanced pose
+//      (the previous frame's); VirtualLinkBalance::solvePoses (plugin/virtual_links.h);
+//   2. the skeletal speeds u; VirtualLinkBalance::solveSpeeds;
+//   3. the frame's external loads turned into ground vectors with the balanced pose;
+//   4. InverseDynamics::compute: tau_G (N_G; N m, N) (plugin/inverse_dynamics.h);
+//   5. if distribution methods are given: the length Jacobian J (WireKinematics), tau_G with
+//      the residual rows zeroed (core/residual_rows.h), and per method
+//      ForceDistributor::solve (core/force_distribution.h).
+// A frame never throws: an exception in steps 1-5 becomes the frame's status (code
+// InverseDynamicsFailed, its message); virtual links that do not balance leave the code
+// Solved with a message "virtual links: ...".
+//
+// Example:
+//   SomatoSystem system(loadModel("models/human53.xml"));
+//   AnalysisOptions options;
+//   options.distribution.methods = {{"qp", DistributionFormulation::RelaxedQP,
+//                                    DistributionSolver::ActiveSet}};
+//   const Analysis analysis(system, options);
+//   const AnalysisResult r = analysis.run("out/demo/motion.sto");
+//   r.tau_G;                            // frames x N_G (N m, N)
+//   r.distributions[0].tension_N;       // frames x N_l (N, positive pulls)
+//   for (const FrameStatus& s : r.distributions[0].status) if (!s.ok()) std::cerr << s.str();
+#pragma once
+
+#include <somato/core/diagnostics.h>
+#include <somato/core/external_loads.h>
+#include <somato/core/filter.h>
+#include <somato/core/force_distribution.h>
+#include <somato/core/frame_status.h>
+#include <somato/core/residual_rows.h>
+#include <somato/plugin/inverse_dynamics.h>
+#include <somato/plugin/kinematics.h>
+#include <somato/plugin/system.h>
+#include <somato/plugin/virtual_links.h>
+
+#include <Eigen/Core>
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace somato {
+
+/// Which body stands on which C3D force platform.
+struct PlateAssignmentSpec {
+  /// Given assignment: 1-based platform number -> body (C3dLoadOptions::plate_bodies).
+  std::vector<std::pair<int, std::string>> plates;
+  /// Automatic assignment instead (assignPlatesToBodies): every contact goes to the nearest
+  /// candidate body.
+  bool automatic = false;
+  /// Candidates; empty = the model's skeletal bodies named calcn* or foot* (any case). The
+  /// bodies of candidate_markers are added.
+  std::vector<std::string> candidate_bodies;
+  /// body -> C3D markers whose centroid is that candidate's point; other candidates use
+  /// their body origin along the motion.
+  std::vector<std::pair<std::string, std::vector<std::string>>> candidate_markers;
+  /// Contact threshold (N) and largest median CoP distance (m).
+  PlateAssignmentOptions thresholds;
+};
+
+/// Where the external loads of a motion come from (any combination; none = no loads).
+/// docs/inverse-dynamics.md, "External loads".
+struct ExternalLoadsSpec {
+  std::string somato_table_path;   ///< somato's <body>.fx table (.sto), "" = none
+  std::string opensim_xml_path;    ///< OpenSim ExternalLoads .xml, "" = none
+  std::string opensim_data_path;   ///< its data file; "" = the XML's <datafile>
+  std::string c3d_path;            ///< C3D force platforms, "" = none (then `plates` applies)
+  PlateAssignmentSpec plates;
+  /// Renames the loads' bodies (applied-to and expressed-in) onto the model's: from -> to.
+  std::vector<std::pair<std::string, std::string>> body_map;
+  std::string lab_frame = "z-up";             ///< C3D lab -> model axes (labToModelRotation)
+  Vec3 lab_origin_m = Vec3::Zero();           ///< C3D lab origin in model coordinates (m)
+  double cutoff_Hz = 0;                       ///< low-pass of the loads (Hz); 0 = none
+};
+
+/// One force-distribution method of a run.
+struct DistributionMethod {
+  std::string tag;  ///< names the method in results and messages ("lp", "qp", "min-max")
+  DistributionFormulation formulation = DistributionFormulation::RelaxedQP;
+  DistributionSolver solver = DistributionSolver::ActiveSet;
+};
+
+/// The force distribution of a run: its methods and the problem's constants.
+struct DistributionSettings {
+  std::vector<DistributionMethod> methods;  ///< empty: inverse dynamics only
+  double default_max_force_N = 1000;        ///< F_max of paths without one (N)
+  double w_LP = 1e8;                        ///< DistributionProblem::w_LP
+  double w_QP = 1e6;                        ///< DistributionProblem::w_QP
+  double w_residual = 1e2;                  ///< DistributionProblem::w_residual
+  std::optional<double> nominal_tension_N;  ///< one constant T_s for every path (N); none = 0
+  NominalTensionCallback nominal_tension;   ///< optional per-frame T_s (overrides the constant)
+  DistributionOptions solver;               ///< tolerances, iteration limits, warm start
+};
+
+/// Everything an Analysis is built from besides the system. Plain data.
+struct AnalysisOptions {
+  MotionFilterOptions filter;   ///< resampling and low-pass of the motion
+  ExternalLoadsSpec loads;      ///< external loads of run(motion_path) / prepare()
+  DistributionSettings distribution;
+  ResidualRows residual_rows = ResidualRows::FreeJoints;  ///< rows of tau_G not distributed
+  VirtualLinkOptions virtual_links;                       ///< the balance rule's parameters
+};
+
+/// One external load of one frame as its source gives it: vectors expressed in body frames.
+struct SourceLoad {
+  int link = -1;        ///< body acted on (topology link; InverseDynamics::loadLink)
+  int force_link = -1;  ///< link whose frame expresses force and torque (-1: ground)
+  int point_link = -1;  ///< link whose frame expresses the point (-1: ground)
+  bool has_force = true, has_point = false, has_torque = false;
+  Vec3 force_N = Vec3::Zero();    ///< force (N) in force_link's frame
+  Vec3 point_m = Vec3::Zero();    ///< point of application (m) in point_link's frame; without
+                                  ///< a point the body origin
+  Vec3 torque_Nm = Vec3::Zero();  ///< free moment (N m) in force_link's frame
+};
+
+/// The automatic plate assignment of a prepared motion (for reports).
+struct PlateAssignmentReport {
+  std::string file;                        ///< the C3D file
+  std::vector<std::string> body, what;     ///< per candidate: body, how its point was made
+  PlateAssignment assignment;              ///< contacts (candidate indices) and warnings
+  /// One line per assigned contact: "<file>: force platform 1, 0.57-1.15 s: on 'foot_l'
+  /// (body origin, median distance to the CoP 0.05 m)".
+  std::vector<std::string> lines() const;
+};
+
+/// A motion ready to analyse: on a uniform grid, smoothed, with its external loads.
+struct AnalysisInput {
+  std::string label;      ///< the motion file (for messages)
+  FilteredMotion motion;  ///< virtual-link entries are ignored (the balance replaces them)
+  /// Per load: its constant part (links, which parts it has) and, per frame, its values:
+  /// frames x 9 (force N, point m, torque N m, each in its frame).
+  std::vector<SourceLoad> loads;
+  std::vector<Eigen::MatrixXd> load_values;
+  std::vector<std::string> load_labels;   ///< per load: the body, or body_<name> when several
+                                          ///< loads act on one body
+  std::optional<PlateAssignmentReport> plate_assignment;  ///< with automatic plates
+  std::vector<Diagnostic> warnings;       ///< from reading the motion and the loads
+};
+
+/// One frame of motion and loads (analyzeFrame). Sizes are checked.
+struct FrameInput {
+  int index = 0;              ///< frame number (messages, DistributionFrame::index)
+  double time_s = 0;          ///< the frame's time (s); the state's time
+  Eigen::VectorXd q;          ///< ncoord pose coordinates (rad, m); virtual links ignored
+  Eigen::VectorXd u;          ///< ndof generalized speeds (rad/s, m/s); virtual links ignored
+  Eigen::VectorXd udot;       ///< ndof accelerations (rad/s^2, m/s^2)
+  std::vector<SourceLoad> loads;  ///< external loads of the frame (may be empty)
+};
+
+/// What one frame gave (analyzeFrame). Reused frame after frame without allocation.
+struct FrameResult {
+  /// Inverse dynamics: Solved, or InverseDynamicsFailed with the exception's text; a message
+  /// "virtual links: ..." if the links did not balance.
+  FrameStatus status;
+  VirtualLinkStatus vl_pose, vl_speed;  ///< the balance of poses and speeds
+  Eigen::VectorXd q;                    ///< ncoord coordinates with the balanced links
+  Eigen::VectorXd u;                    ///< ndof speeds with the balanced links
+  Eigen::VectorXd tau_G;                ///< ndof (N m, N); NaN if inverse dynamics failed
+  double virtual_row_max_abs = 0;       ///< InverseDynamics::virtualLinkRowMaxAbs (round-off)
+  std::vector<ExternalLoad> applied_loads;  ///< per load, in ground
+  /// Per distribution method: the solver's result (valid when the code of
+  /// distribution_status is not InverseDynamicsFailed) and the frame's status for that
+  /// method: the distribution's code; message "<status>: <reason>" when not solved, the
+  /// inverse dynamics message appended after "; ".
+  std::vector<DistributionResult> distribution;
+  std::vector<FrameStatus> distribution_status;
+};
+
+/// The results of one method over a motion.
+struct DistributionRun {
+  DistributionMethod method;
+  Eigen::MatrixXd tension_N;         ///< frames x N_l (N); NaN rows where the solver gave none
+  Eigen::MatrixXd metrics;           ///< frames x distributionMetricLabels(); failed: status 6
+  std::vector<FrameStatus> status;   ///< per frame
+  int failedFrames() const;          ///< frames whose status is not ok()
+};
+
+/// Columns of DistributionRun::metrics: status (FrameCode), iterations, time_s (solve wall
+/// time, s), torque_residual_sq, tension_deviation_sq (N^2), at_bound, objective,
+/// kkt_residual (DistributionResult's fields).
+const std::vector<std::string>& distributionMetricLabels();
+
+/// The results of a run, per frame of the motion's uniform grid.
+struct AnalysisResult {
+  /// time, coordinates and speeds with the virtual links balanced, accelerations as filtered.
+  FilteredMotion motion;
+  Eigen::MatrixXd tau_G;                  ///< frames x ndof (N m, N); NaN rows: failed frames
+  std::vector<FrameStatus> status;        ///< per frame, inverse dynamics (FrameResult::status)
+  std::vector<VirtualLinkStatus> vl_pose, vl_speed;  ///< per frame
+  double max_virtual_row = 0;             ///< largest virtual_row_max_abs over the frames
+  /// Applied external loads in ground, per frame: per load 9 columns force (N), point (m),
+  /// moment (N m); load_labels name the loads.
+  Eigen::MatrixXd applied_loads;
+  std::vector<std::string> load_labels;
+  std::vector<DistributionRun> distributions;  ///< per method of the options
+  std::optional<PlateAssignmentReport> plate_assignment;
+  std::vector<Diagnostic> warnings;       ///< AnalysisInput::warnings
+  int failedFrames() const;               ///< frames whose inverse dynamics status is not ok()
+};
+
+class Analysis;
+
+/// The mutable data of frames analysed in sequence: the Simbody state (the last balanced
+/// virtual-link pose is the next frame's warm start), the inverse dynamics, balance and
+/// kinematics scratch, and the distributors' warm-start state. One per thread.
+class AnalysisWorkspace {
+ public:
+  /// Throws std::invalid_argument if a distribution method cannot be built.
+  explicit AnalysisWorkspace(const Analysis& analysis);
+  /// Forgets the warm starts: virtual links back to their default pose, distributors cold.
+  void reset();
+  /// The state of the last frame (realized to Velocity after a good frame).
+  const SimTK::State& state() const { return state_; }
+  /// The wire kinematics of the last frame (computed when distribution methods are given).
+  const WireKinematics& wireKinematics() const { return kin_; }
+
+ private:
+  friend class Analysis;
+  const Analysis& analysis_;
+  SimTK::State state_;
+  InverseDynamics id_;
+  VirtualLinkBalance vl_;
+  WireKinematics kin_;
+  std::vector<ForceDistributor> distributors_;
+  Eigen::VectorXd q_links_, q_, u_, tau_w_;  ///< warm start and scratch
+  DistributionFrame frame_;
+};
+
+/// The pipeline for one system. Immutable; every method is const and thread-safe given one
+/// AnalysisWorkspace per thread.
+class Analysis {
+ public:
+  /// Called after each frame of run() with the frame's result and the workspace (its state
+  /// realized to Velocity after a good frame).
+  using FrameCallback = std::function<void(const FrameResult&, const AnalysisWorkspace&)>;
+
+  /// Builds the distribution problem (makeDistributionProblem with the settings, a_tau from
+  /// the residual rule). Throws std::invalid_argument for an unsupported formulation/solver
+  /// pair, out-of-range virtual-link options, or virtual links with mass.
+  Analysis(const SomatoSystem& system, AnalysisOptions options = {});
+
+  const SomatoSystem& system() const { return system_; }
+  const AnalysisOptions& options() const { return options_; }
+  /// The distribution problem every method solves (N_l paths, N_G DOFs).
+  const DistributionProblem& problem() const { return problem_; }
+  /// The residual rows of tau_G (options().residual_rows).
+  const std::vector<int>& residualDofs() const { return residual_dofs_; }
+
+  /// Step 1 of run(): reads the motion's pose table (`motion_path`, .sto/.mot) and the
+  /// external loads of options().loads. Throws InputError naming the file(s) and every
+  /// problem found (unknown columns or bodies, bad cut-off, loads outside the motion).
+  AnalysisInput prepare(const std::string& motion_path) const;
+  /// The same for a motion in memory: time_s (n, increasing; s) and coordinates
+  /// (n x ncoord; rad, m); `label` names it in messages.
+  AnalysisInput prepare(const Eigen::VectorXd& time_s, const Eigen::MatrixXd& coordinates,
+                        const std::string& label) const;
+
+  /// One frame (see the file comment) with the workspace's warm starts; writes `out`
+  /// (resized on the first call). Throws std::invalid_argument only for wrong sizes of `in`;
+  /// failures of the frame are in out.status.
+  void analyzeFrame(AnalysisWorkspace& workspace, const FrameInput& in, FrameResult& out) const;
+
+  /// Every frame of `input` in order with a fresh workspace; `per_frame` (optional) after each.
+  AnalysisResult run(const AnalysisInput& input, const FrameCallback& per_frame = {}) const;
+  /// prepare(motion_path) then run.
+  AnalysisResult run(const std::string& motion_path, const FrameCallback& per_frame = {}) const;
+
+ private:
+  void gatherLoads(AnalysisInput& input) const;
+
+  const SomatoSystem& system_;
+  AnalysisOptions options_;
+  DistributionProblem problem_;
+  std::vector<int> residual_dofs_;
+  InverseDynamics loads_check_;  ///< for loadLink only (const, no scratch used)
+};
+
+}  // namespace somato

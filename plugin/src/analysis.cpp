@@ -1,0 +1,461 @@
+// The analysis pipeline (see analysis.h).
+#include <somato/plugin/analysis.h>
+
+#include <somato/core/c3d.h>
+#include <somato/core/pose_table.h>
+#include <somato/core/table.h>
+
+#include <algorithm>
+#include <cctype>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace somato {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Vec3 toEigen(const SimTK::Vec3& v) { return Vec3(v[0], v[1], v[2]); }
+SimTK::Vec3 toSimTK(const Vec3& v) { return SimTK::Vec3(v[0], v[1], v[2]); }
+
+/// Automatic plates: candidate points (marker centroids from the C3D, else body origins from
+/// the motion, both in the model frame), the assignment (reported, its warnings kept) and
+/// the tracks it gives.
+std::vector<LoadTrack> automaticPlateTracks(const ExternalLoadsSpec& spec, const C3dFile& c3d,
+                                            const C3dLoadOptions& o, const SomatoSystem& system,
+                                            const InverseDynamics& id, AnalysisInput& input) {
+  const Topology& topo = system.topology();
+  const PlateAssignmentSpec& ps = spec.plates;
+  std::vector<std::string> bodies = ps.candidate_bodies;
+  if (bodies.empty())
+    for (const Link& L : topo.links) {
+      std::string n = L.name;
+      for (char& ch : n) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      if (!L.is_virtual && (n.rfind("calcn", 0) == 0 || n.rfind("foot", 0) == 0)) bodies.push_back(L.name);
+    }
+  for (const auto& bm : ps.candidate_markers)
+    if (std::find(bodies.begin(), bodies.end(), bm.first) == bodies.end()) bodies.push_back(bm.first);
+  const std::string& model_file = system.model().source_file;
+  if (bodies.empty())
+    throw InputError({{model_file, 0, "", "",
+                       "--platform auto: the model has no body named calcn* or foot*; name the candidates "
+                       "with --platform-bodies"}});
+  // Candidate links (every unknown body reported at once).
+  std::vector<Diagnostic> problems;
+  std::vector<int> links;
+  for (const std::string& b : bodies) {
+    try {
+      links.push_back(id.loadLink(b));
+    } catch (const std::invalid_argument& e) {
+      problems.push_back({model_file, 0, "", "", "--platform auto: candidate body: " + std::string(e.what())});
+    }
+  }
+  if (!problems.empty()) throw InputError(problems);
+  // Their points: marker centroids, or body origins along the motion.
+  const FilteredMotion& motion = input.motion;
+  std::vector<CandidatePoints> candidates;
+  std::vector<std::size_t> from_motion;
+  const Eigen::Index n = motion.time_s.size();
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const auto it = std::find_if(ps.candidate_markers.begin(), ps.candidate_markers.end(),
+                                 [&](const auto& bm) { return bm.first == bodies[i]; });
+    if (it != ps.candidate_markers.end()) {
+      candidates.push_back(markerCentroidPoints(c3d, bodies[i], it->second, o));
+    } else {
+      CandidatePoints c;
+      c.body = bodies[i];
+      c.what = "body origin";
+      c.time_s = motion.time_s;
+      c.point_m.resize(3, n);
+      candidates.push_back(std::move(c));
+      from_motion.push_back(i);
+    }
+  }
+  if (!from_motion.empty()) {
+    SimTK::State state = system.makeDefaultState();
+    for (Eigen::Index f = 0; f < n; ++f) {
+      system.setCoordinates(state, motion.coordinates.row(f).transpose());
+      system.system().realize(state, SimTK::Stage::Position);
+      for (std::size_t i : from_motion)
+        candidates[i].point_m.col(f) = toEigen(system.mobilizedBody(links[i]).getBodyOriginLocation(state));
+    }
+  }
+  // The assignment and its tracks.
+  const PlateAssignment a = assignPlatesToBodies(plateSignalsFromC3d(c3d, o), candidates, ps.thresholds, c3d.path);
+  PlateAssignmentReport report;
+  report.file = c3d.path;
+  for (const CandidatePoints& c : candidates) {
+    report.body.push_back(c.body);
+    report.what.push_back(c.what);
+  }
+  report.assignment = a;
+  input.plate_assignment = std::move(report);
+  input.warnings.insert(input.warnings.end(), a.warnings.begin(), a.warnings.end());
+  return loadTracksFromC3dAssignment(c3d, o, candidates, a);
+}
+
+/// The tracks of every source of `spec`, bodies renamed by spec.body_map.
+std::vector<LoadTrack> gatherTracks(const ExternalLoadsSpec& spec, const SomatoSystem& system,
+                                    const InverseDynamics& id, AnalysisInput& input) {
+  std::vector<Diagnostic>& warnings = input.warnings;
+  std::vector<LoadTrack> tracks;
+  if (!spec.somato_table_path.empty()) {
+    const Table t = readSto(spec.somato_table_path);
+    warnings.insert(warnings.end(), t.warnings.begin(), t.warnings.end());
+    auto body_problem = [&](const std::string& body) -> std::string {
+      try {
+        id.loadLink(body);
+        return "";
+      } catch (const std::invalid_argument& e) {
+        return e.what();
+      }
+    };
+    for (LoadTrack& tr : loadTracksFromSomatoTable(t, spec.somato_table_path, body_problem))
+      tracks.push_back(std::move(tr));
+  }
+  if (!spec.opensim_xml_path.empty())
+    for (LoadTrack& tr : readExternalLoads(spec.opensim_xml_path, spec.opensim_data_path, &warnings))
+      tracks.push_back(std::move(tr));
+  if (!spec.c3d_path.empty()) {
+    const C3dFile c3d = readC3d(spec.c3d_path);
+    warnings.insert(warnings.end(), c3d.warnings.begin(), c3d.warnings.end());
+    C3dLoadOptions o;
+    o.plate_bodies = spec.plates.plates;
+    o.R_model_lab = labToModelRotation(spec.lab_frame);
+    o.lab_origin_in_model_m = spec.lab_origin_m;
+    for (LoadTrack& tr : spec.plates.automatic ? automaticPlateTracks(spec, c3d, o, system, id, input)
+                                               : loadTracksFromC3d(c3d, o))
+      tracks.push_back(std::move(tr));
+  }
+  for (LoadTrack& tr : tracks)
+    for (const auto& [from, to] : spec.body_map) {
+      if (tr.body == from) tr.body = to;
+      if (tr.force_frame == from) tr.force_frame = to;
+      if (tr.point_frame == from) tr.point_frame = to;
+    }
+  return tracks;
+}
+
+/// Resolves the tracks' bodies against the model and resamples them onto the motion's grid
+/// (every problem reported at once).
+void resolveLoads(const std::vector<LoadTrack>& tracks, const InverseDynamics& id, double cutoff_Hz,
+                  AnalysisInput& input) {
+  std::vector<Diagnostic> problems;
+  auto frameLink = [&](const std::string& name, const LoadTrack& tr, const char* what) {
+    if (name == "ground") return -1;
+    try {
+      return id.loadLink(name);
+    } catch (const std::invalid_argument& e) {
+      problems.push_back({"", 0, "", "", tr.source + ": " + what + ": " + e.what()});
+      return -2;
+    }
+  };
+  for (const LoadTrack& tr : tracks) {
+    SourceLoad r;
+    int bad = 0;
+    try {
+      r.link = id.loadLink(tr.body);
+    } catch (const std::invalid_argument& e) {
+      problems.push_back({"", 0, "", "", tr.source + ": applied to body: " + e.what()});
+      bad = 1;
+    }
+    r.force_link = frameLink(tr.force_frame, tr, "force expressed in");
+    r.point_link = tr.has_point ? frameLink(tr.point_frame, tr, "point expressed in") : -1;
+    if (bad || r.force_link == -2 || r.point_link == -2) continue;
+    r.has_force = tr.has_force;
+    r.has_point = tr.has_point;
+    r.has_torque = tr.has_torque;
+    try {
+      input.load_values.push_back(resampleLoadTrack(tr, input.motion.time_s, cutoff_Hz));
+    } catch (const InputError& e) {
+      problems.insert(problems.end(), e.problems().begin(), e.problems().end());
+      continue;
+    }
+    input.loads.push_back(r);
+  }
+  if (!problems.empty()) throw InputError(problems);
+  // Labels: the body, or body_<name> when several loads act on one body.
+  for (std::size_t k = 0; k < tracks.size(); ++k) {
+    int same = 0;
+    for (const LoadTrack& o : tracks) same += o.body == tracks[k].body;
+    input.load_labels.push_back(same > 1 ? tracks[k].body + "_" + tracks[k].name : tracks[k].body);
+  }
+}
+
+/// A source load in ground at a state realized to Position.
+void toGround(const SomatoSystem& system, const SimTK::State& state, const SourceLoad& L, ExternalLoad& e) {
+  e.link = L.link;
+  Vec3 F = L.force_N, T = L.torque_Nm;
+  if (!L.has_force) F.setZero();
+  if (!L.has_torque) T.setZero();
+  if (L.force_link >= 0) {
+    const SimTK::Rotation& R = system.mobilizedBody(L.force_link).getBodyRotation(state);
+    F = toEigen(R * toSimTK(F));
+    T = toEigen(R * toSimTK(T));
+  }
+  e.force_G_N = F;
+  e.moment_G_Nm = T;
+  if (L.has_point)
+    e.point_G_m = L.point_link >= 0
+                      ? toEigen(system.mobilizedBody(L.point_link).getBodyTransform(state) * toSimTK(L.point_m))
+                      : L.point_m;
+  else
+    e.point_G_m = toEigen(system.mobilizedBody(L.link).getBodyOriginLocation(state));
+}
+
+void checkSize(const Eigen::VectorXd& v, int n, const char* what) {
+  if (v.size() != n)
+    throw std::invalid_argument(std::string("analyzeFrame: ") + what + " has size " + std::to_string(v.size()) +
+                                ", expected " + std::to_string(n));
+}
+
+}  // namespace
+
+std::vector<std::string> PlateAssignmentReport::lines() const {
+  std::vector<std::string> out;
+  for (const PlateContact& c : assignment.contacts)
+    if (c.candidate >= 0) {
+      std::ostringstream os;
+      os << file << ": force platform " << c.plate << ", " << c.start_s << "-" << c.end_s << " s: on '"
+         << body[c.candidate] << "' (" << what[c.candidate] << ", median distance to the CoP "
+         << c.median_distance_m << " m)";
+      out.push_back(os.str());
+    }
+  return out;
+}
+
+int DistributionRun::failedFrames() const {
+  return static_cast<int>(std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
+}
+
+int AnalysisResult::failedFrames() const {
+  return static_cast<int>(std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
+}
+
+const std::vector<std::string>& distributionMetricLabels() {
+  static const std::vector<std::string> labels = {"status",    "iterations", "time_s",   "torque_residual_sq",
+                                                  "tension_deviation_sq", "at_bound", "objective", "kkt_residual"};
+  return labels;
+}
+
+// ---- workspace --------------------------------------------------------------------------
+
+AnalysisWorkspace::AnalysisWorkspace(const Analysis& analysis)
+    : analysis_(analysis),
+      state_(analysis.system().makeDefaultState()),
+      id_(analysis.system()),
+      vl_(analysis.system(), analysis.options().virtual_links),
+      kin_(analysis.system()) {
+  for (const DistributionMethod& m : analysis.options().distribution.methods)
+    distributors_.emplace_back(analysis.problem(), m.formulation, m.solver, analysis.options().distribution.solver);
+  q_links_ = analysis.system().getCoordinates(state_);
+}
+
+void AnalysisWorkspace::reset() {
+  state_ = analysis_.system().makeDefaultState();
+  q_links_ = analysis_.system().getCoordinates(state_);
+  for (ForceDistributor& d : distributors_) d.resetWarmStart();
+}
+
+// ---- analysis ---------------------------------------------------------------------------
+
+Analysis::Analysis(const SomatoSystem& system, AnalysisOptions options)
+    : system_(system), options_(std::move(options)), loads_check_(system) {
+  const DistributionSettings& d = options_.distribution;
+  for (const DistributionMethod& m : d.methods)
+    if (!isSupported(m.formulation, m.solver))
+      throw std::invalid_argument(std::string("solver ") + toString(m.solver) + " does not implement " +
+                                  toString(m.formulation));
+  VirtualLinkBalance check(system_, options_.virtual_links);  // throws for bad options
+  problem_ = makeDistributionProblem(system_.model(), d.default_max_force_N);
+  problem_.w_LP = d.w_LP;
+  problem_.w_QP = d.w_QP;
+  problem_.w_residual = d.w_residual;
+  if (d.nominal_tension_N)
+    problem_.nominal_tension_N = Eigen::VectorXd::Constant(problem_.kind.size(), *d.nominal_tension_N);
+  problem_.nominal_tension = d.nominal_tension;
+  problem_.a_tau = distributedDofWeights(system_.topology(), options_.residual_rows);
+  residual_dofs_ = somato::residualDofs(system_.topology(), options_.residual_rows);
+}
+
+AnalysisInput Analysis::prepare(const std::string& motion_path) const {
+  const Table table = readSto(motion_path);
+  const Eigen::MatrixXd coords =
+      poseCoordinatesFromTable(table, system_.model(), system_.topology(), motion_path);
+  std::vector<Diagnostic> warnings = table.warnings;
+  AnalysisInput input = prepare(table.time_s, coords, motion_path);
+  warnings.insert(warnings.end(), input.warnings.begin(), input.warnings.end());
+  input.warnings = std::move(warnings);
+  return input;
+}
+
+AnalysisInput Analysis::prepare(const Eigen::VectorXd& time_s, const Eigen::MatrixXd& coordinates,
+                                const std::string& label) const {
+  AnalysisInput input;
+  input.label = label;
+  try {
+    input.motion = filterMotion(system_.topology(), time_s, coordinates, options_.filter);
+  } catch (const std::invalid_argument& e) {
+    throw InputError({{label, 0, "", "", e.what()}});
+  }
+  gatherLoads(input);
+  return input;
+}
+
+void Analysis::gatherLoads(AnalysisInput& input) const {
+  const std::vector<LoadTrack> tracks = gatherTracks(options_.loads, system_, loads_check_, input);
+  resolveLoads(tracks, loads_check_, options_.loads.cutoff_Hz, input);
+}
+
+void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameResult& out) const {
+  const Topology& topo = system_.topology();
+  checkSize(in.q, topo.ncoord, "q");
+  checkSize(in.u, topo.ndof, "u");
+  checkSize(in.udot, topo.ndof, "udot");
+  const int nm = static_cast<int>(ws.distributors_.size());
+  out.status = {in.index, in.time_s, FrameCode::Solved, ""};
+  out.vl_pose = out.vl_speed = VirtualLinkStatus{};
+  out.q = in.q;
+  out.u = in.u;
+  out.tau_G.setConstant(topo.ndof, kNaN);
+  out.virtual_row_max_abs = 0;
+  out.applied_loads.resize(in.loads.size());
+  for (ExternalLoad& e : out.applied_loads) e.force_G_N = e.moment_G_Nm = e.point_G_m = Vec3::Constant(kNaN);
+  out.distribution.resize(nm);
+  out.distribution_status.resize(nm);
+  SimTK::State& state = ws.state_;
+  bool distributed = false;
+  try {
+    // 1-2. Skeletal pose and speeds; the virtual links balanced from the last frame's pose.
+    ws.q_ = in.q;
+    for (const Link& L : topo.links)
+      if (L.is_virtual)
+        ws.q_.segment(L.coord_offset, L.coord_count) = ws.q_links_.segment(L.coord_offset, L.coord_count);
+    state.setTime(in.time_s);  // nominal-tension callbacks and messages see the frame's time
+    system_.setCoordinates(state, ws.q_);
+    out.vl_pose = ws.vl_.solvePoses(state);
+    ws.u_ = in.u;
+    system_.setSpeeds(state, ws.u_);
+    out.vl_speed = ws.vl_.solveSpeeds(state);
+    ws.q_links_ = system_.getCoordinates(state);
+    out.q = ws.q_links_;
+    out.u = system_.getSpeeds(state);
+    // 3. External loads in ground, with the balanced pose.
+    for (std::size_t k = 0; k < in.loads.size(); ++k) toGround(system_, state, in.loads[k], out.applied_loads[k]);
+    // 4. Inverse dynamics.
+    ws.id_.compute(state, in.udot, out.applied_loads, out.tau_G);
+    out.virtual_row_max_abs = ws.id_.virtualLinkRowMaxAbs();
+    if (!out.vl_pose.converged) out.status.message = "virtual links: " + out.vl_pose.reason;
+    // 5. Force distribution of tau_G without its residual rows.
+    if (nm > 0) {
+      ws.kin_.compute(state, false);
+      ws.tau_w_ = out.tau_G;
+      for (int d : residual_dofs_) ws.tau_w_[d] = 0;
+      DistributionFrame& frame = ws.frame_;
+      frame.time_s = state.getTime();
+      frame.index = in.index;
+      frame.theta = system_.getCoordinates(state);
+      frame.theta_dot = system_.getSpeeds(state);
+      for (int k = 0; k < nm; ++k) out.distribution[k] = ws.distributors_[k].solve(ws.kin_.data().J, ws.tau_w_, frame);
+      distributed = true;
+    }
+  } catch (const std::exception& e) {
+    out.status.code = FrameCode::InverseDynamicsFailed;
+    out.status.message = e.what();
+  }
+  // Per method: the distribution's code, its reason, the inverse dynamics' message.
+  for (int k = 0; k < nm; ++k) {
+    FrameStatus& s = out.distribution_status[k];
+    s = {in.index, in.time_s, FrameCode::Solved, ""};
+    if (!distributed) {
+      s.code = FrameCode::InverseDynamicsFailed;
+      s.message = "inverse dynamics failed: " + out.status.message;
+      continue;
+    }
+    const DistributionResult& d = out.distribution[k];
+    s.code = frameCode(d.status);
+    if (d.status != DistributionStatus::Solved)
+      s.message = std::string(toString(d.status)) + (d.reason.empty() ? "" : ": " + d.reason);
+    if (!out.status.message.empty())  // e.g. virtual links not balanced: J is of the last iterate
+      s.message += (s.message.empty() ? "" : "; ") + out.status.message;
+  }
+}
+
+AnalysisResult Analysis::run(const std::string& motion_path, const FrameCallback& per_frame) const {
+  return run(prepare(motion_path), per_frame);
+}
+
+AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& per_frame) const {
+  const Topology& topo = system_.topology();
+  AnalysisResult r;
+  r.motion = input.motion;
+  r.load_labels = input.load_labels;
+  r.plate_assignment = input.plate_assignment;
+  r.warnings = input.warnings;
+  const int n = static_cast<int>(r.motion.time_s.size());
+  const int nl = static_cast<int>(problem_.kind.size());
+  const std::size_t nloads = input.loads.size();
+  r.tau_G = Eigen::MatrixXd::Constant(n, topo.ndof, kNaN);
+  r.applied_loads = Eigen::MatrixXd::Constant(n, 9 * static_cast<Eigen::Index>(nloads), kNaN);
+  r.status.resize(n);
+  r.vl_pose.resize(n);
+  r.vl_speed.resize(n);
+  for (const DistributionMethod& m : options_.distribution.methods) {
+    DistributionRun d;
+    d.method = m;
+    d.tension_N = Eigen::MatrixXd::Constant(n, nl, kNaN);
+    d.metrics = Eigen::MatrixXd::Constant(n, distributionMetricLabels().size(), kNaN);
+    d.status.resize(n);
+    r.distributions.push_back(std::move(d));
+  }
+  AnalysisWorkspace ws(*this);
+  FrameInput in;
+  in.loads = input.loads;
+  FrameResult out;
+  for (int f = 0; f < n; ++f) {
+    // The frame's input from the prepared motion.
+    in.index = f;
+    in.time_s = r.motion.time_s[f];
+    in.q = r.motion.coordinates.row(f).transpose();
+    in.u = r.motion.speeds.row(f).transpose();
+    in.udot = r.motion.accelerations.row(f).transpose();
+    for (std::size_t k = 0; k < nloads; ++k) {
+      const auto v = input.load_values[k].row(f);
+      in.loads[k].force_N = v.segment<3>(0).transpose();
+      in.loads[k].point_m = v.segment<3>(3).transpose();
+      in.loads[k].torque_Nm = v.segment<3>(6).transpose();
+    }
+    analyzeFrame(ws, in, out);
+    // Its results into the motion's tables.
+    r.status[f] = out.status;
+    r.vl_pose[f] = out.vl_pose;
+    r.vl_speed[f] = out.vl_speed;
+    r.motion.coordinates.row(f) = out.q.transpose();
+    r.motion.speeds.row(f) = out.u.transpose();
+    r.tau_G.row(f) = out.tau_G.transpose();
+    r.max_virtual_row = std::max(r.max_virtual_row, out.virtual_row_max_abs);
+    for (std::size_t k = 0; k < nloads; ++k) {
+      const ExternalLoad& e = out.applied_loads[k];
+      r.applied_loads.block<1, 3>(f, 9 * k) = e.force_G_N.transpose();
+      r.applied_loads.block<1, 3>(f, 9 * k + 3) = e.point_G_m.transpose();
+      r.applied_loads.block<1, 3>(f, 9 * k + 6) = e.moment_G_Nm.transpose();
+    }
+    for (std::size_t k = 0; k < r.distributions.size(); ++k) {
+      DistributionRun& d = r.distributions[k];
+      d.status[f] = out.distribution_status[k];
+      if (d.status[f].code == FrameCode::InverseDynamicsFailed) {
+        d.metrics(f, 0) = static_cast<int>(FrameCode::InverseDynamicsFailed);
+        continue;
+      }
+      const DistributionResult& s = out.distribution[k];
+      if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.transpose();
+      d.metrics.row(f) << static_cast<int>(s.status), s.iterations, s.solve_time_s, s.torque_residual_sq,
+          s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual;
+    }
+    if (per_frame) per_frame(out, ws);
+  }
+  return r;
+}
+
+}  // namespace somato
