@@ -1,12 +1,12 @@
 // somato distribute --model M.xml --motion Q.sto --method lp|qp|both [--compare] ... --out DIR
+#include "analysis_args.h"
 #include "cli.h"
-#include "id_pipeline.h"
 
 #include <somato/core/force_distribution.h>
 #include <somato/core/model_xml.h>
 #include <somato/core/pose_table.h>
 #include <somato/core/table.h>
-#include <somato/plugin/kinematics.h>
+#include <somato/plugin/analysis.h>
 
 #include <algorithm>
 #include <cmath>
@@ -18,24 +18,9 @@
 #include <sstream>
 
 namespace somato::cli {
-namespace {
-
-struct Run {
-  std::string tag;  // "lp", "qp" or the criterion's name
-  DistributionFormulation formulation;
-  DistributionSolver solver;
-  Eigen::MatrixXd tension, metrics;
-  std::vector<std::string> failure;
-};
-
-const std::vector<std::string> kMetricLabels = {
-    "status", "iterations", "time_s", "torque_residual_sq", "tension_deviation_sq",
-    "at_bound", "objective", "kkt_residual"};
-
-}  // namespace
 
 int runDistribute(int argc, char** argv) {
-  std::vector<std::string> names = idOptionNames();
+  std::vector<std::string> names = analysisOptionNames();
   names.insert(names.end(), {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual",
                              "--lp-solver", "--qp-solver", "--criterion", "--solver",
                              "--nominal-tension", "--max-force"});
@@ -63,11 +48,11 @@ int runDistribute(int argc, char** argv) {
     return 0;
   }
   if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
-  const IdInputs in = idInputsFromArgs(args);
+  AnalysisArgs in = analysisArgsFromArgs(args);
   const std::string out = args.required("--out");
   const int digits = args.digits();
   const bool exact = args.has("--exact");
-  std::vector<Run> runs;
+  std::vector<DistributionMethod>& runs = in.options.distribution.methods;
   auto solverOf = [](const std::string& text) {
     try { return parseSolver(text); } catch (const std::exception& e) { throw UsageError(e.what()); }
   };
@@ -75,117 +60,69 @@ int runDistribute(int argc, char** argv) {
     DistributionFormulation f;
     try { f = parseFormulation(args.get("--criterion", "")); } catch (const std::exception& e) { throw UsageError(e.what()); }
     const DistributionSolver s = solverOf(args.get("--solver", "ipopt"));
-    runs.push_back({args.get("--criterion", ""), f, s, {}, {}, {}});
+    runs.push_back({args.get("--criterion", ""), f, s});
   } else {
     const std::string method = args.get("--method", args.has("--compare") ? "both" : "qp");
     if (method != "lp" && method != "qp" && method != "both")
       throw UsageError("--method must be lp, qp or both, not '" + method + "'");
     if (method == "lp" || method == "both")
       runs.push_back({"lp", exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
-                      solverOf(args.get("--lp-solver", "glpk")), {}, {}, {}});
+                      solverOf(args.get("--lp-solver", "glpk"))});
     if (method == "qp" || method == "both")
       runs.push_back({"qp", exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
-                      solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set")), {}, {}, {}});
+                      solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
   }
   const bool compare = args.has("--compare") || runs.size() == 2;
   if (args.has("--compare") && runs.size() != 2) throw UsageError("--compare needs --method both (LP and QP)");
-  for (const Run& r : runs)
+  for (const DistributionMethod& r : runs)
     if (!isSupported(r.formulation, r.solver))
       throw UsageError(std::string("solver ") + toString(r.solver) + " does not implement " + toString(r.formulation));
 
+  DistributionSettings& settings = in.options.distribution;
+  settings.default_max_force_N = args.number("--max-force", 1000);
+  settings.w_LP = args.number("--w-lp", settings.w_LP);
+  settings.w_QP = args.number("--w-qp", settings.w_QP);
+  settings.w_residual = args.number("--w-residual", settings.w_residual);
+  if (args.has("--nominal-tension")) settings.nominal_tension_N = args.number("--nominal-tension", 0);
+
   SomatoSystem system(loadModel(in.model_path));
   const Topology& topo = system.topology();
-  DistributionProblem problem = makeDistributionProblem(system.model(), args.number("--max-force", 1000));
+  const Analysis analysis(system, in.options);
+  const DistributionProblem& problem = analysis.problem();
   const int nl = static_cast<int>(problem.kind.size());
-  problem.w_LP = args.number("--w-lp", problem.w_LP);
-  problem.w_QP = args.number("--w-qp", problem.w_QP);
-  problem.w_residual = args.number("--w-residual", problem.w_residual);
-  if (args.has("--nominal-tension"))
-    problem.nominal_tension_N = Eigen::VectorXd::Constant(nl, args.number("--nominal-tension", 0));
-  // Free joints are actuated: their rows of tau_G are residuals, not asked of the wires.
-  problem.a_tau = Eigen::VectorXd::Ones(topo.ndof);
-  std::vector<int> free_dofs;
-  for (const Link& L : topo.links)
-    if (!L.is_virtual && L.type == JointType::Free)
-      for (int i = 0; i < 6; ++i) free_dofs.push_back(L.dof_offset + i);
-  for (int d : free_dofs) problem.a_tau[d] = 0;
-
-  std::vector<ForceDistributor> solvers;
-  for (const Run& r : runs) solvers.emplace_back(problem, r.formulation, r.solver);
-  WireKinematics kin(system);
-  Eigen::VectorXd tau_w;
-  std::vector<int> frame_done;
-  // Sized after the pipeline knows the frame count: grow as frames come.
-  std::vector<std::vector<DistributionResult>> results(runs.size());
-  auto per_frame = [&](int f, const SimTK::State& state, const Eigen::VectorXd& tau) {
-    kin.compute(state, false);
-    tau_w = tau;
-    for (int d : free_dofs) tau_w[d] = 0;
-    DistributionFrame frame;
-    frame.time_s = state.getTime();
-    frame.index = f;
-    frame.theta = system.getCoordinates(state);
-    frame.theta_dot = system.getSpeeds(state);
-    for (size_t k = 0; k < runs.size(); ++k) {
-      if (static_cast<int>(results[k].size()) <= f) results[k].resize(f + 1);
-      results[k][f] = solvers[k].solve(kin.data().J, tau_w, frame);
-    }
-    frame_done.push_back(f);
-  };
-  const IdResults id = runIdPipeline(system, in, per_frame);
+  const AnalysisResult id = runAnalysis(analysis, in.motion_path);
+  const std::vector<DistributionRun>& dist = id.distributions;
   const int n = static_cast<int>(id.motion.time_s.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  for (size_t k = 0; k < runs.size(); ++k) {
-    Run& r = runs[k];
-    results[k].resize(n);
-    r.tension = Eigen::MatrixXd::Constant(n, nl, nan);
-    r.metrics = Eigen::MatrixXd::Constant(n, kMetricLabels.size(), nan);
-    r.failure.assign(n, "");
-    std::vector<char> solved(n, 0);
-    for (int f : frame_done) solved[f] = 1;
-    for (int f = 0; f < n; ++f) {
-      if (!solved[f]) {
-        r.metrics(f, 0) = 6;
-        r.failure[f] = "inverse dynamics failed: " + id.failure[f];
-        continue;
-      }
-      const DistributionResult& d = results[k][f];
-      if (d.tension_N.size() == nl) r.tension.row(f) = d.tension_N.transpose();
-      r.metrics.row(f) << static_cast<int>(d.status), d.iterations, d.solve_time_s,
-          d.torque_residual_sq, d.tension_deviation_sq, d.at_bound, d.objective, d.kkt_residual;
-      if (d.status != DistributionStatus::Solved)
-        r.failure[f] = std::string(toString(d.status)) + (d.reason.empty() ? "" : ": " + d.reason);
-      if (!id.failure[f].empty())  // e.g. virtual links not balanced: J is of the last iterate
-        r.failure[f] += (r.failure[f].empty() ? "" : "; ") + id.failure[f];
-    }
-  }
   makeDirectory(out);
   const Eigen::VectorXd& time = id.motion.time_s;
-  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, id.tau), out + "/tau.sto", digits);
-  for (const Run& r : runs) {
-    const std::string suffix = runs.size() == 1 ? "" : "_" + r.tag;
-    writeSto(makeTable(std::string("tensions (N), ") + toString(r.formulation) + " / " + toString(r.solver),
-                       problem.names, time, r.tension), out + "/tensions" + suffix + ".sto", digits);
-    writeSto(makeTable(std::string("metrics, ") + toString(r.formulation) + " / " + toString(r.solver),
-                       kMetricLabels, time, r.metrics), out + "/metrics" + suffix + ".sto", digits);
+  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, id.tau_G), out + "/tau.sto", digits);
+  for (const DistributionRun& r : dist) {
+    const DistributionMethod& m = r.method;
+    const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;
+    writeSto(makeTable(std::string("tensions (N), ") + toString(m.formulation) + " / " + toString(m.solver),
+                       problem.names, time, r.tension_N), out + "/tensions" + suffix + ".sto", digits);
+    writeSto(makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
+                       distributionMetricLabels(), time, r.metrics), out + "/metrics" + suffix + ".sto", digits);
   }
   int failed = 0;
-  for (const Run& r : runs)
-    for (int f = 0; f < n; ++f)
-      if (!r.failure[f].empty()) {
+  for (const DistributionRun& r : dist)
+    for (const FrameStatus& st : r.status)
+      if (!st.ok()) {
         ++failed;
-        std::cerr << "somato distribute: " << in.motion_path << ": frame " << f << " (time " << time[f]
-                  << " s), " << r.tag << ": " << r.failure[f] << "\n";
+        std::cerr << "somato distribute: " << in.motion_path << ": frame " << st.frame << " (time " << st.time_s
+                  << " s), " << r.method.tag << ": " << st.message << "\n";
       }
   // Per-method summary over the frames that method solved (every run, also without --compare).
   std::ostringstream summary;
   summary << std::setprecision(6) << "somato distribute: " << in.motion_path << " on " << system.model().name
           << ", " << n << " frames\n";
-  for (const Run& r : runs) {
+  for (const DistributionRun& r : dist) {
+    const DistributionMethod& m = r.method;
     std::vector<double> t;
     double res_sum = 0, res_max = 0, dev_sum = 0, dev_max = 0, it_sum = 0, bound_sum = 0;
     for (int f = 0; f < n; ++f) {
-      if (!r.failure[f].empty()) continue;
+      if (!r.status[f].ok()) continue;
       t.push_back(r.metrics(f, 2));
       res_sum += r.metrics(f, 3);
       res_max = std::max(res_max, r.metrics(f, 3));
@@ -195,7 +132,7 @@ int runDistribute(int argc, char** argv) {
       bound_sum += r.metrics(f, 5);
     }
     const int solved = static_cast<int>(t.size());
-    summary << r.tag << " (" << toString(r.formulation) << " / " << toString(r.solver) << "): solved " << solved
+    summary << m.tag << " (" << toString(m.formulation) << " / " << toString(m.solver) << "): solved " << solved
             << ", failed " << n - solved << "\n";
     if (solved == 0) continue;
     const double mean_t = std::accumulate(t.begin(), t.end(), 0.0) / solved;
@@ -210,7 +147,7 @@ int runDistribute(int argc, char** argv) {
     std::cout << summary.str();
   }
   if (compare) {
-    const Run &lp = runs[0], &qp = runs[1];
+    const DistributionRun &lp = dist[0], &qp = dist[1];
     std::vector<std::string> labels;
     Eigen::MatrixXd side(n, 8);
     for (const char* m : {"time_s", "torque_residual_sq", "tension_deviation_sq", "status"})
@@ -222,11 +159,11 @@ int runDistribute(int argc, char** argv) {
     }
     writeSto(makeTable("LP vs QP per frame", labels, time, side), out + "/compare.sto", digits);
     // Summary over frames both solved.
-    auto stats = [&](const Run& r, int col, double* mean, double* max) {
+    auto stats = [&](const DistributionRun& r, int col, double* mean, double* max) {
       double s = 0, m = -std::numeric_limits<double>::infinity();
       int c = 0;
       for (int f = 0; f < n; ++f)
-        if (lp.failure[f].empty() && qp.failure[f].empty()) {
+        if (lp.status[f].ok() && qp.status[f].ok()) {
           s += r.metrics(f, col);
           m = std::max(m, r.metrics(f, col));
           ++c;
@@ -241,8 +178,8 @@ int runDistribute(int argc, char** argv) {
     std::ostringstream os;
     os << std::setprecision(6);
     os << "somato distribute --compare: " << in.motion_path << " on " << system.model().name << "\n"
-       << "LP: " << toString(lp.formulation) << " / " << toString(lp.solver) << ", w_LP = " << problem.w_LP << "\n"
-       << "QP: " << toString(qp.formulation) << " / " << toString(qp.solver) << ", w_QP = " << problem.w_QP << "\n"
+       << "LP: " << toString(lp.method.formulation) << " / " << toString(lp.method.solver) << ", w_LP = " << problem.w_LP << "\n"
+       << "QP: " << toString(qp.method.formulation) << " / " << toString(qp.method.solver) << ", w_QP = " << problem.w_QP << "\n"
        << "frames: " << n << ", solved by both: " << common << "\n"
        << "mean time per frame (s): LP " << lt << "  QP " << qt << "  ratio LP/QP " << lt / qt << "\n";
     stats(lp, 3, &a, &b);

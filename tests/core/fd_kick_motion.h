@@ -6,10 +6,10 @@
 //     (tools/cmd_motion.cpp: Retargeter::run, the pose table written losslessly; here
 //      formatted and parsed in memory, 17 digits)
 //   somato distribute --model X --motion q.sto ...
-//     (tools/cmd_inverse_dynamics.cpp runIdPipeline without external loads: the pose table
+//     (plugin/analysis.cpp Analysis::run without external loads: the pose table
 //      mapped onto the model, filterMotion at the default 6 Hz, per frame the skeletal q with
 //      the virtual links warm-started from the previous frame, VirtualLinkBalance::solvePoses,
-//      the skeletal u, solveSpeeds, InverseDynamics::compute; then tools/cmd_distribute.cpp:
+//      the skeletal u, solveSpeeds, InverseDynamics::compute; then per distribution method:
 //      WireKinematics::compute, free-joint rows of tau_G zeroed and a_tau = 0 there,
 //      makeDistributionProblem(model, 1000 N)).
 //
@@ -126,7 +126,7 @@ inline RetargetedFrames makeRetargetedFrames(const std::string& model_path,
     m.tau_G.push_back(tau);
     m.Q.push_back(state.getQ());
     m.U.push_back(state.getU());
-    // tools/cmd_distribute.cpp, per frame
+    // Analysis::analyzeFrame, step 5
     kin.compute(state, false);
     SparseMatrixRM J = kin.data().J;
     J.makeCompressed();

@@ -1,4 +1,4 @@
-// Tests of the external-load options of `somato inverse-dynamics` (tools/id_pipeline.h,
+// Tests of the external-load options of `somato inverse-dynamics` (plugin/analysis.h,
 // tools/cmd_inverse_dynamics.cpp): OpenSim ExternalLoads .xml + GRF .mot with a body map and a
 // load expressed in a moving body, C3D force platforms, and bad inputs.
 //

@@ -6,7 +6,7 @@
 // torque N m, each expressed in a named frame) acting on one named body. A track is then
 // resampled onto a motion's frames (resampleLoadTrack); turning the frame-expressed values
 // into ground vectors needs the model's pose and is done per frame by the caller
-// (tools/id_pipeline.h).
+// (plugin/analysis.h).
 //
 // OpenSim rules followed (ExternalForce.cpp, Storage::getColumnIndicesForIdentifier):
 //  * an identifier selects the data columns whose label STARTS with it; it must select

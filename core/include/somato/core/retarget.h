@@ -21,7 +21,7 @@
 // turned by C, plus `offset` (m, model world).
 //
 // Model joints that are neither mapped nor in a chain keep the model's default pose; virtual
-// links are not written at all (inverse dynamics balances them, tools/id_pipeline.h).
+// links are not written at all (inverse dynamics balances them, plugin/analysis.h).
 #pragma once
 
 #include <somato/core/bvh.h>

@@ -1,0 +1,128 @@
+// Parsing of the options `somato inverse-dynamics` and `somato distribute` share (see
+// analysis_args.h).
+#include "analysis_args.h"
+
+#include <somato/core/external_loads.h>
+#include <somato/core/table.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+
+namespace somato::cli {
+
+std::vector<std::string> analysisOptionNames() {
+  return {"--model",  "--motion",   "--cutoff",    "--rate",       "--loads",       "--external-loads",
+          "--grf",    "--c3d",      "--platform",  "--body-map",   "--lab-frame",   "--lab-origin",
+          "--loads-cutoff", "--platform-bodies", "--platform-markers", "--platform-threshold",
+          "--platform-distance"};
+}
+
+namespace {
+
+/// Splits "a<sep>b<sep>c" into its items; an empty item is a UsageError naming the option and
+/// what was expected.
+std::vector<std::string> splitList(const std::string& option, const std::string& text, char sep,
+                                   const std::string& expected) {
+  std::vector<std::string> out;
+  std::size_t i = 0;
+  while (i <= text.size()) {
+    std::size_t j = text.find(sep, i);
+    if (j == std::string::npos) j = text.size();
+    if (j == i) throw UsageError(option + ": expected " + expected + ", got '" + text + "'");
+    out.push_back(text.substr(i, j - i));
+    i = j + 1;
+  }
+  return out;
+}
+
+/// Splits "a=b,c=d" into pairs (UsageError naming the option on a malformed item).
+std::vector<std::pair<std::string, std::string>> pairList(const std::string& option,
+                                                          const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const std::string& item : splitList(option, text, ',', "from=to[,from=to...]")) {
+    const auto eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+      throw UsageError(option + ": expected from=to[,from=to...], got '" + item + "'");
+    out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
+  }
+  return out;
+}
+
+}  // namespace
+
+AnalysisArgs analysisArgsFromArgs(const Args& args) {
+  AnalysisArgs a;
+  a.model_path = args.required("--model");
+  a.motion_path = args.required("--motion");
+  AnalysisOptions& in = a.options;
+  ExternalLoadsSpec& loads = in.loads;
+  loads.somato_table_path = args.get("--loads", "");
+  in.filter.cutoff_Hz = args.number("--cutoff", 6.0);
+  in.filter.resample_rate_Hz = args.number("--rate", 0.0);
+  if (in.filter.resample_rate_Hz < 0) throw UsageError("--rate must be >= 0");
+  loads.opensim_xml_path = args.get("--external-loads", "");
+  loads.opensim_data_path = args.get("--grf", "");
+  loads.c3d_path = args.get("--c3d", "");
+  if (!loads.opensim_data_path.empty() && loads.opensim_xml_path.empty())
+    throw UsageError("--grf needs --external-loads (the ExternalLoads .xml says which columns act on which body)");
+  if (args.has("--platform") && loads.c3d_path.empty()) throw UsageError("--platform needs --c3d");
+  if (args.get("--platform", "") == "auto") {
+    loads.plates.automatic = true;
+  } else if (args.has("--platform")) {
+    for (const auto& [n, body] : pairList("--platform", args.get("--platform", ""))) {
+      char* end = nullptr;
+      const long k = std::strtol(n.c_str(), &end, 10);
+      if (*end != 0 || k < 1 || k > 1000) throw UsageError("--platform: '" + n + "' is not a platform number (1, 2, ...)");
+      loads.plates.plates.emplace_back(static_cast<int>(k), body);
+    }
+  }
+  if (!loads.c3d_path.empty() && loads.plates.plates.empty() && !loads.plates.automatic)
+    throw UsageError("--c3d needs --platform N=body[,N=body...] (which body stands on which plate) or --platform auto");
+  for (const char* o : {"--platform-bodies", "--platform-markers", "--platform-threshold", "--platform-distance"})
+    if (args.has(o) && !loads.plates.automatic) throw UsageError(std::string(o) + " needs --platform auto");
+  if (args.has("--platform-bodies"))
+    loads.plates.candidate_bodies = splitList("--platform-bodies", args.get("--platform-bodies", ""), ',', "body[,body...]");
+  if (args.has("--platform-markers"))
+    for (const auto& [body, list] : pairList("--platform-markers", args.get("--platform-markers", "")))
+      loads.plates.candidate_markers.emplace_back(body, splitList("--platform-markers", list, '+', "body=M1+M2[,...]"));
+  loads.plates.thresholds.force_threshold_N = args.number("--platform-threshold", 20.0);
+  if (!(loads.plates.thresholds.force_threshold_N > 0)) throw UsageError("--platform-threshold must be > 0 (N)");
+  loads.plates.thresholds.max_distance_m = args.number("--platform-distance", 0.25);
+  if (!(loads.plates.thresholds.max_distance_m > 0)) throw UsageError("--platform-distance must be > 0 (m)");
+  if (args.has("--body-map")) loads.body_map = pairList("--body-map", args.get("--body-map", ""));
+  loads.lab_frame = args.get("--lab-frame", "z-up");
+  try {
+    labToModelRotation(loads.lab_frame);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--lab-frame: ") + e.what());
+  }
+  if (args.has("--lab-origin")) {
+    const std::string t = args.get("--lab-origin", "");
+    double v[3];
+    int k = 0;
+    std::size_t i = 0;
+    while (k < 3 && i <= t.size()) {
+      std::size_t j = t.find(',', i);
+      if (j == std::string::npos) j = t.size();
+      if (!parseDouble(t.substr(i, j - i), v[k]) || !std::isfinite(v[k])) break;
+      ++k;
+      i = j + 1;
+    }
+    if (k != 3 || i <= t.size()) throw UsageError("--lab-origin: expected x,y,z in metres, got '" + t + "'");
+    loads.lab_origin_m = Vec3(v[0], v[1], v[2]);
+  }
+  loads.cutoff_Hz = args.number("--loads-cutoff", 0.0);
+  if (loads.cutoff_Hz < 0) throw UsageError("--loads-cutoff must be >= 0");
+  return a;
+}
+
+AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path) {
+  const AnalysisInput input = analysis.prepare(motion_path);
+  if (input.plate_assignment)
+    for (const std::string& line : input.plate_assignment->lines()) std::cerr << "somato: " << line << "\n";
+  for (const Diagnostic& w : input.warnings) std::cerr << "somato: warning: " << w.str() << "\n";
+  return analysis.run(input);
+}
+
+}  // namespace somato::cli
