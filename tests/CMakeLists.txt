@@ -22,7 +22,9 @@ endfunction()
 
 # One test program per test file: tests/<area>/test_<source>.cpp tests <area>/.../<source>.cpp.
 # New test files are picked up automatically (re-run CMake). Every test links the plugin (and
-# so core); tests named *mujoco* also link MuJoCo, the test-only oracle.
+# so core) but those in SOMATO_CORE_ONLY_TESTS, which link core alone; tests named *mujoco*
+# also link MuJoCo, the test-only oracle.
+set(SOMATO_CORE_ONLY_TESTS test_path_law test_wire_kinematics)
 file(GLOB SOMATO_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/core/test_*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/plugin/test_*.cpp
@@ -31,7 +33,9 @@ file(GLOB SOMATO_TEST_SOURCES CONFIGURE_DEPENDS
 list(SORT SOMATO_TEST_SOURCES)
 foreach(source IN LISTS SOMATO_TEST_SOURCES)
   get_filename_component(name ${source} NAME_WE)
-  if(name MATCHES "mujoco")
+  if(name IN_LIST SOMATO_CORE_ONLY_TESTS)
+    somato_add_test(${name} ${source})
+  elseif(name MATCHES "mujoco")
     if(mujoco_FOUND)
       somato_add_test(${name} ${source} somato_plugin somato_mujoco)
     else()

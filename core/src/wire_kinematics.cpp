@@ -37,6 +37,8 @@ WirePaths::WirePaths(const Model& model, const Topology& topology) : ndof_(topol
     names_.push_back(c.name);
     points_.push_back({resolve(c.name, c.a), resolve(c.name, c.b)});
   }
+  point_offset_.assign(1, 0);
+  for (const auto& pts : points_) point_offset_.push_back(point_offset_.back() + int(pts.size()));
 
   revolute_.resize(ndof_);
   for (int d = 0; d < ndof_; ++d) {
@@ -102,22 +104,42 @@ WireKinematicsData::WireKinematicsData(const WirePaths& paths)
     : length_m(Eigen::VectorXd::Zero(paths.size())),
       J(paths.jacobianPattern()),
       lengthening_speed_m_per_s(Eigen::VectorXd::Zero(paths.size())) {
-  size_t max_points = 0;
-  for (int i = 0; i < paths.size(); ++i) max_points = std::max(max_points, paths.points(i).size());
-  seg_dir_.resize(2 * max_points + 1);  // positions then directions
+  const size_t np = static_cast<size_t>(paths.pointOffset(paths.size()));
+  point_G_m.assign(np, Vec3::Zero());
+  segment_u_G.assign(np, Vec3::Zero());
+  segment_length_m.assign(np, 0.0);
   force_.resize(paths.max_links_ + 1);
   moment_.resize(paths.max_links_ + 1);
+}
+
+double computePathSegments(const Vec3* p_G_m, int n, double contact_radius_m, Vec3* u_G,
+                           double* distance_m) {
+  double l = 0;
+  for (int k = 0; k + 1 < n; ++k)
+    l += segmentLength(p_G_m[k + 1] - p_G_m[k], contact_radius_m, u_G[k], distance_m[k]);
+  if (n > 0) {
+    u_G[n - 1].setZero();
+    distance_m[n - 1] = 0;
+  }
+  return l;
+}
+
+double pathLengtheningSpeed(const Vec3* u_G, const Vec3* v_G, int n) {
+  double ldot = 0;
+  for (int k = 0; k + 1 < n; ++k) ldot += u_G[k].dot(v_G[k + 1] - v_G[k]);
+  return ldot;
 }
 
 void computeWireLengths(const WirePaths& paths, const PoseGeometry& pose,
                         Eigen::Ref<Eigen::VectorXd> lengths_m) {
   for (int i = 0; i < paths.size(); ++i) {
     const auto& pts = paths.points_[i];
-    double l = 0;
+    double l = 0, distance;
+    Vec3 u;
     Vec3 prev = pose.pointInGround(pts[0].link, pts[0].p_L_m);
     for (size_t k = 1; k < pts.size(); ++k) {
       const Vec3 p = pose.pointInGround(pts[k].link, pts[k].p_L_m);
-      l += (p - prev).norm();
+      l += segmentLength(p - prev, 0.0, u, distance);
       prev = p;
     }
     lengths_m[i] = l;
@@ -128,20 +150,15 @@ void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
                            WireKinematicsData& data) {
   double* values = data.J.valuePtr();
   const int* row_start = data.J.outerIndexPtr();
-  Vec3* P = data.seg_dir_.data();  // positions of the points
   for (int i = 0; i < paths.size(); ++i) {
     const auto& pts = paths.points_[i];
     const int n = static_cast<int>(pts.size());
-    Vec3* dir = P + n;  // n-1 unit segment directions
-    double l = 0;
+    const int o = paths.point_offset_[i];
+    Vec3* P = data.point_G_m.data() + o;
+    const Vec3* dir = data.segment_u_G.data() + o;
     for (int k = 0; k < n; ++k) P[k] = pose.pointInGround(pts[k].link, pts[k].p_L_m);
-    for (int k = 0; k + 1 < n; ++k) {
-      const Vec3 d = P[k + 1] - P[k];
-      const double len = d.norm();
-      l += len;
-      dir[k] = len > 0 ? Vec3(d / len) : Vec3(Vec3::Zero());
-    }
-    data.length_m[i] = l;
+    data.length_m[i] = computePathSegments(P, n, 0.0, data.segment_u_G.data() + o,
+                                           data.segment_length_m.data() + o);
 
     const auto& links = paths.links_[i];
     const int nl = static_cast<int>(links.size());
@@ -155,9 +172,7 @@ void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
     for (int k = 0; k < n; ++k) {
       const int s = slot[k].slot;
       if (s < 0) continue;
-      Vec3 g = Vec3::Zero();
-      if (k > 0) g += dir[k - 1];
-      if (k + 1 < n) g -= dir[k];
+      const Vec3 g = lengthGradientAt(dir, n, k);
       data.force_[s] += g;
       data.moment_[s] += P[k].cross(g);
     }

@@ -142,5 +142,110 @@ TEST(WireKinematics, RowsAreWiresThenCartilagesAndUnknownBodyThrows) {
   EXPECT_THROW(WirePaths(bad, s.topo), std::invalid_argument);
 }
 
+// The segment rule with exact lengths (r = 0): lengths, unit directions, dl/dp against central
+// differences, the lengthening speed against the derivative of l along the points' velocities,
+// and the per-point data of computeWireKinematics.
+TEST(SegmentRule, ExactLengthsGradientsAndSpeeds) {
+  const std::vector<Vec3> p = {Vec3(0, 0, 0), Vec3(0.1, 0.02, -0.01), Vec3(0.1, 0.02, -0.01),
+                               Vec3(0.15, -0.05, 0.03)};  // a zero-length segment
+  const std::vector<Vec3> v = {Vec3(0.3, 0, 0), Vec3(-0.1, 0.2, 0.05), Vec3(0, 0, 0.4),
+                               Vec3(0.02, -0.3, 0.1)};
+  const int n = static_cast<int>(p.size());
+  std::vector<Vec3> u(n);
+  std::vector<double> dist(n);
+  const double l = computePathSegments(p.data(), n, 0.0, u.data(), dist.data());
+  double ref = 0;
+  for (int k = 0; k + 1 < n; ++k) ref += (p[k + 1] - p[k]).norm();
+  EXPECT_DOUBLE_EQ(l, ref);
+  EXPECT_NEAR(u[0].norm(), 1.0, 1e-15);
+  EXPECT_EQ(u[1], Vec3::Zero());  // no direction for a zero-length segment
+  EXPECT_EQ(dist[1], 0.0);
+  EXPECT_EQ(u[n - 1], Vec3::Zero());
+  EXPECT_EQ(dist[n - 1], 0.0);
+  auto length = [&](const std::vector<Vec3>& q) {
+    std::vector<Vec3> uu(n);
+    std::vector<double> dd(n);
+    return computePathSegments(q.data(), n, 0.0, uu.data(), dd.data());
+  };
+  for (int k : {0, 3}) {  // points whose segments all have a length
+    for (int a = 0; a < 3; ++a) {
+      std::vector<Vec3> qp = p, qm = p;
+      qp[k][a] += 1e-7;
+      qm[k][a] -= 1e-7;
+      EXPECT_NEAR(lengthGradientAt(u.data(), n, k)[a], (length(qp) - length(qm)) / 2e-7, 1e-7) << k;
+    }
+  }
+  // Speed: d/dt l(q + t w) at t = 0 on a path without a zero-length segment.
+  const std::vector<Vec3> q = {p[0], p[1], p[3]}, w = {v[0], v[1], v[3]};
+  std::vector<Vec3> uq(3), qp = q, qm = q;
+  std::vector<double> dq(3);
+  computePathSegments(q.data(), 3, 0.0, uq.data(), dq.data());
+  const double h = 1e-7;
+  for (int k = 0; k < 3; ++k) {
+    qp[k] += h * w[k];
+    qm[k] -= h * w[k];
+  }
+  const double fd = (computePathSegments(qp.data(), 3, 0.0, u.data(), dist.data()) -
+                     computePathSegments(qm.data(), 3, 0.0, u.data(), dist.data())) / (2 * h);
+  EXPECT_NEAR(pathLengtheningSpeed(uq.data(), w.data(), 3), fd, 1e-7);
+
+  // computeWireKinematics keeps every path's points and segments.
+  ElbowScene s;
+  s.set(0.4, Vec3(0.1, 0.2, 0.3), Eigen::AngleAxisd(0.5, Vec3(0.6, 0, 0.8)).toRotationMatrix());
+  WireKinematicsData data(s.paths);
+  computeWireKinematics(s.paths, s.pose, data);
+  for (int i = 0; i < s.paths.size(); ++i) {
+    const int b = s.paths.pointOffset(i), m = s.paths.pointOffset(i + 1) - b;
+    ASSERT_EQ(m, static_cast<int>(s.paths.points(i).size()));
+    double sum = 0;
+    for (int k = 0; k < m; ++k) {
+      const auto& pt = s.paths.points(i)[k];
+      EXPECT_EQ(data.point_G_m[b + k], s.pose.pointInGround(pt.link, pt.p_L_m));
+      sum += data.segment_length_m[b + k];
+    }
+    EXPECT_DOUBLE_EQ(sum, data.length_m[i]);
+  }
+}
+
+// The contact form (r > 0): exact outside r, C1 at |d| = r, u the gradient of L everywhere.
+TEST(SegmentRule, ContactRadiusGivesAC1Length) {
+  const double r = kSegmentContactRadius_m;
+  const Vec3 dir = Vec3(1, 2, -2) / 3;
+  Vec3 u;
+  double dist;
+  auto L = [&](const Vec3& d) {
+    Vec3 uu;
+    double dd;
+    return segmentLength(d, r, uu, dd);
+  };
+  EXPECT_DOUBLE_EQ(segmentLength(3 * r * dir, r, u, dist), 3 * r);
+  EXPECT_NEAR((u - dir).norm(), 0.0, 1e-15);
+  EXPECT_DOUBLE_EQ(dist, 3 * r);
+  EXPECT_DOUBLE_EQ(segmentLength(0.5 * r * dir, r, u, dist), 0.5 * r + 0.125 * r);
+  EXPECT_NEAR((u - 0.5 * dir).norm(), 0.0, 1e-15);  // d / r: shorter than a unit vector
+  EXPECT_DOUBLE_EQ(segmentLength(Vec3::Zero(), r, u, dist), 0.5 * r);
+  EXPECT_EQ(u, Vec3::Zero());
+  EXPECT_EQ(segmentLength(Vec3::Zero(), 0.0, u, dist), 0.0);
+  EXPECT_EQ(u, Vec3::Zero());
+  // Value and gradient continuous across |d| = r.
+  const double e = 1e-9 * r;
+  Vec3 u_in, u_out;
+  const double l_in = segmentLength((r - e) * dir, r, u_in, dist);
+  const double l_out = segmentLength((r + e) * dir, r, u_out, dist);
+  EXPECT_NEAR(l_in, l_out, 3 * e);
+  EXPECT_NEAR((u_in - u_out).norm(), 0.0, 1e-8);
+  for (double f : {0.3, 0.9, 1.5}) {
+    const Vec3 d = f * r * Vec3(0.6, -0.64, 0.48);
+    segmentLength(d, r, u, dist);
+    for (int a = 0; a < 3; ++a) {
+      Vec3 dp = d, dm = d;
+      const double h = 1e-6 * r;
+      dp[a] += h;
+      dm[a] -= h;
+      EXPECT_NEAR(u[a], (L(dp) - L(dm)) / (2 * h), 1e-7) << f;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace somato

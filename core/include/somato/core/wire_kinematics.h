@@ -22,6 +22,7 @@
 #include <somato/core/topology.h>
 
 #include <Eigen/SparseCore>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,59 @@ struct PoseGeometry {
   }
 };
 
+/// Segment rule, the one every path computation uses (wire kinematics, the force element,
+/// the statics, the virtual-link balance). For a segment d = p_{k+1} - p_k (m) and a contact
+/// radius r >= 0 (m):
+///   length     L(d) = |d|                    for |d| >= r
+///                     r/2 + |d|^2 / (2 r)    for |d| < r   (C1 at |d| = r)
+///   direction  u(d) = dL/dd = d / |d| (unit) for |d| >= r and d != 0, d / r below r,
+///                     0 for d = 0 (r = 0: a zero-length segment has no direction)
+/// r = 0 gives the exact length, used by every length that is reported or fed to a force
+/// law; r = kSegmentContactRadius_m gives the virtual-link balance a length with a continuous
+/// gradient when a link reaches a neighbouring point of its path (Newton's method). Where a
+/// quantity divides by a segment's length (the lateral stiffness T / |d| of a path point,
+/// the curvature T (I - u u^T) / |d|), max(|d|, kSegmentContactRadius_m) is used.
+constexpr double kSegmentContactRadius_m = 1e-4;
+
+/// The segment rule for one segment d (m) and contact radius r (m): returns L(d) (m), writes
+/// u(d) and the distance |d| (m).
+inline double segmentLength(const Vec3& d, double contact_radius_m, Vec3& u_G,
+                            double& distance_m) {
+  const double n2 = d.squaredNorm();
+  const double n = std::sqrt(n2);
+  distance_m = n;
+  if (n >= contact_radius_m && n > 0) {
+    u_G = d / n;
+    return n;
+  }
+  if (contact_radius_m > 0) {
+    u_G = d / contact_radius_m;
+    return 0.5 * contact_radius_m + 0.5 * n2 / contact_radius_m;
+  }
+  u_G.setZero();
+  return 0.0;
+}
+
+/// Segments of one path of n >= 1 points at p_G_m[0..n) (m, in G), by the segment rule
+/// with contact radius r (m): writes u_G[k] (dL/dd of the segment from point k to k+1) and
+/// distance_m[k] (its |d|, m) for k < n-1, and 0 for k = n-1; returns the path length (m),
+/// the sum of the segments' L.
+double computePathSegments(const Vec3* p_G_m, int n, double contact_radius_m, Vec3* u_G,
+                           double* distance_m);
+
+/// dl/dp of point k of a path whose segment directions are u_G[0..n) (computePathSegments):
+/// u_{k-1} - u_k, one term at either end. The wire pulls point k with -T dl/dp.
+inline Vec3 lengthGradientAt(const Vec3* u_G, int n, int k) {
+  Vec3 g = Vec3::Zero();
+  if (k > 0) g += u_G[k - 1];
+  if (k + 1 < n) g -= u_G[k];
+  return g;
+}
+
+/// Lengthening speed (m/s) of a path from its segment directions u_G[0..n) and its points'
+/// velocities v_G[0..n) (m/s, in G): sum_k u_k . (v_{k+1} - v_k).
+double pathLengtheningSpeed(const Vec3* u_G, const Vec3* v_G_m_per_s, int n);
+
 /// The fixed-via-point path of every wire and cartilage, resolved against a topology.
 /// Immutable after construction; share it between threads.
 class WirePaths {
@@ -67,6 +121,9 @@ class WirePaths {
   int ndof() const { return ndof_; }
   const std::vector<std::string>& names() const { return names_; }
   const std::vector<Point>& points(int path) const { return points_[path]; }
+  /// Index of path `path`'s first point in the flat per-point arrays of WireKinematicsData
+  /// (path i owns [pointOffset(i), pointOffset(i + 1)); pointOffset(size()) = all points).
+  int pointOffset(int path) const { return point_offset_[path]; }
   /// The DOFs row `path` of J may touch (sorted), i.e. its sparsity pattern.
   std::vector<int> dofsOf(int path) const;
   /// Empty N_l x N_G matrix with J's sparsity pattern (values zero, compressed).
@@ -92,6 +149,7 @@ class WirePaths {
   int ndof_ = 0;
   std::vector<std::string> names_;
   std::vector<std::vector<Point>> points_;
+  std::vector<int> point_offset_;                 ///< N_l + 1
   std::vector<std::vector<PathLink>> links_;      ///< per path, deepest-first order
   std::vector<std::vector<PathPoint>> point_slot_;
   std::vector<int> revolute_;                     ///< per DOF: 1 revolute, 0 prismatic
@@ -105,15 +163,21 @@ struct WireKinematicsData {
   Eigen::VectorXd length_m;       ///< N_l
   SparseMatrixRM J;               ///< N_l x N_G, dl/du (m per rad, m/m for translations)
   Eigen::VectorXd lengthening_speed_m_per_s;  ///< N_l, filled by computeLengtheningSpeeds
+  /// Per point of all paths (flat, WirePaths::pointOffset), filled by computeWireKinematics:
+  /// position in G (m), and of the segment to the next point of its path (0 at a path's last
+  /// point) the unit direction and the length (m), by the segment rule with r = 0.
+  std::vector<Vec3> point_G_m, segment_u_G;
+  std::vector<double> segment_length_m;
   // scratch
-  std::vector<Vec3> seg_dir_, force_, moment_;
+  std::vector<Vec3> force_, moment_;
 };
 
 /// Lengths only (cheapest). lengths_m: size N_l.
 void computeWireLengths(const WirePaths& paths, const PoseGeometry& pose,
                         Eigen::Ref<Eigen::VectorXd> lengths_m);
 
-/// Lengths and the Jacobian into data.length_m and data.J.
+/// Lengths and the Jacobian into data.length_m and data.J, the points' positions and the
+/// segments into data.point_G_m, data.segment_u_G and data.segment_length_m.
 void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
                            WireKinematicsData& data);
 
