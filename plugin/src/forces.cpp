@@ -100,73 +100,10 @@ void choleskySolve(double* A, int n, double* b) {
     b[i] = v / A[i + i * n];
   }
 }
-
-/// Engagement factor of a wire at stretch s: min(1, s / delta) (1 without a toe region).
-double engagement(const PathForceParameters& p, double s) {
-  return p.toe_stretch_m > 0 && s < p.toe_stretch_m ? s / p.toe_stretch_m : 1.0;
-}
 }  // namespace
-
-namespace {
-/// The law at length l: spring tension (N) and damping in effect (N s/m); false for a slack
-/// wire (both 0).
-inline bool lawAt(const PathForceParameters& p, double l, double& spring, double& damping) {
-  const double s = l - p.slack_length_m;
-  if (p.is_cartilage) {
-    spring = p.stiffness_N_per_m * s;
-    damping = p.damping_Ns_per_m;
-    return true;
-  }
-  if (!(s > 0)) {
-    spring = damping = 0;
-    return false;
-  }
-  const double e = engagement(p, s);
-  spring = e * p.stiffness_N_per_m * s;
-  damping = e * p.damping_Ns_per_m;
-  return true;
-}
-/// Passive tension from lawAt's values: cartilages push and pull, wires never push.
-inline double passiveFrom(const PathForceParameters& p, bool engaged, double spring,
-                          double damping, double ldot) {
-  if (p.is_cartilage) return spring + damping * ldot;
-  return engaged ? std::max(0.0, spring + damping * ldot) : 0.0;
-}
-}  // namespace
-
-double springTension(const PathForceParameters& p, double l) {
-  double k, c;
-  lawAt(p, l, k, c);
-  return k;
-}
-
-double dampingCoefficient(const PathForceParameters& p, double l) {
-  double k, c;
-  lawAt(p, l, k, c);
-  return c;
-}
-
-double passiveTension(const PathForceParameters& p, double l, double ldot) {
-  double k, c;
-  const bool engaged = lawAt(p, l, k, c);
-  return passiveFrom(p, engaged, k, c, ldot);
-}
-
-double elasticEnergy(const PathForceParameters& p, double l) {
-  double s = l - p.slack_length_m;
-  if (!p.is_cartilage && s < 0) s = 0;
-  const double k = p.stiffness_N_per_m, d = p.toe_stretch_m;
-  if (!p.is_cartilage && d > 0) {  // integral of k x^2/d up to d, then of k x
-    if (s < d) return k * s * s * s / (3 * d);
-    return k * d * d / 3 + 0.5 * k * (s * s - d * d);
-  }
-  return 0.5 * k * s * s;
-}
 
 void applyToeRegion(std::vector<PathForceParameters>& params, double toe_stretch_m) {
-  if (!(toe_stretch_m > 0)) return;
-  for (PathForceParameters& p : params)
-    if (!p.is_cartilage && !(p.toe_stretch_m > 0)) p.toe_stretch_m = toe_stretch_m;
+  for (PathForceParameters& p : params) applyToeRegion(static_cast<PathLaw&>(p), toe_stretch_m);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -339,44 +276,37 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (size_t j = 0; j < pts_.size(); ++j) {
       const Pt& pt = pts_[j];
       SimTK::MobilizedBodyIndex body = pt.mobod;
+      SimTK::Vec3 p;
       if (pt.vl >= 0) {
         const SimTK::Transform& X = X_GL_[pt.vl];
         arm_[j] = X.R() * pt.p_L;  // from the link origin
-        pos_[j] = X.p() + arm_[j];
+        p = X.p() + arm_[j];
         body = vls_[pt.vl].parent;
       } else if (body.isValid()) {
         const SimTK::Transform& X = body_X_[body];
         arm_[j] = X.R() * pt.p_L;
-        pos_[j] = X.p() + arm_[j];
+        p = X.p() + arm_[j];
       } else {
         arm_[j] = SimTK::Vec3(0);
-        pos_[j] = pt.p_L;
+        p = pt.p_L;
       }
+      pos_[j] = toEigen(p);
       if (!velocities) continue;
       if (!body.isValid()) {
-        vel_[j] = SimTK::Vec3(0);
+        vel_[j].setZero();
         continue;
       }
       const SimTK::SpatialVec& V = body_V_[body];
-      vel_[j] = V[1] + V[0] % (pos_[j] - body_X_[body].p());
+      vel_[j] = toEigen(V[1] + V[0] % (p - body_X_[body].p()));
     }
   }
 
-  /// Lengths of all paths (and unit segment directions) from pos_.
+  /// Lengths of all paths, unit segment directions and segment lengths from pos_ (the core
+  /// segment rule, exact lengths).
   void computeLengths() const {
     for (int i = 0; i < np_; ++i) {
-      double l = 0;
       const int b = path_offset_[i], e = path_offset_[i + 1];
-      for (int j = b; j + 1 < e; ++j) {
-        const SimTK::Vec3 d = pos_[j + 1] - pos_[j];
-        const double n = d.norm();
-        l += n;
-        seg_[j] = n;
-        dir_[j] = n > 0 ? d / n : SimTK::Vec3(0);
-      }
-      dir_[e - 1] = SimTK::Vec3(0);
-      seg_[e - 1] = 0;
-      length_[i] = l;
+      length_[i] = computePathSegments(&pos_[b], e - b, 0.0, &dir_[b], &seg_[b]);
     }
   }
 
@@ -391,7 +321,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         const int b = path_offset_[i], e = path_offset_[i + 1];
         for (int j = b; j < e; ++j) {
           if (pts_[j].vl != v) continue;
-          const SimTK::Vec3 g = (j > b ? dir_[j - 1] : SimTK::Vec3(0)) - dir_[j];  // dl/dp_j
+          const SimTK::Vec3 g = toSimTK(lengthGradientAt(&dir_[b], e - b, j - b));  // dl/dp_j
           m += arm_[j] % g;
           f += g;
         }
@@ -424,7 +354,10 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
           }
         }
         // Per path: the spring tension, the damping in effect, whether it can pull.
-        gs.taut[r] = lawAt(p, length_[i], gs.spring[r], gs.damping[r]);
+        const PathLawAtLength at = pathLawAt(p, length_[i]);
+        gs.spring[r] = at.spring_N;
+        gs.damping[r] = at.damping_Ns_per_m;
+        gs.taut[r] = at.engaged;
       }
       double eps = options_.link_drag_fraction * std::max(cmax, 1e-3);
       if (options_.link_drag_limits_rates && rate > 0) {
@@ -440,8 +373,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
           const int b = path_offset_[i], e = path_offset_[i + 1];
           for (int j = b; j < e; ++j) {
             if (pts_[j].vl < 0) continue;
-            if (j > b) G += T / std::max(seg_[j - 1], 1e-4);
-            if (j + 1 < e) G += T / std::max(seg_[j], 1e-4);
+            if (j > b) G += T / std::max(seg_[j - 1], kSegmentContactRadius_m);
+            if (j + 1 < e) G += T / std::max(seg_[j], kSegmentContactRadius_m);
           }
         }
         eps = std::max(eps, G / rate);
@@ -511,10 +444,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     computePositions(state, true);
     computeLengths();
     for (int i = 0; i < np_; ++i) {
-      double ld = 0;
-      for (int j = path_offset_[i]; j + 1 < path_offset_[i + 1]; ++j)
-        ld += ~dir_[j] * (vel_[j + 1] - vel_[j]);
-      ldot0_[i] = ld;
+      const int b = path_offset_[i];
+      ldot0_[i] = pathLengtheningSpeed(&dir_[b], &vel_[b], path_offset_[i + 1] - b);
     }
     const SimTK::Vector& av = active(state);
     const double* a = av.getContiguousScalarData();  // one Vector(np_): contiguous
@@ -528,9 +459,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (int i = 0; i < np_; ++i) {
       const PathForceParameters& p = params_[i];
       const double l = length_[i], ldot = ldot_[i];
-      double spring, damping;
-      const bool engaged = lawAt(p, l, spring, damping);
-      const double tp = passiveFrom(p, engaged, spring, damping, ldot);
+      const PathLawAtLength at = pathLawAt(p, l);
+      const double spring = at.spring_N;
+      const double tp = at.tension(ldot);
       const double t = tp + a[i];
       if (!std::isfinite(l) || !std::isfinite(ldot) || !std::isfinite(t)) {
         last_problem_ = std::string(p.is_cartilage ? "cartilage" : "wire") + " '" + p.name +
@@ -563,13 +494,13 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int b = path_offset_[i], e = path_offset_[i + 1];
       for (int j = b; j < e; ++j) {
         const Pt& pt = pts_[j];
-        const SimTK::Vec3 f = t * (dir_[j] - (j > b ? dir_[j - 1] : SimTK::Vec3(0)));
+        const SimTK::Vec3 f = toSimTK(Vec3(-t * lengthGradientAt(&dir_[b], e - b, j - b)));
         if (pt.vl >= 0) {
           // Onto the link's parent: the balanced link's wrench is only the regularising drag's
           // reaction (-E xdot), which belongs to the parent (it keeps the energy budget exact).
           const SimTK::MobilizedBodyIndex p = vls_[pt.vl].parent;
           if (!p.isValid()) continue;
-          F[p][0] += (pos_[j] - body_X_[p].p()) % f;
+          F[p][0] += (toSimTK(pos_[j]) - body_X_[p].p()) % f;
           F[p][1] += f;
           continue;
         }
@@ -609,7 +540,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     const Pt& pt = pts_[j];
     if (pt.vl >= 0) {
       const SimTK::MobilizedBodyIndex p = vls_[pt.vl].parent;
-      if (p.isValid()) r_G = pos_[j] - body_X_[p].p();
+      if (p.isValid()) r_G = toSimTK(pos_[j]) - body_X_[p].p();
       return p;
     }
     r_G = arm_[j];
@@ -667,12 +598,10 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     std::vector<SimTK::SpatialVec>& wf = lin_wrenches_;
     for (int i = 0; i < np_; ++i) {
       const PathForceParameters& p = params_[i];
-      // Slopes of the force law where it is active (passive_ > 0: spring || damper engaged).
+      // Slopes of the force law where it is active (passive_ > 0: spring || damper engaged):
+      // the spring's stiffness (2 k s / delta in a toe region) and the damping in effect.
       if (!p.is_cartilage && !(passive_[i] > 0)) continue;
-      // dT/dl of the spring (2 k s / delta in a toe region) and the damping in effect.
-      const double st = length_[i] - p.slack_length_m;
-      const double kc = p.stiffness_N_per_m * (!p.is_cartilage && p.toe_stretch_m > 0 && st < p.toe_stretch_m
-                                                   ? 2 * st / p.toe_stretch_m : 1.0);
+      const double kc = springStiffness(p, length_[i]);
       const double cc = dampingCoefficient(p, length_[i]);
       if (kc == 0 && cc == 0) continue;
       // Body wrenches (about body origins, in G) of a unit tension.
@@ -683,7 +612,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         SimTK::Vec3 r;
         const SimTK::MobilizedBodyIndex body = forceBody(j, r);
         if (!body.isValid()) continue;
-        const SimTK::Vec3 f = dir_[j] - (j > b ? dir_[j - 1] : SimTK::Vec3(0));
+        const SimTK::Vec3 f = toSimTK(Vec3(-lengthGradientAt(&dir_[b], e - b, j - b)));
         size_t k = 0;
         while (k < wb.size() && wb[k] != body) ++k;
         if (k == wb.size()) {
@@ -743,8 +672,11 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   mutable SimTK::DiscreteVariableIndex dv_;
   mutable SimTK::ZIndex z_;
   mutable std::vector<SimTK::SpatialVec> jx_;
-  mutable std::vector<SimTK::Vec3> pos_, vel_, arm_, dir_;
-  mutable std::vector<double> seg_;  ///< per point: length of the segment to the next (m)
+  mutable std::vector<SimTK::Vec3> arm_;  ///< per point: from its body's origin, in G (m)
+  /// Per point (in G): position (m), velocity with the links held (m/s), and of the segment
+  /// to the next point its unit direction and length (m; both 0 at a path's last point).
+  mutable std::vector<Vec3> pos_, vel_, dir_;
+  mutable std::vector<double> seg_;
   mutable std::vector<SimTK::Transform> X_GL_, X_FM_, body_X_;
   mutable std::vector<SimTK::SpatialVec> body_V_;
   mutable std::vector<SimTK::Rotation> R_GF_;

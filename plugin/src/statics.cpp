@@ -18,20 +18,6 @@ namespace {
 
 std::string num(double x) { return timeText(x); }
 
-// The C1 continuation of a linear wire's max(0, k s) used by solve()'s smoothed stages (s =
-// l - l0 the stretch, e > 0 the width, m): 0 for s <= -e, k (s + e)^2 / (4 e) for |s| < e,
-// k s for s >= e; its energy is the integral from s = -infinity.
-double smoothTension(double k, double s, double e) {
-  if (s >= e) return k * s;
-  if (s <= -e) return 0;
-  return k * (s + e) * (s + e) / (4 * e);
-}
-double smoothEnergy(double k, double s, double e) {
-  if (s >= e) return k * (0.5 * s * s + e * e / 6);
-  if (s <= -e) return 0;
-  return k * (s + e) * (s + e) * (s + e) / (12 * e);
-}
-
 }  // namespace
 
 StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::move(options)) {
@@ -147,11 +133,7 @@ double StaticSolver::energy(const SimTK::State& state, double* gravity_J, double
   kin_->computeLengths(state);
   double ve = 0;
   const Eigen::VectorXd& l = kin_->data().length_m;
-  for (int i = 0; i < l.size(); ++i) {
-    const PathForceParameters& p = params_[i];
-    ve += smoothed(p) ? smoothEnergy(p.stiffness_N_per_m, l[i] - p.slack_length_m, smoothing_m_)
-                      : elasticEnergy(p, l[i]);
-  }
+  for (int i = 0; i < l.size(); ++i) ve += smoothedElasticEnergy(params_[i], l[i], smoothing_m_);
   if (gravity_J) *gravity_J = vg;
   if (elastic_J) *elastic_J = ve;
   return vg + ve;
@@ -160,20 +142,10 @@ double StaticSolver::energy(const SimTK::State& state, double* gravity_J, double
 void StaticSolver::gradient(const SimTK::State& state, Eigen::VectorXd& g) const {
   kin_->compute(state, false);
   const Eigen::VectorXd& l = kin_->data().length_m;
-  if (frozen_)  // the Hessian's smooth extension: each wire keeps its taut/slack state
-    for (int i = 0; i < l.size(); ++i) {
-      const PathForceParameters& p = params_[i];
-      const double st = l[i] - p.slack_length_m;
-      T_[i] = p.is_cartilage || taut_[i] == 2 ? p.stiffness_N_per_m * st
-              : taut_[i] == 1                ? p.stiffness_N_per_m * st * st / p.toe_stretch_m
-                                             : 0.0;
-    }
+  if (frozen_)  // the Hessian's smooth extension: each wire keeps its branch of the law
+    for (int i = 0; i < l.size(); ++i) T_[i] = springTensionOnRegion(params_[i], l[i], region_[i]);
   else
-    for (int i = 0; i < l.size(); ++i) {
-      const PathForceParameters& p = params_[i];
-      T_[i] = smoothed(p) ? smoothTension(p.stiffness_N_per_m, l[i] - p.slack_length_m, smoothing_m_)
-                          : passiveTension(p, l[i], 0);
-    }
+    for (int i = 0; i < l.size(); ++i) T_[i] = smoothedSpringTension(params_[i], l[i], smoothing_m_);
   g.noalias() = kin_->data().J.transpose() * T_;
   // Gravity: m g at every mass centre, through Simbody's J^T.
   const SimTK::SimbodyMatterSubsystem& matter = system_->matter();
@@ -257,12 +229,9 @@ void StaticSolver::hessian(SimTK::State& state, const Eigen::VectorXd& g0, int* 
   // only (an unsymmetric, even indefinite artefact of order k): difference the smooth energy
   // with every wire's taut/slack state frozen at the current pose instead.
   kin_->computeLengths(state);
-  taut_.resize(params_.size());
-  for (size_t i = 0; i < params_.size(); ++i) {  // 0 slack, 1 in the toe region, 2 beyond
-    const PathForceParameters& p = params_[i];
-    const double st = kin_->data().length_m[i] - p.slack_length_m;
-    taut_[i] = !(st > 0) ? 0 : (p.toe_stretch_m > 0 && st < p.toe_stretch_m ? 1 : 2);
-  }
+  region_.resize(params_.size());
+  for (size_t i = 0; i < params_.size(); ++i)
+    region_[i] = pathLawRegion(params_[i], kin_->data().length_m[i]);
   frozen_ = smoothing_m_ == 0;  // the smoothed law is C1: difference it as it is
   for (int d = 0; d < n; ++d) {
     du[d] = h;
@@ -454,23 +423,19 @@ void StaticSolver::fixedBodyReaction(const SimTK::State& state, Vec3& force_G_N,
   Vec3 f = Vec3::Zero(), mo = Vec3::Zero();
   // Path forces on every body point: point k is pulled by T towards its neighbours (they
   // cancel in pairs except at points fixed to ground).
-  kin_->computeLengths(state);
-  const PoseGeometry& pose = kin_->pose();
+  kin_->compute(state, false);
+  const WireKinematicsData& data = kin_->data();
   const WirePaths& paths = kin_->paths();
-  std::vector<Vec3> p;
   for (int i = 0; i < paths.size(); ++i) {
-    const double T = passiveTension(params_[i], kin_->data().length_m[i], 0);
+    const double T = passiveTension(params_[i], data.length_m[i], 0);
     if (T == 0) continue;
     const auto& pts = paths.points(i);
-    p.resize(pts.size());
-    for (size_t k = 0; k < pts.size(); ++k) p[k] = pose.pointInGround(pts[k].link, pts[k].p_L_m);
-    for (size_t k = 0; k < pts.size(); ++k) {
+    const int b = paths.pointOffset(i), n = static_cast<int>(pts.size());
+    for (int k = 0; k < n; ++k) {
       if (pts[k].link < 0) continue;  // on ground: not a force on the model
-      Vec3 dir = Vec3::Zero();
-      if (k + 1 < pts.size() && (p[k + 1] - p[k]).norm() > 0) dir += (p[k + 1] - p[k]).normalized();
-      if (k > 0 && (p[k - 1] - p[k]).norm() > 0) dir += (p[k - 1] - p[k]).normalized();
+      const Vec3 dir = -lengthGradientAt(&data.segment_u_G[b], n, k);
       f += T * dir;
-      mo += (p[k] - o).cross(T * dir);
+      mo += (data.point_G_m[b + k] - o).cross(T * dir);
     }
   }
   const Vec3 g = system_->model().gravity_m_per_s2;

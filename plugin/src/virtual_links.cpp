@@ -12,9 +12,10 @@
 namespace somato {
 namespace {
 
-// A segment shorter than r = kContactRadius_m (a link reaching one of its wire's other
-// points, e.g. a junction pulled onto a via-point) has the length r/2 + |d|^2/(2r): C1, so
-// Newton converges; longer segments have their exact length.
+// The core segment rule with the contact radius r = kContactRadius_m: a segment shorter than r
+// (a link reaching one of its wire's other points, e.g. a junction pulled onto a via-point)
+// has the length r/2 + |d|^2/(2r): C1, so Newton converges; longer segments have their exact
+// length.
 constexpr double kR = VirtualLinkBalance::kContactRadius_m;
 // Per-iteration step limits per link (m, rad).
 constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
@@ -114,7 +115,7 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
   kin.computeLengths(s0);
   k_.resize(nl);
   l0_.resize(nl);
-  pull_only_.assign(nl, 1);
+  laws_.assign(nl, PathLaw{});
   for (int i = 0; i < nl; ++i) {
     double k = 0;
     std::optional<double> rest;
@@ -129,10 +130,12 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
       const Cartilage& c = model.cartilages[i - nw];
       k = c.stiffness_N_per_m;
       rest = c.rest_length_m;
-      pull_only_[i] = 0;
+      laws_[i].is_cartilage = true;
     }
     k_[i] = k > 0 ? k : 1.0;
     l0_[i] = rest ? *rest : kin.data().length_m[i];
+    laws_[i].stiffness_N_per_m = k_[i];  // no damping, no toe region
+    laws_[i].slack_length_m = l0_[i];
   }
   // Paths with a point on a virtual link, and groups of links that share a path.
   const int nv = count();
@@ -182,7 +185,7 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
       }
   for (Group& g : groups_) {
     for (int v : g.vls) g.convex = g.convex && !vl_rot_[v];
-    for (int p : g.paths) g.convex = g.convex && pull_only_[paths_[p].index];
+    for (int p : g.paths) g.convex = g.convex && !laws_[paths_[p].index].is_cartilage;
     g.H.setZero(g.n, g.n);
     for (Eigen::VectorXd* v : {&g.g, &g.step, &g.dl, &g.rhs, &g.x, &g.tmp}) v->setZero(g.n);
     g.E.setZero(g.n, g.n);
@@ -206,22 +209,10 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
 }
 
 void VirtualLinkBalance::law(int row, double l, double* phi, double* T, double* dT) const {
-  const double k = k_[row], s = l - l0_[row], tn = t_nom_[row];
-  if (pull_only_[row]) {
-    const double d = options_.slack_blend_m, h = 0.5 * d;
-    if (s <= -h) {
-      *phi = 0, *T = 0, *dT = 0;
-    } else if (s < h) {
-      const double w = s + h;
-      *phi = k * w * w * w / (6 * d), *T = k * w * w / (2 * d), *dT = k * w / d;
-    } else {
-      *phi = k * (0.5 * s * s + d * d / 24), *T = k * s, *dT = k;
-    }
-  } else {
-    *phi = 0.5 * k * s * s, *T = k * s, *dT = k;
-  }
-  *phi += tn * l;
-  *T += tn;
+  // The core law smoothed over |s| < slack_blend_m / 2 (cartilages: exact), plus T_nom.
+  const double w = 0.5 * options_.slack_blend_m, tn = t_nom_[row];
+  *T = smoothedSpringTension(laws_[row], l, w, dT) + tn;
+  *phi = smoothedElasticEnergy(laws_[row], l, w) + tn * l;
 }
 
 double VirtualLinkBalance::tension(int path, double length_m, double* dT_dl) const {
@@ -322,26 +313,13 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
       const PathPoint& pt = points_[j];
       wp_[j] = pt.vl >= 0 ? Vec3(poses.o_G[pt.vl] + poses.R_G[pt.vl] * pt.p_L) : fixed_p_[j];
     }
-    double l = 0;
-    for (int j = b; j + 1 < e; ++j) {
-      const Vec3 d = wp_[j + 1] - wp_[j];
-      const double n2 = d.squaredNorm();
-      if (n2 >= kR * kR) {
-        wlen_[j] = std::sqrt(n2);
-        wu_[j] = d / wlen_[j];
-        l += wlen_[j];
-      } else {
-        wlen_[j] = -1;  // marks the contact form: dlen/dd = d / r, d2len/dd2 = I / r
-        wu_[j] = d / kR;
-        l += 0.5 * kR + 0.5 * n2 / kR;
-      }
-    }
+    const double l = computePathSegments(&wp_[b], e - b, kR, &wu_[b], &wlen_[b]);
     double phi, T, dT;
     law(P.index, l, &phi, &T, &dT);
     V += phi;
     sum_T += std::abs(T);
     for (int j = b; j < e; ++j)
-      we_[j] = (j > b ? wu_[j - 1] : Vec3::Zero()) - (j + 1 < e ? wu_[j] : Vec3::Zero());
+      we_[j] = lengthGradientAt(&wu_[b], e - b, j - b);
     const bool second = der != Derivative::None;
     if (second) grp.dl.setZero();
     double ldot = 0;  // dl/dt from the skeletal points, links held still
@@ -373,12 +351,12 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
     if (!second) continue;
     H.noalias() += dT * grp.dl * grp.dl.transpose();
     if (rate) grp.rhs += (dT * ldot) * grp.dl;
-    // Curvature of the segments: T (I - u u^T) / len.
+    // Curvature of the segments: T (I - u u^T) / len, T I / r in contact (len < r).
     for (int j = b; j + 1 < e; ++j) {
       const int A = j, B = j + 1;
       const bool va = points_[A].vl >= 0, vb = points_[B].vl >= 0;
       if (!va && !vb) continue;
-      const Mat3 Pm = wlen_[j] > 0 ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
+      const Mat3 Pm = wlen_[j] >= kR ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
                                     : Mat3((T / kR) * Mat3::Identity());
       if (va) addBlock(A, A, Pm);
       if (vb) addBlock(B, B, Pm);

@@ -11,13 +11,16 @@
 // fixed to (checked in tests/plugin/test_forces.cpp against
 // WireKinematics::generalizedForcesFromTensions).
 //
-// Force laws per path, s = l - l0 (stretch, m), ldot = lengthening speed (m/s), and for wires
-// the toe region's engagement e = min(1, s / delta) (delta = 1 mm by default; e = 1 without):
+// Force law per path: the core path law (somato/core/path_law.h), s = l - l0 (stretch, m),
+// ldot = lengthening speed (m/s), and for wires the toe region's engagement
+// e = min(1, s / delta) (delta = 1 mm by default; e = 1 without):
 //   muscle            T = a + max(0, e (k s + c ldot)) if s > 0, else a  (soft, active a >= 0)
 //   tendon, ligament  T =     max(0, e (k s + c ldot)) if s > 0, else 0  (hard spring)
 //   cartilage         T = k s + c ldot                                    (push and pull)
-// Potential energy: the integral of e k s for wires (1/2 k max(0, s)^2 without a toe region),
-// 1/2 k s^2 for cartilages.
+// Potential energy: elasticEnergy (the integral of e k s for wires, 1/2 k s^2 for cartilages).
+// Path geometry: the core segment rule (somato/core/wire_kinematics.h) with exact lengths
+// (contact radius 0); the lateral stiffness below divides by max(segment length,
+// kSegmentContactRadius_m).
 // Energy budget (two auxiliary state variables z, integrated with the motion):
 //   dissipated_J   = int (T_passive - k s+) ldot dt  (>= 0; = c ldot^2 while not clamped)
 //   active_work_J  = int -a ldot dt                  (work of the active tensions on the body)
@@ -44,6 +47,7 @@
 #pragma once
 
 #include <somato/core/diagnostics.h>
+#include <somato/core/path_law.h>
 #include <somato/plugin/kinematics.h>
 
 #include <string>
@@ -51,19 +55,14 @@
 
 namespace somato {
 
-/// The resolved force law of one path (a wire or a cartilage).
-struct PathForceParameters {
+/// The resolved force law of one path (a wire or a cartilage): the core PathLaw (kind,
+/// stiffness N/m, damping N s/m, slack/rest length m, toe region m) with the path's name,
+/// muscle flag and source. springTension, dampingCoefficient, passiveTension, elasticEnergy
+/// (somato/core/path_law.h) take it as it is.
+struct PathForceParameters : PathLaw {
   std::string name;
-  bool is_cartilage = false;
   bool is_muscle = false;
   WireKind kind = WireKind::Muscle;  ///< wires only
-  double stiffness_N_per_m = 0;
-  double damping_Ns_per_m = 0;
-  double slack_length_m = 0;  ///< wires: slack length; cartilages: rest length
-  /// Wires: toe region (m), 0 = none. With delta > 0 both the spring and the damper engage
-  /// linearly over the first delta of stretch: T = min(1, s/delta) (k s + c ldot), so T is
-  /// continuous at slack and the link rates k/c stay as they are (see springTension).
-  double toe_stretch_m = 0;
   SourceLocation where;
 };
 
@@ -92,16 +91,6 @@ struct ForceDefaults {
 std::vector<PathForceParameters> resolveForceParameters(const Model& model,
                                                         const Eigen::VectorXd& default_lengths_m);
 
-/// Elastic part of a path's tension (N) at length l (m): cartilage k s; wire k s for s > 0
-/// (k s^2 / delta in a toe region s < delta), else 0.
-double springTension(const PathForceParameters& p, double length_m);
-/// Damping coefficient (N s/m) in effect at length l (m): cartilage c; wire c for s > 0
-/// (c s / delta in a toe region), else 0.
-double dampingCoefficient(const PathForceParameters& p, double length_m);
-/// Passive tension (N) of one path at length l (m) and lengthening speed ldot (m/s).
-double passiveTension(const PathForceParameters& p, double length_m, double ldot_m_per_s);
-/// Elastic potential energy (J) of one path at length l (m).
-double elasticEnergy(const PathForceParameters& p, double length_m);
 /// Gives every wire without a toe region of its own (toe_stretch_m = 0) the toe region
 /// toe_stretch_m (m; 0: none), as WireForceElement and StaticSolver apply their options.
 void applyToeRegion(std::vector<PathForceParameters>& params, double toe_stretch_m);

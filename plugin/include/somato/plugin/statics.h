@@ -1,12 +1,13 @@
-// somato/plugin/statics.h -- static equilibrium of a model hanging from a fixed body
-// (issue 3, "Statics"): the pose where gravity and the elastic wires and cartilages balance,
+// somato/plugin/statics.h -- static equilibrium of a model hanging from a fixed body:
+// the pose where gravity and the elastic wires and cartilages balance,
 // found by minimising the potential energy instead of letting a damped simulation settle.
 //
 // Energy (J), over the body coordinates and the virtual-link poses, the fixed body welded:
 //     V(q) = sum_b m_b (-g . p_G,com_b)  +  sum_i E_i(l_i(q))
 // E_i the elastic energy of path i with the forward-dynamics force law and parameters
-// (forces.h: resolveForceParameters, passiveTension, elasticEnergy; dampers play no part at
-// rest, active tensions are zero): 1/2 k max(0, l - l0)^2 for wires, 1/2 k (l - l0)^2 for
+// (forces.h: resolveForceParameters; the core path law, somato/core/path_law.h:
+// elasticEnergy, springTension; dampers play no part at rest, active tensions are zero):
+// 1/2 k max(0, l - l0)^2 for wires (with the toe region's cubic start), 1/2 k (l - l0)^2 for
 // cartilages. Virtual links are massless (no gravity), free 6-DOF bodies.
 //
 // Coordinates and steps: the solved system (system()) is the model re-rooted at the fixed
@@ -71,7 +72,7 @@ struct StaticsOptions {
   double max_translation_step_m = 0.05;
   /// Continuation of the wires' law (s = l - l0): one Newton stage per width e (m), in this
   /// order, with the C1 law k (s + e)^2 / (4 e) on |s| < e (0 below, k s above) for every wire
-  /// (also those with a toe region), each to max |g| <= smoothed_relative_tolerance * W * 1 m *
+  /// (also those with a toe region; the path law's smoothedSpringTension of width e), each to max |g| <= smoothed_relative_tolerance * W * 1 m *
   /// e / smoothing_widths_m[0] (W the weight, N); then the exact law (with its toe region) to
   /// relative_tolerance. Empty: the exact law from the start (human53 with the default toe
   /// region: 196 iterations instead of 61; linear law: 218 instead of 54).
@@ -186,12 +187,9 @@ class StaticSolver {
   mutable Eigen::VectorXd T_, g_scratch_;
   mutable Eigen::MatrixXd H_;
   mutable Eigen::LDLT<Eigen::MatrixXd> ldlt_;
-  mutable std::vector<char> taut_;  ///< per path at the Hessian's pose: 0 slack, 1 toe, 2 taut
-  mutable bool frozen_ = false;     ///< gradient() with taut_ frozen (Hessian columns)
+  mutable std::vector<PathLawRegion> region_;  ///< per path: its branch at the Hessian's pose
+  mutable bool frozen_ = false;     ///< gradient() with region_ frozen (Hessian columns)
   mutable double smoothing_m_ = 0;  ///< solve()'s current width (m); 0 = the exact law
-  bool smoothed(const PathForceParameters& p) const {
-    return smoothing_m_ > 0 && !p.is_cartilage;
-  }
   mutable SimTK::State model_scratch_;
 };
 

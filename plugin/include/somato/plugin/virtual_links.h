@@ -9,7 +9,8 @@
 //   cartilage (pushes and pulls):                 phi_i = 1/2 k_i (l_i - l0_i)^2 + T_nom,i l_i,
 // whose path tension is T_i = dphi_i/dl_i: for a wire T_i = k_i max(0, l_i - l0_i) + T_nom,i
 // (psi blends the kink over |l - l0| < delta/2 with a quadratic, so T is C1; delta =
-// slack_blend_m), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i. k_i: the path's stiffness
+// slack_blend_m: the core path law's smoothedSpringTension of width delta/2, without damping
+// or toe region, somato/core/path_law.h), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i. k_i: the path's stiffness
 // (the wire's, else the model's per-kind default, else 1 N/m), l0_i its slack / rest length
 // (else its length at the default pose), T_nom,i a constant nominal tension: the pretension
 // (default 1 N for wires, 0 for cartilage) that keeps a link determined when all its wires are
@@ -44,6 +45,7 @@
 // reason text allocates).
 #pragma once
 
+#include <somato/core/path_law.h>
 #include <somato/plugin/kinematics.h>
 
 #include <Eigen/Cholesky>
@@ -86,8 +88,9 @@ struct VirtualLinkStatus {
 class VirtualLinkBalance {
  public:
   /// A link closer than this (m) to a neighbouring point of one of its wires (a junction
-  /// pulled onto a via-point) is held there: the segment's length is r/2 + d^2/(2r) below r.
-  static constexpr double kContactRadius_m = 1e-4;
+  /// pulled onto a via-point) is held there: the segment's length is r/2 + d^2/(2r) below r
+  /// (the core segment rule, somato/core/wire_kinematics.h).
+  static constexpr double kContactRadius_m = kSegmentContactRadius_m;
   /// Groups with more unknowns than this use a shifted Cholesky (H + tau I, tau raised until
   /// positive definite) per Newton step instead of an eigen-decomposition.
   static constexpr int kEigenMax = 24;
@@ -188,13 +191,13 @@ class VirtualLinkBalance {
   std::vector<PathPoint> points_;
   std::vector<Path> paths_;
   Eigen::VectorXd k_, l0_, t_nom_;
-  std::vector<char> pull_only_;  ///< per row of J: wire (pull only) or cartilage
+  std::vector<PathLaw> laws_;  ///< per row of J: k_, l0_ and the kind (wire or cartilage)
   // Scratch (mutable: solves are const; one object per thread).
   mutable std::vector<Group> groups_;
   mutable Poses poses_, trial_, start_;
   mutable std::vector<Vec3> fixed_p_, fixed_v_;      ///< per point: ground position, velocity
-  mutable std::vector<Vec3> wp_, wu_, we_;           ///< per point: position, segment dir, dl/dp
-  mutable std::vector<double> wlen_;                 ///< per point: segment length
+  mutable std::vector<Vec3> wp_, wu_, we_;           ///< per point: position, segment dL/dd, dl/dp
+  mutable std::vector<double> wlen_;                 ///< per point: segment distance |d| (m)
   mutable std::vector<Vec3> w_P_, v_P_;              ///< per link: parent's angular velocity, origin velocity as fixed on the parent
 };
 
