@@ -33,6 +33,8 @@ Eigen::VectorXd WireKinematics::generalizedForcesFromTensions(
   const SimTK::SimbodyMatterSubsystem& matter = system_.matter();
   SimTK::Vector_<SimTK::SpatialVec> body_forces(matter.getNumBodies());
   body_forces.setToZero();
+  // Simbody's station positions and its own normalisation, not the core segment rule: this is
+  // the independent check of -J^T T.
   for (int i = 0; i < paths_.size(); ++i) {
     const auto& pts = paths_.points(i);
     std::vector<SimTK::Vec3> p_G(pts.size());

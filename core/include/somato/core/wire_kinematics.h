@@ -58,6 +58,7 @@ struct PoseGeometry {
 ///                     r/2 + |d|^2 / (2 r)    for |d| < r   (C1 at |d| = r)
 ///   direction  u(d) = dL/dd = d / |d| (unit) for |d| >= r and d != 0, d / r below r,
 ///                     0 for d = 0 (r = 0: a zero-length segment has no direction)
+/// (the branch is decided on |d| = sqrt(d . d) >= r).
 /// r = 0 gives the exact length, used by every length that is reported or fed to a force
 /// law; r = kSegmentContactRadius_m gives the virtual-link balance a length with a continuous
 /// gradient when a link reaches a neighbouring point of its path (Newton's method). Where a
