@@ -1,5 +1,5 @@
-// hanging_statics: the static equilibrium of a model hanging from a fixed body (issue 3,
-// "Statics"): minimises gravity + elastic energy of all wires and cartilages (plugin/dynamics/statics.h)
+// hanging_statics: the static equilibrium of a model hanging from a fixed body:
+// minimises gravity + elastic energy of all wires and cartilages (plugin/dynamics/statics.h)
 // instead of letting a damped simulation settle, then checks that the weld reaction equals the
 // total weight and that the generalized-force residual vanishes.
 //

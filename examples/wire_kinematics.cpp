@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
 
     // States are the mutable part: here the default pose, realized to Stage::Position.
     const SimTK::State state = system.makeDefaultState();
-    somato::WireKinematics kinematics(system);
+    somato::StateWireKinematics kinematics(system);
     kinematics.compute(state, /*with_speeds=*/false);
     const somato::WireKinematicsData& data = kinematics.data();
 

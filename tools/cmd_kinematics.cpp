@@ -55,7 +55,7 @@ int runKinematics(int argc, char** argv) {
   }
   makeDirectory(out);
 
-  WireKinematics kin(system);
+  StateWireKinematics kin(system);
   const int nframes = pose_table.rows(), nl = kin.paths().size();
   Eigen::MatrixXd lengths(nframes, nl), ldot(with_speeds ? nframes : 0, nl);
   Eigen::MatrixXd J0;

@@ -47,7 +47,7 @@ std::vector<Sequence>& sequences() {
 }
 
 Sequence humanSizedSequence() {
-  test::FdCase c = test::makeHumanSizedCase();
+  test::DistributionCase c = test::makeHumanSizedCase();
   Sequence q{"human_sized", c.problem, {}, {}};
   const int frames = 20;
   // torques: a smoothly varying mix of reachable (-J^T T*) and unreachable parts, the

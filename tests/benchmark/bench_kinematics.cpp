@@ -38,7 +38,7 @@ SimTK::State randomState(const somato::SomatoSystem& sys, unsigned seed) {
 }
 
 void BM_WireJacobian(benchmark::State& st, const somato::SomatoSystem* sys) {
-  somato::WireKinematics kin(*sys);
+  somato::StateWireKinematics kin(*sys);
   const SimTK::State s = randomState(*sys, 1);
   for (auto _ : st) {
     kin.compute(s, true);
@@ -50,7 +50,7 @@ void BM_WireJacobian(benchmark::State& st, const somato::SomatoSystem* sys) {
 }
 
 void BM_WireLengths(benchmark::State& st, const somato::SomatoSystem* sys) {
-  somato::WireKinematics kin(*sys);
+  somato::StateWireKinematics kin(*sys);
   const SimTK::State s = randomState(*sys, 1);
   for (auto _ : st) {
     kin.computeLengths(s);
@@ -61,7 +61,7 @@ void BM_WireLengths(benchmark::State& st, const somato::SomatoSystem* sys) {
 // Baseline: J from Simbody's station Jacobian of every path point (3 x N_G each), the way a
 // code without the sparse path walk computes it.
 void BM_StationJacobianBaseline(benchmark::State& st, const somato::SomatoSystem* sys) {
-  somato::WireKinematics kin(*sys);
+  somato::StateWireKinematics kin(*sys);
   const SimTK::State s = randomState(*sys, 1);
   const auto& matter = sys->matter();
   const int nl = kin.paths().size(), nd = sys->ndof();

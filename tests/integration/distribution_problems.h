@@ -1,5 +1,5 @@
 // Test-only helper (header only) shared by the force-distribution tests: realistic length
-// Jacobians J from random models (SomatoSystem + WireKinematics at random poses), and
+// Jacobians J from random models (SomatoSystem + StateWireKinematics at random poses), and
 // generalized forces that are reachable (tau = -J^T T*, T* >= 0) or random.
 #pragma once
 
@@ -14,9 +14,9 @@
 
 namespace somato::test {
 
-struct FdCase {
+struct DistributionCase {
   std::unique_ptr<SomatoSystem> system;
-  std::unique_ptr<WireKinematics> kin;
+  std::unique_ptr<StateWireKinematics> kin;
   DistributionProblem problem;
   int nl() const { return static_cast<int>(problem.kind.size()); }
   int ng() const { return system->ndof(); }
@@ -48,19 +48,19 @@ struct FdCase {
 };
 
 /// A random model of `spec` with its system and kinematics; problem from the model.
-inline FdCase makeFdCase(const RandomModelSpec& spec, unsigned seed) {
-  FdCase c;
+inline DistributionCase makeFdCase(const RandomModelSpec& spec, unsigned seed) {
+  DistributionCase c;
   c.system = std::make_unique<SomatoSystem>(makeRandomModel(spec, seed));
-  c.kin = std::make_unique<WireKinematics>(*c.system);
+  c.kin = std::make_unique<StateWireKinematics>(*c.system);
   c.problem = makeDistributionProblem(c.system->model());
   return c;
 }
 
 /// The reference human's size (N_l = 547, N_G = 155 + virtual links; see humanSizedSpec).
-inline FdCase makeHumanSizedCase(unsigned seed = 53) { return makeFdCase(humanSizedSpec(), seed); }
+inline DistributionCase makeHumanSizedCase(unsigned seed = 53) { return makeFdCase(humanSizedSpec(), seed); }
 
 /// A small model (20 wires, 4 cartilages).
-inline FdCase makeSmallCase(unsigned seed, int wires = 20, int cartilages = 4) {
+inline DistributionCase makeSmallCase(unsigned seed, int wires = 20, int cartilages = 4) {
   RandomModelSpec spec;
   spec.wires = wires;
   spec.cartilages = cartilages;

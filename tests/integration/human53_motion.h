@@ -44,7 +44,7 @@ inline ModelMotionFrames makeModelMotionFrames(const std::string& model_path, in
   m.problem = makeDistributionProblem(model);
   m.problem.a_tau = distributedDofWeights(topo);
   const SyntheticMotion synth(model, topo);
-  WireKinematics kin(*m.system);
+  StateWireKinematics kin(*m.system);
   InverseDynamics id(*m.system);
   SimTK::State s = m.system->makeDefaultState();
   Eigen::VectorXd q, u, qa, ua, qb, ub, udot, tau;

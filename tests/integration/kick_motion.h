@@ -10,7 +10,7 @@
 //      mapped onto the model, filterMotion at the default 6 Hz, per frame the skeletal q with
 //      the virtual links warm-started from the previous frame, VirtualLinkBalance::solvePoses,
 //      the skeletal u, solveSpeeds, InverseDynamics::compute; then per distribution method:
-//      WireKinematics::compute, free-joint rows of tau_G zeroed and a_tau = 0 there,
+//      StateWireKinematics::compute, free-joint rows of tau_G zeroed and a_tau = 0 there,
 //      makeDistributionProblem(model, 1000 N)).
 //
 // tests/integration/test_distribution_kick.cpp checks that these frames are the command's (tau.sto and the
@@ -104,7 +104,7 @@ inline RetargetedFrames makeRetargetedFrames(const std::string& model_path,
 
   InverseDynamics id(system);
   VirtualLinkBalance vl(system);
-  WireKinematics kin(system);
+  StateWireKinematics kin(system);
   const int n = static_cast<int>(m.motion.time_s.size());
   SimTK::State state = system.makeDefaultState();
   Eigen::VectorXd q_links = system.getCoordinates(state), q(topo.ncoord), u(topo.ndof), tau;

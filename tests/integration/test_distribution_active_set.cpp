@@ -13,16 +13,16 @@
 namespace somato {
 namespace {
 
-using test::FdCase;
+using test::DistributionCase;
 using test::kktError;
 
 class ActiveSetHuman : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { c_ = new FdCase(test::makeHumanSizedCase()); }
+  static void SetUpTestSuite() { c_ = new DistributionCase(test::makeHumanSizedCase()); }
   static void TearDownTestSuite() { delete c_; }
-  static FdCase* c_;
+  static DistributionCase* c_;
 };
-FdCase* ActiveSetHuman::c_ = nullptr;
+DistributionCase* ActiveSetHuman::c_ = nullptr;
 
 TEST_F(ActiveSetHuman, ReferenceSize) {
   EXPECT_EQ(c_->nl(), 547);
@@ -131,7 +131,7 @@ TEST_F(ActiveSetHuman, LargerWeightSmallerResidual) {
 
 // A non-zero nominal tension T_s (constant and from a callback) and non-uniform weights.
 TEST(ActiveSet, NominalTensionsAndWeightsMatchIpopt) {
-  FdCase c = test::makeSmallCase(3, 40, 6);
+  DistributionCase c = test::makeSmallCase(3, 40, 6);
   DistributionProblem p = c.problem;
   p.nominal_tension_N = test::randomTensions(p, 11, 50, 0.0);
   p.a_f = Eigen::VectorXd::LinSpaced(c.nl(), 0.5, 2.0);

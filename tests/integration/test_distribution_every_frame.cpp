@@ -138,24 +138,24 @@ Deviations checkEveryFrame(const Motion& m, DistributionFormulation form) {
 }
 
 
-TEST(FdEveryFrame, Human53RelaxedQP) {
+TEST(DistributionEveryFrame, Human53RelaxedQP) {
   const Motion& m = human53Motion();
   ASSERT_EQ(m.J.size(), 100u);
   checkEveryFrame(m, DistributionFormulation::RelaxedQP);
 }
 
-TEST(FdEveryFrame, Human53WeightedSquares) {
+TEST(DistributionEveryFrame, Human53WeightedSquares) {
   checkEveryFrame(human53Motion(), DistributionFormulation::WeightedSquares);
 }
 
-TEST(FdEveryFrame, KickRelaxedQP) {
+TEST(DistributionEveryFrame, KickRelaxedQP) {
   SOMATO_REQUIRE_KICK();
   const Motion& m = kickMotion();
   ASSERT_EQ(m.J.size(), 109u);
   checkEveryFrame(m, DistributionFormulation::RelaxedQP);
 }
 
-TEST(FdEveryFrame, KickWeightedSquares) {
+TEST(DistributionEveryFrame, KickWeightedSquares) {
   SOMATO_REQUIRE_KICK();
   checkEveryFrame(kickMotion(), DistributionFormulation::WeightedSquares);
 }

@@ -22,7 +22,7 @@ DistributionResult solveOnce(const DistributionProblem& p, DF f, DS s, const Spa
 }
 
 TEST(Glpk, MatchesIpoptOnExactAndRelaxedLP) {
-  test::FdCase c = test::makeSmallCase(4, 80, 6);
+  test::DistributionCase c = test::makeSmallCase(4, 80, 6);
   const SparseMatrixRM J = c.jacobian(2);
   const Eigen::VectorXd Tstar = test::randomTensions(c.problem, 3, 100);
   const Eigen::VectorXd reachable = -(J.transpose() * Tstar);
@@ -60,7 +60,7 @@ TEST(Glpk, MatchesIpoptOnExactAndRelaxedLP) {
 // The L1 penalty is exact: with w_LP = 1e8 (the paper's) the relaxed LP of a reachable torque
 // has the exact LP's optimum (Ipopt's exact LP as the independent reference).
 TEST(Glpk, RelaxedLPPenaltyIsExact) {
-  test::FdCase c = test::makeSmallCase(4, 80, 6);
+  test::DistributionCase c = test::makeSmallCase(4, 80, 6);
   const SparseMatrixRM J = c.jacobian(2);
   const Eigen::VectorXd tau = -(J.transpose() * test::randomTensions(c.problem, 3, 100));
   const DistributionResult g = solveOnce(c.problem, DF::RelaxedLP, DS::Glpk, J, tau);
@@ -75,7 +75,7 @@ TEST(Glpk, RelaxedLPPenaltyIsExact) {
 
 // An LP optimum sits at a vertex: at most N_G + (number of free-sign paths) paths non-zero.
 TEST(Glpk, ExactLPSolutionIsAVertex) {
-  test::FdCase c = test::makeSmallCase(7, 80, 0);
+  test::DistributionCase c = test::makeSmallCase(7, 80, 0);
   const SparseMatrixRM J = c.jacobian(4);
   const Eigen::VectorXd tau = -(J.transpose() * test::randomTensions(c.problem, 5, 100, 0.0));
   const DistributionResult g = solveOnce(c.problem, DF::ExactLP, DS::Glpk, J, tau);
@@ -87,7 +87,7 @@ TEST(Glpk, ExactLPSolutionIsAVertex) {
 }
 
 TEST(Glpk, InfeasibleExactLP) {
-  test::FdCase c = test::makeSmallCase(5, 3, 0);
+  test::DistributionCase c = test::makeSmallCase(5, 3, 0);
   const SparseMatrixRM J = c.jacobian(1);
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 2, 10);
   const DistributionResult e = solveOnce(c.problem, DF::ExactLP, DS::Glpk, J, tau);
@@ -102,7 +102,7 @@ TEST(Glpk, InfeasibleExactLP) {
 // Warm start: over a smooth sequence the previous basis is reused; same optimum as a cold
 // solve, fewer simplex iterations.
 TEST(Glpk, WarmStartSameOptimumFewerIterations) {
-  test::FdCase c = test::makeSmallCase(8, 60, 4);
+  test::DistributionCase c = test::makeSmallCase(8, 60, 4);
   ForceDistributor warm(c.problem, DF::RelaxedLP, DS::Glpk);
   DistributionOptions o;
   o.warm_start = false;
@@ -127,7 +127,7 @@ TEST(Glpk, WarmStartSameOptimumFewerIterations) {
 
 // Non-zero nominal tensions, including negative ones on pull-only paths (bounds p >= -T_s).
 TEST(Glpk, NominalTensionsMatchIpopt) {
-  test::FdCase c = test::makeSmallCase(9, 40, 4);
+  test::DistributionCase c = test::makeSmallCase(9, 40, 4);
   DistributionProblem p = c.problem;
   p.nominal_tension_N = Eigen::VectorXd::LinSpaced(c.nl(), -20, 80);
   p.a_f = Eigen::VectorXd::LinSpaced(c.nl(), 1, 3);
@@ -184,7 +184,7 @@ TEST(GlpkHuman53, UnreachableMotionFramesSolveExactly) {
 // the long-double optimality check, agree on the objective within 1e-9 relative (different
 // bases and paths), keep pull-only tensions >= 0, and reproduce the objective the solver-
 // independent evaluateDistribution gives for the returned tensions.
-TEST(GlpkKick, FormerlyFailingFramesSolveExactly) {
+TEST(GlpkKick, HardFramesSolveExactly) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const test::RetargetedFrames m = test::makeKickFrames();
   ASSERT_EQ(m.frames(), 109);

@@ -26,7 +26,7 @@ class IpoptMedium : public ::testing::Test {
     Tstar_ = test::randomTensions(c_.problem, 3, 100);
     feasible_tau_ = -(J_.transpose() * Tstar_);
   }
-  test::FdCase c_;
+  test::DistributionCase c_;
   SparseMatrixRM J_;
   Eigen::VectorXd Tstar_, feasible_tau_;
 };
@@ -65,7 +65,7 @@ TEST_F(IpoptMedium, RelaxedFormsTendToExactOnes) {
 // Too few paths for the DOFs: a random tau is outside the range of J^T -> infeasible exact
 // forms, while the relaxed forms and criteria still solve.
 TEST(Ipopt, InfeasibleExactRelaxedSolve) {
-  test::FdCase c = test::makeSmallCase(5, 3, 0);
+  test::DistributionCase c = test::makeSmallCase(5, 3, 0);
   ASSERT_GT(c.ng(), c.nl());
   const SparseMatrixRM J = c.jacobian(1);
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 2, 10);
@@ -84,7 +84,7 @@ TEST(Ipopt, InfeasibleExactRelaxedSolve) {
 // Larger w: smaller torque residual (strictly for the QP; never larger for the LP, where the
 // paper saw no gain), larger tension deviation.
 TEST(Ipopt, WeightsTradeResidualForDeviation) {
-  test::FdCase c = test::makeSmallCase(6, 12, 2);
+  test::DistributionCase c = test::makeSmallCase(6, 12, 2);
   const SparseMatrixRM J = c.jacobian(3);
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 4, 20);
   double last_qp = HUGE_VAL, last_lp = HUGE_VAL, last_dev = -1;

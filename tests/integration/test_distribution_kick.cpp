@@ -4,7 +4,7 @@
 // CI=true) goes through the command-line program in the test's temp dir, and the header's
 // library calls on the same window must give the same pose table, the same tau_G (tau.sto)
 // and, solving its frames in order with the same solvers, the same tensions and statuses.
-// On those frames the active set also reaches Ipopt's relaxed-QP optimum (issue 4).
+// On those frames the active set also reaches Ipopt's relaxed-QP optimum.
 #include "kick_motion.h"
 
 #include <somato/core/io/table.h>
@@ -35,7 +35,7 @@ test::RetargetedFrames& kickWindow() {
 }
 
 
-TEST(FdKick, FramesEqualTheCommandsOutput) {
+TEST(DistributionKick, FramesEqualTheCommandsOutput) {
   SOMATO_REQUIRE_KICK();
   const std::string bvh = test::kickBvhPath();
   const std::string model = test::modelPath("human53.xml");
@@ -118,7 +118,7 @@ TEST(FdKick, FramesEqualTheCommandsOutput) {
 // Issue 4: the fast solver reaches Ipopt's optimum (objective within 1e-8 relative, KKT <=
 // 1e-9 scaled) on the kick's frames too, warm-started frame to frame. Ipopt on three of
 // them (about 0.2-0.4 s each on human53).
-TEST(FdKick, ActiveSetMatchesIpoptOnKickFrames) {
+TEST(DistributionKick, ActiveSetMatchesIpoptOnKickFrames) {
   SOMATO_REQUIRE_KICK();
   test::RetargetedFrames& m = kickWindow();
   ForceDistributor fast(m.problem, DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);

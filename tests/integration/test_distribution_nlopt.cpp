@@ -14,7 +14,7 @@ using DF = DistributionFormulation;
 using DS = DistributionSolver;
 
 struct Small {
-  test::FdCase c = test::makeSmallCase(12, 16, 2);
+  test::DistributionCase c = test::makeSmallCase(12, 16, 2);
   SparseMatrixRM J = c.jacobian(3);
   Eigen::VectorXd tau;
   Small() {

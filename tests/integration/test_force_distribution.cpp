@@ -35,7 +35,7 @@ TEST(ForceDistribution, NamesRoundTripAndSupport) {
 }
 
 TEST(ForceDistribution, ProblemFromModel) {
-  test::FdCase c = test::makeSmallCase(1, 10, 3);
+  test::DistributionCase c = test::makeSmallCase(1, 10, 3);
   const Model& m = c.system->model();
   ASSERT_EQ(c.nl(), 13);
   for (int i = 0; i < 10; ++i) EXPECT_EQ(c.problem.kind[i], PathKind::PullOnly);
@@ -74,7 +74,7 @@ TEST(ForceDistribution, RejectsBadProblems) {
 // A NaN in tau or J, a wrong size or a failing callback: status InvalidInput naming the
 // frame and the entry, NaN tensions, and the next good frame solves normally.
 TEST(ForceDistribution, BadNumbersGiveInvalidInput) {
-  test::FdCase c = test::makeSmallCase(2, 30, 4);
+  test::DistributionCase c = test::makeSmallCase(2, 30, 4);
   ForceDistributor fd(c.problem, DF::RelaxedQP, DS::ActiveSet);
   const SparseMatrixRM J = c.jacobian(1);
   Eigen::VectorXd tau = test::randomTorques(c.ng(), 3, 10);
@@ -158,7 +158,7 @@ TEST(ForceDistribution, MetricsByHand) {
 // Round trip on the reference size: T* >= 0, tau = -J^T T*, the exact QP reproduces tau and
 // satisfies KKT (multipliers recovered here by least squares on the free paths).
 TEST(ForceDistribution, ExactQPRoundTripHumanSized) {
-  test::FdCase c = test::makeHumanSizedCase();
+  test::DistributionCase c = test::makeHumanSizedCase();
   const SparseMatrixRM J = c.jacobian(21);
   const Eigen::VectorXd Tstar = test::randomTensions(c.problem, 22);
   const Eigen::VectorXd tau = -(J.transpose() * Tstar);
@@ -197,10 +197,9 @@ TEST(ForceDistribution, ExactQPRoundTripHumanSized) {
 
 // Where two formulations coincide, every solver of either gives the same optimum: the
 // weighted squares sum (T_i/F_max,i)^2 + w_residual sum a_tau r^2 is the relaxed QP with
-// a_f = 1/F_max^2, T_s = 0 and w_QP = w_residual (issue 4: "every formulation and solver pair
-// agrees where the problems coincide"). F_max varied per path, a_tau per DOF, cartilages in.
+// a_f = 1/F_max^2, T_s = 0 and w_QP = w_residual. F_max varied per path, a_tau per DOF, cartilages in.
 TEST(ForceDistribution, WeightedSquaresIsRelaxedQPWithForceWeights) {
-  test::FdCase c = test::makeSmallCase(12, 40, 4);
+  test::DistributionCase c = test::makeSmallCase(12, 40, 4);
   DistributionProblem ws = c.problem;
   ws.max_force_N = Eigen::VectorXd::LinSpaced(c.nl(), 200, 2000);
   ws.a_tau = Eigen::VectorXd::LinSpaced(c.ng(), 0.5, 2.0);

@@ -37,7 +37,7 @@ TEST(Mirror, MirroredModelHasTheSameLengthsAtMirroredPosesAndTheMirroredJacobian
     const Model mm = mirrorModel(m);
     ASSERT_TRUE(validate(mm).empty());
     SomatoSystem a(m), b(mm);
-    WireKinematics ka(a), kb(b);
+    StateWireKinematics ka(a), kb(b);
     const Topology& t = a.topology();
     ASSERT_EQ(t.dof_names, b.topology().dof_names);
     for (int trial = 0; trial < 5; ++trial) {
@@ -138,7 +138,7 @@ TEST(Mirror, MirrorSideAddsAnExactLeftSide) {
   // Both sides at mirrored poses have equal lengths: right wire at pose c = left wire at the
   // mirrored pose of the mirrored (whole) model.
   SomatoSystem sys(both);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   const Topology& t = sys.topology();
   std::mt19937 rng(5);
   Eigen::VectorXd c = defaultCoordinates(both, t);

@@ -65,7 +65,7 @@ struct Human {
     kin.compute(state, false);
   }
   SomatoSystem system;
-  WireKinematics kin;
+  StateWireKinematics kin;
   SimTK::State state;
 };
 

@@ -64,7 +64,7 @@ struct Loaded {
     kin.compute(state, false);
   }
   SomatoSystem system;
-  WireKinematics kin;
+  StateWireKinematics kin;
   SimTK::State state;
 };
 

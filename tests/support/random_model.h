@@ -18,7 +18,7 @@ struct RandomModelSpec {
   std::vector<JointType> joint_types;  ///< if not empty: the joint type of each body
 };
 
-/// A model of the reference human's size (method.md Table 1): 53 links, 28 virtual links,
+/// A model of the reference human's size (docs/method.md Table 1): 53 links, 28 virtual links,
 /// 513 wires and 34 cartilages with 2..4 points, a deep-ish tree. For benchmarks.
 RandomModelSpec humanSizedSpec();
 

@@ -25,7 +25,7 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
   const std::string summary = test::readFile(dir + "/d/summary.txt");
   EXPECT_NE(summary.find("solved by both: 51"), std::string::npos) << summary;
   SomatoSystem sys(loadModel(arm()));
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   SimTK::State s = sys.makeDefaultState();
   for (const std::string m : {"lp", "qp"}) {
     const Table T = readSto(dir + "/d/tensions_" + m + ".sto"), M = readSto(dir + "/d/metrics_" + m + ".sto");

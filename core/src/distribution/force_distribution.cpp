@@ -1,4 +1,4 @@
-// Force distribution: problem checks, metrics and the per-frame driver (method.md section 5).
+// Force distribution: problem checks, metrics and the per-frame driver (docs/method.md section 5).
 // The solvers live in backends/ (ipopt.cpp, glpk.cpp, nlopt.cpp, active_set.cpp).
 #include <somato/core/distribution/force_distribution.h>
 

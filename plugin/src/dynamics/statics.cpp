@@ -22,10 +22,10 @@ std::string num(double x) { return timeText(x); }
 
 StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::move(options)) {
   if (!(options_.max_iterations >= 1) || !(options_.relative_tolerance > 0) ||
-      !(options_.fd_step > 0) || !(options_.max_rotation_step_rad > 0) ||
+      !(options_.hessian_difference_step > 0) || !(options_.max_rotation_step_rad > 0) ||
       !(options_.max_translation_step_m > 0))
     throw std::invalid_argument("StaticsOptions: max_iterations must be >= 1 and the "
-                                "tolerance, fd_step and step limits > 0");
+                                "tolerance, hessian_difference_step and step limits > 0");
   for (double e : options_.smoothing_widths_m)
     if (!(e > 0) || !std::isfinite(e))
       throw std::invalid_argument("StaticsOptions: smoothing widths must be finite and > 0 (m)");
@@ -86,7 +86,7 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
   // Force laws exactly as Simulation resolves them: lengths at the model's default pose.
   const SimTK::State s0 = model_system_->makeDefaultState();
   {
-    WireKinematics kin(*model_system_);
+    StateWireKinematics kin(*model_system_);
     kin.computeLengths(s0);
     params_ = resolveForceParameters(m, kin.data().length_m);
   }
@@ -104,7 +104,7 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
   const Topology& st = system_->topology();
   if (!fixed_body_.empty()) fixed_link_ = st.findLink(fixed_body_);
   for (const Body& b : system_->model().bodies) total_mass_kg_ += b.mass_kg;
-  kin_ = std::make_unique<WireKinematics>(*system_);
+  kin_ = std::make_unique<StateWireKinematics>(*system_);
   body_forces_.resize(system_->matter().getNumBodies());
   T_.resize(params_.size());
   model_scratch_ = model_system_->makeDefaultState();
@@ -224,7 +224,7 @@ void StaticSolver::hessian(SimTK::State& state, const Eigen::VectorXd& g0, int* 
   H_.resize(n, n);
   const SimTK::Vector q0 = state.getQ();
   Eigen::VectorXd du = Eigen::VectorXd::Zero(n);
-  const double h = options_.fd_step;
+  const double h = options_.hessian_difference_step;
   // Forward differences across a wire's slack kink would mix its stiffness into some columns
   // only (an unsymmetric, even indefinite artefact of order k): difference the smooth energy
   // with every wire's taut/slack state frozen at the current pose instead.

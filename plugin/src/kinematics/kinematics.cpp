@@ -4,13 +4,13 @@
 
 namespace somato {
 
-WireKinematics::WireKinematics(const SomatoSystem& system)
+StateWireKinematics::StateWireKinematics(const SomatoSystem& system)
     : system_(system), paths_(system.model(), system.topology()), data_(paths_) {
   pose_.resize(system.topology());
   u_ = Eigen::VectorXd::Zero(system.ndof());
 }
 
-void WireKinematics::compute(const SimTK::State& state, bool with_speeds) {
+void StateWireKinematics::compute(const SimTK::State& state, bool with_speeds) {
   system_.fillPoseGeometry(state, pose_);
   computeWireKinematics(paths_, pose_, data_);
   if (with_speeds) {
@@ -20,12 +20,12 @@ void WireKinematics::compute(const SimTK::State& state, bool with_speeds) {
   }
 }
 
-void WireKinematics::computeLengths(const SimTK::State& state) {
+void StateWireKinematics::computeLengths(const SimTK::State& state) {
   system_.fillPoseGeometry(state, pose_);
   computeWireLengths(paths_, pose_, data_.length_m);
 }
 
-Eigen::VectorXd WireKinematics::generalizedForcesFromTensions(
+Eigen::VectorXd StateWireKinematics::generalizedForcesFromTensions(
     const SimTK::State& state, const Eigen::VectorXd& tensions_N) const {
   if (tensions_N.size() != paths_.size())
     throw std::invalid_argument("generalizedForcesFromTensions: expected " +

@@ -451,7 +451,7 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
 
   // Default lengths (slack / rest lengths left empty) and the never-taut check.
   SimTK::State s0 = system_->makeDefaultState();
-  WireKinematics kin(*system_);
+  StateWireKinematics kin(*system_);
   kin.computeLengths(s0);
   const Eigen::VectorXd default_lengths = kin.data().length_m;
   std::vector<PathForceParameters> params = resolveForceParameters(m, default_lengths);

@@ -94,7 +94,7 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
       R_FM0_.push_back(rotationFromVector(V.default_pose.rotation_rad));
       p_FM0_.push_back(V.default_pose.position_m);
     }
-  WireKinematics kin(system);
+  StateWireKinematics kin(system);
   const int nl = kin.paths().size();
   const int nw = static_cast<int>(model.wires.size());
   if (options_.nominal_tension_N.size() != 0 && options_.nominal_tension_N.size() != nl)

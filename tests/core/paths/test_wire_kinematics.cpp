@@ -72,7 +72,7 @@ struct ElbowScene {
   }
 };
 
-TEST(WireKinematics, ClosedFormPinWire) {
+TEST(StateWireKinematics, ClosedFormPinWire) {
   ElbowScene s;
   WireKinematicsData data(s.paths);
   for (double theta : {0.0, 0.4, 1.2, 2.0}) {
@@ -94,7 +94,7 @@ TEST(WireKinematics, ClosedFormPinWire) {
   }
 }
 
-TEST(WireKinematics, FreeJointRotationAndTranslationColumns) {
+TEST(StateWireKinematics, FreeJointRotationAndTranslationColumns) {
   ElbowScene s;
   WireKinematicsData data(s.paths);
   const Mat3 Rf = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
@@ -120,7 +120,7 @@ TEST(WireKinematics, FreeJointRotationAndTranslationColumns) {
   EXPECT_EQ(lengths, data.length_m);
 }
 
-TEST(WireKinematics, CoincidentPointsGiveFiniteJacobian) {
+TEST(StateWireKinematics, CoincidentPointsGiveFiniteJacobian) {
   ElbowScene s;
   s.model.wires[0].points[0].position_m = Vec3::Zero();
   s.model.wires[0].points[1].position_m = Vec3::Zero();  // both at the elbow centre
@@ -132,7 +132,7 @@ TEST(WireKinematics, CoincidentPointsGiveFiniteJacobian) {
   EXPECT_TRUE(Eigen::MatrixXd(data.J).allFinite());
 }
 
-TEST(WireKinematics, RowsAreWiresThenCartilagesAndUnknownBodyThrows) {
+TEST(StateWireKinematics, RowsAreWiresThenCartilagesAndUnknownBodyThrows) {
   ElbowScene s;
   EXPECT_EQ(s.paths.names(), (std::vector<std::string>{"flexor", "via", "pad"}));
   EXPECT_EQ(s.paths.jacobianPattern().rows(), 3);

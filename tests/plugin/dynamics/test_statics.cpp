@@ -1,4 +1,4 @@
-// Static equilibrium (plugin/dynamics/statics.h), issue 3 "Statics": on human53 hanging from its head,
+// Static equilibrium (plugin/dynamics/statics.h): on human53 hanging from its head,
 // (a) the generalized-force residual vanishes at the solution, (b) the head reaction equals the
 // total weight (from the path geometry and from Simulation::fixedBodyReaction), (c) a
 // Simulation started at rest there stays there, (d) the gradient equals finite differences of
@@ -96,7 +96,7 @@ TEST(Statics, Human53HangingFromTheHead) {
   EXPECT_LE(st.max_gradient, 1e-9 * W);
   Eigen::VectorXd l, T;
   solver.tensions(state, l, T);
-  WireKinematics kin(solver.system());
+  StateWireKinematics kin(solver.system());
   const Eigen::VectorXd tau_w = kin.generalizedForcesFromTensions(state, T);
   const Eigen::VectorXd tau_g = gravityForces(solver.system(), state);
   const double residual = (tau_w + tau_g).cwiseAbs().maxCoeff();
@@ -339,7 +339,7 @@ TEST(Statics, BadInput) {
   two.fixed_bodies = {"trunk"};
   test::expectInputError([&] { StaticSolver s(hangingModel(), two); }, {"one fixed body", "trunk"});
   StaticsOptions bad;
-  bad.fd_step = 0;
+  bad.hessian_difference_step = 0;
   EXPECT_THROW(StaticSolver(hangingModel(), bad), std::invalid_argument);
   StaticsOptions bad_width;
   bad_width.smoothing_widths_m = {1e-3, 0};

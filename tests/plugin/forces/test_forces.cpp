@@ -17,17 +17,17 @@ namespace {
 struct Rig {
   explicit Rig(Model m, ForceElementOptions opt = {}) : sys(std::move(m)) {
     SimTK::State s0 = sys.makeDefaultState();
-    WireKinematics kin0(sys);
+    StateWireKinematics kin0(sys);
     kin0.computeLengths(s0);
     params = resolveForceParameters(sys.model(), kin0.data().length_m);
     forces = std::make_unique<WireForceElement>(sys, params, opt);
     sys.updSystem().realizeTopology();
-    kin = std::make_unique<WireKinematics>(sys);
+    kin = std::make_unique<StateWireKinematics>(sys);
   }
   SomatoSystem sys;
   std::vector<PathForceParameters> params;
   std::unique_ptr<WireForceElement> forces;
-  std::unique_ptr<WireKinematics> kin;
+  std::unique_ptr<StateWireKinematics> kin;
 };
 
 /// Random pose (rotations up to 0.5 rad off the default) and speeds.
@@ -192,7 +192,7 @@ TEST(Forces, PotentialEnergyGradientIsMinusForce) {
 }
 
 /// tensionLinearization: K and C equal J^T diag(k) J and J^T diag(c) J with the foundation's
-/// J (WireKinematics) and the slopes of the engaged force laws, and C is minus the derivative
+/// J (StateWireKinematics) and the slopes of the engaged force laws, and C is minus the derivative
 /// of the generalized forces by u (central differences; tau is linear in u at a fixed pose).
 void checkLinearization(Model model, const std::string& label) {
   Rig rig(std::move(model));

@@ -55,7 +55,7 @@ struct Fixture {
     return kin.data().length_m;
   }
   SomatoSystem system;
-  WireKinematics kin;
+  StateWireKinematics kin;
   std::mt19937 rng;
 };
 
@@ -224,7 +224,7 @@ INSTANTIATE_TEST_SUITE_P(Seeds, KinematicsRandom, ::testing::Values(1u, 2u, 3u, 
 
 TEST(Kinematics, ComputeDoesNotReallocateTheJacobian) {
   SomatoSystem sys(test::makeRandomModel({}, 11));
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   SimTK::State s = sys.makeDefaultState();
   kin.compute(s);
   const double* values = kin.data().J.valuePtr();
@@ -237,7 +237,7 @@ TEST(Kinematics, ComputeDoesNotReallocateTheJacobian) {
 
 TEST(Kinematics, RejectsWrongTensionCount) {
   SomatoSystem sys(test::makeRandomModel({}, 12));
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   SimTK::State s = sys.makeDefaultState();
   EXPECT_THROW(kin.generalizedForcesFromTensions(s, Eigen::VectorXd::Zero(1)),
                std::invalid_argument);

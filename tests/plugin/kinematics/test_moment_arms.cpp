@@ -156,7 +156,7 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys, con
   vo.tolerance_N = 1e-11;
   VirtualLinkBalance vl(sys, vo);
   SimTK::State s = sys.makeDefaultState();
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   // Lengths at skeletal pose qq with the links re-balanced, starting from the links in warm.
   auto balancedLengths = [&](const Eigen::VectorXd& qq, const Eigen::VectorXd& warm) {
     Eigen::VectorXd c = warm;

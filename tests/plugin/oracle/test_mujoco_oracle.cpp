@@ -1,7 +1,7 @@
 // MuJoCo as an independent oracle for the wire kinematics: each model is exported to MJCF
 // (core/src/io/mjcf_export.cpp), loaded in MuJoCo (libmujoco 2.2), and for random poses and
 // speeds MuJoCo's spatial tendon lengths, velocities and Jacobians are compared with
-// somato's WireKinematics on the Simbody state of the same pose.
+// somato's StateWireKinematics on the Simbody state of the same pose.
 //
 // Pose mapping (docs/mjcf-export.md): pin -> hinge qpos = angle; ball -> quaternion of R_FM;
 // free under the world -> qpos = (p_GM, q_GM); nested free (virtual links) -> slides
@@ -229,7 +229,7 @@ class Oracle {
  private:
   std::string label_;
   SomatoSystem system_;
-  WireKinematics kin_;
+  StateWireKinematics kin_;
   std::unique_ptr<mjModel, MjDeleter> m_;
   std::unique_ptr<mjData, MjDeleter> d_;
 };

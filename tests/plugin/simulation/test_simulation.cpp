@@ -348,7 +348,7 @@ TEST(Simulation, ModelStateMappingHuman53) {
   // state) against the model system's own kinematics at the mapped state.
   Eigen::VectorXd l, ldot, tp, t;
   sim.forces().evaluate(s, l, ldot, tp, t);
-  WireKinematics kin(ms);
+  StateWireKinematics kin(ms);
   kin.compute(m);
   const double dl = (l - kin.data().length_m).cwiseAbs().maxCoeff();
   const double dld = (ldot - kin.data().lengthening_speed_m_per_s).cwiseAbs().maxCoeff();

@@ -130,7 +130,7 @@ struct Balance {
   double force_N = 0, moment_Nm = 0, tension_sum_N = 0;
   int held = 0;  ///< links held on a via-point
 };
-Balance linkBalance(const SomatoSystem& sys, const VirtualLinkBalance& vl, WireKinematics& kin,
+Balance linkBalance(const SomatoSystem& sys, const VirtualLinkBalance& vl, StateWireKinematics& kin,
                     const SimTK::State& s) {
   kin.computeLengths(s);
   std::vector<int> vl_of_link(sys.topology().links.size(), -1);
@@ -256,7 +256,7 @@ TEST(VirtualLinks, DefaultPoseStaysCloseAndSolutionsBalance) {
   for (const std::string file : {"arm_biceps.xml", "leg_cartilage.xml", "elbow_ligaments.xml"}) {
     SomatoSystem sys(loadModel(test::modelPath(file)));
     VirtualLinkBalance vl(sys);
-    WireKinematics kin(sys);
+    StateWireKinematics kin(sys);
     ASSERT_GT(vl.count(), 0) << file;
     SimTK::State s = sys.makeDefaultState();
     sys.system().realize(s, SimTK::Stage::Position);  // a copied state must be re-realized
@@ -329,7 +329,7 @@ TEST(VirtualLinks, JacobianMatchesFiniteDifferences) {
 TEST(VirtualLinks, LargeGroupShiftedCholesky) {
   SomatoSystem sys(test::makeRandomModel(test::humanSizedSpec(), 1));
   VirtualLinkBalance vl(sys);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   int unknowns = 0;
   for (int v = 0; v < vl.count(); ++v) unknowns += vl.rotates(v) ? 6 : 3;
   ASSERT_GT(unknowns, VirtualLinkBalance::kEigenMax);
@@ -392,7 +392,7 @@ TEST(VirtualLinks, EnergyGradientOnHuman53) {
 TEST(VirtualLinks, Human53SyntheticMotion) {
   SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
   VirtualLinkBalance vl(sys);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   ASSERT_EQ(vl.count(), 28);
   const Synth m = synthMotion(sys, "human53.xml", 2.0);
   const int n = static_cast<int>(m.time.size());
@@ -507,7 +507,7 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
 TEST(VirtualLinks, Human53LargeRangePoses) {
   SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
   VirtualLinkBalance vl(sys);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   const Model& model = sys.model();
   const Topology& topo = sys.topology();
   std::mt19937 rng(7);
@@ -555,7 +555,7 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
   for (int which = 0; which < 2; ++which) {
     SomatoSystem sys(loadModel(test::modelPath(which == 0 ? "arm_biceps.xml" : "leg_cartilage.xml")));
     VirtualLinkBalance vl(sys);
-    WireKinematics kin(sys);
+    StateWireKinematics kin(sys);
     const Motion m = makeMotion(sys, 17, 0.3);
     SimTK::State s = sys.makeDefaultState();
     const double dt = 0.01, h = 1e-5;
@@ -644,7 +644,7 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
 )";
   SomatoSystem sys(loadModel(file));
   VirtualLinkBalance vl(sys);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   ASSERT_EQ(vl.count(), 1);
   const int cart = static_cast<int>(sys.model().wires.size());
   SimTK::State s = sys.makeDefaultState();
@@ -721,7 +721,7 @@ TEST(VirtualLinks, SpeedsOfManyIndependentGroups) {
   SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
   VirtualLinkBalance vl(sys);
   ASSERT_GE(vl.count(), 20);
-  WireKinematics kin(sys);
+  StateWireKinematics kin(sys);
   const Motion m = makeMotion(sys, 5, 0.02);
   const double h = 1e-5;
   Eigen::VectorXd l[2];

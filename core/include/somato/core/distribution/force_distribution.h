@@ -1,5 +1,5 @@
 // somato/core/distribution/force_distribution.h -- distribute generalized forces over wires and cartilages
-// (method.md section 5): find path tensions T (N_l) that produce given generalized forces
+// (docs/method.md section 5): find path tensions T (N_l) that produce given generalized forces
 // tau_G (N_G) through the length Jacobian J (N_l x N_G, core/paths/wire_kinematics.h).
 //
 // SIGN CONVENTION (docs/coordinates.md, docs/force-distribution.md)

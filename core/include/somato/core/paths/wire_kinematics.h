@@ -1,5 +1,5 @@
 // somato/core/paths/wire_kinematics.h -- lengths, lengthening speeds and the length Jacobian of all
-// wires and cartilages (method.md section 3), on the geometry of one pose.
+// wires and cartilages (docs/method.md section 3), on the geometry of one pose.
 //
 // Rows ("paths", N_l of them): Model::wires in order, then Model::cartilages in order.
 // Columns: generalized speeds in topology order (N_G = Topology::ndof).

@@ -20,7 +20,7 @@
 //   2. the skeletal speeds u; VirtualLinkBalance::solveSpeeds;
 //   3. the frame's external loads turned into ground vectors with the balanced pose;
 //   4. InverseDynamics::compute: tau_G (N_G; N m, N) (plugin/dynamics/inverse_dynamics.h);
-//   5. if distribution methods are given: the length Jacobian J (WireKinematics), tau_G with
+//   5. if distribution methods are given: the length Jacobian J (StateWireKinematics), tau_G with
 //      the residual rows zeroed (core/distribution/residual_rows.h), and per method
 //      ForceDistributor::solve (core/distribution/force_distribution.h).
 // A frame never throws: an exception in steps 1-5 becomes the frame's status (code
@@ -231,7 +231,7 @@ class AnalysisWorkspace {
   /// The state of the last frame (realized to Velocity after a good frame).
   const SimTK::State& state() const { return state_; }
   /// The wire kinematics of the last frame (computed when distribution methods are given).
-  const WireKinematics& wireKinematics() const { return kin_; }
+  const StateWireKinematics& wireKinematics() const { return kin_; }
 
  private:
   friend class Analysis;
@@ -239,7 +239,7 @@ class AnalysisWorkspace {
   SimTK::State state_;
   InverseDynamics id_;
   VirtualLinkBalance vl_;
-  WireKinematics kin_;
+  StateWireKinematics kin_;
   std::vector<ForceDistributor> distributors_;
   Eigen::VectorXd q_links_, q_, u_, tau_w_;  ///< warm start and scratch
   DistributionFrame frame_;

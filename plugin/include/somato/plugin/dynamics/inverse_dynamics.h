@@ -1,5 +1,5 @@
 // somato/plugin/dynamics/inverse_dynamics.h -- generalized forces tau_G that produce a motion
-// (method.md section 5, step 1), with Simbody's O(N) inverse dynamics.
+// (docs/method.md section 5, step 1), with Simbody's O(N) inverse dynamics.
 //
 //   tau_G = M(q) udot + c(q, u) - tau_gravity(q) - tau_external(q)
 // is the generalized force (size N_G; N m for rotational DOFs, N for translational ones) the

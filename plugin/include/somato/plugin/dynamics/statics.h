@@ -19,7 +19,7 @@
 // directions is the generalized-force residual
 //     g = dV/du = -(tau_gravity + tau_wires) = -tau_gravity + J^T T     (size ndof, N m / N)
 // tau_gravity from Simbody (m g at every mass centre through J^T), J = dl/du from
-// WireKinematics, T the passive tensions at ldot = 0. g = 0 is the static balance.
+// StateWireKinematics, T the passive tensions at ldot = 0. g = 0 is the static balance.
 //
 // Solver: Newton's method with the Hessian from forward differences of the analytic gradient
 // (one gradient per DOF, symmetrised), which contains all three parts -- J^T diag(k) J of the
@@ -65,7 +65,7 @@ struct StaticsOptions {
   int max_iterations = 400;  ///< Newton iterations (human53 from its default pose: see docs)
   /// Converged when max |g| <= relative_tolerance * (total weight, N) * 1 m (N m and N).
   double relative_tolerance = 1e-9;
-  double fd_step = 1e-7;  ///< forward-difference step of the Hessian (rad, m)
+  double hessian_difference_step = 1e-7;  ///< forward-difference step of the Hessian (rad, m)
   /// Step limits per mobilizer and Newton iteration: norm of the rotation increment (rad) and
   /// of the translation increment (m); the whole step is scaled down to meet them.
   double max_rotation_step_rad = 0.5;
@@ -181,7 +181,7 @@ class StaticSolver {
   int fixed_link_ = -1;
   double total_mass_kg_ = 0;
   // Scratch.
-  mutable std::unique_ptr<WireKinematics> kin_;
+  mutable std::unique_ptr<StateWireKinematics> kin_;
   mutable SimTK::Vector_<SimTK::SpatialVec> body_forces_;
   mutable SimTK::Vector tau_;
   mutable Eigen::VectorXd T_, g_scratch_;

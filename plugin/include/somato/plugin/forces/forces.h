@@ -1,4 +1,4 @@
-// somato/plugin/forces/forces.h -- the force elements of forward dynamics (method.md section 4):
+// somato/plugin/forces/forces.h -- the force elements of forward dynamics (docs/method.md section 4):
 // every wire and cartilage as a spring || damper along its path, muscles with an active
 // tension input, as one Simbody force element (SimTK::Force::Custom).
 //
@@ -9,7 +9,7 @@
 // which is exactly the point-force accounting: T along the one segment at an origin or end,
 // T times the sum of the two unit directions at a via-point, on the bodies the points are
 // fixed to (checked in tests/plugin/forces/test_forces.cpp against
-// WireKinematics::generalizedForcesFromTensions).
+// StateWireKinematics::generalizedForcesFromTensions).
 //
 // Force law per path: the core path law (somato/core/paths/path_law.h), s = l - l0 (stretch, m),
 // ldot = lengthening speed (m/s), and for wires the toe region's engagement

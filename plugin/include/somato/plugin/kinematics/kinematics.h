@@ -9,12 +9,12 @@ namespace somato {
 /// Wire lengths, length Jacobian and lengthening speeds for states of one SomatoSystem.
 /// Holds its own scratch (one per thread).
 ///
-///   WireKinematics kin(sys);
+///   StateWireKinematics kin(sys);
 ///   kin.compute(state);          // state realized to Stage::Position (Velocity for speeds)
 ///   kin.data().length_m, kin.data().J, kin.data().lengthening_speed_m_per_s
-class WireKinematics {
+class StateWireKinematics {
  public:
-  explicit WireKinematics(const SomatoSystem& system);
+  explicit StateWireKinematics(const SomatoSystem& system);
   /// Lengths and J from a state realized to Stage::Position; with `with_speeds` also
   /// l̇ = J u from the state's u.
   void compute(const SimTK::State& state, bool with_speeds = true);

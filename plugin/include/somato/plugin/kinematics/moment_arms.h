@@ -1,9 +1,9 @@
 // somato/plugin/kinematics/moment_arms.h -- moment arms of paths over a coordinate sweep, and the world
 // poses of all bodies of a state (for pictures and bodies.sto).
 //
-// Moment arm of path i about pose coordinate c (method.md section 3, docs/model-tools.md):
+// Moment arm of path i about pose coordinate c (docs/method.md section 3, docs/model-tools.md):
 //   r_i(q) = -dl_i/dq_c = -J_i(q) du/dq_c
-// where J = dl/du is the analytic length Jacobian (WireKinematics) and du/dq_c maps a rate of
+// where J = dl/du is the analytic length Jacobian (StateWireKinematics) and du/dq_c maps a rate of
 // the pose coordinate to generalized speeds:
 //   pin angle             : du/dq_c = e_d (the pin's DOF)
 //   ball/free rotation r_k : du/dq_c = J_l(r) e_k on the mobilizer's three rotational DOFs
@@ -105,11 +105,11 @@ class MomentArms {
   MomentArmSweep sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
                        double to, int n);
 
-  const WireKinematics& kinematics() const { return kin_; }
+  const StateWireKinematics& kinematics() const { return kin_; }
 
  private:
   const SomatoSystem& system_;
-  WireKinematics kin_;
+  StateWireKinematics kin_;
   SimTK::State state_;
   std::unique_ptr<VirtualLinkBalance> balance_;  ///< null: links fixed
   VirtualLinkStatus status_;

@@ -1,4 +1,4 @@
-// somato/plugin/simulation/simulation.h -- forward dynamics of a somato Model (method.md section 4):
+// somato/plugin/simulation/simulation.h -- forward dynamics of a somato Model (docs/method.md section 4):
 // the SomatoSystem with all wire/cartilage force elements (forces.h), gravity, bodies welded
 // to ground, an integrator, and recording of states, tensions, lengths and the energy budget.
 //

@@ -1,5 +1,5 @@
 // somato/plugin/virtual_links/virtual_links.h -- poses and speeds of the virtual links, which motion
-// capture does not observe (method.md sections 1 and 5).
+// capture does not observe (docs/method.md sections 1 and 5).
 //
 // Rule (docs/inverse-dynamics.md, "Virtual-link poses and speeds"): with the skeleton held,
 // the massless virtual links sit at a minimum of the potential energy of the paths that
