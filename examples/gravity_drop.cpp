@@ -43,22 +43,25 @@ int main(int argc, char** argv) {
     SimulationRecord rec;
     const auto t0 = std::chrono::steady_clock::now();
     const SimulationStatus st = sim.run(duration, rec);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const Model& m = sim.system().model();
     std::printf("model %s: %d DOF, %zu wires, %zu cartilages, %zu virtual links; fixed: %s\n",
                 m.name.c_str(), sim.system().ndof(), m.wires.size(), m.cartilages.size(),
                 m.virtual_links.size(), fixed.c_str());
-    std::printf("simulated %.3f s in %.3f s wall (real-time factor %.3g), %d steps (%d rejected, "
-                "%ld evaluations), integrator %s accuracy %g, virtual links %s\n", st.time_s, wall,
-                st.time_s / wall, st.steps, st.rejected_steps, st.evaluations,
-                toString(opt.integrator), opt.accuracy,
-                sim.quasiStaticVirtualLinks() ? "quasi-static" : "with regularising mass");
+    std::printf(
+        "simulated %.3f s in %.3f s wall (real-time factor %.3g), %d steps (%d rejected, "
+        "%ld evaluations), integrator %s accuracy %g, virtual links %s\n",
+        st.time_s, wall, st.time_s / wall, st.steps, st.rejected_steps, st.evaluations,
+        toString(opt.integrator), opt.accuracy,
+        sim.quasiStaticVirtualLinks() ? "quasi-static" : "with regularising mass");
     if (!st.ok) std::printf("FAILED: %s\n", st.message.c_str());
     const auto& e0 = rec.energy_J.front();
     const auto& e1 = rec.energy_J.back();
     std::printf("energy (J)      %14s %14s\n", "t=0", "end");
     for (int k = 0; k < 6; ++k)
-      std::printf("  %-20s %14.6f %14.6f\n", SimulationRecord::energyLabels()[k].c_str(), e0[k], e1[k]);
+      std::printf("  %-20s %14.6f %14.6f\n", SimulationRecord::energyLabels()[k].c_str(), e0[k],
+                  e1[k]);
     std::printf("final tensions (N):\n");
     for (size_t i = 0; i < m.wires.size() + m.cartilages.size() && i < 40; ++i)
       std::printf("  %-28s %12.3f   length %.5f m\n", sim.forces().parameters()[i].name.c_str(),

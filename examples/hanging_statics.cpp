@@ -48,11 +48,13 @@ int main(int argc, char** argv) {
     const double V0 = statics.energy(s);
     const auto t0 = std::chrono::steady_clock::now();
     const StaticsStatus st = statics.solve(s);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const Model& m = statics.modelSystem().model();
-    std::printf("model %s: %d DOF solved (%zu wires, %zu cartilages, %zu virtual links); fixed: %s\n",
-                m.name.c_str(), statics.system().ndof(), m.wires.size(), m.cartilages.size(),
-                m.virtual_links.size(), statics.fixedBody().empty() ? "-" : statics.fixedBody().c_str());
+    std::printf(
+        "model %s: %d DOF solved (%zu wires, %zu cartilages, %zu virtual links); fixed: %s\n",
+        m.name.c_str(), statics.system().ndof(), m.wires.size(), m.cartilages.size(),
+        m.virtual_links.size(), statics.fixedBody().empty() ? "-" : statics.fixedBody().c_str());
     std::printf("%s after %d Newton iterations (%d gradient evaluations), %.3f s wall\n",
                 st.converged ? "converged" : "NOT converged", st.iterations,
                 st.gradient_evaluations, wall);
@@ -66,14 +68,17 @@ int main(int argc, char** argv) {
                 V0, st.energy_J, st.gravity_energy_J, st.elastic_energy_J);
     Vec3 f, mo;
     statics.fixedBodyReaction(s, f, mo);
-    std::printf("weld reaction (%.6f, %.6f, %.6f) N, |reaction| %.6f N, weight %.6f N "
-                "(relative difference %.3g)\n", f.x(), f.y(), f.z(), f.norm(), statics.weight(),
-                std::abs(f.norm() - statics.weight()) / statics.weight());
+    std::printf(
+        "weld reaction (%.6f, %.6f, %.6f) N, |reaction| %.6f N, weight %.6f N "
+        "(relative difference %.3g)\n",
+        f.x(), f.y(), f.z(), f.norm(), statics.weight(),
+        std::abs(f.norm() - statics.weight()) / statics.weight());
     Eigen::VectorXd l, T;
     statics.tensions(s, l, T);
     std::vector<int> order(T.size());
     std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return std::abs(T[a]) > std::abs(T[b]); });
+    std::sort(order.begin(), order.end(),
+              [&](int a, int b) { return std::abs(T[a]) > std::abs(T[b]); });
     std::printf("%d of %d paths carry load; the largest (N):\n", int((T.array() != 0).count()),
                 int(T.size()));
     for (int k = 0; k < std::min<int>(15, T.size()); ++k)

@@ -49,8 +49,8 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < system.model().wires.size(); ++i) {
       const int row = static_cast<int>(i);
       const double moment_arm_m = 0.0 - data.J.coeff(row, dof);  // 0.0 - x: no "-0"
-      std::printf("%-22s %12.6f %16.6f\n", system.model().wires[i].name.c_str(),
-                  data.length_m[row], moment_arm_m);
+      std::printf("%-22s %12.6f %16.6f\n", system.model().wires[i].name.c_str(), data.length_m[row],
+                  moment_arm_m);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s\n", e.what());

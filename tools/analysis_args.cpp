@@ -2,9 +2,9 @@
 // analysis_args.h).
 #include "analysis_args.h"
 
-#include <somato/core/motion/external_loads.h>
 #include <somato/core/io/table.h>
 #include <somato/core/io/text.h>
+#include <somato/core/motion/external_loads.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -13,9 +13,22 @@
 namespace somato::cli {
 
 std::vector<std::string> analysisOptionNames() {
-  return {"--model",  "--motion",   "--cutoff",    "--rate",       "--loads",       "--external-loads",
-          "--grf",    "--c3d",      "--platform",  "--body-map",   "--lab-frame",   "--lab-origin",
-          "--loads-cutoff", "--platform-bodies", "--platform-markers", "--platform-threshold",
+  return {"--model",
+          "--motion",
+          "--cutoff",
+          "--rate",
+          "--loads",
+          "--external-loads",
+          "--grf",
+          "--c3d",
+          "--platform",
+          "--body-map",
+          "--lab-frame",
+          "--lab-origin",
+          "--loads-cutoff",
+          "--platform-bodies",
+          "--platform-markers",
+          "--platform-threshold",
           "--platform-distance"};
 }
 
@@ -60,7 +73,9 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   loads.opensim_data_path = args.get("--grf", "");
   loads.c3d_path = args.get("--c3d", "");
   if (!loads.opensim_data_path.empty() && loads.opensim_xml_path.empty())
-    throw UsageError("--grf needs --external-loads (the ExternalLoads .xml says which columns act on which body)");
+    throw UsageError(
+        "--grf needs --external-loads (the ExternalLoads .xml says which columns act on which "
+        "body)");
   if (args.has("--platform") && loads.c3d_path.empty()) throw UsageError("--platform needs --c3d");
   if (args.get("--platform", "") == "auto") {
     loads.plates.automatic = true;
@@ -68,23 +83,33 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
     for (const auto& [n, body] : pairList("--platform", args.get("--platform", ""))) {
       char* end = nullptr;
       const long k = std::strtol(n.c_str(), &end, 10);
-      if (*end != 0 || k < 1 || k > 1000) throw UsageError("--platform: '" + n + "' is not a platform number (1, 2, ...)");
+      if (*end != 0 || k < 1 || k > 1000)
+        throw UsageError("--platform: '" + n + "' is not a platform number (1, 2, ...)");
       loads.plates.plates.emplace_back(static_cast<int>(k), body);
     }
   }
   if (!loads.c3d_path.empty() && loads.plates.plates.empty() && !loads.plates.automatic)
-    throw UsageError("--c3d needs --platform N=body[,N=body...] (which body stands on which plate) or --platform auto");
-  for (const char* o : {"--platform-bodies", "--platform-markers", "--platform-threshold", "--platform-distance"})
-    if (args.has(o) && !loads.plates.automatic) throw UsageError(std::string(o) + " needs --platform auto");
+    throw UsageError(
+        "--c3d needs --platform N=body[,N=body...] (which body stands on which plate) or "
+        "--platform auto");
+  for (const char* o :
+       {"--platform-bodies", "--platform-markers", "--platform-threshold", "--platform-distance"})
+    if (args.has(o) && !loads.plates.automatic)
+      throw UsageError(std::string(o) + " needs --platform auto");
   if (args.has("--platform-bodies"))
-    loads.plates.candidate_bodies = splitList("--platform-bodies", args.get("--platform-bodies", ""), ',', "body[,body...]");
+    loads.plates.candidate_bodies =
+        splitList("--platform-bodies", args.get("--platform-bodies", ""), ',', "body[,body...]");
   if (args.has("--platform-markers"))
-    for (const auto& [body, list] : pairList("--platform-markers", args.get("--platform-markers", "")))
-      loads.plates.candidate_markers.emplace_back(body, splitList("--platform-markers", list, '+', "body=M1+M2[,...]"));
+    for (const auto& [body, list] :
+         pairList("--platform-markers", args.get("--platform-markers", "")))
+      loads.plates.candidate_markers.emplace_back(
+          body, splitList("--platform-markers", list, '+', "body=M1+M2[,...]"));
   loads.plates.thresholds.force_threshold_N = args.number("--platform-threshold", 20.0);
-  if (!(loads.plates.thresholds.force_threshold_N > 0)) throw UsageError("--platform-threshold must be > 0 (N)");
+  if (!(loads.plates.thresholds.force_threshold_N > 0))
+    throw UsageError("--platform-threshold must be > 0 (N)");
   loads.plates.thresholds.max_distance_m = args.number("--platform-distance", 0.25);
-  if (!(loads.plates.thresholds.max_distance_m > 0)) throw UsageError("--platform-distance must be > 0 (m)");
+  if (!(loads.plates.thresholds.max_distance_m > 0))
+    throw UsageError("--platform-distance must be > 0 (m)");
   if (args.has("--body-map")) loads.body_map = pairList("--body-map", args.get("--body-map", ""));
   loads.lab_frame = args.get("--lab-frame", "z-up");
   try {
@@ -104,7 +129,8 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
       ++k;
       i = j + 1;
     }
-    if (k != 3 || i <= t.size()) throw UsageError("--lab-origin: expected x,y,z in metres, got '" + t + "'");
+    if (k != 3 || i <= t.size())
+      throw UsageError("--lab-origin: expected x,y,z in metres, got '" + t + "'");
     loads.lab_origin_m = Vec3(v[0], v[1], v[2]);
   }
   loads.cutoff_Hz = args.number("--loads-cutoff", 0.0);
@@ -115,7 +141,8 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
 AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path) {
   const AnalysisInput input = analysis.prepare(motion_path);
   if (input.plate_assignment)
-    for (const std::string& line : input.plate_assignment->lines()) std::cerr << "somato: " << line << "\n";
+    for (const std::string& line : input.plate_assignment->lines())
+      std::cerr << "somato: " << line << "\n";
   for (const Diagnostic& w : input.warnings) std::cerr << "somato: warning: " << w.str() << "\n";
   return analysis.run(input);
 }

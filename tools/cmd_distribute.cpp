@@ -3,9 +3,9 @@
 #include "cli.h"
 
 #include <somato/core/distribution/force_distribution.h>
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/analysis/analysis.h>
 
 #include <algorithm>
@@ -21,13 +21,14 @@ namespace somato::cli {
 
 int runDistribute(int argc, char** argv) {
   std::vector<std::string> names = analysisOptionNames();
-  names.insert(names.end(), {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual",
-                             "--lp-solver", "--qp-solver", "--criterion", "--solver",
-                             "--nominal-tension", "--max-force"});
+  names.insert(names.end(),
+               {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual", "--lp-solver",
+                "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force"});
   Args args(argc, argv, 2, names, {"--help", "--compare", "--exact"});
   if (args.has("--help")) {
     std::cout
-        << "usage: somato distribute --model M.xml --motion Q.sto [--method lp|qp|both] [--compare]\n"
+        << "usage: somato distribute --model M.xml --motion Q.sto [--method lp|qp|both] "
+           "[--compare]\n"
            "         [--exact] [--w-lp W] [--w-qp W] [--lp-solver glpk|ipopt]\n"
            "         [--qp-solver active-set|ipopt] [--criterion weighted-squares|weighted-cubes|\n"
            "         min-max [--solver S] [--w-residual W] [--max-force N]] [--nominal-tension N]\n"
@@ -37,7 +38,8 @@ int runDistribute(int argc, char** argv) {
            "  Inverse dynamics as `somato inverse-dynamics`, then per frame the wire tensions T\n"
            "  (N, positive pulls) with tau_G = -J^T T (free-joint rows excluded: residuals).\n"
            "  lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32); --exact: the exact\n"
-           "  forms (eq. 11-13, 20-24). Defaults: w_LP 1e8, w_QP 1e6 (the paper), GLPK, active set.\n"
+           "  forms (eq. 11-13, 20-24). Defaults: w_LP 1e8, w_QP 1e6 (the paper), GLPK, active "
+           "set.\n"
            "  Writes DIR/tensions.sto and metrics.sto (one method) or tensions_<m>.sto and\n"
            "  metrics_<m>.sto, and summary.txt (per method: solved/failed frames, mean and median\n"
            "  time, mean and max of both error measures); --compare (or --method both) also\n"
@@ -47,18 +49,27 @@ int runDistribute(int argc, char** argv) {
            "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual.\n";
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   AnalysisArgs in = analysisArgsFromArgs(args);
   const std::string out = args.required("--out");
   const int digits = args.digits();
   const bool exact = args.has("--exact");
   std::vector<DistributionMethod>& runs = in.options.distribution.methods;
   auto solverOf = [](const std::string& text) {
-    try { return parseSolver(text); } catch (const std::exception& e) { throw UsageError(e.what()); }
+    try {
+      return parseSolver(text);
+    } catch (const std::exception& e) {
+      throw UsageError(e.what());
+    }
   };
   if (args.has("--criterion")) {
     DistributionFormulation f;
-    try { f = parseFormulation(args.get("--criterion", "")); } catch (const std::exception& e) { throw UsageError(e.what()); }
+    try {
+      f = parseFormulation(args.get("--criterion", ""));
+    } catch (const std::exception& e) {
+      throw UsageError(e.what());
+    }
     const DistributionSolver s = solverOf(args.get("--solver", "ipopt"));
     runs.push_back({args.get("--criterion", ""), f, s});
   } else {
@@ -66,24 +77,29 @@ int runDistribute(int argc, char** argv) {
     if (method != "lp" && method != "qp" && method != "both")
       throw UsageError("--method must be lp, qp or both, not '" + method + "'");
     if (method == "lp" || method == "both")
-      runs.push_back({"lp", exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
+      runs.push_back({"lp",
+                      exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
                       solverOf(args.get("--lp-solver", "glpk"))});
     if (method == "qp" || method == "both")
-      runs.push_back({"qp", exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
+      runs.push_back({"qp",
+                      exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
                       solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
   }
   const bool compare = args.has("--compare") || runs.size() == 2;
-  if (args.has("--compare") && runs.size() != 2) throw UsageError("--compare needs --method both (LP and QP)");
+  if (args.has("--compare") && runs.size() != 2)
+    throw UsageError("--compare needs --method both (LP and QP)");
   for (const DistributionMethod& r : runs)
     if (!isSupported(r.formulation, r.solver))
-      throw UsageError(std::string("solver ") + toString(r.solver) + " does not implement " + toString(r.formulation));
+      throw UsageError(std::string("solver ") + toString(r.solver) + " does not implement " +
+                       toString(r.formulation));
 
   DistributionSettings& settings = in.options.distribution;
   settings.default_max_force_N = args.number("--max-force", 1000);
   settings.w_LP = args.number("--w-lp", settings.w_LP);
   settings.w_QP = args.number("--w-qp", settings.w_QP);
   settings.w_residual = args.number("--w-residual", settings.w_residual);
-  if (args.has("--nominal-tension")) settings.nominal_tension_N = args.number("--nominal-tension", 0);
+  if (args.has("--nominal-tension"))
+    settings.nominal_tension_N = args.number("--nominal-tension", 0);
 
   SomatoSystem system(loadModel(in.model_path));
   const Topology& topo = system.topology();
@@ -96,27 +112,32 @@ int runDistribute(int argc, char** argv) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   makeDirectory(out);
   const Eigen::VectorXd& time = id.motion.time_s;
-  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, id.tau_G), out + "/tau.sto", digits);
+  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, id.tau_G),
+           out + "/tau.sto", digits);
   for (const DistributionRun& r : dist) {
     const DistributionMethod& m = r.method;
     const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;
-    writeSto(makeTable(std::string("tensions (N), ") + toString(m.formulation) + " / " + toString(m.solver),
-                       problem.names, time, r.tension_N), out + "/tensions" + suffix + ".sto", digits);
-    writeSto(makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
-                       distributionMetricLabels(), time, r.metrics), out + "/metrics" + suffix + ".sto", digits);
+    writeSto(makeTable(std::string("tensions (N), ") + toString(m.formulation) + " / " +
+                           toString(m.solver),
+                       problem.names, time, r.tension_N),
+             out + "/tensions" + suffix + ".sto", digits);
+    writeSto(
+        makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
+                  distributionMetricLabels(), time, r.metrics),
+        out + "/metrics" + suffix + ".sto", digits);
   }
   int failed = 0;
   for (const DistributionRun& r : dist)
     for (const FrameStatus& st : r.status)
       if (!st.ok()) {
         ++failed;
-        std::cerr << "somato distribute: " << in.motion_path << ": frame " << st.frame << " (time " << st.time_s
-                  << " s), " << r.method.tag << ": " << st.message << "\n";
+        std::cerr << "somato distribute: " << in.motion_path << ": frame " << st.frame << " (time "
+                  << st.time_s << " s), " << r.method.tag << ": " << st.message << "\n";
       }
   // Per-method summary over the frames that method solved (every run, also without --compare).
   std::ostringstream summary;
-  summary << std::setprecision(6) << "somato distribute: " << in.motion_path << " on " << system.model().name
-          << ", " << n << " frames\n";
+  summary << std::setprecision(6) << "somato distribute: " << in.motion_path << " on "
+          << system.model().name << ", " << n << " frames\n";
   for (const DistributionRun& r : dist) {
     const DistributionMethod& m = r.method;
     std::vector<double> t;
@@ -132,13 +153,14 @@ int runDistribute(int argc, char** argv) {
       bound_sum += r.metrics(f, 5);
     }
     const int solved = static_cast<int>(t.size());
-    summary << m.tag << " (" << toString(m.formulation) << " / " << toString(m.solver) << "): solved " << solved
-            << ", failed " << n - solved << "\n";
+    summary << m.tag << " (" << toString(m.formulation) << " / " << toString(m.solver)
+            << "): solved " << solved << ", failed " << n - solved << "\n";
     if (solved == 0) continue;
     const double mean_t = std::accumulate(t.begin(), t.end(), 0.0) / solved;
     std::nth_element(t.begin(), t.begin() + solved / 2, t.end());
     summary << "  time per frame (s): mean " << mean_t << " median " << t[solved / 2] << "\n"
-            << "  iterations: mean " << it_sum / solved << "; wires at a bound: mean " << bound_sum / solved << "\n"
+            << "  iterations: mean " << it_sum / solved << "; wires at a bound: mean "
+            << bound_sum / solved << "\n"
             << "  ||tau - J^T f||^2: mean " << res_sum / solved << " max " << res_max << "\n"
             << "  ||f - f_s||^2 (N^2): mean " << dev_sum / solved << " max " << dev_max << "\n";
   }
@@ -178,10 +200,13 @@ int runDistribute(int argc, char** argv) {
     std::ostringstream os;
     os << std::setprecision(6);
     os << "somato distribute --compare: " << in.motion_path << " on " << system.model().name << "\n"
-       << "LP: " << toString(lp.method.formulation) << " / " << toString(lp.method.solver) << ", w_LP = " << problem.w_LP << "\n"
-       << "QP: " << toString(qp.method.formulation) << " / " << toString(qp.method.solver) << ", w_QP = " << problem.w_QP << "\n"
+       << "LP: " << toString(lp.method.formulation) << " / " << toString(lp.method.solver)
+       << ", w_LP = " << problem.w_LP << "\n"
+       << "QP: " << toString(qp.method.formulation) << " / " << toString(qp.method.solver)
+       << ", w_QP = " << problem.w_QP << "\n"
        << "frames: " << n << ", solved by both: " << common << "\n"
-       << "mean time per frame (s): LP " << lt << "  QP " << qt << "  ratio LP/QP " << lt / qt << "\n";
+       << "mean time per frame (s): LP " << lt << "  QP " << qt << "  ratio LP/QP " << lt / qt
+       << "\n";
     stats(lp, 3, &a, &b);
     os << "||tau - J^T f||^2: LP mean " << a << " max " << b;
     stats(qp, 3, &a, &b);
@@ -194,7 +219,8 @@ int runDistribute(int argc, char** argv) {
     std::ofstream(out + "/summary.txt") << os.str();
     std::cout << os.str();
   }
-  std::cout << "distribute: " << n << " frames, " << nl << " paths, " << topo.ndof << " DOF -> " << out << "\n";
+  std::cout << "distribute: " << n << " frames, " << nl << " paths, " << topo.ndof << " DOF -> "
+            << out << "\n";
   return failed ? 1 : 0;
 }
 

@@ -3,10 +3,10 @@
 //           --out DIR [--digits N]
 #include "cli.h"
 
-#include <somato/core/motion/c3d.h>
+#include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/io/pose_table.h>
+#include <somato/core/motion/c3d.h>
 #include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
@@ -46,7 +46,8 @@ void readWeights(const std::string& path, std::map<std::string, double>& weights
     try {
       weights[name] = parseWeight(value, path + ":" + std::to_string(n));
     } catch (const InputError& e) {
-      problems.push_back({path, n, "weight", name, "'" + value + "' is not a weight (finite, >= 0)"});
+      problems.push_back(
+          {path, n, "weight", name, "'" + value + "' is not a weight (finite, >= 0)"});
     }
   }
   if (!problems.empty()) throw InputError(problems);
@@ -79,7 +80,8 @@ MarkerData readMarkers(const std::string& path) {
     d.xyz_m = trc.positions * trc.unit_to_m;
     d.units = trc.units;
   } else {
-    throw InputError({{path, 0, "", "", "unknown marker file type '." + ext + "' (expected .trc or .c3d)"}});
+    throw InputError(
+        {{path, 0, "", "", "unknown marker file type '." + ext + "' (expected .trc or .c3d)"}});
   }
   return d;
 }
@@ -97,7 +99,8 @@ int runIk(int argc, char** argv) {
            "         [--weights W.tsv] [--weight NAME=w,NAME2=w2] [--solver gn|assembler]\n"
            "         [--joints auto|all|J1,J2,...] [--regularization L] [--digits N]\n"
            "  Marker-based inverse kinematics (docs/inverse-kinematics.md). Units of the marker\n"
-           "  file (TRC Units, C3D POINT:UNITS) are converted to metres. W.tsv: '<marker> <weight>'\n"
+           "  file (TRC Units, C3D POINT:UNITS) are converted to metres. W.tsv: '<marker> "
+           "<weight>'\n"
            "  per line; weights replace the model's. --joints: auto (default: the joints the\n"
            "  markers determine), all (every joint with a marker beyond it; use with\n"
            "  --regularization, m^2/rad^2) or a list. Other joints and virtual links stay at the\n"
@@ -108,30 +111,37 @@ int runIk(int argc, char** argv) {
            "  1 underdetermined, 2 max-iterations, 3 no markers, 4 failed).\n";
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), marker_path = args.required("--markers");
   const std::string out = args.required("--out");
   const int digits = args.digits();
 
   IkOptions opt;
   const std::string solver = args.get("--solver", "gn");
-  if (solver == "gn") opt.solver = IkSolver::GaussNewton;
-  else if (solver == "assembler") opt.solver = IkSolver::Assembler;
-  else throw UsageError("--solver must be gn or assembler, got '" + solver + "'");
+  if (solver == "gn")
+    opt.solver = IkSolver::GaussNewton;
+  else if (solver == "assembler")
+    opt.solver = IkSolver::Assembler;
+  else
+    throw UsageError("--solver must be gn or assembler, got '" + solver + "'");
   opt.regularization = args.number("--regularization", 0);
   if (!(opt.regularization >= 0)) throw UsageError("--regularization must be >= 0");
   if (args.has("--weights")) readWeights(args.get("--weights", ""), opt.weights);
   if (args.has("--weight"))
     for (const std::string& item : text::splitNonEmpty(args.get("--weight", ""), ',')) {
       const size_t eq = item.find('=');
-      if (eq == std::string::npos || eq == 0) throw UsageError("--weight expects NAME=w, got '" + item + "'");
+      if (eq == std::string::npos || eq == 0)
+        throw UsageError("--weight expects NAME=w, got '" + item + "'");
       opt.weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
     }
 
   SomatoSystem system(loadModel(model_path));
   const std::string joints = args.get("--joints", "auto");
-  if (joints == "auto") opt.joints = determinedJoints(system);
-  else if (joints != "all") opt.joints = text::splitNonEmpty(joints, ',');
+  if (joints == "auto")
+    opt.joints = determinedJoints(system);
+  else if (joints != "all")
+    opt.joints = text::splitNonEmpty(joints, ',');
 
   const MarkerData data = readMarkers(marker_path);
   MarkerIk ik(system, data.names, opt);
@@ -177,7 +187,8 @@ int runIk(int argc, char** argv) {
   // must hold finite numbers; ik_errors.sto lists every frame with its status.
   std::vector<int> good;
   for (int f = 0; f < nframes; ++f)
-    if (errors(f, 4) != statusCode(IkStatus::NoMarkers) && errors(f, 4) != statusCode(IkStatus::Failed))
+    if (errors(f, 4) != statusCode(IkStatus::NoMarkers) &&
+        errors(f, 4) != statusCode(IkStatus::Failed))
       good.push_back(f);
   Eigen::MatrixXd good_coords(good.size(), topo.ncoord);
   Eigen::VectorXd good_time(good.size());
@@ -185,16 +196,17 @@ int runIk(int argc, char** argv) {
     good_coords.row(k) = coords.row(good[k]);
     good_time[k] = data.time_s[good[k]];
   }
-  writeSto(makeTable("inverse kinematics coordinates (rad, m)", topo.coordinate_names, good_time, good_coords),
+  writeSto(makeTable("inverse kinematics coordinates (rad, m)", topo.coordinate_names, good_time,
+                     good_coords),
            out + "/coordinates.sto", digits);
   writeSto(makeTable("inverse kinematics marker errors (m)",
                      {"rms_error_m", "max_error_m", "markers_used", "iterations", "status"},
                      data.time_s, errors),
            out + "/ik_errors.sto", digits);
   std::cout << "ik (" << toString(opt.solver) << ", " << ik.solvedJoints().size() << " joints, "
-            << ik.solvedDofCount() << " DOF): " << nframes << " frames, " << warned << " with warnings, "
-            << bad << " failed; marker units '" << data.units << "' -> m; wrote " << out
-            << "/coordinates.sto, ik_errors.sto\n";
+            << ik.solvedDofCount() << " DOF): " << nframes << " frames, " << warned
+            << " with warnings, " << bad << " failed; marker units '" << data.units
+            << "' -> m; wrote " << out << "/coordinates.sto, ik_errors.sto\n";
   return bad == nframes && nframes > 0 ? 1 : 0;
 }
 

@@ -4,9 +4,9 @@
 #include "analysis_args.h"
 #include "cli.h"
 
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/analysis/analysis.h>
 
 #include <iostream>
@@ -22,7 +22,8 @@ int runInverseDynamics(int argc, char** argv) {
         << "usage: somato inverse-dynamics --model M.xml --motion Q.sto [--cutoff HZ] [--rate HZ]\n"
            "         [--loads L.sto] [--external-loads X.xml [--grf G.mot]]\n"
            "         [--c3d T.c3d --platform N=body[,N=body...]|auto [--lab-frame z-up|y-up|R]\n"
-           "          [--lab-origin x,y,z] [--platform-bodies B[,B...]] [--platform-markers B=M+M[,...]]\n"
+           "          [--lab-origin x,y,z] [--platform-bodies B[,B...]] [--platform-markers "
+           "B=M+M[,...]]\n"
            "          [--platform-threshold N] [--platform-distance M]]\n"
            "         [--body-map from=to[,...]] [--loads-cutoff HZ]\n"
            "         --out DIR [--digits N]\n"
@@ -37,20 +38,24 @@ int runInverseDynamics(int argc, char** argv) {
            "  T.c3d: force platforms, platform N (1-based) on the named body; lab axes to model\n"
            "  axes by --lab-frame (default z-up: lab Z up -> model Y up, X kept), lab origin at\n"
            "  --lab-origin (m, in model coordinates; default 0). --platform auto: each contact\n"
-           "  (run of samples with |F| > --platform-threshold N, default 20) goes to the candidate\n"
+           "  (run of samples with |F| > --platform-threshold N, default 20) goes to the "
+           "candidate\n"
            "  body nearest to the CoP (median over the contact, within --platform-distance m,\n"
            "  default 0.25); candidates --platform-bodies (default: bodies named calcn*/foot*),\n"
            "  their point the body origin from the motion or the centroid of C3D markers given by\n"
            "  --platform-markers (e.g. foot_r=RHEE+RTOE,foot_l=LHEE+LTOE).\n"
-           "  --body-map renames the loads' bodies (e.g. calcn_r=foot_r). --loads-cutoff: low-pass\n"
-           "  of the loads at their own rate before interpolation (Hz; default 0 = none, as OpenSim).\n"
+           "  --body-map renames the loads' bodies (e.g. calcn_r=foot_r). --loads-cutoff: "
+           "low-pass\n"
+           "  of the loads at their own rate before interpolation (Hz; default 0 = none, as "
+           "OpenSim).\n"
            "  Writes DIR/tau.sto (generalized forces per DOF, N m / N), residuals.sto (free\n"
            "  joints' rows of tau), virtual_links.sto (balanced link poses, speeds and solver\n"
            "  status), motion.sto, speeds.sto, accelerations.sto (the smoothed motion), and with\n"
            "  loads loads.sto (applied loads in ground per frame: force N, point m, moment N m).\n";
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const AnalysisArgs in = analysisArgsFromArgs(args);
   const std::string out = args.required("--out");
   const int digits = args.digits();
@@ -61,15 +66,23 @@ int runInverseDynamics(int argc, char** argv) {
   makeDirectory(out);
   const Eigen::VectorXd& time = r.motion.time_s;
   const int n = static_cast<int>(time.size());
-  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, r.tau_G), out + "/tau.sto", digits);
-  writeSto(makeTable("smoothed pose coordinates (rad, m)", topo.coordinate_names, time, r.motion.coordinates), out + "/motion.sto", digits);
-  writeSto(makeTable("generalized speeds (rad/s, m/s)", topo.dof_names, time, r.motion.speeds), out + "/speeds.sto", digits);
-  writeSto(makeTable("generalized accelerations (rad/s^2, m/s^2)", topo.dof_names, time, r.motion.accelerations), out + "/accelerations.sto", digits);
+  writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, r.tau_G),
+           out + "/tau.sto", digits);
+  writeSto(makeTable("smoothed pose coordinates (rad, m)", topo.coordinate_names, time,
+                     r.motion.coordinates),
+           out + "/motion.sto", digits);
+  writeSto(makeTable("generalized speeds (rad/s, m/s)", topo.dof_names, time, r.motion.speeds),
+           out + "/speeds.sto", digits);
+  writeSto(makeTable("generalized accelerations (rad/s^2, m/s^2)", topo.dof_names, time,
+                     r.motion.accelerations),
+           out + "/accelerations.sto", digits);
   if (!r.load_labels.empty()) {
     std::vector<std::string> labels;
     for (const std::string& b : r.load_labels)
-      for (const char* x : {".fx", ".fy", ".fz", ".px", ".py", ".pz", ".mx", ".my", ".mz"}) labels.push_back(b + x);
-    writeSto(makeTable("applied external loads in ground: force (N), point (m), moment (N m)", labels, time, r.applied_loads),
+      for (const char* x : {".fx", ".fy", ".fz", ".px", ".py", ".pz", ".mx", ".my", ".mz"})
+        labels.push_back(b + x);
+    writeSto(makeTable("applied external loads in ground: force (N), point (m), moment (N m)",
+                       labels, time, r.applied_loads),
              out + "/loads.sto", digits);
   }
   std::vector<std::string> free_names;
@@ -87,10 +100,12 @@ int runInverseDynamics(int argc, char** argv) {
   }
   Eigen::MatrixXd res(n, free_dofs.size());
   for (size_t j = 0; j < free_dofs.size(); ++j) res.col(j) = r.tau_G.col(free_dofs[j]);
-  writeSto(makeTable("free-joint residuals (N m, N)", free_names, time, res), out + "/residuals.sto", digits);
+  writeSto(makeTable("free-joint residuals (N m, N)", free_names, time, res),
+           out + "/residuals.sto", digits);
   std::vector<std::string> vl_labels = vl_names;
   for (int d : vl_dofs) vl_labels.push_back(topo.dof_names[d]);
-  vl_labels.insert(vl_labels.end(), {"pose_converged", "pose_iterations", "pose_residual", "speed_residual"});
+  vl_labels.insert(vl_labels.end(),
+                   {"pose_converged", "pose_iterations", "pose_residual", "speed_residual"});
   Eigen::MatrixXd vlm(n, vl_labels.size());
   for (int f = 0; f < n; ++f) {
     int c = 0;
@@ -101,12 +116,16 @@ int runInverseDynamics(int argc, char** argv) {
     vlm(f, c++) = r.vl_pose[f].max_residual;
     vlm(f, c++) = r.vl_speed[f].max_residual;
   }
-  writeSto(makeTable("virtual links: balanced poses (rad, m), speeds (rad/s, m/s), solver status", vl_labels, time, vlm), out + "/virtual_links.sto", digits);
+  writeSto(makeTable("virtual links: balanced poses (rad, m), speeds (rad/s, m/s), solver status",
+                     vl_labels, time, vlm),
+           out + "/virtual_links.sto", digits);
   for (const FrameStatus& st : r.status)
-    if (!st.ok()) std::cerr << "somato inverse-dynamics: " << in.motion_path << ": " << st.str() << "\n";
+    if (!st.ok())
+      std::cerr << "somato inverse-dynamics: " << in.motion_path << ": " << st.str() << "\n";
   const int failed = r.failedFrames();
-  std::cout << "inverse-dynamics: " << n - failed << " of " << n << " frames" << (r.motion.resampled ? " (resampled)" : "")
-            << ", " << topo.ndof << " DOF, cut-off " << in.options.filter.cutoff_Hz << " Hz -> " << out
+  std::cout << "inverse-dynamics: " << n - failed << " of " << n << " frames"
+            << (r.motion.resampled ? " (resampled)" : "") << ", " << topo.ndof << " DOF, cut-off "
+            << in.options.filter.cutoff_Hz << " Hz -> " << out
             << "/tau.sto, residuals.sto, virtual_links.sto\n";
   return failed ? 1 : 0;
 }

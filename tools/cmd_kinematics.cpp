@@ -1,8 +1,8 @@
 // somato kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR [--digits N]
 #include "cli.h"
 
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/kinematics/moment_arms.h>
 
@@ -26,7 +26,8 @@ int runKinematics(int argc, char** argv) {
                  "  rotation vector of R_GB (rad)).\n";
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), pose_path = args.required("--pose");
   const std::string out = args.required("--out");
   const int digits = args.digits();
@@ -43,8 +44,8 @@ int runKinematics(int argc, char** argv) {
     const Table st = readSto(speeds_path);
     if (st.rows() != pose_table.rows())
       throw InputError({{speeds_path, 0, "", "",
-                         "has " + std::to_string(st.rows()) + " frames but " + pose_path +
-                             " has " + std::to_string(pose_table.rows())}});
+                         "has " + std::to_string(st.rows()) + " frames but " + pose_path + " has " +
+                             std::to_string(pose_table.rows())}});
     for (int f = 0; f < st.rows(); ++f)
       if (std::abs(st.time_s[f] - pose_table.time_s[f]) > 1e-9 * (1 + std::abs(st.time_s[f])))
         throw InputError({{speeds_path, 0, "row", "",
@@ -91,9 +92,9 @@ int runKinematics(int argc, char** argv) {
   writeSto(makeTable("wire lengths (m)", kin.paths().names(), time, lengths.topRows(done)),
            out + "/lengths.sto", digits);
   if (with_speeds)
-    writeSto(makeTable("wire lengthening speeds (m/s)", kin.paths().names(), time,
-                       ldot.topRows(done)),
-             out + "/speeds.sto", digits);
+    writeSto(
+        makeTable("wire lengthening speeds (m/s)", kin.paths().names(), time, ldot.topRows(done)),
+        out + "/speeds.sto", digits);
   writeSto(makeTable("body world poses (m, rad)", body_labels, time, body_poses.topRows(done)),
            out + "/bodies.sto", digits);
   if (done > 0) {

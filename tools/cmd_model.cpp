@@ -170,10 +170,9 @@ int runModel(int argc, char** argv) {
     if (sub == "check") {
       try {
         const Model m = loadModel(path);
-        std::cout << path << ": ok (" << m.bodies.size() << " bodies, "
-                  << m.virtual_links.size() << " virtual links, " << m.wires.size()
-                  << " wires, " << m.cartilages.size() << " cartilages, " << m.markers.size()
-                  << " markers)\n";
+        std::cout << path << ": ok (" << m.bodies.size() << " bodies, " << m.virtual_links.size()
+                  << " virtual links, " << m.wires.size() << " wires, " << m.cartilages.size()
+                  << " cartilages, " << m.markers.size() << " markers)\n";
         return 0;
       } catch (const InputError& e) {
         for (const Diagnostic& d : e.problems()) std::cout << d.str() << '\n';

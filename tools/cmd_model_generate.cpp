@@ -43,7 +43,8 @@ int runModelGenerate(int argc, char** argv) {
 
 // somato model mirror M.xml --from _r --to _l --out OUT.xml [--whole]
 int runModelMirror(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"}, {"--whole"});
+  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"},
+            {"--whole"});
   if (args.positional().size() != 1) throw UsageError("model mirror takes one model file");
   MirrorNames names;
   names.from = args.get("--from", names.from);
@@ -58,8 +59,8 @@ int runModelMirror(int argc, char** argv) {
   if (!problems.empty()) throw InputError(problems);
   const std::string path = args.required("--out");
   saveModel(out, path);
-  std::cout << "wrote " << path << (args.has("--whole") ? " (whole model mirrored)" : "")
-            << " (" << out.bodies.size() << " bodies, " << out.wires.size() << " wires)\n";
+  std::cout << "wrote " << path << (args.has("--whole") ? " (whole model mirrored)" : "") << " ("
+            << out.bodies.size() << " bodies, " << out.wires.size() << " wires)\n";
   return 0;
 }
 

@@ -3,11 +3,11 @@
 // (docs/model-tools.md)
 #include "cli.h"
 
+#include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include "picture/picture.h"
-#include <somato/core/io/pose_table.h>
 #include <somato/plugin/kinematics/moment_arms.h>
+#include "picture/picture.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -86,7 +86,8 @@ int runModelMomentArms(int argc, char** argv) {
   const int digits = args.digits();
   MomentArmOptions options;
   const std::string vl_mode = args.get("--virtual-links", "balanced");
-  if (vl_mode == "fixed") options.virtual_links = VirtualLinkMode::Fixed;
+  if (vl_mode == "fixed")
+    options.virtual_links = VirtualLinkMode::Fixed;
   else if (vl_mode != "balanced")
     throw UsageError("--virtual-links '" + vl_mode + "': expected balanced or fixed");
 
@@ -115,8 +116,8 @@ int runModelMomentArms(int argc, char** argv) {
   const int c = findSweepCoordinate(t, dof);
   if (c < 0)
     throw InputError({{model_path, 0, "dof", dof,
-                       "no DOF or pose coordinate named '" + dof + "' in the model (DOFs: " +
-                           listSome(t.dof_names) + ")"}});
+                       "no DOF or pose coordinate named '" + dof +
+                           "' in the model (DOFs: " + listSome(t.dof_names) + ")"}});
   MomentArmSweep sweep(range.n);
   int unconverged = 0;
   Eigen::VectorXd q = defaultCoordinates(m, t);
@@ -158,10 +159,11 @@ int runModelMomentArms(int argc, char** argv) {
   if (!f) throw std::runtime_error("cannot write '" + out + "'");
   f << csv.str();
   if (!f) throw std::runtime_error("error writing '" + out + "'");
-  std::cout << "moment-arms: " << wire << " about " << t.coordinate_names[c] << ", "
-            << sweep.size() << " samples"
+  std::cout << "moment-arms: " << wire << " about " << t.coordinate_names[c] << ", " << sweep.size()
+            << " samples"
             << (arms.balanced() ? ", virtual links balanced" : ", virtual links fixed")
-            << (unconverged ? " (" + std::to_string(unconverged) + " not converged)" : std::string())
+            << (unconverged ? " (" + std::to_string(unconverged) + " not converged)"
+                            : std::string())
             << " -> " << out << '\n';
   return 0;
 }
@@ -248,16 +250,16 @@ Outline shapeOutline(const View& view, const Geometry& g, const Mat3& R_GB, cons
       for (int end = -1; end <= 1; end += 2)
         for (int k = 0; k < kSegments; ++k) {
           const double a = 2 * M_PI * k / kSegments;
-          const Vec3 q = c + R * Vec3(g.size_m[0] * std::cos(a), end * g.size_m[1],
-                                      g.size_m[0] * std::sin(a));
+          const Vec3 q =
+              c + R * Vec3(g.size_m[0] * std::cos(a), end * g.size_m[1], g.size_m[0] * std::sin(a));
           pts.push_back(project(view, q));
         }
       break;
     case Geometry::Shape::Box:
       for (int i = 0; i < 8; ++i)
-        pts.push_back(project(view, c + R * Vec3((i & 1 ? 1 : -1) * g.size_m[0],
-                                                 (i & 2 ? 1 : -1) * g.size_m[1],
-                                                 (i & 4 ? 1 : -1) * g.size_m[2])));
+        pts.push_back(project(
+            view, c + R * Vec3((i & 1 ? 1 : -1) * g.size_m[0], (i & 2 ? 1 : -1) * g.size_m[1],
+                               (i & 4 ? 1 : -1) * g.size_m[2])));
       break;
     case Geometry::Shape::Ellipsoid: {
       // The projection of {c + R diag(a) s : |s| <= 1} is the ellipse with covariance
@@ -284,9 +286,12 @@ Outline shapeOutline(const View& view, const Geometry& g, const Mat3& R_GB, cons
 
 Rgb wireColour(WireKind kind) {
   switch (kind) {
-    case WireKind::Muscle: return {220, 40, 40};
-    case WireKind::Tendon: return {255, 140, 0};
-    case WireKind::Ligament: return {40, 90, 220};
+    case WireKind::Muscle:
+      return {220, 40, 40};
+    case WireKind::Tendon:
+      return {255, 140, 0};
+    case WireKind::Ligament:
+      return {40, 90, 220};
   }
   return {0, 0, 0};
 }
@@ -367,10 +372,10 @@ int runModelPicture(int argc, char** argv) {
 
   // World-space content, then per view: outlines and polylines in view-plane metres.
   struct ViewContent {
-    std::vector<Outline> bones;                    // sorted far to near
-    std::vector<std::vector<Vec2>> sticks;         // bodies without geometry
-    std::vector<Vec2> dots;                        // body origins without geometry
-    std::vector<std::vector<Vec2>> wires;          // one per path
+    std::vector<Outline> bones;             // sorted far to near
+    std::vector<std::vector<Vec2>> sticks;  // bodies without geometry
+    std::vector<Vec2> dots;                 // body origins without geometry
+    std::vector<std::vector<Vec2>> wires;   // one per path
     std::vector<Vec2> markers;
     double hmin = 1e300, hmax = -1e300, vmin = 1e300, vmax = -1e300;
     double dmin = 1e300, dmax = -1e300;
@@ -427,14 +432,14 @@ int runModelPicture(int argc, char** argv) {
     scale = std::min(scale, (2.0 * height - 2 * margin) / std::max(vc.hmax - vc.hmin, 1e-3));
   int panel_w[2];
   for (int vi = 0; vi < 2; ++vi)
-    panel_w[vi] = std::max(240, static_cast<int>(std::ceil(
-                                    (content[vi].hmax - content[vi].hmin) * scale)) + 2 * margin);
+    panel_w[vi] =
+        std::max(240, static_cast<int>(std::ceil((content[vi].hmax - content[vi].hmin) * scale)) +
+                          2 * margin);
   const int width = panel_w[0] + panel_w[1];
   const int total_h = title_h + label_h + height + legend_h;
   Canvas canvas(width, total_h);
 
-  const std::string title = args.get(
-      "--title", "somato model '" + m.name + "' - " + pose_note);
+  const std::string title = args.get("--title", "somato model '" + m.name + "' - " + pose_note);
   canvas.text(10, 10, title, kInk, Canvas::textWidth(title, 2) + 20 <= width ? 2 : 1);
   char scale_note[96];
   std::snprintf(scale_note, sizeof scale_note,
@@ -502,8 +507,8 @@ int runModelPicture(int argc, char** argv) {
     canvas.writePng(out);
   else
     canvas.writeSvg(out);
-  std::cout << "picture: " << m.bodies.size() << " bodies, " << paths.size() << " paths -> "
-            << out << " (" << width << " x " << total_h << " px)\n";
+  std::cout << "picture: " << m.bodies.size() << " bodies, " << paths.size() << " paths -> " << out
+            << " (" << width << " x " << total_h << " px)\n";
   return 0;
 }
 

@@ -5,9 +5,9 @@
 // synth: the synthetic motion of core/motion/synthetic_motion.h.
 #include "cli.h"
 
-#include <somato/core/motion/bvh.h>
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/motion/bvh.h>
 #include <somato/core/motion/retarget.h>
 #include <somato/core/motion/synthetic_motion.h>
 
@@ -39,7 +39,8 @@ int runRetarget(int argc, char** argv) {
     std::cout << kRetargetUsage;
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string out = args.required("--out");
   const int digits = args.digits();
   const Model model = loadModel(args.required("--model"));
@@ -65,9 +66,10 @@ int runRetarget(int argc, char** argv) {
                      res.labels, res.time_s, data),
            out, digits);
   const int rows = static_cast<int>(res.time_s.size());
-  std::cout << "retarget: " << rows << " frames (" << res.time_s[0] << " to " << res.time_s[rows - 1]
-            << " s, BVH frames " << res.bvh_frame.front() << " to " << res.bvh_frame.back() << ") of "
-            << res.labels.size() << " coordinates -> " << out << '\n';
+  std::cout << "retarget: " << rows << " frames (" << res.time_s[0] << " to "
+            << res.time_s[rows - 1] << " s, BVH frames " << res.bvh_frame.front() << " to "
+            << res.bvh_frame.back() << ") of " << res.labels.size() << " coordinates -> " << out
+            << '\n';
   if (!res.unused_bvh_joints.empty()) {
     std::cout << "  BVH joints not used (" << res.unused_bvh_joints.size() << "):";
     for (const std::string& j : res.unused_bvh_joints) std::cout << ' ' << j;
@@ -88,14 +90,15 @@ int runRetarget(int argc, char** argv) {
     std::cout << "  joint ranges: no coordinate outside its range\n";
   } else {
     std::cout << "  joint ranges: " << worst.size() << " coordinates outside their range in "
-              << res.violations.size() << " coordinate-frames" << (opt.clamp ? " (clamped)" : "") << ":\n";
+              << res.violations.size() << " coordinate-frames" << (opt.clamp ? " (clamped)" : "")
+              << ":\n";
     for (const auto& [name, w] : worst) {
       const bool angle = name.find(".p") == std::string::npos;
       const double s = angle ? 180.0 / M_PI : 1.0;
-      std::cout << "    " << std::left << std::setw(26) << name << std::right << std::setw(5) << w.frames
-                << " frames, worst " << std::setprecision(3) << w.excess * s << (angle ? " deg" : " m")
-                << " outside at " << w.time << " s (value " << w.value * s << ", range " << w.min * s
-                << " to " << w.max * s << ")\n";
+      std::cout << "    " << std::left << std::setw(26) << name << std::right << std::setw(5)
+                << w.frames << " frames, worst " << std::setprecision(3) << w.excess * s
+                << (angle ? " deg" : " m") << " outside at " << w.time << " s (value "
+                << w.value * s << ", range " << w.min * s << " to " << w.max * s << ")\n";
     }
   }
   if (args.has("--violations")) {
@@ -106,8 +109,8 @@ int runRetarget(int argc, char** argv) {
          "time_s\tbvh_frame\tcoordinate\tvalue\tmin\tmax\texcess\n";
     f << std::setprecision(10);
     for (const RangeViolation& v : res.violations)
-      f << v.time_s << '\t' << res.bvh_frame[v.frame] << '\t' << v.coordinate << '\t' << v.value << '\t'
-        << v.min << '\t' << v.max << '\t' << v.excess() << '\n';
+      f << v.time_s << '\t' << res.bvh_frame[v.frame] << '\t' << v.coordinate << '\t' << v.value
+        << '\t' << v.min << '\t' << v.max << '\t' << v.excess() << '\n';
     std::cout << "  violations -> " << vpath << '\n';
   }
   return 0;
@@ -118,8 +121,10 @@ int runRetarget(int argc, char** argv) {
 int runMotion(int argc, char** argv) {
   if (argc >= 3 && std::string(argv[2]) == "retarget") return runRetarget(argc, argv);
   if (argc < 3 || std::string(argv[2]) != "synth")
-    throw UsageError("usage: somato motion synth --model M.xml --out P.sto [--speeds-out U.sto]"
-                     " [--duration S] [--rate HZ]\n" + std::string(kRetargetUsage));
+    throw UsageError(
+        "usage: somato motion synth --model M.xml --out P.sto [--speeds-out U.sto]"
+        " [--duration S] [--rate HZ]\n" +
+        std::string(kRetargetUsage));
   Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"});
   const Model model = loadModel(args.required("--model"));
   const Topology topo = buildTopology(model);

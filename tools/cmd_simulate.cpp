@@ -3,9 +3,9 @@
 //                 [--toe-stretch M] [--digits N]
 #include "cli.h"
 
+#include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/io/pose_table.h>
 #include <somato/plugin/simulation/simulation.h>
 
 #include <cmath>
@@ -30,7 +30,8 @@ int runSimulate(int argc, char** argv) {
   if (args.has("--help")) {
     std::cout
         << "usage: somato simulate --model M.xml [--fix B1,B2,...] --duration S --out DIR\n"
-           "         [--accuracy A] [--integrator dopri5|rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
+           "         [--accuracy A] [--integrator "
+           "dopri5|rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
            "         [--interval S] [--vl-mass KG] [--no-dampers] [--toe-stretch M] [--digits N]\n"
            "  Forward dynamics from the default pose at rest, all active muscle tensions zero\n"
            "  (the gravity-drop test). --fix welds bodies to ground (besides the model's\n"
@@ -47,7 +48,8 @@ int runSimulate(int argc, char** argv) {
            "  On a failure every frame before it is written and the exit status is 1.\n";
     return 0;
   }
-  if (!args.positional().empty()) throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), out = args.required("--out");
   const double duration = args.number("--duration", 0);
   if (!args.has("--duration")) throw UsageError("missing required option --duration");
@@ -77,8 +79,7 @@ int runSimulate(int argc, char** argv) {
   Model model = loadModel(model_path);
   for (const std::string& b : opt.fixed_bodies)
     if (model.findBody(b) < 0)
-      throw InputError({{"--fix", 0, "fixed", b,
-                         "'" + b + "' is not a body of " + model_path}});
+      throw InputError({{"--fix", 0, "fixed", b, "'" + b + "' is not a body of " + model_path}});
   Simulation sim(std::move(model), opt);
   for (const Diagnostic& d : sim.warnings()) std::cerr << "warning: " << d.str() << "\n";
   makeDirectory(out);
@@ -101,14 +102,18 @@ int runSimulate(int argc, char** argv) {
   const int nl = static_cast<int>(path_names.size());
   Eigen::MatrixXd energy(n, 6);
   for (int i = 0; i < n; ++i) energy.row(i) = rec.energy_J[i].transpose();
-  writeSto(makeTable("states (rad, m; rad/s, m/s)", state_labels, time, states), out + "/states.sto", digits);
-  writeSto(makeTable("tensions (N)", path_names, time, stack(rec.tensions_N, nl)), out + "/tensions.sto", digits);
-  writeSto(makeTable("lengths (m)", path_names, time, stack(rec.lengths_m, nl)), out + "/lengths.sto", digits);
-  writeSto(makeTable("energy budget (J)", SimulationRecord::energyLabels(), time, energy), out + "/energy.sto", digits);
+  writeSto(makeTable("states (rad, m; rad/s, m/s)", state_labels, time, states),
+           out + "/states.sto", digits);
+  writeSto(makeTable("tensions (N)", path_names, time, stack(rec.tensions_N, nl)),
+           out + "/tensions.sto", digits);
+  writeSto(makeTable("lengths (m)", path_names, time, stack(rec.lengths_m, nl)),
+           out + "/lengths.sto", digits);
+  writeSto(makeTable("energy budget (J)", SimulationRecord::energyLabels(), time, energy),
+           out + "/energy.sto", digits);
   std::cout << "simulate: " << n << " frames to t = " << st.time_s << " s, " << st.steps
             << " steps, " << st.rejected_steps << " rejected, " << st.evaluations
-            << " evaluations (" << toString(opt.integrator) << ", accuracy " << opt.accuracy << "), "
-            << topo.ndof << " DOF, " << nl << " wires+cartilages -> " << out
+            << " evaluations (" << toString(opt.integrator) << ", accuracy " << opt.accuracy
+            << "), " << topo.ndof << " DOF, " << nl << " wires+cartilages -> " << out
             << "/states.sto, tensions.sto, lengths.sto, energy.sto\n";
   if (!st.ok) throw std::runtime_error(model_path + ": " + st.message);
   return 0;

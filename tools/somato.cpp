@@ -10,13 +10,13 @@
 #include <iostream>
 
 namespace somato::cli {
-int runModel(int argc, char** argv);       // argv[1] == "model"
-int runKinematics(int argc, char** argv);  // argv[1] == "kinematics"
-int runMotion(int argc, char** argv);      // argv[1] == "motion"
-int runSimulate(int argc, char** argv);    // argv[1] == "simulate" (cmd_simulate.cpp)
+int runModel(int argc, char** argv);            // argv[1] == "model"
+int runKinematics(int argc, char** argv);       // argv[1] == "kinematics"
+int runMotion(int argc, char** argv);           // argv[1] == "motion"
+int runSimulate(int argc, char** argv);         // argv[1] == "simulate" (cmd_simulate.cpp)
 int runInverseDynamics(int argc, char** argv);  // "inverse-dynamics" (cmd_inverse_dynamics.cpp)
-int runDistribute(int argc, char** argv);  // argv[1] == "distribute" (cmd_distribute.cpp)
-int runIk(int argc, char** argv);          // argv[1] == "ik" (cmd_ik.cpp)
+int runDistribute(int argc, char** argv);       // argv[1] == "distribute" (cmd_distribute.cpp)
+int runIk(int argc, char** argv);               // argv[1] == "ik" (cmd_ik.cpp)
 }  // namespace somato::cli
 
 namespace {

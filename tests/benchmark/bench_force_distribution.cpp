@@ -15,9 +15,9 @@
 // Each benchmark iteration solves one whole pass over the sequence; the counters report the
 // per-frame median solve time (ms), mean iterations and failures; the frames that failed in
 // the first pass are listed with their reasons at the end.
+#include "../integration/distribution_problems.h"
 #include "../integration/human53_motion.h"
 #include "../integration/kick_motion.h"
-#include "../integration/distribution_problems.h"
 
 #include <benchmark/benchmark.h>
 
@@ -108,7 +108,8 @@ void run(benchmark::State& st, const Sequence* q, std::string name, Distribution
       iterations += r.iterations;
       failures += r.status != DistributionStatus::Solved;
       if (pass == 0 && r.status != DistributionStatus::Solved)
-        failed.push_back("frame " + std::to_string(k) + ": " + toString(r.status) + ": " + r.reason);
+        failed.push_back("frame " + std::to_string(k) + ": " + toString(r.status) + ": " +
+                         r.reason);
       if (pass == 0)
         objective.push_back(r.status == DistributionStatus::Solved ? r.objective : std::nan(""));
       worst_kkt = std::max(worst_kkt, r.kkt_residual);
@@ -123,7 +124,7 @@ void run(benchmark::State& st, const Sequence* q, std::string name, Distribution
   medians()[name] = 1e3 * cpu[cpu.size() / 2];
   st.counters["frame_max_ms"] = 1e3 * times.back();
   st.counters["mean_iterations"] = iterations / solves;
-  st.counters["failures"] = failures;  // summed over all passes
+  st.counters["failures"] = failures;                                 // summed over all passes
   st.counters["failed_frames"] = static_cast<double>(failed.size());  // in the first pass
   st.counters["frames"] = static_cast<double>(q->J.size());
   if (solver == DistributionSolver::ActiveSet) st.counters["max_kkt"] = worst_kkt;
@@ -149,7 +150,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skipping kick: %s\n", e.what());
     }
   } else {
-    std::fprintf(stderr, "skipping kick: ../shared/data/mocap_kick/cmu_bvh/cmu_10_01.bvh not found\n");
+    std::fprintf(stderr,
+                 "skipping kick: ../shared/data/mocap_kick/cmu_bvh/cmu_10_01.bvh not found\n");
   }
   sequences().push_back(humanSizedSequence());
   using DF = DistributionFormulation;
@@ -188,7 +190,7 @@ int main(int argc, char** argv) {
   }
   // Same optimum as the reference, frame by frame (required: objective within 1e-8 relative).
   auto agreement = [&](const std::string& ref, const std::string& fast) {
-    const auto &o = objectives();
+    const auto& o = objectives();
     if (!o.count(ref) || !o.count(fast) || o.at(ref).size() != o.at(fast).size()) return;
     const std::vector<double>&a = o.at(fast), &b = o.at(ref);
     double worst = 0;
@@ -199,8 +201,9 @@ int main(int argc, char** argv) {
       worst = std::max(worst, std::abs(a[k] - b[k]) / std::abs(b[k]));
       above += std::abs(a[k] - b[k]) > 1e-8 * std::abs(b[k]);
     }
-    std::printf("objective %s vs %s: %d frames compared, max relative difference %.2e, %d above 1e-8\n",
-                fast.c_str(), ref.c_str(), compared, worst, above);
+    std::printf(
+        "objective %s vs %s: %d frames compared, max relative difference %.2e, %d above 1e-8\n",
+        fast.c_str(), ref.c_str(), compared, worst, above);
   };
   for (const Sequence& q : sequences()) {
     agreement("RelaxedQP_Ipopt/" + q.name, "RelaxedQP_ActiveSet/" + q.name);

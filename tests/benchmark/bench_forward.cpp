@@ -22,17 +22,32 @@
 
 namespace {
 
-enum class Variant { Default, WeldMassiveLinks, RKMersonNoToeNoDragBound, RKMerson, NoToe, NoDragBound, Rosenbrock };
+enum class Variant {
+  Default,
+  WeldMassiveLinks,
+  RKMersonNoToeNoDragBound,
+  RKMerson,
+  NoToe,
+  NoDragBound,
+  Rosenbrock
+};
 
 const char* suffixOf(Variant v) {
   switch (v) {
-    case Variant::Default: return "/";
-    case Variant::WeldMassiveLinks: return "_WeldMassiveLinks/";
-    case Variant::RKMersonNoToeNoDragBound: return "_RKMersonNoToeNoDragBound/";
-    case Variant::RKMerson: return "_RKMerson/";
-    case Variant::NoToe: return "_NoToe/";
-    case Variant::NoDragBound: return "_NoDragBound/";
-    case Variant::Rosenbrock: return "_Rosenbrock/";
+    case Variant::Default:
+      return "/";
+    case Variant::WeldMassiveLinks:
+      return "_WeldMassiveLinks/";
+    case Variant::RKMersonNoToeNoDragBound:
+      return "_RKMersonNoToeNoDragBound/";
+    case Variant::RKMerson:
+      return "_RKMerson/";
+    case Variant::NoToe:
+      return "_NoToe/";
+    case Variant::NoDragBound:
+      return "_NoDragBound/";
+    case Variant::Rosenbrock:
+      return "_Rosenbrock/";
   }
   return "?";
 }
@@ -48,7 +63,8 @@ somato::SimulationOptions optionsOf(const Case* c) {
   somato::SimulationOptions opt;
   opt.fixed_bodies = c->fixed;
   switch (c->variant) {
-    case Variant::Default: break;
+    case Variant::Default:
+      break;
     case Variant::WeldMassiveLinks:  // Weld constraint, 0.01 kg virtual links
       opt.fixed_body_as_root = false;
       opt.quasi_static_virtual_links = false;
@@ -58,10 +74,18 @@ somato::SimulationOptions optionsOf(const Case* c) {
       opt.forces.toe_stretch_m = 0;
       opt.forces.link_drag_limits_rates = false;
       break;
-    case Variant::RKMerson: opt.integrator = somato::IntegratorKind::RungeKuttaMerson; break;
-    case Variant::NoToe: opt.forces.toe_stretch_m = 0; break;
-    case Variant::NoDragBound: opt.forces.link_drag_limits_rates = false; break;
-    case Variant::Rosenbrock: opt.integrator = somato::IntegratorKind::Rosenbrock; break;
+    case Variant::RKMerson:
+      opt.integrator = somato::IntegratorKind::RungeKuttaMerson;
+      break;
+    case Variant::NoToe:
+      opt.forces.toe_stretch_m = 0;
+      break;
+    case Variant::NoDragBound:
+      opt.forces.link_drag_limits_rates = false;
+      break;
+    case Variant::Rosenbrock:
+      opt.integrator = somato::IntegratorKind::Rosenbrock;
+      break;
   }
   return opt;
 }
@@ -193,12 +217,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skipping %s: %s\n", f.c_str(), e.what());
     }
   }
-  cases().push_back({"human_sized", somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53), {}});
+  cases().push_back(
+      {"human_sized", somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53), {}});
   const size_t n = cases().size();
   for (size_t k = 0; k < n; ++k)
-    for (Variant v : {Variant::WeldMassiveLinks, Variant::RKMersonNoToeNoDragBound,
-                      Variant::RKMerson, Variant::NoToe, Variant::NoDragBound,
-                      Variant::Rosenbrock}) {
+    for (Variant v :
+         {Variant::WeldMassiveLinks, Variant::RKMersonNoToeNoDragBound, Variant::RKMerson,
+          Variant::NoToe, Variant::NoDragBound, Variant::Rosenbrock}) {
       Case b = cases()[k];
       b.variant = v;
       cases().push_back(std::move(b));
@@ -208,14 +233,19 @@ int main(int argc, char** argv) {
     const bool full = c.variant == Variant::Default || c.variant == Variant::WeldMassiveLinks;
     if (full) {
       if (c.variant == Variant::Default)
-        benchmark::RegisterBenchmark(("BM_TensionLinearization" + suffix).c_str(), BM_TensionLinearization, &c);
-      benchmark::RegisterBenchmark(("BM_ForceAndAcceleration" + suffix).c_str(), BM_ForceAndAcceleration, &c);
-      benchmark::RegisterBenchmark(("BM_ForceAndAccelerationNewPose" + suffix).c_str(), BM_ForceAndAccelerationNewPose, &c);
-      benchmark::RegisterBenchmark(("BM_AccelerationNoWires" + suffix).c_str(), BM_AccelerationNoWires, &c);
+        benchmark::RegisterBenchmark(("BM_TensionLinearization" + suffix).c_str(),
+                                     BM_TensionLinearization, &c);
+      benchmark::RegisterBenchmark(("BM_ForceAndAcceleration" + suffix).c_str(),
+                                   BM_ForceAndAcceleration, &c);
+      benchmark::RegisterBenchmark(("BM_ForceAndAccelerationNewPose" + suffix).c_str(),
+                                   BM_ForceAndAccelerationNewPose, &c);
+      benchmark::RegisterBenchmark(("BM_AccelerationNoWires" + suffix).c_str(),
+                                   BM_AccelerationNoWires, &c);
       benchmark::RegisterBenchmark(("BM_WireForcesOnly" + suffix).c_str(), BM_WireForcesOnly, &c);
     }
     benchmark::RegisterBenchmark(("BM_GravityDrop" + suffix).c_str(), BM_GravityDrop, &c)
-        ->Unit(benchmark::kMillisecond)->Iterations(1);
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(1);
   }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -16,7 +16,8 @@
 namespace {
 
 struct Data {
-  somato::SomatoSystem sys{somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml")};
+  somato::SomatoSystem sys{
+      somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml")};
   std::vector<std::string> names, joints;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<Eigen::VectorXd> truth;

@@ -26,7 +26,9 @@
 
 namespace {
 
-somato::Model humanSized() { return somato::test::makeRandomModel(somato::test::humanSizedSpec(), 1); }
+somato::Model humanSized() {
+  return somato::test::makeRandomModel(somato::test::humanSizedSpec(), 1);
+}
 
 struct Fixture {
   somato::SomatoSystem sys;
@@ -39,7 +41,10 @@ struct Fixture {
     std::uniform_real_distribution<double> U(-1, 1);
     u.resize(sys.ndof());
     udot.resize(sys.ndof());
-    for (int d = 0; d < sys.ndof(); ++d) { u[d] = U(rng); udot[d] = 5 * U(rng); }
+    for (int d = 0; d < sys.ndof(); ++d) {
+      u[d] = U(rng);
+      udot[d] = 5 * U(rng);
+    }
     Eigen::VectorXd q = q0;
     for (int i = 0; i < q.size(); ++i) q[i] += 0.1 * U(rng);
     sys.setCoordinates(state, q);
@@ -131,7 +136,8 @@ struct Human53 {
         const std::string coord = topo.coordinate_names[i].substr(J.name.size() + 1);
         amplitude[i] = coord[0] == 'p' ? 0.02 : 0.3;
         for (const somato::CoordinateRange& r : J.ranges)
-          if (r.coordinate == coord) centre[i] = 0.5 * (r.min + r.max), amplitude[i] = 0.4 * (r.max - r.min);
+          if (r.coordinate == coord)
+            centre[i] = 0.5 * (r.min + r.max), amplitude[i] = 0.4 * (r.max - r.min);
         omega[i] = 2 * M_PI * (0.4 + 0.15 * (i % 5));
         phase[i] = 0.9 * i;
       }
@@ -167,7 +173,9 @@ void BM_VirtualLinksHuman53PosesAndSpeeds(benchmark::State& st) {
     for (const somato::Link& L : topo.links) {
       if (L.is_virtual) continue;
       const SimTK::MobilizedBody& mb = h.sys.mobilizedBody(&L - &topo.links[0]);
-      for (int i = mb.getFirstQIndex(h.state); i < mb.getFirstQIndex(h.state) + mb.getNumQ(h.state); ++i) qs[i] = q[i];
+      for (int i = mb.getFirstQIndex(h.state); i < mb.getFirstQIndex(h.state) + mb.getNumQ(h.state);
+           ++i)
+        qs[i] = q[i];
     }
     st.ResumeTiming();
     h.state.updQ() = qs;

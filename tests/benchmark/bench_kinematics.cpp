@@ -72,18 +72,18 @@ void BM_StationJacobianBaseline(benchmark::State& st, const somato::SomatoSystem
       const auto& pts = kin.paths().points(i);
       std::vector<SimTK::Vec3> p(pts.size());
       for (size_t k = 0; k < pts.size(); ++k)
-        p[k] = sys->mobilizedBody(pts[k].link).findStationLocationInGround(
-            s, SimTK::Vec3(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z()));
+        p[k] = sys->mobilizedBody(pts[k].link)
+                   .findStationLocationInGround(
+                       s, SimTK::Vec3(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z()));
       for (size_t k = 0; k < pts.size(); ++k) {
         SimTK::Vec3 g(0);
         if (k > 0) g += (p[k] - p[k - 1]).normalize();
         if (k + 1 < pts.size()) g -= (p[k + 1] - p[k]).normalize();
         if (pts[k].link < 0) continue;
-        matter.calcStationJacobian(s, sys->mobilizedBody(pts[k].link).getMobilizedBodyIndex(),
-                                   SimTK::Vec3(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z()),
-                                   Jp);
-        for (int d = 0; d < nd; ++d)
-          J(i, d) += g[0] * Jp(0, d) + g[1] * Jp(1, d) + g[2] * Jp(2, d);
+        matter.calcStationJacobian(
+            s, sys->mobilizedBody(pts[k].link).getMobilizedBodyIndex(),
+            SimTK::Vec3(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z()), Jp);
+        for (int d = 0; d < nd; ++d) J(i, d) += g[0] * Jp(0, d) + g[1] * Jp(1, d) + g[2] * Jp(2, d);
       }
     }
     benchmark::DoNotOptimize(&J(0, 0));
@@ -118,11 +118,14 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skipping %s: %s\n", f.c_str(), e.what());
     }
   }
-  cases().push_back({"human_sized", std::make_unique<somato::SomatoSystem>(somato::test::makeRandomModel(
-                                        somato::test::humanSizedSpec(), 53))});
+  cases().push_back(
+      {"human_sized", std::make_unique<somato::SomatoSystem>(
+                          somato::test::makeRandomModel(somato::test::humanSizedSpec(), 53))});
   for (const Case& c : cases()) {
-    benchmark::RegisterBenchmark(("BM_WireJacobian/" + c.name).c_str(), BM_WireJacobian, c.system.get());
-    benchmark::RegisterBenchmark(("BM_WireLengths/" + c.name).c_str(), BM_WireLengths, c.system.get());
+    benchmark::RegisterBenchmark(("BM_WireJacobian/" + c.name).c_str(), BM_WireJacobian,
+                                 c.system.get());
+    benchmark::RegisterBenchmark(("BM_WireLengths/" + c.name).c_str(), BM_WireLengths,
+                                 c.system.get());
     benchmark::RegisterBenchmark(("BM_StationJacobianBaseline/" + c.name).c_str(),
                                  BM_StationJacobianBaseline, c.system.get());
     benchmark::RegisterBenchmark(("BM_RealizePosition/" + c.name).c_str(), BM_RealizePosition,

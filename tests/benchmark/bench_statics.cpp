@@ -45,7 +45,8 @@ void BM_StaticsHuman53(benchmark::State& bs, bool continuation) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::filesystem::path f = std::filesystem::path(SOMATO_SOURCE_DIR) / "models" / "human53.xml";
+  const std::filesystem::path f =
+      std::filesystem::path(SOMATO_SOURCE_DIR) / "models" / "human53.xml";
   try {
     human53() = loadModel(f.string());
   } catch (const std::exception& e) {
@@ -53,9 +54,13 @@ int main(int argc, char** argv) {
     return 0;
   }
   benchmark::RegisterBenchmark("BM_StaticsHuman53/continuation", BM_StaticsHuman53, true)
-      ->Unit(benchmark::kMillisecond)->Iterations(1)->MeasureProcessCPUTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1)
+      ->MeasureProcessCPUTime();
   benchmark::RegisterBenchmark("BM_StaticsHuman53_Baseline/exact_law", BM_StaticsHuman53, false)
-      ->Unit(benchmark::kMillisecond)->Iterations(1)->MeasureProcessCPUTime();
+      ->Unit(benchmark::kMillisecond)
+      ->Iterations(1)
+      ->MeasureProcessCPUTime();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -57,7 +57,9 @@ inline DistributionCase makeFdCase(const RandomModelSpec& spec, unsigned seed) {
 }
 
 /// The reference human's size (N_l = 547, N_G = 155 + virtual links; see humanSizedSpec).
-inline DistributionCase makeHumanSizedCase(unsigned seed = 53) { return makeFdCase(humanSizedSpec(), seed); }
+inline DistributionCase makeHumanSizedCase(unsigned seed = 53) {
+  return makeFdCase(humanSizedSpec(), seed);
+}
 
 /// A small model (20 wires, 4 cartilages).
 inline DistributionCase makeSmallCase(unsigned seed, int wires = 20, int cartilages = 4) {
@@ -75,8 +77,10 @@ inline Eigen::VectorXd randomTensions(const DistributionProblem& p, unsigned see
   std::uniform_real_distribution<double> u(0, 1);
   Eigen::VectorXd T(p.kind.size());
   for (int i = 0; i < T.size(); ++i) {
-    if (p.kind[i] == PathKind::PullOnly) T[i] = u(rng) < zero_fraction ? 0 : T_max * u(rng);
-    else T[i] = T_max * (2 * u(rng) - 1);
+    if (p.kind[i] == PathKind::PullOnly)
+      T[i] = u(rng) < zero_fraction ? 0 : T_max * u(rng);
+    else
+      T[i] = T_max * (2 * u(rng) - 1);
   }
   return T;
 }

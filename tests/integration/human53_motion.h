@@ -2,18 +2,18 @@
 // smooth motion -- the length Jacobian J and the generalized forces tau_G that Simbody's
 // inverse dynamics asks of the wires, frame by frame.
 //
-// The motion is the one `somato motion synth` writes (core/motion/synthetic_motion.h); virtual links
-// keep their default pose relative to their parent. Speeds u are exact, accelerations are
-// central differences of u (step 1e-5 s). The residual rows of tau_G (core/distribution/residual_rows.h:
-// free joints) are not asked of the wires: the DistributionProblem gets a_tau = 0 there, as
-// `somato distribute` does.
+// The motion is the one `somato motion synth` writes (core/motion/synthetic_motion.h); virtual
+// links keep their default pose relative to their parent. Speeds u are exact, accelerations are
+// central differences of u (step 1e-5 s). The residual rows of tau_G
+// (core/distribution/residual_rows.h: free joints) are not asked of the wires: the
+// DistributionProblem gets a_tau = 0 there, as `somato distribute` does.
 #pragma once
 
 #include <somato/core/distribution/force_distribution.h>
-#include <somato/core/model/model_xml.h>
 #include <somato/core/distribution/residual_rows.h>
-#include <somato/core/motion/synthetic_motion.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/motion/synthetic_motion.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
@@ -26,10 +26,10 @@ namespace somato::test {
 
 struct ModelMotionFrames {
   std::unique_ptr<SomatoSystem> system;
-  DistributionProblem problem;      ///< from the model, a_tau = 0 on free-joint DOFs
+  DistributionProblem problem;  ///< from the model, a_tau = 0 on free-joint DOFs
   std::vector<double> time_s;
-  std::vector<SparseMatrixRM> J;    ///< per frame, N_l x N_G (compressed, same pattern)
-  std::vector<Eigen::VectorXd> tau; ///< per frame, N_G (N m, N)
+  std::vector<SparseMatrixRM> J;     ///< per frame, N_l x N_G (compressed, same pattern)
+  std::vector<Eigen::VectorXd> tau;  ///< per frame, N_G (N m, N)
   int nl() const { return static_cast<int>(problem.kind.size()); }
   int ng() const { return system->ndof(); }
 };

@@ -13,18 +13,18 @@
 //      StateWireKinematics::compute, free-joint rows of tau_G zeroed and a_tau = 0 there,
 //      makeDistributionProblem(model, 1000 N)).
 //
-// tests/integration/test_distribution_kick.cpp checks that these frames are the command's (tau.sto and the
-// tensions it writes). The CMU 10_01 kick (4.5-5.4 s, 109 frames on human53) is the case of
+// tests/integration/test_distribution_kick.cpp checks that these frames are the command's (tau.sto
+// and the tensions it writes). The CMU 10_01 kick (4.5-5.4 s, 109 frames on human53) is the case of
 // the benchmarks; the BVH lives in ../shared/data (kickBvhPath() is "" when it is absent).
 #pragma once
 
+#include <somato/core/distribution/force_distribution.h>
+#include <somato/core/io/pose_table.h>
+#include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/core/motion/bvh.h>
 #include <somato/core/motion/filter.h>
-#include <somato/core/distribution/force_distribution.h>
-#include <somato/core/model/model_xml.h>
-#include <somato/core/io/pose_table.h>
 #include <somato/core/motion/retarget.h>
-#include <somato/core/io/table.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
@@ -42,15 +42,15 @@ namespace somato::test {
 
 struct RetargetedFrames {
   std::unique_ptr<SomatoSystem> system;
-  DistributionProblem problem;        ///< as `somato distribute`: a_tau = 0 on free-joint DOFs
-  std::vector<int> free_dofs;         ///< free-joint DOFs (their tau rows are residuals)
-  Eigen::MatrixXd retargeted;         ///< frames x ncoord: the pose table as read back
-  FilteredMotion motion;              ///< smoothed; link coordinates and speeds balanced
-  std::vector<SimTK::Vector> Q, U;    ///< per frame, the Simbody state's q and u
-  std::vector<Eigen::VectorXd> udot;  ///< per frame (rad/s^2, m/s^2)
-  std::vector<Eigen::VectorXd> tau_G; ///< per frame, inverse dynamics (N m, N), as tau.sto
-  std::vector<Eigen::VectorXd> tau;   ///< per frame, tau_G with the free-joint rows zeroed
-  std::vector<SparseMatrixRM> J;      ///< per frame, N_l x N_G (compressed)
+  DistributionProblem problem;           ///< as `somato distribute`: a_tau = 0 on free-joint DOFs
+  std::vector<int> free_dofs;            ///< free-joint DOFs (their tau rows are residuals)
+  Eigen::MatrixXd retargeted;            ///< frames x ncoord: the pose table as read back
+  FilteredMotion motion;                 ///< smoothed; link coordinates and speeds balanced
+  std::vector<SimTK::Vector> Q, U;       ///< per frame, the Simbody state's q and u
+  std::vector<Eigen::VectorXd> udot;     ///< per frame (rad/s^2, m/s^2)
+  std::vector<Eigen::VectorXd> tau_G;    ///< per frame, inverse dynamics (N m, N), as tau.sto
+  std::vector<Eigen::VectorXd> tau;      ///< per frame, tau_G with the free-joint rows zeroed
+  std::vector<SparseMatrixRM> J;         ///< per frame, N_l x N_G (compressed)
   std::vector<DistributionFrame> frame;  ///< per frame: time (s), index, theta, theta_dot
   std::vector<VirtualLinkStatus> vl_pose, vl_speed;
   int nl() const { return static_cast<int>(problem.kind.size()); }
@@ -152,13 +152,13 @@ inline std::string kickBvhPath() {
   return data.empty() ? "" : data + "/mocap_kick/cmu_bvh/cmu_10_01.bvh";
 }
 /// In a test: skips (or, with CI=true, fails) when the shared data or the kick's BVH are absent.
-#define SOMATO_REQUIRE_KICK()                                                   \
-  SOMATO_REQUIRE_SHARED_DATA(data_);                                            \
-  if (!std::filesystem::exists(test::kickBvhPath())) {                          \
-    const char* ci_ = std::getenv("CI");                                        \
-    if (ci_ && std::string(ci_) == "true")                                      \
-      FAIL() << test::kickBvhPath() << " is missing (CI=true)";                 \
-    GTEST_SKIP() << test::kickBvhPath() << " not found: skipping";              \
+#define SOMATO_REQUIRE_KICK()                                      \
+  SOMATO_REQUIRE_SHARED_DATA(data_);                               \
+  if (!std::filesystem::exists(test::kickBvhPath())) {             \
+    const char* ci_ = std::getenv("CI");                           \
+    if (ci_ && std::string(ci_) == "true")                         \
+      FAIL() << test::kickBvhPath() << " is missing (CI=true)";    \
+    GTEST_SKIP() << test::kickBvhPath() << " not found: skipping"; \
   }
 /// The kick window of docs/force-distribution.md (BVH time, s): 109 frames at 120 Hz.
 constexpr double kKickStart_s = 4.5, kKickEnd_s = 5.4;

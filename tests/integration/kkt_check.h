@@ -1,7 +1,7 @@
 // Test-only helper (header only): an independent KKT check of somato's bound-constrained
 // least-squares forms (RelaxedQP, WeightedSquares), evaluated densely in long double from the
-// returned tensions -- not the solver's own kkt_residual. Shared by test_distribution_active_set.cpp and
-// test_distribution_every_frame.cpp.
+// returned tensions -- not the solver's own kkt_residual. Shared by
+// test_distribution_active_set.cpp and test_distribution_every_frame.cpp.
 #pragma once
 
 #include <somato/core/distribution/force_distribution.h>
@@ -41,16 +41,21 @@ inline double kktError(const DistributionProblem& problem, const SparseMatrixRM&
   const Eigen::MatrixXd Ja = Jd.cwiseAbs();
   const Eigen::VectorXd terms =
       2 * w * Ja * b.asDiagonal() * (tau.cwiseAbs() + Ja.transpose() * T.cwiseAbs());
-  const double scale = std::max({1.0, g1.cwiseAbs().maxCoeff(), g2.cwiseAbs().maxCoeff(),
-                                 terms.maxCoeff()});
+  const double scale =
+      std::max({1.0, g1.cwiseAbs().maxCoeff(), g2.cwiseAbs().maxCoeff(), terms.maxCoeff()});
   const double tmax = T.cwiseAbs().maxCoeff();
   double worst = 0;
   for (int i = 0; i < nl; ++i) {
     const double g = g1[i] + g2[i];
-    if (problem.kind[i] == PathKind::FreeSign) { worst = std::max(worst, std::abs(g)); continue; }
+    if (problem.kind[i] == PathKind::FreeSign) {
+      worst = std::max(worst, std::abs(g));
+      continue;
+    }
     worst = std::max(worst, std::max(0.0, -T[i]) * scale / (1 + tmax));  // feasibility
-    if (T[i] > 1e-9 * (1 + tmax)) worst = std::max(worst, std::abs(g));   // stationarity
-    else worst = std::max(worst, std::max(0.0, -g));                      // dual sign
+    if (T[i] > 1e-9 * (1 + tmax))
+      worst = std::max(worst, std::abs(g));  // stationarity
+    else
+      worst = std::max(worst, std::max(0.0, -g));  // dual sign
   }
   return worst / scale;
 }

@@ -1,8 +1,8 @@
-// somato's active-set solver (core/src/distribution/backends/active_set.cpp) against Ipopt on human-sized
-// problems, with KKT conditions checked independently here.
+// somato's active-set solver (core/src/distribution/backends/active_set.cpp) against Ipopt on
+// human-sized problems, with KKT conditions checked independently here.
+#include "distribution_problems.h"
 #include "human53_motion.h"
 #include "kkt_check.h"
-#include "distribution_problems.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -60,7 +60,9 @@ TEST_F(ActiveSetHuman, MatchesIpoptRelaxedQP) {
               1e-4 * (1 + b.tension_N.cwiseAbs().maxCoeff()));
     EXPECT_GT(a.at_bound, 0);
     for (int i = 0; i < c_->nl(); ++i)
-      if (c_->problem.kind[i] == PathKind::PullOnly) { EXPECT_GE(a.tension_N[i], 0.0); }
+      if (c_->problem.kind[i] == PathKind::PullOnly) {
+        EXPECT_GE(a.tension_N[i], 0.0);
+      }
   }
 }
 
@@ -80,8 +82,9 @@ TEST_F(ActiveSetHuman, MatchesIpoptWeightedSquares) {
   EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
   EXPECT_LE(a.kkt_residual, 1e-9);
   const Eigen::VectorXd h = p.max_force_N.array().square().inverse().matrix();
-  EXPECT_LE(kktError(c_->problem, J, tau, h, Eigen::VectorXd::Zero(c_->nl()), p.w_residual,
-                     a.tension_N), 1e-9);
+  EXPECT_LE(
+      kktError(c_->problem, J, tau, h, Eigen::VectorXd::Zero(c_->nl()), p.w_residual, a.tension_N),
+      1e-9);
 }
 
 // Over a smooth sequence of poses the warm start reuses the previous active set: later frames
@@ -106,7 +109,10 @@ TEST_F(ActiveSetHuman, WarmStartOverSequence) {
     ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
     EXPECT_NEAR(a.objective, b.objective, 1e-10 * b.objective);
     EXPECT_LE(a.kkt_residual, 1e-9);
-    if (f > 0) { warm_iters += a.iterations; cold_iters += b.iterations; }
+    if (f > 0) {
+      warm_iters += a.iterations;
+      cold_iters += b.iterations;
+    }
   }
   EXPECT_LT(warm_iters, cold_iters);
 }
@@ -152,9 +158,9 @@ TEST(ActiveSet, NominalTensionsAndWeightsMatchIpopt) {
   EXPECT_LE(a.kkt_residual, 1e-9);
   // the metric uses T_s of this frame: 1.5 * constant
   const Eigen::VectorXd Ts = 1.5 * p.nominal_tension_N;
-  EXPECT_NEAR(a.tension_deviation_sq, (a.tension_N - Ts).squaredNorm(), 1e-9 * a.tension_deviation_sq);
+  EXPECT_NEAR(a.tension_deviation_sq, (a.tension_N - Ts).squaredNorm(),
+              1e-9 * a.tension_deviation_sq);
 }
-
 
 // The real model: human53 over a smooth motion (the synthetic motion of `somato motion synth`,
 // tau_G from inverse dynamics; free-joint rows are residuals, a_tau = 0). Its J is sparse,

@@ -1,5 +1,5 @@
-// Issue 4's claim for somato's active-set solver (core/src/distribution/backends/active_set.cpp), checked on
-// every frame of the test motions: it reaches Ipopt's optimum -- objective within 1e-8
+// Issue 4's claim for somato's active-set solver (core/src/distribution/backends/active_set.cpp),
+// checked on every frame of the test motions: it reaches Ipopt's optimum -- objective within 1e-8
 // relative, its own scaled KKT residual <= 1e-9 and the independent long-double KKT check of
 // kkt_check.h <= 1e-9 -- for the relaxed QP and the weighted squares. The active set is
 // warm-started frame to frame in motion order (as `somato distribute` runs it); Ipopt solves
@@ -12,8 +12,8 @@
 //
 // Ipopt costs about 0.14 s per frame (35 iterations), so this file is exempt from the 3 s
 // rule: each test takes 14-21 s, about 70 s CPU in all (418 Ipopt solves). The quick tests
-// (test_distribution_active_set.cpp, test_distribution_kick.cpp) check KKT on short windows of these motions.
-// Each test prints the largest per-frame deviations it measured.
+// (test_distribution_active_set.cpp, test_distribution_kick.cpp) check KKT on short windows of
+// these motions. Each test prints the largest per-frame deviations it measured.
 #include "human53_motion.h"
 #include "kick_motion.h"
 #include "kkt_check.h"
@@ -69,9 +69,9 @@ const Motion& kickMotion() {
 struct Deviations {
   double objective_rel = 0;  ///< |f_AS - f_Ipopt| / |f_Ipopt|
   int objective_frame = -1;
-  double kkt_own = 0;        ///< the active set's kkt_residual
+  double kkt_own = 0;          ///< the active set's kkt_residual
   double kkt_independent = 0;  ///< test::kktError
-  double tension_rel = 0;    ///< max_i |T_AS - T_Ipopt| / (1 + max |T_Ipopt|)
+  double tension_rel = 0;      ///< max_i |T_AS - T_Ipopt| / (1 + max |T_Ipopt|)
   int min_at_bound = 1 << 30;
   int frames = 0;
 };
@@ -83,9 +83,8 @@ Deviations checkEveryFrame(const Motion& m, DistributionFormulation form) {
   const int nl = static_cast<int>(p.kind.size());
   const bool qp = form == DistributionFormulation::RelaxedQP;
   // the objective as sum h_i (T_i - c_i)^2 + w sum a_tau,j r_j^2 (force_distribution.h)
-  const Eigen::VectorXd h =
-      qp ? (p.a_f.size() ? p.a_f : Eigen::VectorXd(Eigen::VectorXd::Ones(nl)))
-         : Eigen::VectorXd(p.max_force_N.array().square().inverse().matrix());
+  const Eigen::VectorXd h = qp ? (p.a_f.size() ? p.a_f : Eigen::VectorXd(Eigen::VectorXd::Ones(nl)))
+                               : Eigen::VectorXd(p.max_force_N.array().square().inverse().matrix());
   const Eigen::VectorXd c = qp && p.nominal_tension_N.size()
                                 ? p.nominal_tension_N
                                 : Eigen::VectorXd(Eigen::VectorXd::Zero(nl));
@@ -112,7 +111,9 @@ Deviations checkEveryFrame(const Motion& m, DistributionFormulation form) {
     EXPECT_GT(a.at_bound, 0);
     EXPECT_GT(a.tension_N.maxCoeff(), 1.0);  // the wires carry the motion's torques
     for (int i = 0; i < nl; ++i) {
-      if (p.kind[i] == PathKind::PullOnly) { EXPECT_GE(a.tension_N[i], 0.0) << "path " << i; }
+      if (p.kind[i] == PathKind::PullOnly) {
+        EXPECT_GE(a.tension_N[i], 0.0) << "path " << i;
+      }
     }
     if (rel > d.objective_rel || d.objective_frame < 0) {
       d.objective_rel = rel;
@@ -126,17 +127,17 @@ Deviations checkEveryFrame(const Motion& m, DistributionFormulation form) {
     ++d.frames;
   }
   EXPECT_EQ(d.frames, static_cast<int>(m.J.size()));
-  std::printf("[ every frame ] %s %s: %d frames; max |objective - Ipopt's| / |Ipopt's| = %.3g "
-              "(frame %d); max KKT: own %.3g, independent %.3g; max |T - T_Ipopt| / (1 + "
-              "max|T_Ipopt|) = %.3g; fewest paths at bound %d\n",
-              m.name.c_str(), toString(form), d.frames, d.objective_rel, d.objective_frame,
-              d.kkt_own, d.kkt_independent, d.tension_rel, d.min_at_bound);
+  std::printf(
+      "[ every frame ] %s %s: %d frames; max |objective - Ipopt's| / |Ipopt's| = %.3g "
+      "(frame %d); max KKT: own %.3g, independent %.3g; max |T - T_Ipopt| / (1 + "
+      "max|T_Ipopt|) = %.3g; fewest paths at bound %d\n",
+      m.name.c_str(), toString(form), d.frames, d.objective_rel, d.objective_frame, d.kkt_own,
+      d.kkt_independent, d.tension_rel, d.min_at_bound);
   std::fflush(stdout);
   ::testing::Test::RecordProperty("max_objective_rel", std::to_string(d.objective_rel));
   ::testing::Test::RecordProperty("max_kkt_independent", std::to_string(d.kkt_independent));
   return d;
 }
-
 
 TEST(DistributionEveryFrame, Human53RelaxedQP) {
   const Motion& m = human53Motion();

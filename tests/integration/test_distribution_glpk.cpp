@@ -1,8 +1,8 @@
-// GLPK's simplex on the LPs (core/src/distribution/backends/glpk.cpp) against Ipopt, infeasible exact LPs, the
-// warm start over a sequence, non-zero nominal tensions.
+// GLPK's simplex on the LPs (core/src/distribution/backends/glpk.cpp) against Ipopt, infeasible
+// exact LPs, the warm start over a sequence, non-zero nominal tensions.
+#include "distribution_problems.h"
 #include "human53_motion.h"
 #include "kick_motion.h"
-#include "distribution_problems.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -120,7 +120,10 @@ TEST(Glpk, WarmStartSameOptimumFewerIterations) {
     // w_LP = 1e8, bounds how well two optimal bases can agree
     EXPECT_NEAR(a.objective, b.objective,
                 1e-6 * b.objective + c.problem.w_LP * 1e-10 * (1 + tau.lpNorm<1>()));
-    if (f > 0) { wi += a.iterations; ci += b.iterations; }
+    if (f > 0) {
+      wi += a.iterations;
+      ci += b.iterations;
+    }
   }
   EXPECT_LT(wi, ci);
 }
@@ -206,9 +209,8 @@ TEST(GlpkKick, HardFramesSolveExactly) {
       if (m.problem.kind[i] == PathKind::PullOnly) {
         EXPECT_GE(a.tension_N[i], -1e-9);
       }
-    const DistributionMetrics e =
-        evaluateDistribution(m.problem, DF::RelaxedLP, m.J[k], m.tau[k],
-                             Eigen::VectorXd::Zero(m.nl()), a.tension_N);
+    const DistributionMetrics e = evaluateDistribution(m.problem, DF::RelaxedLP, m.J[k], m.tau[k],
+                                                       Eigen::VectorXd::Zero(m.nl()), a.tension_N);
     EXPECT_NEAR(e.objective, a.objective, 1e-12 * a.objective);
     EXPECT_GT(a.torque_residual_sq, 1);  // an unreachable part: the relaxation is active
   }
@@ -216,4 +218,3 @@ TEST(GlpkKick, HardFramesSolveExactly) {
 
 }  // namespace
 }  // namespace somato
-

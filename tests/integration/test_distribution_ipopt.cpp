@@ -1,5 +1,6 @@
-// Ipopt, the reference solver for every formulation (core/src/distribution/backends/ipopt.cpp): limits between
-// formulations, infeasible exact problems, the effect of the weights, optimality checks.
+// Ipopt, the reference solver for every formulation (core/src/distribution/backends/ipopt.cpp):
+// limits between formulations, infeasible exact problems, the effect of the weights, optimality
+// checks.
 #include "distribution_problems.h"
 
 #include <gtest/gtest.h>

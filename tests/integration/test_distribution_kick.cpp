@@ -34,7 +34,6 @@ test::RetargetedFrames& kickWindow() {
   return m;
 }
 
-
 TEST(DistributionKick, FramesEqualTheCommandsOutput) {
   SOMATO_REQUIRE_KICK();
   const std::string bvh = test::kickBvhPath();
@@ -43,8 +42,8 @@ TEST(DistributionKick, FramesEqualTheCommandsOutput) {
   const std::string dir = test::tempDir("fd_kick");
   const std::string bin = test::somatoBinary();
   std::string out;
-  ASSERT_EQ(test::run(bin + " motion retarget --bvh " + bvh + " --map " + map + " --model " + model +
-                          " --start " + std::to_string(kStart_s) + " --end " +
+  ASSERT_EQ(test::run(bin + " motion retarget --bvh " + bvh + " --map " + map + " --model " +
+                          model + " --start " + std::to_string(kStart_s) + " --end " +
                           std::to_string(kEnd_s) + " --out " + dir + "/q.sto",
                       &out),
             0)
@@ -89,8 +88,9 @@ TEST(DistributionKick, FramesEqualTheCommandsOutput) {
     DistributionFormulation f;
     DistributionSolver s;
   };
-  for (const Run& r : {Run{"lp", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk},
-                       Run{"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}}) {
+  for (const Run& r :
+       {Run{"lp", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk},
+        Run{"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}}) {
     SCOPED_TRACE(r.tag);
     const Table T = readSto(dir + "/d/tensions_" + std::string(r.tag) + ".sto");
     const Table M = readSto(dir + "/d/metrics_" + std::string(r.tag) + ".sto");
@@ -121,7 +121,8 @@ TEST(DistributionKick, FramesEqualTheCommandsOutput) {
 TEST(DistributionKick, ActiveSetMatchesIpoptOnKickFrames) {
   SOMATO_REQUIRE_KICK();
   test::RetargetedFrames& m = kickWindow();
-  ForceDistributor fast(m.problem, DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);
+  ForceDistributor fast(m.problem, DistributionFormulation::RelaxedQP,
+                        DistributionSolver::ActiveSet);
   ForceDistributor ref(m.problem, DistributionFormulation::RelaxedQP, DistributionSolver::Ipopt);
   for (int f = 0; f < m.frames(); ++f) {
     SCOPED_TRACE("frame " + std::to_string(f));

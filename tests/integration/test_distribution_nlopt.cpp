@@ -1,5 +1,6 @@
-// NLopt (SLSQP) on the physiological criteria (core/src/distribution/backends/nlopt.cpp) against Ipopt and, for
-// the weighted squares, against somato's active-set solver: three solvers, one optimum.
+// NLopt (SLSQP) on the physiological criteria (core/src/distribution/backends/nlopt.cpp) against
+// Ipopt and, for the weighted squares, against somato's active-set solver: three solvers, one
+// optimum.
 #include "distribution_problems.h"
 
 #include <gtest/gtest.h>
@@ -57,7 +58,8 @@ TEST(Nlopt, WeightedCubesMatchesIpopt) {
   EXPECT_NEAR(n.objective, i.objective, 1e-6 * i.objective);
   EXPECT_LE(i.kkt_residual, 1e-6);
   // cubes spread the load more evenly than squares: smaller largest activation
-  const DistributionResult sq = solveOnce(s.c.problem, DF::WeightedSquares, DS::ActiveSet, s.J, s.tau);
+  const DistributionResult sq =
+      solveOnce(s.c.problem, DF::WeightedSquares, DS::ActiveSet, s.J, s.tau);
   const auto act = [&](const Eigen::VectorXd& T) {
     return (T.array() / s.c.problem.max_force_N.array()).abs().maxCoeff();
   };

@@ -1,6 +1,6 @@
-// Force distribution driver (core/src/distribution/force_distribution.cpp): problem checks, names, the
-// metrics, bad-number handling, the nominal-tension callback, the exact-QP round trip, and
-// two formulations that coincide (weighted squares = relaxed QP with a_f = 1/F_max^2).
+// Force distribution driver (core/src/distribution/force_distribution.cpp): problem checks, names,
+// the metrics, bad-number handling, the nominal-tension callback, the exact-QP round trip, and two
+// formulations that coincide (weighted squares = relaxed QP with a_f = 1/F_max^2).
 #include "distribution_problems.h"
 
 #include <gtest/gtest.h>
@@ -22,7 +22,8 @@ TEST(ForceDistribution, NamesRoundTripAndSupport) {
     EXPECT_EQ(parseFormulation(toString(f)), f);
     EXPECT_TRUE(isSupported(f, DS::Ipopt));  // the reference solves everything
   }
-  for (DS s : {DS::Ipopt, DS::Glpk, DS::NLopt, DS::ActiveSet}) EXPECT_EQ(parseSolver(toString(s)), s);
+  for (DS s : {DS::Ipopt, DS::Glpk, DS::NLopt, DS::ActiveSet})
+    EXPECT_EQ(parseSolver(toString(s)), s);
   EXPECT_EQ(parseFormulation("qp"), DF::RelaxedQP);
   EXPECT_EQ(parseFormulation("lp"), DF::RelaxedLP);
   EXPECT_THROW(parseFormulation("simplex"), std::invalid_argument);
@@ -43,8 +44,8 @@ TEST(ForceDistribution, ProblemFromModel) {
   EXPECT_EQ(c.problem.names[0], m.wires[0].name);
   EXPECT_EQ(c.problem.names[10], m.cartilages[0].name);
   for (int i = 0; i < 13; ++i) {
-    const double expect = i < 10 && m.wires[i].max_isometric_force_N
-                              ? *m.wires[i].max_isometric_force_N : 1000.0;
+    const double expect =
+        i < 10 && m.wires[i].max_isometric_force_N ? *m.wires[i].max_isometric_force_N : 1000.0;
     EXPECT_EQ(c.problem.max_force_N[i], expect);
   }
 }
@@ -110,8 +111,9 @@ TEST(ForceDistribution, BadNumbersGiveInvalidInput) {
   const DistributionResult r5 = fd2.solve(J, tau, frame);
   EXPECT_EQ(r5.status, DistributionStatus::InvalidInput);
   EXPECT_NE(r5.reason.find("path 1"), std::string::npos) << r5.reason;
-  p.nominal_tension = [](double, const Eigen::VectorXd&, const Eigen::VectorXd&,
-                         Eigen::VectorXd&) { throw std::runtime_error("no EMG for this frame"); };
+  p.nominal_tension = [](double, const Eigen::VectorXd&, const Eigen::VectorXd&, Eigen::VectorXd&) {
+    throw std::runtime_error("no EMG for this frame");
+  };
   ForceDistributor fd3(p, DF::RelaxedQP, DS::Ipopt);
   const DistributionResult r6 = fd3.solve(J, tau, frame);
   EXPECT_EQ(r6.status, DistributionStatus::InvalidInput);
@@ -143,8 +145,7 @@ TEST(ForceDistribution, MetricsByHand) {
   EXPECT_EQ(qp.at_bound, 1);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::ExactQP, J, tau, Ts, T).objective, 1000);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::ExactLP, J, tau, Ts, T).objective, 60);
-  EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::RelaxedLP, J, tau, Ts, T).objective,
-                   60 + 100 * 1.5);
+  EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::RelaxedLP, J, tau, Ts, T).objective, 60 + 100 * 1.5);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::WeightedSquares, J, tau, Ts, T).objective,
                    0.25 + 0.0025 + 5 * rsq);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::WeightedCubes, J, tau, Ts, T).objective,
@@ -185,8 +186,10 @@ TEST(ForceDistribution, ExactQPRoundTripHumanSized) {
   double stat = 0, dual = 0;
   for (int i = 0; i < c.nl(); ++i) {
     const bool is_free = c.problem.kind[i] == PathKind::FreeSign || r.tension_N[i] > 1e-6 * tmax;
-    if (is_free) stat = std::max(stat, std::abs(mu[i]));
-    else dual = std::max(dual, -mu[i]);
+    if (is_free)
+      stat = std::max(stat, std::abs(mu[i]));
+    else
+      dual = std::max(dual, -mu[i]);
     if (c.problem.kind[i] == PathKind::PullOnly) {
       EXPECT_GE(r.tension_N[i], -1e-8);
     }
@@ -197,7 +200,8 @@ TEST(ForceDistribution, ExactQPRoundTripHumanSized) {
 
 // Where two formulations coincide, every solver of either gives the same optimum: the
 // weighted squares sum (T_i/F_max,i)^2 + w_residual sum a_tau r^2 is the relaxed QP with
-// a_f = 1/F_max^2, T_s = 0 and w_QP = w_residual. F_max varied per path, a_tau per DOF, cartilages in.
+// a_f = 1/F_max^2, T_s = 0 and w_QP = w_residual. F_max varied per path, a_tau per DOF, cartilages
+// in.
 TEST(ForceDistribution, WeightedSquaresIsRelaxedQPWithForceWeights) {
   test::DistributionCase c = test::makeSmallCase(12, 40, 4);
   DistributionProblem ws = c.problem;
@@ -219,7 +223,7 @@ TEST(ForceDistribution, WeightedSquaresIsRelaxedQPWithForceWeights) {
   for (const DistributionResult& x : r) ASSERT_EQ(x.status, DistributionStatus::Solved) << x.reason;
   const DistributionResult& ref = r[0];  // active set, weighted squares
   EXPECT_LE(ref.kkt_residual, 1e-9);
-  EXPECT_GT(ref.at_bound, 0);  // the bounds matter
+  EXPECT_GT(ref.at_bound, 0);               // the bounds matter
   EXPECT_GT(ref.torque_residual_sq, 1e-6);  // and so does the relaxation
   for (size_t k = 1; k < r.size(); ++k) {
     SCOPED_TRACE("solve " + std::to_string(k));

@@ -45,8 +45,7 @@ TEST(Mirror, MirroredModelHasTheSameLengthsAtMirroredPosesAndTheMirroredJacobian
       for (const Link& L : t.links) {
         if (L.type == JointType::Ball || L.type == JointType::Free)
           c.segment<3>(L.coord_offset) = test::randomRotationVector(rng, 2.0);
-        if (L.type == JointType::Free)
-          c.segment<3>(L.coord_offset + 3) += 0.05 * Vec3::Random();
+        if (L.type == JointType::Free) c.segment<3>(L.coord_offset + 3) += 0.05 * Vec3::Random();
         if (L.type == JointType::Pin) c[L.coord_offset] = 1.5 * Eigen::VectorXd::Random(1)[0];
       }
       SimTK::State sa = a.makeDefaultState(), sb = b.makeDefaultState();
@@ -143,7 +142,8 @@ TEST(Mirror, MirrorSideAddsAnExactLeftSide) {
   std::mt19937 rng(5);
   Eigen::VectorXd c = defaultCoordinates(both, t);
   for (const Link& L : t.links)
-    if (L.type == JointType::Ball) c.segment<3>(L.coord_offset) = test::randomRotationVector(rng, 1.0);
+    if (L.type == JointType::Ball)
+      c.segment<3>(L.coord_offset) = test::randomRotationVector(rng, 1.0);
   for (int i = 0; i < t.ncoord; ++i) {  // left coordinates = mirrored right ones
     const std::string& name = t.coordinate_names[i];
     const std::string joint = name.substr(0, name.rfind('.'));

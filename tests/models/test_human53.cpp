@@ -12,9 +12,9 @@
 
 #include "test_support.h"
 
+#include <tinyxml2.h>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <tinyxml2.h>
 
 #include <cctype>
 #include <cmath>
@@ -125,7 +125,7 @@ TEST(Human53, HasTheDimensionsOfTable1) {
     if (j.child.rfind("toes_", 0) == 0) EXPECT_EQ(j.type, JointType::Pin) << j.name;
     if (j.child.rfind("kneecap_", 0) == 0) EXPECT_EQ(j.type, JointType::Weld) << j.name;
   }
-  EXPECT_EQ(m.bodies[m.findBody("head")].bones.size(), 23u);   // 22 skull bones + hyoid
+  EXPECT_EQ(m.bodies[m.findBody("head")].bones.size(), 23u);    // 22 skull bones + hyoid
   EXPECT_EQ(m.bodies[m.findBody("hand_r")].bones.size(), 27u);  // carpals, metacarpals, phalanges
   // Muscles by anatomical names; every body has a region.
   EXPECT_GE(m.findWire("m_teres_minor_l"), 0);
@@ -157,20 +157,28 @@ TEST(Human53, SegmentMassesAreDeLevas) {
     std::string seg;
     const std::string& n = b.name;
     auto starts = [&](const char* p) { return n.rfind(p, 0) == 0; };
-    if (n == "head" || (n.size() == 2 && n[0] == 'C')) seg = "head+neck";
-    else if (starts("humerus")) seg = "upper_arm" + n.substr(n.size() - 2);
-    else if (starts("ulna") || starts("radius")) seg = "forearm" + n.substr(n.size() - 2);
-    else if (starts("hand")) seg = "hand" + n.substr(n.size() - 2);
-    else if (starts("femur") || starts("kneecap")) seg = "thigh" + n.substr(n.size() - 2);
-    else if (starts("tibia") || starts("fibula")) seg = "shank" + n.substr(n.size() - 2);
-    else if (starts("foot") || starts("toes")) seg = "foot" + n.substr(n.size() - 2);
-    else seg = "trunk";  // pelvis, sacrum, coccyx, T and L vertebrae, chest, clavicles, scapulae
+    if (n == "head" || (n.size() == 2 && n[0] == 'C'))
+      seg = "head+neck";
+    else if (starts("humerus"))
+      seg = "upper_arm" + n.substr(n.size() - 2);
+    else if (starts("ulna") || starts("radius"))
+      seg = "forearm" + n.substr(n.size() - 2);
+    else if (starts("hand"))
+      seg = "hand" + n.substr(n.size() - 2);
+    else if (starts("femur") || starts("kneecap"))
+      seg = "thigh" + n.substr(n.size() - 2);
+    else if (starts("tibia") || starts("fibula"))
+      seg = "shank" + n.substr(n.size() - 2);
+    else if (starts("foot") || starts("toes"))
+      seg = "foot" + n.substr(n.size() - 2);
+    else
+      seg = "trunk";  // pelvis, sacrum, coccyx, T and L vertebrae, chest, clavicles, scapulae
     mass[seg] += b.mass_kg;
   }
   EXPECT_NEAR(total, M, 0.01 * M);
-  const std::map<std::string, double> percent = {{"head+neck", 6.94}, {"trunk", 43.46},
-      {"upper_arm", 2.71}, {"forearm", 1.62}, {"hand", 0.61}, {"thigh", 14.16},
-      {"shank", 4.33}, {"foot", 1.37}};
+  const std::map<std::string, double> percent = {
+      {"head+neck", 6.94}, {"trunk", 43.46}, {"upper_arm", 2.71}, {"forearm", 1.62},
+      {"hand", 0.61},      {"thigh", 14.16}, {"shank", 4.33},     {"foot", 1.37}};
   for (const auto& [seg, p] : percent) {
     if (seg == "head+neck" || seg == "trunk") {
       EXPECT_NEAR(mass[seg], p / 100 * M, 0.01 * p / 100 * M) << seg;
@@ -216,13 +224,14 @@ TEST(Human53, LeftSideIsTheExactMirrorOfTheRight) {
   for (const Wire& w : m.wires)
     if (hasSuffix(w.name, "_r"))
       EXPECT_NEAR(h.kin.data().length_m[h.row(w.name)],
-                  h.kin.data().length_m[h.row(mirrorName(w.name, {}))], 1e-12) << w.name;
+                  h.kin.data().length_m[h.row(mirrorName(w.name, {}))], 1e-12)
+          << w.name;
   // The Plug-in-Gait markers, both sides.
-  for (const char* k : {"LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "RBAK",
-                        "LSHO", "LUPA", "LELB", "LFRM", "LWRA", "LWRB", "LFIN", "LASI", "RASI",
-                        "LPSI", "RPSI", "LTHI", "LKNE", "LTIB", "LANK", "LHEE", "LTOE", "RSHO",
-                        "RUPA", "RELB", "RFRM", "RWRA", "RWRB", "RFIN", "RTHI", "RKNE", "RTIB",
-                        "RANK", "RHEE", "RTOE"})
+  for (const char* k :
+       {"LFHD", "RFHD", "LBHD", "RBHD", "C7",   "T10",  "CLAV", "STRN", "RBAK", "LSHO",
+        "LUPA", "LELB", "LFRM", "LWRA", "LWRB", "LFIN", "LASI", "RASI", "LPSI", "RPSI",
+        "LTHI", "LKNE", "LTIB", "LANK", "LHEE", "LTOE", "RSHO", "RUPA", "RELB", "RFRM",
+        "RWRA", "RWRB", "RFIN", "RTHI", "RKNE", "RTIB", "RANK", "RHEE", "RTOE"})
     EXPECT_GE(m.findMarker(k), 0) << k;
   EXPECT_EQ(m.markers.size(), 39u);
   EXPECT_LT(m.markers[m.findMarker("LASI")].position_m.z(), 0);  // left is -Z
@@ -244,7 +253,8 @@ TEST(Human53, AnatomicalJointLimitsAreMirroredAndHoldTheNeutralPose) {
   EXPECT_EQ(m.joint_limits.size(), 4u);
   // The left limits are the mirror images of the right ones, exactly.
   for (const char* j : {"knee_r", "glenohumeral_r"}) {
-    const JointLimit want = mirrorJointLimit(m.joint_limits[m.findJointLimit(j)], mirrorName(j, {}));
+    const JointLimit want =
+        mirrorJointLimit(m.joint_limits[m.findJointLimit(j)], mirrorName(j, {}));
     const JointLimit& got = m.joint_limits[m.findJointLimit(mirrorName(j, {}))];
     ASSERT_EQ(got.ranges.size(), want.ranges.size());
     for (size_t k = 0; k < want.ranges.size(); ++k) {
@@ -280,7 +290,9 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
     EXPECT_GT(h.kin.data().length_m[i], 0.01) << h.kin.paths().names()[i];
     for (size_t j = 0; j + 1 < pts.size(); ++j)
       EXPECT_GT((pose.pointInGround(pts[j + 1].link, pts[j + 1].p_L_m) -
-                 pose.pointInGround(pts[j].link, pts[j].p_L_m)).norm(), 0.005)
+                 pose.pointInGround(pts[j].link, pts[j].p_L_m))
+                    .norm(),
+                0.005)
           << h.kin.paths().names()[i] << " segment " << j;
   }
   // Slack lengths are the neutral lengths (ligaments 3 % longer, or as the row's slack_ratio=
@@ -289,15 +301,18 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
   for (size_t w = 0; w < m.wires.size(); ++w) {
     const double l = h.kin.data().length_m[w], slack = *m.wires[w].slack_length_m;
     if (m.wires[w].kind == WireKind::Ligament) {
-      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12) << m.wires[w].name;
+      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12)
+          << m.wires[w].name;
     } else {
       EXPECT_NEAR(slack, l, 1e-12) << m.wires[w].name;
     }
-    if (m.wires[w].kind == WireKind::Muscle) EXPECT_GT(m.wires[w].max_isometric_force_N.value_or(0), 0);
+    if (m.wires[w].kind == WireKind::Muscle)
+      EXPECT_GT(m.wires[w].max_isometric_force_N.value_or(0), 0);
   }
   // The neutral pose is the anatomical position: all body frames aligned with the world.
   for (const Link& L : h.system.topology().links)
-    EXPECT_LT((h.kin.pose().R_GL[&L - &h.system.topology().links[0]] - Mat3::Identity()).norm(), 1e-12);
+    EXPECT_LT((h.kin.pose().R_GL[&L - &h.system.topology().links[0]] - Mat3::Identity()).norm(),
+              1e-12);
 }
 
 TEST(Human53, MuscleLengthsStayWithin50To150PercentOverEachJointRange) {
@@ -321,10 +336,18 @@ TEST(Human53, MuscleLengthsStayWithin50To150PercentOverEachJointRange) {
         for (size_t w = 0; w < m.wires.size(); ++w) {
           if (m.wires[w].kind != WireKind::Muscle) continue;
           const double ratio = h.kin.data().length_m[w] / l0[w];
-          if (ratio < lo) { lo = ratio; lo_what = m.wires[w].name + " at " + t.coordinate_names[c]; }
-          if (ratio > hi) { hi = ratio; hi_what = m.wires[w].name + " at " + t.coordinate_names[c]; }
-          EXPECT_GT(ratio, 0.5) << m.wires[w].name << " at " << t.coordinate_names[c] << " = " << q[c];
-          EXPECT_LT(ratio, 1.5) << m.wires[w].name << " at " << t.coordinate_names[c] << " = " << q[c];
+          if (ratio < lo) {
+            lo = ratio;
+            lo_what = m.wires[w].name + " at " + t.coordinate_names[c];
+          }
+          if (ratio > hi) {
+            hi = ratio;
+            hi_what = m.wires[w].name + " at " + t.coordinate_names[c];
+          }
+          EXPECT_GT(ratio, 0.5) << m.wires[w].name << " at " << t.coordinate_names[c] << " = "
+                                << q[c];
+          EXPECT_LT(ratio, 1.5) << m.wires[w].name << " at " << t.coordinate_names[c] << " = "
+                                << q[c];
         }
       }
     }
@@ -369,7 +392,8 @@ RangeExtremes lengthExtremesOverRanges(Human& h) {
     for (size_t i = 0; i < v.size(); ++i) combos *= 3;
     for (int k = 0; k < combos; ++k) {
       Eigen::VectorXd q = c0;
-      for (size_t i = 0, code = k; i < v.size(); ++i, code /= 3) q[v[i].first] = v[i].second[code % 3];
+      for (size_t i = 0, code = k; i < v.size(); ++i, code /= 3)
+        q[v[i].first] = v[i].second[code % 3];
       visit(q);
     }
   }
@@ -425,7 +449,8 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
           ++solves;
           failed += !st.converged;
           // Near balance is enough for lengths (the solver's tolerance is 1e-9 N).
-          EXPECT_LT(st.max_residual, 1e-2) << m.joints[j].name << "." << r.coordinate << " = " << v << ": " << st.reason;
+          EXPECT_LT(st.max_residual, 1e-2)
+              << m.joints[j].name << "." << r.coordinate << " = " << v << ": " << st.reason;
           h.kin.computeLengths(s);
           for (int w : vl_wires) max_b[w] = std::max(max_b[w], h.kin.data().length_m[w]);
         }
@@ -433,13 +458,17 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
     std::string slack_list;
     for (int w : vl_wires) {
       const double strain = max_b[w] / *m.wires[w].slack_length_m - 1;
-      if (strain > 1e-4) ++taut;
-      else if (m.wires[w].kind != WireKind::Muscle) slack_list += " " + m.wires[w].name;
+      if (strain > 1e-4)
+        ++taut;
+      else if (m.wires[w].kind != WireKind::Muscle)
+        slack_list += " " + m.wires[w].name;
       if (strain > peak[w]) peak[w] = strain;
     }
-    std::printf("human53: %zu wires on virtual links, %d balance solves over %zu joints (%d not converged); "
-                "%d taut with the links balanced; ligaments and tendons never taut so:%s\n", vl_wires.size(), solves, joints.size(),
-                failed, taut, slack_list.c_str());
+    std::printf(
+        "human53: %zu wires on virtual links, %d balance solves over %zu joints (%d not "
+        "converged); "
+        "%d taut with the links balanced; ligaments and tendons never taut so:%s\n",
+        vl_wires.size(), solves, joints.size(), failed, taut, slack_list.c_str());
   }
 
   // Listed: the annular composite (Figures 7-8). The ring round the radial head and its four
@@ -447,8 +476,9 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
   // is centred in the ring, so no joint rotation changes their lengths (checked: constant to
   // 1e-5 m over the ranges). They are loaded only through the pose of vl_anulare, i.e. when
   // the radial collateral ligament pulls the ring or a force pushes the radial head off-centre.
-  const std::set<std::string> no_dof = {"lig_anulare_radii", "lig_anulare_radii_000", "lig_anulare_radii_060",
-                                        "lig_anulare_radii_120", "lig_anulare_radii_180"};
+  const std::set<std::string> no_dof = {"lig_anulare_radii", "lig_anulare_radii_000",
+                                        "lig_anulare_radii_060", "lig_anulare_radii_120",
+                                        "lig_anulare_radii_180"};
   int listed = 0;
   std::set<int> listed_wires;
   for (size_t w = 0; w < m.wires.size(); ++w) {
@@ -467,10 +497,17 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
     if (wire.kind != WireKind::Ligament && wire.kind != WireKind::Tendon) continue;
     (wire.kind == WireKind::Ligament ? ligaments : tendons)++;
     if (listed_wires.count(static_cast<int>(w))) continue;
-    if (peak[w] < min_peak) { min_peak = peak[w]; min_peak_what = wire.name; }
-    if (peak[w] <= 1e-4) { ++never; list += " " + wire.name; }
-    EXPECT_GT(peak[w], 1e-4) << wire.name << ": longest " << e.max_m[w] << " m over the ranges, slack "
-                             << *wire.slack_length_m << " m: it never pulls";
+    if (peak[w] < min_peak) {
+      min_peak = peak[w];
+      min_peak_what = wire.name;
+    }
+    if (peak[w] <= 1e-4) {
+      ++never;
+      list += " " + wire.name;
+    }
+    EXPECT_GT(peak[w], 1e-4) << wire.name << ": longest " << e.max_m[w]
+                             << " m over the ranges, slack " << *wire.slack_length_m
+                             << " m: it never pulls";
     // At the anatomical position ligaments are slack or just engaging (strain <= 0).
     if (wire.kind == WireKind::Ligament) {
       const double neutral_strain = neutral().kin.data().length_m[w] / *wire.slack_length_m - 1;
@@ -478,10 +515,12 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
       slack_at_neutral += neutral_strain < -1e-9;
     }
   }
-  std::printf("human53: %d poses; %d ligaments (%d slack at neutral, the rest engaging there; %d "
-              "listed as spanning no DOF), %d tendons; %d never taut:%s; smallest peak strain "
-              "%.4f (%s)\n", e.poses, ligaments, slack_at_neutral, listed, tendons, never,
-              list.c_str(), min_peak, min_peak_what.c_str());
+  std::printf(
+      "human53: %d poses; %d ligaments (%d slack at neutral, the rest engaging there; %d "
+      "listed as spanning no DOF), %d tendons; %d never taut:%s; smallest peak strain "
+      "%.4f (%s)\n",
+      e.poses, ligaments, slack_at_neutral, listed, tendons, never, list.c_str(), min_peak,
+      min_peak_what.c_str());
   EXPECT_EQ(ligaments, 91);
   EXPECT_EQ(tendons, 56);
   EXPECT_EQ(never, 0);
@@ -555,9 +594,12 @@ const Action kActions[] = {
     {"t_extensor_hallucis_longus_r", "mtp_r.angle", 1, "M: extends the great toe"},
     {"m_flexor_digitorum_longus_r", "mtp_r.angle", -1, "M: flexes the lateral four toes"},
     {"m_flexor_hallucis_longus_r", "mtp_r.angle", -1, "M: flexes the great toe"},
-    {"m_deltoideus_pars_acromialis_1_r", "glenohumeral_r.wx", -1, "M: middle deltoid abducts the arm"},
-    {"m_deltoideus_pars_clavicularis_1_r", "glenohumeral_r.wz", 1, "M: anterior deltoid flexes the arm"},
-    {"m_deltoideus_pars_spinalis_2_r", "glenohumeral_r.wz", -1, "M: posterior deltoid extends the arm"},
+    {"m_deltoideus_pars_acromialis_1_r", "glenohumeral_r.wx", -1,
+     "M: middle deltoid abducts the arm"},
+    {"m_deltoideus_pars_clavicularis_1_r", "glenohumeral_r.wz", 1,
+     "M: anterior deltoid flexes the arm"},
+    {"m_deltoideus_pars_spinalis_2_r", "glenohumeral_r.wz", -1,
+     "M: posterior deltoid extends the arm"},
     {"m_supraspinatus_r", "glenohumeral_r.wx", -1, "M: supraspinatus initiates abduction"},
     {"m_infraspinatus_1_r", "glenohumeral_r.wy", -1, "M: infraspinatus rotates the arm laterally"},
     {"m_teres_minor_r", "glenohumeral_r.wy", -1, "M: teres minor rotates the arm laterally"},
@@ -567,12 +609,17 @@ const Action kActions[] = {
     {"m_latissimus_dorsi_3_r", "glenohumeral_r.wz", -1, "M: latissimus dorsi extends the arm"},
     {"m_latissimus_dorsi_3_r", "glenohumeral_r.wy", 1, "M: latissimus dorsi rotates medially"},
     {"m_latissimus_dorsi_4_r", "glenohumeral_r.wx", 1, "M: latissimus dorsi adducts the arm"},
-    {"m_pectoralis_major_pars_sternocostalis_2_r", "glenohumeral_r.wy", 1, "M: pectoralis major rotates medially"},
-    {"m_pectoralis_major_pars_sternocostalis_3_r", "glenohumeral_r.wx", 1, "M: pectoralis major adducts"},
-    {"m_pectoralis_major_pars_clavicularis_1_r", "glenohumeral_r.wz", 1, "M: clavicular head flexes the arm"},
+    {"m_pectoralis_major_pars_sternocostalis_2_r", "glenohumeral_r.wy", 1,
+     "M: pectoralis major rotates medially"},
+    {"m_pectoralis_major_pars_sternocostalis_3_r", "glenohumeral_r.wx", 1,
+     "M: pectoralis major adducts"},
+    {"m_pectoralis_major_pars_clavicularis_1_r", "glenohumeral_r.wz", 1,
+     "M: clavicular head flexes the arm"},
     {"m_coracobrachialis_r", "glenohumeral_r.wz", 1, "M: coracobrachialis flexes the arm"},
-    {"m_biceps_brachii_caput_longum_r", "glenohumeral_r.wz", 1, "K: biceps assists shoulder flexion"},
-    {"m_triceps_brachii_caput_longum_r", "glenohumeral_r.wz", -1, "M: long head of triceps extends the arm"},
+    {"m_biceps_brachii_caput_longum_r", "glenohumeral_r.wz", 1,
+     "K: biceps assists shoulder flexion"},
+    {"m_triceps_brachii_caput_longum_r", "glenohumeral_r.wz", -1,
+     "M: long head of triceps extends the arm"},
     {"t_biceps_brachii_radius_r", "elbow_r.wz", 1, "M: biceps flexes the forearm"},
     {"t_biceps_brachii_radius_r", "radioulnar_r.wy", -1, "M: biceps supinates the forearm"},
     {"m_brachialis_1_r", "elbow_r.wz", 1, "M: brachialis flexes the forearm"},
@@ -585,7 +632,8 @@ const Action kActions[] = {
     {"m_supinator_1_r", "radioulnar_r.wy", -1, "M: supinator supinates the forearm"},
     {"t_flexor_carpi_radialis_r", "wrist_r.wz", 1, "M: flexor carpi radialis flexes the hand"},
     {"t_flexor_carpi_ulnaris_r", "wrist_r.wz", 1, "M: flexor carpi ulnaris flexes the hand"},
-    {"t_flexor_carpi_ulnaris_r", "wrist_r.wx", 1, "M: flexor carpi ulnaris adducts (ulnar deviation)"},
+    {"t_flexor_carpi_ulnaris_r", "wrist_r.wx", 1,
+     "M: flexor carpi ulnaris adducts (ulnar deviation)"},
     {"t_extensor_carpi_radialis_longus_r", "wrist_r.wz", -1, "M: ECRL extends the hand"},
     {"t_extensor_carpi_radialis_longus_r", "wrist_r.wx", -1, "M: ECRL abducts (radial deviation)"},
     {"t_extensor_carpi_ulnaris_r", "wrist_r.wx", 1, "M: ECU adducts (ulnar deviation)"},
@@ -596,12 +644,17 @@ const Action kActions[] = {
     {"t_extensor_digitorum_r", "wrist_r.wz", -1, "M: extensor digitorum extends the hand"},
     {"m_palmaris_longus_r", "wrist_r.wz", 1, "M: palmaris longus flexes the hand"},
     {"t_abductor_pollicis_longus_r", "wrist_r.wx", -1, "N 7: APL radially deviates the wrist"},
-    {"m_trapezius_pars_descendens_1_r", "sternoclavicular_r.wx", -1, "M: descending trapezius elevates the shoulder"},
-    {"m_levator_scapulae_r", "sternoclavicular_r.wx", -1, "M: levator scapulae elevates the scapula"},
-    {"m_serratus_anterior_2_r", "sternoclavicular_r.wy", 1, "M: serratus anterior protracts the scapula"},
+    {"m_trapezius_pars_descendens_1_r", "sternoclavicular_r.wx", -1,
+     "M: descending trapezius elevates the shoulder"},
+    {"m_levator_scapulae_r", "sternoclavicular_r.wx", -1,
+     "M: levator scapulae elevates the scapula"},
+    {"m_serratus_anterior_2_r", "sternoclavicular_r.wy", 1,
+     "M: serratus anterior protracts the scapula"},
     {"m_rhomboideus_major_1_r", "sternoclavicular_r.wy", -1, "M: rhomboids retract the scapula"},
-    {"m_trapezius_pars_transversa_2_r", "sternoclavicular_r.wy", -1, "M: middle trapezius retracts"},
-    {"m_pectoralis_minor_r", "sternoclavicular_r.wy", 1, "M: pectoralis minor protracts the scapula"},
+    {"m_trapezius_pars_transversa_2_r", "sternoclavicular_r.wy", -1,
+     "M: middle trapezius retracts"},
+    {"m_pectoralis_minor_r", "sternoclavicular_r.wy", 1,
+     "M: pectoralis minor protracts the scapula"},
     {"m_subclavius_r", "sternoclavicular_r.wx", 1, "M: subclavius depresses the clavicle"},
     {"m_rectus_abdominis_1_r", "L3_L4.wz", -1, "M: rectus abdominis flexes the trunk"},
     {"m_iliocostalis_lumborum_1_r", "L3_L4.wz", 1, "M: erector spinae extends the trunk"},
@@ -610,23 +663,31 @@ const Action kActions[] = {
     {"m_spinalis_thoracis_r", "T12_L1.wz", 1, "M: spinalis extends the spine"},
     {"m_quadratus_lumborum_2_r", "L3_L4.wx", 1, "M: quadratus lumborum bends laterally"},
     {"m_iliocostalis_lumborum_1_r", "L3_L4.wx", 1, "M: unilateral erector spinae bends laterally"},
-    {"m_obliquus_externus_abdominis_3_r", "L3_L4.wy", 1, "N 10: external oblique rotates to the opposite side"},
-    {"m_obliquus_externus_abdominis_1_r", "L3_L4.wy", 1, "N 10: external oblique rotates to the opposite side"},
-    {"m_obliquus_internus_abdominis_3_r", "L3_L4.wy", -1, "N 10: internal oblique rotates to the same side"},
+    {"m_obliquus_externus_abdominis_3_r", "L3_L4.wy", 1,
+     "N 10: external oblique rotates to the opposite side"},
+    {"m_obliquus_externus_abdominis_1_r", "L3_L4.wy", 1,
+     "N 10: external oblique rotates to the opposite side"},
+    {"m_obliquus_internus_abdominis_3_r", "L3_L4.wy", -1,
+     "N 10: internal oblique rotates to the same side"},
     {"m_obliquus_externus_abdominis_3_r", "L3_L4.wx", 1, "M: obliques bend the trunk laterally"},
     {"t_sternocleidomastoideus_r", "C4_C5.wx", 1, "M: SCM bends the neck laterally"},
     {"t_sternocleidomastoideus_r", "C1_C2.wy", 1, "M: SCM rotates the head to the opposite side"},
     {"t_sternocleidomastoideus_r", "C5_C6.wz", -1, "M: bilateral SCM flexes the neck"},
     {"m_splenius_capitis_r", "C4_C5.wz", 1, "M: splenius extends the neck"},
     {"m_splenius_capitis_r", "C1_C2.wy", -1, "M: splenius rotates the head to the same side"},
-    {"m_semispinalis_capitis_r", "atlantooccipital.wz", 1, "M: semispinalis capitis extends the head"},
-    {"m_rectus_capitis_posterior_major_r", "atlantooccipital.wz", 1, "M: rectus capitis posterior extends the head"},
+    {"m_semispinalis_capitis_r", "atlantooccipital.wz", 1,
+     "M: semispinalis capitis extends the head"},
+    {"m_rectus_capitis_posterior_major_r", "atlantooccipital.wz", 1,
+     "M: rectus capitis posterior extends the head"},
     {"m_longus_capitis_r", "C3_C4.wz", -1, "M: longus capitis flexes the head and neck"},
     {"m_longus_colli_r", "C4_C5.wz", -1, "M: longus colli flexes the neck"},
     {"m_scalenus_anterior_r", "C5_C6.wx", 1, "M: scalenes bend the neck laterally"},
-    {"m_trapezius_pars_descendens_1_r", "atlantooccipital.wz", 1, "M: descending trapezius extends the head"},
-    {"m_obliquus_capitis_inferior_r", "C1_C2.wy", -1, "M: obliquus capitis inferior rotates the atlas to the same side"},
-    {"m_longissimus_capitis_r", "atlantooccipital.wx", 1, "M: longissimus capitis bends the head laterally"},
+    {"m_trapezius_pars_descendens_1_r", "atlantooccipital.wz", 1,
+     "M: descending trapezius extends the head"},
+    {"m_obliquus_capitis_inferior_r", "C1_C2.wy", -1,
+     "M: obliquus capitis inferior rotates the atlas to the same side"},
+    {"m_longissimus_capitis_r", "atlantooccipital.wx", 1,
+     "M: longissimus capitis bends the head laterally"},
 };
 
 double leftSign(const std::string& dof) {
@@ -646,8 +707,9 @@ TEST(Human53, MomentArmSignsMatchTextbookActions) {
     wrong += a.sign * r <= 0;
     // The left twin acts the same, with wx and wy reversed by the mirror.
     const std::string lw = mirrorName(a.wire, {});
-    const std::string ld = mirrorName(std::string(a.dof).substr(0, std::string(a.dof).rfind('.')), {}) +
-                           std::string(a.dof).substr(std::string(a.dof).rfind('.'));
+    const std::string ld =
+        mirrorName(std::string(a.dof).substr(0, std::string(a.dof).rfind('.')), {}) +
+        std::string(a.dof).substr(std::string(a.dof).rfind('.'));
     EXPECT_NEAR(h.momentArm(lw, ld), leftSign(a.dof) * r, 1e-12) << lw << " " << ld;
   }
   std::printf("human53: %d muscle-action pairs, %d with the wrong sign\n", n, wrong);
@@ -660,29 +722,45 @@ struct Magnitude {
   const char* source;
 };
 const Magnitude kMagnitudes[] = {
-    {"t_biceps_brachii_radius_r", "elbow_r.wz", 0.010, 0.035, "Murray, Delp, Buchanan 1995 J Biomech 28:513 (biceps, elbow extended)"},
-    {"m_brachialis_1_r", "elbow_r.wz", 0.005, 0.025, "Murray et al. 1995 (brachialis, elbow extended)"},
-    {"t_triceps_brachii_r", "elbow_r.wz", 0.012, 0.030, "Murray et al. 1995 (triceps, elbow extended)"},
-    {"t_quadriceps_r", "knee_r.wz", 0.030, 0.060, "Herzog & Read 1993 J Anat 182:213; Krevolin et al. 2004 (patellar tendon, 0 deg)"},
-    {"t_calcaneus_r", "ankle_r.wz", 0.040, 0.065, "Maganaris, Baltzopoulos, Sargeant 1998 J Physiol 510:977 (Achilles, neutral)"},
-    {"m_gluteus_medius_2_r", "hip_r.wx", 0.035, 0.075, "Dostal & Andrews 1981 J Biomech 14:803; Delp et al. 1999 (abduction)"},
-    {"m_tibialis_anterior_r", "ankle_r.wz", 0.025, 0.055, "Maganaris 1999/2000 (tibialis anterior, neutral ankle)"},
-    {"m_gluteus_maximus_2_r", "hip_r.wz", 0.030, 0.080, "Nemeth & Ohlsen 1985 J Biomech 18:129 (hip extension)"},
-    {"m_semimembranosus_1_r", "knee_r.wz", 0.015, 0.045, "Buford et al. 1997 IEEE TRE 5:367; Spoor & van Leeuwen 1992 (knee flexion)"},
-    {"m_gastrocnemius_caput_mediale_r", "knee_r.wz", 0.010, 0.040, "Buford et al. 1997 (gastrocnemius, knee extended)"},
-    {"m_deltoideus_pars_acromialis_1_r", "glenohumeral_r.wx", 0.008, 0.035, "Kuechle et al. 1997 J Shoulder Elbow Surg 6:429; Ackland et al. 2008 (middle deltoid, 0 deg)"},
-    {"m_rectus_femoris_r", "hip_r.wz", 0.025, 0.055, "Nemeth & Ohlsen 1985; Visser et al. 1990 (rectus femoris, hip flexion)"},
-    {"m_iliocostalis_lumborum_1_r", "L3_L4.wz", 0.040, 0.080, "McGill & Norman 1987 J Biomech 20:591 (erector spinae, L4)"},
-    {"m_rectus_abdominis_1_r", "L3_L4.wz", 0.060, 0.130, "McGill et al. 1988 Clin Biomech 3:207; Kumar 1988 (rectus abdominis)"},
-    {"t_iliopsoas_r", "hip_r.wz", 0.015, 0.055, "Nemeth & Ohlsen 1985; Delp et al. 1990 (iliopsoas)"},
+    {"t_biceps_brachii_radius_r", "elbow_r.wz", 0.010, 0.035,
+     "Murray, Delp, Buchanan 1995 J Biomech 28:513 (biceps, elbow extended)"},
+    {"m_brachialis_1_r", "elbow_r.wz", 0.005, 0.025,
+     "Murray et al. 1995 (brachialis, elbow extended)"},
+    {"t_triceps_brachii_r", "elbow_r.wz", 0.012, 0.030,
+     "Murray et al. 1995 (triceps, elbow extended)"},
+    {"t_quadriceps_r", "knee_r.wz", 0.030, 0.060,
+     "Herzog & Read 1993 J Anat 182:213; Krevolin et al. 2004 (patellar tendon, 0 deg)"},
+    {"t_calcaneus_r", "ankle_r.wz", 0.040, 0.065,
+     "Maganaris, Baltzopoulos, Sargeant 1998 J Physiol 510:977 (Achilles, neutral)"},
+    {"m_gluteus_medius_2_r", "hip_r.wx", 0.035, 0.075,
+     "Dostal & Andrews 1981 J Biomech 14:803; Delp et al. 1999 (abduction)"},
+    {"m_tibialis_anterior_r", "ankle_r.wz", 0.025, 0.055,
+     "Maganaris 1999/2000 (tibialis anterior, neutral ankle)"},
+    {"m_gluteus_maximus_2_r", "hip_r.wz", 0.030, 0.080,
+     "Nemeth & Ohlsen 1985 J Biomech 18:129 (hip extension)"},
+    {"m_semimembranosus_1_r", "knee_r.wz", 0.015, 0.045,
+     "Buford et al. 1997 IEEE TRE 5:367; Spoor & van Leeuwen 1992 (knee flexion)"},
+    {"m_gastrocnemius_caput_mediale_r", "knee_r.wz", 0.010, 0.040,
+     "Buford et al. 1997 (gastrocnemius, knee extended)"},
+    {"m_deltoideus_pars_acromialis_1_r", "glenohumeral_r.wx", 0.008, 0.035,
+     "Kuechle et al. 1997 J Shoulder Elbow Surg 6:429; Ackland et al. 2008 (middle deltoid, 0 "
+     "deg)"},
+    {"m_rectus_femoris_r", "hip_r.wz", 0.025, 0.055,
+     "Nemeth & Ohlsen 1985; Visser et al. 1990 (rectus femoris, hip flexion)"},
+    {"m_iliocostalis_lumborum_1_r", "L3_L4.wz", 0.040, 0.080,
+     "McGill & Norman 1987 J Biomech 20:591 (erector spinae, L4)"},
+    {"m_rectus_abdominis_1_r", "L3_L4.wz", 0.060, 0.130,
+     "McGill et al. 1988 Clin Biomech 3:207; Kumar 1988 (rectus abdominis)"},
+    {"t_iliopsoas_r", "hip_r.wz", 0.015, 0.055,
+     "Nemeth & Ohlsen 1985; Delp et al. 1990 (iliopsoas)"},
 };
 
 TEST(Human53, MomentArmMagnitudesAreInPublishedRanges) {
   Human& h = neutral();
   for (const Magnitude& m : kMagnitudes) {
     const double r = std::abs(h.momentArm(m.wire, m.dof));
-    std::printf("  %-36s %-22s %6.1f mm  (published %4.0f-%3.0f mm: %s)\n", m.wire, m.dof,
-                1e3 * r, 1e3 * m.min_m, 1e3 * m.max_m, m.source);
+    std::printf("  %-36s %-22s %6.1f mm  (published %4.0f-%3.0f mm: %s)\n", m.wire, m.dof, 1e3 * r,
+                1e3 * m.min_m, 1e3 * m.max_m, m.source);
     EXPECT_GE(r, m.min_m) << m.wire << " " << m.dof << " (" << m.source << ")";
     EXPECT_LE(r, m.max_m) << m.wire << " " << m.dof << " (" << m.source << ")";
   }
@@ -711,7 +789,8 @@ TEST(Human53, UnderActuatedDofs) {
     EXPECT_TRUE(region == "spine" || region == "pelvis" || region == "chest" || region == "head")
         << t.dof_names[d] << " (" << region << ") is spanned by no muscle";
   }
-  std::printf("human53: %d skeletal DOFs spanned by no muscle or tendon:%s\n", unspanned, list.c_str());
+  std::printf("human53: %d skeletal DOFs spanned by no muscle or tendon:%s\n", unspanned,
+              list.c_str());
   EXPECT_EQ(unspanned, 6);  // the pelvis' free joint to the ground (carried by the feet)
   // Joints whose DOFs the muscles and tendons cannot move independently: the rank of J's
   // muscle and tendon rows restricted to the joint's columns is below its DOF count.
@@ -723,7 +802,8 @@ TEST(Human53, UnderActuatedDofs) {
     for (size_t w = 0; w < m.wires.size(); ++w)
       if (m.wires[w].kind != WireKind::Ligament) rows.push_back(static_cast<int>(w));
     Eigen::MatrixXd B(rows.size(), L.dof_count);
-    for (size_t i = 0; i < rows.size(); ++i) B.row(i) = J.block(rows[i], L.dof_offset, 1, L.dof_count);
+    for (size_t i = 0; i < rows.size(); ++i)
+      B.row(i) = J.block(rows[i], L.dof_offset, 1, L.dof_count);
     Eigen::FullPivLU<Eigen::MatrixXd> lu(B);
     lu.setThreshold(1e-6);
     if (lu.rank() < L.dof_count)
@@ -739,21 +819,34 @@ TEST(Human53, CommandLineGenerateAndMirror) {
   const std::string dir = test::tempDir("human53_cli");
   std::string out;
   ASSERT_EQ(test::run(test::somatoBinary() + " model generate --tables " + test::sourceDir() +
-                          "/models/human53 --out " + dir + "/h.xml", &out), 0) << out;
+                          "/models/human53 --out " + dir + "/h.xml",
+                      &out),
+            0)
+      << out;
   EXPECT_TRUE(test::readFile(dir + "/h.xml") == test::readFile(xmlPath()));
   ASSERT_EQ(test::run(test::somatoBinary() + " model mirror " + xmlPath() +
-                          " --from _r --to _l --out " + dir + "/m.xml", &out), 0) << out;
+                          " --from _r --to _l --out " + dir + "/m.xml",
+                      &out),
+            0)
+      << out;
   EXPECT_EQ(writeModel(loadModel(dir + "/m.xml")), writeModel(human()));
-  ASSERT_EQ(test::run(test::somatoBinary() + " model mirror " + xmlPath() +
-                          " --whole --out " + dir + "/w.xml", &out), 0) << out;
+  ASSERT_EQ(test::run(test::somatoBinary() + " model mirror " + xmlPath() + " --whole --out " +
+                          dir + "/w.xml",
+                      &out),
+            0)
+      << out;
   const Model w = loadModel(dir + "/w.xml");
   EXPECT_EQ(writeModel(mirrorModel(w)), writeModel(human()));
   // Bad tables: the error names the file and line, exit status 1.
   const std::string bad = test::tempDir("human53_cli_bad");
   test::run("cp " + test::sourceDir() + "/models/human53/* " + bad);
-  test::run("printf 'muscle m_x_r pcsa_cm2=1 pelvis:0,0,0 femur_r:0,0\\n' >> " + bad + "/wires_leg.tsv");
-  EXPECT_EQ(test::run(test::somatoBinary() + " model generate --tables " + bad + " --out " +
-                          dir + "/bad.xml", &out), 1) << out;
+  test::run("printf 'muscle m_x_r pcsa_cm2=1 pelvis:0,0,0 femur_r:0,0\\n' >> " + bad +
+            "/wires_leg.tsv");
+  EXPECT_EQ(test::run(test::somatoBinary() + " model generate --tables " + bad + " --out " + dir +
+                          "/bad.xml",
+                      &out),
+            1)
+      << out;
   EXPECT_NE(out.find("wires_leg.tsv:"), std::string::npos) << out;
   EXPECT_NE(out.find("expected 3 comma-separated numbers"), std::string::npos) << out;
 }
@@ -766,7 +859,11 @@ TEST(Human53, CommandLineGenerateAndMirror) {
 // arms -dL/dq by central differences; ours must have the same sign and be within a factor 2.
 
 struct OsimModel {
-  struct Frame { std::string body; Mat3 R = Mat3::Identity(); Vec3 p = Vec3::Zero(); };
+  struct Frame {
+    std::string body;
+    Mat3 R = Mat3::Identity();
+    Vec3 p = Vec3::Zero();
+  };
   struct Fn {  // one CustomJoint transform axis
     Vec3 axis = Vec3::Zero();
     std::string coordinate;
@@ -781,10 +878,20 @@ struct OsimModel {
       return y[i - 1] + (y[i] - y[i - 1]) * (q - x[i - 1]) / (x[i] - x[i - 1]);
     }
   };
-  struct Joint { std::string type, coordinate; Frame parent, child; std::vector<Fn> rot, trans; };
-  struct Point { std::string body; Vec3 p; std::string coordinate; double lo = 0, hi = 0; bool conditional = false; };
-  std::map<std::string, Joint> joint_of;          // child body -> joint
-  std::map<std::string, std::vector<Point>> paths; // muscle -> points (no moving points)
+  struct Joint {
+    std::string type, coordinate;
+    Frame parent, child;
+    std::vector<Fn> rot, trans;
+  };
+  struct Point {
+    std::string body;
+    Vec3 p;
+    std::string coordinate;
+    double lo = 0, hi = 0;
+    bool conditional = false;
+  };
+  std::map<std::string, Joint> joint_of;            // child body -> joint
+  std::map<std::string, std::vector<Point>> paths;  // muscle -> points (no moving points)
 
   static Vec3 vec(const tinyxml2::XMLElement* e) {
     std::istringstream ss(e && e->GetText() ? e->GetText() : "");
@@ -798,24 +905,31 @@ struct OsimModel {
     for (double d; ss >> d;) v.push_back(d);
     return v;
   }
-  static std::string text(const tinyxml2::XMLElement* e) { return e && e->GetText() ? e->GetText() : ""; }
+  static std::string text(const tinyxml2::XMLElement* e) {
+    return e && e->GetText() ? e->GetText() : "";
+  }
   static std::string last(const std::string& path) { return path.substr(path.rfind('/') + 1); }
   static Mat3 rotXYZ(const Vec3& a) {
     return (Eigen::AngleAxisd(a.x(), Vec3::UnitX()) * Eigen::AngleAxisd(a.y(), Vec3::UnitY()) *
-            Eigen::AngleAxisd(a.z(), Vec3::UnitZ())).toRotationMatrix();
+            Eigen::AngleAxisd(a.z(), Vec3::UnitZ()))
+        .toRotationMatrix();
   }
 
   explicit OsimModel(const std::string& file) {
     tinyxml2::XMLDocument doc;
-    if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) throw std::runtime_error("cannot read " + file);
+    if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS)
+      throw std::runtime_error("cannot read " + file);
     const auto* model = doc.FirstChildElement("OpenSimDocument")->FirstChildElement("Model");
-    for (const auto* j = model->FirstChildElement("JointSet")->FirstChildElement("objects")->FirstChildElement();
+    for (const auto* j = model->FirstChildElement("JointSet")
+                             ->FirstChildElement("objects")
+                             ->FirstChildElement();
          j; j = j->NextSiblingElement()) {
       Joint J;
       J.type = j->Name();
       std::map<std::string, Frame> frames;
       if (const auto* fs = j->FirstChildElement("frames"))
-        for (const auto* f = fs->FirstChildElement("PhysicalOffsetFrame"); f; f = f->NextSiblingElement("PhysicalOffsetFrame"))
+        for (const auto* f = fs->FirstChildElement("PhysicalOffsetFrame"); f;
+             f = f->NextSiblingElement("PhysicalOffsetFrame"))
           frames[f->Attribute("name")] = Frame{last(text(f->FirstChildElement("socket_parent"))),
                                                rotXYZ(vec(f->FirstChildElement("orientation"))),
                                                vec(f->FirstChildElement("translation"))};
@@ -827,40 +941,57 @@ struct OsimModel {
       J.parent = frame("socket_parent_frame");
       J.child = frame("socket_child_frame");
       if (const auto* cs = j->FirstChildElement("coordinates"))
-        if (const auto* c = cs->FirstChildElement("Coordinate")) J.coordinate = c->Attribute("name");
+        if (const auto* c = cs->FirstChildElement("Coordinate"))
+          J.coordinate = c->Attribute("name");
       if (const auto* st = j->FirstChildElement("SpatialTransform"))
-        for (const auto* t = st->FirstChildElement("TransformAxis"); t; t = t->NextSiblingElement("TransformAxis")) {
+        for (const auto* t = st->FirstChildElement("TransformAxis"); t;
+             t = t->NextSiblingElement("TransformAxis")) {
           Fn fn;
           fn.axis = vec(t->FirstChildElement("axis"));
           fn.coordinate = text(t->FirstChildElement("coordinates"));
-          if (const auto* c = t->FirstChildElement("Constant")) fn.constant = list(c->FirstChildElement("value")).at(0);
+          if (const auto* c = t->FirstChildElement("Constant"))
+            fn.constant = list(c->FirstChildElement("value")).at(0);
           if (const auto* l = t->FirstChildElement("LinearFunction")) {
             const auto k = list(l->FirstChildElement("coefficients"));
-            fn.kind = 1; fn.slope = k.at(0); fn.intercept = k.at(1);
+            fn.kind = 1;
+            fn.slope = k.at(0);
+            fn.intercept = k.at(1);
           }
           if (const auto* sp = t->FirstChildElement("SimmSpline")) {
-            fn.kind = 2; fn.x = list(sp->FirstChildElement("x")); fn.y = list(sp->FirstChildElement("y"));
+            fn.kind = 2;
+            fn.x = list(sp->FirstChildElement("x"));
+            fn.y = list(sp->FirstChildElement("y"));
           }
-          (std::string(t->Attribute("name")).rfind("rotation", 0) == 0 ? J.rot : J.trans).push_back(fn);
+          (std::string(t->Attribute("name")).rfind("rotation", 0) == 0 ? J.rot : J.trans)
+              .push_back(fn);
         }
       joint_of[J.child.body] = J;
     }
-    for (const auto* m = model->FirstChildElement("ForceSet")->FirstChildElement("objects")->FirstChildElement();
+    for (const auto* m = model->FirstChildElement("ForceSet")
+                             ->FirstChildElement("objects")
+                             ->FirstChildElement();
          m; m = m->NextSiblingElement()) {
       const auto* gp = m->FirstChildElement("GeometryPath");
       if (!gp) continue;
       std::vector<Point> pts;
       bool moving = false;
-      for (const auto* p = gp->FirstChildElement("PathPointSet")->FirstChildElement("objects")->FirstChildElement();
+      for (const auto* p = gp->FirstChildElement("PathPointSet")
+                               ->FirstChildElement("objects")
+                               ->FirstChildElement();
            p; p = p->NextSiblingElement()) {
         const std::string kind = p->Name();
-        if (kind == "MovingPathPoint") { moving = true; break; }
-        Point pt{last(text(p->FirstChildElement("socket_parent_frame"))), vec(p->FirstChildElement("location"))};
+        if (kind == "MovingPathPoint") {
+          moving = true;
+          break;
+        }
+        Point pt{last(text(p->FirstChildElement("socket_parent_frame"))),
+                 vec(p->FirstChildElement("location"))};
         if (kind == "ConditionalPathPoint") {
           pt.conditional = true;
           pt.coordinate = last(text(p->FirstChildElement("socket_coordinate")));
           const auto r = list(p->FirstChildElement("range"));
-          pt.lo = r.at(0); pt.hi = r.at(1);
+          pt.lo = r.at(0);
+          pt.hi = r.at(1);
         }
         pts.push_back(pt);
       }
@@ -869,14 +1000,20 @@ struct OsimModel {
   }
 
   /// Pose (R, p) of a body in the pelvis frame at coordinate values q (others 0).
-  std::pair<Mat3, Vec3> pose(const std::string& body, const std::map<std::string, double>& q) const {
+  std::pair<Mat3, Vec3> pose(const std::string& body,
+                             const std::map<std::string, double>& q) const {
     if (body == "pelvis") return {Mat3::Identity(), Vec3::Zero()};
     const Joint& J = joint_of.at(body);
-    auto value = [&](const std::string& c) { const auto it = q.find(c); return it == q.end() ? 0.0 : it->second; };
+    auto value = [&](const std::string& c) {
+      const auto it = q.find(c);
+      return it == q.end() ? 0.0 : it->second;
+    };
     Mat3 R = Mat3::Identity();
     Vec3 t = Vec3::Zero();
-    if (J.type == "PinJoint") R = Eigen::AngleAxisd(value(J.coordinate), Vec3::UnitZ()).toRotationMatrix();
-    for (const Fn& f : J.rot) R = R * Eigen::AngleAxisd(f(value(f.coordinate)), f.axis.normalized()).toRotationMatrix();
+    if (J.type == "PinJoint")
+      R = Eigen::AngleAxisd(value(J.coordinate), Vec3::UnitZ()).toRotationMatrix();
+    for (const Fn& f : J.rot)
+      R = R * Eigen::AngleAxisd(f(value(f.coordinate)), f.axis.normalized()).toRotationMatrix();
     for (const Fn& f : J.trans) t += f(value(f.coordinate)) * f.axis;
     const auto [Rp, pp] = pose(J.parent.body, q);
     // X_pelvis_child = X_pelvis_parent * X_PF * (R, t) * inv(X_CM)
@@ -903,7 +1040,8 @@ struct OsimModel {
     }
     return L;
   }
-  double momentArm(const std::string& muscle, const std::string& coordinate, std::map<std::string, double> q) const {
+  double momentArm(const std::string& muscle, const std::string& coordinate,
+                   std::map<std::string, double> q) const {
     const double h = 1e-5, q0 = q[coordinate];
     q[coordinate] = q0 + h;
     const double lp = length(muscle, q);
@@ -915,7 +1053,13 @@ struct OsimModel {
 TEST(Human53, MomentArmsAgreeWithOpenSimGait10dof18musc) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const OsimModel osim(data + "/opensim/gait10dof18musc/gait10dof18musc.osim");
-  struct Pair { const char* osim; const char* coord; const char* ours; const char* dof; std::vector<double> angles; };
+  struct Pair {
+    const char* osim;
+    const char* coord;
+    const char* ours;
+    const char* dof;
+    std::vector<double> angles;
+  };
   const Pair pairs[] = {
       {"glut_max_r", "hip_flexion_r", "m_gluteus_maximus_2_r", "hip_r", {-0.2, 0, 0.5}},
       {"iliopsoas_r", "hip_flexion_r", "t_iliopsoas_r", "hip_r", {-0.2, 0, 0.5}},
@@ -942,7 +1086,8 @@ TEST(Human53, MomentArmsAgreeWithOpenSimGait10dof18musc) {
                   p.dof, a, 1e3 * ours, p.osim, 1e3 * theirs);
       EXPECT_GT(ours * theirs, 0) << p.ours << " vs " << p.osim << " at " << a;
       EXPECT_LT(std::abs(ours), 2 * std::abs(theirs)) << p.ours << " vs " << p.osim << " at " << a;
-      EXPECT_GT(std::abs(ours), 0.5 * std::abs(theirs)) << p.ours << " vs " << p.osim << " at " << a;
+      EXPECT_GT(std::abs(ours), 0.5 * std::abs(theirs))
+          << p.ours << " vs " << p.osim << " at " << a;
       ++compared;
     }
   }
@@ -964,11 +1109,13 @@ TEST(Human53, MomentArmsAgreeWithOpenSimGait10dof18musc) {
 std::map<std::string, double> osimForces(const std::string& file) {
   tinyxml2::XMLDocument doc;
   std::map<std::string, double> f;
-  if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS) throw std::runtime_error("cannot read " + file);
+  if (doc.LoadFile(file.c_str()) != tinyxml2::XML_SUCCESS)
+    throw std::runtime_error("cannot read " + file);
   std::function<void(const tinyxml2::XMLElement*)> walk = [&](const tinyxml2::XMLElement* e) {
     for (const auto* c = e->FirstChildElement(); c; c = c->NextSiblingElement()) {
       const auto* m = c->FirstChildElement("max_isometric_force");
-      if (m && c->Attribute("name") && m->GetText()) f[c->Attribute("name")] = std::stod(m->GetText());
+      if (m && c->Attribute("name") && m->GetText())
+        f[c->Attribute("name")] = std::stod(m->GetText());
       walk(c);
     }
   };
@@ -979,7 +1126,8 @@ std::map<std::string, double> osimForces(const std::string& file) {
 /// True if `name` is base_r or base_<n>_r (a muscle or one of its parts, right side).
 bool isPartOf(const std::string& name, const std::string& base) {
   if (name == base + "_r") return true;
-  if (name.size() < base.size() + 4 || name.rfind(base + "_", 0) != 0 || !hasSuffix(name, "_r")) return false;
+  if (name.size() < base.size() + 4 || name.rfind(base + "_", 0) != 0 || !hasSuffix(name, "_r"))
+    return false;
   const std::string mid = name.substr(base.size() + 1, name.size() - base.size() - 3);
   return mid.find_first_not_of("0123456789") == std::string::npos;
 }
@@ -988,7 +1136,8 @@ bool isPartOf(const std::string& name, const std::string& base) {
 double ourForce(const std::string& base) {
   double sum = 0;
   for (const Wire& w : human().wires)
-    if (w.kind == WireKind::Muscle && isPartOf(w.name, base)) sum += w.max_isometric_force_N.value_or(0);
+    if (w.kind == WireKind::Muscle && isPartOf(w.name, base))
+      sum += w.max_isometric_force_N.value_or(0);
   return sum;
 }
 
@@ -1002,7 +1151,8 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
     tinyxml2::XMLDocument doc;
     const std::string file = data + "/mocap_kick/mass_snu/mass_muscle284.xml";
     ASSERT_EQ(doc.LoadFile(file.c_str()), tinyxml2::XML_SUCCESS) << file;
-    for (const auto* u = doc.RootElement()->FirstChildElement("Unit"); u; u = u->NextSiblingElement("Unit")) {
+    for (const auto* u = doc.RootElement()->FirstChildElement("Unit"); u;
+         u = u->NextSiblingElement("Unit")) {
       std::string n = u->Attribute("name");
       if (n.rfind("R_", 0) != 0) continue;
       n = n.substr(2);
@@ -1012,7 +1162,10 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
       if (f0 == 1000 || f0 == 50) placeholder.insert(n);
     }
   }
-  struct Match { const char* ours; std::vector<const char*> gait2392, arm26, mass; };
+  struct Match {
+    const char* ours;
+    std::vector<const char*> gait2392, arm26, mass;
+  };
   const Match matches[] = {
       {"m_gluteus_maximus", {"glut_max1_r", "glut_max2_r", "glut_max3_r"}, {}, {"Gluteus_Maximus"}},
       {"m_gluteus_medius", {"glut_med1_r", "glut_med2_r", "glut_med3_r"}, {}, {"Gluteus_Medius"}},
@@ -1060,7 +1213,8 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
   int compared = 0;
   double lo = 1e9, hi = 0;
   std::string lo_what, hi_what;
-  auto check = [&](const std::string& ours, double f, const char* source, const std::vector<const char*>& names,
+  auto check = [&](const std::string& ours, double f, const char* source,
+                   const std::vector<const char*>& names,
                    const std::map<std::string, double>& table) {
     if (names.empty()) return;
     double theirs = 0;
@@ -1070,14 +1224,21 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
       theirs += it->second;
     }
     const double ratio = f / theirs;
-    std::printf("  %-34s %7.0f N   %-8s %7.0f N   ratio %.2f\n", ours.c_str(), f, source, theirs, ratio);
+    std::printf("  %-34s %7.0f N   %-8s %7.0f N   ratio %.2f\n", ours.c_str(), f, source, theirs,
+                ratio);
     ++compared;
     if (ours == "m_biceps_femoris_caput_breve" && std::string(source) == "gait2392") {
       EXPECT_GT(ratio, 0.3);  // the documented exception (Delp 1990's high value)
       return;
     }
-    if (ratio < lo) { lo = ratio; lo_what = ours + " vs " + source; }
-    if (ratio > hi) { hi = ratio; hi_what = ours + " vs " + source; }
+    if (ratio < lo) {
+      lo = ratio;
+      lo_what = ours + " vs " + source;
+    }
+    if (ratio > hi) {
+      hi = ratio;
+      hi_what = ours + " vs " + source;
+    }
     EXPECT_GT(ratio, 0.5) << ours << " vs " << source;
     EXPECT_LT(ratio, 2.0) << ours << " vs " << source;
   };
@@ -1087,7 +1248,8 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
     check(m.ours, f, "gait2392", m.gait2392, g);
     check(m.ours, f, "arm26", m.arm26, a);
     std::vector<const char*> ms;
-    for (const char* n : m.mass) if (!placeholder.count(n)) ms.push_back(n);
+    for (const char* n : m.mass)
+      if (!placeholder.count(n)) ms.push_back(n);
     check(m.ours, f, "MASS", ms, mass);
   }
   // Erector spinae: gait2392's ercspn_r is one lumbar actuator for iliocostalis lumborum and
@@ -1096,8 +1258,10 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
     const double f = ourForce("m_iliocostalis_lumborum") + ourForce("m_longissimus_thoracis");
     check("iliocostalis+longissimus (ES)", f, "gait2392", {"ercspn_r"}, g);
   }
-  std::printf("human53: %d F_max comparisons; ratio ours/theirs in [%.2f (%s), %.2f (%s)] "
-              "(excluding the one exception)\n", compared, lo, lo_what.c_str(), hi, hi_what.c_str());
+  std::printf(
+      "human53: %d F_max comparisons; ratio ours/theirs in [%.2f (%s), %.2f (%s)] "
+      "(excluding the one exception)\n",
+      compared, lo, lo_what.c_str(), hi, hi_what.c_str());
   EXPECT_GE(compared, 60);
 }
 
@@ -1115,22 +1279,34 @@ TEST(Human53, MaxIsometricForcesAgreeWithGait2392Arm26AndMass) {
 struct MassModel {
   std::map<std::string, std::string> parent;
   std::map<std::string, Vec3> joint;  // child body -> joint centre (world, rest pose)
-  struct Unit { std::string name; std::vector<std::pair<std::string, Vec3>> points; };
+  struct Unit {
+    std::string name;
+    std::vector<std::pair<std::string, Vec3>> points;
+  };
   std::vector<Unit> units;
   explicit MassModel(const std::string& dir) {
     tinyxml2::XMLDocument sk, mu;
     if (sk.LoadFile((dir + "/mass_human.xml").c_str()) != tinyxml2::XML_SUCCESS ||
         mu.LoadFile((dir + "/mass_muscle284.xml").c_str()) != tinyxml2::XML_SUCCESS)
       throw std::runtime_error("cannot read the MASS files in " + dir);
-    auto vec = [](const char* t) { std::istringstream s(t ? t : ""); Vec3 v; s >> v.x() >> v.y() >> v.z(); return v; };
-    for (const auto* n = sk.RootElement()->FirstChildElement("Node"); n; n = n->NextSiblingElement("Node")) {
+    auto vec = [](const char* t) {
+      std::istringstream s(t ? t : "");
+      Vec3 v;
+      s >> v.x() >> v.y() >> v.z();
+      return v;
+    };
+    for (const auto* n = sk.RootElement()->FirstChildElement("Node"); n;
+         n = n->NextSiblingElement("Node")) {
       parent[n->Attribute("name")] = n->Attribute("parent");
-      joint[n->Attribute("name")] =
-          vec(n->FirstChildElement("Joint")->FirstChildElement("Transformation")->Attribute("translation"));
+      joint[n->Attribute("name")] = vec(n->FirstChildElement("Joint")
+                                            ->FirstChildElement("Transformation")
+                                            ->Attribute("translation"));
     }
-    for (const auto* u = mu.RootElement()->FirstChildElement("Unit"); u; u = u->NextSiblingElement("Unit")) {
+    for (const auto* u = mu.RootElement()->FirstChildElement("Unit"); u;
+         u = u->NextSiblingElement("Unit")) {
       Unit x{u->Attribute("name"), {}};
-      for (const auto* w = u->FirstChildElement("Waypoint"); w; w = w->NextSiblingElement("Waypoint"))
+      for (const auto* w = u->FirstChildElement("Waypoint"); w;
+           w = w->NextSiblingElement("Waypoint"))
         x.points.push_back({w->Attribute("body"), vec(w->Attribute("p"))});
       units.push_back(x);
     }
@@ -1154,7 +1330,8 @@ struct MassModel {
     return L;
   }
   /// Mean moment arm over the right-side units R_<base>[digits] that cross the joint.
-  double momentArm(const std::string& base, const std::string& child, const Vec3& axis, int* n) const {
+  double momentArm(const std::string& base, const std::string& child, const Vec3& axis,
+                   int* n) const {
     double sum = 0;
     *n = 0;
     for (const Unit& u : units) {
@@ -1182,17 +1359,31 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
   fixed_opt.virtual_links = VirtualLinkMode::Fixed;
   MomentArms fixed(sys, fixed_opt);
   const WirePaths& paths = arms.kinematics().paths();
-  struct Pair { const char* mass; const char* ours; const char* child; Vec3 axis; const char* coordinate; };
+  struct Pair {
+    const char* mass;
+    const char* ours;
+    const char* child;
+    Vec3 axis;
+    const char* coordinate;
+  };
   const Vec3 flex_elbow(0, 1, 0), ml(-1, 0, 0), ap(0, 0, 1);
   const Pair pairs[] = {
-      {"Bicep_Brachii_Long_Head", "m_biceps_brachii_caput_longum+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
-      {"Bicep_Brachii_Short_Head", "m_biceps_brachii_caput_breve+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Bicep_Brachii_Long_Head",
+       "m_biceps_brachii_caput_longum+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR",
+       flex_elbow, "elbow_r.rz"},
+      {"Bicep_Brachii_Short_Head",
+       "m_biceps_brachii_caput_breve+t_biceps_brachii_r+t_biceps_brachii_radius_r", "ForeArmR",
+       flex_elbow, "elbow_r.rz"},
       {"Brachialis", "m_brachialis", "ForeArmR", flex_elbow, "elbow_r.rz"},
       {"Brachioradialis", "m_brachioradialis", "ForeArmR", flex_elbow, "elbow_r.rz"},
-      {"Extensor_Carpi_Radialis_Longus", "m_extensor_carpi_radialis_longus", "ForeArmR", flex_elbow, "elbow_r.rz"},
-      {"Triceps_Long_Head", "m_triceps_brachii_caput_longum+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
-      {"Triceps_Lateral_Head", "m_triceps_brachii_caput_laterale+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
-      {"Triceps_Medial_Head", "m_triceps_brachii_caput_mediale+t_triceps_brachii_r", "ForeArmR", flex_elbow, "elbow_r.rz"},
+      {"Extensor_Carpi_Radialis_Longus", "m_extensor_carpi_radialis_longus", "ForeArmR", flex_elbow,
+       "elbow_r.rz"},
+      {"Triceps_Long_Head", "m_triceps_brachii_caput_longum+t_triceps_brachii_r", "ForeArmR",
+       flex_elbow, "elbow_r.rz"},
+      {"Triceps_Lateral_Head", "m_triceps_brachii_caput_laterale+t_triceps_brachii_r", "ForeArmR",
+       flex_elbow, "elbow_r.rz"},
+      {"Triceps_Medial_Head", "m_triceps_brachii_caput_mediale+t_triceps_brachii_r", "ForeArmR",
+       flex_elbow, "elbow_r.rz"},
       {"Anconeous", "m_anconeus", "ForeArmR", flex_elbow, "elbow_r.rz"},
       {"Rectus_Abdominis", "m_rectus_abdominis", "Spine", ml, "L4_L5.rz"},
       {"iliocostalis", "m_iliocostalis_lumborum", "Spine", ml, "L4_L5.rz"},
@@ -1215,8 +1406,9 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
     ASSERT_GE(c, 0) << p.coordinate;
     arms.compute(q0, c);
     ASSERT_TRUE(arms.status().converged) << arms.status().reason;
-    const int dof = t.findDof(std::string(p.coordinate).substr(0, std::string(p.coordinate).size() - 2) + "w" +
-                              std::string(p.coordinate).substr(std::string(p.coordinate).size() - 1));
+    const int dof =
+        t.findDof(std::string(p.coordinate).substr(0, std::string(p.coordinate).size() - 2) + "w" +
+                  std::string(p.coordinate).substr(std::string(p.coordinate).size() - 1));
     // "muscle+tendon+...": the muscle-tendon unit through virtual links, compared as a
     // via-point path like MASS's (one path from origin to insertion): the links held as
     // via-points (Fixed), the muscle's mean plus the tendons' moment arms. (With the links
@@ -1242,7 +1434,9 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
       if (!isPartOf(name, unit[0])) continue;
       const std::vector<int> d = paths.dofsOf(i);
       // Spans the joint (directly, or through a virtual link the balance moves).
-      if (unit.size() == 1 && std::find(d.begin(), d.end(), dof) == d.end() && src.moment_arm_m()[i] == 0) continue;
+      if (unit.size() == 1 && std::find(d.begin(), d.end(), dof) == d.end() &&
+          src.moment_arm_m()[i] == 0)
+        continue;
       ours += src.moment_arm_m()[i];
       ++n_ours;
     }
@@ -1252,15 +1446,16 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
     ASSERT_GT(n_mass, 0) << p.mass << " " << p.child;
     ours = ours / n_ours + tendons;
     const double ratio = ours / theirs;
-    std::printf("  %-34.34s %-9s ours %6.1f mm (%d)   MASS %-26s %6.1f mm (%d)  ratio %.2f\n", p.ours,
-                p.coordinate, 1e3 * ours, n_ours, p.mass, 1e3 * theirs, n_mass, ratio);
+    std::printf("  %-34.34s %-9s ours %6.1f mm (%d)   MASS %-26s %6.1f mm (%d)  ratio %.2f\n",
+                p.ours, p.coordinate, 1e3 * ours, n_ours, p.mass, 1e3 * theirs, n_mass, ratio);
     EXPECT_GT(ratio, 0.5) << p.ours << " vs MASS " << p.mass << " about " << p.coordinate;
     EXPECT_LT(ratio, 2.0) << p.ours << " vs MASS " << p.mass << " about " << p.coordinate;
     lo = std::min(lo, ratio);
     hi = std::max(hi, ratio);
     ++compared;
   }
-  std::printf("human53: %d moment-arm comparisons with MASS, ratio ours/MASS in [%.2f, %.2f]\n", compared, lo, hi);
+  std::printf("human53: %d moment-arm comparisons with MASS, ratio ours/MASS in [%.2f, %.2f]\n",
+              compared, lo, hi);
   EXPECT_GE(compared, 20);
 }
 

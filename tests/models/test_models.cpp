@@ -77,8 +77,8 @@ const Wire& wire(const Model& m, const std::string& name) {
 TEST(Models, TheFourSmallModelsAreThere) {
   std::set<std::string> names;
   for (const std::string& f : modelFiles()) names.insert(fs::path(f).filename().string());
-  for (const char* f : {"arm_biceps.xml", "elbow_ligaments.xml", "pectoralis.xml",
-                        "leg_cartilage.xml"})
+  for (const char* f :
+       {"arm_biceps.xml", "elbow_ligaments.xml", "pectoralis.xml", "leg_cartilage.xml"})
     EXPECT_EQ(names.count(f), 1u) << f;
 }
 
@@ -113,8 +113,7 @@ TEST(Models, EveryModelLoadsAndEveryPathIsSound) {
     // Cartilage rest lengths given in the file are the default-pose distances.
     for (size_t c = 0; c < model.cartilages.size(); ++c)
       if (model.cartilages[c].rest_length_m)
-        EXPECT_NEAR(*model.cartilages[c].rest_length_m,
-                    k.length_m[model.wires.size() + c], 1e-9)
+        EXPECT_NEAR(*model.cartilages[c].rest_length_m, k.length_m[model.wires.size() + c], 1e-9)
             << model.cartilages[c].name;
     // Tendon couplings name muscles.
     for (const Wire& w : model.wires)
@@ -193,11 +192,12 @@ TEST(Models, ArmBicepsFurcation) {
 
   // Moment arms about elbow flexion at the default pose (extended elbow).
   const double biceps = L.momentArm("biceps_tendon_radius", "elbow.angle");
-  std::printf("arm_biceps: elbow flexion moment arms at the default pose: biceps (radial "
-              "tendon) %.2f cm, aponeurosis %.2f cm, brachialis %.2f cm, triceps %.2f cm\n",
-              100 * biceps, 100 * L.momentArm("bicipital_aponeurosis", "elbow.angle"),
-              100 * L.momentArm("brachialis", "elbow.angle"),
-              100 * L.momentArm("triceps_long_head", "elbow.angle"));
+  std::printf(
+      "arm_biceps: elbow flexion moment arms at the default pose: biceps (radial "
+      "tendon) %.2f cm, aponeurosis %.2f cm, brachialis %.2f cm, triceps %.2f cm\n",
+      100 * biceps, 100 * L.momentArm("bicipital_aponeurosis", "elbow.angle"),
+      100 * L.momentArm("brachialis", "elbow.angle"),
+      100 * L.momentArm("triceps_long_head", "elbow.angle"));
   EXPECT_GT(biceps, 0.02);
   EXPECT_LT(biceps, 0.06);
   EXPECT_GT(L.momentArm("bicipital_aponeurosis", "elbow.angle"), 0.01);
@@ -332,15 +332,16 @@ TEST(Models, LegCartilageAndExtensorMechanism) {
   EXPECT_EQ(qt.muscle, "rectus_femoris");
   EXPECT_EQ(qt.points.front().body, "vl_quadriceps");
   EXPECT_EQ(qt.points.back().body, "patella");
-  for (const char* head : {"rectus_femoris", "vastus_lateralis", "vastus_medialis",
-                           "vastus_intermedius"})
+  for (const char* head :
+       {"rectus_femoris", "vastus_lateralis", "vastus_medialis", "vastus_intermedius"})
     EXPECT_EQ(wire(m, head).points.back().body, "vl_quadriceps") << head;
   // Knee extension is positive rz: the quadriceps tendon extends with an arm of 3-7 cm, the
   // hamstrings flex, the ACL tightens in extension and the PCL in flexion.
   const double quad = L.momentArm("quadriceps_tendon", "knee.wz");
-  std::printf("leg_cartilage: knee extension moment arms: quadriceps tendon %.2f cm, "
-              "semimembranosus %.2f cm\n",
-              100 * quad, 100 * L.momentArm("semimembranosus", "knee.wz"));
+  std::printf(
+      "leg_cartilage: knee extension moment arms: quadriceps tendon %.2f cm, "
+      "semimembranosus %.2f cm\n",
+      100 * quad, 100 * L.momentArm("semimembranosus", "knee.wz"));
   EXPECT_GT(quad, 0.03);
   EXPECT_LT(quad, 0.07);
   EXPECT_LT(L.momentArm("semimembranosus", "knee.wz"), -0.01);

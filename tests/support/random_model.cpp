@@ -30,8 +30,8 @@ RandomModelSpec humanSizedSpec() {
   // Table 1: two 6-DOF links, 47 ball joints, two 1-DOF and two 0-DOF links = 155 DOF.
   s.joint_types = {JointType::Free, JointType::Free};
   s.joint_types.insert(s.joint_types.end(), 47, JointType::Ball);
-  s.joint_types.insert(s.joint_types.end(), {JointType::Pin, JointType::Pin, JointType::Weld,
-                                             JointType::Weld});
+  s.joint_types.insert(s.joint_types.end(),
+                       {JointType::Pin, JointType::Pin, JointType::Weld, JointType::Weld});
   return s;
 }
 
@@ -56,11 +56,14 @@ Model makeRandomModel(const RandomModelSpec& spec, unsigned seed) {
     j.name = "j" + std::to_string(i);
     j.child = b.name;
     const bool chain = i > 0 && uniform(rng, 0, 1) < spec.chain_bias;
-    j.parent = i == 0 ? "ground"
+    j.parent = i == 0  ? "ground"
                : chain ? "b" + std::to_string(i - 1)
                        : "b" + std::to_string(std::uniform_int_distribution<int>(0, i - 1)(rng));
     const int t = spec.all_joint_types ? std::uniform_int_distribution<int>(0, 9)(rng) : 5;
-    j.type = t == 0 ? JointType::Free : t <= 5 ? JointType::Ball : t <= 8 ? JointType::Pin : JointType::Weld;
+    j.type = t == 0   ? JointType::Free
+             : t <= 5 ? JointType::Ball
+             : t <= 8 ? JointType::Pin
+                      : JointType::Weld;
     if (i == 0 && spec.all_joint_types) j.type = JointType::Free;
     if (!spec.joint_types.empty()) j.type = spec.joint_types.at(i);
     j.parent_frame.position_m = uniformVec(rng, -0.2, 0.2);

@@ -12,9 +12,9 @@ struct RandomModelSpec {
   int virtual_links = 3;
   int wires = 20;
   int cartilages = 4;
-  int max_points = 5;       ///< points per wire: 2 .. max_points
-  bool all_joint_types = true;  ///< free, ball, pin, weld; otherwise ball only
-  double chain_bias = 0;        ///< probability that body i hangs on body i-1 (deep chains)
+  int max_points = 5;                  ///< points per wire: 2 .. max_points
+  bool all_joint_types = true;         ///< free, ball, pin, weld; otherwise ball only
+  double chain_bias = 0;               ///< probability that body i hangs on body i-1 (deep chains)
   std::vector<JointType> joint_types;  ///< if not empty: the joint type of each body
 };
 

@@ -41,10 +41,10 @@ void expectInputError(F fn, const std::vector<std::string>& parts) {
 
 /// In a test body: sets `var` to ../shared/data, or skips the test with a message when it is
 /// absent -- except with CI=true, where its absence is a failure.
-#define SOMATO_REQUIRE_SHARED_DATA(var)                                                   \
-  std::string var = ::somato::test::sharedDataDir();                                     \
-  if (var.empty()) {                                                                     \
-    const char* ci_ = std::getenv("CI");                                                 \
+#define SOMATO_REQUIRE_SHARED_DATA(var)                                                     \
+  std::string var = ::somato::test::sharedDataDir();                                        \
+  if (var.empty()) {                                                                        \
+    const char* ci_ = std::getenv("CI");                                                    \
     if (ci_ && std::string(ci_) == "true") FAIL() << "../shared/data is missing (CI=true)"; \
-    GTEST_SKIP() << "../shared/data not found next to the repository: skipping";         \
+    GTEST_SKIP() << "../shared/data not found next to the repository: skipping";            \
   }

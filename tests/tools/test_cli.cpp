@@ -1,7 +1,7 @@
 // Tests of the `somato` program (tools/*.cpp): runs the built binary as a user would.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/core/model/topology.h>
 
 #include "test_support.h"
@@ -60,15 +60,16 @@ TEST(Cli, ModelInfoPrintsTable1Layout) {
 TEST(Cli, ModelCheckReportsEveryProblemWithFileAndLine) {
   const std::string dir = test::tempDir("cli_check");
   const std::string bad = dir + "/bad.xml";
-  std::ofstream(bad) << "<somato_model version=\"1\" name=\"bad\">\n"
-                        "  <body name=\"humerus\" mass=\"2\" inertia=\"0.01 0.01 0.01\"/>\n"
-                        "  <joint name=\"shoulder\" type=\"ball\" parent=\"ground\" child=\"humerus\"/>\n"
-                        "  <wire name=\"biceps_long\" kind=\"muscle\">\n"
-                        "    <point body=\"ground\" pos=\"0 0 0\"/>\n"
-                        "    <point body=\"humerous\" pos=\"0 -0.2 0\"/>\n"
-                        "  </wire>\n"
-                        "  <body name=\"ulna\" mass=\"-1\" inertia=\"0.01 0.01 0.01\"/>\n"
-                        "</somato_model>\n";
+  std::ofstream(bad)
+      << "<somato_model version=\"1\" name=\"bad\">\n"
+         "  <body name=\"humerus\" mass=\"2\" inertia=\"0.01 0.01 0.01\"/>\n"
+         "  <joint name=\"shoulder\" type=\"ball\" parent=\"ground\" child=\"humerus\"/>\n"
+         "  <wire name=\"biceps_long\" kind=\"muscle\">\n"
+         "    <point body=\"ground\" pos=\"0 0 0\"/>\n"
+         "    <point body=\"humerous\" pos=\"0 -0.2 0\"/>\n"
+         "  </wire>\n"
+         "  <body name=\"ulna\" mass=\"-1\" inertia=\"0.01 0.01 0.01\"/>\n"
+         "</somato_model>\n";
   std::string out;
   EXPECT_EQ(run(bin() + " model check " + bad, &out), 1);
   EXPECT_NE(out.find(bad + ":4: element 'wire' name='biceps_long'"), std::string::npos) << out;
@@ -83,10 +84,10 @@ TEST(Cli, ModelCheckReportsEveryProblemWithFileAndLine) {
 TEST(Cli, ExportMjcfWritesAFile) {
   const std::string dir = test::tempDir("cli_mjcf");
   std::string out;
-  ASSERT_EQ(run(bin() + " model export-mjcf " + modelPath("pectoralis.xml") + " --out " + dir +
-                    "/p.xml",
-                &out),
-            0)
+  ASSERT_EQ(
+      run(bin() + " model export-mjcf " + modelPath("pectoralis.xml") + " --out " + dir + "/p.xml",
+          &out),
+      0)
       << out;
   const std::string xml = readFile(dir + "/p.xml");
   EXPECT_NE(xml.find("<mujoco"), std::string::npos);
@@ -158,10 +159,10 @@ TEST(Cli, KinematicsRejectsUnknownColumnsAndMismatchedSpeeds) {
   std::ofstream(dir + "/p.sto") << "pose\nversion=1\nendheader\ntime\telbow.flexion\tshoulder.rx\n"
                                    "0\t0.1\t0.2\n";
   std::string out;
-  EXPECT_EQ(run(bin() + " kinematics --model " + model + " --pose " + dir + "/p.sto --out " + dir +
-                    "/k",
-                &out),
-            1);
+  EXPECT_EQ(
+      run(bin() + " kinematics --model " + model + " --pose " + dir + "/p.sto --out " + dir + "/k",
+          &out),
+      1);
   EXPECT_NE(out.find("elbow.flexion"), std::string::npos) << out;
   EXPECT_NE(out.find(dir + "/p.sto"), std::string::npos) << out;
   // Speeds file with a different number of frames.
@@ -241,11 +242,14 @@ TEST(Cli, KinematicsWritesBodyWorldPoses) {
     const Vec3 p_hum(0, 1.40, 0.18);
     const Vec3 p_uln = p_hum + R_hum * Vec3(0, -0.30, 0);
     const int h = B.findColumn("humerus.px"), u = B.findColumn("ulna.px");
-    const Vec3 hp = B.data.row(f).segment<3>(h).transpose(), up = B.data.row(f).segment<3>(u).transpose();
+    const Vec3 hp = B.data.row(f).segment<3>(h).transpose(),
+               up = B.data.row(f).segment<3>(u).transpose();
     EXPECT_LT((hp - p_hum).norm(), 1e-14) << f;
     EXPECT_LT((up - p_uln).norm(), 1e-14) << f;
-    EXPECT_LT((rotationFromVector(B.data.row(f).segment<3>(h + 3).transpose()) - R_hum).norm(), 1e-13);
-    EXPECT_LT((rotationFromVector(B.data.row(f).segment<3>(u + 3).transpose()) - R_uln).norm(), 1e-13);
+    EXPECT_LT((rotationFromVector(B.data.row(f).segment<3>(h + 3).transpose()) - R_hum).norm(),
+              1e-13);
+    EXPECT_LT((rotationFromVector(B.data.row(f).segment<3>(u + 3).transpose()) - R_uln).norm(),
+              1e-13);
     moved = std::max(moved, (up - B.data.row(0).segment<3>(u).transpose()).norm());
   }
   EXPECT_GT(moved, 0.01);  // the motion moves the ulna by centimetres
@@ -276,9 +280,9 @@ TEST(Cli, ModelInfoPrintsRegions) {
     return cells;
   };
   const std::vector<std::string> head = row("region");
-  ASSERT_EQ(head, (std::vector<std::string>{"region", "links", "bones", "DOF", "mass (kg)",
-                                            "muscles", "tendons", "ligaments", "cartilages",
-                                            "markers"}));
+  ASSERT_EQ(head,
+            (std::vector<std::string>{"region", "links", "bones", "DOF", "mass (kg)", "muscles",
+                                      "tendons", "ligaments", "cartilages", "markers"}));
   // Sums over the regions equal the model's totals; each region's mass is its bodies' mass.
   const Topology t = buildTopology(m);
   double mass = 0;

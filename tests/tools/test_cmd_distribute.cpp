@@ -1,7 +1,7 @@
 // Tests of tools/cmd_distribute.cpp: `somato distribute` on arm_biceps with a synthetic
 // motion: files, the reported metrics recomputed from the written tensions, bad inputs.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/kinematics.h>
 
 #include <gtest/gtest.h>
@@ -17,10 +17,22 @@ std::string arm() { return test::modelPath("arm_biceps.xml"); }
 TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
   const std::string dir = test::tempDir("cmd_distribute");
   std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir + "/q.sto --duration 0.5 --rate 100", &out), 0) << out;
-  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/q.sto --compare --out " + dir + "/d", &out), 0) << out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.5 --rate 100",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --compare --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
   EXPECT_NE(out.find("ratio LP/QP"), std::string::npos) << out;
-  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/q.sto --out " + dir + "/id", &out), 0) << out;
+  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/q.sto --out " + dir + "/id",
+                      &out),
+            0)
+      << out;
   const Table q = readSto(dir + "/id/motion.sto"), tau = readSto(dir + "/d/tau.sto");
   const std::string summary = test::readFile(dir + "/d/summary.txt");
   EXPECT_NE(summary.find("solved by both: 51"), std::string::npos) << summary;
@@ -28,7 +40,8 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
   StateWireKinematics kin(sys);
   SimTK::State s = sys.makeDefaultState();
   for (const std::string m : {"lp", "qp"}) {
-    const Table T = readSto(dir + "/d/tensions_" + m + ".sto"), M = readSto(dir + "/d/metrics_" + m + ".sto");
+    const Table T = readSto(dir + "/d/tensions_" + m + ".sto"),
+                M = readSto(dir + "/d/metrics_" + m + ".sto");
     ASSERT_EQ(T.rows(), 51);
     ASSERT_EQ(static_cast<int>(T.labels.size()), kin.paths().size());
     EXPECT_EQ(M.data.col(M.findColumn("status")).cwiseAbs().maxCoeff(), 0.0) << m;
@@ -37,10 +50,14 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
       sys.setCoordinates(s, q.data.row(f).transpose());
       sys.system().realize(s, SimTK::Stage::Position);
       kin.compute(s, false);
-      const Eigen::VectorXd r = tau.data.row(f).transpose() + kin.data().J.transpose() * T.data.row(f).transpose();
-      EXPECT_NEAR(M.data(f, M.findColumn("torque_residual_sq")), r.squaredNorm(), 1e-8 * (1 + r.squaredNorm())) << m << f;
+      const Eigen::VectorXd r =
+          tau.data.row(f).transpose() + kin.data().J.transpose() * T.data.row(f).transpose();
+      EXPECT_NEAR(M.data(f, M.findColumn("torque_residual_sq")), r.squaredNorm(),
+                  1e-8 * (1 + r.squaredNorm()))
+          << m << f;
       EXPECT_NEAR(M.data(f, M.findColumn("tension_deviation_sq")), T.data.row(f).squaredNorm(),
-                  1e-8 * (1 + T.data.row(f).squaredNorm())) << m << f;
+                  1e-8 * (1 + T.data.row(f).squaredNorm()))
+          << m << f;
       EXPECT_GT(T.data.row(f).maxCoeff(), 1.0) << m << f;  // the arm is held against gravity
     }
   }
@@ -48,7 +65,11 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
   EXPECT_GE(C.findColumn("lp_time_s"), 0);
   EXPECT_GE(C.findColumn("qp_torque_residual_sq"), 0);
   // Single method: tensions.sto and metrics.sto; a larger w_QP lowers the torque residual.
-  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/q.sto --method qp --w-qp 1e2 --out " + dir + "/lo", &out), 0) << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --method qp --w-qp 1e2 --out " + dir + "/lo",
+                      &out),
+            0)
+      << out;
   const Table Mlo = readSto(dir + "/lo/metrics.sto"), Mhi = readSto(dir + "/d/metrics_qp.sto");
   const int c = Mlo.findColumn("torque_residual_sq");
   EXPECT_GT(Mlo.data.col(c).sum(), Mhi.data.col(c).sum());
@@ -66,12 +87,24 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
 TEST(CmdDistribute, BadInputs) {
   const std::string dir = test::tempDir("cmd_distribute_bad");
   std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir + "/q.sto --duration 0.2 --rate 100", &out), 0);
-  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/q.sto --method simplex --out " + dir + "/x", &out), 2);
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.2 --rate 100",
+                      &out),
+            0);
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --method simplex --out " + dir + "/x",
+                      &out),
+            2);
   EXPECT_NE(out.find("--method"), std::string::npos) << out;
-  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/q.sto --method qp --qp-solver glpk --out " + dir + "/x", &out), 2);
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --method qp --qp-solver glpk --out " + dir + "/x",
+                      &out),
+            2);
   EXPECT_NE(out.find("glpk"), std::string::npos) << out;
-  EXPECT_NE(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/none.sto --out " + dir + "/x", &out), 0);
+  EXPECT_NE(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/none.sto --out " + dir + "/x",
+                      &out),
+            0);
   EXPECT_NE(out.find("none.sto"), std::string::npos) << out;
 }
 

@@ -6,13 +6,13 @@
 // plate 2 the right (tests/core/motion/test_external_loads.cpp checks the core function against
 // them); here the loads the command applies must be exactly the reader's plate loads on
 // the assigned foot inside its contact and zero outside.
-#include <somato/core/motion/c3d.h>
-#include <somato/core/motion/external_loads.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/external_loads.h>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "legs_model.h"
 #include "test_support.h"
@@ -24,7 +24,6 @@ namespace somato {
 namespace {
 
 std::string bin() { return test::somatoBinary(); }
-
 
 struct Trial {
   std::string dir, c3d_path, base;
@@ -38,7 +37,8 @@ Trial setUp(const std::string& data, const std::string& name) {
   t.c3d = readC3d(t.c3d_path);
   t.dir = test::tempDir(name);
   std::ofstream(t.dir + "/legs.xml") << test::kTwoLegsXml;
-  const std::vector<std::string> names = {"root.px", "root.py", "root.pz", "root.rx", "root.ry", "root.rz"};
+  const std::vector<std::string> names = {"root.px", "root.py", "root.pz",
+                                          "root.rx", "root.ry", "root.rz"};
   const int n = t.c3d.frames;
   Eigen::VectorXd time(n);
   Eigen::MatrixXd q = Eigen::MatrixXd::Zero(n, 6);
@@ -47,16 +47,16 @@ Trial setUp(const std::string& data, const std::string& name) {
     q(f, 1) = 0.9;
   }
   writeSto(makeTable("standing", names, time, q), t.dir + "/q.sto");
-  t.base = bin() + " inverse-dynamics --model " + t.dir + "/legs.xml --motion " + t.dir + "/q.sto --c3d " + t.c3d_path +
-           " --cutoff 0";
+  t.base = bin() + " inverse-dynamics --model " + t.dir + "/legs.xml --motion " + t.dir +
+           "/q.sto --c3d " + t.c3d_path + " --cutoff 0";
   return t;
 }
 
 /// Largest difference between the applied load of `body` in loads.sto and plate `plate`'s
 /// load (rotated z-up) over the frames whose sample lies in [first, last], and largest |load|
 /// outside.
-void compare(const Trial& t, const Table& loads, const std::string& body, int plate, int first, int last,
-             double& inside, double& outside) {
+void compare(const Trial& t, const Table& loads, const std::string& body, int plate, int first,
+             int last, double& inside, double& outside) {
   const Eigen::Matrix3d R = labToModelRotation("z-up");
   const C3dForcePlate& fp = t.c3d.force_plates[plate - 1];
   inside = outside = 0;
@@ -79,14 +79,22 @@ TEST(CmdIdAutoPlatforms, FootMarkersPutEachPlateOnItsFoot) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const Trial t = setUp(data, "cmd_id_auto_markers");
   std::string out;
-  ASSERT_EQ(test::run(t.base + " --platform auto --platform-markers foot_r=A22:RTOE+A22:RANK,foot_l=A22:LTOE+A22:LANK --out " +
-                          t.dir + "/id", &out), 0) << out;
-  EXPECT_NE(out.find("force platform 1, 0.57-1.1525 s: on 'foot_l' (markers A22:LTOE+A22:LANK"), std::string::npos) << out;
+  ASSERT_EQ(test::run(t.base +
+                          " --platform auto --platform-markers "
+                          "foot_r=A22:RTOE+A22:RANK,foot_l=A22:LTOE+A22:LANK --out " +
+                          t.dir + "/id",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("force platform 1, 0.57-1.1525 s: on 'foot_l' (markers A22:LTOE+A22:LANK"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("force platform 2, 1.03625-1.61125 s: on 'foot_r'"), std::string::npos) << out;
   const Table loads = readSto(t.dir + "/id/loads.sto");
   ASSERT_EQ(loads.rows(), t.c3d.frames);
   double in = 0, outside = 0;
-  compare(t, loads, "foot_l", 1, 456, 922, in, outside);  // contact samples: the core test's numbers
+  compare(t, loads, "foot_l", 1, 456, 922, in,
+          outside);  // contact samples: the core test's numbers
   EXPECT_LT(in, 1e-9);
   EXPECT_LT(outside, 1e-9);
   compare(t, loads, "foot_r", 2, 829, 1289, in, outside);
@@ -106,9 +114,16 @@ TEST(CmdIdAutoPlatforms, BodyOriginsFromTheMotionAndFarContacts) {
   char o[128];
   std::snprintf(o, sizeof o, "%.17g,%.17g,%.17g", origin.x(), origin.y(), origin.z());
   std::string out;
-  ASSERT_EQ(test::run(t.base + " --platform auto --lab-origin " + o + " --out " + t.dir + "/id", &out), 0) << out;
-  EXPECT_NE(out.find("force platform 1, 0.57-1.1525 s: on 'foot_l' (body origin"), std::string::npos) << out;
-  EXPECT_NE(out.find("force platform 2, frames 52-81 (1.03625-1.61125 s): loaded, but the nearest body"), std::string::npos) << out;
+  ASSERT_EQ(
+      test::run(t.base + " --platform auto --lab-origin " + o + " --out " + t.dir + "/id", &out), 0)
+      << out;
+  EXPECT_NE(out.find("force platform 1, 0.57-1.1525 s: on 'foot_l' (body origin"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(
+      out.find("force platform 2, frames 52-81 (1.03625-1.61125 s): loaded, but the nearest body"),
+      std::string::npos)
+      << out;
   EXPECT_NE(out.find("the load is not applied"), std::string::npos) << out;
   const Table loads = readSto(t.dir + "/id/loads.sto");
   EXPECT_LT(loads.findColumn("foot_r.fx"), 0);  // nothing on foot_r
@@ -117,9 +132,14 @@ TEST(CmdIdAutoPlatforms, BodyOriginsFromTheMotionAndFarContacts) {
   EXPECT_LT(in, 1e-9);
   EXPECT_LT(outside, 1e-9);
   // A tighter threshold and limit: settable.
-  ASSERT_EQ(test::run(t.base + " --platform auto --lab-origin " + o +
-                          " --platform-bodies foot_r --platform-distance 0.1 --platform-threshold 50 --out " + t.dir + "/id2",
-                      &out), 0) << out;
+  ASSERT_EQ(
+      test::run(
+          t.base + " --platform auto --lab-origin " + o +
+              " --platform-bodies foot_r --platform-distance 0.1 --platform-threshold 50 --out " +
+              t.dir + "/id2",
+          &out),
+      0)
+      << out;
   EXPECT_NE(out.find("force platform 1, frames"), std::string::npos) << out;
   EXPECT_NE(out.find("nearest body 'foot_r' (body origin)"), std::string::npos) << out;
   EXPECT_NE(out.find("more than the limit 0.1 m"), std::string::npos) << out;
@@ -129,16 +149,29 @@ TEST(CmdIdAutoPlatforms, BadInputs) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const Trial t = setUp(data, "cmd_id_auto_bad");
   std::string out;
-  EXPECT_EQ(test::run(t.base + " --platform auto --platform-bodies foot_r,toe_x --out " + t.dir + "/a", &out), 1);
+  EXPECT_EQ(
+      test::run(t.base + " --platform auto --platform-bodies foot_r,toe_x --out " + t.dir + "/a",
+                &out),
+      1);
   EXPECT_NE(out.find("toe_x"), std::string::npos) << out;
-  EXPECT_EQ(test::run(t.base + " --platform auto --platform-markers foot_r=A22:RTOE+RHEE --out " + t.dir + "/b", &out), 1);
+  EXPECT_EQ(test::run(t.base + " --platform auto --platform-markers foot_r=A22:RTOE+RHEE --out " +
+                          t.dir + "/b",
+                      &out),
+            1);
   EXPECT_NE(out.find(t.c3d_path), std::string::npos) << out;
-  EXPECT_NE(out.find("marker 'RHEE' (for body 'foot_r') is not in POINT:LABELS"), std::string::npos) << out;
-  EXPECT_EQ(test::run(t.base + " --platform 1=foot_r --platform-distance 0.3 --out " + t.dir + "/c", &out), 2);
+  EXPECT_NE(out.find("marker 'RHEE' (for body 'foot_r') is not in POINT:LABELS"), std::string::npos)
+      << out;
+  EXPECT_EQ(test::run(t.base + " --platform 1=foot_r --platform-distance 0.3 --out " + t.dir + "/c",
+                      &out),
+            2);
   EXPECT_NE(out.find("--platform-distance needs --platform auto"), std::string::npos) << out;
-  EXPECT_EQ(test::run(t.base + " --platform auto --platform-threshold -1 --out " + t.dir + "/d", &out), 2);
+  EXPECT_EQ(
+      test::run(t.base + " --platform auto --platform-threshold -1 --out " + t.dir + "/d", &out),
+      2);
   EXPECT_NE(out.find("--platform-threshold must be > 0"), std::string::npos) << out;
-  EXPECT_EQ(test::run(t.base + " --platform auto --platform-markers foot_r= --out " + t.dir + "/e", &out), 2);
+  EXPECT_EQ(
+      test::run(t.base + " --platform auto --platform-markers foot_r= --out " + t.dir + "/e", &out),
+      2);
   EXPECT_NE(out.find("--platform-markers"), std::string::npos) << out;
 }
 

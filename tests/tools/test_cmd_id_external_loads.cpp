@@ -7,15 +7,15 @@
 // Its free-joint residual must vanish and its joint torques must equal the statics oracle
 //   tau = -sum_b J_com,b^T m_b g - sum_loads (J_p^T F + J_w^T T)
 // built from Simbody's station and frame Jacobians (not the inverse dynamics code path).
-#include <somato/core/motion/c3d.h>
-#include <somato/core/motion/external_loads.h>
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/external_loads.h>
 #include <somato/plugin/system/system.h>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "legs_model.h"
 #include "test_support.h"
@@ -29,14 +29,13 @@ namespace {
 
 std::string bin() { return test::somatoBinary(); }
 
-
 /// A fixed, non-trivial standing pose (pose coordinates by name).
 Eigen::VectorXd standingPose(const Topology& topo) {
   Eigen::VectorXd q = Eigen::VectorXd::Zero(topo.ncoord);
   const std::vector<std::pair<std::string, double>> v = {
-      {"root.px", 0.3},     {"root.py", 0.88},  {"root.pz", -0.1},   {"root.rx", 0.05},
-      {"root.ry", 0.3},     {"root.rz", -0.08}, {"hip_r.rz", 0.35},  {"hip_r.rx", -0.1},
-      {"knee_r.angle", -0.5}, {"ankle_r.angle", 0.2}, {"hip_l.rz", -0.2}, {"hip_l.ry", 0.15},
+      {"root.px", 0.3},        {"root.py", 0.88},      {"root.pz", -0.1},  {"root.rx", 0.05},
+      {"root.ry", 0.3},        {"root.rz", -0.08},     {"hip_r.rz", 0.35}, {"hip_r.rx", -0.1},
+      {"knee_r.angle", -0.5},  {"ankle_r.angle", 0.2}, {"hip_l.rz", -0.2}, {"hip_l.ry", 0.15},
       {"knee_l.angle", -0.15}, {"ankle_l.angle", 0.3}};
   for (const auto& [name, x] : v) {
     int k = -1;
@@ -52,7 +51,8 @@ Eigen::Vector3d toE(const SimTK::Vec3& v) { return {v[0], v[1], v[2]}; }
 SimTK::Vec3 toS(const Eigen::Vector3d& v) { return {v[0], v[1], v[2]}; }
 
 /// Writes the motion (constant pose, 0..duration at rate) and returns the system's state.
-void writeStandingMotion(const SomatoSystem& sys, const std::string& path, double duration, double rate) {
+void writeStandingMotion(const SomatoSystem& sys, const std::string& path, double duration,
+                         double rate) {
   const Topology& topo = sys.topology();
   const Eigen::VectorXd q = standingPose(topo);
   const int n = static_cast<int>(std::lround(duration * rate)) + 1;
@@ -148,9 +148,9 @@ Standing makeStanding(const std::string& name, double grf_end = 1.0) {
     const int n = static_cast<int>(std::lround(grf_end * 1000)) + 1;
     f << "grf.mot\nversion=1\nnRows=" << n << "\nnColumns=19\ninDegrees=yes\nendheader\ntime";
     for (const char* p : {"", "1_"})
-      for (const char* q : {"ground_force_vx", "ground_force_vy", "ground_force_vz", "ground_force_px",
-                            "ground_force_py", "ground_force_pz", "ground_torque_x", "ground_torque_y",
-                            "ground_torque_z"})
+      for (const char* q : {"ground_force_vx", "ground_force_vy", "ground_force_vz",
+                            "ground_force_px", "ground_force_py", "ground_force_pz",
+                            "ground_torque_x", "ground_torque_y", "ground_torque_z"})
         f << "\t" << p << q;
     f << "\n";
     for (int k = 0; k < n; ++k) {
@@ -169,14 +169,17 @@ Standing makeStanding(const std::string& name, double grf_end = 1.0) {
   const SimTK::SimbodyMatterSubsystem& matter = sys.matter();
   st.oracle = Eigen::VectorXd::Zero(topo.ndof);
   SimTK::Matrix J;
-  auto addForce = [&](const SimTK::MobilizedBody& mb, const Eigen::Vector3d& p_G, const Eigen::Vector3d& F) {
+  auto addForce = [&](const SimTK::MobilizedBody& mb, const Eigen::Vector3d& p_G,
+                      const Eigen::Vector3d& F) {
     const SimTK::Vec3 p_B = mb.findStationAtGroundPoint(s, toS(p_G));
     matter.calcStationJacobian(s, mb.getMobilizedBodyIndex(), p_B, J);
-    for (int d = 0; d < topo.ndof; ++d) st.oracle[d] -= J(0, d) * F[0] + J(1, d) * F[1] + J(2, d) * F[2];
+    for (int d = 0; d < topo.ndof; ++d)
+      st.oracle[d] -= J(0, d) * F[0] + J(1, d) * F[1] + J(2, d) * F[2];
   };
   auto addTorque = [&](const SimTK::MobilizedBody& mb, const Eigen::Vector3d& T) {
     matter.calcFrameJacobian(s, mb.getMobilizedBodyIndex(), SimTK::Vec3(0), J);
-    for (int d = 0; d < topo.ndof; ++d) st.oracle[d] -= J(0, d) * T[0] + J(1, d) * T[1] + J(2, d) * T[2];
+    for (int d = 0; d < topo.ndof; ++d)
+      st.oracle[d] -= J(0, d) * T[0] + J(1, d) * T[1] + J(2, d) * T[2];
   };
   for (const Body& b : m.bodies) {
     const SimTK::MobilizedBody& mb = sys.mobilizedBody(topo.findLink(b.name));
@@ -202,8 +205,13 @@ TEST(CmdIdExternalLoads, StandingStillWithOpenSimLoadsHasZeroResidualAndStaticTo
   const Standing st = makeStanding("cmd_id_xl_standing");
   const std::string d = st.dir;
   std::string out;
-  const std::string base = bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto";
-  ASSERT_EQ(test::run(base + " --external-loads " + d + "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/id", &out), 0) << out;
+  const std::string base =
+      bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto";
+  ASSERT_EQ(test::run(base + " --external-loads " + d +
+                          "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/id",
+                      &out),
+            0)
+      << out;
   ASSERT_EQ(test::run(base + " --out " + d + "/none", &out), 0) << out;
   const Table tau = readSto(d + "/id/tau.sto"), res = readSto(d + "/id/residuals.sto"),
               res0 = readSto(d + "/none/residuals.sto"), loads = readSto(d + "/id/loads.sto");
@@ -212,26 +220,37 @@ TEST(CmdIdExternalLoads, StandingStillWithOpenSimLoadsHasZeroResidualAndStaticTo
   // Without the loads the free joint carries the weight; with them, nothing.
   EXPECT_NEAR(res0.data.row(50).norm(), st.weight, 0.5 * st.weight);
   const double resid = res.data.cwiseAbs().maxCoeff();
-  EXPECT_LT(resid, 1e-6 * st.weight) << "largest free-joint residual " << resid << " (weight " << st.weight << " N)";
+  EXPECT_LT(resid, 1e-6 * st.weight)
+      << "largest free-joint residual " << resid << " (weight " << st.weight << " N)";
   // Joint torques: the statics oracle at t = 0.37 s (a GRF sample, loads time-varying).
   const Eigen::VectorXd t = tau.data.row(row(tau, st.oracle_time)).transpose();
   const double scale = st.oracle.cwiseAbs().maxCoeff();
   EXPECT_GT(scale, 10.0);
-  EXPECT_LT((t - st.oracle).cwiseAbs().maxCoeff(), 1e-6 * scale)
-      << "tau\n" << t.transpose() << "\noracle\n" << st.oracle.transpose();
+  EXPECT_LT((t - st.oracle).cwiseAbs().maxCoeff(), 1e-6 * scale) << "tau\n"
+                                                                 << t.transpose() << "\noracle\n"
+                                                                 << st.oracle.transpose();
   // loads.sto: the left load rotated into ground, at the right time.
   ASSERT_EQ(loads.labels.size(), 18u);
   EXPECT_EQ(loads.labels[0], "foot_r.fx");
   EXPECT_EQ(loads.labels[9], "foot_l.fx");
   const int f = row(loads, st.oracle_time);
   EXPECT_NEAR(loads.data(f, loads.findColumn("foot_l.fy")), 0.4 * st.weight, 1e-9 * st.weight);
-  EXPECT_NEAR(loads.data(f, loads.findColumn("foot_l.fx")), 20 * std::sin(2 * M_PI * st.oracle_time), 1e-9 * st.weight);
+  EXPECT_NEAR(loads.data(f, loads.findColumn("foot_l.fx")),
+              20 * std::sin(2 * M_PI * st.oracle_time), 1e-9 * st.weight);
   EXPECT_NEAR(loads.data(f, loads.findColumn("foot_l.py")), 0.01, 1e-12);
-  std::printf("standing: weight %.3f N, max free-joint residual %.3g N(m), tau vs statics oracle %.3g (max |tau| %.3f)\n",
-              st.weight, resid, (t - st.oracle).cwiseAbs().maxCoeff(), scale);
+  std::printf(
+      "standing: weight %.3f N, max free-joint residual %.3g N(m), tau vs statics oracle %.3g (max "
+      "|tau| %.3f)\n",
+      st.weight, resid, (t - st.oracle).cwiseAbs().maxCoeff(), scale);
   // Filtering the loads at 6 Hz changes the torques only by the filtered-out part of the
   // (smooth, 1-1.5 Hz) shear: still balanced to far better than 1 % of the weight.
-  ASSERT_EQ(test::run(base + " --external-loads " + d + "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --loads-cutoff 6 --out " + d + "/f", &out), 0) << out;
+  ASSERT_EQ(
+      test::run(base + " --external-loads " + d +
+                    "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --loads-cutoff 6 --out " +
+                    d + "/f",
+                &out),
+      0)
+      << out;
   const Table resf = readSto(d + "/f/residuals.sto");
   EXPECT_LT(resf.data.middleRows(20, 60).cwiseAbs().maxCoeff(), 0.01 * st.weight);
 }
@@ -240,15 +259,24 @@ TEST(CmdIdExternalLoads, BadInputsNameTheFileAndElement) {
   const Standing st = makeStanding("cmd_id_xl_bad", 0.5);  // GRF only to 0.5 s
   const std::string d = st.dir;
   std::string out;
-  const std::string base = bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto";
+  const std::string base =
+      bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto";
   // Unknown body (the OpenSim names without --body-map).
   EXPECT_NE(test::run(base + " --external-loads " + d + "/loads.xml --out " + d + "/a", &out), 0);
-  EXPECT_NE(out.find(d + "/loads.xml:5: ExternalForce name='right': applied to body: external load on unknown body 'calcn_r'"), std::string::npos) << out;
+  EXPECT_NE(out.find(d + "/loads.xml:5: ExternalForce name='right': applied to body: external load "
+                         "on unknown body 'calcn_r'"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("name='left'"), std::string::npos) << out;
   // Times not covering the motion (0..1 s).
-  EXPECT_NE(test::run(base + " --external-loads " + d + "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/b", &out), 0);
+  EXPECT_NE(test::run(base + " --external-loads " + d +
+                          "/loads.xml --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/b",
+                      &out),
+            0);
   EXPECT_NE(out.find(d + "/grf.mot"), std::string::npos) << out;
-  EXPECT_NE(out.find("the loads cover 0 to 0.5 s, which does not cover the motion's 0 to 1 s"), std::string::npos) << out;
+  EXPECT_NE(out.find("the loads cover 0 to 0.5 s, which does not cover the motion's 0 to 1 s"),
+            std::string::npos)
+      << out;
   // A missing column: the GRF file given by --grf lacks the left torque.
   {
     const Table g = readSto(d + "/grf.mot");
@@ -263,15 +291,25 @@ TEST(CmdIdExternalLoads, BadInputsNameTheFileAndElement) {
     for (size_t j = 0; j < keep.size(); ++j) v.col(j) = g.data.col(keep[j]);
     writeSto(makeTable("grf", labels, g.time_s, v), d + "/short.mot");
   }
-  EXPECT_NE(test::run(base + " --external-loads " + d + "/loads.xml --grf " + d + "/short.mot --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/c", &out), 0);
-  EXPECT_NE(out.find(d + "/loads.xml:14: element 'ExternalForce' name='left': torque_identifier '1_ground_torque_' in " + d + "/short.mot selects 2 columns"),
-            std::string::npos) << out;
+  EXPECT_NE(test::run(base + " --external-loads " + d + "/loads.xml --grf " + d +
+                          "/short.mot --body-map calcn_r=foot_r,calcn_l=foot_l --out " + d + "/c",
+                      &out),
+            0);
+  EXPECT_NE(out.find(d +
+                     "/loads.xml:14: element 'ExternalForce' name='left': torque_identifier "
+                     "'1_ground_torque_' in " +
+                     d + "/short.mot selects 2 columns"),
+            std::string::npos)
+      << out;
   // Usage errors.
   EXPECT_NE(test::run(base + " --grf " + d + "/grf.mot --out " + d + "/d", &out), 0);
   EXPECT_NE(out.find("--grf needs --external-loads"), std::string::npos) << out;
   EXPECT_NE(test::run(base + " --c3d x.c3d --out " + d + "/e", &out), 0);
   EXPECT_NE(out.find("--c3d needs --platform"), std::string::npos) << out;
-  EXPECT_NE(test::run(base + " --c3d x.c3d --platform 1=foot_r --lab-frame sideways --out " + d + "/e", &out), 0);
+  EXPECT_NE(
+      test::run(base + " --c3d x.c3d --platform 1=foot_r --lab-frame sideways --out " + d + "/e",
+                &out),
+      0);
   EXPECT_NE(out.find("--lab-frame"), std::string::npos) << out;
 }
 
@@ -286,8 +324,12 @@ TEST(CmdIdExternalLoads, C3dPlatformsBecomeLoadsOnTheMappedFeet) {
   const double duration = (c3d.frames - 1) / c3d.point_rate_Hz;
   writeStandingMotion(sys, d + "/q.sto", duration, c3d.point_rate_Hz);
   std::string out;
-  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto --c3d " + c3d_path +
-                          " --platform 1=foot_r,2=foot_l --lab-origin 0.5,0,0.2 --out " + d + "/id", &out), 0) << out;
+  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d +
+                          "/q.sto --c3d " + c3d_path +
+                          " --platform 1=foot_r,2=foot_l --lab-origin 0.5,0,0.2 --out " + d + "/id",
+                      &out),
+            0)
+      << out;
   const Table loads = readSto(d + "/id/loads.sto");
   ASSERT_EQ(loads.rows(), c3d.frames);
   const Eigen::Matrix3d R = labToModelRotation("z-up");
@@ -298,11 +340,14 @@ TEST(CmdIdExternalLoads, C3dPlatformsBecomeLoadsOnTheMappedFeet) {
       const C3dForcePlate& fp = c3d.force_plates[p];
       const int sample = f * c3d.analog_per_frame;
       const std::string b = p == 0 ? "foot_r" : "foot_l";
-      const Eigen::Vector3d F(loads.data(f, loads.findColumn(b + ".fx")), loads.data(f, loads.findColumn(b + ".fy")),
+      const Eigen::Vector3d F(loads.data(f, loads.findColumn(b + ".fx")),
+                              loads.data(f, loads.findColumn(b + ".fy")),
                               loads.data(f, loads.findColumn(b + ".fz")));
-      const Eigen::Vector3d P(loads.data(f, loads.findColumn(b + ".px")), loads.data(f, loads.findColumn(b + ".py")),
+      const Eigen::Vector3d P(loads.data(f, loads.findColumn(b + ".px")),
+                              loads.data(f, loads.findColumn(b + ".py")),
                               loads.data(f, loads.findColumn(b + ".pz")));
-      const Eigen::Vector3d M(loads.data(f, loads.findColumn(b + ".mx")), loads.data(f, loads.findColumn(b + ".my")),
+      const Eigen::Vector3d M(loads.data(f, loads.findColumn(b + ".mx")),
+                              loads.data(f, loads.findColumn(b + ".my")),
                               loads.data(f, loads.findColumn(b + ".mz")));
       worst = std::max({worst, (F - R * fp.force_N.col(sample)).norm() / (1 + F.norm()),
                         (P - (R * fp.centre_m + origin)).norm(),
@@ -310,8 +355,10 @@ TEST(CmdIdExternalLoads, C3dPlatformsBecomeLoadsOnTheMappedFeet) {
     }
   EXPECT_LT(worst, 1e-9);
   // Unknown platform.
-  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d + "/q.sto --c3d " + c3d_path +
-                          " --platform 3=foot_r --out " + d + "/x", &out), 0);
+  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + d + "/stander.xml --motion " + d +
+                          "/q.sto --c3d " + c3d_path + " --platform 3=foot_r --out " + d + "/x",
+                      &out),
+            0);
   EXPECT_NE(out.find(c3d_path), std::string::npos) << out;
   EXPECT_NE(out.find("no force platform 3"), std::string::npos) << out;
 }

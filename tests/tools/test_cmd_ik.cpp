@@ -1,9 +1,9 @@
 // Tests of tools/cmd_ik.cpp: `somato ik` on a synthetic TRC of human53 (markers from forward
 // kinematics of a known pose sequence, in mm); coordinates.sto recovers the poses and loads as
 // a pose table; ik_errors.sto; unknown names, NaN-only frames, truncated files, bad options.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
@@ -54,9 +54,9 @@ TrcFile makeTrc(const SomatoSystem& sys, std::vector<Eigen::VectorXd>& truth) {
     trc.frame_numbers[f] = f + 1;
     trc.time_s[f] = t;
     for (size_t k = 0; k < names.size(); ++k)
-      trc.positions.block<1, 3>(f, 3 * k) =
-          (f == 5 || k + 1 == names.size()) ? Eigen::RowVector3d::Constant(std::nan(""))
-                                            : Eigen::RowVector3d(1000 * p.row(k));
+      trc.positions.block<1, 3>(f, 3 * k) = (f == 5 || k + 1 == names.size())
+                                                ? Eigen::RowVector3d::Constant(std::nan(""))
+                                                : Eigen::RowVector3d(1000 * p.row(k));
   }
   return trc;
 }
@@ -69,12 +69,16 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
   writeTrc(trc, dir + "/trial.trc");
   std::string out;
   ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
-                          "/trial.trc --weight RKNE=2,LKNE=2 --out " + dir + "/ik", &out), 0) << out;
+                          "/trial.trc --weight RKNE=2,LKNE=2 --out " + dir + "/ik",
+                      &out),
+            0)
+      << out;
   EXPECT_NE(out.find("not in the model, ignored: EXTRA"), std::string::npos) << out;
   EXPECT_NE(out.find("frame 5"), std::string::npos) << out;
   EXPECT_NE(out.find("no-markers"), std::string::npos) << out;
   const Table q = readSto(dir + "/ik/coordinates.sto");
-  const Eigen::MatrixXd c = poseCoordinatesFromTable(q, sys.model(), sys.topology(), "coordinates.sto");
+  const Eigen::MatrixXd c =
+      poseCoordinatesFromTable(q, sys.model(), sys.topology(), "coordinates.sto");
   ASSERT_EQ(c.rows(), 11);  // frame 5 (no markers) left out
   EXPECT_NEAR(q.time_s[5], 0.06, 1e-12);
   const Table e = readSto(dir + "/ik/ik_errors.sto");
@@ -97,7 +101,10 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
   EXPECT_LT(worst, 1e-7);
   // The Assembler gives the same poses.
   ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
-                          "/trial.trc --solver assembler --out " + dir + "/ika", &out), 0) << out;
+                          "/trial.trc --solver assembler --out " + dir + "/ika",
+                      &out),
+            0)
+      << out;
   const Eigen::MatrixXd ca = poseCoordinatesFromTable(readSto(dir + "/ika/coordinates.sto"),
                                                       sys.model(), sys.topology(), "a");
   const int knee = sys.topology().findCoordinate("knee_r.rz");
@@ -114,22 +121,40 @@ TEST(CmdIk, BadInputs) {
   TrcFile none = trc;
   for (std::string& n : none.marker_names) n = "X" + n;
   writeTrc(none, dir + "/none.trc");
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/none.trc --out " + dir + "/o", &out), 1);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/none.trc --out " +
+                          dir + "/o",
+                      &out),
+            1);
   EXPECT_NE(out.find("none of the 40 marker names"), std::string::npos) << out;
   // Truncated TRC (header only).
   writeTrc(trc, dir + "/t.trc");
   const std::string text = test::readFile(dir + "/t.trc");
   std::ofstream(dir + "/trunc.trc") << text.substr(0, text.find("X1"));
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/trunc.trc --out " + dir + "/o", &out), 1);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/trunc.trc --out " +
+                          dir + "/o",
+                      &out),
+            1);
   EXPECT_NE(out.find("trunc.trc"), std::string::npos) << out;
   // Unknown weight name, bad weight file line, bad solver, unknown extension.
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.trc --weight RKNEE=2 --out " + dir + "/o", &out), 1);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                          "/t.trc --weight RKNEE=2 --out " + dir + "/o",
+                      &out),
+            1);
   EXPECT_NE(out.find("RKNEE"), std::string::npos) << out;
   std::ofstream(dir + "/w.tsv") << "# weights\nRKNE 2\nLKNE two\n";
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.trc --weights " + dir + "/w.tsv --out " + dir + "/o", &out), 1);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.trc --weights " +
+                          dir + "/w.tsv --out " + dir + "/o",
+                      &out),
+            1);
   EXPECT_NE(out.find("w.tsv:3"), std::string::npos) << out;
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.trc --solver newton --out " + dir + "/o", &out), 2);
-  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.txt --out " + dir + "/o", &out), 1);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                          "/t.trc --solver newton --out " + dir + "/o",
+                      &out),
+            2);
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/t.txt --out " +
+                          dir + "/o",
+                      &out),
+            1);
   EXPECT_NE(out.find("expected .trc or .c3d"), std::string::npos) << out;
 }
 

@@ -1,8 +1,8 @@
 // Tests of tools/cmd_inverse_dynamics.cpp: run `somato inverse-dynamics` on arm_biceps with a
 // synthetic motion; check its files against the in-process computation and bad inputs.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 
 #include <gtest/gtest.h>
@@ -21,9 +21,15 @@ TEST(CmdInverseDynamics, ArmMotionMatchesInProcessAndSynthSpeeds) {
   const std::string dir = test::tempDir("cmd_id_arm");
   std::string out;
   ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
-                          "/q.sto --speeds-out " + dir + "/u.sto --duration 1 --rate 400", &out), 0) << out;
+                          "/q.sto --speeds-out " + dir + "/u.sto --duration 1 --rate 400",
+                      &out),
+            0)
+      << out;
   ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
-                          "/q.sto --cutoff 0 --out " + dir + "/id", &out), 0) << out;
+                          "/q.sto --cutoff 0 --out " + dir + "/id",
+                      &out),
+            0)
+      << out;
   SomatoSystem sys(loadModel(arm()));
   const Topology& topo = sys.topology();
   const Table tau = readSto(dir + "/id/tau.sto"), q = readSto(dir + "/id/motion.sto"),
@@ -50,12 +56,14 @@ TEST(CmdInverseDynamics, ArmMotionMatchesInProcessAndSynthSpeeds) {
     sys.setSpeeds(s, u.data.row(f).transpose());
     sys.system().realize(s, SimTK::Stage::Velocity);
     id.compute(s, a.data.row(f).transpose(), {}, t);
-    EXPECT_LT((t - tau.data.row(f).transpose()).lpNorm<Eigen::Infinity>(), 1e-12 * (1 + t.norm())) << f;
+    EXPECT_LT((t - tau.data.row(f).transpose()).lpNorm<Eigen::Infinity>(), 1e-12 * (1 + t.norm()))
+        << f;
     EXPECT_GT(t.norm(), 0.1);
   }
   // Virtual-link rows are zero; links converged every frame.
   for (int d = 0; d < topo.ndof; ++d)
-    if (topo.links[topo.dof_link[d]].is_virtual) EXPECT_EQ(tau.data.col(d).cwiseAbs().maxCoeff(), 0.0);
+    if (topo.links[topo.dof_link[d]].is_virtual)
+      EXPECT_EQ(tau.data.col(d).cwiseAbs().maxCoeff(), 0.0);
   const int conv = vl.findColumn("pose_converged");
   ASSERT_GE(conv, 0);
   EXPECT_EQ(vl.data.col(conv).minCoeff(), 1.0);
@@ -65,15 +73,29 @@ TEST(CmdInverseDynamics, ArmMotionMatchesInProcessAndSynthSpeeds) {
 TEST(CmdInverseDynamics, ExternalLoadChangesTauByJacobianTranspose) {
   const std::string dir = test::tempDir("cmd_id_loads");
   std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir + "/q.sto --duration 0.5 --rate 100", &out), 0) << out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.5 --rate 100",
+                      &out),
+            0)
+      << out;
   {
     std::ofstream f(dir + "/loads.sto");
-    f << "loads\nendheader\ntime\tradius.fx\tradius.fy\tradius.fz\tradius.px\tradius.py\tradius.pz\n"
+    f << "loads\nendheader\ntime\tradius.fx\tradius.fy\tradius.fz\tradius.px\tradius.py\tradius."
+         "pz\n"
       << "0\t0\t-20\t0\t0.2\t1.0\t0.25\n1\t0\t-20\t0\t0.2\t1.0\t0.25\n";
   }
-  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/q.sto --out " + dir + "/a", &out), 0) << out;
-  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/q.sto --loads " + dir + "/loads.sto --out " + dir + "/b", &out), 0) << out;
-  const Table ta = readSto(dir + "/a/tau.sto"), tb = readSto(dir + "/b/tau.sto"), q = readSto(dir + "/a/motion.sto");
+  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/q.sto --out " + dir + "/a",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/q.sto --loads " + dir + "/loads.sto --out " + dir + "/b",
+                      &out),
+            0)
+      << out;
+  const Table ta = readSto(dir + "/a/tau.sto"), tb = readSto(dir + "/b/tau.sto"),
+              q = readSto(dir + "/a/motion.sto");
   SomatoSystem sys(loadModel(arm()));
   SimTK::State s = sys.makeDefaultState();
   const int f = 20;
@@ -84,27 +106,42 @@ TEST(CmdInverseDynamics, ExternalLoadChangesTauByJacobianTranspose) {
   sys.matter().calcStationJacobian(s, mb.getMobilizedBodyIndex(),
                                    mb.findStationAtGroundPoint(s, SimTK::Vec3(0.2, 1.0, 0.25)), JS);
   for (int d = 0; d < sys.ndof(); ++d)
-    EXPECT_NEAR(ta.data(f, d) - tb.data(f, d), JS(1, d) * -20.0, 1e-9) << sys.topology().dof_names[d];
+    EXPECT_NEAR(ta.data(f, d) - tb.data(f, d), JS(1, d) * -20.0, 1e-9)
+        << sys.topology().dof_names[d];
 }
 
 TEST(CmdInverseDynamics, BadInputsGiveClearErrors) {
   const std::string dir = test::tempDir("cmd_id_bad");
   std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir + "/q.sto --duration 0.5 --rate 100", &out), 0);
-  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/missing.sto --out " + dir + "/x", &out), 0);
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.5 --rate 100",
+                      &out),
+            0);
+  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/missing.sto --out " + dir + "/x",
+                      &out),
+            0);
   EXPECT_NE(out.find("missing.sto"), std::string::npos) << out;
-  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/q.sto --cutoff 80 --out " + dir + "/x", &out), 0);
+  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/q.sto --cutoff 80 --out " + dir + "/x",
+                      &out),
+            0);
   EXPECT_NE(out.find("q.sto"), std::string::npos) << out;
   EXPECT_NE(out.find("cut-off"), std::string::npos) << out;
   {
     std::ofstream f(dir + "/bad_loads.sto");
-    f << "loads\nendheader\ntime\thumerus.fx\tnobody.fx\tnobody.fy\tnobody.fz\n0\t1\t0\t0\t0\n1\t1\t0\t0\t0\n";
+    f << "loads\nendheader\ntime\thumerus.fx\tnobody.fx\tnobody.fy\tnobody."
+         "fz\n0\t1\t0\t0\t0\n1\t1\t0\t0\t0\n";
   }
-  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir + "/q.sto --loads " + dir + "/bad_loads.sto --out " + dir + "/x", &out), 0);
+  EXPECT_NE(test::run(bin() + " inverse-dynamics --model " + arm() + " --motion " + dir +
+                          "/q.sto --loads " + dir + "/bad_loads.sto --out " + dir + "/x",
+                      &out),
+            0);
   EXPECT_NE(out.find("bad_loads.sto"), std::string::npos) << out;
   EXPECT_NE(out.find("nobody"), std::string::npos) << out;
   EXPECT_NE(out.find("humerus"), std::string::npos) << out;  // fy, fz missing
-  EXPECT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --out " + dir + "/x", &out), 2);
+  EXPECT_EQ(test::run(bin() + " inverse-dynamics --model " + arm() + " --out " + dir + "/x", &out),
+            2);
   EXPECT_NE(out.find("--motion"), std::string::npos) << out;
 }
 

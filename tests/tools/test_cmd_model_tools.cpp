@@ -1,8 +1,8 @@
 // Tests of tools/cmd_model_tools.cpp: `somato model moment-arms` and `somato model picture`,
 // run as a user would; numbers checked against the library and against finite differences,
 // pictures decoded (stored-deflate PNG decoder below) and checked for content.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/moment_arms.h>
 
 #include "test_support.h"
@@ -88,8 +88,8 @@ TEST(ModelMomentArms, CsvMatchesTheLibraryAndFiniteDifferences) {
   // h = 0.01 rad agree to O(h^2 l''') (~1e-6 m here).
   double worst = 0, largest = 0;
   for (size_t k = 1; k + 1 < csv.rows.size(); ++k) {
-    const double fd = -(csv.rows[k + 1][1] - csv.rows[k - 1][1]) /
-                      (csv.rows[k + 1][0] - csv.rows[k - 1][0]);
+    const double fd =
+        -(csv.rows[k + 1][1] - csv.rows[k - 1][1]) / (csv.rows[k + 1][0] - csv.rows[k - 1][0]);
     worst = std::max(worst, std::abs(fd - csv.rows[k][2]));
     largest = std::max(largest, std::abs(csv.rows[k][2]));
   }
@@ -159,9 +159,9 @@ TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   const Csv h = readCsv(dir + "/h.csv");
   SomatoSystem sys(loadModel(modelPath("arm_biceps.xml")));
   MomentArms ma(sys);
-  const MomentArmSweep ref =
-      ma.sweep(sys.model().findWire("biceps_long_head"), sys.topology().findCoordinate("elbow.angle"),
-               defaultCoordinates(sys.model(), sys.topology()), 0, 2.4, 7);
+  const MomentArmSweep ref = ma.sweep(sys.model().findWire("biceps_long_head"),
+                                      sys.topology().findCoordinate("elbow.angle"),
+                                      defaultCoordinates(sys.model(), sys.topology()), 0, 2.4, 7);
   ASSERT_EQ(h.rows.size(), 7u);
   for (size_t k = 0; k < 7; ++k) {
     EXPECT_EQ(h.rows[k][2], ref[k].moment_arm_m);
@@ -194,16 +194,18 @@ TEST(ModelMomentArms, BadInputsAreReported) {
   }
   EXPECT_EQ(run(base + " --wire brachialis --range 0:1:3", &out), 2);
   EXPECT_NE(out.find("missing required option --dof"), std::string::npos) << out;
-  EXPECT_EQ(run(bin() + " model moment-arms --model /nonexistent.xml --wire a --dof b --range 0:1:2",
-                &out),
-            1);
+  EXPECT_EQ(
+      run(bin() + " model moment-arms --model /nonexistent.xml --wire a --dof b --range 0:1:2",
+          &out),
+      1);
   EXPECT_NE(out.find("/nonexistent.xml"), std::string::npos) << out;
 }
 
 // ---- picture -----------------------------------------------------------------------------
 
 std::uint32_t be32(const std::string& s, size_t at) {
-  return (std::uint32_t(std::uint8_t(s[at])) << 24) | (std::uint32_t(std::uint8_t(s[at + 1])) << 16) |
+  return (std::uint32_t(std::uint8_t(s[at])) << 24) |
+         (std::uint32_t(std::uint8_t(s[at + 1])) << 16) |
          (std::uint32_t(std::uint8_t(s[at + 2])) << 8) | std::uint32_t(std::uint8_t(s[at + 3]));
 }
 
@@ -309,9 +311,9 @@ TEST(ModelPicture, PoseFileChangesThePicture) {
                 &out),
             0)
       << out;
-  ASSERT_EQ(run(bin() + " model picture --model " + model + " --title t --out " + dir + "/c.png",
-                &out),
-            0)
+  ASSERT_EQ(
+      run(bin() + " model picture --model " + model + " --title t --out " + dir + "/c.png", &out),
+      0)
       << out;
   // Frame 0 is the default pose; frame 1 (elbow flexed) differs.
   EXPECT_EQ(readFile(dir + "/a.png"), readFile(dir + "/c.png"));

@@ -18,9 +18,9 @@ TEST(RetargetCli, OutputLoadsInInverseDynamicsAndDistribute) {
   const std::string dir = test::tempDir("retarget_cli");
   std::string out;
   const std::string cmd = test::somatoBinary() + " motion retarget --bvh " + data +
-                          "/mocap_kick/cmu_bvh/cmu_10_03.bvh --map " + mapPath("cmu.map.tsv") + " --model " +
-                          test::modelPath("human53.xml") + " --out " + dir + "/q.sto --start 1.0 --end 1.2" +
-                          " --violations " + dir + "/v.tsv";
+                          "/mocap_kick/cmu_bvh/cmu_10_03.bvh --map " + mapPath("cmu.map.tsv") +
+                          " --model " + test::modelPath("human53.xml") + " --out " + dir +
+                          "/q.sto --start 1.0 --end 1.2" + " --violations " + dir + "/v.tsv";
   ASSERT_EQ(test::run(cmd, &out), 0) << out;
   EXPECT_NE(out.find("25 frames"), std::string::npos) << out;
   const Table q = readSto(dir + "/q.sto");
@@ -28,26 +28,30 @@ TEST(RetargetCli, OutputLoadsInInverseDynamicsAndDistribute) {
   EXPECT_NEAR(q.time_s[0], 1.0, 1e-5);  // frame 120 of 1/120 s (0.00833333 in the file)
   EXPECT_GE(q.findColumn("knee_r.rz"), 0);
   EXPECT_LT(q.findColumn("vl_quadriceps_r.rx"), 0);  // virtual links are left to the pipeline
-  const std::string id = test::somatoBinary() + " inverse-dynamics --model " + test::modelPath("human53.xml") +
-                         " --motion " + dir + "/q.sto --out " + dir + "/id";
+  const std::string id = test::somatoBinary() + " inverse-dynamics --model " +
+                         test::modelPath("human53.xml") + " --motion " + dir + "/q.sto --out " +
+                         dir + "/id";
   ASSERT_EQ(test::run(id, &out), 0) << out;
   const Table tau = readSto(dir + "/id/tau.sto");
   EXPECT_EQ(tau.rows(), 25);
   // ... and in `somato distribute` (relaxed QP; exit 0 = every frame solved).
-  const std::string dist = test::somatoBinary() + " distribute --model " + test::modelPath("human53.xml") +
-                           " --motion " + dir + "/q.sto --method qp --out " + dir + "/dist";
+  const std::string dist = test::somatoBinary() + " distribute --model " +
+                           test::modelPath("human53.xml") + " --motion " + dir +
+                           "/q.sto --method qp --out " + dir + "/dist";
   ASSERT_EQ(test::run(dist, &out), 0) << out;
   EXPECT_EQ(readSto(dir + "/dist/tensions.sto").rows(), 25);
   // Bad map: the error names the file and line, exit status 1.
   const std::string bad = dir + "/bad.map.tsv";
-  { std::ofstream(bad) << "axes +Z +Y -X\nunit 0.01\nroot hip pelvis\nbody pelvis hip\nbody femur_r rthigh\n"; }
+  {
+    std::ofstream(bad)
+        << "axes +Z +Y -X\nunit 0.01\nroot hip pelvis\nbody pelvis hip\nbody femur_r rthigh\n";
+  }
   const std::string cmd2 = test::somatoBinary() + " motion retarget --bvh " + data +
                            "/mocap_kick/cmu_bvh/cmu_10_03.bvh --map " + bad + " --model " +
                            test::modelPath("human53.xml") + " --out " + dir + "/q2.sto";
   EXPECT_EQ(test::run(cmd2, &out), 1) << out;
   EXPECT_NE(out.find(bad + ":5: BVH joint 'rthigh' is not in"), std::string::npos) << out;
 }
-
 
 }  // namespace
 }  // namespace somato

@@ -1,6 +1,6 @@
 // `somato simulate`: runs the built binary on a small model and on bad input.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/simulation/simulation.h>
 
 #include <cmath>
@@ -15,8 +15,9 @@ using test::run;
 TEST(CmdSimulate, WritesTrajectoryTensionsLengthsEnergy) {
   const std::string dir = test::tempDir("cmd_simulate_leg");
   std::string out;
-  const int rc = run(test::somatoBinary() + " simulate --model " + test::modelPath("leg_cartilage.xml") +
-                         " --duration 0.2 --out " + dir, &out);
+  const int rc = run(test::somatoBinary() + " simulate --model " +
+                         test::modelPath("leg_cartilage.xml") + " --duration 0.2 --out " + dir,
+                     &out);
   ASSERT_EQ(rc, 0) << out;
   const Table states = readSto(dir + "/states.sto"), tensions = readSto(dir + "/tensions.sto");
   const Table lengths = readSto(dir + "/lengths.sto"), energy = readSto(dir + "/energy.sto");
@@ -48,7 +49,8 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
   const std::string model = test::modelPath("leg_cartilage.xml");
   std::string out;
   const int rc = run(test::somatoBinary() + " simulate --model " + model +
-                         " --duration 0.2 --no-dampers " + toe_args + " --out " + dir, &out);
+                         " --duration 0.2 --no-dampers " + toe_args + " --out " + dir,
+                     &out);
   EXPECT_EQ(rc, 0) << out;
   const Table tensions = readSto(dir + "/tensions.sto"), lengths = readSto(dir + "/lengths.sto");
   const Table energy = readSto(dir + "/energy.sto");
@@ -79,7 +81,8 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
   const int e = energy.findColumn("total_J");
   EXPECT_GE(e, 0);
   if (e >= 0)
-    c.drift = std::abs(energy.data(energy.rows() - 1, e) - energy.data(0, e)) / std::abs(energy.data(0, e));
+    c.drift = std::abs(energy.data(energy.rows() - 1, e) - energy.data(0, e)) /
+              std::abs(energy.data(0, e));
   return c;
 }
 
@@ -89,8 +92,10 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
 // toe law's integral).
 TEST(CmdSimulate, ToeStretch) {
   const ToeLawCheck c = checkToeLaw("--toe-stretch 0.01", 0.01, 0.0);
-  std::printf("toe 1 cm: |T - toe law| <= %.3g N (largest %.3g N); %d wire samples in the toe, "
-              "linear law off by up to %.3g N\n", c.worst, c.largest, c.in_toe, c.gap);
+  std::printf(
+      "toe 1 cm: |T - toe law| <= %.3g N (largest %.3g N); %d wire samples in the toe, "
+      "linear law off by up to %.3g N\n",
+      c.worst, c.largest, c.in_toe, c.gap);
   EXPECT_GT(c.largest, 0.1);  // measured 0.73 N (wires inside the toe carry little)
   EXPECT_LT(c.worst, 1e-9 * c.largest);
   EXPECT_GT(c.in_toe, 0);
@@ -99,7 +104,9 @@ TEST(CmdSimulate, ToeStretch) {
   std::string out;
   const std::string dir = test::tempDir("cmd_simulate_toe");
   EXPECT_EQ(run(test::somatoBinary() + " simulate --model " + test::modelPath("leg_cartilage.xml") +
-                    " --duration 0.1 --toe-stretch -0.001 --out " + dir, &out), 2);
+                    " --duration 0.1 --toe-stretch -0.001 --out " + dir,
+                &out),
+            2);
   EXPECT_NE(out.find("--toe-stretch must be >= 0 m"), std::string::npos) << out;
   EXPECT_EQ(run(test::somatoBinary() + " simulate --help", &out), 0);
   EXPECT_NE(out.find("--toe-stretch M"), std::string::npos) << out;
@@ -110,9 +117,10 @@ TEST(CmdSimulate, ToeStretch) {
 TEST(CmdSimulate, ToeStretchZeroIsTheLinearLaw) {
   const ToeLawCheck def = checkToeLaw("", 1e-3, 0.0);
   const ToeLawCheck lin = checkToeLaw("--toe-stretch 0", 0.0, 1e-3);
-  std::printf("default: |T - 1 mm toe law| <= %.3g N; --toe-stretch 0: |T - linear law| <= %.3g N, "
-              "%d samples within 1 mm of slack, 1 mm law off by up to %.3g N\n", def.worst,
-              lin.worst, lin.in_toe, lin.gap);
+  std::printf(
+      "default: |T - 1 mm toe law| <= %.3g N; --toe-stretch 0: |T - linear law| <= %.3g N, "
+      "%d samples within 1 mm of slack, 1 mm law off by up to %.3g N\n",
+      def.worst, lin.worst, lin.in_toe, lin.gap);
   EXPECT_LT(def.worst, 1e-9 * def.largest);
   EXPECT_LT(lin.worst, 1e-9 * lin.largest);
   EXPECT_GT(lin.in_toe, 0);
@@ -125,15 +133,23 @@ TEST(CmdSimulate, BadInput) {
   const std::string dir = test::tempDir("cmd_simulate_bad");
   std::string out;
   EXPECT_EQ(run(test::somatoBinary() + " simulate --model " + test::modelPath("arm_biceps.xml") +
-                    " --fix hed --duration 0.1 --out " + dir, &out), 1);
+                    " --fix hed --duration 0.1 --out " + dir,
+                &out),
+            1);
   EXPECT_NE(out.find("'hed' is not a body"), std::string::npos) << out;
   EXPECT_EQ(run(test::somatoBinary() + " simulate --model " + test::modelPath("arm_biceps.xml") +
-                    " --duration 0.1 --integrator euler --out " + dir, &out), 2);
+                    " --duration 0.1 --integrator euler --out " + dir,
+                &out),
+            2);
   EXPECT_NE(out.find("unknown integrator 'euler'"), std::string::npos) << out;
   EXPECT_EQ(run(test::somatoBinary() + " simulate --model " + test::modelPath("arm_biceps.xml") +
-                    " --duration -1 --out " + dir, &out), 2);
+                    " --duration -1 --out " + dir,
+                &out),
+            2);
   EXPECT_NE(out.find("--duration"), std::string::npos) << out;
-  EXPECT_EQ(run(test::somatoBinary() + " simulate --model nothere.xml --duration 1 --out " + dir, &out), 1);
+  EXPECT_EQ(
+      run(test::somatoBinary() + " simulate --model nothere.xml --duration 1 --out " + dir, &out),
+      1);
   EXPECT_NE(out.find("nothere.xml"), std::string::npos) << out;
 }
 

@@ -91,8 +91,8 @@ TEST(Install, ConsumerBuildsAgainstTheInstalledPackage) {
   // It found this prefix's package, not another installed somato.
   EXPECT_EQ(fs::weakly_canonical(readCache(consumer_build)["somato_DIR"]),
             fs::weakly_canonical(prefix + "/" + libdir + "/cmake/somato"));
-  ASSERT_TRUE(runStep("building examples/consumer", quote(cmake) + " --build " +
-                                                        quote(consumer_build) + " -j 2"));
+  ASSERT_TRUE(runStep("building examples/consumer",
+                      quote(cmake) + " --build " + quote(consumer_build) + " -j 2"));
 
   // 3. Run it on the installed copy of arm_biceps.xml; compare with the library's own counts.
   const std::string model_path = prefix + "/share/somato/models/arm_biceps.xml";

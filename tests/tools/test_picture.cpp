@@ -17,7 +17,8 @@ namespace {
 // ---- an independent decoder --------------------------------------------------------------
 
 std::uint32_t be32(const std::string& s, size_t at) {
-  return (std::uint32_t(std::uint8_t(s[at])) << 24) | (std::uint32_t(std::uint8_t(s[at + 1])) << 16) |
+  return (std::uint32_t(std::uint8_t(s[at])) << 24) |
+         (std::uint32_t(std::uint8_t(s[at + 1])) << 16) |
          (std::uint32_t(std::uint8_t(s[at + 2])) << 8) | std::uint32_t(std::uint8_t(s[at + 3]));
 }
 
@@ -119,8 +120,7 @@ TEST(Picture, ChecksumsMatchKnownValues) {
   const auto* p = reinterpret_cast<const std::uint8_t*>(check.data());
   EXPECT_EQ(crc32(p, check.size()), 0xCBF43926u);  // the standard CRC-32 check value
   const std::string wiki = "Wikipedia";
-  EXPECT_EQ(adler32(reinterpret_cast<const std::uint8_t*>(wiki.data()), wiki.size()),
-            0x11E60398u);
+  EXPECT_EQ(adler32(reinterpret_cast<const std::uint8_t*>(wiki.data()), wiki.size()), 0x11E60398u);
   EXPECT_EQ(adler32(nullptr, 0), 1u);
   EXPECT_EQ(crc32(nullptr, 0), 0u);
   const std::string iend = "IEND";
@@ -138,7 +138,7 @@ TEST(Picture, ZlibStoredSplitsIntoBlocksOf65535) {
   std::vector<std::uint8_t> data(65535 * 2 + 10, 0xAB);
   const std::string z = zlibStored(data.data(), data.size());
   EXPECT_EQ(z.size(), 2 + 3 * 5 + data.size() + 4);
-  EXPECT_EQ(std::uint8_t(z[2]), 0);          // first block not final
+  EXPECT_EQ(std::uint8_t(z[2]), 0);  // first block not final
   EXPECT_EQ(std::uint8_t(z[2 + 5 + 65535]), 0);
   EXPECT_EQ(std::uint8_t(z[2 + 2 * (5 + 65535)]), 1);  // last block final
   const std::string empty = zlibStored(nullptr, 0);
@@ -211,9 +211,9 @@ TEST(Picture, ShapesCoverTheRightPixels) {
     c.fillEllipse(50, 50, 30, 10, M_PI / 4, kGreen);
     EXPECT_NEAR(countColour(c, kGreen), M_PI * 300, 0.04 * M_PI * 300);
     const double d = 25 / std::sqrt(2.0);
-    EXPECT_EQ(c.pixel(int(50 + d), int(50 + d)), kGreen);   // along the major axis
-    EXPECT_EQ(c.pixel(int(50 + d), int(50 - d)), kWhite);   // along the minor axis, beyond b
-    EXPECT_EQ(c.pixel(int(50 + 5), int(50 - 5)), kGreen);   // along the minor axis, within b
+    EXPECT_EQ(c.pixel(int(50 + d), int(50 + d)), kGreen);  // along the major axis
+    EXPECT_EQ(c.pixel(int(50 + d), int(50 - d)), kWhite);  // along the minor axis, beyond b
+    EXPECT_EQ(c.pixel(int(50 + 5), int(50 - 5)), kGreen);  // along the minor axis, within b
   }
   {
     // A thick line is a rectangle with round ends: width 5 over 60 px.
@@ -269,7 +269,8 @@ TEST(Picture, SvgIsWellFormedAndHoldsEveryPrimitive) {
   EXPECT_EQ(root->IntAttribute("width"), 120);
   EXPECT_EQ(root->IntAttribute("height"), 80);
   std::map<std::string, int> counts;
-  for (const auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement()) counts[e->Name()]++;
+  for (const auto* e = root->FirstChildElement(); e; e = e->NextSiblingElement())
+    counts[e->Name()]++;
   EXPECT_EQ(counts["rect"], 1);  // background
   EXPECT_EQ(counts["circle"], 1);
   EXPECT_EQ(counts["polygon"], 1);

@@ -112,11 +112,21 @@ std::string xmlEscape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
       default:
         // Control characters are not allowed in XML 1.0 text.
         if (static_cast<unsigned char>(c) >= 0x20 || c == '\t') out += c;
@@ -125,8 +135,7 @@ std::string xmlEscape(const std::string& s) {
   return out;
 }
 
-std::vector<Point2> ellipsePoints(double cx, double cy, double a, double b, double angle,
-                                  int n) {
+std::vector<Point2> ellipsePoints(double cx, double cy, double a, double b, double angle, int n) {
   std::vector<Point2> pts(n);
   const double ca = std::cos(angle), sa = std::sin(angle);
   for (int k = 0; k < n; ++k) {
@@ -251,8 +260,7 @@ Canvas::Canvas(int width_px, int height_px, Rgb background)
 Rgb Canvas::pixel(int x, int y) const {
   if (x < 0 || y < 0 || x >= width_ || y >= height_)
     throw std::out_of_range("Canvas::pixel(" + std::to_string(x) + ", " + std::to_string(y) +
-                            ") outside " + std::to_string(width_) + "x" +
-                            std::to_string(height_));
+                            ") outside " + std::to_string(width_) + "x" + std::to_string(height_));
   const std::uint8_t* p = &rgb_[3 * (static_cast<std::size_t>(y) * width_ + x)];
   return {p[0], p[1], p[2]};
 }
@@ -321,9 +329,9 @@ void Canvas::strokeSegment(double x0, double y0, double x1, double y1, double w,
 
 void Canvas::line(double x0, double y0, double x1, double y1, Rgb color, double width_px) {
   strokeSegment(x0, y0, x1, y1, width_px, color);
-  svg_body_ += "<line x1=\"" + num(x0) + "\" y1=\"" + num(y0) + "\" x2=\"" + num(x1) +
-               "\" y2=\"" + num(y1) + "\" stroke=\"" + hex(color) + "\" stroke-width=\"" +
-               num(width_px) + "\" stroke-linecap=\"round\"/>\n";
+  svg_body_ += "<line x1=\"" + num(x0) + "\" y1=\"" + num(y0) + "\" x2=\"" + num(x1) + "\" y2=\"" +
+               num(y1) + "\" stroke=\"" + hex(color) + "\" stroke-width=\"" + num(width_px) +
+               "\" stroke-linecap=\"round\"/>\n";
 }
 
 void Canvas::polyline(const std::vector<Point2>& pts, Rgb color, double width_px) {
@@ -331,8 +339,8 @@ void Canvas::polyline(const std::vector<Point2>& pts, Rgb color, double width_px
   if (pts.size() == 1) strokeSegment(pts[0].x, pts[0].y, pts[0].x, pts[0].y, width_px, color);
   for (size_t k = 0; k + 1 < pts.size(); ++k)
     strokeSegment(pts[k].x, pts[k].y, pts[k + 1].x, pts[k + 1].y, width_px, color);
-  svg_body_ += "<polyline points=\"" + pointList(pts) + "\" fill=\"none\" stroke=\"" +
-               hex(color) + "\" stroke-width=\"" + num(width_px) +
+  svg_body_ += "<polyline points=\"" + pointList(pts) + "\" fill=\"none\" stroke=\"" + hex(color) +
+               "\" stroke-width=\"" + num(width_px) +
                "\" stroke-linecap=\"round\" stroke-linejoin=\"round\"/>\n";
 }
 
@@ -352,12 +360,12 @@ void Canvas::fillPolygon(const std::vector<Point2>& pts, Rgb color, double outli
       const Point2& b = pts[(k + 1) % pts.size()];
       strokeSegment(a.x, a.y, b.x, b.y, outline_px, outline);
     }
-  svg_body_ += "<polygon points=\"" + pointList(pts) + "\" fill=\"" + hex(color) +
-               "\" fill-rule=\"evenodd\"" +
-               (outline_px > 0 ? " stroke=\"" + hex(outline) + "\" stroke-width=\"" +
-                                     num(outline_px) + "\""
-                               : std::string()) +
-               "/>\n";
+  svg_body_ +=
+      "<polygon points=\"" + pointList(pts) + "\" fill=\"" + hex(color) +
+      "\" fill-rule=\"evenodd\"" +
+      (outline_px > 0 ? " stroke=\"" + hex(outline) + "\" stroke-width=\"" + num(outline_px) + "\""
+                      : std::string()) +
+      "/>\n";
 }
 
 void Canvas::fillEllipse(double cx, double cy, double a_px, double b_px, double angle_rad,
@@ -371,14 +379,13 @@ void Canvas::fillEllipse(double cx, double cy, double a_px, double b_px, double 
       const Point2& b = pts[(k + 1) % pts.size()];
       strokeSegment(a.x, a.y, b.x, b.y, outline_px, outline);
     }
-  svg_body_ += "<ellipse cx=\"" + num(cx) + "\" cy=\"" + num(cy) + "\" rx=\"" + num(a_px) +
-               "\" ry=\"" + num(b_px) + "\" transform=\"rotate(" +
-               num(angle_rad * 180 / M_PI) + " " + num(cx) + " " + num(cy) + ")\" fill=\"" +
-               hex(color) + "\"" +
-               (outline_px > 0 ? " stroke=\"" + hex(outline) + "\" stroke-width=\"" +
-                                     num(outline_px) + "\""
-                               : std::string()) +
-               "/>\n";
+  svg_body_ +=
+      "<ellipse cx=\"" + num(cx) + "\" cy=\"" + num(cy) + "\" rx=\"" + num(a_px) + "\" ry=\"" +
+      num(b_px) + "\" transform=\"rotate(" + num(angle_rad * 180 / M_PI) + " " + num(cx) + " " +
+      num(cy) + ")\" fill=\"" + hex(color) + "\"" +
+      (outline_px > 0 ? " stroke=\"" + hex(outline) + "\" stroke-width=\"" + num(outline_px) + "\""
+                      : std::string()) +
+      "/>\n";
 }
 
 int Canvas::textWidth(const std::string& s, int scale) {
@@ -408,8 +415,8 @@ std::string Canvas::png() const { return encodePng(width_, height_, rgb_); }
 std::string Canvas::svg() const {
   return "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
          "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" +
-         std::to_string(width_) + "\" height=\"" + std::to_string(height_) +
-         "\" viewBox=\"0 0 " + std::to_string(width_) + " " + std::to_string(height_) +
+         std::to_string(width_) + "\" height=\"" + std::to_string(height_) + "\" viewBox=\"0 0 " +
+         std::to_string(width_) + " " + std::to_string(height_) +
          "\">\n<rect x=\"0\" y=\"0\" width=\"" + std::to_string(width_) + "\" height=\"" +
          std::to_string(height_) + "\" fill=\"" + hex(background_) + "\"/>\n" + svg_body_ +
          "</svg>\n";

@@ -19,8 +19,10 @@ bool allFinite(const Eigen::VectorXd& v) { return v.allFinite(); }
 
 std::string frameLabel(const DistributionFrame& frame) {
   std::ostringstream s;
-  if (frame.index >= 0) s << "frame " << frame.index << " (t = " << frame.time_s << " s)";
-  else s << "t = " << frame.time_s << " s";
+  if (frame.index >= 0)
+    s << "frame " << frame.index << " (t = " << frame.time_s << " s)";
+  else
+    s << "t = " << frame.time_s << " s";
   return s.str();
 }
 
@@ -47,46 +49,66 @@ void checkVector(const Eigen::VectorXd& v, int n, const char* field, bool positi
 bool isSupported(DistributionFormulation f, DistributionSolver s) {
   using F = DistributionFormulation;
   switch (s) {
-    case DistributionSolver::Ipopt: return true;
-    case DistributionSolver::Glpk: return f == F::ExactLP || f == F::RelaxedLP;
+    case DistributionSolver::Ipopt:
+      return true;
+    case DistributionSolver::Glpk:
+      return f == F::ExactLP || f == F::RelaxedLP;
     case DistributionSolver::NLopt:
       return f == F::WeightedSquares || f == F::WeightedCubes || f == F::MinMax;
-    case DistributionSolver::ActiveSet: return f == F::RelaxedQP || f == F::WeightedSquares;
+    case DistributionSolver::ActiveSet:
+      return f == F::RelaxedQP || f == F::WeightedSquares;
   }
   return false;
 }
 
 const char* toString(DistributionFormulation f) {
   switch (f) {
-    case DistributionFormulation::ExactQP: return "exact-qp";
-    case DistributionFormulation::ExactLP: return "exact-lp";
-    case DistributionFormulation::RelaxedLP: return "relaxed-lp";
-    case DistributionFormulation::RelaxedQP: return "relaxed-qp";
-    case DistributionFormulation::WeightedSquares: return "weighted-squares";
-    case DistributionFormulation::WeightedCubes: return "weighted-cubes";
-    case DistributionFormulation::MinMax: return "min-max";
+    case DistributionFormulation::ExactQP:
+      return "exact-qp";
+    case DistributionFormulation::ExactLP:
+      return "exact-lp";
+    case DistributionFormulation::RelaxedLP:
+      return "relaxed-lp";
+    case DistributionFormulation::RelaxedQP:
+      return "relaxed-qp";
+    case DistributionFormulation::WeightedSquares:
+      return "weighted-squares";
+    case DistributionFormulation::WeightedCubes:
+      return "weighted-cubes";
+    case DistributionFormulation::MinMax:
+      return "min-max";
   }
   return "?";
 }
 
 const char* toString(DistributionSolver s) {
   switch (s) {
-    case DistributionSolver::Ipopt: return "ipopt";
-    case DistributionSolver::Glpk: return "glpk";
-    case DistributionSolver::NLopt: return "nlopt";
-    case DistributionSolver::ActiveSet: return "active-set";
+    case DistributionSolver::Ipopt:
+      return "ipopt";
+    case DistributionSolver::Glpk:
+      return "glpk";
+    case DistributionSolver::NLopt:
+      return "nlopt";
+    case DistributionSolver::ActiveSet:
+      return "active-set";
   }
   return "?";
 }
 
 const char* toString(DistributionStatus s) {
   switch (s) {
-    case DistributionStatus::Solved: return "solved";
-    case DistributionStatus::Infeasible: return "infeasible";
-    case DistributionStatus::IterationLimit: return "iteration-limit";
-    case DistributionStatus::InvalidInput: return "invalid-input";
-    case DistributionStatus::NumericalFailure: return "numerical-failure";
-    case DistributionStatus::Unsupported: return "unsupported";
+    case DistributionStatus::Solved:
+      return "solved";
+    case DistributionStatus::Infeasible:
+      return "infeasible";
+    case DistributionStatus::IterationLimit:
+      return "iteration-limit";
+    case DistributionStatus::InvalidInput:
+      return "invalid-input";
+    case DistributionStatus::NumericalFailure:
+      return "numerical-failure";
+    case DistributionStatus::Unsupported:
+      return "unsupported";
   }
   return "?";
 }
@@ -150,16 +172,14 @@ void leastSquaresForm(DistributionFormulation f, const FrameProblem& p, Eigen::V
 
 DistributionMetrics evaluateDistribution(const DistributionProblem& problem,
                                          DistributionFormulation f, const SparseMatrixRM& J,
-                                         const Eigen::VectorXd& tau_G,
-                                         const Eigen::VectorXd& T_s_N,
+                                         const Eigen::VectorXd& tau_G, const Eigen::VectorXd& T_s_N,
                                          const Eigen::VectorXd& T_N) {
   const int nl = static_cast<int>(J.rows()), ng = static_cast<int>(J.cols());
   if (static_cast<int>(problem.kind.size()) != nl || tau_G.size() != ng || T_s_N.size() != nl ||
       T_N.size() != nl)
-    throw std::invalid_argument("evaluateDistribution: size mismatch (J " +
-                                std::to_string(nl) + " x " + std::to_string(ng) + ")");
-  const Eigen::VectorXd a_f =
-      problem.a_f.size() ? problem.a_f : Eigen::VectorXd::Ones(nl);
+    throw std::invalid_argument("evaluateDistribution: size mismatch (J " + std::to_string(nl) +
+                                " x " + std::to_string(ng) + ")");
+  const Eigen::VectorXd a_f = problem.a_f.size() ? problem.a_f : Eigen::VectorXd::Ones(nl);
   const Eigen::VectorXd b = problem.a_tau.size() ? problem.a_tau : Eigen::VectorXd::Ones(ng);
   const Eigen::VectorXd F =
       problem.max_force_N.size() ? problem.max_force_N : Eigen::VectorXd::Ones(nl);
@@ -175,8 +195,12 @@ DistributionMetrics evaluateDistribution(const DistributionProblem& problem,
   const double rb2 = (b.array() * r.array().square()).sum();
   using DF = DistributionFormulation;
   switch (f) {
-    case DF::ExactQP: m.objective = 0.5 * (a_f.array() * dT.array().square()).sum(); break;
-    case DF::ExactLP: m.objective = (a_f.array() * dT.array().abs()).sum(); break;
+    case DF::ExactQP:
+      m.objective = 0.5 * (a_f.array() * dT.array().square()).sum();
+      break;
+    case DF::ExactLP:
+      m.objective = (a_f.array() * dT.array().abs()).sum();
+      break;
     case DF::RelaxedLP:
       m.objective = (a_f.array() * dT.array().abs()).sum() +
                     problem.w_LP * (b.array() * r.array().abs()).sum();
@@ -191,8 +215,8 @@ DistributionMetrics evaluateDistribution(const DistributionProblem& problem,
       m.objective = (T_N.array() / F.array()).abs().cube().sum() + problem.w_residual * rb2;
       break;
     case DF::MinMax:
-      m.objective = std::max(0.0, (T_N.array() / F.array()).abs().maxCoeff()) +
-                    problem.w_residual * rb2;
+      m.objective =
+          std::max(0.0, (T_N.array() / F.array()).abs().maxCoeff()) + problem.w_residual * rb2;
       break;
   }
   if (f == DF::RelaxedQP || f == DF::WeightedSquares || f == DF::WeightedCubes) {
@@ -290,12 +314,13 @@ ForceDistributor::ForceDistributor(DistributionProblem problem, DistributionForm
                                 " entries, expected " + std::to_string(nl));
   checkVector(problem.a_f, nl, "a_f", true);
   checkVector(problem.max_force_N, nl, "max_force_N", true);
-  if (problem.a_tau.size()) checkVector(problem.a_tau, static_cast<int>(problem.a_tau.size()),
-                                        "a_tau", false);
+  if (problem.a_tau.size())
+    checkVector(problem.a_tau, static_cast<int>(problem.a_tau.size()), "a_tau", false);
   for (double w : {problem.w_LP, problem.w_QP, problem.w_residual})
     if (!(w > 0) || !std::isfinite(w))
-      throw std::invalid_argument("DistributionProblem: w_LP, w_QP and w_residual must be "
-                                  "finite and > 0");
+      throw std::invalid_argument(
+          "DistributionProblem: w_LP, w_QP and w_residual must be "
+          "finite and > 0");
   auto& m = *impl_;
   m.problem = std::move(problem);
   m.formulation = f;
@@ -305,13 +330,21 @@ ForceDistributor::ForceDistributor(DistributionProblem problem, DistributionForm
   for (int i = 0; i < nl; ++i) m.pull[i] = m.problem.kind[i] == PathKind::PullOnly;
   m.a_f = m.problem.a_f.size() ? m.problem.a_f : Eigen::VectorXd::Ones(nl);
   m.F_max = m.problem.max_force_N.size() ? m.problem.max_force_N : Eigen::VectorXd::Ones(nl);
-  m.T_s = m.problem.nominal_tension_N.size() ? m.problem.nominal_tension_N
-                                             : Eigen::VectorXd::Zero(nl);
+  m.T_s =
+      m.problem.nominal_tension_N.size() ? m.problem.nominal_tension_N : Eigen::VectorXd::Zero(nl);
   switch (s) {
-    case DistributionSolver::Ipopt: m.backend = distribution::makeIpoptBackend(f, options); break;
-    case DistributionSolver::Glpk: m.backend = distribution::makeGlpkBackend(f, options); break;
-    case DistributionSolver::NLopt: m.backend = distribution::makeNloptBackend(f, options); break;
-    case DistributionSolver::ActiveSet: m.backend = distribution::makeActiveSetBackend(f, options); break;
+    case DistributionSolver::Ipopt:
+      m.backend = distribution::makeIpoptBackend(f, options);
+      break;
+    case DistributionSolver::Glpk:
+      m.backend = distribution::makeGlpkBackend(f, options);
+      break;
+    case DistributionSolver::NLopt:
+      m.backend = distribution::makeNloptBackend(f, options);
+      break;
+    case DistributionSolver::ActiveSet:
+      m.backend = distribution::makeActiveSetBackend(f, options);
+      break;
   }
 }
 
@@ -343,8 +376,7 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
     res.tension_N.setConstant(std::numeric_limits<double>::quiet_NaN());
     res.objective = res.torque_residual_sq = res.tension_deviation_sq = res.kkt_residual =
         std::numeric_limits<double>::quiet_NaN();
-    res.solve_time_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    res.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     m.backend->reset();
     return res;
   };
@@ -353,8 +385,8 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
                                    : "path " + std::to_string(i) + " '" + m.problem.names[i] + "'";
   };
   if (J.rows() != nl)
-    return invalid("J has " + std::to_string(J.rows()) + " rows, expected N_l = " +
-                   std::to_string(nl));
+    return invalid("J has " + std::to_string(J.rows()) +
+                   " rows, expected N_l = " + std::to_string(nl));
   if (tau_G.size() != ng)
     return invalid("tau_G has " + std::to_string(tau_G.size()) + " entries, J has " +
                    std::to_string(ng) + " columns");

@@ -14,8 +14,8 @@
 //            level"): three slides along the body's x, y, z (= F's axes) then a ball, so that
 //            qpos = (p_FM in F, quaternion of R_FM).
 #include <somato/core/io/mjcf_export.h>
-#include <somato/core/model/topology.h>
 #include <somato/core/io/text.h>
+#include <somato/core/model/topology.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -59,12 +59,23 @@ std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -104,7 +115,8 @@ class Exporter {
       sites_[link + 1].push_back({siteName(path, k), a.position_m});
     };
     for (const Wire& w : model_.wires)
-      for (size_t k = 0; k < w.points.size(); ++k) addSite(w.name, static_cast<int>(k), w.points[k]);
+      for (size_t k = 0; k < w.points.size(); ++k)
+        addSite(w.name, static_cast<int>(k), w.points[k]);
     for (const Cartilage& c : model_.cartilages) {
       addSite(c.name, 0, c.a);
       addSite(c.name, 1, c.b);
@@ -180,7 +192,8 @@ class Exporter {
           << attr("axis", vec(L.pin_axis_F)) << "/>\n";
         qpos_.push_back({L.joint_name, k, QposKind::Hinge});
         break;
-      case JointType::Weld: break;
+      case JointType::Weld:
+        break;
     }
     // Inertia, in the M frame.
     if (L.is_virtual) {
@@ -210,7 +223,10 @@ class Exporter {
     const Vec3& s = g.size_m;
     std::string type, size;
     switch (g.shape) {
-      case Geometry::Shape::Sphere: type = "sphere"; size = num(s.x()); break;
+      case Geometry::Shape::Sphere:
+        type = "sphere";
+        size = num(s.x());
+        break;
       case Geometry::Shape::Capsule:
       case Geometry::Shape::Cylinder:
         // somato: along local Y; MuJoCo: along local Z. Rotate -90 deg about X (Z -> Y).
@@ -218,8 +234,14 @@ class Exporter {
         size = num(s.x()) + " " + num(s.y());
         X = X * Pose{Eigen::AngleAxisd(-M_PI / 2, Vec3::UnitX()).toRotationMatrix(), Vec3::Zero()};
         break;
-      case Geometry::Shape::Box: type = "box"; size = vec(s); break;
-      case Geometry::Shape::Ellipsoid: type = "ellipsoid"; size = vec(s); break;
+      case Geometry::Shape::Box:
+        type = "box";
+        size = vec(s);
+        break;
+      case Geometry::Shape::Ellipsoid:
+        type = "ellipsoid";
+        size = vec(s);
+        break;
     }
     out_ << indent(level) << "<geom" << attr("type", type) << attr("size", size) << poseAttrs(X)
          << " contype=\"0\" conaffinity=\"0\" group=\"1\"/>\n";
@@ -263,8 +285,12 @@ class Exporter {
           add(vec(c.segment<3>(o + 3)));
           add(quat(rotationFromVector(c.segment<3>(o))));
           break;
-        case QposKind::Ball: add(quat(rotationFromVector(c.segment<3>(o)))); break;
-        case QposKind::Hinge: add(num(c[o])); break;
+        case QposKind::Ball:
+          add(quat(rotationFromVector(c.segment<3>(o))));
+          break;
+        case QposKind::Hinge:
+          add(num(c[o]));
+          break;
       }
     }
     out_ << "  <keyframe>\n    <key name=\"default\"" << attr("qpos", q) << "/>\n  </keyframe>\n";

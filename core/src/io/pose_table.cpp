@@ -7,7 +7,8 @@ namespace somato {
 namespace {
 
 bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 bool isAngular(const std::string& name) {
@@ -17,17 +18,16 @@ bool isAngular(const std::string& name) {
 }
 
 Eigen::MatrixXd mapColumns(const Table& table, const std::vector<std::string>& names,
-                           const Eigen::VectorXd& fill, const std::string& file,
-                           const char* what) {
+                           const Eigen::VectorXd& fill, const std::string& file, const char* what) {
   std::vector<Diagnostic> problems;
   std::vector<int> target(table.labels.size(), -1);
   for (size_t c = 0; c < table.labels.size(); ++c) {
     for (size_t k = 0; k < names.size(); ++k)
       if (names[k] == table.labels[c]) target[c] = static_cast<int>(k);
     if (target[c] < 0)
-      problems.push_back({file, 0, "column", table.labels[c],
-                          std::string("unknown ") + what + " '" + table.labels[c] +
-                              "' (not in the model)"});
+      problems.push_back(
+          {file, 0, "column", table.labels[c],
+           std::string("unknown ") + what + " '" + table.labels[c] + "' (not in the model)"});
   }
   if (!problems.empty()) throw InputError(std::move(problems));
   const double scale = table.in_degrees ? M_PI / 180.0 : 1.0;

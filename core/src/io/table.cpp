@@ -165,8 +165,9 @@ Table parseSto(const std::string& text, const std::string& file_label) {
       break;
     }
   if (all_blank) {
-    problems.add(1, "header", "empty file: expected an OpenSim header ending in 'endheader', "
-                              "a line of column labels and rows");
+    problems.add(1, "header",
+                 "empty file: expected an OpenSim header ending in 'endheader', "
+                 "a line of column labels and rows");
     problems.raise();
   }
 
@@ -194,8 +195,8 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     const auto eq = line.find('=');
     const bool is_kv = eq != std::string_view::npos && eq > 0;
     if (!is_kv && !simm_header) {
-      const std::string first = splitWhitespace(line).empty() ? std::string()
-                                                              : lower(splitWhitespace(line)[0]);
+      const std::string first =
+          splitWhitespace(line).empty() ? std::string() : lower(splitWhitespace(line)[0]);
       if (lower(line).find("simm motion file header") != std::string::npos ||
           first == "datacolumns" || first == "datarows" || first == "range" ||
           first == "otherdata") {
@@ -267,8 +268,8 @@ Table parseSto(const std::string& text, const std::string& file_label) {
       table.warnings.push_back({file_label, label_line_no, "labels", labels[c],
                                 "duplicate column label '" + labels[c] + "' (columns " +
                                     std::to_string(it->second + 1) + " and " +
-                                    std::to_string(c + 1) + "): column " +
-                                    std::to_string(c + 1) + " renamed '" + renamed + "'"});
+                                    std::to_string(c + 1) + "): column " + std::to_string(c + 1) +
+                                    " renamed '" + renamed + "'"});
       labels[c] = renamed;
     }
   }
@@ -296,8 +297,7 @@ Table parseSto(const std::string& text, const std::string& file_label) {
       problems.add(line_no, "row",
                    "row has " + std::to_string(fields.size()) + " fields, expected " +
                        std::to_string(nfields) + " (time and " + std::to_string(ncols) +
-                       " columns, as in the labels on line " + std::to_string(label_line_no) +
-                       ")");
+                       " columns, as in the labels on line " + std::to_string(label_line_no) + ")");
       have_prev_time = false;
       continue;
     }
@@ -305,8 +305,7 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     for (std::size_t c = 0; c < nfields; ++c) {
       const std::string field(fields[c]);
       if (!parseDouble(field, row[c])) {
-        problems.add(line_no, "row",
-                     "column '" + labels[c] + "': '" + field + "' is not a number");
+        problems.add(line_no, "row", "column '" + labels[c] + "': '" + field + "' is not a number");
         ok = false;
       }
     }
@@ -321,8 +320,8 @@ Table parseSto(const std::string& text, const std::string& file_label) {
     for (std::size_t c = 1; c < nfields && ok; ++c) {
       if (std::isfinite(row[c])) continue;
       problems.add(line_no, "row",
-                   "column '" + labels[c] + "' at time " + text::shortestNumber(row[0]) + ": value is " +
-                       (std::isnan(row[c]) ? "NaN" : "infinite") +
+                   "column '" + labels[c] + "' at time " + text::shortestNumber(row[0]) +
+                       ": value is " + (std::isnan(row[c]) ? "NaN" : "infinite") +
                        " (only finite numbers are allowed)");
       ok = false;
     }
@@ -330,15 +329,14 @@ Table parseSto(const std::string& text, const std::string& file_label) {
       if (have_prev_time && i == last_row_line && ok && !times.empty() && times.back() == row[0]) {
         table.warnings.push_back({file_label, line_no, "row", "",
                                   "the last row repeats the time " + text::shortestNumber(row[0]) +
-                                      " of line " + std::to_string(prev_time_line) +
-                                      ": dropped"});
+                                      " of line " + std::to_string(prev_time_line) + ": dropped"});
         continue;
       }
       if (have_prev_time && !(row[0] > prev_time))
         problems.add(line_no, "row",
                      "time " + text::shortestNumber(row[0]) + " is not greater than the time " +
-                         text::shortestNumber(prev_time) + " on line " + std::to_string(prev_time_line) +
-                         " (time must increase strictly)");
+                         text::shortestNumber(prev_time) + " on line " +
+                         std::to_string(prev_time_line) + " (time must increase strictly)");
       have_prev_time = true;
       prev_time = row[0];
       prev_time_line = line_no;
@@ -353,9 +351,9 @@ Table parseSto(const std::string& text, const std::string& file_label) {
 
   const Eigen::Index n = static_cast<Eigen::Index>(times.size());
   table.time_s = Eigen::Map<const Eigen::VectorXd>(times.data(), n);
-  table.data = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                              Eigen::RowMajor>>(
-      values.data(), n, static_cast<Eigen::Index>(ncols));
+  table.data =
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          values.data(), n, static_cast<Eigen::Index>(ncols));
   return table;
 }
 
@@ -383,8 +381,7 @@ std::string formatSto(const Table& table, int digits) {
   if (table.data.rows() != n || table.data.cols() != m)
     throw std::invalid_argument("formatSto: data is " + std::to_string(table.data.rows()) + "x" +
                                 std::to_string(table.data.cols()) + ", expected " +
-                                std::to_string(n) + "x" + std::to_string(m) +
-                                " (frames x labels)");
+                                std::to_string(n) + "x" + std::to_string(m) + " (frames x labels)");
   for (const auto& l : table.labels) checkLabelText(l, "formatSto");
 
   std::string name = table.name.empty() ? std::string("somato") : table.name;
@@ -428,8 +425,7 @@ void writeCsv(const std::string& path, const std::vector<std::string>& header,
               const std::vector<std::string>& row_names, const Eigen::MatrixXd& values,
               int digits) {
   if (digits < 1 || digits > 17)
-    throw std::invalid_argument("writeCsv: digits must be in 1..17, got " +
-                                std::to_string(digits));
+    throw std::invalid_argument("writeCsv: digits must be in 1..17, got " + std::to_string(digits));
   if (header.size() != static_cast<std::size_t>(values.cols()) + 1)
     throw std::invalid_argument("writeCsv: header has " + std::to_string(header.size()) +
                                 " names, expected " + std::to_string(values.cols() + 1) +

@@ -43,8 +43,10 @@ Mat3 leftJacobianInverse(const Vec3& r) {
   const double t = r.norm();
   const Mat3 S = skew(r);
   double c;  // coefficient of S^2: 1/t^2 - (1 + cos t) / (2 t sin t)
-  if (t < 1e-4) c = 1.0 / 12 + t * t / 720;
-  else c = 1 / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
+  if (t < 1e-4)
+    c = 1.0 / 12 + t * t / 720;
+  else
+    c = 1 / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
   return Mat3::Identity() - 0.5 * S + c * S * S;
 }
 

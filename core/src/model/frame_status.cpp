@@ -5,7 +5,9 @@
 
 namespace somato {
 
-FrameCode frameCode(DistributionStatus status) { return static_cast<FrameCode>(static_cast<int>(status)); }
+FrameCode frameCode(DistributionStatus status) {
+  return static_cast<FrameCode>(static_cast<int>(status));
+}
 
 const char* toString(FrameCode code) {
   if (code == FrameCode::InverseDynamicsFailed) return "inverse-dynamics-failed";

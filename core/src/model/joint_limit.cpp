@@ -1,6 +1,6 @@
 // Anatomical joint limits in joint angles (somato/core/model/joint_limit.h, docs/model-format.md).
-#include <somato/core/model/joint_limit.h>
 #include <somato/core/io/text.h>
+#include <somato/core/model/joint_limit.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -81,7 +81,7 @@ JointAngles anglesFromRotation(const std::string& sequence, const Mat3& R) {
   int a[3];
   axesOrThrow(sequence, a);
   const int i = a[0], j = a[1];
-  const int k = 3 - i - j;  // the axis not in {i, j}
+  const int k = 3 - i - j;                           // the axis not in {i, j}
   const double e = (j == (i + 1) % 3) ? 1.0 : -1.0;  // parity of (i, j, k)
   JointAngles q;
   if (a[2] != i) {  // Cardan: R = Ri(q1) Rj(q2) Rk(q3)
@@ -139,7 +139,8 @@ Vec3 jointLimitExcess(const JointLimit& limit, const JointAngles& q) {
   JointAngles lo, hi;
   jointAngleRanges(limit, q, &lo, &hi);
   Vec3 e;
-  for (int k = 0; k < 3; ++k) e[k] = q[k] < lo[k] ? lo[k] - q[k] : q[k] > hi[k] ? q[k] - hi[k] : 0.0;
+  for (int k = 0; k < 3; ++k)
+    e[k] = q[k] < lo[k] ? lo[k] - q[k] : q[k] > hi[k] ? q[k] - hi[k] : 0.0;
   return e;
 }
 
@@ -208,7 +209,8 @@ std::vector<std::string> checkJointLimit(const JointLimit& limit, const Model& m
     }
     for (size_t k = 0; k < c.by_rad.size(); ++k) {
       const std::string p = what + ", point " + std::to_string(k + 1) + ": ";
-      if (!std::isfinite(c.by_rad[k]) || !std::isfinite(c.min_rad[k]) || !std::isfinite(c.max_rad[k]))
+      if (!std::isfinite(c.by_rad[k]) || !std::isfinite(c.min_rad[k]) ||
+          !std::isfinite(c.max_rad[k]))
         out.push_back(p + "not finite");
       else if (c.min_rad[k] > c.max_rad[k])
         out.push_back(p + "min " + degrees(c.min_rad[k]) + " deg is above max " +

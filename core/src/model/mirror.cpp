@@ -163,31 +163,35 @@ Model mirrorSide(const Model& model, const MirrorNames& n) {
   auto to = [&](const std::string& s) { return hasSuffix(s, n.to); };
   auto from = [&](const std::string& s) { return hasSuffix(s, n.from); };
   regenerate(
-      m.bodies, [&](const Body& e) { return to(e.name); }, [&](const Body& e) { return from(e.name); },
-      [&](const Body& e) { return mirrorBody(e, n); });
+      m.bodies, [&](const Body& e) { return to(e.name); },
+      [&](const Body& e) { return from(e.name); }, [&](const Body& e) { return mirrorBody(e, n); });
   regenerate(
       m.joints, [&](const Joint& e) { return to(e.name); },
-      [&](const Joint& e) { return from(e.name); }, [&](const Joint& e) { return mirrorJoint(e, n); });
+      [&](const Joint& e) { return from(e.name); },
+      [&](const Joint& e) { return mirrorJoint(e, n); });
   regenerate(
       m.virtual_links, [&](const VirtualLink& e) { return to(e.name); },
       [&](const VirtualLink& e) { return from(e.name); },
       [&](const VirtualLink& e) { return mirrorVirtualLink(e, n); });
   regenerate(
-      m.wires, [&](const Wire& e) { return to(e.name); }, [&](const Wire& e) { return from(e.name); },
-      [&](const Wire& e) { return mirrorWire(e, n); });
+      m.wires, [&](const Wire& e) { return to(e.name); },
+      [&](const Wire& e) { return from(e.name); }, [&](const Wire& e) { return mirrorWire(e, n); });
   regenerate(
       m.cartilages, [&](const Cartilage& e) { return to(e.name); },
       [&](const Cartilage& e) { return from(e.name); },
       [&](const Cartilage& e) { return mirrorCartilage(e, n); });
   regenerate(
       m.markers, [&](const Marker& e) { return to(e.body); },
-      [&](const Marker& e) { return from(e.body); }, [&](const Marker& e) { return mirrorMarker(e, n); });
+      [&](const Marker& e) { return from(e.body); },
+      [&](const Marker& e) { return mirrorMarker(e, n); });
   // A limit whose sequence is not valid has no defined mirror image: no copy is made (the
   // original stays, and validate() reports it at its `where`).
   int axes[3];
   regenerate(
       m.joint_limits, [&](const JointLimit& e) { return to(e.joint); },
-      [&](const JointLimit& e) { return from(e.joint) && parseAngleSequence(e.sequence, axes, nullptr); },
+      [&](const JointLimit& e) {
+        return from(e.joint) && parseAngleSequence(e.sequence, axes, nullptr);
+      },
       [&](const JointLimit& e) { return mirrorLimit(e, n); });
   return m;
 }

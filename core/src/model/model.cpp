@@ -25,40 +25,56 @@ int Model::findJointLimit(const std::string& joint) const {
 
 const char* toString(JointType t) {
   switch (t) {
-    case JointType::Free: return "free";
-    case JointType::Ball: return "ball";
-    case JointType::Pin: return "pin";
-    case JointType::Weld: return "weld";
+    case JointType::Free:
+      return "free";
+    case JointType::Ball:
+      return "ball";
+    case JointType::Pin:
+      return "pin";
+    case JointType::Weld:
+      return "weld";
   }
   return "?";
 }
 
 const char* toString(WireKind k) {
   switch (k) {
-    case WireKind::Muscle: return "muscle";
-    case WireKind::Tendon: return "tendon";
-    case WireKind::Ligament: return "ligament";
+    case WireKind::Muscle:
+      return "muscle";
+    case WireKind::Tendon:
+      return "tendon";
+    case WireKind::Ligament:
+      return "ligament";
   }
   return "?";
 }
 
 const char* toString(Geometry::Shape s) {
   switch (s) {
-    case Geometry::Shape::Sphere: return "sphere";
-    case Geometry::Shape::Capsule: return "capsule";
-    case Geometry::Shape::Cylinder: return "cylinder";
-    case Geometry::Shape::Box: return "box";
-    case Geometry::Shape::Ellipsoid: return "ellipsoid";
+    case Geometry::Shape::Sphere:
+      return "sphere";
+    case Geometry::Shape::Capsule:
+      return "capsule";
+    case Geometry::Shape::Cylinder:
+      return "cylinder";
+    case Geometry::Shape::Box:
+      return "box";
+    case Geometry::Shape::Ellipsoid:
+      return "ellipsoid";
   }
   return "?";
 }
 
 int dofCount(JointType t) {
   switch (t) {
-    case JointType::Free: return 6;
-    case JointType::Ball: return 3;
-    case JointType::Pin: return 1;
-    case JointType::Weld: return 0;
+    case JointType::Free:
+      return 6;
+    case JointType::Ball:
+      return 3;
+    case JointType::Pin:
+      return 1;
+    case JointType::Weld:
+      return 0;
   }
   return 0;
 }

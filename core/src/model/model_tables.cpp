@@ -77,13 +77,15 @@ class Reader {
     return v;
   }
   /// "x,y,z" (exactly `n` numbers).
-  std::vector<double> numbers(const Row& r, const std::string& s, size_t n, const std::string& what) {
+  std::vector<double> numbers(const Row& r, const std::string& s, size_t n,
+                              const std::string& what) {
     std::vector<double> v;
     std::string item;
     std::istringstream ss(s);
     while (std::getline(ss, item, ',')) v.push_back(number(r, item, what));
     if (n != 0 && v.size() != n) {
-      problem(r, what + ": expected " + std::to_string(n) + " comma-separated numbers, got '" + s + "'");
+      problem(r, what + ": expected " + std::to_string(n) + " comma-separated numbers, got '" + s +
+                     "'");
       v.resize(n, 0.0);
     }
     return v;
@@ -108,7 +110,8 @@ class Reader {
 };
 
 /// key=value tokens of a row from column `first`; the rest (positional) returned in order.
-std::vector<std::string> splitKeys(const Row& r, size_t first, std::map<std::string, std::string>& keys) {
+std::vector<std::string> splitKeys(const Row& r, size_t first,
+                                   std::map<std::string, std::string>& keys) {
   std::vector<std::string> rest;
   for (size_t i = first; i < r.tokens.size(); ++i) {
     const std::string& t = r.tokens[i];
@@ -148,38 +151,50 @@ Model generateModelFromTables(const std::string& directory) {
       for (size_t i = 1; i < r.tokens.size(); ++i) s += (i > 1 ? " " : "") + r.tokens[i];
       return s;
     };
-    if (key == "name" && rd.enough(r, 2, "name NAME")) m.name = r.tokens[1];
-    else if (key == "description") m.description += (m.description.empty() ? "" : "\n") + rest();
-    else if (key == "mass_kg" && rd.enough(r, 2, "mass_kg M")) body_mass_kg = rd.number(r, r.tokens[1], "mass_kg");
-    else if (key == "stature_m") {}  // documentation only (docs/human53.md)
+    if (key == "name" && rd.enough(r, 2, "name NAME"))
+      m.name = r.tokens[1];
+    else if (key == "description")
+      m.description += (m.description.empty() ? "" : "\n") + rest();
+    else if (key == "mass_kg" && rd.enough(r, 2, "mass_kg M"))
+      body_mass_kg = rd.number(r, r.tokens[1], "mass_kg");
+    else if (key == "stature_m") {
+    }  // documentation only (docs/human53.md)
     else if (key == "specific_tension_Pa" && rd.enough(r, 2, "specific_tension_Pa S"))
       specific_tension_Pa = rd.number(r, r.tokens[1], "specific_tension_Pa");
     else if (key == "ligament_slack_ratio" && rd.enough(r, 2, "ligament_slack_ratio R"))
       ligament_slack_ratio = rd.number(r, r.tokens[1], "ligament_slack_ratio");
     else if (key == "defaults" && rd.enough(r, 3, "defaults KIND stiffness=K damping=D")) {
-      KindDefaults* d = r.tokens[1] == "muscle"     ? &m.muscle_defaults
-                        : r.tokens[1] == "tendon"   ? &m.tendon_defaults
-                        : r.tokens[1] == "ligament" ? &m.ligament_defaults
+      KindDefaults* d = r.tokens[1] == "muscle"      ? &m.muscle_defaults
+                        : r.tokens[1] == "tendon"    ? &m.tendon_defaults
+                        : r.tokens[1] == "ligament"  ? &m.ligament_defaults
                         : r.tokens[1] == "cartilage" ? &m.cartilage_defaults
                                                      : nullptr;
-      if (!d) { rd.problem(r, "unknown kind '" + r.tokens[1] + "'"); continue; }
+      if (!d) {
+        rd.problem(r, "unknown kind '" + r.tokens[1] + "'");
+        continue;
+      }
       std::map<std::string, std::string> keys;
       splitKeys(r, 2, keys);
       for (const auto& [k, v] : keys) {
-        if (k == "stiffness") d->stiffness_N_per_m = rd.number(r, v, k);
-        else if (k == "damping") d->damping_Ns_per_m = rd.number(r, v, k);
-        else rd.problem(r, "unknown key '" + k + "'");
+        if (k == "stiffness")
+          d->stiffness_N_per_m = rd.number(r, v, k);
+        else if (k == "damping")
+          d->damping_Ns_per_m = rd.number(r, v, k);
+        else
+          rd.problem(r, "unknown key '" + k + "'");
       }
     } else if (key != "name" && key != "mass_kg" && key != "specific_tension_Pa" &&
                key != "ligament_slack_ratio" && key != "defaults")
       rd.problem(r, "unknown model setting '" + key + "'");
   }
-  if (body_mass_kg <= 0) rd.problem(rd.dir() + "/model.tsv", 0, "mass_kg", "", "missing or not > 0");
+  if (body_mass_kg <= 0)
+    rd.problem(rd.dir() + "/model.tsv", 0, "mass_kg", "", "missing or not > 0");
 
   // segments.tsv: segment mass_percent
   std::map<std::string, double> segment_percent;
   for (const Row& r : rd.table("segments.tsv"))
-    if (rd.enough(r, 2, "segment mass_percent")) segment_percent[r.tokens[0]] = rd.number(r, r.tokens[1], "mass_percent");
+    if (rd.enough(r, 2, "segment mass_percent"))
+      segment_percent[r.tokens[0]] = rd.number(r, r.tokens[1], "mass_percent");
 
   // bodies.tsv: name joint_name type parent origin_world region segment share com rg ranges_deg
   std::map<std::string, Vec3> origin;  // neutral world position of each body's origin
@@ -200,11 +215,14 @@ Model generateModelFromTables(const std::string& directory) {
       std::istringstream s1(t[6]), s2(t[7]);
       while (std::getline(s1, item, '+')) segs.push_back(item);
       while (std::getline(s2, item, '+')) shares.push_back(item);
-      if (segs.size() != shares.size()) rd.problem(r, "segment and share columns differ in their number of '+' terms");
+      if (segs.size() != shares.size())
+        rd.problem(r, "segment and share columns differ in their number of '+' terms");
       for (size_t i = 0; i < std::min(segs.size(), shares.size()); ++i) {
         const auto seg = segment_percent.find(segs[i]);
-        if (seg == segment_percent.end()) rd.problem(r, "unknown segment '" + segs[i] + "'");
-        else b.mass_kg += body_mass_kg * seg->second / 100 * rd.number(r, shares[i], "share");
+        if (seg == segment_percent.end())
+          rd.problem(r, "unknown segment '" + segs[i] + "'");
+        else
+          b.mass_kg += body_mass_kg * seg->second / 100 * rd.number(r, shares[i], "share");
       }
     }
     b.com_B_m = rd.vec3(r, t[8], "com");
@@ -216,17 +234,23 @@ Model generateModelFromTables(const std::string& directory) {
     j.parent = t[3];
     j.where = b.where;
     const std::string& type = t[2];
-    if (type == "free") j.type = JointType::Free;
-    else if (type == "ball") j.type = JointType::Ball;
-    else if (type == "weld") j.type = JointType::Weld;
+    if (type == "free")
+      j.type = JointType::Free;
+    else if (type == "ball")
+      j.type = JointType::Ball;
+    else if (type == "weld")
+      j.type = JointType::Weld;
     else if (type.rfind("pin:", 0) == 0) {
       j.type = JointType::Pin;
       j.axis = rd.vec3(r, type.substr(4), "pin axis").normalized();
-    } else rd.problem(r, "unknown joint type '" + type + "' (free, ball, pin:x,y,z, weld)");
+    } else
+      rd.problem(r, "unknown joint type '" + type + "' (free, ball, pin:x,y,z, weld)");
     const Vec3 o = rd.vec3(r, t[4], "origin_world");
     const auto parent = origin.find(j.parent);
-    if (parent == origin.end()) rd.problem(r, "parent '" + j.parent + "' is not listed above this row");
-    else j.parent_frame.position_m = o - parent->second;
+    if (parent == origin.end())
+      rd.problem(r, "parent '" + j.parent + "' is not listed above this row");
+    else
+      j.parent_frame.position_m = o - parent->second;
     origin[b.name] = parent == origin.end() ? o : Vec3(parent->second + j.parent_frame.position_m);
     if (t[10] != "-") {
       std::string item;
@@ -251,23 +275,42 @@ Model generateModelFromTables(const std::string& directory) {
   // bones.tsv: body bone...
   for (const Row& r : rd.table("bones.tsv")) {
     const int b = m.findBody(r.tokens[0]);
-    if (b < 0) { rd.problem(r, "unknown body '" + r.tokens[0] + "'"); continue; }
+    if (b < 0) {
+      rd.problem(r, "unknown body '" + r.tokens[0] + "'");
+      continue;
+    }
     m.bodies[b].bones.insert(m.bodies[b].bones.end(), r.tokens.begin() + 1, r.tokens.end());
   }
   // geometry.tsv: body shape size pos
   for (const Row& r : rd.table("geometry.tsv")) {
     if (!rd.enough(r, 4, "body shape size pos")) continue;
     const int b = m.findBody(r.tokens[0]);
-    if (b < 0) { rd.problem(r, "unknown body '" + r.tokens[0] + "'"); continue; }
+    if (b < 0) {
+      rd.problem(r, "unknown body '" + r.tokens[0] + "'");
+      continue;
+    }
     Geometry g;
     const std::string& s = r.tokens[1];
     size_t n = 0;
-    if (s == "sphere") { g.shape = Geometry::Shape::Sphere; n = 1; }
-    else if (s == "capsule") { g.shape = Geometry::Shape::Capsule; n = 2; }
-    else if (s == "cylinder") { g.shape = Geometry::Shape::Cylinder; n = 2; }
-    else if (s == "box") { g.shape = Geometry::Shape::Box; n = 3; }
-    else if (s == "ellipsoid") { g.shape = Geometry::Shape::Ellipsoid; n = 3; }
-    else { rd.problem(r, "unknown shape '" + s + "'"); continue; }
+    if (s == "sphere") {
+      g.shape = Geometry::Shape::Sphere;
+      n = 1;
+    } else if (s == "capsule") {
+      g.shape = Geometry::Shape::Capsule;
+      n = 2;
+    } else if (s == "cylinder") {
+      g.shape = Geometry::Shape::Cylinder;
+      n = 2;
+    } else if (s == "box") {
+      g.shape = Geometry::Shape::Box;
+      n = 3;
+    } else if (s == "ellipsoid") {
+      g.shape = Geometry::Shape::Ellipsoid;
+      n = 3;
+    } else {
+      rd.problem(r, "unknown shape '" + s + "'");
+      continue;
+    }
     const std::vector<double> size = rd.numbers(r, r.tokens[2], n, "size");
     for (size_t i = 0; i < n; ++i) g.size_m[i] = size[i];
     g.pose.position_m = rd.vec3(r, r.tokens[3], "pos");
@@ -282,8 +325,10 @@ Model generateModelFromTables(const std::string& directory) {
     v.default_pose.position_m = rd.vec3(r, r.tokens[2], "pos");
     v.where = {r.file, r.line};
     const auto p = origin.find(v.parent);
-    if (p == origin.end()) rd.problem(r, "unknown parent body '" + v.parent + "'");
-    else origin[v.name] = p->second + v.default_pose.position_m;
+    if (p == origin.end())
+      rd.problem(r, "unknown parent body '" + v.parent + "'");
+    else
+      origin[v.name] = p->second + v.default_pose.position_m;
     m.virtual_links.push_back(v);
   }
 
@@ -307,19 +352,27 @@ Model generateModelFromTables(const std::string& directory) {
       const std::vector<std::string> pts = splitKeys(r, 2, keys);
       int parts = 1;
       if (keys.count("parts")) parts = static_cast<int>(rd.number(r, keys["parts"], "parts"));
-      if (parts < 1) { rd.problem(r, "parts must be >= 1"); parts = 1; }
+      if (parts < 1) {
+        rd.problem(r, "parts must be >= 1");
+        parts = 1;
+      }
       // Points: ends of the fan line.
       std::vector<std::string> bodies;
       std::vector<Vec3> a, b;
       for (const std::string& p : pts) {
         const size_t colon = p.find(':');
-        if (colon == std::string::npos) { rd.problem(r, "point '" + p + "' is not body:x,y,z"); continue; }
+        if (colon == std::string::npos) {
+          rd.problem(r, "point '" + p + "' is not body:x,y,z");
+          continue;
+        }
         bodies.push_back(p.substr(0, colon));
         const std::string coords = p.substr(colon + 1);
         const size_t tilde = coords.find('~');
         a.push_back(rd.vec3(r, coords.substr(0, tilde), "point"));
-        b.push_back(tilde == std::string::npos ? a.back() : rd.vec3(r, coords.substr(tilde + 1), "point"));
-        if (tilde != std::string::npos && parts == 1) rd.problem(r, "a fan point (~) needs parts > 1");
+        b.push_back(tilde == std::string::npos ? a.back()
+                                               : rd.vec3(r, coords.substr(tilde + 1), "point"));
+        if (tilde != std::string::npos && parts == 1)
+          rd.problem(r, "a fan point (~) needs parts > 1");
       }
       for (int i = 1; i <= parts; ++i) {
         const double s = parts == 1 ? 0.0 : double(i - 1) / double(parts - 1);
@@ -336,14 +389,21 @@ Model generateModelFromTables(const std::string& directory) {
           Cartilage c;
           c.name = name;
           c.where = {r.file, r.line};
-          if (points.size() != 2) { rd.problem(r, "a cartilage has exactly two points"); continue; }
+          if (points.size() != 2) {
+            rd.problem(r, "a cartilage has exactly two points");
+            continue;
+          }
           c.a = points[0];
           c.b = points[1];
-          if (keys.count("k")) c.stiffness_N_per_m = rd.number(r, keys["k"], "k");
-          else rd.problem(r, "cartilage needs k= (stiffness, N/m)");
+          if (keys.count("k"))
+            c.stiffness_N_per_m = rd.number(r, keys["k"], "k");
+          else
+            rd.problem(r, "cartilage needs k= (stiffness, N/m)");
           if (keys.count("damping")) c.damping_Ns_per_m = rd.number(r, keys["damping"], "damping");
-          if (keys.count("area_m2")) c.contact_area_m2 = rd.number(r, keys["area_m2"], "area_m2");
-          else rd.problem(r, "cartilage needs area_m2= (contact area)");
+          if (keys.count("area_m2"))
+            c.contact_area_m2 = rd.number(r, keys["area_m2"], "area_m2");
+          else
+            rd.problem(r, "cartilage needs area_m2= (contact area)");
           c.rest_length_m = length;
           m.cartilages.push_back(c);
         } else {
@@ -357,12 +417,14 @@ Model generateModelFromTables(const std::string& directory) {
             if (keys.count("pcsa_cm2"))
               w.max_isometric_force_N =
                   rd.number(r, keys["pcsa_cm2"], "pcsa_cm2") * 1e-4 * specific_tension_Pa / parts;
-            else rd.problem(r, "muscle needs pcsa_cm2= (physiological cross-section, cm^2)");
+            else
+              rd.problem(r, "muscle needs pcsa_cm2= (physiological cross-section, cm^2)");
             w.slack_length_m = length;
           } else if (kind == "tendon") {
             w.kind = WireKind::Tendon;
             allowed = {"muscle", "parts"};
-            if (keys.count("muscle")) w.muscle = parts == 1 ? keys["muscle"] : partName(keys["muscle"], i);
+            if (keys.count("muscle"))
+              w.muscle = parts == 1 ? keys["muscle"] : partName(keys["muscle"], i);
             w.slack_length_m = length;
           } else if (kind == "ligament") {
             w.kind = WireKind::Ligament;
@@ -371,7 +433,8 @@ Model generateModelFromTables(const std::string& directory) {
             const double ratio = keys.count("slack_ratio")
                                      ? rd.number(r, keys["slack_ratio"], "slack_ratio")
                                      : ligament_slack_ratio;
-            if (!(ratio > 0)) rd.problem(r, "slack_ratio must be > 0 (slack length / neutral length)");
+            if (!(ratio > 0))
+              rd.problem(r, "slack_ratio must be > 0 (slack length / neutral length)");
             w.slack_length_m = length * ratio;
           } else {
             rd.problem(r, "unknown kind '" + kind + "' (muscle, tendon, ligament, cartilage)");
@@ -382,7 +445,8 @@ Model generateModelFromTables(const std::string& directory) {
         if (i == 1) {
           allowed.insert("parts");
           for (const auto& kv : keys)
-            if (!allowed.count(kv.first)) rd.problem(r, "unknown key '" + kv.first + "' for a " + kind);
+            if (!allowed.count(kv.first))
+              rd.problem(r, "unknown key '" + kv.first + "' for a " + kind);
         }
       }
     }
@@ -399,9 +463,11 @@ Model generateModelFromTables(const std::string& directory) {
     k.where = {r.file, r.line};
     m.markers.push_back(k);
     if (r.tokens[3] == "yes") {
-      if (hasSuffix(k.body, "_r")) rd.problem(r, "markers on right-side bodies are mirrored anyway: use 'no'");
+      if (hasSuffix(k.body, "_r"))
+        rd.problem(r, "markers on right-side bodies are mirrored anyway: use 'no'");
       midline_mirrors.push_back(mirrorMarker(k, MirrorNames{}));
-    } else if (r.tokens[3] != "no") rd.problem(r, "mirror must be yes or no");
+    } else if (r.tokens[3] != "no")
+      rd.problem(r, "mirror must be yes or no");
   }
   m.markers.insert(m.markers.end(), midline_mirrors.begin(), midline_mirrors.end());
 
@@ -426,8 +492,11 @@ Model generateModelFromTables(const std::string& directory) {
       continue;
     }
     if (!rd.enough(r, 6, "joint sequence angle name range coupled")) continue;
-    if (l.sequence.empty()) l.sequence = t[1];
-    else if (l.sequence != t[1]) rd.problem(r, "sequence '" + t[1] + "' differs from the joint's first row ('" + l.sequence + "')");
+    if (l.sequence.empty())
+      l.sequence = t[1];
+    else if (l.sequence != t[1])
+      rd.problem(
+          r, "sequence '" + t[1] + "' differs from the joint's first row ('" + l.sequence + "')");
     const double n = rd.number(r, t[2], "angle");
     if (n != 1 && n != 2 && n != 3) {
       rd.problem(r, "angle '" + t[2] + "' is not 1, 2 or 3");
@@ -440,7 +509,8 @@ Model generateModelFromTables(const std::string& directory) {
     ar.name = t[3] == "-" ? "" : t[3];
     if (t[4] != "-") {
       const size_t colon = t[4].find(':');
-      if (colon == std::string::npos) rd.problem(r, "range '" + t[4] + "' is not min:max (degrees) or -");
+      if (colon == std::string::npos)
+        rd.problem(r, "range '" + t[4] + "' is not min:max (degrees) or -");
       else {
         ar.min_rad = rd.number(r, t[4].substr(0, colon), "range min") * deg;
         ar.max_rad = rd.number(r, t[4].substr(colon + 1), "range max") * deg;
@@ -451,7 +521,8 @@ Model generateModelFromTables(const std::string& directory) {
       const size_t eq = t[5].find('=');
       const std::string by = eq == std::string::npos ? "" : t[5].substr(0, eq);
       if (by != "q1" && by != "q2" && by != "q3") {
-        rd.problem(r, "coupled '" + t[5] + "' is not qN=by:min:max,... (N = 1, 2, 3; degrees) or -");
+        rd.problem(r,
+                   "coupled '" + t[5] + "' is not qN=by:min:max,... (N = 1, 2, 3; degrees) or -");
         continue;
       }
       JointAngleCoupling c;
@@ -479,7 +550,9 @@ Model generateModelFromTables(const std::string& directory) {
     }
   }
   for (const JointLimit& l : m.joint_limits)
-    if (l.sequence.empty()) rd.problem(l.where.file, l.where.line, "joint_limit", l.joint, "has no angle rows (only a source row)");
+    if (l.sequence.empty())
+      rd.problem(l.where.file, l.where.line, "joint_limit", l.joint,
+                 "has no angle rows (only a source row)");
 
   if (!rd.problems().empty()) throw InputError(rd.problems());
   // The left side (joint limits included) is the mirror image of the right.
@@ -498,7 +571,8 @@ std::string generateModelXml(const std::string& directory) {
   ss << in.rdbuf();
   std::string header = ss.str();
   if (header.find("--") != std::string::npos)
-    throw std::runtime_error("'" + header_path + "' contains '--', which an XML comment cannot hold");
+    throw std::runtime_error("'" + header_path +
+                             "' contains '--', which an XML comment cannot hold");
   while (!header.empty() && (header.back() == '\n' || header.back() == ' ')) header.pop_back();
   std::string xml = writeModel(m);
   if (xml.rfind("<?xml", 0) == 0) xml.erase(0, xml.find('\n') + 1);

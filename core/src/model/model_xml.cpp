@@ -8,14 +8,13 @@
 // parseModel() runs both and throws one InputError with every problem, sorted by line.
 // When a value cannot be read the parser stores a harmless placeholder so that validate()
 // does not report the same problem a second time.
-#include <somato/core/model/model_xml.h>
-#include <somato/core/model/joint_limit.h>
 #include <somato/core/io/text.h>
+#include <somato/core/model/joint_limit.h>
+#include <somato/core/model/model_xml.h>
 #include <tinyxml2.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <map>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -24,6 +23,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <map>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -247,8 +247,8 @@ class Validator {
       report(where, element, name, what + " is not finite (" + shortestNumber(value) + ")");
     else if (allow_zero ? value < 0 : value <= 0)
       report(where, element, name,
-             what + (allow_zero ? " must be >= 0" : " must be > 0") + " (is " + shortestNumber(value) +
-                 ")");
+             what + (allow_zero ? " must be >= 0" : " must be > 0") + " (is " +
+                 shortestNumber(value) + ")");
   }
 
   void checkModel() {
@@ -914,9 +914,9 @@ class Parser {
     model->name = attribute(root, "name");
     model->gravity_m_per_s2 = vec3(root, "gravity", c, model->gravity_m_per_s2);
 
-    const std::vector<std::string> allowed = {"description", "defaults",  "body",   "joint",
-                                              "virtual_link", "wire",     "cartilage", "marker",
-                                              "fixed", "joint_limit"};
+    const std::vector<std::string> allowed = {"description",  "defaults",   "body",      "joint",
+                                              "virtual_link", "wire",       "cartilage", "marker",
+                                              "fixed",        "joint_limit"};
     int description_line = 0;
     for (const XMLElement* e : children(root, c)) {
       const std::string tag = e->Name();
@@ -1269,7 +1269,8 @@ class Parser {
   // An angle number attribute (1, 2, 3 in the file; 0, 1, 2 returned); -1 if bad (reported).
   int angleIndex(const XMLElement* e, const char* attr, const Context& c) {
     if (!e->Attribute(attr)) {
-      report(c, std::string("missing attribute '") + attr + "' (1, 2 or 3: the angle's place in the sequence)");
+      report(c, std::string("missing attribute '") + attr +
+                    "' (1, 2 or 3: the angle's place in the sequence)");
       return -1;
     }
     const std::optional<double> v = number(e, attr, c);
@@ -1319,8 +1320,9 @@ class Parser {
             unknownChild(x, cc, {"point"}, "coupled");
             continue;
           }
-          const Context pc = subContext(c, x, "coupled " + std::to_string(couplings) +
-                                                  ", point " + std::to_string(++points) + ": ");
+          const Context pc = subContext(c, x,
+                                        "coupled " + std::to_string(couplings) + ", point " +
+                                            std::to_string(++points) + ": ");
           checkAttributes(x, pc, {"by", "min", "max"});
           for (const XMLElement* y : children(x, pc)) unknownChild(y, pc, {}, "point");
           const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -1333,8 +1335,7 @@ class Parser {
           k.max_rad.push_back(hi);
         }
         if (points == 0) report(cc, "has no <point> (by, min, max)");
-        if (k.angle >= 0 && k.by >= 0 && !k.by_rad.empty())
-          limit.couplings.push_back(k);
+        if (k.angle >= 0 && k.by >= 0 && !k.by_rad.empty()) limit.couplings.push_back(k);
       } else {
         unknownChild(child, c, {"angle", "coupled"}, "joint_limit");
       }

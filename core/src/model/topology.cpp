@@ -21,8 +21,8 @@ Topology buildTopology(const Model& model) {
   for (size_t j = 0; j < model.joints.size(); ++j)
     cand.push_back({model.joints[j].parent, model.joints[j].child, static_cast<int>(j), -1});
   for (size_t v = 0; v < model.virtual_links.size(); ++v)
-    cand.push_back({model.virtual_links[v].parent, model.virtual_links[v].name, -1,
-                    static_cast<int>(v)});
+    cand.push_back(
+        {model.virtual_links[v].parent, model.virtual_links[v].name, -1, static_cast<int>(v)});
 
   Topology topo;
   std::unordered_map<std::string, int> placed;  // link name -> link index
@@ -113,8 +113,10 @@ int Topology::commonAncestor(int a, int b) const {
   while (a != b) {
     const int da = a < 0 ? 0 : links[a].depth;
     const int db = b < 0 ? 0 : links[b].depth;
-    if (da >= db) a = links[a].parent;
-    else b = links[b].parent;
+    if (da >= db)
+      a = links[a].parent;
+    else
+      b = links[b].parent;
   }
   return a;
 }
@@ -147,9 +149,14 @@ Eigen::VectorXd defaultCoordinates(const Model& model, const Topology& topology)
         c.segment<3>(o) = J.default_rotation_rad;
         c.segment<3>(o + 3) = J.default_position_m;
         break;
-      case JointType::Ball: c.segment<3>(o) = J.default_rotation_rad; break;
-      case JointType::Pin: c[o] = J.default_angle_rad; break;
-      case JointType::Weld: break;
+      case JointType::Ball:
+        c.segment<3>(o) = J.default_rotation_rad;
+        break;
+      case JointType::Pin:
+        c[o] = J.default_angle_rad;
+        break;
+      case JointType::Weld:
+        break;
     }
   }
   return c;

@@ -44,13 +44,20 @@ Tokens tokenize(const std::string& s, std::size_t begin, std::size_t end, int fi
 }
 
 bool channelFromName(const std::string& n, BvhChannel& c) {
-  if (n == "Xposition") c = BvhChannel::Xposition;
-  else if (n == "Yposition") c = BvhChannel::Yposition;
-  else if (n == "Zposition") c = BvhChannel::Zposition;
-  else if (n == "Xrotation") c = BvhChannel::Xrotation;
-  else if (n == "Yrotation") c = BvhChannel::Yrotation;
-  else if (n == "Zrotation") c = BvhChannel::Zrotation;
-  else return false;
+  if (n == "Xposition")
+    c = BvhChannel::Xposition;
+  else if (n == "Yposition")
+    c = BvhChannel::Yposition;
+  else if (n == "Zposition")
+    c = BvhChannel::Zposition;
+  else if (n == "Xrotation")
+    c = BvhChannel::Xrotation;
+  else if (n == "Yrotation")
+    c = BvhChannel::Yrotation;
+  else if (n == "Zrotation")
+    c = BvhChannel::Zrotation;
+  else
+    return false;
   return true;
 }
 
@@ -70,7 +77,8 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
   out.path = file;
   // MOTION: the first line that is exactly "MOTION" (blanks aside).
   std::size_t motion_at = std::string::npos;
-  for (std::size_t pos = text.find("MOTION"); pos != std::string::npos; pos = text.find("MOTION", pos + 1)) {
+  for (std::size_t pos = text.find("MOTION"); pos != std::string::npos;
+       pos = text.find("MOTION", pos + 1)) {
     std::size_t b = pos, e = pos + 6;
     while (b > 0 && (text[b - 1] == ' ' || text[b - 1] == '\t')) --b;
     while (e < text.size() && (text[e] == ' ' || text[e] == '\t' || text[e] == '\r')) ++e;
@@ -87,17 +95,20 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
 
   auto lineAt = [&]() { return t.done() ? motion_line : t.line[t.i]; };
   auto next = [&](const char* what) -> const std::string& {
-    if (t.done()) fail(motion_line, "HIERARCHY", std::string("unexpected MOTION while reading ") + what);
+    if (t.done())
+      fail(motion_line, "HIERARCHY", std::string("unexpected MOTION while reading ") + what);
     return t.text[t.i++];
   };
   auto number = [&](const char* what) {
     const int line = lineAt();
     const std::string& s = next(what);
     double v;
-    if (!parseDouble(s, v) || !std::isfinite(v)) fail(line, what, "'" + s + "' is not a finite number");
+    if (!parseDouble(s, v) || !std::isfinite(v))
+      fail(line, what, "'" + s + "' is not a finite number");
     return v;
   };
-  if (next("HIERARCHY") != "HIERARCHY") fail(t.line[0], "HIERARCHY", "the file must start with HIERARCHY");
+  if (next("HIERARCHY") != "HIERARCHY")
+    fail(t.line[0], "HIERARCHY", "the file must start with HIERARCHY");
 
   // Iterative descent: a stack of open joints (-2 marks an End Site block).
   std::vector<int> stack;
@@ -106,7 +117,8 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
     const std::string kw = next("keyword");
     if (kw == "ROOT" || kw == "JOINT") {
       if (kw == "ROOT" && !stack.empty()) fail(line, "ROOT", "ROOT inside another joint");
-      if (kw == "JOINT" && (stack.empty() || stack.back() < 0)) fail(line, "JOINT", "JOINT outside a joint");
+      if (kw == "JOINT" && (stack.empty() || stack.back() < 0))
+        fail(line, "JOINT", "JOINT outside a joint");
       BvhJoint j;
       j.name = next("joint name");
       j.parent = stack.empty() ? -1 : stack.back();
@@ -125,22 +137,26 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
       if (stack.empty()) fail(line, "OFFSET", "OFFSET outside a joint");
       Eigen::Vector3d o;
       for (int k = 0; k < 3; ++k) o(k) = number("OFFSET");
-      if (stack.back() >= 0) out.joints[stack.back()].offset = o;
-      else out.joints[-2 - stack.back()].end_sites.back() = o;
+      if (stack.back() >= 0)
+        out.joints[stack.back()].offset = o;
+      else
+        out.joints[-2 - stack.back()].end_sites.back() = o;
     } else if (kw == "CHANNELS") {
       if (stack.empty() || stack.back() < 0) fail(line, "CHANNELS", "CHANNELS outside a joint");
       BvhJoint& j = out.joints[stack.back()];
       if (!j.channels.empty()) fail(line, "CHANNELS", "second CHANNELS line for '" + j.name + "'");
       const double n = number("CHANNELS");
-      if (n < 0 || n > 6 || n != std::floor(n)) fail(line, "CHANNELS", "channel count must be 0..6");
+      if (n < 0 || n > 6 || n != std::floor(n))
+        fail(line, "CHANNELS", "channel count must be 0..6");
       j.first_channel = out.channel_count;
       for (int k = 0; k < static_cast<int>(n); ++k) {
         const int cl = lineAt();
         const std::string& name = next("channel name");
         BvhChannel c;
         if (!channelFromName(name, c))
-          fail(cl, "CHANNELS", "'" + name + "' is not a channel name (" + std::to_string(static_cast<int>(n)) +
-                                   " channels declared for '" + j.name + "')");
+          fail(cl, "CHANNELS",
+               "'" + name + "' is not a channel name (" + std::to_string(static_cast<int>(n)) +
+                   " channels declared for '" + j.name + "')");
         j.channels.push_back(c);
       }
       out.channel_count += static_cast<int>(n);
@@ -151,7 +167,11 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
       fail(line, "HIERARCHY", "unknown keyword '" + kw + "'");
     }
   }
-  if (!stack.empty()) fail(motion_line, "HIERARCHY", "unbalanced braces: '" + std::string(stack.back() >= 0 ? out.joints[stack.back()].name : "End Site") + "' is not closed");
+  if (!stack.empty())
+    fail(motion_line, "HIERARCHY",
+         "unbalanced braces: '" +
+             std::string(stack.back() >= 0 ? out.joints[stack.back()].name : "End Site") +
+             "' is not closed");
   if (out.joints.empty()) fail(motion_line, "HIERARCHY", "no joints");
 
   // MOTION: "Frames: N", "Frame Time: dt", rows.
@@ -168,8 +188,10 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
     ls >> a;
     if (a == "Frames:") {
       double v;
-      if (!(ls >> b) || !parseDouble(b, v) || v < 0 || v != std::floor(v) || v > static_cast<double>(text.size()))
-        fail(line_no, "Frames", "'" + b + "' is not a frame count (or more frames than the file has lines)");
+      if (!(ls >> b) || !parseDouble(b, v) || v < 0 || v != std::floor(v) ||
+          v > static_cast<double>(text.size()))
+        fail(line_no, "Frames",
+             "'" + b + "' is not a frame count (or more frames than the file has lines)");
       frames = static_cast<int>(v);
     } else if (a == "Frame") {
       ls >> b;
@@ -196,15 +218,22 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
     while (ls >> s) {
       double v;
       if (!parseDouble(s, v) || !std::isfinite(v))
-        fail(line_no, "frame", "frame " + std::to_string(row + 1) + ", value " + std::to_string(k + 1) + ": '" + s + "' is not a finite number");
+        fail(line_no, "frame",
+             "frame " + std::to_string(row + 1) + ", value " + std::to_string(k + 1) + ": '" + s +
+                 "' is not a finite number");
       if (k < out.channel_count) out.motion(row, k) = v;
       ++k;
     }
     if (k != out.channel_count)
-      fail(line_no, "frame", "frame " + std::to_string(row + 1) + " has " + std::to_string(k) + " values, the hierarchy has " + std::to_string(out.channel_count) + " channels");
+      fail(line_no, "frame",
+           "frame " + std::to_string(row + 1) + " has " + std::to_string(k) +
+               " values, the hierarchy has " + std::to_string(out.channel_count) + " channels");
     ++row;
   }
-  if (row < frames) fail(line_no, "MOTION", "Frames: says " + std::to_string(frames) + " but the file has " + std::to_string(row) + " frame rows");
+  if (row < frames)
+    fail(line_no, "MOTION",
+         "Frames: says " + std::to_string(frames) + " but the file has " + std::to_string(row) +
+             " frame rows");
   return out;
 }
 
@@ -223,10 +252,17 @@ Eigen::Matrix3d bvhLocalRotation(const BvhFile& bvh, int joint, int frame) {
   for (std::size_t k = 0; k < j.channels.size(); ++k) {
     const double a = bvh.motion(frame, j.first_channel + static_cast<int>(k)) * kDeg;
     switch (j.channels[k]) {
-      case BvhChannel::Xrotation: R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); break;
-      case BvhChannel::Yrotation: R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix(); break;
-      case BvhChannel::Zrotation: R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix(); break;
-      default: break;
+      case BvhChannel::Xrotation:
+        R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix();
+        break;
+      case BvhChannel::Yrotation:
+        R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+        break;
+      case BvhChannel::Zrotation:
+        R = R * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        break;
+      default:
+        break;
     }
   }
   return R;
@@ -234,7 +270,8 @@ Eigen::Matrix3d bvhLocalRotation(const BvhFile& bvh, int joint, int frame) {
 
 void bvhPose(const BvhFile& bvh, int frame, BvhPose& pose) {
   if (frame < 0 || frame >= bvh.frames())
-    throw std::out_of_range("bvhPose: frame " + std::to_string(frame) + " outside 0.." + std::to_string(bvh.frames() - 1));
+    throw std::out_of_range("bvhPose: frame " + std::to_string(frame) + " outside 0.." +
+                            std::to_string(bvh.frames() - 1));
   const std::size_t n = bvh.joints.size();
   if (pose.R_PJ.size() != n) {
     pose.R_PJ.resize(n);

@@ -1,6 +1,6 @@
 // C3D reader (somato/core/motion/c3d.h). Every byte read goes through Reader, which checks bounds.
-#include <somato/core/motion/c3d.h>
 #include <somato/core/io/text.h>
+#include <somato/core/motion/c3d.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -33,8 +33,8 @@ int toInt(double v, int fallback, double lo = 0, double hi = 65535) {
   return static_cast<int>(v);
 }
 
-[[noreturn]] void fail(const std::string& file, const std::string& element,
-                       const std::string& name, const std::string& message) {
+[[noreturn]] void fail(const std::string& file, const std::string& element, const std::string& name,
+                       const std::string& message) {
   Diagnostic d;
   d.file = file;
   d.element = element;
@@ -60,8 +60,7 @@ class Reader {
     if (off > b_.size() || n > b_.size() - off)
       fail(file_, element, "",
            what + " at byte " + std::to_string(off) + " (" + std::to_string(n) +
-               " bytes) runs past the end of the file (" + std::to_string(b_.size()) +
-               " bytes)");
+               " bytes) runs past the end of the file (" + std::to_string(b_.size()) + " bytes)");
   }
   std::uint8_t u8(std::size_t off, const std::string& element, const std::string& what) const {
     need(off, 1, element, what);
@@ -70,13 +69,11 @@ class Reader {
   std::int8_t i8(std::size_t off, const std::string& element, const std::string& what) const {
     return static_cast<std::int8_t>(u8(off, element, what));
   }
-  std::uint16_t u16(std::size_t off, const std::string& element,
-                    const std::string& what) const {
+  std::uint16_t u16(std::size_t off, const std::string& element, const std::string& what) const {
     need(off, 2, element, what);
     return u16At(off);
   }
-  std::int16_t i16(std::size_t off, const std::string& element,
-                   const std::string& what) const {
+  std::int16_t i16(std::size_t off, const std::string& element, const std::string& what) const {
     return static_cast<std::int16_t>(u16(off, element, what));
   }
   float f32(std::size_t off, const std::string& element, const std::string& what) const {
@@ -91,7 +88,8 @@ class Reader {
 
   // Unchecked (the caller has checked the whole range with need()).
   std::uint16_t u16At(std::size_t off) const {
-    if (proc_ == C3dProcessor::Mips) return static_cast<std::uint16_t>((b_[off] << 8) | b_[off + 1]);
+    if (proc_ == C3dProcessor::Mips)
+      return static_cast<std::uint16_t>((b_[off] << 8) | b_[off + 1]);
     return static_cast<std::uint16_t>(b_[off] | (b_[off + 1] << 8));
   }
   float f32At(std::size_t off) const {
@@ -99,9 +97,11 @@ class Reader {
     if (proc_ == C3dProcessor::Dec) return decodeVax(p);
     std::uint32_t u;
     if (proc_ == C3dProcessor::Mips)
-      u = (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
+      u = (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) |
+          p[3];
     else
-      u = (std::uint32_t(p[3]) << 24) | (std::uint32_t(p[2]) << 16) | (std::uint32_t(p[1]) << 8) | p[0];
+      u = (std::uint32_t(p[3]) << 24) | (std::uint32_t(p[2]) << 16) | (std::uint32_t(p[1]) << 8) |
+          p[0];
     float f;
     std::memcpy(&f, &u, 4);
     return f;
@@ -157,7 +157,8 @@ void parseParameters(const Reader& r, std::size_t start, C3dFile& out) {
   int record = 0;
   while (pos + 2 <= end) {
     ++record;
-    const std::string where = "record " + std::to_string(record) + " at byte " + std::to_string(pos);
+    const std::string where =
+        "record " + std::to_string(record) + " at byte " + std::to_string(pos);
     const int len_signed = r.i8(pos, el, where + ": name length");
     const int id = r.i8(pos + 1, el, where + ": group id");
     if (len_signed == 0 || id == 0) break;  // end of parameters (zero-filled rest of block)
@@ -170,7 +171,8 @@ void parseParameters(const Reader& r, std::size_t start, C3dFile& out) {
                  " name holds non-printable bytes (corrupt parameter section)");
     const std::string name = upper(trimBlanks(raw_name));
     const std::size_t off_pos = pos + 2 + len;
-    const std::uint16_t raw_next = r.u16(off_pos, el, where + " ('" + name + "'): offset to next record");
+    const std::uint16_t raw_next =
+        r.u16(off_pos, el, where + " ('" + name + "'): offset to next record");
     // An offset past the section is recovered from the record's own sizes (checked below
     // against the section end); a warning says so.
     const bool bad_offset = raw_next != 0 && off_pos + raw_next > end;
@@ -232,9 +234,12 @@ void parseParameters(const Reader& r, std::size_t start, C3dFile& out) {
         p.numbers.resize(count);
         for (std::size_t i = 0; i < count; ++i) {
           const std::size_t o = q + i * elem;
-          if (p.type == 1) p.numbers[i] = r.i8(o, el, where);
-          else if (p.type == 2) p.numbers[i] = r.i16(o, el, where);
-          else p.numbers[i] = r.f32(o, el, where);
+          if (p.type == 1)
+            p.numbers[i] = r.i8(o, el, where);
+          else if (p.type == 2)
+            p.numbers[i] = r.i16(o, el, where);
+          else
+            p.numbers[i] = r.f32(o, el, where);
         }
       }
       q += count * elem;
@@ -360,8 +365,8 @@ void readForcePlates(const std::string& file, C3dFile& out) {
     const std::string pname = "FORCE_PLATFORM plate " + std::to_string(k + 1);
     if (static_cast<int>(type_p.numbers.size()) <= k)
       fail(file, "parameter", "FORCE_PLATFORM:TYPE",
-           "has " + std::to_string(type_p.numbers.size()) + " entries, fewer than USED = " +
-               std::to_string(nplates));
+           "has " + std::to_string(type_p.numbers.size()) +
+               " entries, fewer than USED = " + std::to_string(nplates));
     C3dForcePlate fp;
     fp.type = toInt(type_p.numbers[k], 0);
     if (fp.type < 1 || fp.type > 4) {
@@ -375,7 +380,8 @@ void readForcePlates(const std::string& file, C3dFile& out) {
     if (origin_p.numbers.size() < static_cast<std::size_t>(3 * (k + 1)))
       fail(file, "parameter", "FORCE_PLATFORM:ORIGIN", "too few values for " + pname);
     const int nch = fp.type == 3 ? 8 : 6;
-    if (per_plate_ch < nch || channel_p.numbers.size() < static_cast<std::size_t>(per_plate_ch * (k + 1)))
+    if (per_plate_ch < nch ||
+        channel_p.numbers.size() < static_cast<std::size_t>(per_plate_ch * (k + 1)))
       fail(file, "parameter", "FORCE_PLATFORM:CHANNEL",
            "needs " + std::to_string(nch) + " channels for " + pname + " (type " +
                std::to_string(fp.type) + ")");
@@ -397,7 +403,7 @@ void readForcePlates(const std::string& file, C3dFile& out) {
     }
     fp.centre_m = fp.corners_m.rowwise().mean();
     for (int j = 0; j < 3; ++j) fp.origin_m(j) = origin_p.numbers[3 * k + j] * s;
-    if (fp.type == 1) fp.origin_m.head<2>().setZero();  // type 1 uses only the depth
+    if (fp.type == 1) fp.origin_m.head<2>().setZero();    // type 1 uses only the depth
     if (fp.origin_m.z() > 0) fp.origin_m = -fp.origin_m;  // written with either sign
     fp.cal_matrix.setIdentity();
     if (fp.type == 4) {
@@ -439,8 +445,7 @@ void readForcePlates(const std::string& file, C3dFile& out) {
         if (fp.type == 3) {
           // Kistler: fx12 fx34 fy14 fy23 fz1 fz2 fz3 fz4; ORIGIN = (a, b, az0).
           F_P << ch[0] + ch[1], ch[2] + ch[3], ch[4] + ch[5] + ch[6] + ch[7];
-          M_P << o.y() * (ch[4] + ch[5] - ch[6] - ch[7]),
-              o.x() * (ch[5] + ch[6] - ch[4] - ch[7]),
+          M_P << o.y() * (ch[4] + ch[5] - ch[6] - ch[7]), o.x() * (ch[5] + ch[6] - ch[4] - ch[7]),
               o.y() * (ch[1] - ch[0]) + o.x() * (ch[2] - ch[3]);
           M_P += F_P.cross(Eigen::Vector3d(0, 0, o.z()));
         } else {
@@ -531,13 +536,16 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
              " (must be 2 or later)");
   const std::size_t pstart = (param_block - 1) * kBlock;
   const std::uint8_t proc = r.u8(pstart + 3, "parameter section", "processor type byte");
-  if (proc == 84) r.setProcessor(C3dProcessor::Intel);
-  else if (proc == 85) r.setProcessor(C3dProcessor::Dec);
-  else if (proc == 86) r.setProcessor(C3dProcessor::Mips);
+  if (proc == 84)
+    r.setProcessor(C3dProcessor::Intel);
+  else if (proc == 85)
+    r.setProcessor(C3dProcessor::Dec);
+  else if (proc == 86)
+    r.setProcessor(C3dProcessor::Mips);
   else
     fail(file, "parameter section", "",
-         "unknown processor type " + std::to_string(proc) +
-             " at byte " + std::to_string(pstart + 3) + " (expected 84 Intel, 85 DEC, 86 MIPS)");
+         "unknown processor type " + std::to_string(proc) + " at byte " +
+             std::to_string(pstart + 3) + " (expected 84 Intel, 85 DEC, 86 MIPS)");
   out.processor = r.processor();
 
   // Header words (1-based word n at byte 2(n-1)).
@@ -557,8 +565,9 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
   if (const std::vector<double>* ps = numbersOf(out, "POINT", "SCALE")) {
     if (std::isfinite((*ps)[0]) && (*ps)[0] != 0) {
       if (((*ps)[0] < 0) != (hdr_scale < 0))
-        out.warnings.push_back({file, 0, "parameter", "POINT:SCALE",
-                                "sign disagrees with the header scale; the header decides the storage"});
+        out.warnings.push_back(
+            {file, 0, "parameter", "POINT:SCALE",
+             "sign disagrees with the header scale; the header decides the storage"});
       scale = std::abs((*ps)[0]) * (hdr_scale < 0 ? -1 : 1);
     }
   }
@@ -595,10 +604,11 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
     } else {
       out.point_to_m = 1e-3;
       if (npoints > 0 || numbersOf(out, "FORCE_PLATFORM", "USED"))
-        out.warnings.push_back({file, 0, "parameter", "POINT:UNITS",
-                                (out.point_units.empty() ? std::string("absent")
-                                                         : "unknown unit '" + out.point_units + "'") +
-                                    "; millimetres assumed"});
+        out.warnings.push_back(
+            {file, 0, "parameter", "POINT:UNITS",
+             (out.point_units.empty() ? std::string("absent")
+                                      : "unknown unit '" + out.point_units + "'") +
+                 "; millimetres assumed"});
     }
   }
 
@@ -644,7 +654,8 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
       if (pf->type == 2 && v < 0) v += 65536;
       const int pframes = toInt(v, -1, 0, 2e9);
       if (pframes < 0)
-        fail(file, "parameter", "POINT:FRAMES", "value " + std::to_string(v) + " is not a frame count");
+        fail(file, "parameter", "POINT:FRAMES",
+             "value " + std::to_string(v) + " is not a frame count");
       if (pframes != frames) {
         out.warnings.push_back({file, 0, "parameter", "POINT:FRAMES",
                                 "is " + std::to_string(pframes) + " but the header frames " +
@@ -682,11 +693,12 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
                                   std::to_string(have) + " frames read"});
       frames = static_cast<int>(have);
     } else {
-    fail(file, "data", "",
-         "data for " + std::to_string(frames) + " frames (" + std::to_string(per_frame) +
-             " bytes each from byte " + std::to_string(dstart) + ") runs past the end of the file (" +
-             std::to_string(bytes.size()) + " bytes): only " + std::to_string(have) +
-             " complete frames and part of the next (truncated file?)");
+      fail(file, "data", "",
+           "data for " + std::to_string(frames) + " frames (" + std::to_string(per_frame) +
+               " bytes each from byte " + std::to_string(dstart) +
+               ") runs past the end of the file (" + std::to_string(bytes.size()) +
+               " bytes): only " + std::to_string(have) +
+               " complete frames and part of the next (truncated file?)");
     }
   }
   out.frames = frames;
@@ -742,9 +754,12 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
       const Eigen::Index row = static_cast<Eigen::Index>(f) * out.analog_per_frame + s;
       for (int c = 0; c < nchannels; ++c, o += word) {
         double raw;
-        if (out.float_storage) raw = r.f32At(o);
-        else if (unsigned_analog) raw = r.u16At(o);
-        else raw = static_cast<std::int16_t>(r.u16At(o));
+        if (out.float_storage)
+          raw = r.f32At(o);
+        else if (unsigned_analog)
+          raw = r.u16At(o);
+        else
+          raw = static_cast<std::int16_t>(r.u16At(o));
         out.analog(row, c) = (raw - aoffset(c)) * ascale(c) * gen_scale;
       }
     }
@@ -754,8 +769,10 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
   // nothing usable (basketball.c3d: all residual words are -1).
   if (npoints > 0 && frames > 0 && nchannels == 0 && out.points.array().isNaN().all())
     fail(file, "data", "",
-         "every one of the " + std::to_string(npoints) + " points is invalid (negative residual "
-         "word) in all " + std::to_string(frames) + " frames and there is no analog data");
+         "every one of the " + std::to_string(npoints) +
+             " points is invalid (negative residual "
+             "word) in all " +
+             std::to_string(frames) + " frames and there is no analog data");
 
   readEvents(r, out);
   readForcePlates(file, out);

@@ -1,8 +1,8 @@
 // External loads: OpenSim ExternalLoads .xml + GRF tables, C3D force platforms, somato's
 // load tables, resampling onto a motion (somato/core/motion/external_loads.h).
+#include <somato/core/io/text.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
-#include <somato/core/io/text.h>
 
 #include <tinyxml2.h>
 
@@ -79,7 +79,8 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
   if (!out.datafile.empty()) {
     namespace fs = std::filesystem;
     const fs::path p(out.datafile);
-    out.datafile_path = (p.is_absolute() || base_dir.empty()) ? p.string() : (fs::path(base_dir) / p).string();
+    out.datafile_path =
+        (p.is_absolute() || base_dir.empty()) ? p.string() : (fs::path(base_dir) / p).string();
   }
   const XMLElement* objects = el->FirstChildElement("objects");
   for (const XMLElement* f = objects ? objects->FirstChildElement() : nullptr; f;
@@ -97,8 +98,10 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
       const std::string tag = c->Name(), v = elementText(c);
       if (tag == "isDisabled") {
         const std::string b = lower(v);
-        if (b == "true" || b == "1") s.disabled = true;
-        else if (b == "false" || b == "0") s.disabled = false;
+        if (b == "true" || b == "1")
+          s.disabled = true;
+        else if (b == "false" || b == "0")
+          s.disabled = false;
         else
           problems.push_back({file_label, c->GetLineNum(), "ExternalForce", fname,
                               "isDisabled must be true or false, got '" + v + "'"});
@@ -122,11 +125,13 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
     if (s.applied_to_body.empty())
       problems.push_back({file_label, s.line, "ExternalForce", fname, "no <applied_to_body>"});
     if (s.force_identifier.empty() && s.torque_identifier.empty())
-      problems.push_back({file_label, s.line, "ExternalForce", fname,
-                          "neither <force_identifier> nor <torque_identifier>: the force applies nothing"});
+      problems.push_back(
+          {file_label, s.line, "ExternalForce", fname,
+           "neither <force_identifier> nor <torque_identifier>: the force applies nothing"});
     if (s.force_identifier.empty() && !s.point_identifier.empty())
-      problems.push_back({file_label, s.line, "ExternalForce", fname,
-                          "<point_identifier> '" + s.point_identifier + "' without a <force_identifier>"});
+      problems.push_back(
+          {file_label, s.line, "ExternalForce", fname,
+           "<point_identifier> '" + s.point_identifier + "' without a <force_identifier>"});
     out.forces.push_back(std::move(s));
   }
   if (out.forces.empty() && problems.empty())
@@ -140,8 +145,9 @@ ExternalLoadsFile readExternalLoadsXml(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     const int err = errno;
-    throw InputError({{path, 0, "file", "",
-                       "cannot open '" + path + "'" + (err ? std::string(": ") + std::strerror(err) : "")}});
+    throw InputError(
+        {{path, 0, "file", "",
+          "cannot open '" + path + "'" + (err ? std::string(": ") + std::strerror(err) : "")}});
   }
   std::ostringstream s;
   s << in.rdbuf();
@@ -190,11 +196,13 @@ std::vector<LoadTrack> loadTracksFromOpenSim(const ExternalLoadsFile& loads, con
   std::vector<Diagnostic> problems;
   std::vector<LoadTrack> tracks;
   if (data.rows() < 1)
-    throw InputError({{data_path, 0, "", "", "no rows (the external loads of " + loads.path + " need data)"}});
+    throw InputError(
+        {{data_path, 0, "", "", "no rows (the external loads of " + loads.path + " need data)"}});
   for (const ExternalForceSpec& s : loads.forces) {
     if (s.disabled) {
       if (warnings)
-        warnings->push_back({loads.path, s.line, "ExternalForce", s.name, "isDisabled is true: skipped"});
+        warnings->push_back(
+            {loads.path, s.line, "ExternalForce", s.name, "isDisabled is true: skipped"});
       continue;
     }
     LoadTrack tr;
@@ -217,8 +225,9 @@ std::vector<LoadTrack> loadTracksFromOpenSim(const ExternalLoadsFile& loads, con
       std::string why;
       const std::vector<int> cols = selectColumns(data, *ids[part], why);
       if (cols.empty()) {
-        problems.push_back({loads.path, s.line, "ExternalForce", s.name,
-                            std::string(what[part]) + " '" + *ids[part] + "' in " + data_path + " " + why});
+        problems.push_back(
+            {loads.path, s.line, "ExternalForce", s.name,
+             std::string(what[part]) + " '" + *ids[part] + "' in " + data_path + " " + why});
         ok = false;
         continue;
       }
@@ -255,8 +264,8 @@ std::vector<LoadTrack> loadTracksFromSomatoTable(
     bool known = false;
     for (const char* x : suffix) known = known || s == x;
     if (!known) {
-      problems.push_back({file, 0, "column", label,
-                          "expected <body>.fx/.fy/.fz/.mx/.my/.mz/.px/.py/.pz"});
+      problems.push_back(
+          {file, 0, "column", label, "expected <body>.fx/.fy/.fz/.mx/.my/.mz/.px/.py/.pz"});
       continue;
     }
     const std::string body = label.substr(0, dot);
@@ -306,16 +315,21 @@ Eigen::Matrix3d labToModelRotation(const std::string& spec_in) {
     char* end = nullptr;
     const double x = std::strtod(item.c_str(), &end);
     if (item.empty() || *end != 0 || !std::isfinite(x))
-      throw std::invalid_argument("lab frame '" + spec_in + "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML)");
+      throw std::invalid_argument(
+          "lab frame '" + spec_in +
+          "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML)");
     v.push_back(x);
   }
   if (v.size() != 9)
-    throw std::invalid_argument("lab frame '" + spec_in + "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML), got " +
-                                std::to_string(v.size()) + " numbers");
+    throw std::invalid_argument(
+        "lab frame '" + spec_in +
+        "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML), got " +
+        std::to_string(v.size()) + " numbers");
   R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
   if ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
       std::abs(R.determinant() - 1) > 1e-6)
-    throw std::invalid_argument("lab frame '" + spec_in + "': not a rotation (R R^T = I and det R = +1 to 1e-6)");
+    throw std::invalid_argument("lab frame '" + spec_in +
+                                "': not a rotation (R R^T = I and det R = +1 to 1e-6)");
   return R;
 }
 
@@ -328,7 +342,8 @@ std::vector<LoadTrack> loadTracksFromC3d(const C3dFile& c3d, const C3dLoadOption
     if (number < 1 || number > nplates) {
       problems.push_back({c3d.path, 0, "FORCE_PLATFORM", std::to_string(number),
                           "no force platform " + std::to_string(number) + " (the file has " +
-                              std::to_string(nplates) + " usable platform" + (nplates == 1 ? "" : "s") + ")"});
+                              std::to_string(nplates) + " usable platform" +
+                              (nplates == 1 ? "" : "s") + ")"});
       continue;
     }
     if (std::find(seen.begin(), seen.end(), number) != seen.end()) {
@@ -392,7 +407,8 @@ Eigen::Vector3d pointAt(const CandidatePoints& c, double t, Eigen::Index& hint) 
   if (m == 1) return std::abs(t - c.time_s[0]) <= 1e-9 ? Eigen::Vector3d(c.point_m.col(0)) : nan;
   const double step0 = c.time_s[1] - c.time_s[0], step1 = c.time_s[m - 1] - c.time_s[m - 2];
   if (t < c.time_s[0]) return t >= c.time_s[0] - step0 ? Eigen::Vector3d(c.point_m.col(0)) : nan;
-  if (t > c.time_s[m - 1]) return t <= c.time_s[m - 1] + step1 ? Eigen::Vector3d(c.point_m.col(m - 1)) : nan;
+  if (t > c.time_s[m - 1])
+    return t <= c.time_s[m - 1] + step1 ? Eigen::Vector3d(c.point_m.col(m - 1)) : nan;
   if (hint < 0 || hint >= m - 1 || c.time_s[hint] > t) hint = 0;
   while (hint + 2 < m && c.time_s[hint + 1] <= t) ++hint;
   const double a = (t - c.time_s[hint]) / (c.time_s[hint + 1] - c.time_s[hint]);
@@ -412,11 +428,14 @@ double median(std::vector<double> v) {
 
 PlateAssignment assignPlatesToBodies(const std::vector<PlateSignal>& plates,
                                      const std::vector<CandidatePoints>& candidates,
-                                     const PlateAssignmentOptions& o, const std::string& file_label) {
+                                     const PlateAssignmentOptions& o,
+                                     const std::string& file_label) {
   if (!(o.force_threshold_N > 0) || !std::isfinite(o.force_threshold_N))
-    throw std::invalid_argument("plate assignment: the force threshold must be > 0 N, got " + num(o.force_threshold_N));
+    throw std::invalid_argument("plate assignment: the force threshold must be > 0 N, got " +
+                                num(o.force_threshold_N));
   if (!(o.max_distance_m > 0) || !std::isfinite(o.max_distance_m))
-    throw std::invalid_argument("plate assignment: the distance limit must be > 0 m, got " + num(o.max_distance_m));
+    throw std::invalid_argument("plate assignment: the distance limit must be > 0 m, got " +
+                                num(o.max_distance_m));
   if (candidates.empty()) throw std::invalid_argument("plate assignment: no candidate bodies");
   for (const PlateSignal& p : plates)
     if (p.force_N.cols() != p.time_s.size() || p.cop_m.cols() != p.time_s.size())
@@ -424,11 +443,12 @@ PlateAssignment assignPlatesToBodies(const std::vector<PlateSignal>& plates,
                                   ": force, CoP and time have different sample counts");
   for (const CandidatePoints& c : candidates) {
     if (c.point_m.cols() != c.time_s.size())
-      throw std::invalid_argument("plate assignment: candidate '" + c.body + "': points and times have different counts");
+      throw std::invalid_argument("plate assignment: candidate '" + c.body +
+                                  "': points and times have different counts");
     for (Eigen::Index k = 0; k + 1 < c.time_s.size(); ++k)
       if (!(c.time_s[k + 1] > c.time_s[k]))
-        throw std::invalid_argument("plate assignment: candidate '" + c.body + "': times do not increase at " +
-                                    std::to_string(k + 1));
+        throw std::invalid_argument("plate assignment: candidate '" + c.body +
+                                    "': times do not increase at " + std::to_string(k + 1));
   }
   PlateAssignment out;
   const std::size_t nc = candidates.size();
@@ -490,25 +510,29 @@ PlateAssignment assignPlatesToBodies(const std::vector<PlateSignal>& plates,
         }
         if (with_point) c.other_nearer_fraction = static_cast<double>(other) / with_point;
       }
-      const std::string where = "force platform " + std::to_string(p.plate) + ", " + contactSpan(p, c);
+      const std::string where =
+          "force platform " + std::to_string(p.plate) + ", " + contactSpan(p, c);
       if (c.nearest < 0) {
-        out.warnings.push_back({file_label, 0, "", "",
-                                where + ": loaded, but no candidate body has a known point there (no CoP or "
-                                        "no valid points); the load is not applied"});
+        out.warnings.push_back(
+            {file_label, 0, "", "",
+             where + ": loaded, but no candidate body has a known point there (no CoP or "
+                     "no valid points); the load is not applied"});
       } else if (c.median_distance_m > o.max_distance_m) {
-        out.warnings.push_back({file_label, 0, "", "",
-                                where + ": loaded, but the nearest body '" + candidates[c.nearest].body + "' (" +
-                                    candidates[c.nearest].what + ") is " + num(c.median_distance_m) +
-                                    " m from the CoP (median), more than the limit " + num(o.max_distance_m) +
-                                    " m; the load is not applied"});
+        out.warnings.push_back(
+            {file_label, 0, "", "",
+             where + ": loaded, but the nearest body '" + candidates[c.nearest].body + "' (" +
+                 candidates[c.nearest].what + ") is " + num(c.median_distance_m) +
+                 " m from the CoP (median), more than the limit " + num(o.max_distance_m) +
+                 " m; the load is not applied"});
       } else {
         c.candidate = c.nearest;
         if (c.other_nearer_fraction > 0.25)
-          out.warnings.push_back({file_label, 0, "", "",
-                                  where + ": given to '" + candidates[c.nearest].body + "' (median " +
-                                      num(c.median_distance_m) + " m), but another body was nearer at " +
-                                      num(std::round(100 * c.other_nearer_fraction)) +
-                                      "% of the samples (two feet on the plate without unloading it?)"});
+          out.warnings.push_back(
+              {file_label, 0, "", "",
+               where + ": given to '" + candidates[c.nearest].body + "' (median " +
+                   num(c.median_distance_m) + " m), but another body was nearer at " +
+                   num(std::round(100 * c.other_nearer_fraction)) +
+                   "% of the samples (two feet on the plate without unloading it?)"});
       }
       out.contacts.push_back(c);
     }
@@ -520,7 +544,8 @@ std::vector<PlateSignal> plateSignalsFromC3d(const C3dFile& c3d, const C3dLoadOp
   if (c3d.force_plates.empty())
     throw InputError({{c3d.path, 0, "FORCE_PLATFORM", "", "no usable force platforms"}});
   if (!(c3d.analog_rate_Hz > 0))
-    throw InputError({{c3d.path, 0, "ANALOG", "RATE", "no analog rate: the force platforms have no sample times"}});
+    throw InputError({{c3d.path, 0, "ANALOG", "RATE",
+                       "no analog rate: the force platforms have no sample times"}});
   std::vector<PlateSignal> out;
   for (std::size_t i = 0; i < c3d.force_plates.size(); ++i) {
     const C3dForcePlate& fp = c3d.force_plates[i];
@@ -528,7 +553,8 @@ std::vector<PlateSignal> plateSignalsFromC3d(const C3dFile& c3d, const C3dLoadOp
     s.plate = static_cast<int>(i) + 1;
     const Eigen::Index n = fp.force_N.cols();
     s.time_s.resize(n);
-    for (Eigen::Index k = 0; k < n; ++k) s.time_s[k] = o.time_offset_s + static_cast<double>(k) / c3d.analog_rate_Hz;
+    for (Eigen::Index k = 0; k < n; ++k)
+      s.time_s[k] = o.time_offset_s + static_cast<double>(k) / c3d.analog_rate_Hz;
     s.force_N = o.R_model_lab * fp.force_N;
     s.cop_m = (o.R_model_lab * fp.cop_m).colwise() + o.lab_origin_in_model_m;
     s.samples_per_frame = c3d.analog_per_frame;
@@ -539,7 +565,8 @@ std::vector<PlateSignal> plateSignalsFromC3d(const C3dFile& c3d, const C3dLoadOp
 }
 
 CandidatePoints markerCentroidPoints(const C3dFile& c3d, const std::string& body,
-                                     const std::vector<std::string>& markers, const C3dLoadOptions& o) {
+                                     const std::vector<std::string>& markers,
+                                     const C3dLoadOptions& o) {
   std::vector<int> idx;
   std::vector<Diagnostic> problems;
   std::string what;
@@ -551,7 +578,8 @@ CandidatePoints markerCentroidPoints(const C3dFile& c3d, const std::string& body
     idx.push_back(k);
     what += (what.empty() ? "" : "+") + m;
   }
-  if (markers.empty()) problems.push_back({c3d.path, 0, "POINT", "", "body '" + body + "': no markers given"});
+  if (markers.empty())
+    problems.push_back({c3d.path, 0, "POINT", "", "body '" + body + "': no markers given"});
   if (!problems.empty()) throw InputError(problems);
   if (!(c3d.point_rate_Hz > 0))
     throw InputError({{c3d.path, 0, "POINT", "RATE", "no point rate: the markers have no times"}});
@@ -570,8 +598,9 @@ CandidatePoints markerCentroidPoints(const C3dFile& c3d, const std::string& body
       sum += p;
       ++valid;
     }
-    c.point_m.col(f) = valid ? Eigen::Vector3d(o.R_model_lab * (sum / valid) + o.lab_origin_in_model_m)
-                             : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    c.point_m.col(f) =
+        valid ? Eigen::Vector3d(o.R_model_lab * (sum / valid) + o.lab_origin_in_model_m)
+              : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   }
   return c;
 }
@@ -593,7 +622,8 @@ std::vector<LoadTrack> loadTracksFromC3dAssignment(const C3dFile& c3d, const C3d
       tr.name = "platform" + std::to_string(pi + 1);
       tr.body = candidates[j].body;
       tr.has_point = tr.has_torque = true;
-      tr.source = c3d.path + ": force platform " + std::to_string(pi + 1) + " (automatic, on '" + tr.body + "')";
+      tr.source = c3d.path + ": force platform " + std::to_string(pi + 1) + " (automatic, on '" +
+                  tr.body + "')";
       tr.file = c3d.path;
       tr.time_s.resize(n);
       tr.values = Eigen::MatrixXd::Zero(n, 9);
@@ -603,7 +633,8 @@ std::vector<LoadTrack> loadTracksFromC3dAssignment(const C3dFile& c3d, const C3d
         tr.values.block<1, 3>(k, 3) = C.transpose();
       }
       for (const PlateContact* c : mine) {
-        if (c->last_sample >= n) throw std::invalid_argument("plate assignment does not match the C3D file's samples");
+        if (c->last_sample >= n)
+          throw std::invalid_argument("plate assignment does not match the C3D file's samples");
         for (Eigen::Index k = c->first_sample; k <= c->last_sample; ++k) {
           tr.values.block<1, 3>(k, 0) = (o.R_model_lab * p.force_N.col(k)).transpose();
           tr.values.block<1, 3>(k, 6) = (o.R_model_lab * p.moment_Nm.col(k)).transpose();
@@ -633,7 +664,8 @@ Eigen::MatrixXd resampleLoadTrack(const LoadTrack& track, const Eigen::VectorXd&
     try {
       if (!isUniformGrid(ts)) {
         std::vector<double> steps(static_cast<std::size_t>(n - 1));
-        for (Eigen::Index k = 0; k + 1 < n; ++k) steps[static_cast<std::size_t>(k)] = ts[k + 1] - ts[k];
+        for (Eigen::Index k = 0; k + 1 < n; ++k)
+          steps[static_cast<std::size_t>(k)] = ts[k + 1] - ts[k];
         std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
         const double h = steps[steps.size() / 2];
         const Eigen::Index m = static_cast<Eigen::Index>(std::floor((t1 - t0) / h + 1e-9)) + 1;
@@ -644,7 +676,8 @@ Eigen::MatrixXd resampleLoadTrack(const LoadTrack& track, const Eigen::VectorXd&
       const double rate = static_cast<double>(ts.size() - 1) / (ts[ts.size() - 1] - ts[0]);
       lowPassZeroLag(v, rate, cutoff_Hz);
     } catch (const std::invalid_argument& e) {
-      throw InputError({{track.file, 0, "", "", track.source + ": filtering the loads: " + e.what()}});
+      throw InputError(
+          {{track.file, 0, "", "", track.source + ": filtering the loads: " + e.what()}});
     }
   }
   const Eigen::Index m = ts.size();

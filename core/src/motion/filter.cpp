@@ -63,7 +63,8 @@ bool isUniformGrid(const Eigen::VectorXd& t) {
   if (n < 3) return true;
   const double dt = (t[n - 1] - t[0]) / (n - 1);
   for (int k = 1; k < n; ++k)
-    if (std::abs(t[k] - t[k - 1] - dt) > 1e-9 * std::max(std::abs(dt), 1e-300) + 1e-12 * std::abs(t[k]))
+    if (std::abs(t[k] - t[k - 1] - dt) >
+        1e-9 * std::max(std::abs(dt), 1e-300) + 1e-12 * std::abs(t[k]))
       return false;
   return true;
 }
@@ -123,9 +124,9 @@ Eigen::MatrixXd resampleCubic(const Eigen::VectorXd& t, const Eigen::MatrixXd& y
 
 void lowPassZeroLag(Eigen::Ref<Eigen::MatrixXd> columns, double fs, double fc) {
   if (!(fs > 0) || !(fc > 0) || !(fc < 0.5 * fs))
-    throw std::invalid_argument("low-pass cut-off " + std::to_string(fc) +
-                                " Hz must be in (0, " + std::to_string(0.5 * fs) +
-                                ") Hz (half the sampling rate " + std::to_string(fs) + " Hz)");
+    throw std::invalid_argument("low-pass cut-off " + std::to_string(fc) + " Hz must be in (0, " +
+                                std::to_string(0.5 * fs) + ") Hz (half the sampling rate " +
+                                std::to_string(fs) + " Hz)");
   const int n = static_cast<int>(columns.rows());
   if (n < 2) throw std::invalid_argument("low-pass: need at least 2 frames");
   Biquad sections[2];
@@ -153,8 +154,9 @@ void lowPassZeroLag(Eigen::Ref<Eigen::MatrixXd> columns, double fs, double fc) {
 void differentiateUniform(const Eigen::MatrixXd& x, double h, Eigen::MatrixXd& d1,
                           Eigen::MatrixXd& d2) {
   const int n = static_cast<int>(x.rows());
-  if (n < 5) throw std::invalid_argument("differentiation needs at least 5 frames, got " +
-                                         std::to_string(n));
+  if (n < 5)
+    throw std::invalid_argument("differentiation needs at least 5 frames, got " +
+                                std::to_string(n));
   if (!(h > 0)) throw std::invalid_argument("differentiation: time step must be positive");
   d1.resize(n, x.cols());
   d2.resize(n, x.cols());
@@ -162,7 +164,8 @@ void differentiateUniform(const Eigen::MatrixXd& x, double h, Eigen::MatrixXd& d
   for (int k = 2; k < n - 2; ++k) {
     d1.row(k) = (x.row(k - 2) - 8.0 * x.row(k - 1) + 8.0 * x.row(k + 1) - x.row(k + 2)) * i12h;
     d2.row(k) = (-x.row(k - 2) + 16.0 * x.row(k - 1) - 30.0 * x.row(k) + 16.0 * x.row(k + 1) -
-                 x.row(k + 2)) * i12hh;
+                 x.row(k + 2)) *
+                i12hh;
   }
   // One-sided 5-point stencils on the samples 0..4 (offsets s = 0, 1 from the edge),
   // exact for polynomials of degree 4; mirrored (sign of d1 flipped) at the other end.
@@ -194,8 +197,9 @@ FilteredMotion filterMotion(const Topology& topo, const Eigen::VectorXd& time_s,
                                 std::to_string(topo.ncoord) + ", got " +
                                 std::to_string(coordinates.rows()) + " x " +
                                 std::to_string(coordinates.cols()));
-  if (n < 5) throw std::invalid_argument("the motion has " + std::to_string(n) +
-                                         " frames; inverse dynamics needs at least 5");
+  if (n < 5)
+    throw std::invalid_argument("the motion has " + std::to_string(n) +
+                                " frames; inverse dynamics needs at least 5");
   for (int k = 1; k < n; ++k)
     if (!(time_s[k] > time_s[k - 1]))
       throw std::invalid_argument("time not strictly increasing at frame " + std::to_string(k));
@@ -203,7 +207,10 @@ FilteredMotion filterMotion(const Topology& topo, const Eigen::VectorXd& time_s,
 
   // Channels: quaternions (4 per ball/free link, sign-continuous) and scalars (positions,
   // pin angles).
-  struct Chan { int link, coord, col; bool rotation; };
+  struct Chan {
+    int link, coord, col;
+    bool rotation;
+  };
   std::vector<Chan> chans;
   int ncols = 0;
   for (int l = 0; l < static_cast<int>(topo.links.size()); ++l) {
@@ -248,8 +255,9 @@ FilteredMotion filterMotion(const Topology& topo, const Eigen::VectorXd& time_s,
   if (rate > 0) {
     const double span = time_s[n - 1] - time_s[0];
     const int m = static_cast<int>(std::floor(span * rate * (1 + 1e-12))) + 1;
-    if (m < 5) throw std::invalid_argument("resampling at " + std::to_string(rate) +
-                                           " Hz leaves fewer than 5 frames");
+    if (m < 5)
+      throw std::invalid_argument("resampling at " + std::to_string(rate) +
+                                  " Hz leaves fewer than 5 frames");
     out.time_s = Eigen::VectorXd::LinSpaced(m, time_s[0], time_s[0] + (m - 1) / rate);
     x = resampleCubic(time_s, raw, out.time_s);
     out.resampled = true;

@@ -1,9 +1,9 @@
 // BVH retargeting onto a model (somato/core/motion/retarget.h, docs/retargeting.md).
 #include <somato/core/motion/retarget.h>
 
-#include <somato/core/model/joint_limit.h>
 #include <somato/core/io/table.h>  // parseDouble
 #include <somato/core/io/text.h>
+#include <somato/core/model/joint_limit.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -92,9 +92,14 @@ void linkPoses(const Topology& topo, const Eigen::VectorXd& q, std::vector<Eigen
         R_FM = rot(q.segment<3>(L.coord_offset));
         p_FM = q.segment<3>(L.coord_offset + 3);
         break;
-      case JointType::Ball: R_FM = rot(q.segment<3>(L.coord_offset)); break;
-      case JointType::Pin: R_FM = Eigen::AngleAxisd(q[L.coord_offset], L.pin_axis_F).toRotationMatrix(); break;
-      case JointType::Weld: break;
+      case JointType::Ball:
+        R_FM = rot(q.segment<3>(L.coord_offset));
+        break;
+      case JointType::Pin:
+        R_FM = Eigen::AngleAxisd(q[L.coord_offset], L.pin_axis_F).toRotationMatrix();
+        break;
+      case JointType::Weld:
+        break;
     }
     const Eigen::Matrix3d R_GM = R_GF * R_FM;
     const Vec3 p_GM = p_GF + R_GF * p_FM;
@@ -117,7 +122,9 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
   RetargetMap map;
   map.path = file;
   std::vector<Diagnostic> problems;
-  auto bad = [&](int line, const std::string& what) { problems.push_back({file, line, "", "", what}); };
+  auto bad = [&](int line, const std::string& what) {
+    problems.push_back({file, line, "", "", what});
+  };
   bool have_axes = false, have_unit = false;
   std::istringstream in(text);
   std::string raw;
@@ -133,7 +140,9 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
     const std::string& key = tok[0];
     if (key == "axes") {
       if (tok.size() != 4) {
-        bad(line, "axes: expected three axes (the BVH axis along the model's X, Y, Z), e.g. 'axes +Z +Y -X'");
+        bad(line,
+            "axes: expected three axes (the BVH axis along the model's X, Y, Z), e.g. 'axes +Z +Y "
+            "-X'");
         continue;
       }
       Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
@@ -173,23 +182,29 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
         map.first_frame = static_cast<int>(f);
     } else if (key == "root") {
       if (tok.size() < 3) {
-        bad(line, "root: expected 'root <bvh joint> <model free joint> [origin=J,..] [scale=S] [offset=x,y,z]'");
+        bad(line,
+            "root: expected 'root <bvh joint> <model free joint> [origin=J,..] [scale=S] "
+            "[offset=x,y,z]'");
         continue;
       }
-      if (map.root_line) bad(line, "root: given twice (first on line " + std::to_string(map.root_line) + ")");
+      if (map.root_line)
+        bad(line, "root: given twice (first on line " + std::to_string(map.root_line) + ")");
       map.root_bvh = tok[1];
       map.root_joint = tok[2];
       map.root_line = line;
       for (size_t i = 3; i < tok.size(); ++i) {
         const auto eq = tok[i].find('=');
-        const std::string k = tok[i].substr(0, eq), v = eq == std::string::npos ? "" : tok[i].substr(eq + 1);
+        const std::string k = tok[i].substr(0, eq),
+                          v = eq == std::string::npos ? "" : tok[i].substr(eq + 1);
         if (k == "origin" && !v.empty()) {
           map.root_origin = split(v, ',');
         } else if (k == "scale") {
-          if (!parseDouble(v, map.root_scale) || !(map.root_scale > 0) || !std::isfinite(map.root_scale))
+          if (!parseDouble(v, map.root_scale) || !(map.root_scale > 0) ||
+              !std::isfinite(map.root_scale))
             bad(line, "root: scale='" + v + "' is not a positive number");
         } else if (k == "offset") {
-          if (!parseVec3(v, map.root_offset_m)) bad(line, "root: offset='" + v + "' is not x,y,z (m)");
+          if (!parseVec3(v, map.root_offset_m))
+            bad(line, "root: offset='" + v + "' is not x,y,z (m)");
         } else {
           bad(line, "root: unknown key '" + tok[i] + "' (origin=, scale=, offset=)");
         }
@@ -204,10 +219,13 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
       b.bvh_joint = tok[2];
       b.line = line;
       for (const RetargetBody& o : map.bodies)
-        if (o.body == b.body) bad(line, "body '" + b.body + "' is mapped twice (first on line " + std::to_string(o.line) + ")");
+        if (o.body == b.body)
+          bad(line, "body '" + b.body + "' is mapped twice (first on line " +
+                        std::to_string(o.line) + ")");
       for (size_t i = 3; i < tok.size(); ++i) {
         const auto eq = tok[i].find('=');
-        const std::string k = tok[i].substr(0, eq), v = eq == std::string::npos ? "" : tok[i].substr(eq + 1);
+        const std::string k = tok[i].substr(0, eq),
+                          v = eq == std::string::npos ? "" : tok[i].substr(eq + 1);
         std::string why;
         if (k == "rest") {
           if (!parseRotation(v, b.R_rest, why)) bad(line, "body '" + b.body + "': rest: " + why);
@@ -221,8 +239,10 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
             for (const std::string& p : split(v, ',')) {
               const auto c = p.find(':');
               double w;
-              if (c == std::string::npos || c == 0 || !parseDouble(p.substr(c + 1), w) || !std::isfinite(w) || w < 0) {
-                bad(line, "body '" + b.body + "': spread: '" + p + "' is not <joint>:<weight >= 0> (or use even, range)");
+              if (c == std::string::npos || c == 0 || !parseDouble(p.substr(c + 1), w) ||
+                  !std::isfinite(w) || w < 0) {
+                bad(line, "body '" + b.body + "': spread: '" + p +
+                              "' is not <joint>:<weight >= 0> (or use even, range)");
                 continue;
               }
               b.weights.push_back({p.substr(0, c), w});
@@ -231,7 +251,8 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
         } else if (k == "align") {
           const auto c = v.find(':');
           if (c == std::string::npos || c == 0 || c + 1 == v.size()) {
-            bad(line, "body '" + b.body + "': align='" + v + "': expected <model body>:<bvh joint>[/end]");
+            bad(line, "body '" + b.body + "': align='" + v +
+                          "': expected <model body>:<bvh joint>[/end]");
           } else {
             b.align_body = v.substr(0, c);
             b.align_bvh = v.substr(c + 1);
@@ -244,17 +265,21 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
           }
         } else if (k == "keep") {
           double s;
-          if (v == "xyz") b.keep_axis = -1;
+          if (v == "xyz")
+            b.keep_axis = -1;
           else if (!parseAxis(v, b.keep_axis, s) || v[0] == '+' || v[0] == '-')
             bad(line, "body '" + b.body + "': keep='" + v + "': expected x, y, z or xyz");
         } else {
-          bad(line, "body '" + b.body + "': unknown key '" + tok[i] + "' (rest=, align=, spread=, keep=)");
+          bad(line, "body '" + b.body + "': unknown key '" + tok[i] +
+                        "' (rest=, align=, spread=, keep=)");
         }
       }
       map.bodies.push_back(b);
     } else if (key == "limb") {
       if (tok.size() < 3) {
-        bad(line, "limb: expected two or more model joints, proximal to distal (e.g. 'limb hip_r knee_r ankle_r')");
+        bad(line,
+            "limb: expected two or more model joints, proximal to distal (e.g. 'limb hip_r knee_r "
+            "ankle_r')");
         continue;
       }
       RetargetLimb l;
@@ -287,7 +312,9 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
     : map_(map), bvh_(bvh), model_(model), topo_(topology) {
   std::vector<Diagnostic> problems;
   const std::string& file = map.path;
-  auto bad = [&](int line, const std::string& what) { problems.push_back({file, line, "", "", what}); };
+  auto bad = [&](int line, const std::string& what) {
+    problems.push_back({file, line, "", "", what});
+  };
   auto bvhJoint = [&](const std::string& name, int line) {
     const int j = bvh.findJoint(name);
     if (j < 0) bad(line, "BVH joint '" + name + "' is not in " + bvh.path);
@@ -306,10 +333,12 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
   for (const std::string& o : map.root_origin) origin_joints_.push_back(bvhJoint(o, map.root_line));
   if (map.root_origin.empty()) origin_joints_.push_back(root_bvh_);
   for (const Link& L : topology.links)
-    if (!L.is_virtual && L.joint_name == map.root_joint) root_link_ = static_cast<int>(&L - topology.links.data());
+    if (!L.is_virtual && L.joint_name == map.root_joint)
+      root_link_ = static_cast<int>(&L - topology.links.data());
   if (root_link_ < 0)
     bad(map.root_line, "root: model joint '" + map.root_joint + "' is not in the model");
-  else if (topology.links[root_link_].type != JointType::Free || topology.links[root_link_].parent != -1)
+  else if (topology.links[root_link_].type != JointType::Free ||
+           topology.links[root_link_].parent != -1)
     bad(map.root_line, "root: model joint '" + map.root_joint + "' is not a free joint to ground");
 
   // Bodies, in link order.
@@ -320,8 +349,10 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
     const RetargetBody& b = map.bodies[r];
     const int link = topology.findLink(b.body);
     if (link < 0 || topology.links[link].is_virtual)
-      bad(b.line, "body '" + b.body + "' is not a body of the model" +
-                      std::string(link >= 0 ? " (it is a virtual link; inverse dynamics balances those)" : ""));
+      bad(b.line,
+          "body '" + b.body + "' is not a body of the model" +
+              std::string(link >= 0 ? " (it is a virtual link; inverse dynamics balances those)"
+                                    : ""));
     else
       row_of_link[link] = static_cast<int>(r);
     bvh_of_row[r] = bvhJoint(b.bvh_joint, b.line);
@@ -345,18 +376,22 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
       const int child = topology.findLink(b.align_body);
       const int cj = bvh.findJoint(b.align_bvh);
       if (child < 0 || child == link || !topology.isAncestorOrSelf(link, child)) {
-        bad(b.line, "body '" + b.body + "': align: '" + b.align_body + "' is not a link below '" + b.body + "'");
+        bad(b.line, "body '" + b.body + "': align: '" + b.align_body + "' is not a link below '" +
+                        b.body + "'");
       } else if (cj < 0) {
-        bad(b.line, "body '" + b.body + "': align: BVH joint '" + b.align_bvh + "' is not in " + bvh.path);
+        bad(b.line,
+            "body '" + b.body + "': align: BVH joint '" + b.align_bvh + "' is not in " + bvh.path);
       } else if (b.align_end && bvh.joints[cj].end_sites.empty()) {
-        bad(b.line, "body '" + b.body + "': align: BVH joint '" + b.align_bvh + "' has no End Site");
+        bad(b.line,
+            "body '" + b.body + "': align: BVH joint '" + b.align_bvh + "' has no End Site");
       } else {
         Vec3 d_bvh = b.align_end ? bvh.joints[cj].end_sites[0] : Vec3::Zero();
         int j = cj;
         if (!b.align_end && j == c.bvh_joint) j = -1;
         for (; j >= 0 && j != c.bvh_joint; j = bvh.joints[j].parent) d_bvh += bvh.joints[j].offset;
         if (j != c.bvh_joint && !(b.align_end && cj == c.bvh_joint)) {
-          bad(b.line, "body '" + b.body + "': align: BVH joint '" + b.align_bvh + "' is not below '" + b.bvh_joint + "'");
+          bad(b.line, "body '" + b.body + "': align: BVH joint '" + b.align_bvh +
+                          "' is not below '" + b.bvh_joint + "'");
         } else {
           std::vector<Eigen::Matrix3d> R;
           std::vector<Vec3> p;
@@ -366,7 +401,8 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
           if (d_model.norm() < 1e-9 || target.norm() < 1e-12)
             bad(b.line, "body '" + b.body + "': align: a bone of zero length");
           else
-            c.R_rest = Eigen::Quaterniond::FromTwoVectors(d_model, target).toRotationMatrix() * c.R_rest;
+            c.R_rest =
+                Eigen::Quaterniond::FromTwoVectors(d_model, target).toRotationMatrix() * c.R_rest;
         }
       }
     }
@@ -378,7 +414,8 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
     }
     c.top = p;
     if (p < 0 && link != root_link_) {
-      bad(b.line, "body '" + b.body + "': no mapped ancestor (its chain reaches ground; map the root body)");
+      bad(b.line, "body '" + b.body +
+                      "': no mapped ancestor (its chain reaches ground; map the root body)");
       continue;
     }
     for (int l : up) claimed[l] = 1;
@@ -393,7 +430,8 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
     }
     const Link& own = topology.links[link];
     if (b.keep_axis >= 0 && own.type != JointType::Ball)
-      bad(b.line, "body '" + b.body + "': keep= needs a ball joint ('" + own.joint_name + "' is " + toString(own.type) + ")");
+      bad(b.line, "body '" + b.body + "': keep= needs a ball joint ('" + own.joint_name + "' is " +
+                      toString(own.type) + ")");
     auto movable = [&](const ChainJoint& cj) {
       const JointType t = topology.links[cj.link].type;
       return t == JointType::Ball || t == JointType::Pin;
@@ -407,11 +445,14 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
             cj.weight = w;
             found = true;
           }
-        if (!found) bad(b.line, "body '" + b.body + "': spread: joint '" + jn + "' is not in its chain (" + names + ")");
+        if (!found)
+          bad(b.line, "body '" + b.body + "': spread: joint '" + jn + "' is not in its chain (" +
+                          names + ")");
         sum += w;
       }
       if (std::abs(sum - 1) > 1e-6)
-        bad(b.line, "body '" + b.body + "': spread weights sum to " + std::to_string(sum) + ", not 1");
+        bad(b.line,
+            "body '" + b.body + "': spread weights sum to " + std::to_string(sum) + ", not 1");
     } else {
       int m = 0;
       for (const ChainJoint& cj : c.joints) m += movable(cj);
@@ -448,7 +489,8 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
         ok = false;
       } else if (!limb.links.empty() && ok && L.parent != limb.links.back()) {
         bad(rl.line, "limb: joint '" + jn + "' does not move a child of the body moved by '" +
-                         topology.links[limb.links.back()].joint_name + "' (list consecutive joints, proximal to distal)");
+                         topology.links[limb.links.back()].joint_name +
+                         "' (list consecutive joints, proximal to distal)");
         ok = false;
       } else if (!claimed[link]) {
         bad(rl.line, "limb: joint '" + jn + "' is in no chain (map its body or one below it)");
@@ -477,7 +519,8 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
       if (k + 1 < limb.links.size()) {
         const Vec3 d = R0[l].transpose() * (centre(limb.links[k + 1]) - centre(l));
         if (d.norm() < 1e-9) {
-          bad(rl.line, "limb: the body moved by '" + topology.links[l].joint_name + "' has no long axis (zero length to the next joint)");
+          bad(rl.line, "limb: the body moved by '" + topology.links[l].joint_name +
+                           "' has no long axis (zero length to the next joint)");
           ok = false;
         }
         limb.axis.push_back(d.normalized());
@@ -510,7 +553,9 @@ void Retargeter::redistribute(const Limb& limb, Eigen::Ref<Eigen::VectorXd> q,
     Eigen::Matrix3d A = G0;
     for (size_t k = 0; k < n; ++k) {
       const Eigen::Matrix3d Gk =
-          k < n - 1 ? Eigen::Matrix3d(G[k] * Eigen::AngleAxisd(th[k], limb.axis[k]).toRotationMatrix()) : G[k];
+          k < n - 1
+              ? Eigen::Matrix3d(G[k] * Eigen::AngleAxisd(th[k], limb.axis[k]).toRotationMatrix())
+              : G[k];
       r[k] = vectorFromRotation(P[k].transpose() * A.transpose() * Gk * M[k]);
       A = Gk;
     }
@@ -569,8 +614,7 @@ void Retargeter::redistribute(const Limb& limb, Eigen::Ref<Eigen::VectorXd> q,
     const Eigen::VectorXd g = J.transpose() * e;
     bool improved = false;
     for (int tries = 0; tries < 30 && !improved; ++tries) {
-      const Eigen::VectorXd step =
-          -(H + mu * Eigen::MatrixXd::Identity(m, m)).ldlt().solve(g);
+      const Eigen::VectorXd step = -(H + mu * Eigen::MatrixXd::Identity(m, m)).ldlt().solve(g);
       Eigen::VectorXd t2 = th + step, e2;
       for (int j = 0; j < m; ++j) t2[j] = std::max(-M_PI, std::min(M_PI, t2[j]));
       residual(t2, margin, e2);
@@ -614,7 +658,8 @@ void Retargeter::redistribute(const Limb& limb, Eigen::Ref<Eigen::VectorXd> q,
   for (size_t k = 0; k < n; ++k) {
     const Link& L = topo_.links[limb.links[k]];
     q.segment<3>(L.coord_offset) = r[k];
-    if (k < n - 1) R_GL[limb.links[k]] = G[k] * Eigen::AngleAxisd(th[k], limb.axis[k]).toRotationMatrix();
+    if (k < n - 1)
+      R_GL[limb.links[k]] = G[k] * Eigen::AngleAxisd(th[k], limb.axis[k]).toRotationMatrix();
   }
 }
 
@@ -665,7 +710,8 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
     // Range mode: per-component weights from the ranges on the side of r's sign.
     std::vector<Vec3> w3(c.joints.size(), Vec3::Zero());
     // Range mode also caps each intermediate joint's share at its range (rad, >= 0).
-    std::vector<Vec3> cap3(c.joints.size(), Vec3::Constant(std::numeric_limits<double>::infinity()));
+    std::vector<Vec3> cap3(c.joints.size(),
+                           Vec3::Constant(std::numeric_limits<double>::infinity()));
     if (b.spread == SpreadMode::Range) {
       for (int comp = 0; comp < 3; ++comp) {
         static const char* names[3] = {"rx", "ry", "rz"};
@@ -701,12 +747,14 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
       if (k + 1 == c.joints.size()) {
         F = (A * P).transpose() * T * M;  // the exact remainder
       } else {
-        Vec3 rk = b.spread == SpreadMode::Range ? Vec3(r.cwiseProduct(w3[k])) : Vec3(c.joints[k].weight * r);
+        Vec3 rk = b.spread == SpreadMode::Range ? Vec3(r.cwiseProduct(w3[k]))
+                                                : Vec3(c.joints[k].weight * r);
         // When the chain's own joint has an anatomical limit (it is judged by that, not by its
         // box), the joints above it stop at their ranges and it takes the rest.
         if (b.spread == SpreadMode::Range && limit_of_link_[c.joints.back().link] >= 0)
           for (int comp = 0; comp < 3; ++comp)
-            rk[comp] = std::copysign(std::min(std::abs(rk[comp]), std::max(0.0, cap3[k][comp] - 1e-12)), rk[comp]);
+            rk[comp] = std::copysign(
+                std::min(std::abs(rk[comp]), std::max(0.0, cap3[k][comp] - 1e-12)), rk[comp]);
         F = P.transpose() * rot(rk) * P;
       }
       auto seg = q.segment(L.coord_offset, L.coord_count);
@@ -722,17 +770,26 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
             seg = vectorFromRotation(F);
           }
           break;
-        case JointType::Pin: seg[0] = twistAngle(F, L.pin_axis_F); break;
-        case JointType::Weld: break;
+        case JointType::Pin:
+          seg[0] = twistAngle(F, L.pin_axis_F);
+          break;
+        case JointType::Weld:
+          break;
       }
       // Limb joints are clamped after the limb's redistribution (clampLimb), which may bring
       // them inside; clamping them here would change motions that end inside every range.
       if (clamp && !in_limb_[link]) clampCoordinates(link, q);
       switch (L.type) {
         case JointType::Free:
-        case JointType::Ball: F = rot(q.segment<3>(L.coord_offset)); break;
-        case JointType::Pin: F = Eigen::AngleAxisd(q[L.coord_offset], L.pin_axis_F).toRotationMatrix(); break;
-        case JointType::Weld: F.setIdentity(); break;
+        case JointType::Ball:
+          F = rot(q.segment<3>(L.coord_offset));
+          break;
+        case JointType::Pin:
+          F = Eigen::AngleAxisd(q[L.coord_offset], L.pin_axis_F).toRotationMatrix();
+          break;
+        case JointType::Weld:
+          F.setIdentity();
+          break;
       }
       A = A * P * F * M.transpose();
       R_GL[link] = A;
@@ -744,7 +801,8 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
       const Vec3 p_GL = map_.root_offset_m + map_.root_scale * map_.unit_m * (C * o);
       const Link& L = topo_.links[root_link_];
       const Vec3 p_GM = p_GL + R_GL[root_link_] * L.X_LM.position_m;
-      q.segment<3>(L.coord_offset + 3) = rot(L.X_PF.rotation_rad).transpose() * (p_GM - L.X_PF.position_m);
+      q.segment<3>(L.coord_offset + 3) =
+          rot(L.X_PF.rotation_rad).transpose() * (p_GM - L.X_PF.position_m);
       if (clamp) clampCoordinates(root_link_, q);
     }
   }
@@ -766,7 +824,8 @@ RetargetResult Retargeter::run(const RetargetOptions& o) const {
   const double dt = bvh_.frame_time_s;
   const int n = bvh_.frames();
   int first = map_.first_frame, last = n - 1;
-  if (o.start_s >= 0) first = static_cast<int>(std::ceil(o.start_s / dt - 1e-3));  // files round the frame time
+  if (o.start_s >= 0)
+    first = static_cast<int>(std::ceil(o.start_s / dt - 1e-3));  // files round the frame time
   if (o.end_s >= 0) last = std::min(last, static_cast<int>(std::floor(o.end_s / dt + 1e-3)));
   if (first >= n || first > last || last < 0)
     throw std::invalid_argument("the time window selects no frame of " + bvh_.path + " (" +
@@ -811,7 +870,8 @@ RetargetResult Retargeter::run(const RetargetOptions& o) const {
     Eigen::VectorXd q = solve(pose, false, R_GL);
     for (const R& r : ranges)
       if (q[r.coord] < r.min || q[r.coord] > r.max)
-        res.violations.push_back({row, f * dt, topo_.coordinate_names[r.coord], q[r.coord], r.min, r.max});
+        res.violations.push_back(
+            {row, f * dt, topo_.coordinate_names[r.coord], q[r.coord], r.min, r.max});
     for (int l : limited_links) {
       const JointLimit& jl = model_.joint_limits[limit_of_link_[l]];
       const JointAngles a = jointAngles(jl, rot(q.segment<3>(topo_.links[l].coord_offset)));
@@ -819,7 +879,8 @@ RetargetResult Retargeter::run(const RetargetOptions& o) const {
       jointAngleRanges(jl, a, &lo, &hi);
       for (int i = 0; i < 3; ++i)
         if (a[i] < lo[i] || a[i] > hi[i])
-          res.violations.push_back({row, f * dt, jl.joint + ":" + jointAngleName(jl, i), a[i], lo[i], hi[i]});
+          res.violations.push_back(
+              {row, f * dt, jl.joint + ":" + jointAngleName(jl, i), a[i], lo[i], hi[i]});
     }
     if (o.clamp) q = solve(pose, true, R_GL);
     res.q.row(row) = q.transpose();
@@ -834,7 +895,8 @@ RetargetResult Retargeter::run(const RetargetOptions& o) const {
   for (size_t j = 0; j < bvh_.joints.size(); ++j) {
     bool rotates = false;
     for (BvhChannel ch : bvh_.joints[j].channels)
-      rotates = rotates || ch == BvhChannel::Xrotation || ch == BvhChannel::Yrotation || ch == BvhChannel::Zrotation;
+      rotates = rotates || ch == BvhChannel::Xrotation || ch == BvhChannel::Yrotation ||
+                ch == BvhChannel::Zrotation;
     if (rotates && !used[j]) res.unused_bvh_joints.push_back(bvh_.joints[j].name);
   }
   return res;

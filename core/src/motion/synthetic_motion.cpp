@@ -38,9 +38,12 @@ void SyntheticMotion::evaluate(double t_s, Eigen::VectorXd& q, Eigen::VectorXd& 
   u.setZero(ndof_);
   Vec3 r, rdot;
   // Coordinates and their rates, one oscillation each.
-  auto rate = [&](int i) { return amplitude_[i] * omega_[i] * std::cos(omega_[i] * t_s + phase_[i]); };
+  auto rate = [&](int i) {
+    return amplitude_[i] * omega_[i] * std::cos(omega_[i] * t_s + phase_[i]);
+  };
   for (int i = 0; i < n; ++i)
-    q[i] = amplitude_[i] == 0 ? default_[i] : centre_[i] + amplitude_[i] * std::sin(omega_[i] * t_s + phase_[i]);
+    q[i] = amplitude_[i] == 0 ? default_[i]
+                              : centre_[i] + amplitude_[i] * std::sin(omega_[i] * t_s + phase_[i]);
   // Generalized speeds per mobilizer.
   for (const Mobilizer& m : mobilizers_) {
     const int c = m.coord_offset, d = m.dof_offset;
@@ -55,8 +58,11 @@ void SyntheticMotion::evaluate(double t_s, Eigen::VectorXd& q, Eigen::VectorXd& 
         }
         u.segment<3>(d) = angularVelocityFromRotationVectorRate(r, rdot);
         break;
-      case JointType::Pin: u[d] = rate(c); break;
-      case JointType::Weld: break;
+      case JointType::Pin:
+        u[d] = rate(c);
+        break;
+      case JointType::Weld:
+        break;
     }
   }
 }

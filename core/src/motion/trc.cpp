@@ -1,9 +1,9 @@
 // OpenSim .trc marker files (somato/core/motion/trc.h).
 #include <somato/core/motion/trc.h>
 
-#include <somato/core/motion/c3d.h>  // lengthUnitToMetres
 #include <somato/core/io/table.h>  // parseDouble
 #include <somato/core/io/text.h>
+#include <somato/core/motion/c3d.h>  // lengthUnitToMetres
 
 #include <cmath>
 #include <fstream>
@@ -23,7 +23,8 @@ std::vector<std::string> splitFields(const std::string& line) {
     std::size_t i = 0;
     while (true) {
       const std::size_t j = line.find('\t', i);
-      out.emplace_back(text::trim(std::string_view(line).substr(i, j == std::string::npos ? j : j - i)));
+      out.emplace_back(
+          text::trim(std::string_view(line).substr(i, j == std::string::npos ? j : j - i)));
       if (j == std::string::npos) break;
       i = j + 1;
     }
@@ -62,7 +63,8 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
   if (lines.size() < 5) {
     problem(static_cast<int>(lines.size()), "header",
             "a .trc file needs 5 header lines (PathFileType, keys, values, marker names, "
-            "X/Y/Z labels); found " + std::to_string(lines.size()) + " lines");
+            "X/Y/Z labels); found " +
+                std::to_string(lines.size()) + " lines");
     raise();
   }
   TrcFile out;
@@ -87,26 +89,37 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
     double d = 0;
     const bool numeric = parseDouble(v, d) && std::isfinite(d);
     auto need = [&](double& dst) {
-      if (!numeric) problem(3, "header", "'" + keys[k] + "' = '" + v + "' is not a number");
-      else dst = d;
+      if (!numeric)
+        problem(3, "header", "'" + keys[k] + "' = '" + v + "' is not a number");
+      else
+        dst = d;
     };
     // Counts must be whole numbers in int range.
     auto count = [&](int& dst) {
       if (!numeric || d < 0 || d > 1e9 || d != std::floor(d))
         problem(3, "header", "'" + keys[k] + "' = '" + v + "' is not a count");
-      else dst = static_cast<int>(d);
+      else
+        dst = static_cast<int>(d);
     };
-    if (keys[k] == "DataRate") need(out.data_rate_Hz);
-    else if (keys[k] == "CameraRate") need(out.camera_rate_Hz);
-    else if (keys[k] == "OrigDataRate") need(out.orig_data_rate_Hz);
-    else if (keys[k] == "NumFrames") count(num_frames);
-    else if (keys[k] == "NumMarkers") count(num_markers);
-    else if (keys[k] == "OrigDataStartFrame") count(out.orig_data_start_frame);
-    else if (keys[k] == "OrigNumFrames") count(out.orig_num_frames);
+    if (keys[k] == "DataRate")
+      need(out.data_rate_Hz);
+    else if (keys[k] == "CameraRate")
+      need(out.camera_rate_Hz);
+    else if (keys[k] == "OrigDataRate")
+      need(out.orig_data_rate_Hz);
+    else if (keys[k] == "NumFrames")
+      count(num_frames);
+    else if (keys[k] == "NumMarkers")
+      count(num_markers);
+    else if (keys[k] == "OrigDataStartFrame")
+      count(out.orig_data_start_frame);
+    else if (keys[k] == "OrigNumFrames")
+      count(out.orig_num_frames);
     else if (keys[k] == "Units") {
       out.units = v;
       out.unit_to_m = lengthUnitToMetres(v);
-      if (out.unit_to_m <= 0) problem(3, "header", "unknown length unit '" + v + "' (mm, cm, m, in)");
+      if (out.unit_to_m <= 0)
+        problem(3, "header", "unknown length unit '" + v + "' (mm, cm, m, in)");
     }
   }
   if (num_markers < 0) problem(2, "header", "no NumMarkers");
@@ -127,8 +140,8 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
     }
     if (static_cast<int>(out.marker_names.size()) != num_markers)
       problem(4, "labels",
-              std::to_string(out.marker_names.size()) + " marker names but NumMarkers = " +
-                  std::to_string(num_markers));
+              std::to_string(out.marker_names.size()) +
+                  " marker names but NumMarkers = " + std::to_string(num_markers));
   }
   if (!problems.empty()) raise();
 
@@ -143,9 +156,9 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
     std::vector<std::string> f = splitFields(lines[li]);
     while (f.size() > nfields && f.back().empty()) f.pop_back();  // trailing tabs
     if (f.size() > nfields) {
-      problem(line_no, "row", std::to_string(f.size()) + " fields, more than the " +
-                                  std::to_string(nfields) + " of Frame#, Time and " +
-                                  std::to_string(nm) + " markers");
+      problem(line_no, "row",
+              std::to_string(f.size()) + " fields, more than the " + std::to_string(nfields) +
+                  " of Frame#, Time and " + std::to_string(nm) + " markers");
       if (problems.size() > 50) break;
       continue;
     }
@@ -162,7 +175,8 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
       problem(line_no, "row", "Frame# '" + f[0] + "' is not a frame number");
       fn = 0;
     }
-    if (!parseDouble(f[1], t) || !std::isfinite(t)) problem(line_no, "row", "Time '" + f[1] + "' is not a finite number");
+    if (!parseDouble(f[1], t) || !std::isfinite(t))
+      problem(line_no, "row", "Time '" + f[1] + "' is not a finite number");
     else if (!times.empty() && !(t > times.back()))
       problem(line_no, "row", "time " + f[1] + " s does not increase");
     for (std::size_t k = 2; k < nfields; ++k) {
@@ -171,7 +185,8 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
         problem(line_no, "row",
                 "marker '" + out.marker_names[(k - 2) / 3] + "' " + "XYZ"[(k - 2) % 3] + ": '" +
                     f[k] + "' is not a number");
-      if (std::isinf(v)) problem(line_no, "row", "marker '" + out.marker_names[(k - 2) / 3] + "' is infinite");
+      if (std::isinf(v))
+        problem(line_no, "row", "marker '" + out.marker_names[(k - 2) / 3] + "' is infinite");
       values_all.push_back(v);
     }
     frame_numbers.push_back(static_cast<int>(fn));
@@ -191,16 +206,18 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
   const int n = static_cast<int>(times.size());
   out.frame_numbers = Eigen::Map<Eigen::VectorXi>(frame_numbers.data(), n);
   out.time_s = Eigen::Map<Eigen::VectorXd>(times.data(), n);
-  out.positions = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-      values_all.data(), n, 3 * nm);
+  out.positions =
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          values_all.data(), n, 3 * nm);
   // A last data row without a line break may have been cut inside a number.
   if (!text.empty() && text.back() != '\n') {
     int last = static_cast<int>(lines.size());
     while (last > 5 && text::trim(lines[last - 1]).empty()) --last;
     if (last > 5 && last == static_cast<int>(lines.size()))
-      out.warnings.push_back({file, last, "row", "",
-                              "the file does not end with a line break: the last row may be cut short "
-                              "(truncated file?)"});
+      out.warnings.push_back(
+          {file, last, "row", "",
+           "the file does not end with a line break: the last row may be cut short "
+           "(truncated file?)"});
   }
   // Markers with no position in any frame: a warning naming them; none at all: an error
   // (nothing in the file is usable).
@@ -212,9 +229,10 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
       ++nnever;
     }
   if (nm > 0 && nnever == nm)
-    throw InputError({{file, 0, "row", "",
-                       "every one of the " + std::to_string(nm) + " markers is missing (empty or NaN) in all " +
-                           std::to_string(n) + " rows; nothing to use"}});
+    throw InputError(
+        {{file, 0, "row", "",
+          "every one of the " + std::to_string(nm) + " markers is missing (empty or NaN) in all " +
+              std::to_string(n) + " rows; nothing to use"}});
   if (nnever > 0)
     out.warnings.push_back({file, 0, "row", "",
                             std::to_string(nnever) + " marker" + (nnever == 1 ? " is" : "s are") +
@@ -234,25 +252,32 @@ std::string formatTrc(const TrcFile& trc, int digits) {
   const int n = trc.frames(), nm = trc.markerCount();
   if (trc.positions.rows() != n || trc.positions.cols() != 3 * nm ||
       (trc.frame_numbers.size() != 0 && trc.frame_numbers.size() != n))
-    throw std::invalid_argument("formatTrc: positions must be frames x 3*markers and frame numbers one per frame");
+    throw std::invalid_argument(
+        "formatTrc: positions must be frames x 3*markers and frame numbers one per frame");
   std::ostringstream o;
   o << "PathFileType\t4\t(X/Y/Z)\t" << (trc.name.empty() ? "somato.trc" : trc.name) << "\n";
-  o << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
+  o << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigN"
+       "umFrames\n";
   o << text::significantNumber(trc.data_rate_Hz, digits) << '\t'
-    << text::significantNumber(trc.camera_rate_Hz > 0 ? trc.camera_rate_Hz : trc.data_rate_Hz, digits) << '\t' << n << '\t'
-    << nm << '\t' << trc.units << '\t'
-    << text::significantNumber(trc.orig_data_rate_Hz > 0 ? trc.orig_data_rate_Hz : trc.data_rate_Hz, digits) << '\t'
-    << trc.orig_data_start_frame << '\t' << (trc.orig_num_frames > 0 ? trc.orig_num_frames : n) << "\n";
+    << text::significantNumber(trc.camera_rate_Hz > 0 ? trc.camera_rate_Hz : trc.data_rate_Hz,
+                               digits)
+    << '\t' << n << '\t' << nm << '\t' << trc.units << '\t'
+    << text::significantNumber(trc.orig_data_rate_Hz > 0 ? trc.orig_data_rate_Hz : trc.data_rate_Hz,
+                               digits)
+    << '\t' << trc.orig_data_start_frame << '\t'
+    << (trc.orig_num_frames > 0 ? trc.orig_num_frames : n) << "\n";
   o << "Frame#\tTime";
   for (const std::string& m : trc.marker_names) o << '\t' << m << "\t\t";
   o << "\n\t";
   for (int m = 1; m <= nm; ++m) o << "\tX" << m << "\tY" << m << "\tZ" << m;
   o << "\n\n";
   for (int f = 0; f < n; ++f) {
-    o << (trc.frame_numbers.size() ? trc.frame_numbers(f) : f + 1) << '\t' << text::significantNumber(trc.time_s(f), digits);
+    o << (trc.frame_numbers.size() ? trc.frame_numbers(f) : f + 1) << '\t'
+      << text::significantNumber(trc.time_s(f), digits);
     for (int k = 0; k < 3 * nm; ++k) {
       o << '\t';
-      if (!std::isnan(trc.positions(f, k))) o << text::significantNumber(trc.positions(f, k), digits);
+      if (!std::isnan(trc.positions(f, k)))
+        o << text::significantNumber(trc.positions(f, k), digits);
     }
     o << "\n";
   }

@@ -65,9 +65,9 @@ PathTensionPartials passiveTensionPartials(const PathLaw& law, double l, double 
   const double s = l - law.slack_length_m;
   const bool toe = !law.is_cartilage && law.toe_stretch_m > 0 && s < law.toe_stretch_m;
   // T = e (k s + c ldot): dT/dl = e' (k s + c ldot) + e k, e' = 1/delta in the toe region.
-  d.dT_dl_N_per_m = toe ? (2 * law.stiffness_N_per_m * s + law.damping_Ns_per_m * ldot) /
-                              law.toe_stretch_m
-                        : law.stiffness_N_per_m;
+  d.dT_dl_N_per_m =
+      toe ? (2 * law.stiffness_N_per_m * s + law.damping_Ns_per_m * ldot) / law.toe_stretch_m
+          : law.stiffness_N_per_m;
   d.dT_dldot_Ns_per_m = at.damping_Ns_per_m;
   return d;
 }
@@ -83,9 +83,12 @@ PathLawRegion pathLawRegion(const PathLaw& law, double l) {
 double springTensionOnRegion(const PathLaw& law, double l, PathLawRegion region) {
   const double s = l - law.slack_length_m;
   switch (region) {
-    case PathLawRegion::Slack: return 0.0;
-    case PathLawRegion::Toe: return law.stiffness_N_per_m * s * s / law.toe_stretch_m;
-    case PathLawRegion::Linear: break;
+    case PathLawRegion::Slack:
+      return 0.0;
+    case PathLawRegion::Toe:
+      return law.stiffness_N_per_m * s * s / law.toe_stretch_m;
+    case PathLawRegion::Linear:
+      break;
   }
   return law.stiffness_N_per_m * s;
 }

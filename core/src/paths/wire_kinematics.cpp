@@ -77,8 +77,8 @@ WirePaths::WirePaths(const Model& model, const Topology& topology) : ndof_(topol
     for (int k : order) {
       const Link& L = topology.links[k];
       auto ps = slot.find(L.parent);
-      links_[i].push_back(PathLink{k, ps == slot.end() ? -1 : ps->second, L.dof_offset,
-                                   L.dof_count, value_offset[k]});
+      links_[i].push_back(PathLink{k, ps == slot.end() ? -1 : ps->second, L.dof_offset, L.dof_count,
+                                   value_offset[k]});
     }
     for (const Point& p : pts) {
       auto s = slot.find(p.link);

@@ -1,9 +1,9 @@
 // The analysis pipeline (see analysis.h).
 #include <somato/plugin/analysis/analysis.h>
 
-#include <somato/core/motion/c3d.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/motion/c3d.h>
 
 #include <algorithm>
 #include <cctype>
@@ -32,15 +32,18 @@ std::vector<LoadTrack> automaticPlateTracks(const ExternalLoadsSpec& spec, const
     for (const Link& L : topo.links) {
       std::string n = L.name;
       for (char& ch : n) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      if (!L.is_virtual && (n.rfind("calcn", 0) == 0 || n.rfind("foot", 0) == 0)) bodies.push_back(L.name);
+      if (!L.is_virtual && (n.rfind("calcn", 0) == 0 || n.rfind("foot", 0) == 0))
+        bodies.push_back(L.name);
     }
   for (const auto& bm : ps.candidate_markers)
-    if (std::find(bodies.begin(), bodies.end(), bm.first) == bodies.end()) bodies.push_back(bm.first);
+    if (std::find(bodies.begin(), bodies.end(), bm.first) == bodies.end())
+      bodies.push_back(bm.first);
   const std::string& model_file = system.model().source_file;
   if (bodies.empty())
-    throw InputError({{model_file, 0, "", "",
-                       "--platform auto: the model has no body named calcn* or foot*; name the candidates "
-                       "with --platform-bodies"}});
+    throw InputError(
+        {{model_file, 0, "", "",
+          "--platform auto: the model has no body named calcn* or foot*; name the candidates "
+          "with --platform-bodies"}});
   // Candidate links (every unknown body reported at once).
   std::vector<Diagnostic> problems;
   std::vector<int> links;
@@ -48,7 +51,8 @@ std::vector<LoadTrack> automaticPlateTracks(const ExternalLoadsSpec& spec, const
     try {
       links.push_back(id.loadLink(b));
     } catch (const std::invalid_argument& e) {
-      problems.push_back({model_file, 0, "", "", "--platform auto: candidate body: " + std::string(e.what())});
+      problems.push_back(
+          {model_file, 0, "", "", "--platform auto: candidate body: " + std::string(e.what())});
     }
   }
   if (!problems.empty()) throw InputError(problems);
@@ -78,11 +82,13 @@ std::vector<LoadTrack> automaticPlateTracks(const ExternalLoadsSpec& spec, const
       system.setCoordinates(state, motion.coordinates.row(f).transpose());
       system.system().realize(state, SimTK::Stage::Position);
       for (std::size_t i : from_motion)
-        candidates[i].point_m.col(f) = toEigen(system.mobilizedBody(links[i]).getBodyOriginLocation(state));
+        candidates[i].point_m.col(f) =
+            toEigen(system.mobilizedBody(links[i]).getBodyOriginLocation(state));
     }
   }
   // The assignment and its tracks.
-  const PlateAssignment a = assignPlatesToBodies(plateSignalsFromC3d(c3d, o), candidates, ps.thresholds, c3d.path);
+  const PlateAssignment a =
+      assignPlatesToBodies(plateSignalsFromC3d(c3d, o), candidates, ps.thresholds, c3d.path);
   PlateAssignmentReport report;
   report.file = c3d.path;
   for (const CandidatePoints& c : candidates) {
@@ -115,7 +121,8 @@ std::vector<LoadTrack> gatherTracks(const ExternalLoadsSpec& spec, const SomatoS
       tracks.push_back(std::move(tr));
   }
   if (!spec.opensim_xml_path.empty())
-    for (LoadTrack& tr : readExternalLoads(spec.opensim_xml_path, spec.opensim_data_path, &warnings))
+    for (LoadTrack& tr :
+         readExternalLoads(spec.opensim_xml_path, spec.opensim_data_path, &warnings))
       tracks.push_back(std::move(tr));
   if (!spec.c3d_path.empty()) {
     const C3dFile c3d = readC3d(spec.c3d_path);
@@ -124,8 +131,9 @@ std::vector<LoadTrack> gatherTracks(const ExternalLoadsSpec& spec, const SomatoS
     o.plate_bodies = spec.plates.plates;
     o.R_model_lab = labToModelRotation(spec.lab_frame);
     o.lab_origin_in_model_m = spec.lab_origin_m;
-    for (LoadTrack& tr : spec.plates.automatic ? automaticPlateTracks(spec, c3d, o, system, id, input)
-                                               : loadTracksFromC3d(c3d, o))
+    for (LoadTrack& tr : spec.plates.automatic
+                             ? automaticPlateTracks(spec, c3d, o, system, id, input)
+                             : loadTracksFromC3d(c3d, o))
       tracks.push_back(std::move(tr));
   }
   for (LoadTrack& tr : tracks)
@@ -184,7 +192,8 @@ void resolveLoads(const std::vector<LoadTrack>& tracks, const InverseDynamics& i
 }
 
 /// A source load in ground at a state realized to Position.
-void toGround(const SomatoSystem& system, const SimTK::State& state, const SourceLoad& L, ExternalLoad& e) {
+void toGround(const SomatoSystem& system, const SimTK::State& state, const SourceLoad& L,
+              ExternalLoad& e) {
   e.link = L.link;
   Vec3 F = L.force_N, T = L.torque_Nm;
   if (!L.has_force) F.setZero();
@@ -198,7 +207,8 @@ void toGround(const SomatoSystem& system, const SimTK::State& state, const Sourc
   e.moment_G_Nm = T;
   if (L.has_point)
     e.point_G_m = L.point_link >= 0
-                      ? toEigen(system.mobilizedBody(L.point_link).getBodyTransform(state) * toSimTK(L.point_m))
+                      ? toEigen(system.mobilizedBody(L.point_link).getBodyTransform(state) *
+                                toSimTK(L.point_m))
                       : L.point_m;
   else
     e.point_G_m = toEigen(system.mobilizedBody(L.link).getBodyOriginLocation(state));
@@ -206,8 +216,8 @@ void toGround(const SomatoSystem& system, const SimTK::State& state, const Sourc
 
 void checkSize(const Eigen::VectorXd& v, int n, const char* what) {
   if (v.size() != n)
-    throw std::invalid_argument(std::string("analyzeFrame: ") + what + " has size " + std::to_string(v.size()) +
-                                ", expected " + std::to_string(n));
+    throw std::invalid_argument(std::string("analyzeFrame: ") + what + " has size " +
+                                std::to_string(v.size()) + ", expected " + std::to_string(n));
 }
 
 }  // namespace
@@ -217,25 +227,28 @@ std::vector<std::string> PlateAssignmentReport::lines() const {
   for (const PlateContact& c : assignment.contacts)
     if (c.candidate >= 0) {
       std::ostringstream os;
-      os << file << ": force platform " << c.plate << ", " << c.start_s << "-" << c.end_s << " s: on '"
-         << body[c.candidate] << "' (" << what[c.candidate] << ", median distance to the CoP "
-         << c.median_distance_m << " m)";
+      os << file << ": force platform " << c.plate << ", " << c.start_s << "-" << c.end_s
+         << " s: on '" << body[c.candidate] << "' (" << what[c.candidate]
+         << ", median distance to the CoP " << c.median_distance_m << " m)";
       out.push_back(os.str());
     }
   return out;
 }
 
 int DistributionRun::failedFrames() const {
-  return static_cast<int>(std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
+  return static_cast<int>(
+      std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
 }
 
 int AnalysisResult::failedFrames() const {
-  return static_cast<int>(std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
+  return static_cast<int>(
+      std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
 }
 
 const std::vector<std::string>& distributionMetricLabels() {
-  static const std::vector<std::string> labels = {"status",    "iterations", "time_s",   "torque_residual_sq",
-                                                  "tension_deviation_sq", "at_bound", "objective", "kkt_residual"};
+  static const std::vector<std::string> labels = {
+      "status",   "iterations", "time_s",      "torque_residual_sq", "tension_deviation_sq",
+      "at_bound", "objective",  "kkt_residual"};
   return labels;
 }
 
@@ -248,7 +261,8 @@ AnalysisWorkspace::AnalysisWorkspace(const Analysis& analysis)
       vl_(analysis.system(), analysis.options().virtual_links),
       kin_(analysis.system()) {
   for (const DistributionMethod& m : analysis.options().distribution.methods)
-    distributors_.emplace_back(analysis.problem(), m.formulation, m.solver, analysis.options().distribution.solver);
+    distributors_.emplace_back(analysis.problem(), m.formulation, m.solver,
+                               analysis.options().distribution.solver);
   q_links_ = analysis.system().getCoordinates(state_);
 }
 
@@ -265,15 +279,16 @@ Analysis::Analysis(const SomatoSystem& system, AnalysisOptions options)
   const DistributionSettings& d = options_.distribution;
   for (const DistributionMethod& m : d.methods)
     if (!isSupported(m.formulation, m.solver))
-      throw std::invalid_argument(std::string("solver ") + toString(m.solver) + " does not implement " +
-                                  toString(m.formulation));
+      throw std::invalid_argument(std::string("solver ") + toString(m.solver) +
+                                  " does not implement " + toString(m.formulation));
   VirtualLinkBalance check(system_, options_.virtual_links);  // throws for bad options
   problem_ = makeDistributionProblem(system_.model(), d.default_max_force_N);
   problem_.w_LP = d.w_LP;
   problem_.w_QP = d.w_QP;
   problem_.w_residual = d.w_residual;
   if (d.nominal_tension_N)
-    problem_.nominal_tension_N = Eigen::VectorXd::Constant(problem_.kind.size(), *d.nominal_tension_N);
+    problem_.nominal_tension_N =
+        Eigen::VectorXd::Constant(problem_.kind.size(), *d.nominal_tension_N);
   problem_.nominal_tension = d.nominal_tension;
   problem_.a_tau = distributedDofWeights(system_.topology(), options_.residual_rows);
   residual_dofs_ = somato::residualDofs(system_.topology(), options_.residual_rows);
@@ -321,7 +336,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
   out.tau_G.setConstant(topo.ndof, kNaN);
   out.virtual_row_max_abs = 0;
   out.applied_loads.resize(in.loads.size());
-  for (ExternalLoad& e : out.applied_loads) e.force_G_N = e.moment_G_Nm = e.point_G_m = Vec3::Constant(kNaN);
+  for (ExternalLoad& e : out.applied_loads)
+    e.force_G_N = e.moment_G_Nm = e.point_G_m = Vec3::Constant(kNaN);
   out.distribution.resize(nm);
   out.distribution_status.resize(nm);
   SimTK::State& state = ws.state_;
@@ -331,7 +347,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     ws.q_ = in.q;
     for (const Link& L : topo.links)
       if (L.is_virtual)
-        ws.q_.segment(L.coord_offset, L.coord_count) = ws.q_links_.segment(L.coord_offset, L.coord_count);
+        ws.q_.segment(L.coord_offset, L.coord_count) =
+            ws.q_links_.segment(L.coord_offset, L.coord_count);
     state.setTime(in.time_s);  // nominal-tension callbacks and messages see the frame's time
     system_.setCoordinates(state, ws.q_);
     out.vl_pose = ws.vl_.solvePoses(state);
@@ -342,7 +359,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     out.q = ws.q_links_;
     out.u = system_.getSpeeds(state);
     // 3. External loads in ground, with the balanced pose.
-    for (std::size_t k = 0; k < in.loads.size(); ++k) toGround(system_, state, in.loads[k], out.applied_loads[k]);
+    for (std::size_t k = 0; k < in.loads.size(); ++k)
+      toGround(system_, state, in.loads[k], out.applied_loads[k]);
     // 4. Inverse dynamics.
     ws.id_.compute(state, in.udot, out.applied_loads, out.tau_G);
     out.virtual_row_max_abs = ws.id_.virtualLinkRowMaxAbs();
@@ -357,7 +375,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       frame.index = in.index;
       frame.theta = system_.getCoordinates(state);
       frame.theta_dot = system_.getSpeeds(state);
-      for (int k = 0; k < nm; ++k) out.distribution[k] = ws.distributors_[k].solve(ws.kin_.data().J, ws.tau_w_, frame);
+      for (int k = 0; k < nm; ++k)
+        out.distribution[k] = ws.distributors_[k].solve(ws.kin_.data().J, ws.tau_w_, frame);
       distributed = true;
     }
   } catch (const std::exception& e) {
@@ -450,8 +469,8 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
       }
       const DistributionResult& s = out.distribution[k];
       if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.transpose();
-      d.metrics.row(f) << static_cast<int>(s.status), s.iterations, s.solve_time_s, s.torque_residual_sq,
-          s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual;
+      d.metrics.row(f) << static_cast<int>(s.status), s.iterations, s.solve_time_s,
+          s.torque_residual_sq, s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual;
     }
     if (per_frame) per_frame(out, ws);
   }

@@ -70,7 +70,7 @@ void InverseDynamics::compute(const SimTK::State& state, const Eigen::VectorXd& 
         SimTK::SpatialVec(toSimTK(load.moment_G_Nm) + r % f, f);
   }
   system_.matter().calcResidualForceIgnoringConstraints(state, mobility_forces_, body_forces_,
-                                                         udot_, residual_);
+                                                        udot_, residual_);
   tau.resize(n);
   for (int d = 0; d < n; ++d) tau[d] = residual_[d];
   virtual_row_max_abs_ = 0;

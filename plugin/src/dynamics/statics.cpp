@@ -1,7 +1,7 @@
 #include <somato/plugin/dynamics/statics.h>
 
-#include <somato/plugin/system/convert.h>
 #include <somato/plugin/simulation/simulation.h>
+#include <somato/plugin/system/convert.h>
 
 #include "number_text.h"
 #include "system/reroot.h"
@@ -24,8 +24,9 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
   if (!(options_.max_iterations >= 1) || !(options_.relative_tolerance > 0) ||
       !(options_.hessian_difference_step > 0) || !(options_.max_rotation_step_rad > 0) ||
       !(options_.max_translation_step_m > 0))
-    throw std::invalid_argument("StaticsOptions: max_iterations must be >= 1 and the "
-                                "tolerance, hessian_difference_step and step limits > 0");
+    throw std::invalid_argument(
+        "StaticsOptions: max_iterations must be >= 1 and the "
+        "tolerance, hessian_difference_step and step limits > 0");
   for (double e : options_.smoothing_widths_m)
     if (!(e > 0) || !std::isfinite(e))
       throw std::invalid_argument("StaticsOptions: smoothing widths must be finite and > 0 (m)");
@@ -48,8 +49,8 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
     d.element = "fixed";
     d.name = body;
     if (link < 0 || topo.links[link].is_virtual || m.findBody(body) < 0) {
-      d.message = std::string(origin) + ": '" + body + "' is not a body of model '" + m.name +
-                  "'" + (body == "ground" ? " (ground is already fixed)" : "");
+      d.message = std::string(origin) + ": '" + body + "' is not a body of model '" + m.name + "'" +
+                  (body == "ground" ? " (ground is already fixed)" : "");
       problems.push_back(d);
       return;
     }
@@ -64,8 +65,8 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
     d.file = m.source_file;
     d.element = "fixed";
     d.name = fixed[1];
-    d.message = "statics supports one fixed body; got '" + fixed[0] + "' and '" + fixed[1] +
-                "'" + (fixed.size() > 2 ? " and more" : "");
+    d.message = "statics supports one fixed body; got '" + fixed[0] + "' and '" + fixed[1] + "'" +
+                (fixed.size() > 2 ? " and more" : "");
     problems.push_back(d);
   }
   if (problems.empty() && fixed.empty())
@@ -75,7 +76,8 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
         d.file = m.source_file;
         d.element = "joint";
         d.name = L.joint_name;
-        d.message = "statics needs a fixed body: '" + L.name + "' has a free joint to ground, "
+        d.message = "statics needs a fixed body: '" + L.name +
+                    "' has a free joint to ground, "
                     "so the model has no equilibrium under gravity (give <fixed body=...> or "
                     "StaticsOptions::fixed_bodies)";
         problems.push_back(d);
@@ -94,7 +96,8 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
   Model solved = m;
   if (!fixed.empty()) {
     fixed_body_ = fixed[0];
-    const SimTK::Transform X_G = model_system_->mobilizedBody(topo.findLink(fixed_body_)).getBodyTransform(s0);
+    const SimTK::Transform X_G =
+        model_system_->mobilizedBody(topo.findLink(fixed_body_)).getBodyTransform(s0);
     solved = detail::rerootedModel(m, fixed_body_, X_G);  // as Simulation re-roots
   }
   solved.fixed_bodies.clear();
@@ -145,7 +148,8 @@ void StaticSolver::gradient(const SimTK::State& state, Eigen::VectorXd& g) const
   if (frozen_)  // the Hessian's smooth extension: each wire keeps its branch of the law
     for (int i = 0; i < l.size(); ++i) T_[i] = springTensionOnRegion(params_[i], l[i], region_[i]);
   else
-    for (int i = 0; i < l.size(); ++i) T_[i] = smoothedSpringTension(params_[i], l[i], smoothing_m_);
+    for (int i = 0; i < l.size(); ++i)
+      T_[i] = smoothedSpringTension(params_[i], l[i], smoothing_m_);
   g.noalias() = kin_->data().J.transpose() * T_;
   // Gravity: m g at every mass centre, through Simbody's J^T.
   const SimTK::SimbodyMatterSubsystem& matter = system_->matter();
@@ -156,7 +160,8 @@ void StaticSolver::gradient(const SimTK::State& state, Eigen::VectorXd& g) const
     const Link& L = st.links[k];
     if (L.is_virtual) continue;
     const Body& b = system_->model().bodies[L.element];
-    matter.addInStationForce(state, system_->mobilizedBody(static_cast<int>(k)).getMobilizedBodyIndex(),
+    matter.addInStationForce(state,
+                             system_->mobilizedBody(static_cast<int>(k)).getMobilizedBodyIndex(),
                              toSimTK(b.com_B_m), b.mass_kg * grav, body_forces_);
   }
   matter.multiplyBySystemJacobianTranspose(state, body_forces_, tau_);
@@ -168,7 +173,8 @@ void StaticSolver::tensions(const SimTK::State& state, Eigen::VectorXd& length_m
   kin_->computeLengths(state);
   length_m = kin_->data().length_m;
   tension_N.resize(length_m.size());
-  for (int i = 0; i < length_m.size(); ++i) tension_N[i] = passiveTension(params_[i], length_m[i], 0);
+  for (int i = 0; i < length_m.size(); ++i)
+    tension_N[i] = passiveTension(params_[i], length_m[i], 0);
 }
 
 void StaticSolver::perturb(SimTK::State& state, const Eigen::VectorXd& du) const {
@@ -291,11 +297,12 @@ StaticsStatus StaticSolver::solve(SimTK::State& state) const {
   };
   auto fail = [&](const std::string& why) {
     st.converged = false;
-    std::string where = st.max_gradient_dof >= 0 ? " at DOF '" + dof_names[st.max_gradient_dof] + "'" : "";
+    std::string where =
+        st.max_gradient_dof >= 0 ? " at DOF '" + dof_names[st.max_gradient_dof] + "'" : "";
     st.message = "static equilibrium not found after " + std::to_string(st.iterations) +
                  " iterations: " + why + "; max |generalized force residual| " +
-                 num(st.max_gradient) + " (N m or N)" + where + ", tolerance " +
-                 num(st.tolerance) + "; energy " + num(st.energy_J) + " J";
+                 num(st.max_gradient) + " (N m or N)" + where + ", tolerance " + num(st.tolerance) +
+                 "; energy " + num(st.energy_J) + " J";
     return st;
   };
 
@@ -459,8 +466,9 @@ void StaticSolver::fitPoses(const SimTK::State& state, const SomatoSystem& to,
   auto X_G = [&](int to_link) -> SimTK::Transform {
     if (to_link < 0) return SimTK::Transform();
     const int k = mine.findLink(tt.links[to_link].name);
-    if (k < -1) throw std::invalid_argument("StaticSolver: '" + tt.links[to_link].name +
-                                            "' is not a body of the solved model");
+    if (k < -1)
+      throw std::invalid_argument("StaticSolver: '" + tt.links[to_link].name +
+                                  "' is not a body of the solved model");
     return system_->mobilizedBody(k).getBodyTransform(state);
   };
   for (size_t k = 0; k < tt.links.size(); ++k) {
@@ -482,10 +490,12 @@ void StaticSolver::toSimulationState(const SimTK::State& state, const Simulation
   const Topology& mine = system_->topology();
   for (int k = 0; k < fe.quasiStaticLinkCount(); ++k) {
     const int link = mine.findLink(fe.quasiStaticLinkName(k));
-    if (link < 0) throw std::invalid_argument("StaticSolver: virtual link '" + fe.quasiStaticLinkName(k) +
-                                              "' is not in the solved model");
+    if (link < 0)
+      throw std::invalid_argument("StaticSolver: virtual link '" + fe.quasiStaticLinkName(k) +
+                                  "' is not in the solved model");
     // F = the parent's body frame, M = the link frame (forces.h).
-    const SimTK::Transform X_GP = system_->mobilizedBody(mine.links[link].parent).getBodyTransform(state);
+    const SimTK::Transform X_GP =
+        system_->mobilizedBody(mine.links[link].parent).getBodyTransform(state);
     const SimTK::Transform X_GL = system_->mobilizedBody(link).getBodyTransform(state);
     fe.setQuasiStaticLinkPose(sim_state, k, ~X_GP * X_GL);
   }

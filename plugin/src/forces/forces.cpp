@@ -4,8 +4,8 @@
 
 #include "number_text.h"
 
-#include <algorithm>
 #include <Eigen/Dense>
+#include <algorithm>
 
 #include <cmath>
 #include <sstream>
@@ -42,7 +42,8 @@ std::vector<PathForceParameters> resolveForceParameters(const Model& model,
       if (w.kind == WireKind::Muscle && w.max_isometric_force_N) f0 = *w.max_isometric_force_N;
       if (w.kind == WireKind::Tendon && !w.muscle.empty()) {
         const int m = model.findWire(w.muscle);
-        if (m >= 0 && model.wires[m].max_isometric_force_N) f0 = *model.wires[m].max_isometric_force_N;
+        if (m >= 0 && model.wires[m].max_isometric_force_N)
+          f0 = *model.wires[m].max_isometric_force_N;
       }
       const double l = std::max(p.slack_length_m, 1e-3);
       if (f0 > 0 && w.kind == WireKind::Muscle)
@@ -50,9 +51,10 @@ std::vector<PathForceParameters> resolveForceParameters(const Model& model,
       else if (f0 > 0)
         p.stiffness_N_per_m = f0 / (ForceDefaults::kTendonStrainAtF0 * l);
       else
-        p.stiffness_N_per_m = w.kind == WireKind::Muscle   ? ForceDefaults::kMuscleStiffness_N_per_m
-                              : w.kind == WireKind::Tendon ? ForceDefaults::kTendonStiffness_N_per_m
-                                                           : ForceDefaults::kLigamentStiffness_N_per_m;
+        p.stiffness_N_per_m = w.kind == WireKind::Muscle ? ForceDefaults::kMuscleStiffness_N_per_m
+                              : w.kind == WireKind::Tendon
+                                  ? ForceDefaults::kTendonStiffness_N_per_m
+                                  : ForceDefaults::kLigamentStiffness_N_per_m;
     }
     if (w.damping_Ns_per_m)
       p.damping_Ns_per_m = *w.damping_Ns_per_m;
@@ -151,8 +153,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         throw std::invalid_argument("WireForceElement: body '" + L.name +
                                     "' of the paths model is not in the Simbody system");
       if (L.parent >= 0 && st.findLink(ftopo.links[L.parent].name) < 0)
-        throw std::invalid_argument("WireForceElement: virtual link '" + L.name +
-                                    "' has a virtual link as parent (not supported quasi-statically)");
+        throw std::invalid_argument(
+            "WireForceElement: virtual link '" + L.name +
+            "' has a virtual link as parent (not supported quasi-statically)");
       vl_of_link[k] = static_cast<int>(vls_.size());
       VL v;
       v.name = L.name;
@@ -185,7 +188,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (int i = 0; i < np_; ++i) {
       std::vector<int> touched;
       for (int j = path_offset_[i]; j < path_offset_[i + 1]; ++j)
-        if (pts_[j].vl >= 0 && std::find(touched.begin(), touched.end(), pts_[j].vl) == touched.end())
+        if (pts_[j].vl >= 0 &&
+            std::find(touched.begin(), touched.end(), pts_[j].vl) == touched.end())
           touched.push_back(pts_[j].vl);
       for (size_t t = 1; t < touched.size(); ++t) uf[find(touched[t])] = find(touched[0]);
       jx_vl_.insert(jx_vl_.end(), touched.begin(), touched.end());
@@ -206,7 +210,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       g.vls.push_back(v);
     }
     for (int i = 0; i < np_; ++i)
-      if (jx_offset_[i + 1] > jx_offset_[i]) groups_[vl_group_[jx_vl_[jx_offset_[i]]]].paths.push_back(i);
+      if (jx_offset_[i + 1] > jx_offset_[i])
+        groups_[vl_group_[jx_vl_[jx_offset_[i]]]].paths.push_back(i);
     jx_.assign(jx_vl_.size(), SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
     scratch_.resize(groups_.size());
     for (size_t gi = 0; gi < groups_.size(); ++gi) {
@@ -269,7 +274,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int o = z_ + 2 + 7 * static_cast<int>(v);
       SimTK::Quaternion q(SimTK::Vec4(z[o], z[o + 1], z[o + 2], z[o + 3]));  // normalises
       X_FM_[v] = SimTK::Transform(SimTK::Rotation(q), SimTK::Vec3(z[o + 4], z[o + 5], z[o + 6]));
-      const SimTK::MobilizedBodyIndex p = vls_[v].parent.isValid() ? vls_[v].parent : SimTK::GroundIndex;
+      const SimTK::MobilizedBodyIndex p =
+          vls_[v].parent.isValid() ? vls_[v].parent : SimTK::GroundIndex;
       R_GF_[v] = body_X_[p].R();
       X_GL_[v] = body_X_[p] * X_FM_[v];
     }
@@ -382,8 +388,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       // Initial active set: taut paths pulling at xdot = 0 (cartilages always).
       for (int r = 0; r < m; ++r) {
         const int i = g.paths[r];
-        active_[i] = params_[i].is_cartilage ||
-                     (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0_[i] > 0);
+        active_[i] =
+            params_[i].is_cartilage || (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0_[i] > 0);
       }
       for (int iter = 0; iter < 20; ++iter) {
         std::fill(A, A + n * n, 0.0);
@@ -423,7 +429,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         if (!changed) break;
       }
       // The regularisation's drag eps xdot^2 is dissipated too (it closes the energy budget).
-      for (int k = 0; k < n; ++k) link_dissipation_ += eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0) * xd[k] * xd[k];
+      for (int k = 0; k < n; ++k)
+        link_dissipation_ += eps * (k % 6 < 3 ? 0.05 * 0.05 : 1.0) * xd[k] * xd[k];
       for (int v : g.vls) {
         const int o = 6 * vl_slot_[v];
         V_FM_[v] = SimTK::SpatialVec(SimTK::Vec3(xd[o], xd[o + 1], xd[o + 2]),
@@ -563,8 +570,8 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         SimTK::Vec3 r;
         SimTK::MobilizedBodyIndex b = forceBody(j, r);
         std::vector<int> chain;
-        for (SimTK::MobilizedBodyIndex x = b.isValid() ? b : SimTK::GroundIndex; x != SimTK::GroundIndex;
-             x = parentOf(x))
+        for (SimTK::MobilizedBodyIndex x = b.isValid() ? b : SimTK::GroundIndex;
+             x != SimTK::GroundIndex; x = parentOf(x))
           chain.push_back(x);
         chain.push_back(0);
         chains.push_back(std::move(chain));
@@ -574,8 +581,10 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       for (const auto& c : chains)
         for (int x : c) {
           bool everywhere = true;
-          for (const auto& d : chains) everywhere = everywhere && std::find(d.begin(), d.end(), x) != d.end();
-          if (!everywhere && std::find(bodies.begin(), bodies.end(), x) == bodies.end()) bodies.push_back(x);
+          for (const auto& d : chains)
+            everywhere = everywhere && std::find(d.begin(), d.end(), x) != d.end();
+          if (!everywhere && std::find(bodies.begin(), bodies.end(), x) == bodies.end())
+            bodies.push_back(x);
         }
       for (int x : bodies) {
         const SimTK::MobilizedBody& mb = matter.getMobilizedBody(SimTK::MobilizedBodyIndex(x));
@@ -683,9 +692,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   mutable std::vector<SimTK::SpatialVec> V_FM_;
   mutable std::vector<char> active_;
   mutable double link_dissipation_ = 0;
-  struct GroupScratch {  // per group of n = 6 x links dofs and m paths
-    std::vector<double> A;  ///< n x n, column-major (lower triangle used)
-    std::vector<double> R;  ///< m x n, row-major: the paths' rows of J_x
+  struct GroupScratch {                            // per group of n = 6 x links dofs and m paths
+    std::vector<double> A;                         ///< n x n, column-major (lower triangle used)
+    std::vector<double> R;                         ///< m x n, row-major: the paths' rows of J_x
     std::vector<double> rhs, xd, spring, damping;  ///< n, n, m, m
     std::vector<char> taut;                        ///< m
   };
@@ -726,10 +735,13 @@ WireForceElement::WireForceElement(SomatoSystem& system, const Model& paths_mode
 }
 
 int WireForceElement::quasiStaticLinkCount() const { return static_cast<int>(impl_->vls_.size()); }
-const std::string& WireForceElement::quasiStaticLinkName(int k) const { return impl_->vls_.at(k).name; }
+const std::string& WireForceElement::quasiStaticLinkName(int k) const {
+  return impl_->vls_.at(k).name;
+}
 
 void WireForceElement::quasiStaticLinkMotion(const SimTK::State& state, int k,
-                                             SimTK::Transform& X_FM, SimTK::SpatialVec& V_FM) const {
+                                             SimTK::Transform& X_FM,
+                                             SimTK::SpatialVec& V_FM) const {
   impl_->compute(state);
   X_FM = impl_->X_FM_.at(k);
   V_FM = impl_->V_FM_.at(k);
@@ -769,7 +781,8 @@ const std::vector<PathForceParameters>& WireForceElement::parameters() const {
 int WireForceElement::size() const { return impl_->np_; }
 
 void WireForceElement::setActiveTension(SimTK::State& state, int path, double tension_N) const {
-  if (path < 0 || path >= size()) throw std::invalid_argument("setActiveTension: no path " + std::to_string(path));
+  if (path < 0 || path >= size())
+    throw std::invalid_argument("setActiveTension: no path " + std::to_string(path));
   const PathForceParameters& p = impl_->params_[path];
   if (!std::isfinite(tension_N) || tension_N < 0) {
     Diagnostic d;
@@ -790,7 +803,8 @@ void WireForceElement::setActiveTension(SimTK::State& state, int path, double te
 
 void WireForceElement::setActiveTensions(SimTK::State& state, const Eigen::VectorXd& t) const {
   if (t.size() != size())
-    throw std::invalid_argument("setActiveTensions: expected " + std::to_string(size()) + " tensions");
+    throw std::invalid_argument("setActiveTensions: expected " + std::to_string(size()) +
+                                " tensions");
   for (int i = 0; i < size(); ++i) setActiveTension(state, i, t[i]);
 }
 

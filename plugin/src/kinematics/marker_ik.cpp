@@ -10,25 +10,28 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cmath>
 #include <limits>
 #include <stdexcept>
 
 namespace somato {
 
-const char* toString(IkSolver s) {
-  return s == IkSolver::GaussNewton ? "gn" : "assembler";
-}
+const char* toString(IkSolver s) { return s == IkSolver::GaussNewton ? "gn" : "assembler"; }
 
 const char* toString(IkStatus s) {
   switch (s) {
-    case IkStatus::Converged: return "converged";
-    case IkStatus::Underdetermined: return "underdetermined";
-    case IkStatus::MaxIterations: return "max-iterations";
-    case IkStatus::NoMarkers: return "no-markers";
-    case IkStatus::Failed: return "failed";
+    case IkStatus::Converged:
+      return "converged";
+    case IkStatus::Underdetermined:
+      return "underdetermined";
+    case IkStatus::MaxIterations:
+      return "max-iterations";
+    case IkStatus::NoMarkers:
+      return "no-markers";
+    case IkStatus::Failed:
+      return "failed";
   }
   return "?";
 }
@@ -44,9 +47,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct FreeJoint {
   int link = -1;
   JointType type = JointType::Ball;
-  int dof = 0;        ///< first reduced DOF
+  int dof = 0;  ///< first reduced DOF
   int ndof = 0;
-  int coord = 0;      ///< first pose coordinate (full vector)
+  int coord = 0;  ///< first pose coordinate (full vector)
   int ncoord = 0;
   bool regularized = false;
   bool has_range = false;
@@ -54,7 +57,7 @@ struct FreeJoint {
   /// that the ranges are box bounds on the variables (joints with ranges, ranges on).
   bool cspace = false;
   double lo[6], hi[6];
-  double ref[6];      ///< reference pose coordinates
+  double ref[6];  ///< reference pose coordinates
 };
 
 /// The per-joint pose: rotation R_FM, position p_FM (free), angle (pin).
@@ -72,9 +75,10 @@ struct JointPose {
 // Markers goal's normaliser, the sum of the used weights).
 class IkRegularizationGoal : public SimTK::AssemblyCondition {
  public:
-  IkRegularizationGoal(const SomatoSystem& sys, const std::vector<FreeJoint>& joints,
-                       double lambda)
-      : SimTK::AssemblyCondition("somato regularization"), sys_(sys), joints_(joints),
+  IkRegularizationGoal(const SomatoSystem& sys, const std::vector<FreeJoint>& joints, double lambda)
+      : SimTK::AssemblyCondition("somato regularization"),
+        sys_(sys),
+        joints_(joints),
         lambda_(lambda) {}
   double scale = 1;
   int calcGoal(const SimTK::State& s, SimTK::Real& goal) const override {
@@ -114,7 +118,8 @@ class IkRegularizationGoal : public SimTK::AssemblyCondition {
       const Vec3 gw = 2 * lambda_ / scale * (leftJacobianInverse(r).transpose() * d);
       for (int a = 0; a < 3; ++a) dGdu[u0 + a] = gw[a];
       if (j.type == JointType::Free)
-        for (int a = 0; a < 3; ++a) dGdu[u0 + 3 + a] = 2 * lambda_ / scale * (X.p()[a] - j.ref[3 + a]);
+        for (int a = 0; a < 3; ++a)
+          dGdu[u0 + 3 + a] = 2 * lambda_ / scale * (X.p()[a] - j.ref[3 + a]);
     }
     sys_.matter().multiplyByNInv(s, true, dGdu, dGdq);
     const SimTK::Assembler& as = getAssembler();
@@ -139,15 +144,15 @@ struct MarkerIk::Impl {
     int link = -1;    ///< topology link (-1 ground)
     Vec3 p_L = Vec3::Zero();
     double weight = 0;
-    int top = -1;     ///< deepest reduced DOF on its chain (-1: no solved DOF moves it)
+    int top = -1;  ///< deepest reduced DOF on its chain (-1: no solved DOF moves it)
   };
   std::vector<Obs> obs;
   std::vector<FreeJoint> joints;
   std::vector<int> reduced_of_full;  ///< full DOF -> reduced (-1)
   std::vector<int> full_of_reduced;
-  std::vector<int> parent;           ///< reduced DOF -> previous reduced DOF on the chain
+  std::vector<int> parent;  ///< reduced DOF -> previous reduced DOF on the chain
   std::vector<int> joint_of_reduced;
-  std::vector<char> dof_rotation;    ///< reduced DOF is a rotation (else a translation)
+  std::vector<char> dof_rotation;      ///< reduced DOF is a rotation (else a translation)
   std::vector<double> var_lo, var_hi;  ///< box bounds of the variables (c-space joints), else -+inf
   int n = 0;
   int max_chain = 0;
@@ -169,17 +174,26 @@ struct MarkerIk::Impl {
     Mat3 M2 = Mat3::Zero(), N = Mat3::Zero();
     void setZero() {
       W = 0;
-      m.setZero(); f1.setZero(); E.setZero(); M2.setZero(); N.setZero();
+      m.setZero();
+      f1.setZero();
+      E.setZero();
+      M2.setZero();
+      N.setZero();
     }
     void add(const LinkSums& o) {
-      W += o.W; m += o.m; f1 += o.f1; E += o.E; M2 += o.M2; N += o.N;
+      W += o.W;
+      m += o.m;
+      f1 += o.f1;
+      E += o.E;
+      M2 += o.M2;
+      N += o.N;
     }
   };
   std::vector<int> fk_links;
-  std::vector<int> link_joint;       ///< link -> solved joint (-1)
+  std::vector<int> link_joint;  ///< link -> solved joint (-1)
   std::vector<LinkFk> fk;
   std::vector<LinkSums> sums;
-  Vec3 c0 = Vec3::Zero();            ///< centre of the frame's observations (m, G)
+  Vec3 c0 = Vec3::Zero();  ///< centre of the frame's observations (m, G)
 
   // Scratch (no allocation per frame).
   PoseGeometry pose;
@@ -188,13 +202,14 @@ struct MarkerIk::Impl {
   // anc[row_start[b] + t] (t = 0: b itself). The ancestors of anc_t(b) are anc_{t+1..}(b),
   // so the factorisation's updates are contiguous row operations.
   std::vector<int> row_start, anc;
-  std::vector<double> H;         ///< J^T W J (+ lambda terms)
-  std::vector<double> H2;        ///< second-order term sum w e . d2p
-  std::vector<double> L;         ///< LTL factor of the damped, reduced matrix
+  std::vector<double> H;   ///< J^T W J (+ lambda terms)
+  std::vector<double> H2;  ///< second-order term sum w e . d2p
+  std::vector<double> L;   ///< LTL factor of the damped, reduced matrix
   Eigen::VectorXd g, delta, work, step, pin, Hs;
-  std::vector<Vec3> xi_w, xi_v, F1, F2, hh;  ///< per reduced DOF: twist (omega, v0 at c0), I_C xi, second-order vector
-  Eigen::MatrixXd Jm;            ///< 3 x max_chain per observation, stacked: 3*nobs x max_chain
-  Eigen::MatrixX3d err, pm;      ///< per observation: p - o, p (m, G)
+  std::vector<Vec3> xi_w, xi_v, F1, F2,
+      hh;              ///< per reduced DOF: twist (omega, v0 at c0), I_C xi, second-order vector
+  Eigen::MatrixXd Jm;  ///< 3 x max_chain per observation, stacked: 3*nobs x max_chain
+  Eigen::MatrixX3d err, pm;  ///< per observation: p - o, p (m, G)
   std::vector<char> used, fixed;
   std::vector<char> last_mask;
   IkStatus last_mask_status = IkStatus::Converged;
@@ -252,12 +267,17 @@ struct MarkerIk::Impl {
     const FreeJoint& j = joints[k];
     const SimTK::MobilizedBody& m = mb(j.link);
     switch (j.type) {
-      case JointType::Pin: m.setOneQ(s, 0, P.angle); break;
-      case JointType::Ball: m.setQToFitRotation(s, toSimTK(P.R)); break;
+      case JointType::Pin:
+        m.setOneQ(s, 0, P.angle);
+        break;
+      case JointType::Ball:
+        m.setQToFitRotation(s, toSimTK(P.R));
+        break;
       case JointType::Free:
         m.setQToFitTransform(s, SimTK::Transform(toSimTK(P.R), toSimTK(P.p)));
         break;
-      case JointType::Weld: break;
+      case JointType::Weld:
+        break;
     }
   }
 
@@ -274,9 +294,12 @@ struct MarkerIk::Impl {
         if (y == x) continue;
         any = true;
         ++moved;
-        if (j.type == JointType::Pin) T.angle = y;
-        else if (a < 3) T.r[a] = y;
-        else T.p[a - 3] = y;
+        if (j.type == JointType::Pin)
+          T.angle = y;
+        else if (a < 3)
+          T.r[a] = y;
+        else
+          T.p[a - 3] = y;
       }
       if (any && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
     }
@@ -399,8 +422,10 @@ struct MarkerIk::Impl {
         const int D = full_of_reduced[d];
         const int link = topo.dof_link[D];
         Vec3 c;
-        if (pose.dof_prismatic[D]) c = pose.dof_axis_G[D];
-        else c = pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[link]);
+        if (pose.dof_prismatic[D])
+          c = pose.dof_axis_G[D];
+        else
+          c = pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[link]);
         Jm.block<3, 1>(3 * i, col) = c;
       }
     }
@@ -495,8 +520,10 @@ struct MarkerIk::Impl {
         const int a = anc[q];
         H[q] = xi_w[a].dot(F1[b]) + xi_v[a].dot(F2[b]);
         double s = 0;
-        if (joint_of_reduced[a] != jb) s = xi_w[a].dot(hh[b]);
-        else if (dof_rotation[a] && dof_rotation[b]) s = 0.5 * (xi_w[a].dot(hh[b]) + xi_w[b].dot(hh[a]));
+        if (joint_of_reduced[a] != jb)
+          s = xi_w[a].dot(hh[b]);
+        else if (dof_rotation[a] && dof_rotation[b])
+          s = 0.5 * (xi_w[a].dot(hh[b]) + xi_w[b].dot(hh[a]));
         H2[q] = s;
       }
     }
@@ -626,9 +653,12 @@ struct MarkerIk::Impl {
           const double x = variable(j, T, a), y = std::min(std::max(x, j.lo[a]), j.hi[a]);
           if (y == x) continue;
           clipped = true;
-          if (j.type == JointType::Pin) T.angle = y;
-          else if (a < 3) T.r[a] = y;
-          else T.p[a - 3] = y;
+          if (j.type == JointType::Pin)
+            T.angle = y;
+          else if (a < 3)
+            T.r[a] = y;
+          else
+            T.p[a - 3] = y;
           dx[j.dof + a] = y - variable(j, C, a);
         }
       if (j.cspace && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
@@ -647,7 +677,10 @@ struct MarkerIk::Impl {
     c0.setZero();
     int nu = 0;
     for (size_t i = 0; i < obs.size(); ++i)
-      if (used[i]) { c0 += o.row(i).transpose(); ++nu; }
+      if (used[i]) {
+        c0 += o.row(i).transpose();
+        ++nu;
+      }
     if (nu) c0 /= nu;
     res.iterations = 0;
     const bool bounded = opt.respect_ranges;
@@ -809,11 +842,13 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
   for (size_t m = 0; m < model.markers.size(); ++m) weight[m] = model.markers[m].weight;
   for (const auto& [name, w] : options_.weights) {
     const int m = model.findMarker(name);
-    if (m < 0) problems.push_back({file, 0, "weight", name, "no marker of that name in the model"});
+    if (m < 0)
+      problems.push_back({file, 0, "weight", name, "no marker of that name in the model"});
     else if (!std::isfinite(w) || w < 0)
-      problems.push_back({file, 0, "weight", name, "weight must be finite and >= 0, got " +
-                                                       std::to_string(w)});
-    else weight[m] = w;
+      problems.push_back(
+          {file, 0, "weight", name, "weight must be finite and >= 0, got " + std::to_string(w)});
+    else
+      weight[m] = w;
   }
 
   // Observations.
@@ -837,8 +872,9 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
   for (size_t m = 0; m < model.markers.size(); ++m)
     if (!seen[m]) unobserved_.push_back(model.markers[m].name);
   if (observed_names.empty()) {
-    problems.push_back({file, 0, "markers", "",
-                        "the motion file has no markers (no point data to fit model '" + model.name + "' to)"});
+    problems.push_back(
+        {file, 0, "markers", "",
+         "the motion file has no markers (no point data to fit model '" + model.name + "' to)"});
   } else if (matched == 0) {
     std::string list;
     for (size_t k = 0; k < observed_names.size() && k < 12; ++k)
@@ -866,12 +902,14 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
       int found = -1;
       for (size_t l = 0; l < topo.links.size(); ++l)
         if (topo.links[l].joint_name == jn) found = static_cast<int>(l);
-      if (found < 0) problems.push_back({file, 0, "joint", jn, "no joint of that name in the model"});
+      if (found < 0)
+        problems.push_back({file, 0, "joint", jn, "no joint of that name in the model"});
       else if (topo.links[found].is_virtual)
         problems.push_back({file, 0, "joint", jn, "is a virtual link; markers do not observe it"});
       else if (topo.links[found].dof_count == 0)
         problems.push_back({file, 0, "joint", jn, "has no degree of freedom"});
-      else links.push_back(found);
+      else
+        links.push_back(found);
     }
     std::sort(links.begin(), links.end());
     links.erase(std::unique(links.begin(), links.end()), links.end());
@@ -892,7 +930,11 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
     j.coord = L.coord_offset;
     j.ncoord = L.coord_count;
     j.regularized = L.parent >= 0 && options_.regularization > 0;
-    for (int a = 0; a < 6; ++a) { j.lo[a] = -kInf; j.hi[a] = kInf; j.ref[a] = 0; }
+    for (int a = 0; a < 6; ++a) {
+      j.lo[a] = -kInf;
+      j.hi[a] = kInf;
+      j.ref[a] = 0;
+    }
     for (int a = 0; a < j.ncoord; ++a) j.ref[a] = ref[j.coord + a];
     static const char* kFree[6] = {"rx", "ry", "rz", "px", "py", "pz"};
     const Joint& J = model.joints[L.joint];
@@ -980,9 +1022,12 @@ Eigen::MatrixX3d MarkerIk::markerPositions(const SimTK::State& state) const {
   Eigen::MatrixX3d P(impl_->obs.size(), 3);
   for (size_t i = 0; i < impl_->obs.size(); ++i) {
     const Impl::Obs& o = impl_->obs[i];
-    if (o.marker < 0) { P.row(i).setConstant(kNaN); continue; }
-    P.row(i) = toEigen(system_.mobilizedBody(o.link).getBodyTransform(state) *
-                       toSimTK(o.p_L)).transpose();
+    if (o.marker < 0) {
+      P.row(i).setConstant(kNaN);
+      continue;
+    }
+    P.row(i) =
+        toEigen(system_.mobilizedBody(o.link).getBodyTransform(state) * toSimTK(o.p_L)).transpose();
   }
   return P;
 }
@@ -999,9 +1044,9 @@ Eigen::MatrixXd MarkerIk::markerJacobian(const SimTK::State& state) const {
     for (int l = o.link; l >= 0; l = topo.links[l].parent) {
       const Link& L = topo.links[l];
       for (int D = L.dof_offset; D < L.dof_offset + L.dof_count; ++D)
-        J.block<3, 1>(3 * i, D) = pose.dof_prismatic[D]
-                                      ? pose.dof_axis_G[D]
-                                      : Vec3(pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[l]));
+        J.block<3, 1>(3 * i, D) =
+            pose.dof_prismatic[D] ? pose.dof_axis_G[D]
+                                  : Vec3(pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[l]));
     }
   }
   return J;
@@ -1012,14 +1057,16 @@ double MarkerIk::localModel(const Eigen::MatrixX3d& o, const SimTK::State& state
                             bool second_order) {
   Impl& I = *impl_;
   if (o.rows() != static_cast<int>(I.obs.size()))
-    throw std::invalid_argument("MarkerIk::localModel: expected " +
-                                std::to_string(I.obs.size()) + " observation rows, got " +
-                                std::to_string(o.rows()));
+    throw std::invalid_argument("MarkerIk::localModel: expected " + std::to_string(I.obs.size()) +
+                                " observation rows, got " + std::to_string(o.rows()));
   int nu = 0;
   I.c0.setZero();
   for (size_t i = 0; i < I.obs.size(); ++i) {
     I.used[i] = I.obs[i].marker >= 0 && I.obs[i].weight > 0 && o.row(i).allFinite();
-    if (I.used[i]) { I.c0 += o.row(i).transpose(); ++nu; }
+    if (I.used[i]) {
+      I.c0 += o.row(i).transpose();
+      ++nu;
+    }
   }
   if (nu) I.c0 /= nu;
   I.readPoses(state, I.cur);
@@ -1051,9 +1098,8 @@ void MarkerIk::stepState(const Eigen::VectorXd& dx, SimTK::State& state) {
 IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& state) {
   Impl& I = *impl_;
   if (o.rows() != static_cast<int>(I.obs.size()))
-    throw std::invalid_argument("MarkerIk::solveFrame: expected " +
-                                std::to_string(I.obs.size()) + " observation rows, got " +
-                                std::to_string(o.rows()));
+    throw std::invalid_argument("MarkerIk::solveFrame: expected " + std::to_string(I.obs.size()) +
+                                " observation rows, got " + std::to_string(o.rows()));
   IkFrameResult res;
   const SimTK::MultibodySystem& mbs = system_.system();
   mbs.realize(state, SimTK::Stage::Position);
@@ -1061,14 +1107,17 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
   for (size_t i = 0; i < I.obs.size(); ++i) {
     const Impl::Obs& m = I.obs[i];
     I.used[i] = m.marker >= 0 && m.weight > 0 && o.row(i).allFinite();
-    if (I.used[i]) { ++res.markers_used; wsum += m.weight; }
+    if (I.used[i]) {
+      ++res.markers_used;
+      wsum += m.weight;
+    }
   }
   auto finishStats = [&](const SimTK::State& s) {
     double ss = 0, mx = 0;
     for (size_t i = 0; i < I.obs.size(); ++i) {
       if (!I.used[i]) continue;
-      const Vec3 p = toEigen(system_.mobilizedBody(I.obs[i].link).getBodyTransform(s) *
-                             toSimTK(I.obs[i].p_L));
+      const Vec3 p =
+          toEigen(system_.mobilizedBody(I.obs[i].link).getBodyTransform(s) * toSimTK(I.obs[i].p_L));
       const double e = (p - o.row(i).transpose()).norm();
       ss += e * e;
       mx = std::max(mx, e);
@@ -1100,7 +1149,10 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
         SimTK::Array_<SimTK::Markers::MarkerIx> order;
         for (size_t i = 0; i < I.obs.size(); ++i) {
           const Impl::Obs& m = I.obs[i];
-          if (m.marker < 0) { order.push_back(SimTK::Markers::MarkerIx()); continue; }
+          if (m.marker < 0) {
+            order.push_back(SimTK::Markers::MarkerIx());
+            continue;
+          }
           order.push_back(I.asm_markers->addMarker(
               system_.mobilizedBody(m.link).getMobilizedBodyIndex(), toSimTK(m.p_L), m.weight));
         }
@@ -1172,13 +1224,15 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
         int nm = 0;
         for (size_t i = 0; i < I.obs.size(); ++i)
           if (all[i] && !present[i]) {
-            if (nm < 10) missing += (nm ? ", " : "") + system_.model().markers[I.obs[i].marker].name;
+            if (nm < 10)
+              missing += (nm ? ", " : "") + system_.model().markers[I.obs[i].marker].name;
             ++nm;
           }
         if (nm > 10) missing += ", ...";
         I.last_mask_status = IkStatus::Underdetermined;
-        I.last_mask_message = std::to_string(res.markers_used) + " markers do not determine the pose (rank " +
-                              std::to_string(r_used) + " of " + std::to_string(r_all) +
+        I.last_mask_message = std::to_string(res.markers_used) +
+                              " markers do not determine the pose (rank " + std::to_string(r_used) +
+                              " of " + std::to_string(r_all) +
                               " with every marker); missing: " + missing +
                               "; undetermined DOF kept at the previous frame";
       }

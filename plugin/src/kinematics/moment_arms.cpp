@@ -26,8 +26,7 @@ int findSweepCoordinate(const Topology& t, const std::string& name) {
   if (dot == std::string::npos) return -1;
   const std::string joint = name.substr(0, dot), suffix = name.substr(dot + 1);
   if (suffix.size() == 2 && (suffix[0] == 'w' || suffix[0] == 'v'))
-    return t.findCoordinate(joint + "." + std::string(1, suffix[0] == 'w' ? 'r' : 'p') +
-                            suffix[1]);
+    return t.findCoordinate(joint + "." + std::string(1, suffix[0] == 'w' ? 'r' : 'p') + suffix[1]);
   return -1;
 }
 
@@ -82,7 +81,8 @@ void MomentArms::compute(const Eigen::VectorXd& q, int coordinate) {
   if (warm_) {
     const Eigen::VectorXd previous = system_.getCoordinates(state_);
     for (const Link& L : t.links)
-      if (L.is_virtual) q_.segment(L.coord_offset, L.coord_count) = previous.segment(L.coord_offset, L.coord_count);
+      if (L.is_virtual)
+        q_.segment(L.coord_offset, L.coord_count) = previous.segment(L.coord_offset, L.coord_count);
   }
   system_.setCoordinates(state_, q_);
   status_ = balance_->solvePoses(state_);
@@ -99,8 +99,8 @@ void MomentArms::compute(const Eigen::VectorXd& q, int coordinate) {
   moment_arm_m_ = -moment_arm_m_;
 }
 
-MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd& base,
-                                 double from, double to, int n) {
+MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
+                                 double to, int n) {
   if (path < 0 || path >= kin_.paths().size())
     throw std::out_of_range("path index " + std::to_string(path) + " outside 0.." +
                             std::to_string(kin_.paths().size() - 1));

@@ -36,7 +36,8 @@ void MuscleTensionController::setDesiredTension(int wire, std::function<double(d
   if (wire < 0 || wire >= sim_.forces().size())
     throw std::invalid_argument("setDesiredTension: no wire " + std::to_string(wire));
   const PathForceParameters& p = sim_.forces().parameters()[wire];
-  if (!p.is_muscle) throw std::invalid_argument("setDesiredTension: '" + p.name + "' is not a muscle");
+  if (!p.is_muscle)
+    throw std::invalid_argument("setDesiredTension: '" + p.name + "' is not a muscle");
   targets_[wire] = std::move(f);
 }
 

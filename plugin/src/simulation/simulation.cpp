@@ -20,13 +20,21 @@ namespace {
 
 std::unique_ptr<SimTK::Integrator> makeIntegrator(IntegratorKind kind, const SimTK::System& sys) {
   switch (kind) {
-    case IntegratorKind::RungeKuttaMerson: return std::make_unique<SimTK::RungeKuttaMersonIntegrator>(sys);
-    case IntegratorKind::RungeKuttaFeldberg: return std::make_unique<SimTK::RungeKuttaFeldbergIntegrator>(sys);
-    case IntegratorKind::RungeKutta3: return std::make_unique<SimTK::RungeKutta3Integrator>(sys);
-    case IntegratorKind::CPodes: return std::make_unique<SimTK::CPodesIntegrator>(sys, SimTK::CPodes::BDF, SimTK::CPodes::Newton);
-    case IntegratorKind::Verlet: return std::make_unique<SimTK::VerletIntegrator>(sys);
-    case IntegratorKind::Rosenbrock: break;  // Simulation::RosenbrockStepper
-    case IntegratorKind::DormandPrince: break;  // Simulation::DormandPrinceStepper
+    case IntegratorKind::RungeKuttaMerson:
+      return std::make_unique<SimTK::RungeKuttaMersonIntegrator>(sys);
+    case IntegratorKind::RungeKuttaFeldberg:
+      return std::make_unique<SimTK::RungeKuttaFeldbergIntegrator>(sys);
+    case IntegratorKind::RungeKutta3:
+      return std::make_unique<SimTK::RungeKutta3Integrator>(sys);
+    case IntegratorKind::CPodes:
+      return std::make_unique<SimTK::CPodesIntegrator>(sys, SimTK::CPodes::BDF,
+                                                       SimTK::CPodes::Newton);
+    case IntegratorKind::Verlet:
+      return std::make_unique<SimTK::VerletIntegrator>(sys);
+    case IntegratorKind::Rosenbrock:
+      break;  // Simulation::RosenbrockStepper
+    case IntegratorKind::DormandPrince:
+      break;  // Simulation::DormandPrinceStepper
   }
   throw std::logic_error("unknown integrator");
 }
@@ -87,9 +95,9 @@ class Simulation::RosenbrockStepper {
   explicit RosenbrockStepper(const Simulation& sim) : sim_(sim) {}
 
   /// Advances `s` by accepted steps to t_end (counted in st: steps, rejections,
-  /// evaluations). `s` is only ever overwritten by an accepted step. Throws std::runtime_error when the step size falls
-  /// below its floor (naming it) or a fixed step fails; evaluation errors of a trial step
-  /// (e.g. a non-finite tension) reject it and shrink the step.
+  /// evaluations). `s` is only ever overwritten by an accepted step. Throws std::runtime_error when
+  /// the step size falls below its floor (naming it) or a fixed step fails; evaluation errors of a
+  /// trial step (e.g. a non-finite tension) reject it and shrink the step.
   void advance(SimTK::State& s, double t_end, SimulationStatus& st) {
     const SimulationOptions& opt = sim_.options_;
     const SimTK::MultibodySystem& sys = sim_.system_->system();
@@ -137,7 +145,8 @@ class Simulation::RosenbrockStepper {
           sys.project(s, opt.accuracy);  // unit quaternions; constraints if any
           ++st.steps;
           if (opt.fixed_step_s <= 0)
-            h_ = nextStepSize(h, h_, h * std::min(4.0, std::max(0.2, 0.9 / std::sqrt(std::max(err, 1e-12)))));
+            h_ = nextStepSize(
+                h, h_, h * std::min(4.0, std::max(0.2, 0.9 / std::sqrt(std::max(err, 1e-12)))));
           break;
         }
         ++st.rejected_steps;
@@ -244,8 +253,8 @@ class Simulation::DormandPrinceStepper {
         {9017. / 3168, -355. / 33, 46732. / 5247, 49. / 176, -5103. / 18656, 0},
         {35. / 384, 0, 500. / 1113, 125. / 192, -2187. / 6784, 11. / 84}};
     // 5th-order weights minus the embedded 4th-order ones (the 7th stage's weight included).
-    static const double e[7] = {71. / 57600, 0, -71. / 16695, 71. / 1920, -17253. / 339200,
-                                22. / 525, -1. / 40};
+    static const double e[7] = {71. / 57600,      0,         -71. / 16695, 71. / 1920,
+                                -17253. / 339200, 22. / 525, -1. / 40};
     const double t_goal = t_next * (1 - 1e-15) - 1e-15;
     while (t_ < t_goal) {
       const double t = t_;
@@ -371,10 +380,10 @@ class Simulation::DormandPrinceStepper {
   double h_ = 0;  ///< the next step size to try (s), kept across report intervals
   double err_old_ = 1e-4;
   bool rejected_last_ = false;
-  bool have_ = false;     ///< (t_, y_, k_[0]) is the integration state
-  double t_ = 0;          ///< integration time (s), >= the last reported time
-  double last_h_ = 0;     ///< the last accepted step (its extension is r_), 0 = none
-  double t_out_ = 0;      ///< the state last given back
+  bool have_ = false;  ///< (t_, y_, k_[0]) is the integration state
+  double t_ = 0;       ///< integration time (s), >= the last reported time
+  double last_h_ = 0;  ///< the last accepted step (its extension is r_), 0 = none
+  double t_out_ = 0;   ///< the state last given back
   Eigen::VectorXd y_out_;
   SimTK::State w_;
   Eigen::VectorXd y_, yt_, err_, k_[7], r_[5];
@@ -395,29 +404,37 @@ IntegratorKind integratorFromString(const std::string& name) {
 
 const char* toString(IntegratorKind kind) {
   switch (kind) {
-    case IntegratorKind::RungeKuttaMerson: return "rkmerson";
-    case IntegratorKind::RungeKuttaFeldberg: return "rkfeldberg";
-    case IntegratorKind::RungeKutta3: return "rk3";
-    case IntegratorKind::CPodes: return "cpodes";
-    case IntegratorKind::Verlet: return "verlet";
-    case IntegratorKind::Rosenbrock: return "rosenbrock";
-    case IntegratorKind::DormandPrince: return "dopri5";
+    case IntegratorKind::RungeKuttaMerson:
+      return "rkmerson";
+    case IntegratorKind::RungeKuttaFeldberg:
+      return "rkfeldberg";
+    case IntegratorKind::RungeKutta3:
+      return "rk3";
+    case IntegratorKind::CPodes:
+      return "cpodes";
+    case IntegratorKind::Verlet:
+      return "verlet";
+    case IntegratorKind::Rosenbrock:
+      return "rosenbrock";
+    case IntegratorKind::DormandPrince:
+      return "dopri5";
   }
   return "?";
 }
 
 const std::vector<std::string>& SimulationRecord::energyLabels() {
-  static const std::vector<std::string> labels = {
-      "kinetic_J", "gravity_potential_J", "elastic_potential_J",
-      "dissipated_J", "active_work_J", "total_J"};
+  static const std::vector<std::string> labels = {"kinetic_J",           "gravity_potential_J",
+                                                  "elastic_potential_J", "dissipated_J",
+                                                  "active_work_J",       "total_J"};
   return labels;
 }
 
 Simulation::Simulation(Model model, SimulationOptions options) : options_(std::move(options)) {
   if (!(options_.virtual_link_mass_kg > 0) && !model.virtual_links.empty() &&
       !(options_.quasi_static_virtual_links && options_.forces.dampers))
-    throw std::invalid_argument("Simulation: virtual_link_mass_kg must be > 0 (the mass matrix "
-                                "is singular with massless virtual links)");
+    throw std::invalid_argument(
+        "Simulation: virtual_link_mass_kg must be > 0 (the mass matrix "
+        "is singular with massless virtual links)");
   SystemOptions so;
   so.virtual_link_mass_kg = options_.virtual_link_mass_kg;
   so.virtual_link_radius_m = options_.virtual_link_radius_m;
@@ -435,8 +452,8 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
       d.line = where.line;
       d.element = "fixed";
       d.name = body;
-      d.message = std::string(origin) + ": '" + body + "' is not a body of model '" + m.name +
-                  "'" + (body == "ground" ? " (ground is already fixed)" : "");
+      d.message = std::string(origin) + ": '" + body + "' is not a body of model '" + m.name + "'" +
+                  (body == "ground" ? " (ground is already fixed)" : "");
       problems.push_back(d);
       return;
     }
@@ -470,7 +487,8 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
         Eigen::VectorXd c = c0;
         for (const Link& L : topo.links) {
           const int nrot = L.type == JointType::Pin ? 1 : (L.type == JointType::Weld ? 0 : 3);
-          for (int a = 0; a < nrot; ++a) c[L.coord_offset + a] = (L.type == JointType::Pin ? 3.14 : 1.8) * uni(rng);
+          for (int a = 0; a < nrot; ++a)
+            c[L.coord_offset + a] = (L.type == JointType::Pin ? 3.14 : 1.8) * uni(rng);
           if (!L.is_virtual && L.joint >= 0)
             for (const CoordinateRange& r : m.joints[L.joint].ranges) {
               const int ci = topo.findCoordinate(L.joint_name + "." + r.coordinate);
@@ -500,7 +518,8 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
   // The simulated model: re-rooted at the first fixed body, and without the virtual links
   // when they are quasi-static. The model's system stays for the coordinate mapping.
   std::vector<SimTK::Transform> X_G_fixed;
-  for (int link : fixed_links_) X_G_fixed.push_back(system_->mobilizedBody(link).getBodyTransform(s0));
+  for (int link : fixed_links_)
+    X_G_fixed.push_back(system_->mobilizedBody(link).getBodyTransform(s0));
   rerooted_ = options_.fixed_body_as_root && !fixed_links_.empty();
   const bool quasi_static =
       options_.quasi_static_virtual_links && options_.forces.dampers && !m.virtual_links.empty();
@@ -508,7 +527,8 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
   if (rerooted_ || quasi_static) {
     std::vector<std::string> fixed_names;
     for (int link : fixed_links_) fixed_names.push_back(topo.links[link].name);
-    paths_model = std::make_unique<Model>(rerooted_ ? detail::rerootedModel(m, fixed_names[0], X_G_fixed[0]) : m);
+    paths_model = std::make_unique<Model>(
+        rerooted_ ? detail::rerootedModel(m, fixed_names[0], X_G_fixed[0]) : m);
     paths_model->fixed_bodies.clear();
     Model dyn = *paths_model;
     if (quasi_static) {
@@ -530,7 +550,8 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
     model_scratch_ = model_system_->makeDefaultState();
   }
   if (quasi_static) {
-    forces_ = std::make_unique<WireForceElement>(*system_, *paths_model, std::move(params), options_.forces);
+    forces_ = std::make_unique<WireForceElement>(*system_, *paths_model, std::move(params),
+                                                 options_.forces);
     const Topology& mt = model_system_->topology();
     map_vl_.assign(mt.links.size(), -1);
     for (int k = 0; k < forces_->quasiStaticLinkCount(); ++k)
@@ -734,8 +755,8 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
       Eigen::Index i = 0;
       record.tensions_N.back().cwiseAbs().maxCoeff(&i);
       const PathForceParameters& p = forces_->parameters()[i];
-      msg += "; largest tension at t = " + timeText(record.time_s.back()) + " s: " +
-             (p.is_cartilage ? "cartilage '" : "wire '") + p.name + "' " +
+      msg += "; largest tension at t = " + timeText(record.time_s.back()) +
+             " s: " + (p.is_cartilage ? "cartilage '" : "wire '") + p.name + "' " +
              timeText(record.tensions_N.back()[i]) + " N";
     }
     status.message = msg;

@@ -22,7 +22,8 @@ SimTK::Rotation zOnto(const Vec3& axis) {
 SimTK::MassProperties massProperties(const Body& b) {
   SimTK::Mat33 I;
   for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) I(i, j) = 0.5 * (b.inertia_com_B_kgm2(i, j) + b.inertia_com_B_kgm2(j, i));
+    for (int j = 0; j < 3; ++j)
+      I(i, j) = 0.5 * (b.inertia_com_B_kgm2(i, j) + b.inertia_com_B_kgm2(j, i));
   const SimTK::Inertia I_com(I);
   const SimTK::Vec3 com = toSimTK(b.com_B_m);
   return SimTK::MassProperties(b.mass_kg, com, I_com.shiftFromMassCenter(com, b.mass_kg));
@@ -51,8 +52,8 @@ SomatoSystem::SomatoSystem(Model model, SystemOptions options)
     if (L.is_virtual) {
       const double m = options_.virtual_link_mass_kg;
       const double r = options_.virtual_link_radius_m;
-      body = SimTK::Body::Rigid(SimTK::MassProperties(
-          m, SimTK::Vec3(0), SimTK::Inertia(m * r * r)));
+      body =
+          SimTK::Body::Rigid(SimTK::MassProperties(m, SimTK::Vec3(0), SimTK::Inertia(m * r * r)));
     } else {
       body = SimTK::Body::Rigid(massProperties(model_.bodies[L.element]));
     }
@@ -63,10 +64,18 @@ SomatoSystem::SomatoSystem(Model model, SystemOptions options)
     }
     SimTK::MobilizedBodyIndex index;
     switch (L.type) {
-      case JointType::Free: index = SimTK::MobilizedBody::Free(parent, X_PF, body, X_BM); break;
-      case JointType::Ball: index = SimTK::MobilizedBody::Ball(parent, X_PF, body, X_BM); break;
-      case JointType::Pin: index = SimTK::MobilizedBody::Pin(parent, X_PF, body, X_BM); break;
-      case JointType::Weld: index = SimTK::MobilizedBody::Weld(parent, X_PF, body, X_BM); break;
+      case JointType::Free:
+        index = SimTK::MobilizedBody::Free(parent, X_PF, body, X_BM);
+        break;
+      case JointType::Ball:
+        index = SimTK::MobilizedBody::Ball(parent, X_PF, body, X_BM);
+        break;
+      case JointType::Pin:
+        index = SimTK::MobilizedBody::Pin(parent, X_PF, body, X_BM);
+        break;
+      case JointType::Weld:
+        index = SimTK::MobilizedBody::Weld(parent, X_PF, body, X_BM);
+        break;
     }
     mobod_.push_back(index);
   }
@@ -76,8 +85,8 @@ SomatoSystem::SomatoSystem(Model model, SystemOptions options)
   if (s.getNU() != topology_.ndof)
     throw std::logic_error("somato: Simbody has a different number of speeds than the model");
   for (size_t k = 0; k < topology_.links.size(); ++k)
-    if (topology_.links[k].dof_count > 0 &&
-        int(matter_->getMobilizedBody(mobod_[k]).getFirstUIndex(s)) != topology_.links[k].dof_offset)
+    if (topology_.links[k].dof_count > 0 && int(matter_->getMobilizedBody(mobod_[k]).getFirstUIndex(
+                                                s)) != topology_.links[k].dof_offset)
       throw std::logic_error("somato: Simbody's u order differs from the topology's DOF order");
 }
 
@@ -104,15 +113,17 @@ void SomatoSystem::setCoordinates(SimTK::State& state, const Eigen::VectorXd& c)
     const int o = L.coord_offset;
     switch (L.type) {
       case JointType::Free:
-        mb.setQToFitTransform(
-            state, SimTK::Transform(toSimTK(rotationFromVector(c.segment<3>(o))),
-                                    toSimTK(Vec3(c.segment<3>(o + 3)))));
+        mb.setQToFitTransform(state, SimTK::Transform(toSimTK(rotationFromVector(c.segment<3>(o))),
+                                                      toSimTK(Vec3(c.segment<3>(o + 3)))));
         break;
       case JointType::Ball:
         mb.setQToFitRotation(state, toSimTK(rotationFromVector(c.segment<3>(o))));
         break;
-      case JointType::Pin: mb.setOneQ(state, 0, c[o]); break;
-      case JointType::Weld: break;
+      case JointType::Pin:
+        mb.setOneQ(state, 0, c[o]);
+        break;
+      case JointType::Weld:
+        break;
     }
   }
 }
@@ -133,8 +144,11 @@ Eigen::VectorXd SomatoSystem::getCoordinates(const SimTK::State& state) const {
       case JointType::Ball:
         c.segment<3>(o) = vectorFromRotation(toEigen(mb.getMobilizerTransform(state).R()));
         break;
-      case JointType::Pin: c[o] = mb.getOneQ(state, 0); break;
-      case JointType::Weld: break;
+      case JointType::Pin:
+        c[o] = mb.getOneQ(state, 0);
+        break;
+      case JointType::Weld:
+        break;
     }
   }
   return c;

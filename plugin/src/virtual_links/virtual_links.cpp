@@ -1,7 +1,7 @@
 // Balance of the virtual links (see virtual_links.h and docs/inverse-dynamics.md).
-#include <somato/plugin/virtual_links/virtual_links.h>
-#include <somato/plugin/system/convert.h>
 #include <somato/core/math/so3.h>
+#include <somato/plugin/system/convert.h>
+#include <somato/plugin/virtual_links/virtual_links.h>
 
 #include <Eigen/Geometry>
 
@@ -49,7 +49,8 @@ void symmetricEigen(Eigen::MatrixXd& A, Eigen::MatrixXd& Q) {
         const double apq = A(p, q);
         if (apq == 0) continue;
         const double theta = (A(q, q) - A(p, p)) / (2 * apq);
-        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+        const double t =
+            (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
         const double c = 1 / std::sqrt(t * t + 1), s = t * c;
         for (int k = 0; k < n; ++k) {
           const double akp = A(k, p), akq = A(k, q);
@@ -253,7 +254,8 @@ void VirtualLinkBalance::readFixedPoints(const SimTK::State& state, bool velocit
   }
   if (!velocities) return;
   for (int v = 0; v < count(); ++v) {
-    const SimTK::MobilizedBody& parent = system_.mobilizedBody(vl_link_[v]).getParentMobilizedBody();
+    const SimTK::MobilizedBody& parent =
+        system_.mobilizedBody(vl_link_[v]).getParentMobilizedBody();
     const SimTK::SpatialVec& V = parent.getBodyVelocity(state);
     w_P_[v] = toEigen(V[0]);
     // Velocity of the link's origin if it were fixed on its parent.
@@ -266,8 +268,8 @@ void VirtualLinkBalance::writePoses(SimTK::State& state, const Poses& poses) con
   for (int v = 0; v < count(); ++v) {
     const Mat3 R_FM = poses.R_GP[v].transpose() * poses.R_G[v];
     const Vec3 p_FM = poses.R_GP[v].transpose() * (poses.o_G[v] - poses.p_GP[v]);
-    system_.mobilizedBody(vl_link_[v]).setQToFitTransform(
-        state, SimTK::Transform(toRotation(R_FM), toSimTK(p_FM)));
+    system_.mobilizedBody(vl_link_[v])
+        .setQToFitTransform(state, SimTK::Transform(toRotation(R_FM), toSimTK(p_FM)));
   }
 }
 
@@ -314,8 +316,7 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
     law(P.index, l, &phi, &T, &dT);
     V += phi;
     sum_T += std::abs(T);
-    for (int j = b; j < e; ++j)
-      we_[j] = lengthGradientAt(&wu_[b], e - b, j - b);
+    for (int j = b; j < e; ++j) we_[j] = lengthGradientAt(&wu_[b], e - b, j - b);
     const bool second = der != Derivative::None;
     if (second) grp.dl.setZero();
     double ldot = 0;  // dl/dt from the skeletal points, links held still
@@ -336,8 +337,10 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
           grp.dl.segment<3>(o + 3) += we_[j];
           // d(a x c)/dtheta through a = skew(c) skew(a); V's Hessian has its symmetric part.
           const Mat3 M = skew(c) * skew(a);
-          if (der == Derivative::Hessian) H.block<3, 3>(o, o) += 0.5 * (M + M.transpose());
-          else H.block<3, 3>(o, o) += M;
+          if (der == Derivative::Hessian)
+            H.block<3, 3>(o, o) += 0.5 * (M + M.transpose());
+          else
+            H.block<3, 3>(o, o) += M;
         }
       } else {
         g.segment<3>(o) += c;
@@ -352,8 +355,9 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
       const int A = j, B = j + 1;
       const bool va = points_[A].vl >= 0, vb = points_[B].vl >= 0;
       if (!va && !vb) continue;
-      const Mat3 Pm = wlen_[j] >= kR ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
-                                    : Mat3((T / kR) * Mat3::Identity());
+      const Mat3 Pm = wlen_[j] >= kR
+                          ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
+                          : Mat3((T / kR) * Mat3::Identity());
       if (va) addBlock(A, A, Pm);
       if (vb) addBlock(B, B, Pm);
       if (va && vb) {
@@ -380,15 +384,17 @@ void VirtualLinkBalance::solveModified(Group& grp, const Eigen::VectorXd& b, Eig
   const double floor = std::max(1e-10 * lmax, 1e-300);
   grp.tmp.noalias() = Q.transpose() * b;
   for (int i = 0; i < grp.n; ++i) {
-    if (pinv) grp.tmp[i] = std::abs(lam[i]) > floor ? grp.tmp[i] / lam[i] : 0.0;
-    else grp.tmp[i] /= std::max(std::abs(lam[i]), floor);
+    if (pinv)
+      grp.tmp[i] = std::abs(lam[i]) > floor ? grp.tmp[i] / lam[i] : 0.0;
+    else
+      grp.tmp[i] /= std::max(std::abs(lam[i]), floor);
   }
   x.noalias() = Q * grp.tmp;
   x = -x;
 }
 
 double VirtualLinkBalance::solveShifted(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x,
-                                       double tau_min) const {
+                                        double tau_min) const {
   const double dmax = std::max(grp.H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
   double tau = tau_min;
   for (int k = 0; k < 60; ++k) {
@@ -472,8 +478,7 @@ bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, doubl
       }
       double st = 0;
       const double Vt = evaluate(grp, trial_, Derivative::None, false, &st, grp.x);
-      if (Vt <= V + 1e-4 * alpha * slope ||
-          (std::abs(Vt - V) <= band && grp.x.norm() < gnorm))
+      if (Vt <= V + 1e-4 * alpha * slope || (std::abs(Vt - V) <= band && grp.x.norm() < gnorm))
         accepted = true;
       else
         alpha *= 0.5;
@@ -534,8 +539,8 @@ VirtualLinkStatus VirtualLinkBalance::solvePoses(SimTK::State& state) const {
         const int m = static_cast<int>(grp.vls.size());
         status.reason += "virtual link '" + system_.topology().links[vl_link_[grp.vls[0]]].name +
                          "'" + (m > 1 ? " (and " + std::to_string(m - 1) + " linked)" : "") +
-                         ": warm start: " + why_warm + ", restart from the default pose: " +
-                         why + " after " + std::to_string(options_.max_iterations) +
+                         ": warm start: " + why_warm + ", restart from the default pose: " + why +
+                         " after " + std::to_string(options_.max_iterations) +
                          " iterations each (max |g| = " + std::to_string(res) + " at '" +
                          system_.topology().links[vl_link_[worst]].name + "')";
       }
@@ -571,15 +576,17 @@ VirtualLinkStatus VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
     }
     grp.rhs.noalias() += grp.H * grp.x;
     // step = relative motion (ground frame)
-    if (grp.n > kEigenMax) solveShifted(grp, grp.rhs, grp.step, 1e-12 * grp.H.diagonal().cwiseAbs().maxCoeff());
-    else solveModified(grp, grp.rhs, grp.step, true);
+    if (grp.n > kEigenMax)
+      solveShifted(grp, grp.rhs, grp.step, 1e-12 * grp.H.diagonal().cwiseAbs().maxCoeff());
+    else
+      solveModified(grp, grp.rhs, grp.step, true);
     grp.x.noalias() = grp.H * grp.step;
     grp.x += grp.rhs;
     status.max_residual = std::max(status.max_residual, grp.x.lpNorm<Eigen::Infinity>());
     if (!grp.step.allFinite()) {
       status.converged = false;
-      status.reason += "virtual link '" + topo.links[vl_link_[grp.vls[0]]].name +
-                       "': speeds are not finite; ";
+      status.reason +=
+          "virtual link '" + topo.links[vl_link_[grp.vls[0]]].name + "': speeds are not finite; ";
       continue;
     }
     for (int v : grp.vls) {

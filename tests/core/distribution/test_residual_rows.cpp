@@ -1,7 +1,7 @@
 // Tests of core/residual_rows.cpp: the six rows of every skeletal free joint, never a
 // virtual link's.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/distribution/residual_rows.h>
+#include <somato/core/model/model_xml.h>
 
 #include <gtest/gtest.h>
 

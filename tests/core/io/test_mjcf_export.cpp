@@ -1,15 +1,15 @@
 // Tests of exportMjcf (core only: MuJoCo itself is the oracle in
-// tests/plugin/oracle/test_mujoco_oracle.cpp). The exported text is parsed with tinyxml2 and checked
-// for structure (bodies, joints, sites, tendons, keyframe) and for geometry: composing the
+// tests/plugin/oracle/test_mujoco_oracle.cpp). The exported text is parsed with tinyxml2 and
+// checked for structure (bodies, joints, sites, tendons, keyframe) and for geometry: composing the
 // bodies' pos/quat down the MJCF tree must put every site and centre of mass where somato's
 // own frames put the corresponding point at the zero pose.
 #include <somato/core/io/mjcf_export.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/model/topology.h>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <tinyxml2.h>
+#include <Eigen/Geometry>
 
 #include <map>
 #include <sstream>
@@ -69,7 +69,7 @@ Pose bodyPose(const XMLElement* body) {
 
 /// What the MJCF says, gathered by walking the tree at the zero pose (qpos = 0 / identity).
 struct Parsed {
-  std::vector<std::string> body_names;            // MJCF document order
+  std::vector<std::string> body_names;             // MJCF document order
   std::map<std::string, std::string> body_parent;  // body -> parent body ("world")
   std::map<std::string, Pose> X_G_body;            // body frames in the world
   struct JointInfo {
@@ -77,10 +77,10 @@ struct Parsed {
     Vec3 axis = Vec3::UnitZ();
   };
   std::map<std::string, std::vector<JointInfo>> joints;  // body -> joints
-  std::map<std::string, Vec3> site_G;              // site -> world position
-  std::map<std::string, Vec3> com_G;               // body -> COM in the world
+  std::map<std::string, Vec3> site_G;                    // site -> world position
+  std::map<std::string, Vec3> com_G;                     // body -> COM in the world
   std::map<std::string, double> mass;
-  std::map<std::string, Mat3> inertia_G;           // about the COM, world axes
+  std::map<std::string, Mat3> inertia_G;  // about the COM, world axes
   std::vector<std::string> tendon_names;
   std::map<std::string, std::vector<std::string>> tendon_sites;
   int geoms = 0, joint_count = 0, site_count = 0, nq = 0;
@@ -213,7 +213,9 @@ void checkExport(const Model& model, const MjcfOptions& options = {}) {
     auto type = [&](size_t i) { return js[i].type; };
     auto name = [&](size_t i) { return js[i].name; };
     switch (L.type) {
-      case JointType::Weld: EXPECT_TRUE(js.empty()); break;
+      case JointType::Weld:
+        EXPECT_TRUE(js.empty());
+        break;
       case JointType::Pin: {
         ASSERT_EQ(js.size(), 1u);
         EXPECT_EQ(type(0), "hinge");
@@ -348,8 +350,8 @@ TEST(MjcfExport, DefaultPoseKeyframe) {
   const Model model = loadModel(test::modelPath("arm_biceps.xml"));
   const Parsed mj = parse(exportMjcf(model));
   ASSERT_EQ(mj.key_qpos.size(), 4u + 1 + 1 + 7 + 7);
-  const std::vector<double> expect = {1, 0, 0, 0, 0, 0, 0.042, -0.17, 0, 1, 0, 0, 0,
-                                      0.043, -0.27, 0.012, 1, 0, 0, 0};
+  const std::vector<double> expect = {1, 0, 0, 0,     0,     0,     0.042, -0.17, 0, 1,
+                                      0, 0, 0, 0.043, -0.27, 0.012, 1,     0,     0, 0};
   for (size_t i = 0; i < expect.size(); ++i) EXPECT_EQ(mj.key_qpos[i], expect[i]) << i;
 }
 

@@ -377,7 +377,8 @@ TEST(StoErrors, DuplicateLabelsAreRenamedWithAWarning) {
   const std::string what = t.warnings[0].str();
   EXPECT_NE(what.find("hand.sto:5"), std::string::npos) << what;
   EXPECT_NE(what.find("duplicate column label 'knee' (columns 2 and 4): column 4 renamed '1_knee'"),
-            std::string::npos) << what;
+            std::string::npos)
+      << what;
 }
 
 TEST(StoErrors, WrongFieldCountSaysExpectedAndGot) {
@@ -456,12 +457,12 @@ TEST(StoErrors, BadInDegrees) {
 TEST(StoErrors, AllProblemsAreReportedAtOnce) {
   std::string what;
   auto p = parseErrors(kHeader +
-                           "frame\ta\tb\n"     // line 5: first label not time
+                           "frame\ta\tb\n"  // line 5: first label not time
                            "0\t1\t2\n"
-                           "0.1\tx\t2\n"       // line 7: not a number
-                           "0.2\t1\n"          // line 8: field count
-                           "0.3\t1\tnan\n"     // line 9: NaN
-                           "0.3\t1\t2\n",      // line 10: time not increasing
+                           "0.1\tx\t2\n"    // line 7: not a number
+                           "0.2\t1\n"       // line 8: field count
+                           "0.3\t1\tnan\n"  // line 9: NaN
+                           "0.3\t1\t2\n",   // line 10: time not increasing
                        &what);
   ASSERT_EQ(p.size(), 5u) << what;
   const int lines[] = {5, 7, 8, 9, 10};
@@ -587,8 +588,8 @@ TEST(StoSharedData, GroundReactionFilesWithTrailingTabs) {
   EXPECT_EQ(a.labels.size(), 18u);
   // SIMM header only ("datarows 9009", "datacolumns 19"; counted by hand with awk), label
   // and data lines ending in a tab.
-  const Table b =
-      somato::readSto(data + "/opensim/gait10dof18musc_SO_spring_core_test/subject01_walk1_grf.mot");
+  const Table b = somato::readSto(
+      data + "/opensim/gait10dof18musc_SO_spring_core_test/subject01_walk1_grf.mot");
   EXPECT_EQ(b.name, "name subject01_walk1_grf.mot");
   EXPECT_TRUE(b.header.empty());
   EXPECT_EQ(b.rows(), 9009);
@@ -653,9 +654,11 @@ TEST(Sto, RelaxationsAreNarrow) {
   EXPECT_EQ(t.data(1, 0), 2.0);
   ASSERT_EQ(t.warnings.size(), 1u);
   EXPECT_EQ(t.warnings[0].line, 6);
-  EXPECT_THROW(somato::parseSto("t\nendheader\ntime\ta\n0\t1\n1\t2\n0.5\t3\n", "back.sto"), InputError);
+  EXPECT_THROW(somato::parseSto("t\nendheader\ntime\ta\n0\t1\n1\t2\n0.5\t3\n", "back.sto"),
+               InputError);
   // Duplicate labels: renamed k_label, skipping names already taken.
-  const Table d = somato::parseSto("t\nendheader\ntime\ta\tb\ta\t1_a\ta\n0\t1\t2\t3\t4\t5\n", "dup.sto");
+  const Table d =
+      somato::parseSto("t\nendheader\ntime\ta\tb\ta\t1_a\ta\n0\t1\t2\t3\t4\t5\n", "dup.sto");
   EXPECT_EQ(d.labels, (std::vector<std::string>{"a", "b", "1_a_2", "1_a", "2_a"}));
   EXPECT_EQ(d.warnings.size(), 2u);
   EXPECT_EQ(d.data(0, d.findColumn("2_a")), 5.0);

@@ -62,8 +62,21 @@ TEST(Text, SplitWhitespaceMatchesStreamExtraction) {
 }
 
 std::vector<double> sampleNumbers() {
-  std::vector<double> v = {0.0,   -0.0,   0.1,     -1.0,   1e-9,   1e14,  1e15,  1e16,
-                           123.5, 1.0 / 3, M_PI,   2e-308, 5e-324, 1e308, -7.25e-5,
+  std::vector<double> v = {0.0,
+                           -0.0,
+                           0.1,
+                           -1.0,
+                           1e-9,
+                           1e14,
+                           1e15,
+                           1e16,
+                           123.5,
+                           1.0 / 3,
+                           M_PI,
+                           2e-308,
+                           5e-324,
+                           1e308,
+                           -7.25e-5,
                            std::numeric_limits<double>::max(),
                            std::numeric_limits<double>::infinity(),
                            -std::numeric_limits<double>::infinity()};

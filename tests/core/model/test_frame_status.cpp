@@ -7,9 +7,10 @@ namespace somato {
 namespace {
 
 TEST(FrameStatus, CodesAndMessages) {
-  for (DistributionStatus s : {DistributionStatus::Solved, DistributionStatus::Infeasible,
-                               DistributionStatus::IterationLimit, DistributionStatus::InvalidInput,
-                               DistributionStatus::NumericalFailure, DistributionStatus::Unsupported}) {
+  for (DistributionStatus s :
+       {DistributionStatus::Solved, DistributionStatus::Infeasible,
+        DistributionStatus::IterationLimit, DistributionStatus::InvalidInput,
+        DistributionStatus::NumericalFailure, DistributionStatus::Unsupported}) {
     EXPECT_EQ(static_cast<int>(frameCode(s)), static_cast<int>(s));
     EXPECT_STREQ(toString(frameCode(s)), toString(s));
   }

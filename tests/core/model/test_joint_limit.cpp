@@ -87,9 +87,13 @@ JointLimit knee() {
   JointLimit k;
   k.joint = "knee_r";
   k.sequence = "ZXY";
-  k.ranges = {{0, "flexion", -140 * kDeg, 5 * kDeg}, {1, "adduction", -3 * kDeg, 5 * kDeg},
+  k.ranges = {{0, "flexion", -140 * kDeg, 5 * kDeg},
+              {1, "adduction", -3 * kDeg, 5 * kDeg},
               {2, "axial_rotation"}};
-  k.couplings = {{2, 0, {-90 * kDeg, -30 * kDeg, -5 * kDeg}, {-45 * kDeg, -45 * kDeg, -23 * kDeg},
+  k.couplings = {{2,
+                  0,
+                  {-90 * kDeg, -30 * kDeg, -5 * kDeg},
+                  {-45 * kDeg, -45 * kDeg, -23 * kDeg},
                   {25 * kDeg, 25 * kDeg, 10 * kDeg}}};
   return k;
 }
@@ -167,7 +171,8 @@ TEST(JointLimitMirror, TheMirroredLimitJudgesTheMirroredRotationAlike) {
     // Clamping commutes with mirroring.
     const Mat3 cr = rotationFromAngles(r.sequence, clampJointAngles(r, jointAngles(r, R)));
     const Mat3 cl = rotationFromAngles(l.sequence, clampJointAngles(l, jointAngles(l, Rm)));
-    EXPECT_LE((rotationFromVector(mirrorRotationVector(vectorFromRotation(cr))) - cl).norm(), 1e-12);
+    EXPECT_LE((rotationFromVector(mirrorRotationVector(vectorFromRotation(cr))) - cl).norm(),
+              1e-12);
   }
   EXPECT_GT(outside, 50);  // the sample exercises the limits
   EXPECT_LT(outside, 390);

@@ -29,8 +29,9 @@ TEST(Mirror, KernelsAreTheReflectionThroughTheSagittalPlane) {
     // A pin turns by the same angle about the mirrored axis.
     const Vec3 a = r.normalized();
     const double angle = u(rng) * 2;
-    EXPECT_LT((rotationFromVector(mirrorPinAxis(a) * angle) -
-               S * rotationFromVector(a * angle) * S).norm(), 1e-14);
+    EXPECT_LT((rotationFromVector(mirrorPinAxis(a) * angle) - S * rotationFromVector(a * angle) * S)
+                  .norm(),
+              1e-14);
     // Inertia: S I S, symmetric and with the same principal moments.
     Mat3 A;
     for (int i = 0; i < 9; ++i) A(i / 3, i % 3) = u(rng);
@@ -103,13 +104,15 @@ TEST(Mirror, JointLimitsAreMirrored) {
   // Right side only, and a wrong left knee limit: mirrorSide drops it and makes the left
   // limits from the right ones, equal to the committed (generated) left limits field by field.
   Model r = h;
-  r.joint_limits.erase(std::remove_if(r.joint_limits.begin(), r.joint_limits.end(),
-                                      [](const JointLimit& l) { return l.joint == "glenohumeral_l"; }),
-                       r.joint_limits.end());
+  r.joint_limits.erase(
+      std::remove_if(r.joint_limits.begin(), r.joint_limits.end(),
+                     [](const JointLimit& l) { return l.joint == "glenohumeral_l"; }),
+      r.joint_limits.end());
   r.joint_limits[r.findJointLimit("knee_l")].ranges[0].max_rad = 1.0;
   const Model side = mirrorSide(r);
   ASSERT_EQ(side.joint_limits.size(), h.joint_limits.size());
-  for (size_t k = 0; k < h.joint_limits.size(); ++k) expectSameLimit(side.joint_limits[k], h.joint_limits[k]);
+  for (size_t k = 0; k < h.joint_limits.size(); ++k)
+    expectSameLimit(side.joint_limits[k], h.joint_limits[k]);
   EXPECT_TRUE(validate(side).empty());
   // The left limit judges the mirror-image rotation S R S of the right knee exactly as the
   // right limit judges R (rotations about X and Y change sign, about Z keep it).
@@ -132,7 +135,8 @@ TEST(Mirror, JointLimitsAreMirrored) {
     expectSameLimit(w.joint_limits[w.findJointLimit(l.joint)], l);
   EXPECT_EQ(w.joint_limits[0].joint, "knee_l");  // in place: h's first limit is knee_r
   const Model ww = mirrorModel(w);
-  for (size_t k = 0; k < h.joint_limits.size(); ++k) expectSameLimit(ww.joint_limits[k], h.joint_limits[k]);
+  for (size_t k = 0; k < h.joint_limits.size(); ++k)
+    expectSameLimit(ww.joint_limits[k], h.joint_limits[k]);
   EXPECT_EQ(writeModel(ww), writeModel(h));
   // A limit with an invalid sequence has no mirror image: mirrorSide makes no copy,
   // mirrorModel only swaps the name; validate() reports it where it was read.
@@ -145,7 +149,8 @@ TEST(Mirror, JointLimitsAreMirrored) {
   const Model bw = mirrorModel(bad);
   const JointLimit& g = bw.joint_limits[bw.findJointLimit("glenohumeral_l")];
   EXPECT_EQ(g.sequence, "ZZY");
-  EXPECT_EQ(g.ranges[0].min_rad, h.joint_limits[h.findJointLimit("glenohumeral_r")].ranges[0].min_rad);
+  EXPECT_EQ(g.ranges[0].min_rad,
+            h.joint_limits[h.findJointLimit("glenohumeral_r")].ranges[0].min_rad);
 }
 
 }  // namespace

@@ -3,7 +3,6 @@
 
 #include "test_support.h"
 
-
 namespace somato {
 namespace {
 

@@ -28,15 +28,19 @@ std::string tables(const std::string& name) {
   write(dir, "bodies.tsv",
         "# name joint type parent origin_world region segment share com rg ranges_deg\n"
         "trunk  trunk  free  ground  0,1,0  trunk  trunk+A  0.5+1  0,0.1,0  0.15,0.2,0.15  -\n"
-        "upper_r  shoulder_r  ball  trunk  0,1.4,0.2  arm_r  arm  0.6  0,-0.15,0  0.08,0.04,0.08  rx=-90:10,rz=-30:120\n"
-        "lower_r  elbow_r  pin:0,0,1  upper_r  0,1.1,0.2  arm_r  arm  0.4  0,-0.12,0  0.07,0.03,0.07  angle=0:140\n");
+        "upper_r  shoulder_r  ball  trunk  0,1.4,0.2  arm_r  arm  0.6  0,-0.15,0  0.08,0.04,0.08  "
+        "rx=-90:10,rz=-30:120\n"
+        "lower_r  elbow_r  pin:0,0,1  upper_r  0,1.1,0.2  arm_r  arm  0.4  0,-0.12,0  "
+        "0.07,0.03,0.07  angle=0:140\n");
   write(dir, "bones.tsv", "trunk sternum\nupper_r humerus_r\nlower_r ulna_r radius_r\n");
-  write(dir, "geometry.tsv", "trunk ellipsoid 0.1,0.2,0.15 0,0.1,0\nupper_r capsule 0.02,0.13 0,-0.15,0\n");
+  write(dir, "geometry.tsv",
+        "trunk ellipsoid 0.1,0.2,0.15 0,0.1,0\nupper_r capsule 0.02,0.13 0,-0.15,0\n");
   write(dir, "virtual_links.tsv", "vl_junction_r upper_r 0.03,-0.2,0\n");
   write(dir, "markers.tsv",
         "RSHO upper_r 0,0.02,0.03 no\nRFHD trunk 0.1,0.5,0.05 yes\nCLAV trunk 0.1,0.4,0 no\n");
   write(dir, "wires_a.tsv",
-        "muscle m_flexor_r parts=3 pcsa_cm2=6 trunk:0.05,0.4,0.1~0.05,0.4,0.2 vl_junction_r:0,0,0  # fan\n"
+        "muscle m_flexor_r parts=3 pcsa_cm2=6 trunk:0.05,0.4,0.1~0.05,0.4,0.2 vl_junction_r:0,0,0  "
+        "# fan\n"
         "tendon t_flexor_r muscle=m_flexor_2_r vl_junction_r:0,0,0 lower_r:0.03,-0.04,0\n"
         "ligament lig_r upper_r:0,-0.28,0.04 lower_r:0,-0.02,0.03\n"
         "cartilage c_mid k=1e5 area_m2=2e-4 trunk:0,0.35,0.15 upper_r:0,0.03,-0.03\n");
@@ -125,8 +129,9 @@ TEST(ModelTables, ErrorsNameTheFileAndLine) {
   const std::vector<Diagnostic> p = problemsOf(dir);
   auto has = [&](const std::string& file, int line, const std::string& text) {
     for (const Diagnostic& d : p)
-      if (d.file.size() >= file.size() && d.file.compare(d.file.size() - file.size(), file.size(), file) == 0 &&
-          d.line == line && d.str().find(text) != std::string::npos)
+      if (d.file.size() >= file.size() &&
+          d.file.compare(d.file.size() - file.size(), file.size(), file) == 0 && d.line == line &&
+          d.str().find(text) != std::string::npos)
         return true;
     return false;
   };
@@ -216,7 +221,8 @@ TEST(ModelTables, JointLimitsAreReadInDegreesAndMirrored) {
   const std::vector<Diagnostic> q = problemsOf(dir);
   ASSERT_EQ(q.size(), 1u);
   EXPECT_EQ(q[0].line, 1);
-  EXPECT_NE(q[0].str().find("joint 'elbow_x' is not in the model"), std::string::npos) << q[0].str();
+  EXPECT_NE(q[0].str().find("joint 'elbow_x' is not in the model"), std::string::npos)
+      << q[0].str();
 }
 
 }  // namespace

@@ -1447,14 +1447,17 @@ TEST(ModelXml, FixedBodiesAndRegions) {
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     ASSERT_EQ(e.problems().size(), 2u) << e.what();
-    EXPECT_NE(std::string(e.what()).find("f.xml:5: element 'fixed' name='heda': unknown body 'heda'"),
-              std::string::npos) << e.what();
+    EXPECT_NE(
+        std::string(e.what()).find("f.xml:5: element 'fixed' name='heda': unknown body 'heda'"),
+        std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("f.xml:6:"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("more than once"), std::string::npos) << e.what();
   }
   std::string ok = xml;
   ok.erase(ok.find("  <fixed body=\"heda\"/>\n"), std::string("  <fixed body=\"heda\"/>\n").size());
-  ok.erase(ok.rfind("  <fixed body=\"head\"/>\n"), std::string("  <fixed body=\"head\"/>\n").size());
+  ok.erase(ok.rfind("  <fixed body=\"head\"/>\n"),
+           std::string("  <fixed body=\"head\"/>\n").size());
   const Model m = parseModel(ok, "f.xml");
   ASSERT_EQ(m.fixed_bodies.size(), 1u);
   EXPECT_EQ(m.fixed_bodies[0].body, "head");
@@ -1531,46 +1534,62 @@ TEST(JointLimits, ErrorsNameTheLine) {
   EXPECT_EQ(d.str(), "bad.xml:" + std::to_string(line) +
                          ": element 'joint_limit' name='nope': joint 'nope' is not in the model");
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZZY\"", ""));
-  EXPECT_NE(d.message.find("sequence 'ZZY': consecutive axes must differ"), std::string::npos) << d.str();
+  EXPECT_NE(d.message.find("sequence 'ZZY': consecutive axes must differ"), std::string::npos)
+      << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZWY\"", ""));
   EXPECT_NE(d.message.find("'W' is not X, Y or Z"), std::string::npos) << d.str();
   d = onlyProblem(limit("joint=\"jb\"", ""));
   EXPECT_NE(d.message.find("missing attribute 'sequence'"), std::string::npos) << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"", "<angle n=\"4\" min=\"0\" max=\"1\"/>"));
   EXPECT_EQ(d.line, child);
-  EXPECT_NE(d.message.find("angle 1: attribute 'n': 4 is not 1, 2 or 3"), std::string::npos) << d.str();
+  EXPECT_NE(d.message.find("angle 1: attribute 'n': 4 is not 1, 2 or 3"), std::string::npos)
+      << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"", "<angle n=\"1\" min=\"1\" max=\"0\"/>"));
-  EXPECT_NE(d.message.find("angle 1: min 57.2958 deg is above max 0 deg"), std::string::npos) << d.str();
-  d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"",
-                        "<angle n=\"2\" min=\"0\" max=\"1\"/><angle n=\"2\" min=\"0\" max=\"1\"/>"));
+  EXPECT_NE(d.message.find("angle 1: min 57.2958 deg is above max 0 deg"), std::string::npos)
+      << d.str();
+  d = onlyProblem(
+      limit("joint=\"jb\" sequence=\"ZXY\"",
+            "<angle n=\"2\" min=\"0\" max=\"1\"/><angle n=\"2\" min=\"0\" max=\"1\"/>"));
   EXPECT_NE(d.message.find("angle 2 has more than one range"), std::string::npos) << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"",
                         "<coupled angle=\"3\" by=\"1\"><point by=\"0\" min=\"0\" max=\"1\"/>"
                         "<point by=\"-1\" min=\"0\" max=\"1\"/></coupled>"));
-  EXPECT_NE(d.message.find("coupled range of angle 3, point 2: 'by' -57.2958 deg is not above the previous 0 deg"),
-            std::string::npos)
+  EXPECT_NE(
+      d.message.find(
+          "coupled range of angle 3, point 2: 'by' -57.2958 deg is not above the previous 0 deg"),
+      std::string::npos)
       << d.str();
-  d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"",
-                        "<coupled angle=\"3\" by=\"3\"><point by=\"0\" min=\"0\" max=\"1\"/></coupled>"));
-  EXPECT_NE(d.message.find("coupled range of angle 3 depends on itself"), std::string::npos) << d.str();
+  d = onlyProblem(
+      limit("joint=\"jb\" sequence=\"ZXY\"",
+            "<coupled angle=\"3\" by=\"3\"><point by=\"0\" min=\"0\" max=\"1\"/></coupled>"));
+  EXPECT_NE(d.message.find("coupled range of angle 3 depends on itself"), std::string::npos)
+      << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"", "<coupled angle=\"3\" by=\"1\"/>"));
   EXPECT_NE(d.message.find("coupled 1: has no <point>"), std::string::npos) << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"",
                         "<coupled angle=\"3\" by=\"1\"><point by=\"0\" min=\"0\"/></coupled>"));
-  EXPECT_NE(d.message.find("coupled 1, point 1: missing attribute 'max'"), std::string::npos) << d.str();
+  EXPECT_NE(d.message.find("coupled 1, point 1: missing attribute 'max'"), std::string::npos)
+      << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\" side=\"r\"", ""));
-  EXPECT_NE(d.message.find("unknown attribute 'side' on <joint_limit>"), std::string::npos) << d.str();
+  EXPECT_NE(d.message.find("unknown attribute 'side' on <joint_limit>"), std::string::npos)
+      << d.str();
   d = onlyProblem(limit("joint=\"jb\" sequence=\"ZXY\"", "<range coord=\"rx\"/>"));
-  EXPECT_NE(d.message.find("unknown element <range> in <joint_limit>"), std::string::npos) << d.str();
+  EXPECT_NE(d.message.find("unknown element <range> in <joint_limit>"), std::string::npos)
+      << d.str();
   // Not a ball joint; a second limit for the same joint.
-  d = onlyProblem(model("<body name=\"c\" mass=\"1\" inertia=\"1 1 1\"/>"
+  d =
+      onlyProblem(model("<body name=\"c\" mass=\"1\" inertia=\"1 1 1\"/>"
                         "<joint name=\"jc\" type=\"pin\" parent=\"b\" child=\"c\"/>"
                         "<joint_limit joint=\"jc\" sequence=\"ZXY\"/>"));
-  EXPECT_NE(d.message.find("joint 'jc' is a pin joint; joint limits are for ball joints"), std::string::npos)
+  EXPECT_NE(d.message.find("joint 'jc' is a pin joint; joint limits are for ball joints"),
+            std::string::npos)
       << d.str();
-  d = onlyProblem(model("<joint_limit joint=\"jb\" sequence=\"ZXY\"/>\n<joint_limit joint=\"jb\" sequence=\"XYZ\"/>"));
+  d =
+      onlyProblem(model("<joint_limit joint=\"jb\" sequence=\"ZXY\"/>\n<joint_limit joint=\"jb\" "
+                        "sequence=\"XYZ\"/>"));
   EXPECT_EQ(d.line, kFirstExtraLine + 1);
-  EXPECT_NE(d.message.find("more than one <joint_limit> (first at line " + std::to_string(kFirstExtraLine)),
+  EXPECT_NE(d.message.find("more than one <joint_limit> (first at line " +
+                           std::to_string(kFirstExtraLine)),
             std::string::npos)
       << d.str();
 }

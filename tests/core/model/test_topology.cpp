@@ -49,9 +49,9 @@ TEST(Topology, StableTopologicalOrderAndDofLayout) {
   EXPECT_TRUE(t.links[3].is_virtual);
   EXPECT_EQ(t.ndof, 6 + 3 + 1 + 6);
   EXPECT_EQ(t.ncoord, t.ndof);
-  const std::vector<std::string> names = {"ja.wx", "ja.wy", "ja.wz", "ja.vx", "ja.vy", "ja.vz",
-                                          "jb.wx", "jb.wy", "jb.wz", "jc.angle",
-                                          "vl.wx", "vl.wy", "vl.wz", "vl.vx", "vl.vy", "vl.vz"};
+  const std::vector<std::string> names = {"ja.wx", "ja.wy", "ja.wz", "ja.vx",    "ja.vy", "ja.vz",
+                                          "jb.wx", "jb.wy", "jb.wz", "jc.angle", "vl.wx", "vl.wy",
+                                          "vl.wz", "vl.vx", "vl.vy", "vl.vz"};
   EXPECT_EQ(t.dof_names, names);
   EXPECT_EQ(t.coordinate_names[3], "ja.px");
   EXPECT_EQ(t.coordinate_names[9], "jc.angle");

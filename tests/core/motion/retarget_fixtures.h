@@ -24,9 +24,9 @@ inline const Topology& topo53() {
 struct Trial {
   const char* bvh;
   const char* map;
-  const char* toe_joint;   // BVH joint whose End Site (or origin) is the right toe
+  const char* toe_joint;  // BVH joint whose End Site (or origin) is the right toe
   bool end_site;
-  double bvh_peak_s;       // docs/motion-capture.md (measured by tests/core/motion/test_bvh.cpp)
+  double bvh_peak_s;  // docs/motion-capture.md (measured by tests/core/motion/test_bvh.cpp)
 };
 inline const Trial kTrials[] = {
     {"mocap_kick/cmu_bvh/cmu_10_01.bvh", "cmu.map.tsv", "rFoot", true, 4.96},
@@ -34,10 +34,13 @@ inline const Trial kTrials[] = {
     {"mocap_kick/mass_snu/mass_kick.bvh", "mass.map.tsv", "Character1_RightToeBase", false, 0.51},
 };
 
-inline std::string mapPath(const char* map) { return test::sourceDir() + "/models/retarget/" + map; }
+inline std::string mapPath(const char* map) {
+  return test::sourceDir() + "/models/retarget/" + map;
+}
 
 /// Peak of |central difference over +-5 frames| of a trajectory (frames x 3): index.
-inline int peakSpeedFrame(const std::vector<Eigen::Vector3d>& x, double dt, double* peak = nullptr) {
+inline int peakSpeedFrame(const std::vector<Eigen::Vector3d>& x, double dt,
+                          double* peak = nullptr) {
   int best = -1;
   double vmax = -1;
   for (int f = 5; f + 5 < static_cast<int>(x.size()); ++f) {
@@ -50,6 +53,5 @@ inline int peakSpeedFrame(const std::vector<Eigen::Vector3d>& x, double dt, doub
   if (peak) *peak = vmax;
   return best;
 }
-
 
 }  // namespace somato::test

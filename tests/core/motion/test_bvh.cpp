@@ -157,9 +157,8 @@ TEST(Bvh, SharedKickFiles) {
     const double other = std::min(max_r, max_l);
     std::cout << c.file << ": kicking foot " << (max_r >= max_l ? "right" : "left")
               << ", peak toe speed " << v[peak] << " units/s at frame " << first + peak + 1
-              << " (t = " << t_peak << " s of "
-              << b.frames() * b.frame_time_s << " s), median " << median
-              << ", other foot's peak " << other << "\n";
+              << " (t = " << t_peak << " s of " << b.frames() * b.frame_time_s << " s), median "
+              << median << ", other foot's peak " << other << "\n";
     RecordProperty(std::string("peak_time_s_") + (cmu ? std::string(c.file).substr(22, 5) : "mass"),
                    std::to_string(t_peak));
     // The kick is a burst inside the trial: the peak is neither at the ends nor a blip of
@@ -182,17 +181,26 @@ TEST(Bvh, BadInput) {
     t.replace(t.find(from), from.size(), to);
     return t;
   };
-  expectInputError([&] { parseBvh(with("Xrotation Yrotation Zrotation", "Xrotation Wrotation Zrotation"), "c.bvh"); },
-                   {"c.bvh:9", "'Wrotation' is not a channel name"});
-  expectInputError([&] { parseBvh(with("OFFSET 0 1 0", "OFFSET 0 x 0"), "o.bvh:8"); }, {"'x' is not a finite number"});
-  expectInputError([&] { parseBvh(with("Frames: 2", "Frames: 3"), "f.bvh"); }, {"f.bvh", "Frames: says 3 but the file has 2"});
+  expectInputError(
+      [&] {
+        parseBvh(with("Xrotation Yrotation Zrotation", "Xrotation Wrotation Zrotation"), "c.bvh");
+      },
+      {"c.bvh:9", "'Wrotation' is not a channel name"});
+  expectInputError([&] { parseBvh(with("OFFSET 0 1 0", "OFFSET 0 x 0"), "o.bvh:8"); },
+                   {"'x' is not a finite number"});
+  expectInputError([&] { parseBvh(with("Frames: 2", "Frames: 3"), "f.bvh"); },
+                   {"f.bvh", "Frames: says 3 but the file has 2"});
   expectInputError([&] { parseBvh(with("90 90 0 90 90 0", "90 90 0 90 90"), "r.bvh"); },
                    {"r.bvh:29", "frame 2 has 11 values, the hierarchy has 12 channels"});
-  expectInputError([&] { parseBvh(with("1 2 3 90 0 0", "1 2 nan 90 0 0"), "n.bvh"); }, {"n.bvh:28", "'nan' is not a finite number"});
+  expectInputError([&] { parseBvh(with("1 2 3 90 0 0", "1 2 nan 90 0 0"), "n.bvh"); },
+                   {"n.bvh:28", "'nan' is not a finite number"});
   expectInputError([&] { parseBvh(with("MOTION", "MOTIONLESS"), "m.bvh"); }, {"m.bvh"});
-  expectInputError([&] { parseBvh(with("  }\n}\nMOTION", "  }\nMOTION"), "b.bvh"); }, {"b.bvh", "unbalanced braces"});
-  expectInputError([&] { parseBvh(with("Frame Time: 0.01", "Frame Time: -1"), "t.bvh"); }, {"t.bvh:27", "Frame Time"});
-  expectInputError([&] { parseBvh(with("JOINT leg", "JOINT arm"), "d.bvh"); }, {"d.bvh:15", "duplicate joint name 'arm'"});
+  expectInputError([&] { parseBvh(with("  }\n}\nMOTION", "  }\nMOTION"), "b.bvh"); },
+                   {"b.bvh", "unbalanced braces"});
+  expectInputError([&] { parseBvh(with("Frame Time: 0.01", "Frame Time: -1"), "t.bvh"); },
+                   {"t.bvh:27", "Frame Time"});
+  expectInputError([&] { parseBvh(with("JOINT leg", "JOINT arm"), "d.bvh"); },
+                   {"d.bvh:15", "duplicate joint name 'arm'"});
 }
 
 TEST(Bvh, WrongMagicAndTruncatedHierarchy) {
@@ -203,12 +211,16 @@ TEST(Bvh, WrongMagicAndTruncatedHierarchy) {
   c3d += std::string(504, '\0');
   expectInputError([&] { parseBvh(c3d, "c3d.bvh"); }, {"c3d.bvh", "HIERARCHY"});
   // Text before HIERARCHY.
-  expectInputError([] { parseBvh(std::string("junk\n") + kTiny, "j.bvh"); }, {"j.bvh:1", "must start with HIERARCHY"});
+  expectInputError([] { parseBvh(std::string("junk\n") + kTiny, "j.bvh"); },
+                   {"j.bvh:1", "must start with HIERARCHY"});
   // Cut inside the hierarchy (no MOTION), and cut after the MOTION keyword.
   const std::string s = kTiny;
-  expectInputError([&] { parseBvh(s.substr(0, s.find("JOINT leg")), "h.bvh"); }, {"h.bvh", "no MOTION section"});
-  expectInputError([&] { parseBvh(s.substr(0, s.find("Frames:")), "m.bvh"); }, {"m.bvh", "no 'Frames:' line"});
-  expectInputError([&] { parseBvh(s.substr(0, s.find("Frame Time")), "t.bvh"); }, {"t.bvh", "no 'Frame Time:' line"});
+  expectInputError([&] { parseBvh(s.substr(0, s.find("JOINT leg")), "h.bvh"); },
+                   {"h.bvh", "no MOTION section"});
+  expectInputError([&] { parseBvh(s.substr(0, s.find("Frames:")), "m.bvh"); },
+                   {"m.bvh", "no 'Frames:' line"});
+  expectInputError([&] { parseBvh(s.substr(0, s.find("Frame Time")), "t.bvh"); },
+                   {"t.bvh", "no 'Frame Time:' line"});
 }
 
 TEST(Bvh, EveryTruncationLoadsAllFramesOrFailsClearly) {

@@ -52,8 +52,8 @@ struct TestParam {
   int type;               // -1, 1, 2, 4
   std::vector<int> dims;  // empty = scalar
   std::vector<double> numbers;
-  std::string chars;      // for type -1, all characters (dims[0] x rest)
-  bool locked = false;    // written with a negative name length
+  std::string chars;    // for type -1, all characters (dims[0] x rest)
+  bool locked = false;  // written with a negative name length
 };
 
 struct TestC3d {
@@ -89,7 +89,8 @@ struct TestC3d {
     // Parameter section.
     std::vector<std::string> groups;
     for (const TestParam& p : params)
-      if (std::find(groups.begin(), groups.end(), p.group) == groups.end()) groups.push_back(p.group);
+      if (std::find(groups.begin(), groups.end(), p.group) == groups.end())
+        groups.push_back(p.group);
     Bytes ps(4, 0);
     ps[0] = 1;
     ps[1] = 0x50;
@@ -105,7 +106,8 @@ struct TestC3d {
       ps.push_back(0);  // description length
     }
     for (const TestParam& p : params) {
-      const int gid = static_cast<int>(std::find(groups.begin(), groups.end(), p.group) - groups.begin()) + 1;
+      const int gid =
+          static_cast<int>(std::find(groups.begin(), groups.end(), p.group) - groups.begin()) + 1;
       const int len = static_cast<int>(p.name.size());
       ps.push_back(static_cast<std::uint8_t>(static_cast<std::int8_t>(p.locked ? -len : len)));
       ps.push_back(static_cast<std::uint8_t>(gid));
@@ -122,9 +124,12 @@ struct TestC3d {
         for (double v : p.numbers) {
           const std::size_t o = ps.size();
           ps.resize(o + std::abs(p.type));
-          if (p.type == 1) ps[o] = static_cast<std::uint8_t>(static_cast<std::int8_t>(v));
-          else if (p.type == 2) put16(ps, o, static_cast<int>(v));
-          else putF(ps, o, static_cast<float>(v));
+          if (p.type == 1)
+            ps[o] = static_cast<std::uint8_t>(static_cast<std::int8_t>(v));
+          else if (p.type == 2)
+            put16(ps, o, static_cast<int>(v));
+          else
+            putF(ps, o, static_cast<float>(v));
         }
       }
       ps.push_back(0);  // description length
@@ -158,8 +163,10 @@ struct TestC3d {
     for (std::size_t i = 0; i < data.size(); ++i) {
       const std::size_t o = start + i * w;
       const bool is_coord = (i % per_frame) < 4u * npoints && (i % per_frame) % 4 != 3;
-      if (float_storage) putF(out, o, static_cast<float>(data[i]));
-      else put16(out, o, static_cast<int>(std::lround(is_coord ? data[i] / scale : data[i])));
+      if (float_storage)
+        putF(out, o, static_cast<float>(data[i]));
+      else
+        put16(out, o, static_cast<int>(std::lround(is_coord ? data[i] / scale : data[i])));
     }
     out.resize(((out.size() + 511) / 512) * 512, 0);
     return out;
@@ -176,7 +183,8 @@ TestParam floatParam(const std::string& g, const std::string& n, std::vector<dou
   if (dims.empty() && v.size() != 1) dims = {static_cast<int>(v.size())};
   return {g, n, 4, dims, std::move(v), ""};
 }
-TestParam charParam(const std::string& g, const std::string& n, std::vector<std::string> s, int width) {
+TestParam charParam(const std::string& g, const std::string& n, std::vector<std::string> s,
+                    int width) {
   std::string all;
   for (std::string x : s) {
     x.resize(width, ' ');
@@ -373,7 +381,8 @@ struct Load {
   double T_Nm;
 };
 
-TestC3d plateTrial(int type, C3dProcessor proc, const Load& load, const Eigen::Matrix<double, 6, 6>& cal) {
+TestC3d plateTrial(int type, C3dProcessor proc, const Load& load,
+                   const Eigen::Matrix<double, 6, 6>& cal) {
   TestC3d t;
   t.proc = proc;
   t.float_storage = true;
@@ -388,8 +397,10 @@ TestC3d plateTrial(int type, C3dProcessor proc, const Load& load, const Eigen::M
   Eigen::Matrix3d R_LP;
   R_LP << 0, 1, 0, 1, 0, 0, 0, 0, -1;
   // ORIGIN written with a positive z (as many files do) for types 2 and 4: (a, b, c) mm.
-  const Eigen::Vector3d origin_file = type == 3 ? Eigen::Vector3d(210, 120, -45) : Eigen::Vector3d(1.5, -0.7, 36.3);
-  const Eigen::Vector3d origin_P = origin_file.z() > 0 ? Eigen::Vector3d(-origin_file) : origin_file;  // C - O
+  const Eigen::Vector3d origin_file =
+      type == 3 ? Eigen::Vector3d(210, 120, -45) : Eigen::Vector3d(1.5, -0.7, 36.3);
+  const Eigen::Vector3d origin_P =
+      origin_file.z() > 0 ? Eigen::Vector3d(-origin_file) : origin_file;  // C - O
   const Eigen::Vector3d F_P = R_LP.transpose() * load.F_L;
   const Eigen::Vector3d p_CP_P = R_LP.transpose() * (load.P_L * 1000 - C_mm);  // mm
   const Eigen::Vector3d T_P(0, 0, -load.T_Nm * 1000);                          // N mm, about z_P
@@ -411,24 +422,32 @@ TestC3d plateTrial(int type, C3dProcessor proc, const Load& load, const Eigen::M
     const Eigen::Vector3d s[4] = {{a, b, zs}, {-a, b, zs}, {-a, -b, zs}, {a, -b, zs}};
     // Unknowns: fx12, fx34, fy14, fy23, fz1..fz4. Sum of forces and moments about C:
     Eigen::Matrix<double, 6, 8> A = Eigen::Matrix<double, 6, 8>::Zero();
-    auto addForce = [&](int col, const Eigen::Vector3d& where, const Eigen::Vector3d& dir, double w) {
+    auto addForce = [&](int col, const Eigen::Vector3d& where, const Eigen::Vector3d& dir,
+                        double w) {
       A.block<3, 1>(0, col) += w * dir;
       A.block<3, 1>(3, col) += w * where.cross(dir);
     };
     const Eigen::Vector3d ex(1, 0, 0), ey(0, 1, 0), ez(0, 0, 1);
-    addForce(0, s[0], ex, 0.5); addForce(0, s[1], ex, 0.5);  // fx12 shared by sensors 1, 2
-    addForce(1, s[2], ex, 0.5); addForce(1, s[3], ex, 0.5);
-    addForce(2, s[0], ey, 0.5); addForce(2, s[3], ey, 0.5);
-    addForce(3, s[1], ey, 0.5); addForce(3, s[2], ey, 0.5);
+    addForce(0, s[0], ex, 0.5);
+    addForce(0, s[1], ex, 0.5);  // fx12 shared by sensors 1, 2
+    addForce(1, s[2], ex, 0.5);
+    addForce(1, s[3], ex, 0.5);
+    addForce(2, s[0], ey, 0.5);
+    addForce(2, s[3], ey, 0.5);
+    addForce(3, s[1], ey, 0.5);
+    addForce(3, s[2], ey, 0.5);
     for (int i = 0; i < 4; ++i) addForce(4 + i, s[i], ez, 1.0);
     Eigen::Matrix<double, 6, 1> w;
     w << F_P, p_CP_P.cross(F_P) + T_P;
     const Eigen::Matrix<double, 8, 1> x = A.transpose() * (A * A.transpose()).ldlt().solve(w);
     ch.assign(x.data(), x.data() + 8);
   }
-  t.params = {intParam("POINT", "USED", {1}), floatParam("POINT", "SCALE", {-1}),
-              charParam("POINT", "UNITS", {"mm"}, 2), intParam("ANALOG", "USED", {static_cast<double>(nch)}),
-              floatParam("ANALOG", "RATE", {100}), intParam("FORCE_PLATFORM", "USED", {1}),
+  t.params = {intParam("POINT", "USED", {1}),
+              floatParam("POINT", "SCALE", {-1}),
+              charParam("POINT", "UNITS", {"mm"}, 2),
+              intParam("ANALOG", "USED", {static_cast<double>(nch)}),
+              floatParam("ANALOG", "RATE", {100}),
+              intParam("FORCE_PLATFORM", "USED", {1}),
               intParam("FORCE_PLATFORM", "TYPE", {static_cast<double>(type)}),
               floatParam("FORCE_PLATFORM", "CORNERS", corners, {3, 4, 1}),
               floatParam("FORCE_PLATFORM", "ORIGIN",
@@ -457,7 +476,8 @@ TEST(C3dForcePlates, EveryTypeRecoversAKnownLoad) {
   const Eigen::Vector3d C_L(0.763, 0.232, 0.0);
   for (int type = 1; type <= 4; ++type) {
     for (C3dProcessor proc : {C3dProcessor::Intel, C3dProcessor::Dec, C3dProcessor::Mips}) {
-      SCOPED_TRACE("type " + std::to_string(type) + " proc " + std::to_string(static_cast<int>(proc)));
+      SCOPED_TRACE("type " + std::to_string(type) + " proc " +
+                   std::to_string(static_cast<int>(proc)));
       const C3dFile c = parseC3d(plateTrial(type, proc, load, cal).build(), "plate.c3d");
       ASSERT_EQ(c.force_plates.size(), 1u);
       const C3dForcePlate& fp = c.force_plates[0];
@@ -468,7 +488,8 @@ TEST(C3dForcePlates, EveryTypeRecoversAKnownLoad) {
       EXPECT_NEAR((fp.force_N.col(0) - load.F_L).norm(), 0, tol);
       EXPECT_NEAR((fp.cop_m.col(0) - load.P_L).norm(), 0, 1e-5);
       EXPECT_NEAR((fp.free_moment_Nm.col(0) - Eigen::Vector3d(0, 0, load.T_Nm)).norm(), 0, 2e-3);
-      const Eigen::Vector3d M_expected = (load.P_L - C_L).cross(load.F_L) + Eigen::Vector3d(0, 0, load.T_Nm);
+      const Eigen::Vector3d M_expected =
+          (load.P_L - C_L).cross(load.F_L) + Eigen::Vector3d(0, 0, load.T_Nm);
       EXPECT_NEAR((fp.moment_Nm.col(0) - M_expected).norm(), 0, 2e-3);
     }
   }
@@ -477,24 +498,40 @@ TEST(C3dForcePlates, EveryTypeRecoversAKnownLoad) {
 // ---------------------------------------------------------------------------------------
 // Shared sample files.
 
-std::string c3dPath(const std::string& data, const std::string& rel) { return data + "/c3d/" + rel; }
+std::string c3dPath(const std::string& data, const std::string& rel) {
+  return data + "/c3d/" + rel;
+}
 
 TEST(C3dShared, EveryFileLoadsOrIsRejectedClearly) {
   SOMATO_REQUIRE_SHARED_DATA(data);
   const std::map<std::string, std::string> rejected = {
       {"c3d_org_misc/basketball.c3d", "every one of the 22 points is invalid"},
       {"c3d_org_misc/bad_parameter_section.c3d", "name holds non-printable bytes"}};
-  const std::vector<std::string> all = {
-      "c3d_org_misc/16bitanalog.c3d", "c3d_org_misc/TYPE-2.C3D", "c3d_org_misc/TYPE-3.c3d",
-      "c3d_org_misc/TYPE-4.C3D", "c3d_org_misc/gait-pig.c3d", "c3d_org_misc/basketball.c3d",
-      "c3d_org_misc/bad_parameter_section.c3d", "c3d_org_sample01/Eb015pi.c3d",
-      "c3d_org_sample01/Eb015pr.c3d", "c3d_org_sample01/Eb015si.c3d",
-      "c3d_org_sample01/Eb015sr.c3d", "c3d_org_sample01/Eb015vi.c3d",
-      "c3d_org_sample01/Eb015vr.c3d", "c3d_org_sample02/dec_int.c3d",
-      "c3d_org_sample02/dec_real.c3d", "c3d_org_sample02/pc_int.c3d",
-      "c3d_org_sample02/pc_real.c3d", "c3d_org_sample02/sgi_int.c3d",
-      "c3d_org_sample02/sgi_real.c3d", "ezc3d/BTS.c3d", "ezc3d/FP_Type1.c3d",
-      "ezc3d/FP_Type3.c3d", "ezc3d/Kistler.c3d", "ezc3d/Optotrak.c3d", "ezc3d/Qualisys.c3d"};
+  const std::vector<std::string> all = {"c3d_org_misc/16bitanalog.c3d",
+                                        "c3d_org_misc/TYPE-2.C3D",
+                                        "c3d_org_misc/TYPE-3.c3d",
+                                        "c3d_org_misc/TYPE-4.C3D",
+                                        "c3d_org_misc/gait-pig.c3d",
+                                        "c3d_org_misc/basketball.c3d",
+                                        "c3d_org_misc/bad_parameter_section.c3d",
+                                        "c3d_org_sample01/Eb015pi.c3d",
+                                        "c3d_org_sample01/Eb015pr.c3d",
+                                        "c3d_org_sample01/Eb015si.c3d",
+                                        "c3d_org_sample01/Eb015sr.c3d",
+                                        "c3d_org_sample01/Eb015vi.c3d",
+                                        "c3d_org_sample01/Eb015vr.c3d",
+                                        "c3d_org_sample02/dec_int.c3d",
+                                        "c3d_org_sample02/dec_real.c3d",
+                                        "c3d_org_sample02/pc_int.c3d",
+                                        "c3d_org_sample02/pc_real.c3d",
+                                        "c3d_org_sample02/sgi_int.c3d",
+                                        "c3d_org_sample02/sgi_real.c3d",
+                                        "ezc3d/BTS.c3d",
+                                        "ezc3d/FP_Type1.c3d",
+                                        "ezc3d/FP_Type3.c3d",
+                                        "ezc3d/Kistler.c3d",
+                                        "ezc3d/Optotrak.c3d",
+                                        "ezc3d/Qualisys.c3d"};
   for (const std::string& rel : all) {
     SCOPED_TRACE(rel);
     const std::string path = c3dPath(data, rel);
@@ -587,12 +624,15 @@ TEST(C3dShared, Sample01SixVariantsReadToEqualPoints) {
   const C3dFile ref_r = readC3d(dir + "Eb015pr.c3d");
   const double q = std::abs(ref_i.point_scale);  // integer resolution, mm
   // Same storage: identical numbers; integer vs float: within the integer resolution.
-  for (const char* v : {"Eb015vi.c3d", "Eb015si.c3d"}) expectSamePoints(ref_i, readC3d(dir + v), 0.0);
-  for (const char* v : {"Eb015vr.c3d", "Eb015sr.c3d"}) expectSamePoints(ref_r, readC3d(dir + v), 0.0);
+  for (const char* v : {"Eb015vi.c3d", "Eb015si.c3d"})
+    expectSamePoints(ref_i, readC3d(dir + v), 0.0);
+  for (const char* v : {"Eb015vr.c3d", "Eb015sr.c3d"})
+    expectSamePoints(ref_r, readC3d(dir + v), 0.0);
   expectSamePoints(ref_i, ref_r, q);
   EXPECT_EQ(ref_i.analog, readC3d(dir + "Eb015si.c3d").analog);
   EXPECT_EQ(ref_r.analog, readC3d(dir + "Eb015vr.c3d").analog);
-  EXPECT_LE((ref_i.analog - ref_r.analog).cwiseAbs().maxCoeff(), 1e-9 * ref_i.analog.cwiseAbs().maxCoeff() + 1e-6);
+  EXPECT_LE((ref_i.analog - ref_r.analog).cwiseAbs().maxCoeff(),
+            1e-9 * ref_i.analog.cwiseAbs().maxCoeff() + 1e-6);
 }
 
 TEST(C3dShared, Sample02SixVariantsReadToEqualPoints) {
@@ -604,7 +644,8 @@ TEST(C3dShared, Sample02SixVariantsReadToEqualPoints) {
   // Sample02's integer variants differ from each other by one count in a few entries (the
   // conversions that made them rounded differently), so: one count.
   for (const char* v : {"dec_int.c3d", "sgi_int.c3d"}) expectSamePoints(ref_i, readC3d(dir + v), q);
-  for (const char* v : {"dec_real.c3d", "sgi_real.c3d"}) expectSamePoints(ref_r, readC3d(dir + v), 1e-3);
+  for (const char* v : {"dec_real.c3d", "sgi_real.c3d"})
+    expectSamePoints(ref_r, readC3d(dir + v), 1e-3);
   expectSamePoints(ref_i, ref_r, q);
   // The SGI files carry one parameter offset written in the wrong byte order: recovered.
   const C3dFile sgi = readC3d(dir + "sgi_int.c3d");
@@ -637,7 +678,8 @@ TEST(C3dShared, KistlerQualisysBtsFacts) {
   EXPECT_EQ(q.analog_rate_Hz, 2000.0);
   EXPECT_EQ(q.findParameter("MANUFACTURER", "COMPANY")->strings[0], "Qualisys");
   EXPECT_EQ(q.findParameter("MANUFACTURER", "SOFTWARE")->strings[0], "Qualisys Track Manager");
-  EXPECT_EQ(q.findParameter("MANUFACTURER", "VERSION")->numbers, (std::vector<double>{2, 17, 3720}));
+  EXPECT_EQ(q.findParameter("MANUFACTURER", "VERSION")->numbers,
+            (std::vector<double>{2, 17, 3720}));
   EXPECT_EQ(q.findParameter("FORCE_PLATFORM", "CORNERS")->numbers.size(), 24u);
   EXPECT_EQ(q.findParameter("FORCE_PLATFORM", "ORIGIN")->numbers.size(), 6u);
   EXPECT_EQ(q.findParameter("FORCE_PLATFORM", "CHANNEL")->numbers.size(), 12u);
@@ -691,7 +733,8 @@ TEST(C3dShared, ForcePlateType1And3AtSampleZero) {
     // r x F + T for every type (docs/motion-capture.md), so it is the negative here.
     EXPECT_LT((p.moment_Nm.col(0) + M).norm(), 1e-12);
     const Eigen::Vector3d r = p.cop_m.col(0) - p.centre_m;
-    EXPECT_LT((p.moment_Nm.col(0) - (r.cross(p.force_N.col(0)) + p.free_moment_Nm.col(0))).norm(), 1e-12);
+    EXPECT_LT((p.moment_Nm.col(0) - (r.cross(p.force_N.col(0)) + p.free_moment_Nm.col(0))).norm(),
+              1e-12);
   }
   {
     const C3dFile c = readC3d(c3dPath(data, "ezc3d/FP_Type3.c3d"));
@@ -708,8 +751,10 @@ TEST(C3dShared, ForcePlateType1And3AtSampleZero) {
     EXPECT_LT((p.cop_m.col(0) - CoP * mm).norm(), 1e-9);
     EXPECT_LT((p.free_moment_Nm.col(0) - Tz * mm).norm(), 1e-9);
     const C3dForcePlate& p1 = c.force_plates[1];
-    EXPECT_LT((p1.corners_m.col(0) - Eigen::Vector3d(1785.6, 587.117, -5.1672401) * mm).norm(), 1e-6);
-    EXPECT_LT((p1.corners_m.col(3) - Eigen::Vector3d(900.30902, 582.18701, -4.9547) * mm).norm(), 1e-6);
+    EXPECT_LT((p1.corners_m.col(0) - Eigen::Vector3d(1785.6, 587.117, -5.1672401) * mm).norm(),
+              1e-6);
+    EXPECT_LT((p1.corners_m.col(3) - Eigen::Vector3d(900.30902, 582.18701, -4.9547) * mm).norm(),
+              1e-6);
     EXPECT_LT((p1.centre_m - Eigen::Vector3d(1343.882, 291.77859, -5.5576324) * mm).norm(), 1e-6);
     EXPECT_LT((p1.origin_m - Eigen::Vector3d(210, 350, -53) * mm).norm(), 1e-9);
   }
@@ -737,7 +782,8 @@ TEST(C3dShared, AnalogOffsetsAndEvents) {
 
 TEST(C3dBadInput, MissingShortAndWrongKey) {
   expectInputError([] { readC3d("/nonexistent/x.c3d"); }, {"/nonexistent/x.c3d", "cannot open"});
-  expectInputError([] { parseC3d(Bytes(100, 0), "short.c3d"); }, {"short.c3d", "fewer than the 512-byte"});
+  expectInputError([] { parseC3d(Bytes(100, 0), "short.c3d"); },
+                   {"short.c3d", "fewer than the 512-byte"});
   Bytes b = smallTrial(C3dProcessor::Intel, false).build();
   b[1] = 0x51;
   expectInputError([&] { parseC3d(b, "key.c3d"); }, {"key.c3d", "0x51", "not the C3D key 0x50"});
@@ -747,28 +793,33 @@ TEST(C3dBadInput, PointersPastTheEnd) {
   const Bytes good = smallTrial(C3dProcessor::Intel, false).build();
   Bytes b = good;
   b[0] = 200;  // parameter section far past the end
-  expectInputError([&] { parseC3d(b, "pstart.c3d"); }, {"pstart.c3d", "processor type byte", "runs past the end"});
+  expectInputError([&] { parseC3d(b, "pstart.c3d"); },
+                   {"pstart.c3d", "processor type byte", "runs past the end"});
   b = good;
   b[512 + 3] = 90;
   expectInputError([&] { parseC3d(b, "proc.c3d"); }, {"proc.c3d", "unknown processor type 90"});
   b = good;
   b[16] = 1;  // data start inside the header
   b[17] = 0;
-  expectInputError([&] { parseC3d(b, "dstart.c3d"); }, {"dstart.c3d", "data section starts at block 1"});
+  expectInputError([&] { parseC3d(b, "dstart.c3d"); },
+                   {"dstart.c3d", "data section starts at block 1"});
   b = good;
   b[16] = 250;  // data start past the end
   expectInputError([&] { parseC3d(b, "dstart2.c3d"); }, {"dstart2.c3d", "runs past the end"});
   // A parameter whose dimensions claim more data than the section holds.
   TestC3d t = smallTrial(C3dProcessor::Intel, false);
   t.params.push_back({"TRIAL", "HUGE", 4, {255, 255}, {1.0}, ""});
-  expectInputError([&] { parseC3d(t.build(), "huge.c3d"); }, {"huge.c3d", "HUGE", "dimensions give more values"});
+  expectInputError([&] { parseC3d(t.build(), "huge.c3d"); },
+                   {"huge.c3d", "HUGE", "dimensions give more values"});
   t = smallTrial(C3dProcessor::Intel, false);
   t.params.push_back({"TRIAL", "BIG", 4, {20, 20}, {1.0}, ""});  // 1600 bytes claimed, 4 written
-  expectInputError([&] { parseC3d(t.build(), "big.c3d"); }, {"big.c3d", "BIG", "data of 400 values", "runs past the end of the record"});
+  expectInputError([&] { parseC3d(t.build(), "big.c3d"); },
+                   {"big.c3d", "BIG", "data of 400 values", "runs past the end of the record"});
   // Unknown data type.
   t = smallTrial(C3dProcessor::Intel, false);
   t.params.push_back({"TRIAL", "ODD", 3, {}, {1.0}, ""});
-  expectInputError([&] { parseC3d(t.build(), "type.c3d"); }, {"type.c3d", "ODD", "unknown data type 3"});
+  expectInputError([&] { parseC3d(t.build(), "type.c3d"); },
+                   {"type.c3d", "ODD", "unknown data type 3"});
 }
 
 TEST(C3dBadInput, TruncatedFilesAndNanOnlyMarkers) {
@@ -793,29 +844,36 @@ TEST(C3dBadInput, TruncatedFilesAndNanOnlyMarkers) {
   n.data.clear();
   for (int f = 0; f < 3; ++f)
     for (int p = 0; p < 2; ++p) n.data.insert(n.data.end(), {1.0, 2.0, 3.0, -1.0});
-  expectInputError([&] { parseC3d(n.build(), "nan.c3d"); }, {"nan.c3d", "every one of the 2 points is invalid"});
+  expectInputError([&] { parseC3d(n.build(), "nan.c3d"); },
+                   {"nan.c3d", "every one of the 2 points is invalid"});
 }
 
 TEST(C3dBadInput, ForcePlatformParametersThatDoNotFit) {
   const Load load{Eigen::Vector3d(12.0, -30.0, -650.0), Eigen::Vector3d(0.700, 0.300, 0.0), 2.5};
   const Eigen::Matrix<double, 6, 6> I = Eigen::Matrix<double, 6, 6>::Identity();
-  ASSERT_EQ(parseC3d(plateTrial(2, C3dProcessor::Intel, load, I).build(), "ok.c3d").force_plates.size(), 1u);
+  ASSERT_EQ(
+      parseC3d(plateTrial(2, C3dProcessor::Intel, load, I).build(), "ok.c3d").force_plates.size(),
+      1u);
   auto with = [&](int type, const std::string& name, const TestParam* replacement) {
     TestC3d t = plateTrial(type, C3dProcessor::Intel, load, I);
-    auto it = std::find_if(t.params.begin(), t.params.end(),
-                           [&](const TestParam& p) { return p.group == "FORCE_PLATFORM" && p.name == name; });
+    auto it = std::find_if(t.params.begin(), t.params.end(), [&](const TestParam& p) {
+      return p.group == "FORCE_PLATFORM" && p.name == name;
+    });
     if (it != t.params.end()) t.params.erase(it);
     if (replacement) t.params.push_back(*replacement);
     return t.build();
   };
   // A channel past ANALOG:USED (parameter pointing past the analog data).
   const TestParam chan9 = intParam("FORCE_PLATFORM", "CHANNEL", {1, 2, 3, 4, 5, 9}, {6, 1});
-  expectInputError([&] { parseC3d(with(2, "CHANNEL", &chan9), "ch.c3d"); },
-                   {"ch.c3d", "FORCE_PLATFORM:CHANNEL", "uses analog channel 9 but the file has 6 channels"});
+  expectInputError(
+      [&] { parseC3d(with(2, "CHANNEL", &chan9), "ch.c3d"); },
+      {"ch.c3d", "FORCE_PLATFORM:CHANNEL", "uses analog channel 9 but the file has 6 channels"});
   const TestParam chan0 = intParam("FORCE_PLATFORM", "CHANNEL", {0, 2, 3, 4, 5, 6}, {6, 1});
-  expectInputError([&] { parseC3d(with(2, "CHANNEL", &chan0), "ch0.c3d"); }, {"ch0.c3d", "uses analog channel 0"});
+  expectInputError([&] { parseC3d(with(2, "CHANNEL", &chan0), "ch0.c3d"); },
+                   {"ch0.c3d", "uses analog channel 0"});
   const TestParam chan4 = intParam("FORCE_PLATFORM", "CHANNEL", {1, 2, 3, 4}, {4, 1});
-  expectInputError([&] { parseC3d(with(2, "CHANNEL", &chan4), "ch4.c3d"); }, {"ch4.c3d", "needs 6 channels"});
+  expectInputError([&] { parseC3d(with(2, "CHANNEL", &chan4), "ch4.c3d"); },
+                   {"ch4.c3d", "needs 6 channels"});
   // USED larger than the per-plate parameters.
   const TestParam used2 = intParam("FORCE_PLATFORM", "USED", {2});
   expectInputError([&] { parseC3d(with(2, "USED", &used2), "used.c3d"); },
@@ -825,9 +883,12 @@ TEST(C3dBadInput, ForcePlatformParametersThatDoNotFit) {
                    {"nocorners.c3d", "FORCE_PLATFORM:CORNERS", "missing or not numeric"});
   expectInputError([&] { parseC3d(with(4, "CAL_MATRIX", nullptr), "nocal.c3d"); },
                    {"nocal.c3d", "FORCE_PLATFORM:CAL_MATRIX", "missing or not 6 x 6 x 1"});
-  const TestParam flat = floatParam("FORCE_PLATFORM", "CORNERS", {1, 1, 0, 1, 1, 0, 1, 1, 0, 1, 1, 0}, {3, 4, 1});
-  expectInputError([&] { parseC3d(with(2, "CORNERS", &flat), "flat.c3d"); }, {"flat.c3d", "corners are degenerate"});
-  const TestParam short_corners = floatParam("FORCE_PLATFORM", "CORNERS", {1, 2, 0, 3, 4, 0}, {3, 2, 1});
+  const TestParam flat =
+      floatParam("FORCE_PLATFORM", "CORNERS", {1, 1, 0, 1, 1, 0, 1, 1, 0, 1, 1, 0}, {3, 4, 1});
+  expectInputError([&] { parseC3d(with(2, "CORNERS", &flat), "flat.c3d"); },
+                   {"flat.c3d", "corners are degenerate"});
+  const TestParam short_corners =
+      floatParam("FORCE_PLATFORM", "CORNERS", {1, 2, 0, 3, 4, 0}, {3, 2, 1});
   expectInputError([&] { parseC3d(with(2, "CORNERS", &short_corners), "sc.c3d"); },
                    {"sc.c3d", "too few values for FORCE_PLATFORM plate 1"});
   // An unsupported type is skipped with a warning, not read as garbage.
@@ -835,27 +896,33 @@ TEST(C3dBadInput, ForcePlatformParametersThatDoNotFit) {
   const C3dFile c = parseC3d(with(2, "TYPE", &type7), "t7.c3d");
   EXPECT_TRUE(c.force_plates.empty());
   ASSERT_FALSE(c.warnings.empty());
-  EXPECT_NE(c.warnings.back().str().find("type 7 (only types 1-4 are supported); plate skipped"), std::string::npos);
+  EXPECT_NE(c.warnings.back().str().find("type 7 (only types 1-4 are supported); plate skipped"),
+            std::string::npos);
 }
 
 TEST(C3dBadInput, OtherFormatsAndInconsistentCounts) {
   // A .trc text and a BVH text given as C3D: the key byte.
   std::string trc = "PathFileType\t4\t(X/Y/Z)\tx.trc\n";
   trc.resize(2048, ' ');
-  expectInputError([&] { parseC3d(Bytes(trc.begin(), trc.end()), "trc.c3d"); }, {"trc.c3d", "not a C3D file"});
+  expectInputError([&] { parseC3d(Bytes(trc.begin(), trc.end()), "trc.c3d"); },
+                   {"trc.c3d", "not a C3D file"});
   std::string bvh = "HIERARCHY\nROOT hips\n{\n";
   bvh.resize(1024, '\n');
-  expectInputError([&] { parseC3d(Bytes(bvh.begin(), bvh.end()), "bvh.c3d"); }, {"bvh.c3d", "not a C3D file"});
+  expectInputError([&] { parseC3d(Bytes(bvh.begin(), bvh.end()), "bvh.c3d"); },
+                   {"bvh.c3d", "not a C3D file"});
   // ANALOG:USED that does not divide the header's analog samples per frame (4).
   TestC3d t = smallTrial(C3dProcessor::Intel, false);
   t.params[6].numbers = {3};
-  expectInputError([&] { parseC3d(t.build(), "au.c3d"); }, {"au.c3d", "ANALOG:USED", "3 channels do not divide the header's 4"});
+  expectInputError([&] { parseC3d(t.build(), "au.c3d"); },
+                   {"au.c3d", "ANALOG:USED", "3 channels do not divide the header's 4"});
   t.params[6].numbers = {0};
-  expectInputError([&] { parseC3d(t.build(), "a0.c3d"); }, {"a0.c3d", "ANALOG:USED", "is 0 but the header has 4"});
+  expectInputError([&] { parseC3d(t.build(), "a0.c3d"); },
+                   {"a0.c3d", "ANALOG:USED", "is 0 but the header has 4"});
   // POINT:FRAMES larger than the data (not ending on a frame boundary): truncated.
   t = smallTrial(C3dProcessor::Intel, false);
   t.params[3].numbers = {300};
-  expectInputError([&] { parseC3d(t.build(), "pf.c3d"); }, {"pf.c3d", "data for 300 frames", "truncated file?"});
+  expectInputError([&] { parseC3d(t.build(), "pf.c3d"); },
+                   {"pf.c3d", "data for 300 frames", "truncated file?"});
   // Point scale 0 (integer coordinates would all be 0).
   t = smallTrial(C3dProcessor::Intel, false);
   t.params[1].numbers = {0};

@@ -1,12 +1,12 @@
 // Tests of core/src/motion/external_loads.cpp: OpenSim ExternalLoads .xml (all three layouts in
 // ../shared/data/opensim) with their GRF .mot files, C3D force platforms -> loads, the lab
 // frame rotation, resampling and filtering, and bad inputs.
+#include <somato/core/io/table.h>
 #include <somato/core/motion/c3d.h>
 #include <somato/core/motion/external_loads.h>
-#include <somato/core/io/table.h>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "test_support.h"
 
@@ -165,8 +165,8 @@ TEST(ExternalLoadsShared, Version20302PaddedValuesAndDuplicateLabelFile) {
   // The IK file of the same trial repeats ground_force_* per foot; the reader renames the
   // repeats 1_ground_force_*, so the same ExternalLoads identifiers select them.
   std::vector<Diagnostic> warnings;
-  const std::vector<LoadTrack> ik =
-      readExternalLoads(dir + "/subject01_walk1_grf.xml", dir + "/subject01_walk1_ik.mot", &warnings);
+  const std::vector<LoadTrack> ik = readExternalLoads(dir + "/subject01_walk1_grf.xml",
+                                                      dir + "/subject01_walk1_ik.mot", &warnings);
   ASSERT_EQ(ik.size(), 2u);
   EXPECT_EQ(warnings.size(), 10u);  // 9 renamed labels + SIMM header read in degrees
   const std::string path = dir + "/subject01_walk1_ik.mot";
@@ -244,12 +244,16 @@ TEST(ExternalLoadsBadInput, MissingOrAmbiguousColumnsNameTheForceAndDataFile) {
   EXPECT_EQ(t[0].values(2, 0), good.data(2, 1));  // fx from column F_x
   EXPECT_EQ(t[0].values(2, 2), good.data(2, 0));  // fz from column F_z
   // Missing torque column.
-  test::expectInputError([&] { loadTracksFromOpenSim(f, grfTable("F_x F_y F_z P_x P_y P_z T_x T_y"), "grf.mot"); },
-                         {"loads.xml:5", "ExternalForce", "right", "torque_identifier 'T_'", "grf.mot",
-                          "selects 2 columns (T_x, T_y)"});
+  test::expectInputError(
+      [&] { loadTracksFromOpenSim(f, grfTable("F_x F_y F_z P_x P_y P_z T_x T_y"), "grf.mot"); },
+      {"loads.xml:5", "ExternalForce", "right", "torque_identifier 'T_'", "grf.mot",
+       "selects 2 columns (T_x, T_y)"});
   // An identifier selecting 4 columns.
-  test::expectInputError([&] { loadTracksFromOpenSim(f, grfTable("F_x F_y F_z F_w P_x P_y P_z T_x T_y T_z"), "grf.mot"); },
-                         {"force_identifier 'F_'", "selects 4 columns"});
+  test::expectInputError(
+      [&] {
+        loadTracksFromOpenSim(f, grfTable("F_x F_y F_z F_w P_x P_y P_z T_x T_y T_z"), "grf.mot");
+      },
+      {"force_identifier 'F_'", "selects 4 columns"});
   // No datafile anywhere.
   std::string s = kXml;
   s.replace(s.find("<datafile>grf.mot</datafile>"), 28, "");
@@ -258,27 +262,36 @@ TEST(ExternalLoadsBadInput, MissingOrAmbiguousColumnsNameTheForceAndDataFile) {
   test::expectInputError([&] { readExternalLoads(path); }, {path, "no <datafile>"});
   // Times not covering the motion.
   Eigen::VectorXd motion = Eigen::VectorXd::LinSpaced(11, 0.0, 0.5);
-  test::expectInputError([&] { resampleLoadTrack(t[0], motion); },
-                         {"grf.mot", "right", "cover 0 to 0.4 s", "does not cover the motion's 0 to 0.5 s"});
+  test::expectInputError(
+      [&] { resampleLoadTrack(t[0], motion); },
+      {"grf.mot", "right", "cover 0 to 0.4 s", "does not cover the motion's 0 to 0.5 s"});
   EXPECT_NO_THROW(resampleLoadTrack(t[0], Eigen::VectorXd::LinSpaced(5, 0.0, 0.4 + 5e-7)));
 }
 
 TEST(ExternalLoads, SomatoTableAndDisabledForce) {
-  const Table t = parseSto("l\nendheader\ntime\tfoot.fx\tfoot.fy\tfoot.fz\tfoot.mz\n0\t1\t2\t3\t4\n1\t1\t2\t3\t5\n", "l.sto");
+  const Table t = parseSto(
+      "l\nendheader\ntime\tfoot.fx\tfoot.fy\tfoot.fz\tfoot.mz\n0\t1\t2\t3\t4\n1\t1\t2\t3\t5\n",
+      "l.sto");
   const std::vector<LoadTrack> tr = loadTracksFromSomatoTable(t, "l.sto");
   ASSERT_EQ(tr.size(), 1u);
   EXPECT_EQ(tr[0].body, "foot");
   EXPECT_FALSE(tr[0].has_point);
   EXPECT_TRUE(tr[0].has_torque);
   EXPECT_EQ(tr[0].values(1, 8), 5.0);
-  test::expectInputError([] { loadTracksFromSomatoTable(parseSto("l\nendheader\ntime\tfoot.fx\tfoot.q\n0\t1\t2\n", "m.sto"), "m.sto"); },
-                         {"m.sto", "foot.q", "expected <body>.fx"});
+  test::expectInputError(
+      [] {
+        loadTracksFromSomatoTable(
+            parseSto("l\nendheader\ntime\tfoot.fx\tfoot.q\n0\t1\t2\n", "m.sto"), "m.sto");
+      },
+      {"m.sto", "foot.q", "expected <body>.fx"});
   std::string s = kXml;
   s.insert(s.find("<applied_to_body>"), "<isDisabled> true </isDisabled>");
   const ExternalLoadsFile f = parseExternalLoadsXml(s, "loads.xml");
   EXPECT_TRUE(f.forces[0].disabled);
   std::vector<Diagnostic> w;
-  EXPECT_TRUE(loadTracksFromOpenSim(f, grfTable("F_x F_y F_z P_x P_y P_z T_x T_y T_z"), "grf.mot", &w).empty());
+  EXPECT_TRUE(
+      loadTracksFromOpenSim(f, grfTable("F_x F_y F_z P_x P_y P_z T_x T_y T_z"), "grf.mot", &w)
+          .empty());
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].str().find("isDisabled"), std::string::npos);
 }
@@ -292,7 +305,8 @@ TEST(ExternalLoads, LabToModelRotation) {
   EXPECT_EQ(R * Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 0, -1));  // lab left -> -z
   EXPECT_DOUBLE_EQ(R.determinant(), 1.0);
   EXPECT_EQ(labToModelRotation("y-up"), Eigen::Matrix3d::Identity());
-  EXPECT_EQ(labToModelRotation("0,1,0, -1,0,0, 0,0,1") * Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, -1, 0));
+  EXPECT_EQ(labToModelRotation("0,1,0, -1,0,0, 0,0,1") * Eigen::Vector3d(1, 0, 0),
+            Eigen::Vector3d(0, -1, 0));
   EXPECT_THROW(labToModelRotation("1,0,0,0,1,0,0,0,-1"), std::invalid_argument);  // reflection
   EXPECT_THROW(labToModelRotation("x-up"), std::invalid_argument);
   EXPECT_THROW(labToModelRotation("1,0,0"), std::invalid_argument);
@@ -328,8 +342,8 @@ TEST(ExternalLoadsShared, C3dPlatformsMatchTheReader) {
       if (std::isfinite(p.cop_m(0, s))) {
         const Eigen::Vector3d cop = R * p.cop_m.col(s) + o.lab_origin_in_model_m;
         const Eigen::Vector3d about_cop = T + (C - cop).cross(F);
-        worst_wrench = std::max(worst_wrench, (about_cop - R * p.free_moment_Nm.col(s)).norm() /
-                                                  (1 + F.norm()));
+        worst_wrench = std::max(worst_wrench,
+                                (about_cop - R * p.free_moment_Nm.col(s)).norm() / (1 + F.norm()));
       }
       // The force holds the subject up: with Z up in the lab it points along model +Y.
       if (F.norm() > 100) {
@@ -343,7 +357,8 @@ TEST(ExternalLoadsShared, C3dPlatformsMatchTheReader) {
   EXPECT_GT(loaded, 10);
   EXPECT_GT(max_up, 300);
   o.plate_bodies = {{3, "foot_r"}};
-  test::expectInputError([&] { loadTracksFromC3d(c3d, o); }, {path, "no force platform 3", "2 usable"});
+  test::expectInputError([&] { loadTracksFromC3d(c3d, o); },
+                         {path, "no force platform 3", "2 usable"});
   o.plate_bodies = {{1, "foot_r"}, {1, "foot_l"}};
   test::expectInputError([&] { loadTracksFromC3d(c3d, o); }, {path, "platform 1 is mapped twice"});
 }
@@ -357,11 +372,13 @@ TEST(ExternalLoads, FilteringRemovesNoiseAndKeepsSlowLoads) {
   tr.values = Eigen::MatrixXd::Zero(n, 9);
   for (int k = 0; k < n; ++k) {
     const double t = tr.time_s[k];
-    tr.values(k, 1) = 700 + 100 * std::sin(2 * M_PI * 1.0 * t) + 20 * std::sin(2 * M_PI * 120.0 * t);
+    tr.values(k, 1) =
+        700 + 100 * std::sin(2 * M_PI * 1.0 * t) + 20 * std::sin(2 * M_PI * 120.0 * t);
     tr.values(k, 4) = 0.25;  // constant point
   }
   const Eigen::VectorXd grid = Eigen::VectorXd::LinSpaced(101, 0.0, 1.0);
-  const Eigen::MatrixXd raw = resampleLoadTrack(tr, grid, 0), filt = resampleLoadTrack(tr, grid, 6.0);
+  const Eigen::MatrixXd raw = resampleLoadTrack(tr, grid, 0),
+                        filt = resampleLoadTrack(tr, grid, 6.0);
   double err_raw = 0, err_filt = 0;
   for (int k = 10; k < 91; ++k) {  // away from the edges
     const double clean = 700 + 100 * std::sin(2 * M_PI * grid[k]);
@@ -371,7 +388,8 @@ TEST(ExternalLoads, FilteringRemovesNoiseAndKeepsSlowLoads) {
   }
   EXPECT_GT(err_raw, 5.0);
   EXPECT_LT(err_filt, 0.5);
-  test::expectInputError([&] { resampleLoadTrack(tr, grid, 600.0); }, {"x.mot", "filtering the loads"});
+  test::expectInputError([&] { resampleLoadTrack(tr, grid, 600.0); },
+                         {"x.mot", "filtering the loads"});
 }
 
 // ---------------------------------------------------------------------------------------
@@ -388,7 +406,8 @@ struct WalkScene {
   struct Contact {
     int plate, first, last, foot;  // foot -1: nobody
   };
-  std::vector<Contact> truth = {{1, 200, 600, 0}, {1, 1000, 1400, 1}, {2, 500, 900, 1}, {2, 1550, 1800, -1}};
+  std::vector<Contact> truth = {
+      {1, 200, 600, 0}, {1, 1000, 1400, 1}, {2, 500, 900, 1}, {2, 1550, 1800, -1}};
   Eigen::Vector3d far_cop{0.85, 0, 0};
 };
 
@@ -402,7 +421,9 @@ Eigen::Vector3d footAt(int foot, double t) {
   if (foot == 0) {
     x = ramp(t, 0.65, 1.0, 0.2, 1.5);
   } else {
-    x = t < 0.5 ? ramp(t, 0.2, 0.45, -0.4, 0.8) : t < 1.2 ? ramp(t, 0.92, 0.98, 0.8, 0.2) : ramp(t, 1.45, 1.5, 0.2, -0.4);
+    x = t < 0.5   ? ramp(t, 0.2, 0.45, -0.4, 0.8)
+        : t < 1.2 ? ramp(t, 0.92, 0.98, 0.8, 0.2)
+                  : ramp(t, 1.45, 1.5, 0.2, -0.4);
   }
   return {x, 0.05, foot == 0 ? 0.1 : -0.1};
 }
@@ -429,17 +450,22 @@ WalkScene walkScene() {
     fp.moment_Nm = Eigen::Matrix3Xd::Zero(3, n);
     for (int k = 0; k < n; ++k) {
       const double t = s.time_s[k];
-      s.force_N.col(k) = Eigen::Vector3d(3 * std::sin(40 * t + p), 15 * std::sin(7 * t + p), 2 * std::cos(30 * t));
+      s.force_N.col(k) =
+          Eigen::Vector3d(3 * std::sin(40 * t + p), 15 * std::sin(7 * t + p), 2 * std::cos(30 * t));
       for (const auto& c : w.truth) {
         if (c.plate != p + 1 || k < c.first || k > c.last) continue;
         const double a = static_cast<double>(k - c.first) / (c.last - c.first);  // heel -> toe
         s.force_N.col(k) = Eigen::Vector3d(30 * (a - 0.5), 650 * (1 + 0.2 * std::sin(M_PI * a)), 5);
-        const Eigen::Vector3d cop = c.foot >= 0 ? Eigen::Vector3d(footAt(c.foot, t) + Eigen::Vector3d(-0.05 + 0.2 * a, -0.05, 0))
-                                                : w.far_cop;
+        const Eigen::Vector3d cop =
+            c.foot >= 0
+                ? Eigen::Vector3d(footAt(c.foot, t) + Eigen::Vector3d(-0.05 + 0.2 * a, -0.05, 0))
+                : w.far_cop;
         s.cop_m.col(k) = cop;
       }
-      fp.moment_Nm.col(k) = s.cop_m.col(k).allFinite() ? Eigen::Vector3d((s.cop_m.col(k) - fp.centre_m).cross(s.force_N.col(k)))
-                                                         : Eigen::Vector3d(0.01, 0.02, 0.03);
+      fp.moment_Nm.col(k) =
+          s.cop_m.col(k).allFinite()
+              ? Eigen::Vector3d((s.cop_m.col(k) - fp.centre_m).cross(s.force_N.col(k)))
+              : Eigen::Vector3d(0.01, 0.02, 0.03);
     }
     fp.force_N = s.force_N;
     fp.cop_m = s.cop_m;
@@ -456,7 +482,8 @@ WalkScene walkScene() {
     w.feet.push_back(c);
   }
   // foot_l's point is missing (marker drop-out) for 0.1 s in the middle of its plate-1 contact.
-  for (int k = 110; k <= 120; ++k) w.feet[1].point_m.col(k).setConstant(std::numeric_limits<double>::quiet_NaN());
+  for (int k = 110; k <= 120; ++k)
+    w.feet[1].point_m.col(k).setConstant(std::numeric_limits<double>::quiet_NaN());
   return w;
 }
 
@@ -490,8 +517,8 @@ TEST(PlateAssignment, AlternatingFeetSharedPlateAndAFarContact) {
   EXPECT_NEAR(far.median_distance_m, (Eigen::Vector3d(1.5, 0.05, 0.1) - w.far_cop).norm(), 1e-12);
   ASSERT_EQ(a.warnings.size(), 1u);
   const std::string msg = a.warnings[0].str();
-  for (const char* part : {"walk.c3d", "force platform 2", "frames 156-181", "1.55-1.8 s", "foot_r", "0.6595452979",
-                           "limit 0.25 m", "not applied"})
+  for (const char* part : {"walk.c3d", "force platform 2", "frames 156-181", "1.55-1.8 s", "foot_r",
+                           "0.6595452979", "limit 0.25 m", "not applied"})
     EXPECT_NE(msg.find(part), std::string::npos) << part << " in: " << msg;
   // A larger limit takes the far contact too; a high threshold shortens the contacts.
   PlateAssignmentOptions wide;
@@ -546,7 +573,8 @@ TEST(PlateAssignment, TracksCarryEachContactOnItsBodyOnly) {
           EXPECT_EQ(F, fp.force_N.col(k)) << "plate " << p + 1 << " sample " << k;
           EXPECT_EQ(M, fp.moment_Nm.col(k));
         } else {
-          EXPECT_EQ(F.norm() + M.norm(), 0.0) << "plate " << p + 1 << " foot " << f << " sample " << k;
+          EXPECT_EQ(F.norm() + M.norm(), 0.0)
+              << "plate " << p + 1 << " foot " << f << " sample " << k;
         }
       }
     }
@@ -585,7 +613,8 @@ TEST(PlateAssignment, TwoFeetOnOnePlateWithoutUnloadingAreReported) {
   EXPECT_NEAR(a.contacts[0].median_distance_m, 0.05, 1e-12);
   EXPECT_NEAR(a.contacts[0].other_nearer_fraction, 40.0 / 101.0, 1e-12);
   ASSERT_EQ(a.warnings.size(), 1u);
-  EXPECT_NE(a.warnings[0].str().find("another body was nearer at 40%"), std::string::npos) << a.warnings[0].str();
+  EXPECT_NE(a.warnings[0].str().find("another body was nearer at 40%"), std::string::npos)
+      << a.warnings[0].str();
   EXPECT_NE(a.warnings[0].str().find("samples 0-100"), std::string::npos) << a.warnings[0].str();
   // A candidate with no point anywhere in the contact is never chosen; with none at all the
   // contact is unassigned and reported.
@@ -613,16 +642,51 @@ TEST(PlateAssignmentShared, GaitTrialsMatchTheirFootEventsAndStanceFeet) {
     double event_tol_s;             // -1: the file has no foot events
     bool off_events;                // a foot-off event closes every contact
   };
-  const Case cases[] = {
-      {"c3d_org_misc/gait-pig.c3d", "z-up", {"A22:RTOE", "A22:RANK"}, {"A22:LTOE", "A22:LANK"}, 20, {1, 2}, {1, 0},
-       1.5 / 800, true},
-      {"ezc3d/Qualisys.c3d", "z-up", {"R_FCC", "R_FM1", "R_FM5"}, {"L_FCC", "L_FM1", "L_FM5"}, 20, {1, 2}, {1, 0},
-       0.03, true},
-      {"ezc3d/BTS.c3d", "y-up", {"r heel", "r met"}, {"l heel", "l met"}, 20, {1, 4, 5}, {1, 0, 1}, -1, false},
-      {"c3d_org_sample02/pc_real.c3d", "z-up", {"RFT1", "RFT2", "RFT3"}, {"LFT1", "LFT2", "LFT3"}, 50, {2, 1}, {0, 1},
-       0.03, true},
-      {"c3d_org_sample01/Eb015pi.c3d", "z-up", {"RFT1", "RFT2", "RFT3"}, {"LFT1", "LFT2", "LFT3"}, 50, {2, 1}, {0, 0},
-       0.03, false}};
+  const Case cases[] = {{"c3d_org_misc/gait-pig.c3d",
+                         "z-up",
+                         {"A22:RTOE", "A22:RANK"},
+                         {"A22:LTOE", "A22:LANK"},
+                         20,
+                         {1, 2},
+                         {1, 0},
+                         1.5 / 800,
+                         true},
+                        {"ezc3d/Qualisys.c3d",
+                         "z-up",
+                         {"R_FCC", "R_FM1", "R_FM5"},
+                         {"L_FCC", "L_FM1", "L_FM5"},
+                         20,
+                         {1, 2},
+                         {1, 0},
+                         0.03,
+                         true},
+                        {"ezc3d/BTS.c3d",
+                         "y-up",
+                         {"r heel", "r met"},
+                         {"l heel", "l met"},
+                         20,
+                         {1, 4, 5},
+                         {1, 0, 1},
+                         -1,
+                         false},
+                        {"c3d_org_sample02/pc_real.c3d",
+                         "z-up",
+                         {"RFT1", "RFT2", "RFT3"},
+                         {"LFT1", "LFT2", "LFT3"},
+                         50,
+                         {2, 1},
+                         {0, 1},
+                         0.03,
+                         true},
+                        {"c3d_org_sample01/Eb015pi.c3d",
+                         "z-up",
+                         {"RFT1", "RFT2", "RFT3"},
+                         {"LFT1", "LFT2", "LFT3"},
+                         50,
+                         {2, 1},
+                         {0, 0},
+                         0.03,
+                         false}};
   for (const Case& k : cases) {
     SCOPED_TRACE(k.file);
     const C3dFile c3d = readC3d(data + "/c3d/" + k.file);
@@ -664,8 +728,10 @@ TEST(PlateAssignmentShared, GaitTrialsMatchTheirFootEventsAndStanceFeet) {
       const bool right = c.candidate == 0;
       double strike = 1e9, off = 1e9;
       for (const C3dEvent& e : c3d.events) {
-        const bool side = e.context.empty() ? e.label[0] == (right ? 'R' : 'L') : e.context == (right ? "Right" : "Left");
-        const bool is_strike = e.label == "Foot Strike" || e.label == "LHS" || e.label == "RHS" || e.label == "RIC";
+        const bool side = e.context.empty() ? e.label[0] == (right ? 'R' : 'L')
+                                            : e.context == (right ? "Right" : "Left");
+        const bool is_strike =
+            e.label == "Foot Strike" || e.label == "LHS" || e.label == "RHS" || e.label == "RIC";
         const bool is_off = e.label == "Foot Off" || e.label == "LTO" || e.label == "RTO";
         if (!side) continue;
         if (is_strike) strike = std::min(strike, std::abs(e.time_s - (t_first + c.start_s)));
@@ -679,8 +745,11 @@ TEST(PlateAssignmentShared, GaitTrialsMatchTheirFootEventsAndStanceFeet) {
   }
   // Unknown marker names are all reported, with the file.
   const C3dFile q = readC3d(data + "/c3d/ezc3d/Qualisys.c3d");
-  test::expectInputError([&] { markerCentroidPoints(q, "foot_r", {"R_FCC", "RHEE", "RTOE"}, {}); },
-                         {q.path, "marker 'RHEE' (for body 'foot_r') is not in POINT:LABELS", "'RTOE'"});
+  test::expectInputError(
+      [&] {
+        markerCentroidPoints(q, "foot_r", {"R_FCC", "RHEE", "RTOE"}, {});
+      },
+      {q.path, "marker 'RHEE' (for body 'foot_r') is not in POINT:LABELS", "'RTOE'"});
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 // Tests of core/filter.cpp: the zero-lag Butterworth low-pass, resampling and derivatives.
-#include <somato/core/motion/filter.h>
 #include <somato/core/model/model.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/motion/filter.h>
 
-#include <Eigen/QR>
 #include <gtest/gtest.h>
+#include <Eigen/QR>
 
 #include <cmath>
 #include <random>
@@ -118,11 +118,20 @@ Model threeJointModel() {
     m.bodies.push_back(body);
   }
   Joint j;
-  j.name = "ja"; j.type = JointType::Ball; j.parent = "ground"; j.child = "a";
+  j.name = "ja";
+  j.type = JointType::Ball;
+  j.parent = "ground";
+  j.child = "a";
   m.joints.push_back(j);
-  j.name = "jb"; j.type = JointType::Pin; j.parent = "a"; j.child = "b";
+  j.name = "jb";
+  j.type = JointType::Pin;
+  j.parent = "a";
+  j.child = "b";
   m.joints.push_back(j);
-  j.name = "jc"; j.type = JointType::Free; j.parent = "ground"; j.child = "c";
+  j.name = "jc";
+  j.type = JointType::Free;
+  j.parent = "ground";
+  j.child = "c";
   m.joints.push_back(j);
   return m;
 }
@@ -152,7 +161,8 @@ TEST(Filter, BallSpeedsMatchRotationVectorRateThroughPi) {
     q(k, topo.links[jb].coord_offset) = std::sin(2 * t);
     q.row(k).segment<3>(topo.links[jc].coord_offset) =
         vectorFromRotation(rotationFromVector(-rotationPath(1.3 * t))).transpose();
-    q.row(k).segment<3>(topo.links[jc].coord_offset + 3) = Vec3(t * t, std::cos(t), 0.1).transpose();
+    q.row(k).segment<3>(topo.links[jc].coord_offset + 3) =
+        Vec3(t * t, std::cos(t), 0.1).transpose();
   }
   MotionFilterOptions opt;
   opt.cutoff_Hz = 0;  // differentiation only
@@ -162,19 +172,24 @@ TEST(Filter, BallSpeedsMatchRotationVectorRateThroughPi) {
   auto wAt = [&](double t) {
     const double e = 1e-5;
     const Vec3 r = rotationPath(t);
-    return angularVelocityFromRotationVectorRate(r, (rotationPath(t + e) - rotationPath(t - e)) / (2 * e));
+    return angularVelocityFromRotationVectorRate(
+        r, (rotationPath(t + e) - rotationPath(t - e)) / (2 * e));
   };
   double max_w = 0, max_a = 0;
   for (int k = 0; k < n; ++k) {
     const double t = k * h;
     const Vec3 w = wAt(t);
     const Vec3 wdot = (wAt(t + 1e-4) - wAt(t - 1e-4)) / 2e-4;
-    max_w = std::max(max_w, (fm.speeds.row(k).segment<3>(topo.links[ja].dof_offset).transpose() - w).norm());
-    max_a = std::max(max_a, (fm.accelerations.row(k).segment<3>(topo.links[ja].dof_offset).transpose() - wdot).norm());
+    max_w = std::max(
+        max_w, (fm.speeds.row(k).segment<3>(topo.links[ja].dof_offset).transpose() - w).norm());
+    max_a = std::max(
+        max_a,
+        (fm.accelerations.row(k).segment<3>(topo.links[ja].dof_offset).transpose() - wdot).norm());
     EXPECT_NEAR(fm.speeds(k, topo.links[jb].dof_offset), 2 * std::cos(2 * t), 1e-9);
     EXPECT_NEAR(fm.accelerations(k, topo.links[jc].dof_offset + 3), 2.0, 1e-6);
     // The pose is reproduced (as a rotation).
-    const Mat3 R = rotationFromVector(fm.coordinates.row(k).segment<3>(topo.links[ja].coord_offset).transpose());
+    const Mat3 R = rotationFromVector(
+        fm.coordinates.row(k).segment<3>(topo.links[ja].coord_offset).transpose());
     EXPECT_LT((R - rotationFromVector(rotationPath(t))).norm(), 1e-12);
   }
   EXPECT_LT(max_w, 1e-8);

@@ -1,9 +1,9 @@
 // Tests for BVH retargeting (core/src/motion/retarget.cpp) and `somato motion retarget`.
 #include <somato/core/motion/retarget.h>
 
+#include <somato/core/io/table.h>
 #include <somato/core/model/joint_limit.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/io/table.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -137,7 +137,8 @@ TEST(Retarget, SyntheticMotionMapsExactly) {
   std::vector<Eigen::Matrix3d> R;
   std::vector<Eigen::Vector3d> p;
   linkPoses(topo53(), q1, R, p);
-  const Eigen::Matrix3d expect_T1 = Eigen::AngleAxisd(-6 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d expect_T1 =
+      Eigen::AngleAxisd(-6 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   EXPECT_LT((R[topo53().findLink("T1")] - expect_T1).norm(), 1e-12);
   EXPECT_LT((R[topo53().findLink("humerus_r")] - expect_T1).norm(), 1e-12);
 
@@ -154,9 +155,12 @@ TEST(Retarget, SyntheticMotionMapsExactly) {
   m2.replace(m2.find(" keep=z"), 7, "");
   const Retargeter all(parseRetargetMap(m2, "m2.tsv"), bvh, human53(), topo53());
   const Eigen::VectorXd q2b = all.frame(2);
-  const Eigen::Matrix3d want = Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix() *
-                               Eigen::AngleAxisd(90 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  EXPECT_LT((rotationFromVector(q2b.segment<3>(topo53().findCoordinate("elbow_r.rx"))) - want).norm(), 1e-12);
+  const Eigen::Matrix3d want =
+      Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+      Eigen::AngleAxisd(90 * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT(
+      (rotationFromVector(q2b.segment<3>(topo53().findCoordinate("elbow_r.rx"))) - want).norm(),
+      1e-12);
 }
 
 TEST(Retarget, AlignLaysModelBonesOnBvhBones) {
@@ -210,39 +214,47 @@ TEST(Retarget, MapErrorsNameFileAndLine) {
       "bogus line\n"                    // 5
       "body L1 spine spread=L1_L2:x\n"  // 6
       "body L1 spine keep=w\n";         // 7
-  expectInputError([&] { parseRetargetMap(text, "bad.map.tsv"); },
-                   {"bad.map.tsv:1: axes: the axes form a left-handed frame", "bad.map.tsv:2: unit",
-                    "bad.map.tsv:3: root: scale='abc'", "bad.map.tsv:4: body 'pelvis': rest: rotation 'q:10'",
-                    "bad.map.tsv:5: unknown directive 'bogus'", "bad.map.tsv:6: body 'L1': spread",
-                    "bad.map.tsv:7: body 'L1' is mapped twice (first on line 6)", "bad.map.tsv:7: body 'L1': keep='w'"});
+  expectInputError(
+      [&] { parseRetargetMap(text, "bad.map.tsv"); },
+      {"bad.map.tsv:1: axes: the axes form a left-handed frame", "bad.map.tsv:2: unit",
+       "bad.map.tsv:3: root: scale='abc'", "bad.map.tsv:4: body 'pelvis': rest: rotation 'q:10'",
+       "bad.map.tsv:5: unknown directive 'bogus'", "bad.map.tsv:6: body 'L1': spread",
+       "bad.map.tsv:7: body 'L1' is mapped twice (first on line 6)",
+       "bad.map.tsv:7: body 'L1': keep='w'"});
   // Names checked against the BVH and the model.
   const BvhFile bvh = parseBvh(kSmall, "small.bvh");
   const std::string names =
       "axes +Z +Y -X\nunit 0.01\nroot hips pelvis\nbody pelvis hips\n"
-      "body femur_r rthigh spread=hip_r:0.5\n"   // 5: weights sum to 0.5
-      "body humerus_r rArm\n"                    // 6: unknown BVH joint
-      "body humerous_r rarm\n"                   // 7: unknown body
-      "body vl_quadriceps_r rthigh\n"            // 8: virtual link
+      "body femur_r rthigh spread=hip_r:0.5\n"        // 5: weights sum to 0.5
+      "body humerus_r rArm\n"                         // 6: unknown BVH joint
+      "body humerous_r rarm\n"                        // 7: unknown body
+      "body vl_quadriceps_r rthigh\n"                 // 8: virtual link
       "body tibia_r rthigh keep=z spread=L1_L2:1\n";  // 9: L1_L2 not in the chain
-  expectInputError([&] { Retargeter(parseRetargetMap(names, "names.tsv"), bvh, human53(), topo53()); },
-                   {"names.tsv:6: BVH joint 'rArm' is not in small.bvh", "names.tsv:7: body 'humerous_r' is not a body",
-                    "names.tsv:8: body 'vl_quadriceps_r' is not a body of the model (it is a virtual link"});
+  expectInputError(
+      [&] { Retargeter(parseRetargetMap(names, "names.tsv"), bvh, human53(), topo53()); },
+      {"names.tsv:6: BVH joint 'rArm' is not in small.bvh",
+       "names.tsv:7: body 'humerous_r' is not a body",
+       "names.tsv:8: body 'vl_quadriceps_r' is not a body of the model (it is a virtual link"});
   const std::string chain =
       "axes +Z +Y -X\nunit 0.01\nroot hips pelvis\nbody pelvis hips\n"
       "body femur_r rthigh spread=hip_r:0.5\n"
       "body tibia_r rthigh spread=L1_L2:1\n";
-  expectInputError([&] { Retargeter(parseRetargetMap(chain, "chain.tsv"), bvh, human53(), topo53()); },
-                   {"chain.tsv:5: body 'femur_r': spread weights sum to 0.5", "chain.tsv:6: body 'tibia_r': spread: joint 'L1_L2' is not in its chain (knee_r)"});
-  expectInputError([&] { readRetargetMap("/nonexistent/x.map.tsv"); }, {"/nonexistent/x.map.tsv", "cannot open"});
-  expectInputError([&] { parseRetargetMap("unit 1\n", "empty.tsv"); }, {"empty.tsv: no 'axes' line"});
+  expectInputError(
+      [&] { Retargeter(parseRetargetMap(chain, "chain.tsv"), bvh, human53(), topo53()); },
+      {"chain.tsv:5: body 'femur_r': spread weights sum to 0.5",
+       "chain.tsv:6: body 'tibia_r': spread: joint 'L1_L2' is not in its chain (knee_r)"});
+  expectInputError([&] { readRetargetMap("/nonexistent/x.map.tsv"); },
+                   {"/nonexistent/x.map.tsv", "cannot open"});
+  expectInputError([&] { parseRetargetMap("unit 1\n", "empty.tsv"); },
+                   {"empty.tsv: no 'axes' line"});
 }
 
 // A leg in CMU's axes: thigh, shin, foot (toes forward, +Z). Frame 0: rest. Frame 1: the
 // right foot turned 40 deg about the vertical against the straight shin (ankle, knee and hip
 // rotation can share it). Frame 2: knee flexed 30 deg, foot turned 22 deg against the shin (a
 // flexed knee passes little to the hip: turning the thigh about its axis no longer turns the
-// shank about its own, so ankle and knee take it). Frame 3: the foot turned 120 deg (beyond what ankle, knee and
-// hip can take together). Frame 4: foot turned 10 deg (inside the ankle's range).
+// shank about its own, so ankle and knee take it). Frame 3: the foot turned 120 deg (beyond what
+// ankle, knee and hip can take together). Frame 4: foot turned 10 deg (inside the ankle's range).
 const char* kLeg = R"(HIERARCHY
 ROOT hips
 {
@@ -295,8 +307,9 @@ body foot_r rfoot
 TEST(Retarget, LimbRedistributesTwistWithinRanges) {
   const BvhFile bvh = parseBvh(kLeg, "leg.bvh");
   const Retargeter plain(parseRetargetMap(kLegMap, "leg.map.tsv"), bvh, human53(), topo53());
-  const Retargeter limb(parseRetargetMap(std::string(kLegMap) + "limb hip_r knee_r ankle_r\n", "leg.map.tsv"),
-                        bvh, human53(), topo53());
+  const Retargeter limb(
+      parseRetargetMap(std::string(kLegMap) + "limb hip_r knee_r ankle_r\n", "leg.map.tsv"), bvh,
+      human53(), topo53());
   ASSERT_EQ(limb.limbs().size(), 1u);
   const char* joints[] = {"hip_r", "knee_r", "ankle_r"};
   // Largest excess over the leg's limits (rad): the knee's anatomical limit (joint angles,
@@ -304,13 +317,15 @@ TEST(Retarget, LimbRedistributesTwistWithinRanges) {
   auto outside = [&](const Eigen::VectorXd& q) {
     double worst = 0;
     for (const char* jn : joints) {
-      const Link& L = topo53().links[topo53().findLink(std::string(jn) == "hip_r" ? "femur_r"
-                                                       : std::string(jn) == "knee_r" ? "tibia_r" : "foot_r")];
+      const Link& L = topo53().links[topo53().findLink(std::string(jn) == "hip_r"    ? "femur_r"
+                                                       : std::string(jn) == "knee_r" ? "tibia_r"
+                                                                                     : "foot_r")];
       const int li = human53().findJointLimit(jn);
       if (li >= 0) {
         const JointLimit& jl = human53().joint_limits[li];
         const Vec3 r = q.segment<3>(L.coord_offset);
-        worst = std::max(worst, jointLimitExcess(jl, jointAngles(jl, rotationFromVector(r))).maxCoeff());
+        worst = std::max(worst,
+                         jointLimitExcess(jl, jointAngles(jl, rotationFromVector(r))).maxCoeff());
         continue;
       }
       for (const CoordinateRange& r : human53().joints[L.joint].ranges) {
@@ -335,7 +350,8 @@ TEST(Retarget, LimbRedistributesTwistWithinRanges) {
     for (int l : {femur, tibia, foot}) EXPECT_LT((pl[l] - pp[l]).norm(), 1e-9) << "frame " << f;
     for (int l : {femur, tibia}) {
       const Eigen::Matrix3d D = Rp[l].transpose() * Rl[l];  // in the body frame
-      EXPECT_NEAR(std::abs(twistAngle(D, Eigen::Vector3d::UnitY())), Eigen::AngleAxisd(D).angle(), 1e-9);
+      EXPECT_NEAR(std::abs(twistAngle(D, Eigen::Vector3d::UnitY())), Eigen::AngleAxisd(D).angle(),
+                  1e-9);
     }
     if (f == 4) {  // inside the ranges already: nothing changes
       EXPECT_LT((ql - qp).norm(), 1e-15);
@@ -381,12 +397,14 @@ TEST(Retarget, LimbRedistributesTwistWithinRanges) {
   for (const RangeViolation& v : r.violations) EXPECT_EQ(v.frame, 3) << v.coordinate;
   // Map errors.
   const std::string bad = std::string(kLegMap) + "limb hip_r ankle_r\nlimb hip_r knee_r mtp_r\n";
-  expectInputError([&] { Retargeter(parseRetargetMap(bad, "bad.tsv"), bvh, human53(), topo53()); },
-                   {"bad.tsv:8: limb: joint 'ankle_r' does not move a child of the body moved by 'hip_r'",
-                    "bad.tsv:9: limb: joint 'mtp_r' is pin, not a ball joint"});
+  expectInputError(
+      [&] { Retargeter(parseRetargetMap(bad, "bad.tsv"), bvh, human53(), topo53()); },
+      {"bad.tsv:8: limb: joint 'ankle_r' does not move a child of the body moved by 'hip_r'",
+       "bad.tsv:9: limb: joint 'mtp_r' is pin, not a ball joint"});
   const std::string short_limb = std::string(kLegMap) + "limb hip_r\nlimb\n";
-  expectInputError([&] { parseRetargetMap(short_limb, "short.tsv"); },
-                   {"short.tsv:8: limb: expected two or more model joints", "short.tsv:9: limb: expected two"});
+  expectInputError(
+      [&] { parseRetargetMap(short_limb, "short.tsv"); },
+      {"short.tsv:8: limb: expected two or more model joints", "short.tsv:9: limb: expected two"});
 }
 
 // --- the shipped maps on the shared kick files ---------------------------------------------
@@ -410,9 +428,11 @@ TEST(RetargetKick, CmuKicksJointRanges) {
     const RetargetResult r = rt.run();
     EXPECT_EQ(r.q.rows(), bvh.frames() - 1);  // frame 0 is the rest pose (first_frame 1)
     std::map<std::string, double> worst;
-    for (const RangeViolation& v : r.violations) worst[v.coordinate] = std::max(worst[v.coordinate], v.excess());
+    for (const RangeViolation& v : r.violations)
+      worst[v.coordinate] = std::max(worst[v.coordinate], v.excess());
     for (const auto& [name, excess] : worst)
-      ADD_FAILURE() << kTrials[t].bvh << ": " << name << " up to " << excess / kDeg << " deg outside";
+      ADD_FAILURE() << kTrials[t].bvh << ": " << name << " up to " << excess / kDeg
+                    << " deg outside";
     EXPECT_TRUE(r.violations.empty());
     // The kicking knee is really used beyond its old box: at the kick (the BVH toe's peak)
     // its axial rotation in joint angles exceeds the box's 10 deg of ry.
@@ -424,7 +444,8 @@ TEST(RetargetKick, CmuKicksJointRanges) {
         const Vec3 rv = r.q.row(row).segment<3>(topo53().links[knee].coord_offset).transpose();
         knee_rot = std::max(knee_rot, std::abs(jointAngles(kl, rotationFromVector(rv))[2]));
       }
-    std::cout << kTrials[t].bvh << ": knee_r axial rotation up to " << knee_rot / kDeg << " deg near the kick\n";
+    std::cout << kTrials[t].bvh << ": knee_r axial rotation up to " << knee_rot / kDeg
+              << " deg near the kick\n";
     EXPECT_GT(knee_rot, 10 * kDeg) << kTrials[t].bvh;
     // The left arm's cross-body swing after the kick (10_01, 5.4-5.6 s) needs more rotation
     // about the vertical than the girdle's ranges: with spread=range and the glenohumeral
@@ -446,7 +467,8 @@ TEST(RetargetKick, CmuKicksJointRanges) {
         const JointLimit& jl = human53().joint_limits[li];
         for (int row = 0; row < c.q.rows(); ++row) {
           const Vec3 rv = c.q.row(row).segment<3>(L.coord_offset).transpose();
-          EXPECT_LT(jointLimitExcess(jl, jointAngles(jl, rotationFromVector(rv))).maxCoeff(), 1e-9) << L.joint_name;
+          EXPECT_LT(jointLimitExcess(jl, jointAngles(jl, rotationFromVector(rv))).maxCoeff(), 1e-9)
+              << L.joint_name;
         }
         continue;
       }
@@ -499,9 +521,10 @@ TEST(RetargetKick, LimbsPointWhereTheBvhBonesPoint) {
     const char* bvh;
     const char* bvh_child;
   };
-  const Bone bones[] = {{"femur_r", "tibia_r", "rThigh", "rShin"},   {"tibia_r", "foot_r", "rShin", "rFoot"},
-                        {"femur_l", "tibia_l", "lThigh", "lShin"},   {"tibia_l", "foot_l", "lShin", "lFoot"},
-                        {"humerus_r", "ulna_r", "rShldr", "rForeArm"}, {"humerus_l", "ulna_l", "lShldr", "lForeArm"}};
+  const Bone bones[] = {
+      {"femur_r", "tibia_r", "rThigh", "rShin"},     {"tibia_r", "foot_r", "rShin", "rFoot"},
+      {"femur_l", "tibia_l", "lThigh", "lShin"},     {"tibia_l", "foot_l", "lShin", "lFoot"},
+      {"humerus_r", "ulna_r", "rShldr", "rForeArm"}, {"humerus_l", "ulna_l", "lShldr", "lForeArm"}};
   std::vector<Eigen::Matrix3d> R;
   std::vector<Eigen::Vector3d> p;
   BvhPose pose;
@@ -511,18 +534,21 @@ TEST(RetargetKick, LimbsPointWhereTheBvhBonesPoint) {
     bvhPose(bvh, f, pose);
     for (const Bone& b : bones) {
       const Eigen::Vector3d dm = p[topo53().findLink(b.child)] - p[topo53().findLink(b.body)];
-      const Eigen::Vector3d db = map.C * (pose.p_GJ[bvh.findJoint(b.bvh_child)] - pose.p_GJ[bvh.findJoint(b.bvh)]);
+      const Eigen::Vector3d db =
+          map.C * (pose.p_GJ[bvh.findJoint(b.bvh_child)] - pose.p_GJ[bvh.findJoint(b.bvh)]);
       worst = std::max(worst, std::acos(std::min(1.0, dm.normalized().dot(db.normalized()))));
     }
   }
-  EXPECT_LT(worst, 1e-6) << "largest angle between a model bone and its BVH bone: " << worst / kDeg << " deg";
+  EXPECT_LT(worst, 1e-6) << "largest angle between a model bone and its BVH bone: " << worst / kDeg
+                         << " deg";
 
   // Rest frame (T-pose): ankle centres relative to the pelvis origin (the legs are scaled to
   // the model's), wrist centres relative to the shoulder centres (the arms are not: the
   // model's upper arm + forearm is 0.551 m, CMU's 0.508 m * scale).
   linkPoses(topo53(), rt.frame(0), R, p);
   bvhPose(bvh, 0, pose);
-  const Eigen::Vector3d o = 0.5 * (pose.p_GJ[bvh.findJoint("rThigh")] + pose.p_GJ[bvh.findJoint("lThigh")]);
+  const Eigen::Vector3d o =
+      0.5 * (pose.p_GJ[bvh.findJoint("rThigh")] + pose.p_GJ[bvh.findJoint("lThigh")]);
   const double s = map.unit_m * map.root_scale;
   struct End {
     const char* body;
@@ -531,9 +557,10 @@ TEST(RetargetKick, LimbsPointWhereTheBvhBonesPoint) {
     const char* from_bvh;
     double tol_m;
   };
-  for (const End& e : {End{"foot_r", "pelvis", "rFoot", "", 0.02}, End{"foot_l", "pelvis", "lFoot", "", 0.02},
-                       End{"hand_r", "humerus_r", "rHand", "rShldr", 0.06},
-                       End{"hand_l", "humerus_l", "lHand", "lShldr", 0.06}}) {
+  for (const End& e :
+       {End{"foot_r", "pelvis", "rFoot", "", 0.02}, End{"foot_l", "pelvis", "lFoot", "", 0.02},
+        End{"hand_r", "humerus_r", "rHand", "rShldr", 0.06},
+        End{"hand_l", "humerus_l", "lHand", "lShldr", 0.06}}) {
     const Eigen::Vector3d model = p[topo53().findLink(e.body)] - p[topo53().findLink(e.from_body)];
     const Eigen::Vector3d from = *e.from_bvh ? pose.p_GJ[bvh.findJoint(e.from_bvh)] : o;
     const Eigen::Vector3d bvhp = s * (map.C * (pose.p_GJ[bvh.findJoint(e.bvh)] - from));

@@ -2,8 +2,8 @@
 // links at their default, speeds against finite differences of the coordinates.
 #include <somato/core/model/model.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/motion/synthetic_motion.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/motion/synthetic_motion.h>
 
 #include <gtest/gtest.h>
 
@@ -36,7 +36,8 @@ TEST(SyntheticMotion, FramesCoordinatesAndVirtualLinks) {
       }
     }
   for (const Link& L : topo.links)
-    if (L.is_virtual) EXPECT_EQ(m.speeds.middleCols(L.dof_offset, L.dof_count).cwiseAbs().maxCoeff(), 0.0);
+    if (L.is_virtual)
+      EXPECT_EQ(m.speeds.middleCols(L.dof_offset, L.dof_count).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_THROW(synth.sample(0, 100), std::invalid_argument);
   EXPECT_THROW(synth.sample(1, -1), std::invalid_argument);
 }
@@ -57,17 +58,21 @@ TEST(SyntheticMotion, SpeedsAreTheDerivativeOfTheCoordinates) {
   double worst = 0;
   for (const Link& L : topo.links) {
     const int c = L.coord_offset, d = L.dof_offset;
-    if (L.type == JointType::Pin) worst = std::max(worst, std::abs(u[d] - (qb[c] - qa[c]) / (2 * h)));
+    if (L.type == JointType::Pin)
+      worst = std::max(worst, std::abs(u[d] - (qb[c] - qa[c]) / (2 * h)));
     if (L.type == JointType::Ball || L.type == JointType::Free) {
       const Mat3 R = rotationFromVector(q.segment<3>(c));
-      const Mat3 Rdot = (rotationFromVector(qb.segment<3>(c)) - rotationFromVector(qa.segment<3>(c))) / (2 * h);
+      const Mat3 Rdot =
+          (rotationFromVector(qb.segment<3>(c)) - rotationFromVector(qa.segment<3>(c))) / (2 * h);
       const Mat3 W = Rdot * R.transpose();  // [w]x
       const Vec3 w(W(2, 1), W(0, 2), W(1, 0));
       worst = std::max(worst, (u.segment<3>(d) - w).cwiseAbs().maxCoeff());
     }
     if (L.type == JointType::Free)
-      worst = std::max(worst, (u.segment<3>(d + 3) - (qb.segment<3>(c + 3) - qa.segment<3>(c + 3)) / (2 * h))
-                                  .cwiseAbs().maxCoeff());
+      worst = std::max(
+          worst, (u.segment<3>(d + 3) - (qb.segment<3>(c + 3) - qa.segment<3>(c + 3)) / (2 * h))
+                     .cwiseAbs()
+                     .maxCoeff());
   }
   EXPECT_LT(worst, 1e-6);
 }

@@ -14,7 +14,8 @@ using test::expectInputError;
 
 const char* kSmall =
     "PathFileType\t4\t(X/Y/Z)\tsmall.trc\n"
-    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumF"
+    "rames\n"
     "100\t100\t3\t2\tmm\t100\t1\t3\n"
     "Frame#\tTime\tA\t\t\tB\t\t\n"
     "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"
@@ -63,11 +64,17 @@ TEST(Trc, RoundTripIsExact) {
 
 TEST(Trc, OpenSimFilesMatchTheirHeaders) {
   SOMATO_REQUIRE_SHARED_DATA(data);
-  struct Case { const char* file; int markers, frames; double rate; const char* first, *last; };
+  struct Case {
+    const char* file;
+    int markers, frames;
+    double rate;
+    const char *first, *last;
+  };
   const Case cases[] = {
       {"opensim/gait10dof18musc/subject01_walk.trc", 41, 151, 60, "R.ASIS", nullptr},
       {"opensim/gait2392_pipeline/subject01_walk1.trc", 41, 151, 60, "R.ASIS", nullptr},
-      {"opensim/arm26_tutorial/arm26_elbow_flex.trc", 3, 121, 120, "r_acromion", "r_radius_styloid"}};
+      {"opensim/arm26_tutorial/arm26_elbow_flex.trc", 3, 121, 120, "r_acromion",
+       "r_radius_styloid"}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file);
     const TrcFile t = readTrc(data + "/" + c.file);
@@ -94,20 +101,23 @@ TEST(Trc, OpenSimFilesMatchTheirHeaders) {
 
 TEST(Trc, BadInput) {
   expectInputError([] { readTrc("/nonexistent/a.trc"); }, {"/nonexistent/a.trc", "cannot open"});
-  expectInputError([] { parseTrc("PathFileType\t4\n", "short.trc"); }, {"short.trc", "5 header lines"});
+  expectInputError([] { parseTrc("PathFileType\t4\n", "short.trc"); },
+                   {"short.trc", "5 header lines"});
   std::string s = kSmall;
   std::string bad = s;
   bad.replace(bad.find("\tmm\t"), 4, "\tfurlong\t");
   expectInputError([&] { parseTrc(bad, "u.trc"); }, {"u.trc:3", "unknown length unit 'furlong'"});
   bad = s;
   bad.replace(bad.find("1.5\t2.5"), 3, "abc");
-  expectInputError([&] { parseTrc(bad, "n.trc"); }, {"n.trc:8", "marker 'A' X: 'abc' is not a number"});
+  expectInputError([&] { parseTrc(bad, "n.trc"); },
+                   {"n.trc:8", "marker 'A' X: 'abc' is not a number"});
   bad = s;
   bad.replace(bad.find("0.02"), 4, "0.00");
   expectInputError([&] { parseTrc(bad, "t.trc"); }, {"t.trc:9", "does not increase"});
   bad = s;
   bad.replace(bad.find("\t3\t2\tmm"), 7, "\t3\t5\tmm");
-  expectInputError([&] { parseTrc(bad, "m.trc"); }, {"m.trc:4", "2 marker names but NumMarkers = 5"});
+  expectInputError([&] { parseTrc(bad, "m.trc"); },
+                   {"m.trc:4", "2 marker names but NumMarkers = 5"});
   bad = s + "4\t0.03\t1\t2\t3\t4\t5\t6\t7\n";
   expectInputError([&] { parseTrc(bad, "f.trc"); }, {"f.trc:10", "more than the 8"});
   bad = s.substr(0, s.find("1\t0\t1"));
@@ -130,8 +140,8 @@ TEST(Trc, WrongMagicAndBinaryInput) {
   std::string s = kSmall;
   s.replace(s.find("DataRate"), 8, "Rate");
   s.replace(s.find("NumMarkers"), 10, "Markers");
-  expectInputError([&] { parseTrc(s, "keys.trc"); },
-                   {"keys.trc:2", "no NumMarkers", "keys.trc:3", "DataRate must be a positive number"});
+  expectInputError([&] { parseTrc(s, "keys.trc"); }, {"keys.trc:2", "no NumMarkers", "keys.trc:3",
+                                                      "DataRate must be a positive number"});
   // The same marker name twice: which column a model marker means is ambiguous.
   s = kSmall;
   s.replace(s.find("\tB\t\t\n"), 5, "\tA\t\t\n");
@@ -146,7 +156,8 @@ TEST(Trc, NanOnlyMarkersAreReportedOrRejected) {
   const TrcFile t = parseTrc(s, "b.trc");
   EXPECT_TRUE(t.positions.middleCols(3, 3).array().isNaN().all());
   ASSERT_EQ(t.warnings.size(), 1u);
-  EXPECT_NE(t.warnings[0].str().find("1 marker is missing in every row: 'B'"), std::string::npos) << t.warnings[0].str();
+  EXPECT_NE(t.warnings[0].str().find("1 marker is missing in every row: 'B'"), std::string::npos)
+      << t.warnings[0].str();
   // A marker with one coordinate missing in each row counts as missing (IK drops it).
   s = kSmall;
   s.replace(s.find("\t4\t5\t6\n"), 7, "\t4\t\t6\n");
@@ -155,7 +166,8 @@ TEST(Trc, NanOnlyMarkersAreReportedOrRejected) {
   // Every marker missing everywhere: nothing usable, an error.
   s = kSmall;
   s = s.substr(0, s.find("1\t0\t1")) + "1\t0\t\t\t\t\t\t\n2\t0.01\n3\t0.02\tNaN\t\t\t\t\t\n";
-  expectInputError([&] { parseTrc(s, "none.trc"); }, {"none.trc", "every one of the 2 markers is missing", "all 3 rows"});
+  expectInputError([&] { parseTrc(s, "none.trc"); },
+                   {"none.trc", "every one of the 2 markers is missing", "all 3 rows"});
 }
 
 TEST(Trc, EveryTruncationLoadsWithAWarningOrFailsClearly) {
@@ -175,7 +187,8 @@ TEST(Trc, EveryTruncationLoadsWithAWarningOrFailsClearly) {
       EXPECT_FALSE(t.warnings.empty()) << "prefix of " << n << " bytes read without a warning";
       if (n < last_row) {
         bool numframes = false;
-        for (const Diagnostic& w : t.warnings) numframes |= w.str().find("NumFrames = 3") != std::string::npos;
+        for (const Diagnostic& w : t.warnings)
+          numframes |= w.str().find("NumFrames = 3") != std::string::npos;
         EXPECT_TRUE(numframes);
       }
     } catch (const InputError& e) {

@@ -47,8 +47,10 @@ TEST(PathLaw, TensionPartialsMatchCentralDifferences) {
           continue;
         }
         const double h = 1e-8, hv = 1e-6;
-        const double fd_l = (passiveTension(law, l + h, ldot) - passiveTension(law, l - h, ldot)) / (2 * h);
-        const double fd_v = (passiveTension(law, l, ldot + hv) - passiveTension(law, l, ldot - hv)) / (2 * hv);
+        const double fd_l =
+            (passiveTension(law, l + h, ldot) - passiveTension(law, l - h, ldot)) / (2 * h);
+        const double fd_v =
+            (passiveTension(law, l, ldot + hv) - passiveTension(law, l, ldot - hv)) / (2 * hv);
         EXPECT_NEAR(d.dT_dl_N_per_m, fd_l, 1e-6 * (1 + std::abs(fd_l))) << s << " " << ldot;
         EXPECT_NEAR(d.dT_dldot_Ns_per_m, fd_v, 1e-6 * (1 + std::abs(fd_v))) << s << " " << ldot;
         EXPECT_EQ(d.dT_dldot_Ns_per_m, dampingCoefficient(law, l));
@@ -89,7 +91,8 @@ TEST(PathLaw, ContinuousAtSlackAndAtTheToeEnd) {
   }
   // The energy and its slope (the spring tension) are continuous at both ends too.
   EXPECT_NEAR(elasticEnergy(w, l0 + eps), 0.0, 1e-20);
-  EXPECT_NEAR(elasticEnergy(w, l0 + d - eps), elasticEnergy(w, l0 + d + eps), 3 * w.stiffness_N_per_m * d * eps);
+  EXPECT_NEAR(elasticEnergy(w, l0 + d - eps), elasticEnergy(w, l0 + d + eps),
+              3 * w.stiffness_N_per_m * d * eps);
   EXPECT_NEAR(elasticEnergy(w, l0 + d), w.stiffness_N_per_m * d * d / 3, 1e-15);
   // Without a toe region the linear law jumps by c ldot at slack.
   EXPECT_NEAR(passiveTension(wire(0), l0 + eps, 0.5), wire(0).damping_Ns_per_m * 0.5, 1e-6);
@@ -121,8 +124,10 @@ TEST(PathLaw, SmoothedLawIsC1AndTendsToTheExactLaw) {
     double worst_T = 0, worst_E = 0;
     for (int i = -200; i <= 200; ++i) {
       const double l = l0 + 1e-2 * i / 200.0;
-      worst_T = std::max(worst_T, std::abs(smoothedSpringTension(w, l, width) - springTension(w, l)));
-      worst_E = std::max(worst_E, std::abs(smoothedElasticEnergy(w, l, width) - elasticEnergy(w, l)));
+      worst_T =
+          std::max(worst_T, std::abs(smoothedSpringTension(w, l, width) - springTension(w, l)));
+      worst_E =
+          std::max(worst_E, std::abs(smoothedElasticEnergy(w, l, width) - elasticEnergy(w, l)));
     }
     EXPECT_LE(worst_T, 0.25 * k * width * (1 + 1e-12)) << width;
     EXPECT_LE(worst_E, k * width * width / 6 + 1e-14) << width;  // 1e-14 J: round-off of E
@@ -142,8 +147,12 @@ TEST(PathLaw, SmoothedLawIsC1AndTendsToTheExactLaw) {
       const double l = l0 + f * width, h = 1e-3 * width;
       double slope = 0;
       const double t = smoothedSpringTension(w, l, width, &slope);
-      const double fd_T = (smoothedSpringTension(w, l + h, width) - smoothedSpringTension(w, l - h, width)) / (2 * h);
-      const double fd_E = (smoothedElasticEnergy(w, l + h, width) - smoothedElasticEnergy(w, l - h, width)) / (2 * h);
+      const double fd_T =
+          (smoothedSpringTension(w, l + h, width) - smoothedSpringTension(w, l - h, width)) /
+          (2 * h);
+      const double fd_E =
+          (smoothedElasticEnergy(w, l + h, width) - smoothedElasticEnergy(w, l - h, width)) /
+          (2 * h);
       EXPECT_NEAR(slope, fd_T, 1e-6 * k) << width << " " << f;
       EXPECT_NEAR(t, fd_E, 1e-6 * (1 + std::abs(t))) << width << " " << f;
     }
@@ -154,7 +163,8 @@ TEST(PathLaw, SmoothedLawIsC1AndTendsToTheExactLaw) {
     EXPECT_EQ(smoothedSpringTension(toe, l0 + s, 0.0), springTension(toe, l0 + s));
     EXPECT_EQ(smoothedElasticEnergy(toe, l0 + s, 0.0), elasticEnergy(toe, l0 + s));
     const PathLaw c = cartilage();
-    EXPECT_EQ(smoothedSpringTension(c, c.slack_length_m + s, 1e-3), springTension(c, c.slack_length_m + s));
+    EXPECT_EQ(smoothedSpringTension(c, c.slack_length_m + s, 1e-3),
+              springTension(c, c.slack_length_m + s));
   }
 }
 

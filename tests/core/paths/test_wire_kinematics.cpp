@@ -101,7 +101,7 @@ TEST(StateWireKinematics, FreeJointRotationAndTranslationColumns) {
   const Vec3 p(0.3, 0.1, -0.2);
   s.set(0.5, p, Rf);
   computeWireKinematics(s.paths, s.pose, data);
-  const Vec3 a = p + Rf * Vec3(0.1, 0, 0);  // cartilage point on the float body
+  const Vec3 a = p + Rf * Vec3(0.1, 0, 0);         // cartilage point on the float body
   const Vec3 u = (Vec3::Zero() - a).normalized();  // segment direction a -> ground origin
   EXPECT_NEAR(data.length_m[2], a.norm(), 1e-15);
   // Only the float body's six DOFs: l = |0 - a|, dl = -u . da.
@@ -186,7 +186,8 @@ TEST(SegmentRule, ExactLengthsGradientsAndSpeeds) {
     qm[k] -= h * w[k];
   }
   const double fd = (computePathSegments(qp.data(), 3, 0.0, u.data(), dist.data()) -
-                     computePathSegments(qm.data(), 3, 0.0, u.data(), dist.data())) / (2 * h);
+                     computePathSegments(qm.data(), 3, 0.0, u.data(), dist.data())) /
+                    (2 * h);
   EXPECT_NEAR(pathLengtheningSpeed(uq.data(), w.data(), 3), fd, 1e-7);
 
   // computeWireKinematics keeps every path's points and segments.

@@ -2,10 +2,10 @@
 // program that calls it (files written by `somato distribute` / `inverse-dynamics`), the
 // per-frame entry against the whole-motion run, status codes and messages of failing frames,
 // the residual-row rule, one Analysis shared by two threads.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
-#include <somato/core/motion/synthetic_motion.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
+#include <somato/core/motion/synthetic_motion.h>
 #include <somato/plugin/analysis/analysis.h>
 
 #include <gtest/gtest.h>
@@ -23,15 +23,19 @@ std::string arm() { return test::modelPath("arm_biceps.xml"); }
 /// The synthetic motion of `system` (duration_s at 100 Hz) written as the pose table
 /// `somato motion synth` writes.
 std::string writeSynth(const SomatoSystem& system, const std::string& dir, double duration_s) {
-  const SampledMotion m = SyntheticMotion(system.model(), system.topology()).sample(duration_s, 100);
+  const SampledMotion m =
+      SyntheticMotion(system.model(), system.topology()).sample(duration_s, 100);
   const std::string path = dir + "/q.sto";
-  writeSto(makeTable("synthetic motion", system.topology().coordinate_names, m.time_s, m.coordinates), path);
+  writeSto(
+      makeTable("synthetic motion", system.topology().coordinate_names, m.time_s, m.coordinates),
+      path);
   return path;
 }
 
 AnalysisOptions qpOptions() {
   AnalysisOptions o;
-  o.distribution.methods = {{"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
+  o.distribution.methods = {
+      {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
   return o;
 }
 
@@ -48,12 +52,19 @@ TEST(Analysis, ReproducesTheCommandsFiles) {
   const std::string q = writeSynth(system, dir, 0.5);
   std::string out;
   ASSERT_EQ(test::run(test::somatoBinary() + " distribute --model " + arm() + " --motion " + q +
-                          " --method both --out " + dir + "/d", &out), 0) << out;
-  ASSERT_EQ(test::run(test::somatoBinary() + " inverse-dynamics --model " + arm() + " --motion " + q +
-                          " --out " + dir + "/id", &out), 0) << out;
+                          " --method both --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(test::somatoBinary() + " inverse-dynamics --model " + arm() + " --motion " +
+                          q + " --out " + dir + "/id",
+                      &out),
+            0)
+      << out;
   AnalysisOptions o;
-  o.distribution.methods = {{"lp", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk},
-                            {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
+  o.distribution.methods = {
+      {"lp", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk},
+      {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
   const Analysis analysis(system, o);
   const AnalysisResult r = analysis.run(q);
   ASSERT_EQ(r.motion.time_s.size(), 51);
@@ -64,7 +75,8 @@ TEST(Analysis, ReproducesTheCommandsFiles) {
   ASSERT_EQ(r.distributions.size(), 2u);
   for (const DistributionRun& d : r.distributions) {
     EXPECT_EQ(d.failedFrames(), 0) << d.method.tag;
-    EXPECT_EQ(maxRelDiff(d.tension_N, readSto(dir + "/d/tensions_" + d.method.tag + ".sto").data), 0.0);
+    EXPECT_EQ(maxRelDiff(d.tension_N, readSto(dir + "/d/tensions_" + d.method.tag + ".sto").data),
+              0.0);
     const Table M = readSto(dir + "/d/metrics_" + d.method.tag + ".sto");
     EXPECT_EQ(M.labels, distributionMetricLabels());
     const int t = M.findColumn("time_s");  // wall time differs run to run
@@ -79,8 +91,12 @@ TEST(Analysis, ReproducesTheCommandsFiles) {
 TEST(Analysis, SyntheticMotionIsTheCommands) {
   const std::string dir = test::tempDir("analysis_synth");
   std::string out;
-  ASSERT_EQ(test::run(test::somatoBinary() + " motion synth --model " + arm() + " --duration 0.3 --rate 50 --out " +
-                          dir + "/q.sto --speeds-out " + dir + "/u.sto", &out), 0) << out;
+  ASSERT_EQ(test::run(test::somatoBinary() + " motion synth --model " + arm() +
+                          " --duration 0.3 --rate 50 --out " + dir + "/q.sto --speeds-out " + dir +
+                          "/u.sto",
+                      &out),
+            0)
+      << out;
   SomatoSystem system(loadModel(arm()));
   const SampledMotion m = SyntheticMotion(system.model(), system.topology()).sample(0.3, 50);
   ASSERT_EQ(m.time_s.size(), 16);
@@ -94,11 +110,12 @@ TEST(Analysis, FrameByFrameEqualsRunAndTheCallbackSeesEveryFrame) {
   const Analysis analysis(system, qpOptions());
   const AnalysisInput input = analysis.prepare(writeSynth(system, dir, 0.2));
   int calls = 0;
-  const AnalysisResult r = analysis.run(input, [&](const FrameResult& f, const AnalysisWorkspace& ws) {
-    EXPECT_EQ(f.status.frame, calls);
-    EXPECT_DOUBLE_EQ(ws.state().getTime(), input.motion.time_s[calls]);
-    ++calls;
-  });
+  const AnalysisResult r =
+      analysis.run(input, [&](const FrameResult& f, const AnalysisWorkspace& ws) {
+        EXPECT_EQ(f.status.frame, calls);
+        EXPECT_DOUBLE_EQ(ws.state().getTime(), input.motion.time_s[calls]);
+        ++calls;
+      });
   ASSERT_EQ(calls, input.motion.time_s.size());
   // The same frames through analyzeFrame with one workspace (a real-time front end).
   AnalysisWorkspace ws(analysis);
@@ -113,8 +130,11 @@ TEST(Analysis, FrameByFrameEqualsRunAndTheCallbackSeesEveryFrame) {
     analysis.analyzeFrame(ws, in, out);
     ASSERT_TRUE(out.status.ok()) << out.status.str();
     EXPECT_EQ((out.tau_G - r.tau_G.row(f).transpose()).cwiseAbs().maxCoeff(), 0.0) << f;
-    EXPECT_EQ((out.distribution[0].tension_N - r.distributions[0].tension_N.row(f).transpose()).cwiseAbs().maxCoeff(),
-              0.0) << f;
+    EXPECT_EQ((out.distribution[0].tension_N - r.distributions[0].tension_N.row(f).transpose())
+                  .cwiseAbs()
+                  .maxCoeff(),
+              0.0)
+        << f;
   }
   // Wrong sizes are the caller's error.
   in.q.resize(2);
@@ -155,7 +175,8 @@ TEST(Analysis, FailingFramesHaveACodeAndAMessageNamingTheFrame) {
   EXPECT_TRUE(out.status.ok()) << out.status.str();
   EXPECT_EQ(out.distribution_status[0].code, FrameCode::InvalidInput);
   EXPECT_EQ(static_cast<int>(out.distribution_status[0].code), 3);
-  EXPECT_EQ(out.distribution_status[0].message.rfind("invalid-input", 0), 0u) << out.distribution_status[0].message;
+  EXPECT_EQ(out.distribution_status[0].message.rfind("invalid-input", 0), 0u)
+      << out.distribution_status[0].message;
   // Over a whole run the metrics' status column carries the code.
   AnalysisInput broken = input;
   broken.loads = {bad};
@@ -182,7 +203,9 @@ TEST(Analysis, ResidualRowsAreNotAskedOfTheWires) {
     EXPECT_FALSE(topo.links[topo.dof_link[d]].is_virtual);
   }
   for (int d = 0; d < topo.ndof; ++d)
-    EXPECT_EQ(analysis.problem().a_tau[d], std::find(res.begin(), res.end(), d) == res.end() ? 1.0 : 0.0) << d;
+    EXPECT_EQ(analysis.problem().a_tau[d],
+              std::find(res.begin(), res.end(), d) == res.end() ? 1.0 : 0.0)
+        << d;
   // One frame: the reported torque residual is that of tau_G with those rows zeroed.
   const SampledMotion m = SyntheticMotion(system.model(), topo).sample(0.04, 100);
   const AnalysisInput input = analysis.prepare(m.time_s, m.coordinates, "synthetic");
@@ -195,11 +218,14 @@ TEST(Analysis, ResidualRowsAreNotAskedOfTheWires) {
   in.udot = input.motion.accelerations.row(2).transpose();
   FrameResult out;
   analysis.analyzeFrame(ws, in, out);
-  ASSERT_EQ(out.distribution_status[0].code, FrameCode::Solved) << out.distribution_status[0].message;
+  ASSERT_EQ(out.distribution_status[0].code, FrameCode::Solved)
+      << out.distribution_status[0].message;
   Eigen::VectorXd tau_w = out.tau_G;
   for (int d : res) tau_w[d] = 0;
-  const Eigen::VectorXd r = tau_w + ws.wireKinematics().data().J.transpose() * out.distribution[0].tension_N;
-  EXPECT_NEAR(out.distribution[0].torque_residual_sq, r.squaredNorm(), 1e-8 * (1 + r.squaredNorm()));
+  const Eigen::VectorXd r =
+      tau_w + ws.wireKinematics().data().J.transpose() * out.distribution[0].tension_N;
+  EXPECT_NEAR(out.distribution[0].torque_residual_sq, r.squaredNorm(),
+              1e-8 * (1 + r.squaredNorm()));
   EXPECT_GT(out.tau_G.segment(res[0], 6).norm(), 1.0);  // the root carries the body's weight
   // The other rule: every row is distributed.
   AnalysisOptions all = qpOptions();
@@ -220,7 +246,8 @@ TEST(Analysis, OneAnalysisServesTwoThreads) {
   t1.join();
   t2.join();
   EXPECT_EQ((a.tau_G - b.tau_G).cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ((a.distributions[0].tension_N - b.distributions[0].tension_N).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((a.distributions[0].tension_N - b.distributions[0].tension_N).cwiseAbs().maxCoeff(),
+            0.0);
 }
 
 TEST(Analysis, BadOptionsAndInputsAreReported) {
@@ -233,8 +260,9 @@ TEST(Analysis, BadOptionsAndInputsAreReported) {
   const Analysis analysis(system, l);
   const SampledMotion m = SyntheticMotion(system.model(), system.topology()).sample(0.1, 100);
   EXPECT_ANY_THROW(analysis.prepare(m.time_s, m.coordinates, "synthetic"));
-  test::expectInputError([&] { analysis.prepare(m.time_s.head(3), m.coordinates.topRows(3), "short.sto"); },
-                         {"short.sto"});
+  test::expectInputError(
+      [&] { analysis.prepare(m.time_s.head(3), m.coordinates.topRows(3), "short.sto"); },
+      {"short.sto"});
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 // Tests of plugin/inverse_dynamics.cpp: forward-simulate with known generalized forces, then
 // recover them by inverse dynamics; external loads against Simbody's Jacobians.
-#include <somato/core/motion/filter.h>
 #include <somato/core/model/model_xml.h>
+#include <somato/core/motion/filter.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 
 #include <gtest/gtest.h>
@@ -93,7 +93,9 @@ KnownForces randomForces(int ndof) {
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> U(0, 1);
   KnownForces f;
-  f.a.resize(ndof); f.w.resize(ndof); f.phi.resize(ndof);
+  f.a.resize(ndof);
+  f.w.resize(ndof);
+  f.phi.resize(ndof);
   for (int d = 0; d < ndof; ++d) {
     f.a[d] = 0.05 + 0.2 * U(rng);  // small enough to keep the light random bodies slow
     f.w[d] = 2 * M_PI * (0.3 + 0.7 * U(rng));
@@ -116,7 +118,8 @@ TEST(InverseDynamics, RecoversKnownForcesFromExactStates) {
     sys.system().realize(s, SimTK::Stage::Velocity);
     id.compute(s, smp.udot, {}, tau);
     const Eigen::VectorXd known = forces.at(smp.t);
-    worst = std::max(worst, (tau - known).lpNorm<Eigen::Infinity>() / known.lpNorm<Eigen::Infinity>());
+    worst =
+        std::max(worst, (tau - known).lpNorm<Eigen::Infinity>() / known.lpNorm<Eigen::Infinity>());
   }
   std::cout << "[ measured ] exact states: max relative error " << worst << "\n";
   EXPECT_LT(worst, 1e-6);
@@ -147,12 +150,14 @@ TEST(InverseDynamics, RecoversKnownForcesFromSampledCoordinates) {
     sys.system().realize(s, SimTK::Stage::Velocity);
     id.compute(s, fm.accelerations.row(k).transpose(), {}, tau);
     const Eigen::VectorXd known = forces.at(time[k]);
-    worst = std::max(worst, (tau - known).lpNorm<Eigen::Infinity>() / known.lpNorm<Eigen::Infinity>());
-    worst_u = std::max(worst_u, (fm.speeds.row(k).transpose() - samples[k].u).lpNorm<Eigen::Infinity>() /
-                                    samples[k].u.lpNorm<Eigen::Infinity>());
+    worst =
+        std::max(worst, (tau - known).lpNorm<Eigen::Infinity>() / known.lpNorm<Eigen::Infinity>());
+    worst_u =
+        std::max(worst_u, (fm.speeds.row(k).transpose() - samples[k].u).lpNorm<Eigen::Infinity>() /
+                              samples[k].u.lpNorm<Eigen::Infinity>());
   }
-  std::cout << "[ measured ] sampled q at " << 1 / dt << " Hz: max relative error of u "
-            << worst_u << ", of tau " << worst << "\n";
+  std::cout << "[ measured ] sampled q at " << 1 / dt << " Hz: max relative error of u " << worst_u
+            << ", of tau " << worst << "\n";
   // Measured: 8.9e-9 and 4.1e-6 (5-point stencils, truncation h^4).
   EXPECT_LT(worst_u, 1e-7);
   EXPECT_LT(worst, 2e-5);
@@ -166,7 +171,10 @@ TEST(InverseDynamics, ExternalLoadEqualsJacobianTransposeOfTheLoad) {
   Eigen::VectorXd q = defaultCoordinates(sys.model(), sys.topology());
   for (int i = 0; i < q.size(); ++i) q[i] += 0.3 * U(rng);
   Eigen::VectorXd u(sys.ndof()), udot(sys.ndof());
-  for (int d = 0; d < sys.ndof(); ++d) { u[d] = U(rng); udot[d] = U(rng); }
+  for (int d = 0; d < sys.ndof(); ++d) {
+    u[d] = U(rng);
+    udot[d] = U(rng);
+  }
   SimTK::State s = sys.makeDefaultState();
   sys.setCoordinates(s, q);
   sys.setSpeeds(s, u);
@@ -194,7 +202,8 @@ TEST(InverseDynamics, ExternalLoadEqualsJacobianTransposeOfTheLoad) {
     expected[d] = v;
   }
   // The load helps: the required generalized forces drop by J^T F.
-  EXPECT_LT((tau0 - tau1 - expected).lpNorm<Eigen::Infinity>(), 1e-10 * expected.lpNorm<Eigen::Infinity>());
+  EXPECT_LT((tau0 - tau1 - expected).lpNorm<Eigen::Infinity>(),
+            1e-10 * expected.lpNorm<Eigen::Infinity>());
   EXPECT_GT(expected.lpNorm<Eigen::Infinity>(), 1.0);
   EXPECT_THROW(id.loadLink("nobody"), std::invalid_argument);
   EXPECT_THROW(id.loadLink("ground"), std::invalid_argument);
@@ -207,7 +216,8 @@ TEST(InverseDynamics, VirtualLinkRowsAreZeroAndMassRequiredZero) {
   InverseDynamics id(sys);
   EXPECT_THROW(id.loadLink("vl_biceps_junction"), std::invalid_argument);
   SimTK::State s = sys.makeDefaultState();
-  Eigen::VectorXd u = Eigen::VectorXd::Constant(sys.ndof(), 0.7), udot = Eigen::VectorXd::Constant(sys.ndof(), -2.0);
+  Eigen::VectorXd u = Eigen::VectorXd::Constant(sys.ndof(), 0.7),
+                  udot = Eigen::VectorXd::Constant(sys.ndof(), -2.0);
   sys.setSpeeds(s, u);
   sys.system().realize(s, SimTK::Stage::Velocity);
   Eigen::VectorXd tau;
@@ -216,8 +226,10 @@ TEST(InverseDynamics, VirtualLinkRowsAreZeroAndMassRequiredZero) {
   const Topology& topo = sys.topology();
   double skeletal = 0;
   for (int d = 0; d < topo.ndof; ++d) {
-    if (topo.links[topo.dof_link[d]].is_virtual) EXPECT_EQ(tau[d], 0.0);
-    else skeletal = std::max(skeletal, std::abs(tau[d]));
+    if (topo.links[topo.dof_link[d]].is_virtual)
+      EXPECT_EQ(tau[d], 0.0);
+    else
+      skeletal = std::max(skeletal, std::abs(tau[d]));
   }
   EXPECT_GT(skeletal, 0.1);  // gravity and inertia load the arm
   SystemOptions heavy;

@@ -5,8 +5,8 @@
 // the energy; (e) on a small hanging model the static solution is the damped simulation's
 // settled state; bad input.
 #include <somato/core/model/model_xml.h>
-#include <somato/plugin/simulation/simulation.h>
 #include <somato/plugin/dynamics/statics.h>
+#include <somato/plugin/simulation/simulation.h>
 
 #include <chrono>
 #include <cmath>
@@ -82,11 +82,13 @@ TEST(Statics, Human53HangingFromTheHead) {
   const double V0 = solver.energy(state);
   const auto t1 = std::chrono::steady_clock::now();
   const StaticsStatus st = solver.solve(state);
-  std::printf("human53 statics: set-up %.3f s, solve %.3f s wall; %d iterations, %d gradient "
-              "evaluations, max |g| %.3g (tolerance %.3g), V %.9g J (gravity %.9g, elastic "
-              "%.9g; default pose %.9g J), %d DOF\n", seconds(t0) - seconds(t1), seconds(t1),
-              st.iterations, st.gradient_evaluations, st.max_gradient, st.tolerance, st.energy_J,
-              st.gravity_energy_J, st.elastic_energy_J, V0, solver.system().ndof());
+  std::printf(
+      "human53 statics: set-up %.3f s, solve %.3f s wall; %d iterations, %d gradient "
+      "evaluations, max |g| %.3g (tolerance %.3g), V %.9g J (gravity %.9g, elastic "
+      "%.9g; default pose %.9g J), %d DOF\n",
+      seconds(t0) - seconds(t1), seconds(t1), st.iterations, st.gradient_evaluations,
+      st.max_gradient, st.tolerance, st.energy_J, st.gravity_energy_J, st.elastic_energy_J, V0,
+      solver.system().ndof());
   ASSERT_TRUE(st.converged) << st.message;
   const double W = solver.weight();
   EXPECT_GT(W, 500);
@@ -100,9 +102,10 @@ TEST(Statics, Human53HangingFromTheHead) {
   const Eigen::VectorXd tau_w = kin.generalizedForcesFromTensions(state, T);
   const Eigen::VectorXd tau_g = gravityForces(solver.system(), state);
   const double residual = (tau_w + tau_g).cwiseAbs().maxCoeff();
-  std::printf("(a) max |tau_gravity + tau_wires| %.3g N m (weight %.6g N, max |tau_gravity| "
-              "%.3g N m); %d paths loaded, largest tension %.4g N\n", residual, W,
-              tau_g.cwiseAbs().maxCoeff(), int((T.array() != 0).count()), T.maxCoeff());
+  std::printf(
+      "(a) max |tau_gravity + tau_wires| %.3g N m (weight %.6g N, max |tau_gravity| "
+      "%.3g N m); %d paths loaded, largest tension %.4g N\n",
+      residual, W, tau_g.cwiseAbs().maxCoeff(), int((T.array() != 0).count()), T.maxCoeff());
   EXPECT_LE(residual, 1e-8 * W);
   EXPECT_GT(tau_g.cwiseAbs().maxCoeff(), 0.01 * W);  // gravity does load the joints
 
@@ -121,10 +124,12 @@ TEST(Statics, Human53HangingFromTheHead) {
   sim.simulatedSystem().system().realize(s, SimTK::Stage::Acceleration);
   Vec3 fs, ms;
   sim.fixedBodyReaction(s, 0, fs, ms);
-  std::printf("(b) head reaction from Simulation::fixedBodyReaction at the static pose: (%.6f, "
-              "%.6f, %.6f) N, weight %.6f N, relative error %.3g; moment (%.4f, %.4f, %.4f) N m "
-              "against the balance's (%.4f, %.4f, %.4f)\n", fs.x(), fs.y(), fs.z(), W,
-              (fs - W * up).norm() / W, ms.x(), ms.y(), ms.z(), m.x(), m.y(), m.z());
+  std::printf(
+      "(b) head reaction from Simulation::fixedBodyReaction at the static pose: (%.6f, "
+      "%.6f, %.6f) N, weight %.6f N, relative error %.3g; moment (%.4f, %.4f, %.4f) N m "
+      "against the balance's (%.4f, %.4f, %.4f)\n",
+      fs.x(), fs.y(), fs.z(), W, (fs - W * up).norm() / W, ms.x(), ms.y(), ms.z(), m.x(), m.y(),
+      m.z());
   EXPECT_LE((fs - W * up).norm(), 0.005 * W);  // the 0.5 %
   EXPECT_LE((fs - W * up).norm(), 1e-5 * W);   // what the equilibrium gives
   EXPECT_LE((ms - m).norm(), 1e-5 * W * 1.0);  // the same moment (N m) both ways
@@ -142,9 +147,10 @@ TEST(Statics, Human53HangingFromTheHead) {
     ASSERT_TRUE(r.ok) << r.message;
     moved[run] = maxBodyOffset(drop.simulatedSystem(), start, drop.state());
     speed[run] = drop.simulatedSystem().getSpeeds(drop.state()).cwiseAbs().maxCoeff();
-    std::printf("(c) %.3f s from the %s pose: %d steps, bodies moved at most %.3g m, max |u| "
-                "%.3g\n", duration, run == 0 ? "static" : "default", r.steps, moved[run],
-                speed[run]);
+    std::printf(
+        "(c) %.3f s from the %s pose: %d steps, bodies moved at most %.3g m, max |u| "
+        "%.3g\n",
+        duration, run == 0 ? "static" : "default", r.steps, moved[run], speed[run]);
   }
   EXPECT_GT(moved[1], 1e-4);             // the default pose is not at rest
   EXPECT_LE(moved[0], 1e-3 * moved[1]);  // the static pose is
@@ -192,8 +198,10 @@ TEST(Statics, GradientMatchesFiniteDifferencesHuman53) {
     worst = std::max(worst, err);
     EXPECT_LE(err, 1e-5) << "direction " << trial << ": fd " << fd << " analytic " << an;
   }
-  std::printf("gradient vs central differences of V (h = %g): worst relative error %.3g; |g| %.3g, "
-              "V gravity %.6g J elastic %.6g J\n", h, worst, g.norm(), V0g, V0e);
+  std::printf(
+      "gradient vs central differences of V (h = %g): worst relative error %.3g; |g| %.3g, "
+      "V gravity %.6g J elastic %.6g J\n",
+      h, worst, g.norm(), V0g, V0e);
 }
 
 // (e) On the small hanging model the static solution is where the damped simulation settles.
@@ -216,10 +224,13 @@ TEST(Statics, HangingModelEqualsSettledSimulation) {
   const double speed = sim.simulatedSystem().getSpeeds(sim.state()).cwiseAbs().maxCoeff();
   const double diff = (settled - statics).cwiseAbs().maxCoeff();
   // Where the trunk went: how far the static pose is from the default pose.
-  const Eigen::VectorXd c0 = defaultCoordinates(solver.modelSystem().model(), solver.modelSystem().topology());
+  const Eigen::VectorXd c0 =
+      defaultCoordinates(solver.modelSystem().model(), solver.modelSystem().topology());
   const double travel = (statics - c0).cwiseAbs().maxCoeff();
-  std::printf("settled simulation (8 s, max |u| %.3g) vs statics: max coordinate difference %.3g "
-              "(travel from the default pose %.3g)\n", speed, diff, travel);
+  std::printf(
+      "settled simulation (8 s, max |u| %.3g) vs statics: max coordinate difference %.3g "
+      "(travel from the default pose %.3g)\n",
+      speed, diff, travel);
   EXPECT_GT(travel, 1e-4);
   EXPECT_LE(diff, 1e-2 * travel);
   // The simulation's elastic energy at the end equals the static one.
@@ -241,8 +252,10 @@ TEST(Statics, HangingModelEqualsSettledSimulation) {
   ASSERT_EQ(ste.stage_iterations.size(), 1u);
   EXPECT_EQ(ste.stage_iterations[0], ste.iterations);
   const double d_exact = (exact_solver.modelCoordinates(se) - statics).cwiseAbs().maxCoeff();
-  std::printf("hanging, exact law only: %d iterations; pose differs from the continuation's by "
-              "%.3g\n", ste.iterations, d_exact);
+  std::printf(
+      "hanging, exact law only: %d iterations; pose differs from the continuation's by "
+      "%.3g\n",
+      ste.iterations, d_exact);
   EXPECT_LE(d_exact, 1e-7 * travel);
   EXPECT_NEAR(ste.energy_J, st.energy_J, 1e-12 * std::abs(st.energy_J) + 1e-12);
 }
@@ -267,8 +280,8 @@ TEST(Statics, HangingModelAtRestInSimulation) {
   EXPECT_LE((f - fs).norm(), 1e-6 * solver.weight());
 }
 
-// Re-rooting (plugin/src/system/reroot.h, used for the solved system): on a chain head - trunk - arm
-// with the trunk fixed, the head's joint to ground is dropped, the neck (trunk -> head) is
+// Re-rooting (plugin/src/system/reroot.h, used for the solved system): on a chain head - trunk -
+// arm with the trunk fixed, the head's joint to ground is dropped, the neck (trunk -> head) is
 // reversed and loses its box ranges and its anatomical limit, the shoulder keeps both; every
 // body keeps its default pose in ground.
 TEST(Statics, RerootDropsLimitsOfReversedJoints) {
@@ -321,8 +334,12 @@ TEST(Statics, RerootDropsLimitsOfReversedJoints) {
   solver.modelSystem().system().realize(a, SimTK::Stage::Position);
   solver.system().system().realize(b, SimTK::Stage::Position);
   for (const char* name : {"head", "trunk", "arm"}) {
-    const SimTK::Transform Xa = solver.modelSystem().mobilizedBody(solver.modelSystem().topology().findLink(name)).getBodyTransform(a);
-    const SimTK::Transform Xb = solver.system().mobilizedBody(solver.system().topology().findLink(name)).getBodyTransform(b);
+    const SimTK::Transform Xa = solver.modelSystem()
+                                    .mobilizedBody(solver.modelSystem().topology().findLink(name))
+                                    .getBodyTransform(a);
+    const SimTK::Transform Xb = solver.system()
+                                    .mobilizedBody(solver.system().topology().findLink(name))
+                                    .getBodyTransform(b);
     EXPECT_LT((Xa.p() - Xb.p()).norm(), 1e-12) << name;
     EXPECT_LT(std::abs((~Xa.R() * Xb.R()).convertRotationToAngleAxis()[0]), 1e-12) << name;
   }

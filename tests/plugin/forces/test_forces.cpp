@@ -83,11 +83,16 @@ void checkVirtualWork(Model model, const std::string& label) {
   EXPECT_LT(worst_simbody, 1e-10) << label;
 }
 
-TEST(Forces, VirtualWorkArmBiceps) { checkVirtualWork(loadModel(test::modelPath("arm_biceps.xml")), "arm_biceps"); }
-TEST(Forces, VirtualWorkLegCartilage) { checkVirtualWork(loadModel(test::modelPath("leg_cartilage.xml")), "leg_cartilage"); }
+TEST(Forces, VirtualWorkArmBiceps) {
+  checkVirtualWork(loadModel(test::modelPath("arm_biceps.xml")), "arm_biceps");
+}
+TEST(Forces, VirtualWorkLegCartilage) {
+  checkVirtualWork(loadModel(test::modelPath("leg_cartilage.xml")), "leg_cartilage");
+}
 TEST(Forces, VirtualWorkRandomModels) {
   for (unsigned seed = 1; seed <= 4; ++seed)
-    checkVirtualWork(test::makeRandomModel(test::RandomModelSpec{}, seed), "random " + std::to_string(seed));
+    checkVirtualWork(test::makeRandomModel(test::RandomModelSpec{}, seed),
+                     "random " + std::to_string(seed));
 }
 
 TEST(Forces, SpringLawsTensionOnlyBeyondSlack) {
@@ -95,8 +100,8 @@ TEST(Forces, SpringLawsTensionOnlyBeyondSlack) {
   w.stiffness_N_per_m = 1000;
   w.damping_Ns_per_m = 10;
   w.slack_length_m = 0.2;
-  EXPECT_EQ(passiveTension(w, 0.19, 1.0), 0.0);   // slack, lengthening: no force
-  EXPECT_EQ(passiveTension(w, 0.2, 5.0), 0.0);    // exactly at slack
+  EXPECT_EQ(passiveTension(w, 0.19, 1.0), 0.0);  // slack, lengthening: no force
+  EXPECT_EQ(passiveTension(w, 0.2, 5.0), 0.0);   // exactly at slack
   EXPECT_NEAR(passiveTension(w, 0.21, 0.0), 10.0, 1e-12);
   EXPECT_NEAR(passiveTension(w, 0.21, 0.5), 15.0, 1e-12);
   EXPECT_EQ(passiveTension(w, 0.21, -2.0), 0.0);  // damper cannot push
@@ -153,7 +158,8 @@ void checkEnergyGradient(Model model, const std::string& label) {
   for (int d = 0; d < rig.sys.ndof(); ++d) {
     const double h = 1e-6;
     const double fd = (energyAt(d, h) - energyAt(d, -h)) / (2 * h);
-    EXPECT_NEAR(fd, -tau[d], 1e-5 * (1 + tau.cwiseAbs().maxCoeff())) << label << " dof " << topo.dof_names[d];
+    EXPECT_NEAR(fd, -tau[d], 1e-5 * (1 + tau.cwiseAbs().maxCoeff()))
+        << label << " dof " << topo.dof_names[d];
   }
 }
 
@@ -167,7 +173,8 @@ TEST(Forces, ToeRegionIsContinuousAndConservative) {
   w.slack_length_m = 0.2;
   w.toe_stretch_m = 1e-3;
   EXPECT_EQ(passiveTension(w, 0.2, 5.0), 0.0);
-  EXPECT_NEAR(passiveTension(w, 0.2 + 1e-9, 5.0), 1e-6 * (1000 * 1e-9 + 10 * 5.0), 1e-12);  // no jump (a jump would be c ldot = 50 N)
+  EXPECT_NEAR(passiveTension(w, 0.2 + 1e-9, 5.0), 1e-6 * (1000 * 1e-9 + 10 * 5.0),
+              1e-12);  // no jump (a jump would be c ldot = 50 N)
   EXPECT_NEAR(passiveTension(w, 0.2005, 2.0), 0.5 * (1000 * 0.0005 + 10 * 2.0), 1e-12);
   EXPECT_NEAR(passiveTension(w, 0.21, 0.5), 15.0, 1e-12);  // beyond the toe: the linear law
   EXPECT_NEAR(dampingCoefficient(w, 0.2005), 5.0, 1e-12);
@@ -221,8 +228,10 @@ void checkLinearization(Model model, const std::string& label) {
     const Eigen::MatrixXd K_ref = J.transpose() * k.asDiagonal() * J;
     const Eigen::MatrixXd C_ref = J.transpose() * c.asDiagonal() * J;
     ASSERT_EQ(K.rows(), K_ref.rows()) << label;
-    EXPECT_LT((K - K_ref).cwiseAbs().maxCoeff(), 1e-10 * (1 + K_ref.cwiseAbs().maxCoeff())) << label;
-    EXPECT_LT((C - C_ref).cwiseAbs().maxCoeff(), 1e-10 * (1 + C_ref.cwiseAbs().maxCoeff())) << label;
+    EXPECT_LT((K - K_ref).cwiseAbs().maxCoeff(), 1e-10 * (1 + K_ref.cwiseAbs().maxCoeff()))
+        << label;
+    EXPECT_LT((C - C_ref).cwiseAbs().maxCoeff(), 1e-10 * (1 + C_ref.cwiseAbs().maxCoeff()))
+        << label;
     // -d tau / du by central differences.
     const double du = 1e-6;
     double worst = 0;
@@ -232,7 +241,8 @@ void checkLinearization(Model model, const std::string& label) {
       sm.updU()[d] -= du;
       rig.sys.system().realize(sp, SimTK::Stage::Velocity);
       rig.sys.system().realize(sm, SimTK::Stage::Velocity);
-      const Eigen::VectorXd col = -(rig.forces->generalizedForces(sp) - rig.forces->generalizedForces(sm)) / (2 * du);
+      const Eigen::VectorXd col =
+          -(rig.forces->generalizedForces(sp) - rig.forces->generalizedForces(sm)) / (2 * du);
       worst = std::max(worst, (col - C.col(d)).cwiseAbs().maxCoeff());
     }
     EXPECT_LT(worst, 1e-5 * (1 + C.cwiseAbs().maxCoeff())) << label;
@@ -244,7 +254,8 @@ TEST(Forces, TensionLinearizationIsJTransposeDiagJ) {
   checkLinearization(loadModel(test::modelPath("arm_biceps.xml")), "arm_biceps");
   checkLinearization(loadModel(test::modelPath("leg_cartilage.xml")), "leg_cartilage");
   for (unsigned seed = 1; seed <= 3; ++seed)
-    checkLinearization(test::makeRandomModel(test::RandomModelSpec{}, seed), "random " + std::to_string(seed));
+    checkLinearization(test::makeRandomModel(test::RandomModelSpec{}, seed),
+                       "random " + std::to_string(seed));
 }
 
 TEST(Forces, ParameterDefaults) {
@@ -253,13 +264,14 @@ TEST(Forces, ParameterDefaults) {
   m.tendon_defaults = {};
   const Eigen::VectorXd l = Eigen::VectorXd::Constant(m.wires.size() + m.cartilages.size(), 0.25);
   const auto p = resolveForceParameters(m, l);
-  EXPECT_EQ(p[0].stiffness_N_per_m, 1234.0);           // the wire's own value
-  EXPECT_EQ(p[1].stiffness_N_per_m, 2000.0);           // <defaults kind="muscle">
+  EXPECT_EQ(p[0].stiffness_N_per_m, 1234.0);  // the wire's own value
+  EXPECT_EQ(p[1].stiffness_N_per_m, 2000.0);  // <defaults kind="muscle">
   EXPECT_EQ(p[1].damping_Ns_per_m, 20.0);
-  EXPECT_EQ(p[1].slack_length_m, 0.25);                // empty: default-pose length
+  EXPECT_EQ(p[1].slack_length_m, 0.25);  // empty: default-pose length
   // biceps_tendon: no model default now; coupled muscle biceps_long_head, F0 = 624.3 N.
   EXPECT_NEAR(p[2].stiffness_N_per_m, 624.3 / (ForceDefaults::kTendonStrainAtF0 * 0.25), 1e-9);
-  EXPECT_NEAR(p[2].damping_Ns_per_m, p[2].stiffness_N_per_m * ForceDefaults::kDampingTimeConstant_s, 1e-9);
+  EXPECT_NEAR(p[2].damping_Ns_per_m, p[2].stiffness_N_per_m * ForceDefaults::kDampingTimeConstant_s,
+              1e-9);
   EXPECT_THROW(resolveForceParameters(m, Eigen::VectorXd::Zero(2)), std::invalid_argument);
 }
 

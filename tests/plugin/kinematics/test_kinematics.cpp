@@ -1,6 +1,6 @@
-// Tests of plugin/src/kinematics/kinematics.cpp: wire lengths, the length Jacobian J and lengthening
-// speeds on random models (every joint type, virtual links, via-points, cartilages) against
-// finite differences and against Simbody's own force accounting.
+// Tests of plugin/src/kinematics/kinematics.cpp: wire lengths, the length Jacobian J and
+// lengthening speeds on random models (every joint type, virtual links, via-points, cartilages)
+// against finite differences and against Simbody's own force accounting.
 #include <somato/plugin/kinematics/kinematics.h>
 
 #include "random_model.h"
@@ -201,8 +201,8 @@ TEST_P(KinematicsRandom, LengtheningSpeedAlongSmoothTrajectory) {
       const int o = L.coord_offset, d = L.dof_offset;
       if (L.type == JointType::Pin) u[d] = (cp[o] - cm[o]) / (2 * h);
       if (L.type == JointType::Ball || L.type == JointType::Free) {
-        const Mat3 dR = rotationFromVector(cp.segment<3>(o)) *
-                        rotationFromVector(cm.segment<3>(o)).transpose();
+        const Mat3 dR =
+            rotationFromVector(cp.segment<3>(o)) * rotationFromVector(cm.segment<3>(o)).transpose();
         u.segment<3>(d) = vectorFromRotation(dR) / (2 * h);
       }
       if (L.type == JointType::Free)

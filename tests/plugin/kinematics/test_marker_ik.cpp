@@ -3,8 +3,8 @@
 // kinematics, with and without noise and dropped markers); our Gauss-Newton against Simbody's
 // Assembler; joint ranges; bad frames and names.
 #include <somato/core/model/model_xml.h>
-#include <somato/plugin/system/convert.h>
 #include <somato/plugin/kinematics/marker_ik.h>
+#include <somato/plugin/system/convert.h>
 
 #include <gtest/gtest.h>
 
@@ -41,8 +41,8 @@ struct Motion {
   }
 };
 
-Motion makeMotion(const SomatoSystem& sys, const std::vector<std::string>& joints,
-                  unsigned seed, double fraction = 0.6) {
+Motion makeMotion(const SomatoSystem& sys, const std::vector<std::string>& joints, unsigned seed,
+                  double fraction = 0.6) {
   const Model& model = sys.model();
   const Topology& topo = sys.topology();
   std::mt19937 rng(seed);
@@ -110,7 +110,8 @@ double maxJointDifference(const SomatoSystem& sys, const std::vector<std::string
       }
       const Mat3 Ra = rotationFromVector(a.segment<3>(o)), Rb = rotationFromVector(b.segment<3>(o));
       mx = std::max(mx, vectorFromRotation(Ra.transpose() * Rb).norm());
-      if (L.type == JointType::Free) mx = std::max(mx, (a.segment<3>(o + 3) - b.segment<3>(o + 3)).cwiseAbs().maxCoeff());
+      if (L.type == JointType::Free)
+        mx = std::max(mx, (a.segment<3>(o + 3) - b.segment<3>(o + 3)).cwiseAbs().maxCoeff());
     }
   }
   return mx;
@@ -141,7 +142,8 @@ TEST(MarkerIk, JacobianMatchesFiniteDifferencesAndSimbodyStationJacobian) {
   sys.matter().calcStationJacobian(s, bodies, stations, JS);
   double max_simbody = 0;
   for (int r = 0; r < J.rows(); ++r)
-    for (int c = 0; c < J.cols(); ++c) max_simbody = std::max(max_simbody, std::abs(J(r, c) - JS(r, c)));
+    for (int c = 0; c < J.cols(); ++c)
+      max_simbody = std::max(max_simbody, std::abs(J(r, c) - JS(r, c)));
   EXPECT_LT(max_simbody, 1e-12);
 
   // Oracle 2: central differences along each generalized speed (q' = N(q) u).
@@ -162,10 +164,12 @@ TEST(MarkerIk, JacobianMatchesFiniteDifferencesAndSimbodyStationJacobian) {
     sys.system().realize(s, SimTK::Stage::Position);
     const Eigen::MatrixX3d dp = (p[1] - p[0]) / (2 * h);
     for (int i = 0; i < dp.rows(); ++i)
-      max_fd = std::max(max_fd, (dp.row(i).transpose() - J.block<3, 1>(3 * i, d)).cwiseAbs().maxCoeff());
+      max_fd =
+          std::max(max_fd, (dp.row(i).transpose() - J.block<3, 1>(3 * i, d)).cwiseAbs().maxCoeff());
   }
   EXPECT_LT(max_fd, 1e-7);
-  std::cout << "marker Jacobian vs Simbody " << max_simbody << ", vs finite differences " << max_fd << "\n";
+  std::cout << "marker Jacobian vs Simbody " << max_simbody << ", vs finite differences " << max_fd
+            << "\n";
 }
 
 TEST(MarkerIk, DeterminedJointsGiveFullRank) {
@@ -217,9 +221,11 @@ TEST(MarkerIk, NoiseFreeRecoveryIsExact) {
     ASSERT_EQ(r.status, IkStatus::Converged) << "frame " << f << ": " << r.message;
     EXPECT_EQ(r.markers_used, 39);
     max_rms = std::max(max_rms, r.rms_error_m);
-    max_err = std::max(max_err, maxJointDifference(sys, opt.joints, sys.getCoordinates(s), t.truth[f]));
+    max_err =
+        std::max(max_err, maxJointDifference(sys, opt.joints, sys.getCoordinates(s), t.truth[f]));
   }
-  std::cout << "noise-free: max joint error " << max_err << " rad, max RMS marker error " << max_rms << " m\n";
+  std::cout << "noise-free: max joint error " << max_err << " rad, max RMS marker error " << max_rms
+            << " m\n";
   EXPECT_LT(max_err, 1e-8);
   EXPECT_LT(max_rms, 1e-10);
 }
@@ -260,7 +266,8 @@ TEST(MarkerIk, NoisyRecoveryWithDroppedMarkers) {
   // by one marker each, takes most of the noise.
   EXPECT_LT(sum_joint / n, 0.2);
   std::cout << "noise 1 mm, 2 dropped/frame: mean RMS " << sum_rms / n << " m, mean worst joint "
-            << sum_joint / n << " rad, underdetermined frames " << under << ", max-iterations frames " << slow << "\n";
+            << sum_joint / n << " rad, underdetermined frames " << under
+            << ", max-iterations frames " << slow << "\n";
   EXPECT_EQ(slow, 0);
 }
 
@@ -277,7 +284,8 @@ TEST(MarkerIk, GaussNewtonAgreesWithAssembler) {
   as.joints = gn.joints;
   gn.respect_ranges = false;
   as.solver = IkSolver::Assembler;
-  MarkerIk ik_gn(sys, modelMarkerNames(sys.model()), gn), ik_as(sys, modelMarkerNames(sys.model()), as);
+  MarkerIk ik_gn(sys, modelMarkerNames(sys.model()), gn),
+      ik_as(sys, modelMarkerNames(sys.model()), as);
   const Trial t = makeTrial(sys, ik_gn, gn.joints, 10, 0.002, 0, 13);
   SimTK::State s_gn = sys.makeDefaultState(), s_as = sys.makeDefaultState();
   sys.setCoordinates(s_gn, t.truth[0]);
@@ -288,14 +296,19 @@ TEST(MarkerIk, GaussNewtonAgreesWithAssembler) {
     const IkFrameResult b = ik_as.solveFrame(t.obs[f], s_as);
     ASSERT_EQ(a.status, IkStatus::Converged) << a.message;
     ASSERT_EQ(b.status, IkStatus::Converged) << b.message;
-    worst = std::max(worst, maxJointDifference(sys, gn.joints, sys.getCoordinates(s_gn), sys.getCoordinates(s_as)));
+    worst = std::max(worst, maxJointDifference(sys, gn.joints, sys.getCoordinates(s_gn),
+                                               sys.getCoordinates(s_as)));
     if (f == 0)
       for (const std::string& j : gn.joints)
-        std::cout << j << " " << maxJointDifference(sys, {j}, sys.getCoordinates(s_gn), sys.getCoordinates(s_as)) << "\n";
+        std::cout << j << " "
+                  << maxJointDifference(sys, {j}, sys.getCoordinates(s_gn),
+                                        sys.getCoordinates(s_as))
+                  << "\n";
     worst_cost = std::max(worst_cost, (b.cost - a.cost) / a.cost);
     EXPECT_LE(a.cost, b.cost * (1 + 1e-9));
   }
-  std::cout << "GN vs Assembler: max joint difference " << worst << " rad, max relative cost excess of the Assembler " << worst_cost << "\n";
+  std::cout << "GN vs Assembler: max joint difference " << worst
+            << " rad, max relative cost excess of the Assembler " << worst_cost << "\n";
   EXPECT_LT(worst, 1e-6);
 }
 
@@ -351,7 +364,8 @@ TEST(MarkerIk, RegularizedWholeBody) {
   gn.respect_ranges = false;  // the Assembler does not apply them
   IkOptions as = gn;
   as.solver = IkSolver::Assembler;
-  MarkerIk ik_gn(sys, modelMarkerNames(sys.model()), gn), ik_as(sys, modelMarkerNames(sys.model()), as);
+  MarkerIk ik_gn(sys, modelMarkerNames(sys.model()), gn),
+      ik_as(sys, modelMarkerNames(sys.model()), as);
   EXPECT_GT(ik_gn.solvedDofCount(), 117);  // more DOF than marker coordinates
   const Trial t = makeTrial(sys, ik_gn, determinedJoints(sys), 2, 0, 0, 14);
   SimTK::State s_gn = sys.makeDefaultState(), s_as = sys.makeDefaultState();
@@ -379,7 +393,8 @@ double simbodyCost(const SomatoSystem& sys, const MarkerIk& ik, const Eigen::Mat
   const Eigen::MatrixX3d p = ik.markerPositions(s);
   double F = 0;
   for (int i = 0; i < o.rows(); ++i)
-    if (o.row(i).allFinite()) F += sys.model().markers[i].weight * (p.row(i) - o.row(i)).squaredNorm();
+    if (o.row(i).allFinite())
+      F += sys.model().markers[i].weight * (p.row(i) - o.row(i)).squaredNorm();
   return F;
 }
 
@@ -427,8 +442,8 @@ TEST(MarkerIk, LocalModelMatchesFiniteDifferences) {
     const double err_g = (g - g_fd).cwiseAbs().maxCoeff() / g.cwiseAbs().maxCoeff();
     const double err_h = (Hm - Dsym).cwiseAbs().maxCoeff() / Hm.cwiseAbs().maxCoeff();
     const double second = (Hm - Hgn).cwiseAbs().maxCoeff() / Hm.cwiseAbs().maxCoeff();
-    std::cout << "ranges " << ranges << ": gradient vs FD " << err_g << ", Hessian vs FD "
-              << err_h << " (relative to the largest entry); second-order term " << second << "\n";
+    std::cout << "ranges " << ranges << ": gradient vs FD " << err_g << ", Hessian vs FD " << err_h
+              << " (relative to the largest entry); second-order term " << second << "\n";
     EXPECT_LT(err_g, 1e-7);
     EXPECT_LT(err_h, 1e-7);
     EXPECT_GT(second, 1000 * err_h);  // the test sees the second-order term
@@ -449,7 +464,10 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
   const Motion motion = makeMotion(sys, opt.joints, 23, 1.3);
   std::mt19937 rng(24);
   // Solved coordinates with their ranges.
-  struct Coord { int index; double lo, hi; };
+  struct Coord {
+    int index;
+    double lo, hi;
+  };
   std::vector<Coord> coords;
   static const char* kNames[6] = {"rx", "ry", "rz", "px", "py", "pz"};
   for (const std::string& jn : opt.joints) {
@@ -460,7 +478,10 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
         Coord c{L.coord_offset + a, -INFINITY, INFINITY};
         const std::string cn = L.type == JointType::Pin ? "angle" : kNames[a];
         for (const CoordinateRange& r : sys.model().joints[j].ranges)
-          if (r.coordinate == cn) { c.lo = r.min; c.hi = r.max; }
+          if (r.coordinate == cn) {
+            c.lo = r.min;
+            c.hi = r.max;
+          }
         coords.push_back(c);
       }
     }
@@ -495,7 +516,9 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
       const double violation = lo ? -d : hi ? d : std::abs(d);  // > 0: F decreases the allowed way
       worst = std::max(worst, violation / F);
       EXPECT_LE(violation, tol) << "frame " << f << " " << topo.coordinate_names[k.index]
-                                << (lo ? " at its lower limit" : hi ? " at its upper limit" : "")
+                                << (lo   ? " at its lower limit"
+                                    : hi ? " at its upper limit"
+                                         : "")
                                 << ": dF/dc = " << d << ", F = " << F;
     }
   }
@@ -550,7 +573,8 @@ TEST(MarkerIk, BadFramesAndNames) {
   o = ik.markerPositions(s);
   for (int i = 0; i < o.rows(); ++i) {
     const std::string& n = names[i];
-    if (n != "RASI" && n != "LASI" && n != "RPSI" && n != "LPSI") o.row(i).setConstant(std::nan(""));
+    if (n != "RASI" && n != "LASI" && n != "RPSI" && n != "LPSI")
+      o.row(i).setConstant(std::nan(""));
   }
   r = ik.solveFrame(o, s);
   EXPECT_EQ(r.status, IkStatus::Underdetermined);
@@ -562,8 +586,11 @@ TEST(MarkerIk, BadFramesAndNames) {
   EXPECT_THROW(ik.solveFrame(Eigen::MatrixX3d::Zero(3, 3), s), std::invalid_argument);
 
   // No name matches: an error naming the file's names.
-  test::expectInputError([&] { MarkerIk bad(sys, {"FOO", "BAR"}); },
-                         {"none of the 2 marker names", "FOO, BAR", "human53"});
+  test::expectInputError(
+      [&] {
+        MarkerIk bad(sys, {"FOO", "BAR"});
+      },
+      {"none of the 2 marker names", "FOO, BAR", "human53"});
   // A motion file without any marker (e.g. a C3D with analog data only).
   test::expectInputError([&] { MarkerIk bad(sys, std::vector<std::string>{}); },
                          {"has no markers", "human53"});

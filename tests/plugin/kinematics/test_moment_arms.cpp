@@ -42,8 +42,8 @@ TEST(MomentArms, PinClosedForm) {
   ASSERT_GE(c, 0);
   EXPECT_EQ(findSweepCoordinate(t, "hinge.angle"), t.findCoordinate("hinge.angle"));
   const double a = 0.25, b = 0.1;
-  const MomentArmSweep s = ma.sweep(sys.model().findWire("w"), c, defaultCoordinates(sys.model(), t),
-                                    -2.5, 2.5, 11);
+  const MomentArmSweep s =
+      ma.sweep(sys.model().findWire("w"), c, defaultCoordinates(sys.model(), t), -2.5, 2.5, 11);
   ASSERT_EQ(s.size(), 11u);
   EXPECT_DOUBLE_EQ(s.front().coordinate, -2.5);
   EXPECT_DOUBLE_EQ(s.back().coordinate, 2.5);
@@ -58,8 +58,8 @@ TEST(MomentArms, PinClosedForm) {
   EXPECT_FALSE(isRotationalCoordinate(t, px));
   EXPECT_TRUE(isRotationalCoordinate(t, c));
   EXPECT_TRUE(isRotationalCoordinate(t, t.findCoordinate("float.rz")));
-  const MomentArmSweep p = ma.sweep(sys.model().findWire("spring"), px,
-                                    defaultCoordinates(sys.model(), t), 0.3, 0.9, 4);
+  const MomentArmSweep p =
+      ma.sweep(sys.model().findWire("spring"), px, defaultCoordinates(sys.model(), t), 0.3, 0.9, 4);
   for (const MomentArmSample& x : p) {
     const double l = std::hypot(x.coordinate, 0.4);
     EXPECT_NEAR(x.length_m, l, 1e-14);
@@ -122,7 +122,8 @@ void checkAgainstFiniteDifferences(const std::string& file, unsigned seed) {
   }
   EXPECT_GT(largest, 0.01);  // the check is not vacuous: some moment arms are centimetres
   ::testing::Test::RecordProperty("worst_abs_error_m_" + file, std::to_string(worst));
-  std::printf("%s: worst |analytic - fd| = %.3g m, largest moment arm %.3g m\n", file.c_str(), worst, largest);
+  std::printf("%s: worst |analytic - fd| = %.3g m, largest moment arm %.3g m\n", file.c_str(),
+              worst, largest);
 }
 
 TEST(MomentArms, MatchFiniteDifferencesOfTheLengths) {
@@ -141,8 +142,10 @@ struct BalancedCheck {
   double worst = 0, largest_link_effect = 0;
   int compared = 0;
 };
-BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys, const Eigen::VectorXd& q,
-                                                    const std::vector<int>& coordinates, double tol) {
+BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys,
+                                                    const Eigen::VectorXd& q,
+                                                    const std::vector<int>& coordinates,
+                                                    double tol) {
   const Topology& t = sys.topology();
   MomentArmOptions opt;
   opt.balance.tolerance_N = 1e-11;
@@ -161,7 +164,8 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys, con
   auto balancedLengths = [&](const Eigen::VectorXd& qq, const Eigen::VectorXd& warm) {
     Eigen::VectorXd c = warm;
     for (const Link& L : t.links)
-      if (!L.is_virtual) c.segment(L.coord_offset, L.coord_count) = qq.segment(L.coord_offset, L.coord_count);
+      if (!L.is_virtual)
+        c.segment(L.coord_offset, L.coord_count) = qq.segment(L.coord_offset, L.coord_count);
     sys.setCoordinates(s, c);
     const VirtualLinkStatus st = vl.solvePoses(s);
     EXPECT_TRUE(st.converged) << st.reason;
@@ -183,7 +187,8 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys, con
     for (int i = 0; i < r.size(); ++i) {
       EXPECT_NEAR(r[i], fd[i], tol) << t.coordinate_names[c] << " path " << i;
       out.worst = std::max(out.worst, std::abs(r[i] - fd[i]));
-      out.largest_link_effect = std::max(out.largest_link_effect, std::abs(r[i] - fixed.moment_arm_m()[i]));
+      out.largest_link_effect =
+          std::max(out.largest_link_effect, std::abs(r[i] - fixed.moment_arm_m()[i]));
       ++out.compared;
     }
   }
@@ -206,8 +211,10 @@ TEST(MomentArms, BalancedVirtualLinksMatchFiniteDifferencesOfRebalancedLengths) 
           q[c] += (isRotationalCoordinate(t, c) ? 0.4 : 0.01) * (2.0 * std::rand() / RAND_MAX - 1);
         }
     const BalancedCheck b = checkBalancedAgainstFiniteDifferences(sys, q, skeletal, 1e-7);
-    std::printf("%s balanced: %d comparisons, worst |analytic - fd| = %.3g m; largest change vs "
-                "links fixed %.3g m\n", file, b.compared, b.worst, b.largest_link_effect);
+    std::printf(
+        "%s balanced: %d comparisons, worst |analytic - fd| = %.3g m; largest change vs "
+        "links fixed %.3g m\n",
+        file, b.compared, b.worst, b.largest_link_effect);
     EXPECT_GT(b.largest_link_effect, 1e-4);  // the links' motion matters: not a vacuous check
   }
 }

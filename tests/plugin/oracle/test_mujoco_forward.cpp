@@ -98,10 +98,12 @@ TEST(MujocoForward, TendonPendulumAgrees) {
     // Same tendon length as MuJoCo's.
     EXPECT_NEAR(md->ten_length[0], rec.lengths_m[k][0], 1e-4);
   }
-  std::printf("max |angle_mujoco - angle_somato| = %.3g rad over 1 s (motion range %.3g rad, "
-              "min tension %.3g N)\n", worst, range, min_tension);
-  EXPECT_GT(range, 0.1);         // it swings
-  EXPECT_GT(min_tension, 0.5);   // taut throughout: the laws coincide
+  std::printf(
+      "max |angle_mujoco - angle_somato| = %.3g rad over 1 s (motion range %.3g rad, "
+      "min tension %.3g N)\n",
+      worst, range, min_tension);
+  EXPECT_GT(range, 0.1);        // it swings
+  EXPECT_GT(min_tension, 0.5);  // taut throughout: the laws coincide
   EXPECT_LE(worst, 1e-4);
   mj_deleteData(md);
   mj_deleteModel(mm);

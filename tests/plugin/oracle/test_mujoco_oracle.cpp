@@ -100,7 +100,8 @@ class Oracle {
     for (const Link& L : T.links) {
       const int o = L.coord_offset, du = L.dof_offset;
       switch (L.type) {
-        case JointType::Weld: break;
+        case JointType::Weld:
+          break;
         case JointType::Pin: {
           const int j = joint(L.joint_name);
           d_->qpos[m_->jnt_qposadr[j]] = c[o];
@@ -188,7 +189,8 @@ class Oracle {
       EXPECT_EQ(t, i);
       e.length = std::max(e.length, std::abs(d_->ten_length[i] - k.length_m[i]));
       const double v = k.lengthening_speed_m_per_s[i];
-      e.velocity = std::max(e.velocity, std::abs(d_->ten_velocity[i] - v) / std::max(1.0, std::abs(v)));
+      e.velocity =
+          std::max(e.velocity, std::abs(d_->ten_velocity[i] - v) / std::max(1.0, std::abs(v)));
       for (int j = 0; j < nv; ++j)
         e.jacobian = std::max(e.jacobian, std::abs(d_->ten_J[i * nv + j] - Jmj_expected(i, j)));
     }
@@ -235,9 +237,10 @@ class Oracle {
 };
 
 void expectSmall(const Errors& e, const std::string& label) {
-  std::printf("[ oracle ] %-22s max |dl| %.2e m, max |dldot| %.2e (rel. to max(1,|v|)), "
-              "max |dJ| %.2e, max frame error %.2e\n",
-              label.c_str(), e.length, e.velocity, e.jacobian, e.frames);
+  std::printf(
+      "[ oracle ] %-22s max |dl| %.2e m, max |dldot| %.2e (rel. to max(1,|v|)), "
+      "max |dJ| %.2e, max frame error %.2e\n",
+      label.c_str(), e.length, e.velocity, e.jacobian, e.frames);
   EXPECT_LE(e.length, 1e-9) << label;
   EXPECT_LE(e.velocity, 1e-9) << label;
   EXPECT_LE(e.jacobian, 1e-9) << label;

@@ -1,5 +1,5 @@
-// The muscle-tension feedback controller (plugin/simulation/controller.h): tracks desired tensions by
-// computing the active input; tensions are measured independently from the recorded states.
+// The muscle-tension feedback controller (plugin/simulation/controller.h): tracks desired tensions
+// by computing the active input; tensions are measured independently from the recorded states.
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/simulation/controller.h>
 
@@ -29,9 +29,11 @@ TEST(Controller, TracksConstantAndVaryingTensions) {
   for (size_t k = 1; k < rec.time_s.size(); ++k) {
     const double t_prev = rec.time_s[k - 1];
     worst_bra = std::max(worst_bra, std::abs(rec.tensions_N[k][bra] - 80.0));
-    worst_tri = std::max(worst_tri, std::abs(rec.tensions_N[k][tri] - ctl.desiredTension(tri, t_prev)));
+    worst_tri =
+        std::max(worst_tri, std::abs(rec.tensions_N[k][tri] - ctl.desiredTension(tri, t_prev)));
   }
-  std::printf("worst tracking error: brachialis %.3g N, triceps lateral %.3g N\n", worst_bra, worst_tri);
+  std::printf("worst tracking error: brachialis %.3g N, triceps lateral %.3g N\n", worst_bra,
+              worst_tri);
   EXPECT_LT(worst_bra, 0.8);  // 1 % of 80 N
   EXPECT_LT(worst_tri, 1.0);  // the target moves up to 0.12 N per interval
   // The tensions were tracked while the elbow moved (flexes, then extends as the triceps
@@ -73,7 +75,8 @@ TEST(Controller, BadTargets) {
   }
   EXPECT_THROW(MuscleTensionController(sim, 0.0), std::invalid_argument);
   // A target that turns NaN mid-run stops the run with the muscle and the time named.
-  ctl.setDesiredTension(m.findWire("brachialis"), [](double t) { return t > 0.02 ? std::nan("") : 5.0; });
+  ctl.setDesiredTension(m.findWire("brachialis"),
+                        [](double t) { return t > 0.02 ? std::nan("") : 5.0; });
   sim.setControl(ctl.asControl());
   SimulationRecord rec;
   const SimulationStatus st = sim.run(0.1, rec);

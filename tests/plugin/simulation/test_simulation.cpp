@@ -1,6 +1,6 @@
-// Forward dynamics (plugin/simulation/simulation.h): the energy budget (conservative and dissipative),
-// statics of a hanging body (weld reaction = total weight, tensions balance gravity), the
-// virtual-link regularisation error, and bad input.
+// Forward dynamics (plugin/simulation/simulation.h): the energy budget (conservative and
+// dissipative), statics of a hanging body (weld reaction = total weight, tensions balance gravity),
+// the virtual-link regularisation error, and bad input.
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/simulation/simulation.h>
 
@@ -47,9 +47,10 @@ TEST(Simulation, EnergyConservedWithoutDampers) {
     EXPECT_EQ(e[3], 0.0);  // nothing dissipated
   }
   RecordProperty("energy_drift_rel", std::to_string(drift / std::abs(e0)));
-  std::printf("steps %d, |E0| %.6g J, max KE %.6g J, max elastic %.6g J, drift %.3g J "
-              "(%.3g relative to |E0|, %.3g to max KE)\n", st.steps, std::abs(e0), ke_max,
-              elastic_max, drift, drift / std::abs(e0), drift / ke_max);
+  std::printf(
+      "steps %d, |E0| %.6g J, max KE %.6g J, max elastic %.6g J, drift %.3g J "
+      "(%.3g relative to |E0|, %.3g to max KE)\n",
+      st.steps, std::abs(e0), ke_max, elastic_max, drift, drift / std::abs(e0), drift / ke_max);
   EXPECT_GT(elastic_max, 1e-3);  // the springs took part
   EXPECT_LE(drift / std::abs(e0), 1e-6);
   EXPECT_LE(drift / ke_max, 1e-4);
@@ -74,14 +75,17 @@ void checkDampedEnergyBudget(const SimulationOptions& opt, const char* label) {
     prev = mech;
     worst = std::max(worst, std::abs(mech - (e0 - e[3])) / std::abs(e0));
   }
-  std::printf("%s: dissipated %.6g J, worst |KE+PE - (E0 - D)| / |E0| = %.3g, largest rise of "
-              "KE+PE between frames %.3g of |E0|, %d steps\n", label, rec.energy_J.back()[3], worst,
-              largest_rise / std::abs(e0), st.steps);
+  std::printf(
+      "%s: dissipated %.6g J, worst |KE+PE - (E0 - D)| / |E0| = %.3g, largest rise of "
+      "KE+PE between frames %.3g of |E0|, %d steps\n",
+      label, rec.energy_J.back()[3], worst, largest_rise / std::abs(e0), st.steps);
   EXPECT_GT(rec.energy_J.back()[3], 1e-2) << label;  // dampers did work
   EXPECT_LE(worst, 1e-5) << label;
 }
 
-TEST(Simulation, EnergyBudgetWithDampers) { checkDampedEnergyBudget(SimulationOptions(), "default"); }
+TEST(Simulation, EnergyBudgetWithDampers) {
+  checkDampedEnergyBudget(SimulationOptions(), "default");
+}
 
 // The same budget with the optional 1 mm toe region on every wire (continuous tensions at
 // slack; docs/forward-dynamics.md "Integrator").
@@ -100,7 +104,9 @@ TEST(Simulation, StaticsAfterSettling) {
   SimTK::State s = sim.state();
   const SimTK::MultibodySystem& mbs = sim.simulatedSystem().system();
   mbs.realize(s, SimTK::Stage::Acceleration);
-  EXPECT_LT(sim.simulatedSystem().getSpeeds(s).cwiseAbs().maxCoeff(), 1e-3) << sim.simulatedSystem().getSpeeds(s).transpose() << "\n" << rec.tensions_N.back().transpose();  // settled
+  EXPECT_LT(sim.simulatedSystem().getSpeeds(s).cwiseAbs().maxCoeff(), 1e-3)
+      << sim.simulatedSystem().getSpeeds(s).transpose() << "\n"
+      << rec.tensions_N.back().transpose();  // settled
   Vec3 f, mom;
   sim.fixedBodyReaction(s, 0, f, mom);
   const double weight = sim.totalMass() * 9.80665;
@@ -122,7 +128,8 @@ TEST(Simulation, StaticsAfterSettling) {
   }
   SimTK::Vector tg;
   matter.multiplyBySystemJacobianTranspose(s, bf, tg);
-  const Link& trunk = sim.simulatedSystem().topology().links[sim.simulatedSystem().topology().findLink("trunk")];
+  const Link& trunk =
+      sim.simulatedSystem().topology().links[sim.simulatedSystem().topology().findLink("trunk")];
   double residual = 0;
   for (int d = trunk.dof_offset; d < trunk.dof_offset + trunk.dof_count; ++d)
     residual = std::max(residual, std::abs(tau[d] + tg[d]));
@@ -161,16 +168,18 @@ TEST(Simulation, VirtualLinkMassError) {
   auto diff = [&](const SimulationRecord& a, const SimulationRecord& b) {
     double d = 0;
     for (size_t f = 0; f < a.time_s.size(); ++f)
-      for (int c : body_coords) d = std::max(d, std::abs(a.coordinates[f][c] - b.coordinates[f][c]));
+      for (int c : body_coords)
+        d = std::max(d, std::abs(a.coordinates[f][c] - b.coordinates[f][c]));
     return d;
   };
   double motion = 0;
   for (const auto& c : recs[1].coordinates)
     for (int i : body_coords) motion = std::max(motion, std::abs(c[i] - recs[1].coordinates[0][i]));
   const double d1 = diff(recs[0], recs[1]), d2 = diff(recs[1], recs[2]);
-  std::printf("virtual-link mass: |q(0.04)-q(0.02)| = %.3g rad, |q(0.02)-q(0.01)| = %.3g rad, "
-              "ratio %.3f; estimated error of 0.01 kg vs massless %.3g rad (motion %.3g rad)\n",
-              d1, d2, d1 / d2, d2, motion);
+  std::printf(
+      "virtual-link mass: |q(0.04)-q(0.02)| = %.3g rad, |q(0.02)-q(0.01)| = %.3g rad, "
+      "ratio %.3f; estimated error of 0.01 kg vs massless %.3g rad (motion %.3g rad)\n",
+      d1, d2, d1 / d2, d2, motion);
   EXPECT_GT(d1 / d2, 1.8);  // first order in the mass (measured 1.986)
   EXPECT_LT(d1 / d2, 2.2);
   EXPECT_GT(d2, 0.005 * motion);  // the mass matters at this speed ...
@@ -212,10 +221,12 @@ TEST(Simulation, QuasiStaticVirtualLinksAreTheMasslessLimit) {
         motion = std::max(motion, std::abs(rq.coordinates[f][c] - rq.coordinates[0][c]));
       }
   }
-  std::printf("massless limit (extrapolated): error of 0.01 kg %.3g rad, of quasi-static %.3g rad "
-              "(motion %.3g rad; quasi-static %d steps)\n", mass_error, qs_error, motion, steps_qs);
-  EXPECT_GT(mass_error, 0.005 * motion);      // the regularising mass does matter here
-  EXPECT_LT(qs_error, 0.01 * mass_error);     // quasi-static is the massless limit (~900x)
+  std::printf(
+      "massless limit (extrapolated): error of 0.01 kg %.3g rad, of quasi-static %.3g rad "
+      "(motion %.3g rad; quasi-static %d steps)\n",
+      mass_error, qs_error, motion, steps_qs);
+  EXPECT_GT(mass_error, 0.005 * motion);   // the regularising mass does matter here
+  EXPECT_LT(qs_error, 0.01 * mass_error);  // quasi-static is the massless limit (~900x)
   // Energy budget of the quasi-static run (dampers on): E0 - dissipated.
   const double e0 = rq.energy_J.front()[5];
   double worst = 0;
@@ -245,11 +256,14 @@ TEST(Simulation, RerootedFixedBodyMatchesWeldConstraint) {
   for (size_t f = 0; f < rec[0].time_s.size(); ++f) {
     dq = std::max(dq, (rec[0].coordinates[f] - rec[1].coordinates[f]).cwiseAbs().maxCoeff());
     du = std::max(du, (rec[0].speeds[f] - rec[1].speeds[f]).cwiseAbs().maxCoeff());
-    motion = std::max(motion, (rec[1].coordinates[f] - rec[1].coordinates[0]).cwiseAbs().maxCoeff());
+    motion =
+        std::max(motion, (rec[1].coordinates[f] - rec[1].coordinates[0]).cwiseAbs().maxCoeff());
   }
-  std::printf("rerooted vs constraint: max |dq| %.3g, |du| %.3g (motion %.3g); reaction "
-              "(%.6f %.6f %.6f) vs (%.6f %.6f %.6f) N\n", dq, du, motion, force[0].x(),
-              force[0].y(), force[0].z(), force[1].x(), force[1].y(), force[1].z());
+  std::printf(
+      "rerooted vs constraint: max |dq| %.3g, |du| %.3g (motion %.3g); reaction "
+      "(%.6f %.6f %.6f) vs (%.6f %.6f %.6f) N\n",
+      dq, du, motion, force[0].x(), force[0].y(), force[0].z(), force[1].x(), force[1].y(),
+      force[1].z());
   EXPECT_GT(motion, 1e-3);
   EXPECT_LT(dq, 1e-6);
   EXPECT_LT(du, 1e-5);
@@ -294,8 +308,10 @@ TEST(Simulation, QuasiStaticLinksAddNoStiffModes) {
     return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues().cwiseAbs().maxCoeff();
   };
   const double with = spectralRadius(true), without = spectralRadius(false);
-  std::printf("human53 drop at 0.05 s: spectral radius of the ODE Jacobian %.4g /s with the "
-              "drag bound, %.4g /s without\n", with, without);
+  std::printf(
+      "human53 drop at 0.05 s: spectral radius of the ODE Jacobian %.4g /s with the "
+      "drag bound, %.4g /s without\n",
+      with, without);
   EXPECT_LT(with, 2000);
   EXPECT_GT(without, 5 * with);
 }
@@ -439,8 +455,8 @@ TEST(Simulation, RosenbrockIsSecondOrder) {
       err[k] = (drop(opt) - q_ref).cwiseAbs().maxCoeff();
     }
     std::printf("%s: fixed step 0.4, 0.2, 0.1 ms: errors %.3g %.3g %.3g, ratios %.3g %.3g\n",
-                wires ? "with wires" : "cartilages only", err[0], err[1], err[2],
-                err[0] / err[1], err[1] / err[2]);
+                wires ? "with wires" : "cartilages only", err[0], err[1], err[2], err[0] / err[1],
+                err[1] / err[2]);
     if (wires) continue;
     EXPECT_GT(err[0] / err[1], 3.5);
     EXPECT_LT(err[0] / err[1], 4.5);
@@ -500,8 +516,8 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
     EXPECT_EQ(st.rejected_steps, 0);
     EXPECT_EQ(st.evaluations, 1 + 6L * st.steps);
   }
-  std::printf("dopri5, fixed step 2, 1, 0.5 ms: errors %.3g %.3g %.3g, ratios %.3g %.3g\n",
-              err[0], err[1], err[2], err[0] / err[1], err[1] / err[2]);
+  std::printf("dopri5, fixed step 2, 1, 0.5 ms: errors %.3g %.3g %.3g, ratios %.3g %.3g\n", err[0],
+              err[1], err[2], err[0] / err[1], err[1] / err[2]);
   // Measured 22.3 and 29.6 (approaching 2^5 = 32; a 4th-order method gives <= 16).
   EXPECT_GT(err[0] / err[1], 20);
   EXPECT_LT(err[0] / err[1], 45);
@@ -512,8 +528,8 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
   opt.accuracy = 1e-8;
   SimulationStatus st;
   const double e = (drop(opt, &st) - q_ref).cwiseAbs().maxCoeff();
-  std::printf("dopri5 at 1e-8: error %.3g (%d steps, %d rejected, %ld evaluations)\n", e,
-              st.steps, st.rejected_steps, st.evaluations);
+  std::printf("dopri5 at 1e-8: error %.3g (%d steps, %d rejected, %ld evaluations)\n", e, st.steps,
+              st.rejected_steps, st.evaluations);
   EXPECT_LT(e, 1e-7);
 }
 
@@ -543,8 +559,10 @@ TEST(Simulation, DormandPrinceFillsReportTimes) {
     // Free steps: no step is shortened to land except the last ones before t = 0.2 s.
     EXPECT_LE(st.steps, static_cast<int>(std::ceil(0.2 / h[k])) + 1);
   }
-  std::printf("dopri5 frames between steps (3, 1.5, 0.75 ms): errors %.3g %.3g %.3g, ratios "
-              "%.3g %.3g\n", err[0], err[1], err[2], err[0] / err[1], err[1] / err[2]);
+  std::printf(
+      "dopri5 frames between steps (3, 1.5, 0.75 ms): errors %.3g %.3g %.3g, ratios "
+      "%.3g %.3g\n",
+      err[0], err[1], err[2], err[0] / err[1], err[1] / err[2]);
   // Measured 29.8 and 28.3; without the 5th term of the extension (a Hermite-like fill of
   // the step's ends and slopes) 18.8 and 17.1, and with d7 off by 1 % about 2.
   EXPECT_GT(err[0] / err[1], 24);
@@ -553,8 +571,8 @@ TEST(Simulation, DormandPrinceFillsReportTimes) {
 
 // The stepper carries its integration state ahead of the reported one between report times;
 // a run() starts afresh from state(): changing the state in between (here the active
-// tensions) is seen, and two runs of 0.05 s equal one of 0.1 s to the accuracy (the landing at 0.05 s
-// changes the steps).
+// tensions) is seen, and two runs of 0.05 s equal one of 0.1 s to the accuracy (the landing at 0.05
+// s changes the steps).
 TEST(Simulation, RunsContinueFromTheStateGiven) {
   const Model model = loadModel(test::modelPath("leg_cartilage.xml"));
   Simulation a(model), b(model);
@@ -580,8 +598,10 @@ TEST(Simulation, RunsContinueFromTheStateGiven) {
   // derivative it would not follow c.
   const double bc = (rb2.coordinates.back() - rc.coordinates.back()).cwiseAbs().maxCoeff();
   const double ac = (ra2.coordinates.back() - rc.coordinates.back()).cwiseAbs().maxCoeff();
-  std::printf("two runs vs one: %.3g; after the muscles engage: b vs a new simulation %.3g, "
-              "vs the passive one %.3g\n", d, bc, ac);
+  std::printf(
+      "two runs vs one: %.3g; after the muscles engage: b vs a new simulation %.3g, "
+      "vs the passive one %.3g\n",
+      d, bc, ac);
   EXPECT_LT(bc, 1e-4);
   EXPECT_GT(ac, 100 * bc);
 }
@@ -638,9 +658,12 @@ TEST(Simulation, RosenbrockAccuracyWithErrorControl) {
   SimulationOptions opt;
   opt.integrator = IntegratorKind::Rosenbrock;
   const double err = (armSwing(opt, 0.15, &steps) - q_ref).cwiseAbs().maxCoeff();
-  const double err_rk = (armSwing(SimulationOptions{}, 0.15, &steps_rk) - q_ref).cwiseAbs().maxCoeff();
-  std::printf("arm swing 0.15 s at 1e-6: max coordinate error rosenbrock %.3g rad (%d steps), "
-              "rkmerson %.3g rad (%d steps)\n", err, steps, err_rk, steps_rk);
+  const double err_rk =
+      (armSwing(SimulationOptions{}, 0.15, &steps_rk) - q_ref).cwiseAbs().maxCoeff();
+  std::printf(
+      "arm swing 0.15 s at 1e-6: max coordinate error rosenbrock %.3g rad (%d steps), "
+      "rkmerson %.3g rad (%d steps)\n",
+      err, steps, err_rk, steps_rk);
   EXPECT_LT(err, 1e-3);
   EXPECT_GT(err, 0.0);
 }
@@ -695,7 +718,8 @@ TEST(Simulation, IntegratorFailureReported) {
   EXPECT_NE(st.message.find("failed at time"), std::string::npos) << st.message;
   EXPECT_NE(st.message.find("largest tension at t = "), std::string::npos) << st.message;
   EXPECT_TRUE(st.message.find("wire 'lig") != std::string::npos ||
-              st.message.find("cartilage 'disc'") != std::string::npos) << st.message;
+              st.message.find("cartilage 'disc'") != std::string::npos)
+      << st.message;
   std::printf("%s\n", st.message.c_str());
   EXPECT_GE(rec.time_s.size(), 1u);
   EXPECT_LT(rec.time_s.back(), 2.0);

@@ -47,7 +47,8 @@ Model twoBodyModel(JointType type) {
     j.axis = Vec3(1, 2, 0.5).normalized();
     j.default_angle_rad = 0.7;
   }
-  if (type == JointType::Free || type == JointType::Ball) j.default_rotation_rad = Vec3(0.2, 0.4, -0.6);
+  if (type == JointType::Free || type == JointType::Ball)
+    j.default_rotation_rad = Vec3(0.2, 0.4, -0.6);
   if (type == JointType::Free) j.default_position_m = Vec3(0.01, 0.02, 0.03);
   m.joints.push_back(j);
   return m;
@@ -74,7 +75,8 @@ TEST(System, DofNamesOrderAndSimbodyIndicesAgree) {
       EXPECT_EQ(topo.dof_names[L.dof_offset + 5], L.joint_name + ".vz");
       EXPECT_EQ(topo.coordinate_names[L.coord_offset + 3], L.joint_name + ".px");
     }
-    if (L.type == JointType::Ball) EXPECT_EQ(topo.dof_names[L.dof_offset + 2], L.joint_name + ".wz");
+    if (L.type == JointType::Ball)
+      EXPECT_EQ(topo.dof_names[L.dof_offset + 2], L.joint_name + ".wz");
     if (L.type == JointType::Pin) EXPECT_EQ(topo.dof_names[L.dof_offset], L.joint_name + ".angle");
   }
 }
@@ -129,7 +131,8 @@ TEST(System, JointPoseComposition) {
     if (type == JointType::Free || type == JointType::Ball)
       X_FM.linear() = rotationFromVector(j.default_rotation_rad);
     if (type == JointType::Free) X_FM.translation() = j.default_position_m;
-    if (type == JointType::Pin) X_FM.linear() = Eigen::AngleAxisd(j.default_angle_rad, j.axis).toRotationMatrix();
+    if (type == JointType::Pin)
+      X_FM.linear() = Eigen::AngleAxisd(j.default_angle_rad, j.axis).toRotationMatrix();
     const SimTK::Transform& P = sys.mobilizedBody(0).getBodyTransform(s);
     const SimTK::Transform& C = sys.mobilizedBody(1).getBodyTransform(s);
     Eigen::Isometry3d X_GP = Eigen::Isometry3d::Identity();
@@ -138,7 +141,8 @@ TEST(System, JointPoseComposition) {
     X_GP.translation() = toEigen(P.p());
     const Eigen::Isometry3d X_GC = X_GP * X_PF * X_FM * X_CM.inverse();
     for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) EXPECT_NEAR(X_GC.linear()(a, b), C.R()[a][b], 1e-13) << toString(type);
+      for (int b = 0; b < 3; ++b)
+        EXPECT_NEAR(X_GC.linear()(a, b), C.R()[a][b], 1e-13) << toString(type);
     EXPECT_LE((X_GC.translation() - toEigen(C.p())).norm(), 1e-13) << toString(type);
   }
 }
@@ -153,8 +157,10 @@ TEST(System, MeaningOfGeneralizedSpeeds) {
     Eigen::VectorXd u = Eigen::VectorXd::Zero(sys.ndof());
     const Vec3 w_F(0.3, -1.1, 0.7), v_F(0.2, 0.5, -0.4);
     const int o = sys.topology().links[1].dof_offset;
-    if (type == JointType::Pin) u[o] = 0.9;
-    else u.segment<3>(o) = w_F;
+    if (type == JointType::Pin)
+      u[o] = 0.9;
+    else
+      u.segment<3>(o) = w_F;
     if (type == JointType::Free) u.segment<3>(o + 3) = v_F;
     sys.setSpeeds(s, u);
     sys.system().realize(s, SimTK::Stage::Velocity);
@@ -167,9 +173,8 @@ TEST(System, MeaningOfGeneralizedSpeeds) {
       for (int b = 0; b < 3; ++b) R(a, b) = R_GP[a][b];
     R = R * rotationFromVector(m.joints[1].parent_frame.rotation_rad);
     const Vec3 w_G = toEigen(child.getBodyAngularVelocity(s));
-    const Vec3 expected_w = type == JointType::Pin
-                                ? Vec3(R * m.joints[1].axis.normalized() * 0.9)
-                                : Vec3(R * w_F);
+    const Vec3 expected_w =
+        type == JointType::Pin ? Vec3(R * m.joints[1].axis.normalized() * 0.9) : Vec3(R * w_F);
     EXPECT_LE((w_G - expected_w).norm(), 1e-13) << toString(type);
     // Velocity of M's origin (in ground) = R_GF v_F (F is at rest: parent has u = 0).
     const SimTK::Vec3 p_BM = child.getOutboardFrame(s).p();

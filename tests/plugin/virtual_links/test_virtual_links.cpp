@@ -2,14 +2,14 @@
 // gradient and Jacobian against finite differences, human53 over the synthetic motion and
 // large-range poses, continuity, speeds against finite differences, cartilage, and that a
 // frame allocates nothing.
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/system/convert.h>
 #include <somato/plugin/virtual_links/virtual_links.h>
 
-#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include "random_model.h"
 #include "test_support.h"
@@ -65,7 +65,9 @@ Motion makeMotion(const SomatoSystem& sys, unsigned seed, double amp) {
   Motion m;
   m.q0 = defaultCoordinates(sys.model(), sys.topology());
   const int n = static_cast<int>(m.q0.size());
-  m.A.resize(n); m.w.resize(n); m.phi.resize(n);
+  m.A.resize(n);
+  m.w.resize(n);
+  m.phi.resize(n);
   for (int i = 0; i < n; ++i) {
     m.A[i] = amp * U(rng);
     m.w[i] = 1 + 2 * U(rng);
@@ -85,8 +87,8 @@ SimTK::State copyState(const SomatoSystem& sys, const SimTK::State& s, SimTK::St
 
 // A copy of s with the links' unknowns moved by dx (VirtualLinkBalance::perturb), realized
 // to Position: one side of a central difference.
-SimTK::State perturbedState(const SomatoSystem& sys, const VirtualLinkBalance& vl, const SimTK::State& s,
-                            const Eigen::VectorXd& dx) {
+SimTK::State perturbedState(const SomatoSystem& sys, const VirtualLinkBalance& vl,
+                            const SimTK::State& s, const Eigen::VectorXd& dx) {
   SimTK::State c = copyState(sys, s, SimTK::Stage::Position);
   vl.perturb(c, dx);
   sys.system().realize(c, SimTK::Stage::Position);
@@ -99,7 +101,8 @@ void setSkeleton(const SomatoSystem& sys, SimTK::State& s, const Eigen::VectorXd
   sys.system().realize(s, SimTK::Stage::Position);
   const Eigen::VectorXd cur = sys.getCoordinates(s);
   for (const Link& l : sys.topology().links)
-    if (l.is_virtual) full.segment(l.coord_offset, l.coord_count) = cur.segment(l.coord_offset, l.coord_count);
+    if (l.is_virtual)
+      full.segment(l.coord_offset, l.coord_count) = cur.segment(l.coord_offset, l.coord_count);
   sys.setCoordinates(s, full);
   sys.system().realize(s, SimTK::Stage::Position);
 }
@@ -113,7 +116,8 @@ LinkPoses linkPoses(const SomatoSystem& sys, const VirtualLinkBalance& vl, const
   LinkPoses out;
   for (int l : vl.links()) {
     const SimTK::MobilizedBody& mb = sys.mobilizedBody(l);
-    const SimTK::Transform X = ~mb.getParentMobilizedBody().getBodyTransform(s) * mb.getBodyTransform(s);
+    const SimTK::Transform X =
+        ~mb.getParentMobilizedBody().getBodyTransform(s) * mb.getBodyTransform(s);
     out.p.push_back(X.p());
     out.R.push_back(X.R());
   }
@@ -155,12 +159,16 @@ Balance linkBalance(const SomatoSystem& sys, const VirtualLinkBalance& vl, State
       if (v < 0) continue;
       SimTK::Vec3 f(0);
       if (j + 1 < pts.size()) {
-        if ((p[j + 1] - p[j]).norm() < r) held[v] += std::abs(T);
-        else f += T * (p[j + 1] - p[j]).normalize();
+        if ((p[j + 1] - p[j]).norm() < r)
+          held[v] += std::abs(T);
+        else
+          f += T * (p[j + 1] - p[j]).normalize();
       }
       if (j > 0) {
-        if ((p[j] - p[j - 1]).norm() < r) held[v] += std::abs(T);
-        else f -= T * (p[j] - p[j - 1]).normalize();
+        if ((p[j] - p[j - 1]).norm() < r)
+          held[v] += std::abs(T);
+        else
+          f -= T * (p[j] - p[j - 1]).normalize();
       }
       F[v] += f;
       M[v] += (p[j] - sys.mobilizedBody(vl.links()[v]).getBodyOriginLocation(s)) % f;
@@ -201,9 +209,9 @@ struct Synth {
 };
 Synth synthMotion(const SomatoSystem& sys, const std::string& model_file, double duration) {
   const std::string dir = test::tempDir("vl_synth");
-  const std::string cmd = test::somatoBinary() + " motion synth --model " + test::modelPath(model_file) +
-                          " --duration " + std::to_string(duration) + " --out " + dir + "/q.sto --speeds-out " +
-                          dir + "/u.sto";
+  const std::string cmd = test::somatoBinary() + " motion synth --model " +
+                          test::modelPath(model_file) + " --duration " + std::to_string(duration) +
+                          " --out " + dir + "/q.sto --speeds-out " + dir + "/u.sto";
   std::string out;
   EXPECT_EQ(test::run(cmd, &out), 0) << out;
   Synth m;
@@ -278,8 +286,8 @@ TEST(VirtualLinks, DefaultPoseStaysCloseAndSolutionsBalance) {
     EXPECT_TRUE(st.converged) << file << ": " << st.reason;
     const Balance after = linkBalance(sys, vl, kin, s);
     std::cout << "[ measured ] " << file << ": |F| " << before.force_N << " -> " << after.force_N
-              << " N, |M| " << after.moment_Nm << " N m (sum |T| " << after.tension_sum_N << " N) in "
-              << st.iterations << " iterations\n";
+              << " N, |M| " << after.moment_Nm << " N m (sum |T| " << after.tension_sum_N
+              << " N) in " << st.iterations << " iterations\n";
     EXPECT_GT(before.force_N, 1e-2) << file;  // the moved skeleton did unbalance the links
     EXPECT_LT(after.force_N, 1e-7 + 1e-9 * after.tension_sum_N) << file;
     EXPECT_LT(after.moment_Nm, 1e-8 + 1e-10 * after.tension_sum_N) << file;
@@ -318,8 +326,8 @@ TEST(VirtualLinks, JacobianMatchesFiniteDifferences) {
   }
   const double err = (J - Jfd).lpNorm<Eigen::Infinity>() / J.lpNorm<Eigen::Infinity>();
   const double gerr = (g - gfd).lpNorm<Eigen::Infinity>() / g.lpNorm<Eigen::Infinity>();
-  std::cout << "[ measured ] Jacobian vs central differences: " << err << " relative; gradient of V: "
-            << gerr << "\n";
+  std::cout << "[ measured ] Jacobian vs central differences: " << err
+            << " relative; gradient of V: " << gerr << "\n";
   EXPECT_LT(err, 1e-6);
   EXPECT_LT(gerr, 1e-6);
 }
@@ -426,7 +434,8 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
     std::vector<SimTK::Vec3> cur_v;  // d p_FM / dt in F: the Free mobilizer's linear u
     for (int l : vl.links()) {
       const Link& L = sys.topology().links[l];
-      cur_v.emplace_back(s.getU()[L.dof_offset + 3], s.getU()[L.dof_offset + 4], s.getU()[L.dof_offset + 5]);
+      cur_v.emplace_back(s.getU()[L.dof_offset + 3], s.getU()[L.dof_offset + 4],
+                         s.getU()[L.dof_offset + 5]);
     }
     if (f > 0) {
       const double dt = m.time[f] - m.time[f - 1];
@@ -436,7 +445,8 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
         const double trap = (dp - 0.5 * dt * (cur_v[v] + prev_v[v])).norm();
         if (trap > worst_trap) {
           worst_trap = trap;
-          worst_trap_at = "frame " + std::to_string(f) + ", " + sys.topology().links[vl.links()[v]].name;
+          worst_trap_at =
+              "frame " + std::to_string(f) + ", " + sys.topology().links[vl.links()[v]].name;
           worst_frame = f;
           worst_frame_step = dp.norm();
           before_worst = before;
@@ -474,17 +484,20 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
       }
       kin.compute(s, true);
       const Eigen::VectorXd ldot_fd = (len[0] - len[1]) / (2 * h);
-      worst_ldot = std::max(worst_ldot, (kin.data().lengthening_speed_m_per_s - ldot_fd).lpNorm<Eigen::Infinity>());
+      worst_ldot = std::max(
+          worst_ldot, (kin.data().lengthening_speed_m_per_s - ldot_fd).lpNorm<Eigen::Infinity>());
       ldot_scale = std::max(ldot_scale, ldot_fd.lpNorm<Eigen::Infinity>());
     }
   }
   std::cout << "[ measured ] human53 synth: " << n - failed << " of " << n << " frames converged, "
-            << restarts << " restarts, Newton iterations mean " << double(total_it) / n << " max " << max_it
-            << "\n[ measured ] balance |F|, |M| over tolerance: " << worst_F << ", " << worst_M
-            << "\n[ measured ] largest link step " << max_step << " m per frame; trapezoid mismatch "
-            << worst_trap << " m (" << worst_trap_at << "); links held on a via-point: " << held
+            << restarts << " restarts, Newton iterations mean " << double(total_it) / n << " max "
+            << max_it << "\n[ measured ] balance |F|, |M| over tolerance: " << worst_F << ", "
+            << worst_M << "\n[ measured ] largest link step " << max_step
+            << " m per frame; trapezoid mismatch " << worst_trap << " m (" << worst_trap_at
+            << "); links held on a via-point: " << held
             << " link-frames\n[ measured ] link speed vs central differences " << worst_fd << " of "
-            << fd_scale << " m/s; lengthening speeds " << worst_ldot << " of " << ldot_scale << " m/s\n";
+            << fd_scale << " m/s; lengthening speeds " << worst_ldot << " of " << ldot_scale
+            << " m/s\n";
   EXPECT_EQ(failed, 0);
   EXPECT_LE(worst_F, 1.0);
   EXPECT_LE(worst_M, 1.0);
@@ -545,15 +558,17 @@ TEST(VirtualLinks, Human53LargeRangePoses) {
       worst = std::max(worst, b.moment_Nm / (1e-8 + 1e-10 * b.tension_sum_N));
     }
   }
-  std::cout << "[ measured ] human53 large-range poses: " << 24 - failed << " of 24 solves converged, "
-            << restarts << " restarts, max " << max_it << " iterations, balance over tolerance " << worst << "\n";
+  std::cout << "[ measured ] human53 large-range poses: " << 24 - failed
+            << " of 24 solves converged, " << restarts << " restarts, max " << max_it
+            << " iterations, balance over tolerance " << worst << "\n";
   EXPECT_EQ(failed, 0);
   EXPECT_LE(worst, 1.0);
 }
 
 TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
   for (int which = 0; which < 2; ++which) {
-    SomatoSystem sys(loadModel(test::modelPath(which == 0 ? "arm_biceps.xml" : "leg_cartilage.xml")));
+    SomatoSystem sys(
+        loadModel(test::modelPath(which == 0 ? "arm_biceps.xml" : "leg_cartilage.xml")));
     VirtualLinkBalance vl(sys);
     StateWireKinematics kin(sys);
     const Motion m = makeMotion(sys, 17, 0.3);
@@ -585,7 +600,8 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
         if (L.type == JointType::Ball || L.type == JointType::Free)
           u.segment<3>(L.dof_offset) = angularVelocityFromRotationVectorRate(
               qt.segment<3>(L.coord_offset), qd.segment<3>(L.coord_offset));
-        if (L.type == JointType::Free) u.segment<3>(L.dof_offset + 3) = qd.segment<3>(L.coord_offset + 3);
+        if (L.type == JointType::Free)
+          u.segment<3>(L.dof_offset + 3) = qd.segment<3>(L.coord_offset + 3);
       }
       SimTK::State s2 = copyState(sys, s, SimTK::Stage::Position);
       sys.setSpeeds(s2, u);
@@ -593,7 +609,8 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
       ASSERT_TRUE(sv.converged) << sv.reason;
       kin.compute(s2, true);
       const Eigen::VectorXd ldot_fd = (lp - lm) / (2 * h);
-      worst_speed = std::max(worst_speed, (kin.data().lengthening_speed_m_per_s - ldot_fd).lpNorm<Eigen::Infinity>());
+      worst_speed = std::max(
+          worst_speed, (kin.data().lengthening_speed_m_per_s - ldot_fd).lpNorm<Eigen::Infinity>());
       scale = std::max(scale, ldot_fd.lpNorm<Eigen::Infinity>());
       if (k > 0) {
         double step = 0, jerk = 0;
@@ -610,8 +627,9 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
       prev2 = prev;
       prev = q;
     }
-    std::cout << "[ measured ] model " << which << ": largest per-frame change of a link coordinate "
-              << max_step << ", largest second difference " << max_jerk << "; lengthening speed error "
+    std::cout << "[ measured ] model " << which
+              << ": largest per-frame change of a link coordinate " << max_step
+              << ", largest second difference " << max_jerk << "; lengthening speed error "
               << worst_speed << " m/s of " << scale << "\n";
     // Continuous: a jump of size d gives a second difference ~ d, as large as the largest step.
     EXPECT_GT(max_step, 0.0);
@@ -660,9 +678,11 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
     before = copyState(sys, s, SimTK::Stage::Position);
     // Knee flexion to 1.8 rad and back, with some ab/adduction: the tendon pulls the pad
     // into the cartilage.
-    Eigen::VectorXd q = defaultCoordinates(sys.model(), sys.topology()), qd = Eigen::VectorXd::Zero(q.size());
+    Eigen::VectorXd q = defaultCoordinates(sys.model(), sys.topology()),
+                    qd = Eigen::VectorXd::Zero(q.size());
     const Link& knee = sys.topology().links[0];
-    const double a = 0.9 * (1 - std::cos(2 * M_PI * t / 1.5)), ad = 0.9 * 2 * M_PI / 1.5 * std::sin(2 * M_PI * t / 1.5);
+    const double a = 0.9 * (1 - std::cos(2 * M_PI * t / 1.5)),
+                 ad = 0.9 * 2 * M_PI / 1.5 * std::sin(2 * M_PI * t / 1.5);
     q[knee.coord_offset + 2] = -a;
     q[knee.coord_offset] = 0.1 * std::sin(3 * t);
     qd[knee.coord_offset + 2] = -ad;
@@ -678,8 +698,11 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
     Eigen::MatrixXd J;
     vl.residual(s, g, &J);
     const Eigen::Matrix3d H = J.block<3, 3>(3, 3);  // point link: translation block
-    min_eig = std::min(min_eig, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (H + H.transpose()))
-                                    .eigenvalues().minCoeff() / H.norm());
+    min_eig =
+        std::min(min_eig, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(0.5 * (H + H.transpose()))
+                                  .eigenvalues()
+                                  .minCoeff() /
+                              H.norm());
     Eigen::VectorXd u = Eigen::VectorXd::Zero(sys.ndof());
     u.segment<3>(knee.dof_offset) = angularVelocityFromRotationVectorRate(
         q.segment<3>(knee.coord_offset), qd.segment<3>(knee.coord_offset));
@@ -705,9 +728,9 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
   }
   const double sub = largestSubstep(sys, vl, before_worst, qa_worst, qb_worst, 100);
   std::cout << "[ measured ] cartilage pad: most compressive cartilage force " << min_T
-            << " N, balance over tolerance " << worst << ", smallest Hessian eigenvalue / |H| " << min_eig
-            << ", largest step " << max_step << " m, trapezoid mismatch " << worst_trap << " m; that step ("
-            << worst_step << " m) in 100 substeps: largest " << sub << " m\n";
+            << " N, balance over tolerance " << worst << ", smallest Hessian eigenvalue / |H| "
+            << min_eig << ", largest step " << max_step << " m, trapezoid mismatch " << worst_trap
+            << " m; that step (" << worst_step << " m) in 100 substeps: largest " << sub << " m\n";
   EXPECT_LT(min_T, -10.0);  // the cartilage did push
   EXPECT_LE(worst, 1.0);
   EXPECT_GT(min_eig, 0.0);  // a minimum of V
@@ -743,7 +766,8 @@ TEST(VirtualLinks, SpeedsOfManyIndependentGroups) {
     if (L.type == JointType::Ball || L.type == JointType::Free)
       u.segment<3>(L.dof_offset) = angularVelocityFromRotationVectorRate(
           q0.segment<3>(L.coord_offset), qd.segment<3>(L.coord_offset));
-    if (L.type == JointType::Free) u.segment<3>(L.dof_offset + 3) = qd.segment<3>(L.coord_offset + 3);
+    if (L.type == JointType::Free)
+      u.segment<3>(L.dof_offset + 3) = qd.segment<3>(L.coord_offset + 3);
   }
   sys.setSpeeds(s, u);
   const VirtualLinkStatus st = vl.solveSpeeds(s);
@@ -776,7 +800,8 @@ TEST(VirtualLinks, NoAllocationPerFrame) {
     for (const Link& L : topo.links) {
       if (L.is_virtual) continue;
       const SimTK::MobilizedBody& mb = sys.mobilizedBody(&L - &topo.links[0]);
-      for (int i = mb.getFirstQIndex(s); i < mb.getFirstQIndex(s) + mb.getNumQ(s); ++i) q[i] = qs[f][i];
+      for (int i = mb.getFirstQIndex(s); i < mb.getFirstQIndex(s) + mb.getNumQ(s); ++i)
+        q[i] = qs[f][i];
     }
     const long before = g_allocations.load();
     s.updQ() = q;

@@ -202,7 +202,10 @@ class SparseLdl {
       w_[j] = 0;
       if (p == 0 || !ok) continue;
       const double a_new = alpha + sigma * p * p / D_[j];
-      if (!(a_new > 0)) { ok = false; continue; }
+      if (!(a_new > 0)) {
+        ok = false;
+        continue;
+      }
       const double gamma = sigma * p / (a_new * D_[j]);
       D_[j] *= a_new / alpha;
       alpha = a_new;
@@ -217,8 +220,8 @@ class SparseLdl {
 
  private:
   int n_ = 0;
-  std::vector<int> perm_;           ///< old index -> position in the factor
-  std::vector<int> Ap_, Ai_;        ///< upper triangle of P M P^T, by columns, rows sorted
+  std::vector<int> perm_;     ///< old index -> position in the factor
+  std::vector<int> Ap_, Ai_;  ///< upper triangle of P M P^T, by columns, rows sorted
   std::vector<double> Ax_;
   std::vector<int> parent_, Lp_, Li_, rp_, row_col_, row_slot_;
   std::vector<double> Lx_, D_, y_, w_;
@@ -251,7 +254,8 @@ class ActiveSetBackend : public Backend {
     q_.resize(nl_);
     tmp_l_.resize(nl_);
     const auto& pull = *p.pull;
-    for (int i = 0; i < nl_; ++i) if (!pull[i]) free_[i] = 1;
+    for (int i = 0; i < nl_; ++i)
+      if (!pull[i]) free_[i] = 1;
     // New J: factorise once at the frame's first solve. A stale factor from the previous frame
     // is a poor preconditioner when w |J|^2 / h is large (measured: CG stalls near 1e-7), while
     // within the frame the active-set changes are low-rank and CG on the current factor
@@ -271,7 +275,8 @@ class ActiveSetBackend : public Backend {
         free_.clear();
         return out;
       }
-      for (int i = 0; i < nl_; ++i) if (pull[i] && T[i] < 0) T[i] = 0;
+      for (int i = 0; i < nl_; ++i)
+        if (pull[i] && T[i] < 0) T[i] = 0;
       // own acceptance test on the natural KKT residual; a stale preconditioner that left
       // the answer short is replaced by a fresh factorisation and the frame solved again.
       if (kktResidual(T) <= std::max(1e-12, 10 * opt_.tolerance) || attempt == 1) break;
@@ -304,18 +309,29 @@ class ActiveSetBackend : public Backend {
       int changes = 0;
       for (int i = 0; i < nl_; ++i) {
         if (!pull[i]) continue;
-        if (free_[i] && T[i] < 0) { free_[i] = 0; ++changes; }
-        else if (!free_[i] && q_[i] < -sG) { free_[i] = 1; ++changes; }
+        if (free_[i] && T[i] < 0) {
+          free_[i] = 0;
+          ++changes;
+        } else if (!free_[i] && q_[i] < -sG) {
+          free_[i] = 1;
+          ++changes;
+        }
       }
-      if (changes == 0) { converged = true; return true; }
+      if (changes == 0) {
+        converged = true;
+        return true;
+      }
       factor_current_ = false;
     }
     // monotone primal active set from the feasible projection
     factor_current_ = false;
     for (int i = 0; i < nl_; ++i)
       if (pull[i]) {
-        if (T[i] <= 0) { T[i] = 0; free_[i] = 0; }
-        else free_[i] = 1;
+        if (T[i] <= 0) {
+          T[i] = 0;
+          free_[i] = 0;
+        } else
+          free_[i] = 1;
       }
     x_ = T;
     while (solves_ < opt_.max_iterations) {
@@ -325,12 +341,18 @@ class ActiveSetBackend : public Backend {
       for (int i = 0; i < nl_; ++i)
         if (pull[i] && free_[i] && T[i] < 0) {
           const double a = x_[i] / (x_[i] - T[i]);
-          if (a < alpha) { alpha = a; block = i; }
+          if (a < alpha) {
+            alpha = a;
+            block = i;
+          }
         }
       if (block >= 0) {
         x_ += alpha * (T - x_);
         for (int i = 0; i < nl_; ++i)
-          if (pull[i] && free_[i] && (x_[i] <= 0 || i == block)) { x_[i] = 0; free_[i] = 0; }
+          if (pull[i] && free_[i] && (x_[i] <= 0 || i == block)) {
+            x_[i] = 0;
+            free_[i] = 0;
+          }
         factor_current_ = false;
         continue;
       }
@@ -340,8 +362,14 @@ class ActiveSetBackend : public Backend {
       int worst = -1;
       double most = -sG;
       for (int i = 0; i < nl_; ++i)
-        if (pull[i] && !free_[i] && q_[i] < most) { most = q_[i]; worst = i; }
-      if (worst < 0) { converged = true; return true; }
+        if (pull[i] && !free_[i] && q_[i] < most) {
+          most = q_[i];
+          worst = i;
+        }
+      if (worst < 0) {
+        converged = true;
+        return true;
+      }
       free_[worst] = 1;
       factor_current_ = false;
     }
@@ -433,7 +461,8 @@ class ActiveSetBackend : public Backend {
     ++factorisations_total_;
     if (!ok) {
       out.status = DistributionStatus::NumericalFailure;
-      out.reason = std::string("active set: ") + kind + " factorisation of W^-1 + J_F^T H^-1 J_F failed";
+      out.reason =
+          std::string("active set: ") + kind + " factorisation of W^-1 + J_F^T H^-1 J_F failed";
       out.iterations = solves_;
       reset();
       return false;
@@ -474,8 +503,7 @@ class ActiveSetBackend : public Backend {
                               free_[i] ? 1.0 : -1.0);
           } else {
             vec_.setZero(ng_);
-            for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
-              vec_[pat_inner_[a]] = s * jv[a];
+            for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) vec_[pat_inner_[a]] = s * jv[a];
             llt_.rankUpdate(vec_, free_[i] ? 1.0 : -1.0);
             ok = llt_.info() == Eigen::Success;
           }
@@ -488,8 +516,10 @@ class ActiveSetBackend : public Backend {
       }
       factor_current_ = true;
     }
-    if (sparse_) ldl_.solve(b, y);
-    else y = llt_.solve(b);
+    if (sparse_)
+      ldl_.solve(b, y);
+    else
+      y = llt_.solve(b);
     return true;
   }
 
@@ -500,13 +530,19 @@ class ActiveSetBackend : public Backend {
     rhs_ = *p_->tau;
     for (int i = 0; i < nl_; ++i)
       if (free_[i] && c_[i] != 0)
-        for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) rhs_[pat_inner_[a]] += jv[a] * c_[i];
-    if (y_prev_.size() == ng_) y_ = y_prev_;
-    else y_.setZero(ng_);
+        for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
+          rhs_[pat_inner_[a]] += jv[a] * c_[i];
+    if (y_prev_.size() == ng_)
+      y_ = y_prev_;
+    else
+      y_.setZero(ng_);
     if (!solveM(rhs_, y_, out)) return false;
     y_prev_ = y_;
     for (int i = 0; i < nl_; ++i) {
-      if (!free_[i]) { T[i] = 0; continue; }
+      if (!free_[i]) {
+        T[i] = 0;
+        continue;
+      }
       double jy = 0;
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) jy += jv[a] * y_[pat_inner_[a]];
       T[i] = c_[i] - hinv_[i] * jy;
@@ -519,7 +555,8 @@ class ActiveSetBackend : public Backend {
     for (int pass = 0; pass < 8; ++pass) {
       gradientHalf(T, q_);
       double worst = 0;
-      for (int i = 0; i < nl_; ++i) if (free_[i]) worst = std::max(worst, std::abs(q_[i]));
+      for (int i = 0; i < nl_; ++i)
+        if (free_[i]) worst = std::max(worst, std::abs(q_[i]));
       if (worst <= 1e-12 * gradScale() || worst > 0.5 * last) break;
       last = worst;
       ++refine_total_;
@@ -547,8 +584,10 @@ class ActiveSetBackend : public Backend {
   /// frame is not accepted, it is redone with r and J B r accumulated in long double
   /// (mixed-precision iterative refinement, reaching KKT residuals below w |J|^2 eps).
   void gradientHalf(const Eigen::VectorXd& T, Eigen::VectorXd& q) {
-    if (extended_) gradientHalfT<long double>(T, q, rl_);
-    else gradientHalfT<double>(T, q, rd_);
+    if (extended_)
+      gradientHalfT<long double>(T, q, rl_);
+    else
+      gradientHalfT<double>(T, q, rd_);
   }
   template <class A>
   void gradientHalfT(const Eigen::VectorXd& T, Eigen::VectorXd& q, std::vector<A>& r) {
@@ -594,7 +633,10 @@ class ActiveSetBackend : public Backend {
     }
     double worst = 0;
     for (int i = 0; i < nl_; ++i) {
-      if (!(*p_->pull)[i]) { worst = std::max(worst, std::abs(q_[i])); continue; }
+      if (!(*p_->pull)[i]) {
+        worst = std::max(worst, std::abs(q_[i]));
+        continue;
+      }
       double hii = h_[i];
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
         hii += w_ * (*p_->a_tau)[pat_inner_[a]] * jv[a] * jv[a];

@@ -1,5 +1,5 @@
-// core/src/distribution/backends/backend.h -- private: the per-frame data every force-distribution backend sees,
-// and the backend interface (one implementation per solver: ipopt.cpp, glpk.cpp,
+// core/src/distribution/backends/backend.h -- private: the per-frame data every force-distribution
+// backend sees, and the backend interface (one implementation per solver: ipopt.cpp, glpk.cpp,
 // nlopt.cpp, active_set.cpp).
 #pragma once
 
@@ -13,12 +13,12 @@ namespace somato::distribution {
 /// One frame's problem, all vectors expanded (no empty defaults), somato sign (T >= 0 pull,
 /// r = tau + J^T T).
 struct FrameProblem {
-  const SparseMatrixRM* J = nullptr;  ///< N_l x N_G
-  const Eigen::VectorXd* tau = nullptr;  ///< N_G
-  const Eigen::VectorXd* T_s = nullptr;  ///< N_l nominal tensions
-  const Eigen::VectorXd* a_f = nullptr;  ///< N_l
-  const Eigen::VectorXd* a_tau = nullptr;  ///< N_G
-  const Eigen::VectorXd* F_max = nullptr;  ///< N_l
+  const SparseMatrixRM* J = nullptr;        ///< N_l x N_G
+  const Eigen::VectorXd* tau = nullptr;     ///< N_G
+  const Eigen::VectorXd* T_s = nullptr;     ///< N_l nominal tensions
+  const Eigen::VectorXd* a_f = nullptr;     ///< N_l
+  const Eigen::VectorXd* a_tau = nullptr;   ///< N_G
+  const Eigen::VectorXd* F_max = nullptr;   ///< N_l
   const std::vector<char>* pull = nullptr;  ///< N_l, 1 = pull-only
   double w_LP = 0, w_QP = 0, w_residual = 0;
   int nl() const { return static_cast<int>(J->rows()); }

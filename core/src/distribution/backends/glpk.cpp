@@ -28,7 +28,9 @@ using DF = DistributionFormulation;
 class GlpkBackend : public Backend {
  public:
   GlpkBackend(DF f, const DistributionOptions& o) : f_(f), opt_(o) {}
-  ~GlpkBackend() override { if (lp_) glp_delete_prob(lp_); }
+  ~GlpkBackend() override {
+    if (lp_) glp_delete_prob(lp_);
+  }
 
   void reset() override {
     if (lp_) glp_delete_prob(lp_);
@@ -187,12 +189,15 @@ class GlpkBackend : public Backend {
       out.status = DistributionStatus::Solved;
     } else if (st == GLP_OPT) {
       out.status = DistributionStatus::NumericalFailure;
-      out.reason = "GLPK simplex: optimal basis fails the optimality check (relative duality "
-                   "gap / dual infeasibility " + std::to_string(kkt) + ")";
+      out.reason =
+          "GLPK simplex: optimal basis fails the optimality check (relative duality "
+          "gap / dual infeasibility " +
+          std::to_string(kkt) + ")";
     } else if (st == GLP_NOFEAS && !relaxed) {
       out.status = DistributionStatus::Infeasible;
-      out.reason = "infeasible: tau_G cannot be produced by admissible tensions (GLPK: no "
-                   "primal feasible solution)";
+      out.reason =
+          "infeasible: tau_G cannot be produced by admissible tensions (GLPK: no "
+          "primal feasible solution)";
     } else {
       out.status = DistributionStatus::NumericalFailure;
       out.reason = "GLPK simplex ended with status " + std::to_string(st);
@@ -224,8 +229,8 @@ class GlpkBackend : public Backend {
         const int r = row_of_[j];
         if (r < 0) continue;
         const long double c = (long double)p.w_LP * (*p.a_tau)[j];
-        glp_set_obj_coef(lp_, 2 * nl + r + 1, static_cast<double>(c + mu_[r]));       // r+: -e_j
-        glp_set_obj_coef(lp_, 2 * nl + nr_ + r + 1, static_cast<double>(c - mu_[r])); // r-: +e_j
+        glp_set_obj_coef(lp_, 2 * nl + r + 1, static_cast<double>(c + mu_[r]));        // r+: -e_j
+        glp_set_obj_coef(lp_, 2 * nl + nr_ + r + 1, static_cast<double>(c - mu_[r]));  // r-: +e_j
       }
   }
   // Rational simplex (glp_exact) from the current basis on a copy of the LP whose rows are
@@ -287,7 +292,8 @@ class GlpkBackend : public Backend {
     glp_delete_prob(ex);
     return rc;
   }
-  std::vector<long double> mu_;  ///< dual estimate (LP rows), see setShiftedCosts  // double T, w_LP = 1e8: floor ~1e-8
+  std::vector<long double>
+      mu_;  ///< dual estimate (LP rows), see setShiftedCosts  // double T, w_LP = 1e8: floor ~1e-8
 
   // x_ (1-based, all columns) := GLPK's column values with the basic ones refined: GLPK's x_B
   // satisfies the rows to ~1e-10 absolute, and w_LP = 1e8 turns that into an objective error
@@ -374,12 +380,16 @@ class GlpkBackend : public Backend {
       // bounds of p and m as set in solve()
       const bool pull = (*p.pull)[i];
       const LD pl = pull && Ts[i] <= 0 ? -Ts[i] : 0;
-      if (dp >= 0) D += dp * pl;
-      else dinf = std::max(dinf, -dp / scale), D += dp * pl;
+      if (dp >= 0)
+        D += dp * pl;
+      else
+        dinf = std::max(dinf, -dp / scale), D += dp * pl;
       if (pull && Ts[i] <= 0) continue;  // m fixed at 0
-      if (dm >= 0) continue;               // m at its lower bound 0
-      if (pull) D += dm * Ts[i];           // m <= T_s
-      else dinf = std::max(dinf, -dm / scale);
+      if (dm >= 0) continue;             // m at its lower bound 0
+      if (pull)
+        D += dm * Ts[i];  // m <= T_s
+      else
+        dinf = std::max(dinf, -dm / scale);
     }
     const LD gap = std::fabs(P - D) / std::max<LD>(std::fabs(P), 1);
     LD k = std::max(gap, dinf);
@@ -400,8 +410,7 @@ class GlpkBackend : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> makeGlpkBackend(DistributionFormulation f,
-                                         const DistributionOptions& o) {
+std::unique_ptr<Backend> makeGlpkBackend(DistributionFormulation f, const DistributionOptions& o) {
   return std::make_unique<GlpkBackend>(f, o);
 }
 

@@ -41,13 +41,35 @@ class DistributionNlp : public Ipopt::TNLP {
     n = nl;
     off_d = off_e = off_r = off_s = -1;
     switch (f_) {
-      case DF::ExactQP: m = ng; break;
-      case DF::ExactLP: off_d = n; n += nl; m = ng + 2 * nl; break;
+      case DF::ExactQP:
+        m = ng;
+        break;
+      case DF::ExactLP:
+        off_d = n;
+        n += nl;
+        m = ng + 2 * nl;
+        break;
       case DF::RelaxedLP:
-        off_d = n; n += nl; off_e = n; n += ng; m = 2 * ng + 2 * nl; break;
-      case DF::RelaxedQP: case DF::WeightedSquares: case DF::WeightedCubes:
-        off_r = n; n += ng; m = ng; break;
-      case DF::MinMax: off_r = n; n += ng; off_s = n; n += 1; m = ng + nl + nfree; break;
+        off_d = n;
+        n += nl;
+        off_e = n;
+        n += ng;
+        m = 2 * ng + 2 * nl;
+        break;
+      case DF::RelaxedQP:
+      case DF::WeightedSquares:
+      case DF::WeightedCubes:
+        off_r = n;
+        n += ng;
+        m = ng;
+        break;
+      case DF::MinMax:
+        off_r = n;
+        n += ng;
+        off_s = n;
+        n += 1;
+        m = ng + nl + nfree;
+        break;
     }
   }
 
@@ -56,12 +78,28 @@ class DistributionNlp : public Ipopt::TNLP {
     n_ = n;
     m_ = m;
     switch (f_) {
-      case DF::ExactQP: nnz_jac = nnzJ; nnz_h = nl; break;
-      case DF::ExactLP: nnz_jac = nnzJ + 4 * nl; nnz_h = 0; break;
-      case DF::RelaxedLP: nnz_jac = 2 * nnzJ + 2 * ng + 4 * nl; nnz_h = 0; break;
-      case DF::RelaxedQP: case DF::WeightedSquares: case DF::WeightedCubes:
-        nnz_jac = nnzJ + ng; nnz_h = nl + ng; break;
-      case DF::MinMax: nnz_jac = nnzJ + ng + 2 * nl + 2 * nfree; nnz_h = ng; break;
+      case DF::ExactQP:
+        nnz_jac = nnzJ;
+        nnz_h = nl;
+        break;
+      case DF::ExactLP:
+        nnz_jac = nnzJ + 4 * nl;
+        nnz_h = 0;
+        break;
+      case DF::RelaxedLP:
+        nnz_jac = 2 * nnzJ + 2 * ng + 4 * nl;
+        nnz_h = 0;
+        break;
+      case DF::RelaxedQP:
+      case DF::WeightedSquares:
+      case DF::WeightedCubes:
+        nnz_jac = nnzJ + ng;
+        nnz_h = nl + ng;
+        break;
+      case DF::MinMax:
+        nnz_jac = nnzJ + ng + 2 * nl + 2 * nfree;
+        nnz_h = ng;
+        break;
     }
     style = C_STYLE;
     return true;
@@ -70,31 +108,59 @@ class DistributionNlp : public Ipopt::TNLP {
   bool get_bounds_info(Index, Number* xl, Number* xu, Index, Number* gl, Number* gu) override {
     const auto& tau = *p->tau;
     const auto& Ts = *p->T_s;
-    for (int i = 0; i < n; ++i) { xl[i] = -kInf; xu[i] = kInf; }
-    for (int i = 0; i < nl; ++i) if ((*p->pull)[i]) xl[i] = 0;
-    if (off_d >= 0) for (int i = 0; i < nl; ++i) xl[off_d + i] = 0;
-    if (off_e >= 0) for (int j = 0; j < ng; ++j) xl[off_e + j] = 0;
+    for (int i = 0; i < n; ++i) {
+      xl[i] = -kInf;
+      xu[i] = kInf;
+    }
+    for (int i = 0; i < nl; ++i)
+      if ((*p->pull)[i]) xl[i] = 0;
+    if (off_d >= 0)
+      for (int i = 0; i < nl; ++i) xl[off_d + i] = 0;
+    if (off_e >= 0)
+      for (int j = 0; j < ng; ++j) xl[off_e + j] = 0;
     if (off_s >= 0) xl[off_s] = 0;
     int row = 0;
     switch (f_) {
       case DF::ExactQP:
         for (int j = 0; j < ng; ++j, ++row) gl[row] = gu[row] = -tau[j];
         break;
-      case DF::ExactLP: case DF::RelaxedLP:
+      case DF::ExactLP:
+      case DF::RelaxedLP:
         if (f_ == DF::ExactLP) {
           for (int j = 0; j < ng; ++j, ++row) gl[row] = gu[row] = -tau[j];
         } else {
-          for (int j = 0; j < ng; ++j, ++row) { gl[row] = -kInf; gu[row] = -tau[j]; }  // J^T T - e
-          for (int j = 0; j < ng; ++j, ++row) { gl[row] = -tau[j]; gu[row] = kInf; }   // J^T T + e
+          for (int j = 0; j < ng; ++j, ++row) {
+            gl[row] = -kInf;
+            gu[row] = -tau[j];
+          }  // J^T T - e
+          for (int j = 0; j < ng; ++j, ++row) {
+            gl[row] = -tau[j];
+            gu[row] = kInf;
+          }  // J^T T + e
         }
-        for (int i = 0; i < nl; ++i, ++row) { gl[row] = -kInf; gu[row] = Ts[i]; }  // T - d
-        for (int i = 0; i < nl; ++i, ++row) { gl[row] = Ts[i]; gu[row] = kInf; }   // T + d
+        for (int i = 0; i < nl; ++i, ++row) {
+          gl[row] = -kInf;
+          gu[row] = Ts[i];
+        }  // T - d
+        for (int i = 0; i < nl; ++i, ++row) {
+          gl[row] = Ts[i];
+          gu[row] = kInf;
+        }  // T + d
         break;
-      case DF::RelaxedQP: case DF::WeightedSquares: case DF::WeightedCubes: case DF::MinMax:
+      case DF::RelaxedQP:
+      case DF::WeightedSquares:
+      case DF::WeightedCubes:
+      case DF::MinMax:
         for (int j = 0; j < ng; ++j, ++row) gl[row] = gu[row] = tau[j];  // r - J^T T
         if (f_ == DF::MinMax) {
-          for (int i = 0; i < nl; ++i, ++row) { gl[row] = -kInf; gu[row] = 0; }  // T/F - s
-          for (int k = 0; k < nfree; ++k, ++row) { gl[row] = -kInf; gu[row] = 0; }  // -T/F - s
+          for (int i = 0; i < nl; ++i, ++row) {
+            gl[row] = -kInf;
+            gu[row] = 0;
+          }  // T/F - s
+          for (int k = 0; k < nfree; ++k, ++row) {
+            gl[row] = -kInf;
+            gu[row] = 0;
+          }  // -T/F - s
         }
         break;
     }
@@ -106,9 +172,12 @@ class DistributionNlp : public Ipopt::TNLP {
     const auto& Tv = *T;
     for (int i = 0; i < nl; ++i) x[i] = Tv[i];
     const Eigen::VectorXd r = *p->tau + p->J->transpose() * Tv;
-    if (off_d >= 0) for (int i = 0; i < nl; ++i) x[off_d + i] = std::abs(Tv[i] - (*p->T_s)[i]) + 1;
-    if (off_e >= 0) for (int j = 0; j < ng; ++j) x[off_e + j] = std::abs(r[j]) + 1;
-    if (off_r >= 0) for (int j = 0; j < ng; ++j) x[off_r + j] = r[j];
+    if (off_d >= 0)
+      for (int i = 0; i < nl; ++i) x[off_d + i] = std::abs(Tv[i] - (*p->T_s)[i]) + 1;
+    if (off_e >= 0)
+      for (int j = 0; j < ng; ++j) x[off_e + j] = std::abs(r[j]) + 1;
+    if (off_r >= 0)
+      for (int j = 0; j < ng; ++j) x[off_r + j] = r[j];
     if (off_s >= 0) x[off_s] = (Tv.array() / p->F_max->array()).abs().maxCoeff() + 1;
     return true;
   }
@@ -148,7 +217,8 @@ class DistributionNlp : public Ipopt::TNLP {
           if (g) g[i] = a[i] * d;
         }
         break;
-      case DF::ExactLP: case DF::RelaxedLP:
+      case DF::ExactLP:
+      case DF::RelaxedLP:
         for (int i = 0; i < nl; ++i) {
           v += a[i] * x[off_d + i];
           if (g) g[off_d + i] = a[i];
@@ -201,7 +271,8 @@ class DistributionNlp : public Ipopt::TNLP {
       case DF::ExactQP:
         for (int j = 0; j < ng; ++j) gv[row++] = JtT[j];
         break;
-      case DF::ExactLP: case DF::RelaxedLP:
+      case DF::ExactLP:
+      case DF::RelaxedLP:
         if (f_ == DF::ExactLP) {
           for (int j = 0; j < ng; ++j) gv[row++] = JtT[j];
         } else {
@@ -232,30 +303,49 @@ class DistributionNlp : public Ipopt::TNLP {
     auto jtBlock = [&](int row0, double sign) {
       for (int i = 0; i < nl; ++i)
         for (SparseMatrixRM::InnerIterator it(J, i); it; ++it, ++k) {
-          if (val) val[k] = sign * it.value();
-          else { iR[k] = row0 + static_cast<int>(it.col()); jC[k] = i; }
+          if (val)
+            val[k] = sign * it.value();
+          else {
+            iR[k] = row0 + static_cast<int>(it.col());
+            jC[k] = i;
+          }
         }
     };
     auto entry = [&](int row, int col, double v) {
-      if (val) val[k] = v;
-      else { iR[k] = row; jC[k] = col; }
+      if (val)
+        val[k] = v;
+      else {
+        iR[k] = row;
+        jC[k] = col;
+      }
       ++k;
     };
     switch (f_) {
-      case DF::ExactQP: jtBlock(0, 1); break;
-      case DF::ExactLP: case DF::RelaxedLP: {
+      case DF::ExactQP:
+        jtBlock(0, 1);
+        break;
+      case DF::ExactLP:
+      case DF::RelaxedLP: {
         int row = 0;
-        if (f_ == DF::ExactLP) { jtBlock(0, 1); row = ng; }
-        else {
+        if (f_ == DF::ExactLP) {
+          jtBlock(0, 1);
+          row = ng;
+        } else {
           jtBlock(0, 1);
           for (int j = 0; j < ng; ++j) entry(j, off_e + j, -1);
           jtBlock(ng, 1);
           for (int j = 0; j < ng; ++j) entry(ng + j, off_e + j, 1);
           row = 2 * ng;
         }
-        for (int i = 0; i < nl; ++i) { entry(row + i, i, 1); entry(row + i, off_d + i, -1); }
+        for (int i = 0; i < nl; ++i) {
+          entry(row + i, i, 1);
+          entry(row + i, off_d + i, -1);
+        }
         row += nl;
-        for (int i = 0; i < nl; ++i) { entry(row + i, i, 1); entry(row + i, off_d + i, 1); }
+        for (int i = 0; i < nl; ++i) {
+          entry(row + i, i, 1);
+          entry(row + i, off_d + i, 1);
+        }
         break;
       }
       default: {
@@ -280,25 +370,38 @@ class DistributionNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_h(Index, const Number* x, bool, Number of, Index, const Number*, bool, Index,
-              Index* iR, Index* jC, Number* val) override {
+  bool eval_h(Index, const Number* x, bool, Number of, Index, const Number*, bool, Index, Index* iR,
+              Index* jC, Number* val) override {
     int k = 0;
     auto diag = [&](int idx, double v) {
-      if (val) val[k] = of * v;
-      else { iR[k] = idx; jC[k] = idx; }
+      if (val)
+        val[k] = of * v;
+      else {
+        iR[k] = idx;
+        jC[k] = idx;
+      }
       ++k;
     };
     const auto& F = *p->F_max;
     const double w = f_ == DF::RelaxedQP ? p->w_QP : p->w_residual;
     switch (f_) {
-      case DF::ExactQP: for (int i = 0; i < nl; ++i) diag(i, (*p->a_f)[i]); break;
-      case DF::ExactLP: case DF::RelaxedLP: break;
-      case DF::RelaxedQP: case DF::WeightedSquares: case DF::WeightedCubes:
+      case DF::ExactQP:
+        for (int i = 0; i < nl; ++i) diag(i, (*p->a_f)[i]);
+        break;
+      case DF::ExactLP:
+      case DF::RelaxedLP:
+        break;
+      case DF::RelaxedQP:
+      case DF::WeightedSquares:
+      case DF::WeightedCubes:
         for (int i = 0; i < nl; ++i) {
           double h = 0;
-          if (f_ == DF::RelaxedQP) h = 2 * (*p->a_f)[i];
-          else if (f_ == DF::WeightedSquares) h = 2 / (F[i] * F[i]);
-          else h = x ? 6 * std::abs(x[i] / F[i]) / F[i] / F[i] : 0;
+          if (f_ == DF::RelaxedQP)
+            h = 2 * (*p->a_f)[i];
+          else if (f_ == DF::WeightedSquares)
+            h = 2 / (F[i] * F[i]);
+          else
+            h = x ? 6 * std::abs(x[i] / F[i]) / F[i] / F[i] : 0;
           diag(i, h);
         }
         for (int j = 0; j < ng; ++j) diag(off_r + j, 2 * w * (*p->a_tau)[j]);
@@ -381,8 +484,9 @@ class IpoptBackend : public Backend {
         break;
       case Ipopt::Infeasible_Problem_Detected:
         out.status = DistributionStatus::Infeasible;
-        out.reason = "infeasible: tau_G cannot be produced by admissible tensions (Ipopt: "
-                     "infeasible problem detected)";
+        out.reason =
+            "infeasible: tau_G cannot be produced by admissible tensions (Ipopt: "
+            "infeasible problem detected)";
         break;
       case Ipopt::Maximum_Iterations_Exceeded:
       case Ipopt::Maximum_CpuTime_Exceeded:
@@ -400,14 +504,17 @@ class IpoptBackend : public Backend {
           if (miss > 1e-8 * (1 + p.tau->norm())) {
             out.status = DistributionStatus::Infeasible;
             out.reason = "infeasible: " + std::to_string(p.ng()) + " torque equations, " +
-                         std::to_string(p.nl()) + " paths, tau_G outside the range of J^T "
-                         "(least-squares miss " + std::to_string(miss) + ")";
+                         std::to_string(p.nl()) +
+                         " paths, tau_G outside the range of J^T "
+                         "(least-squares miss " +
+                         std::to_string(miss) + ")";
             break;
           }
         }
         out.status = DistributionStatus::NumericalFailure;
-        out.reason = "Ipopt: not enough degrees of freedom (fewer free tensions than torque "
-                     "equations)";
+        out.reason =
+            "Ipopt: not enough degrees of freedom (fewer free tensions than torque "
+            "equations)";
         break;
       default: {
         std::ostringstream s;
@@ -422,11 +529,10 @@ class IpoptBackend : public Backend {
         out.reason = s.str();
       }
     }
-    if (exact && out.status == DistributionStatus::IterationLimit &&
-        nlp->final_violation > 1e-3) {
+    if (exact && out.status == DistributionStatus::IterationLimit && nlp->final_violation > 1e-3) {
       out.status = DistributionStatus::Infeasible;
-      out.reason += "; torque violation " + std::to_string(nlp->final_violation) +
-                    ": probably infeasible";
+      out.reason +=
+          "; torque violation " + std::to_string(nlp->final_violation) + ": probably infeasible";
     }
     return out;
   }
@@ -440,8 +546,7 @@ class IpoptBackend : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> makeIpoptBackend(DistributionFormulation f,
-                                          const DistributionOptions& o) {
+std::unique_ptr<Backend> makeIpoptBackend(DistributionFormulation f, const DistributionOptions& o) {
   return std::make_unique<IpoptBackend>(f, o);
 }
 

@@ -69,12 +69,18 @@ class NloptBackend : public Backend {
     int row = 0;
     for (int i = 0; i < nl; ++i, ++row) {
       result[row] = x[i] / (*p.F_max)[i] - s;
-      if (grad) { grad[row * n + i] = 1 / (*p.F_max)[i]; grad[row * n + nl] = -1; }
+      if (grad) {
+        grad[row * n + i] = 1 / (*p.F_max)[i];
+        grad[row * n + nl] = -1;
+      }
     }
     for (int i = 0; i < nl; ++i)
       if (!(*p.pull)[i]) {
         result[row] = -x[i] / (*p.F_max)[i] - s;
-        if (grad) { grad[row * n + i] = -1 / (*p.F_max)[i]; grad[row * n + nl] = -1; }
+        if (grad) {
+          grad[row * n + i] = -1 / (*p.F_max)[i];
+          grad[row * n + nl] = -1;
+        }
         ++row;
       }
   }
@@ -138,8 +144,7 @@ class NloptBackend : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> makeNloptBackend(DistributionFormulation f,
-                                          const DistributionOptions& o) {
+std::unique_ptr<Backend> makeNloptBackend(DistributionFormulation f, const DistributionOptions& o) {
   return std::make_unique<NloptBackend>(f, o);
 }
 

@@ -1,6 +1,6 @@
-// somato/core/distribution/force_distribution.h -- distribute generalized forces over wires and cartilages
-// (docs/method.md section 5): find path tensions T (N_l) that produce given generalized forces
-// tau_G (N_G) through the length Jacobian J (N_l x N_G, core/paths/wire_kinematics.h).
+// somato/core/distribution/force_distribution.h -- distribute generalized forces over wires and
+// cartilages (docs/method.md section 5): find path tensions T (N_l) that produce given generalized
+// forces tau_G (N_G) through the length Jacobian J (N_l x N_G, core/paths/wire_kinematics.h).
 //
 // SIGN CONVENTION (docs/coordinates.md, docs/force-distribution.md)
 //   somato:  T_i >= 0 is a pull (newtons); the paths produce tau = -J^T T.
@@ -27,8 +27,9 @@
 //
 // Example:
 //   DistributionProblem problem = makeDistributionProblem(model);
-//   ForceDistributor fd(problem, DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);
-//   for (each frame) { const DistributionResult& r = fd.solve(J, tau_G, frame); ... }
+//   ForceDistributor fd(problem, DistributionFormulation::RelaxedQP,
+//   DistributionSolver::ActiveSet); for (each frame) { const DistributionResult& r = fd.solve(J,
+//   tau_G, frame); ... }
 #pragma once
 
 #include <somato/core/model/model.h>
@@ -87,18 +88,18 @@ using NominalTensionCallback =
 /// The constant part of a force-distribution problem (one motion). Sizes are checked by
 /// ForceDistributor's constructor (std::invalid_argument naming the field).
 struct DistributionProblem {
-  std::vector<PathKind> kind;         ///< N_l, in J's row order (wires, then cartilages)
-  std::vector<std::string> names;     ///< N_l path names for messages (may be empty)
-  Eigen::VectorXd nominal_tension_N;  ///< N_l, constant T_s (N); empty = 0 (the paper)
+  std::vector<PathKind> kind;              ///< N_l, in J's row order (wires, then cartilages)
+  std::vector<std::string> names;          ///< N_l path names for messages (may be empty)
+  Eigen::VectorXd nominal_tension_N;       ///< N_l, constant T_s (N); empty = 0 (the paper)
   NominalTensionCallback nominal_tension;  ///< optional; per-frame T_s, overrides the constant
-  Eigen::VectorXd a_f;                ///< N_l per-path weights (> 0); empty = 1
-  Eigen::VectorXd a_tau;              ///< N_G per-DOF weights (>= 0); empty = 1
-  double w_LP = 1e8;                  ///< torque-residual weight of RelaxedLP (1/N m per 1/N)
-  double w_QP = 1e6;                  ///< torque-residual weight of RelaxedQP (N^2 per (N m)^2)
-  double w_residual = 1e2;            ///< torque-residual weight of the physiological criteria
-                                      ///< (per (N m)^2; a residual of 0.1 N m costs as much as
-                                      ///< one path at F_max)
-  Eigen::VectorXd max_force_N;        ///< N_l, F_max (> 0) for the criteria; empty = 1 N
+  Eigen::VectorXd a_f;                     ///< N_l per-path weights (> 0); empty = 1
+  Eigen::VectorXd a_tau;                   ///< N_G per-DOF weights (>= 0); empty = 1
+  double w_LP = 1e8;                       ///< torque-residual weight of RelaxedLP (1/N m per 1/N)
+  double w_QP = 1e6;            ///< torque-residual weight of RelaxedQP (N^2 per (N m)^2)
+  double w_residual = 1e2;      ///< torque-residual weight of the physiological criteria
+                                ///< (per (N m)^2; a residual of 0.1 N m costs as much as
+                                ///< one path at F_max)
+  Eigen::VectorXd max_force_N;  ///< N_l, F_max (> 0) for the criteria; empty = 1 N
 };
 
 /// Kinds and names from a model: wires PullOnly, cartilages FreeSign; F_max = a wire's
@@ -106,36 +107,36 @@ struct DistributionProblem {
 DistributionProblem makeDistributionProblem(const Model& model, double default_max_force_N = 1000);
 
 struct DistributionOptions {
-  double tolerance = 1e-10;     ///< relative optimality tolerance (Ipopt tol; the active set
-                                ///< accepts KKT residual <= 10 * tolerance)
-  int max_iterations = 3000;    ///< solver iterations (Ipopt) / active-set changes
-  double time_limit_s = 60;     ///< per frame (Ipopt, GLPK)
-  int print_level = 0;          ///< Ipopt print_level, GLPK message level (0 = silent)
-  bool warm_start = true;       ///< reuse the previous frame's active set / basis
+  double tolerance = 1e-10;   ///< relative optimality tolerance (Ipopt tol; the active set
+                              ///< accepts KKT residual <= 10 * tolerance)
+  int max_iterations = 3000;  ///< solver iterations (Ipopt) / active-set changes
+  double time_limit_s = 60;   ///< per frame (Ipopt, GLPK)
+  int print_level = 0;        ///< Ipopt print_level, GLPK message level (0 = silent)
+  bool warm_start = true;     ///< reuse the previous frame's active set / basis
 };
 
 enum class DistributionStatus {
   Solved,
-  Infeasible,       ///< exact formulation: tau_G not reachable by admissible tensions
-  IterationLimit,   ///< max_iterations or time_limit_s reached; tensions = last iterate
-  InvalidInput,     ///< NaN/Inf or wrong size in J, tau_G or T_s; tensions NaN
-  NumericalFailure, ///< the solver failed (reason says how); tensions = last iterate or NaN
-  Unsupported,      ///< formulation/solver pair not implemented (see isSupported)
+  Infeasible,        ///< exact formulation: tau_G not reachable by admissible tensions
+  IterationLimit,    ///< max_iterations or time_limit_s reached; tensions = last iterate
+  InvalidInput,      ///< NaN/Inf or wrong size in J, tau_G or T_s; tensions NaN
+  NumericalFailure,  ///< the solver failed (reason says how); tensions = last iterate or NaN
+  Unsupported,       ///< formulation/solver pair not implemented (see isSupported)
 };
 const char* toString(DistributionStatus);
 
 /// Result of one frame.
 struct DistributionResult {
   DistributionStatus status = DistributionStatus::NumericalFailure;
-  std::string reason;            ///< empty when Solved; else what went wrong (names the frame)
-  int iterations = 0;            ///< Ipopt iterations, GLPK simplex iterations, NLopt
-                                 ///< evaluations, active set: linear solves
-  double solve_time_s = 0;       ///< wall time of the solve, including problem set-up
-  Eigen::VectorXd tension_N;     ///< N_l tensions T, positive = pull (paper's f = -T)
-  double objective = 0;          ///< value of the formulation's objective (as written above)
-  double torque_residual_sq = 0; ///< ||tau_G + J^T T||^2 = ||tau_G - J^T f||^2 (unweighted)
+  std::string reason;               ///< empty when Solved; else what went wrong (names the frame)
+  int iterations = 0;               ///< Ipopt iterations, GLPK simplex iterations, NLopt
+                                    ///< evaluations, active set: linear solves
+  double solve_time_s = 0;          ///< wall time of the solve, including problem set-up
+  Eigen::VectorXd tension_N;        ///< N_l tensions T, positive = pull (paper's f = -T)
+  double objective = 0;             ///< value of the formulation's objective (as written above)
+  double torque_residual_sq = 0;    ///< ||tau_G + J^T T||^2 = ||tau_G - J^T f||^2 (unweighted)
   double tension_deviation_sq = 0;  ///< ||T - T_s||^2 = ||f - f_s||^2 (N^2)
-  int at_bound = 0;              ///< pull-only paths with T_i <= 1e-9 (1 + max|T|) (slack)
+  int at_bound = 0;                 ///< pull-only paths with T_i <= 1e-9 (1 + max|T|) (slack)
   /// Scaled KKT residual, max of (stationarity, complementarity, primal infeasibility) in the
   /// solver-independent measure of docs/force-distribution.md; computed by somato from the
   /// returned tensions for RelaxedQP and WeightedSquares/Cubes; for the other forms the
@@ -146,9 +147,9 @@ struct DistributionResult {
 /// Per-frame inputs besides J and tau_G, for the nominal-tension callback.
 struct DistributionFrame {
   double time_s = 0;
-  int index = -1;              ///< frame number, used in messages (-1: not given)
-  Eigen::VectorXd theta;       ///< generalized coordinates (may be empty)
-  Eigen::VectorXd theta_dot;   ///< generalized speeds N_G (may be empty)
+  int index = -1;             ///< frame number, used in messages (-1: not given)
+  Eigen::VectorXd theta;      ///< generalized coordinates (may be empty)
+  Eigen::VectorXd theta_dot;  ///< generalized speeds N_G (may be empty)
 };
 
 class ForceDistributorImpl;
@@ -195,7 +196,6 @@ struct DistributionMetrics {
 DistributionMetrics evaluateDistribution(const DistributionProblem& problem,
                                          DistributionFormulation formulation,
                                          const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
-                                         const Eigen::VectorXd& T_s_N,
-                                         const Eigen::VectorXd& T_N);
+                                         const Eigen::VectorXd& T_s_N, const Eigen::VectorXd& T_N);
 
 }  // namespace somato

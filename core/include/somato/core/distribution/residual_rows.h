@@ -1,5 +1,5 @@
-// somato/core/distribution/residual_rows.h -- which rows of the generalized forces tau_G are residuals:
-// reported by inverse dynamics, not asked of the paths by the force distribution.
+// somato/core/distribution/residual_rows.h -- which rows of the generalized forces tau_G are
+// residuals: reported by inverse dynamics, not asked of the paths by the force distribution.
 //
 // The rule is topological. A skeletal free joint (the root of a human model) is treated as
 // actuated: its six rows of tau_G (moment in F, N m, then force in F, N) are the residual
@@ -22,9 +22,11 @@ enum class ResidualRows {
 };
 
 /// The residual rows (DOF indices into tau_G, ascending, link order) of `topology`.
-std::vector<int> residualDofs(const Topology& topology, ResidualRows rule = ResidualRows::FreeJoints);
+std::vector<int> residualDofs(const Topology& topology,
+                              ResidualRows rule = ResidualRows::FreeJoints);
 
 /// Per-DOF weights a_tau (size ndof) of DistributionProblem: 1, and 0 on the residual rows.
-Eigen::VectorXd distributedDofWeights(const Topology& topology, ResidualRows rule = ResidualRows::FreeJoints);
+Eigen::VectorXd distributedDofWeights(const Topology& topology,
+                                      ResidualRows rule = ResidualRows::FreeJoints);
 
 }  // namespace somato

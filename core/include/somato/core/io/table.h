@@ -26,13 +26,13 @@ namespace somato {
 
 /// A table of frames: time (s) and named columns.
 struct Table {
-  std::string name;                 ///< first header line (OpenSim "name")
+  std::string name;                                         ///< first header line (OpenSim "name")
   std::vector<std::pair<std::string, std::string>> header;  ///< key=value header entries
-  bool in_degrees = false;          ///< header inDegrees=yes, or a SIMM header without it
-  std::vector<Diagnostic> warnings; ///< relaxations applied while reading (see above)
-  std::vector<std::string> labels;  ///< column labels, excluding "time"
-  Eigen::VectorXd time_s;           ///< nframes
-  Eigen::MatrixXd data;             ///< nframes x labels.size()
+  bool in_degrees = false;           ///< header inDegrees=yes, or a SIMM header without it
+  std::vector<Diagnostic> warnings;  ///< relaxations applied while reading (see above)
+  std::vector<std::string> labels;   ///< column labels, excluding "time"
+  Eigen::VectorXd time_s;            ///< nframes
+  Eigen::MatrixXd data;              ///< nframes x labels.size()
 
   int rows() const { return static_cast<int>(time_s.size()); }
   int findColumn(const std::string& label) const;  ///< -1 if absent

@@ -29,8 +29,8 @@ const char* toString(FrameCode code);
 /// code Solved and still carry a message (e.g. its virtual links did not balance: the
 /// tensions exist but belong to the last iterate's pose).
 struct FrameStatus {
-  int frame = -1;       ///< frame index in the motion (0-based)
-  double time_s = 0;    ///< the frame's time (s)
+  int frame = -1;     ///< frame index in the motion (0-based)
+  double time_s = 0;  ///< the frame's time (s)
   FrameCode code = FrameCode::Solved;
   std::string message;  ///< empty, or everything that went wrong in this frame
   bool ok() const { return message.empty(); }

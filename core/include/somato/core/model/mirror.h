@@ -74,8 +74,8 @@ Model mirrorModel(const Model& model, const MirrorNames& names = {});
 /// own list) the mirrored copies, in order, of every element whose name ends in `from`, of
 /// every marker on a body whose name ends in `from` and of every joint limit (mirrorLimit)
 /// of a joint whose name ends in `from` (not of one with an invalid sequence, which
-/// validate() reports). Midline elements stay as they are. On a model whose `to` side was made this way,
-/// the result equals the input.
+/// validate() reports). Midline elements stay as they are. On a model whose `to` side was made this
+/// way, the result equals the input.
 Model mirrorSide(const Model& model, const MirrorNames& names = {});
 
 }  // namespace somato

@@ -50,7 +50,7 @@ struct Geometry {
 struct Body {
   std::string name;
   double mass_kg = 0;
-  Vec3 com_B_m = Vec3::Zero();                ///< centre of mass, in the body frame
+  Vec3 com_B_m = Vec3::Zero();                 ///< centre of mass, in the body frame
   Mat3 inertia_com_B_kgm2 = Mat3::Identity();  ///< inertia about the COM, body axes (symmetric)
   std::vector<std::string> bones;              ///< anatomical bones this link groups
   std::string region;                          ///< optional grouping, e.g. "spine", "arm_r"
@@ -77,11 +77,11 @@ struct CoordinateRange {
 struct Joint {
   std::string name;
   JointType type = JointType::Ball;
-  std::string parent;  ///< a body name or "ground"
-  std::string child;   ///< a body name
-  FramePose parent_frame;  ///< X_PF: joint frame F in the parent body's frame
-  FramePose child_frame;   ///< X_CM: joint frame M in the child body's frame
-  Vec3 axis = Vec3::UnitZ();  ///< pin only: unit rotation axis in F
+  std::string parent;                        ///< a body name or "ground"
+  std::string child;                         ///< a body name
+  FramePose parent_frame;                    ///< X_PF: joint frame F in the parent body's frame
+  FramePose child_frame;                     ///< X_CM: joint frame M in the child body's frame
+  Vec3 axis = Vec3::UnitZ();                 ///< pin only: unit rotation axis in F
   Vec3 default_rotation_rad = Vec3::Zero();  ///< free, ball: default r_FM
   Vec3 default_position_m = Vec3::Zero();    ///< free: default p_FM
   double default_angle_rad = 0;              ///< pin: default angle
@@ -102,8 +102,8 @@ struct JointAngleRange {
 /// sequence (e.g. knee axial rotation against flexion), constant beyond the first and last
 /// knots. Radians.
 struct JointAngleCoupling {
-  int angle = 2;  ///< the limited angle (0, 1, 2)
-  int by = 0;     ///< the angle its range depends on (0, 1, 2; != angle)
+  int angle = 2;                ///< the limited angle (0, 1, 2)
+  int by = 0;                   ///< the angle its range depends on (0, 1, 2; != angle)
   std::vector<double> by_rad;   ///< knots, strictly increasing (>= 1)
   std::vector<double> min_rad;  ///< range at each knot, min <= max
   std::vector<double> max_rad;
@@ -120,11 +120,11 @@ struct JointAngleCoupling {
 /// first and last axes equal (e.g. "YXY", ISB's shoulder) make an Euler sequence. Angles:
 /// q1, q3 in (-pi, pi], q2 in [-pi/2, pi/2] (Cardan) or [0, pi] (Euler).
 struct JointLimit {
-  std::string joint;               ///< a ball joint, at most one limit per joint
-  std::string sequence = "ZXY";    ///< three of X, Y, Z; consecutive axes differ
+  std::string joint;                          ///< a ball joint, at most one limit per joint
+  std::string sequence = "ZXY";               ///< three of X, Y, Z; consecutive axes differ
   std::vector<JointAngleRange> ranges;        ///< fixed ranges (at most one per angle)
   std::vector<JointAngleCoupling> couplings;  ///< coupled ranges (apply with the fixed ones)
-  std::string source;              ///< where the numbers come from (free text)
+  std::string source;                         ///< where the numbers come from (free text)
   SourceLocation where;
 };
 
@@ -142,7 +142,7 @@ enum class WireKind { Muscle, Tendon, Ligament };
 
 /// A point fixed in a body's (or virtual link's, or ground's) frame.
 struct AttachmentPoint {
-  std::string body;            ///< body, virtual link or "ground"
+  std::string body;                ///< body, virtual link or "ground"
   Vec3 position_m = Vec3::Zero();  ///< p_BQ, in the body's frame
 };
 
@@ -152,7 +152,7 @@ struct AttachmentPoint {
 struct Wire {
   std::string name;
   WireKind kind = WireKind::Muscle;
-  std::vector<AttachmentPoint> points;  ///< >= 2, ordered origin .. end
+  std::vector<AttachmentPoint> points;   ///< >= 2, ordered origin .. end
   std::optional<double> slack_length_m;  ///< empty: length at the default pose
   std::optional<double> stiffness_N_per_m;
   std::optional<double> damping_Ns_per_m;

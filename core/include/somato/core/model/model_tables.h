@@ -13,8 +13,8 @@
 // minus the body origin. Only the right side (names ending in "_r") and the midline are in
 // the tables; the left side is made by mirrorSide (mirror.h). Muscle forces are
 // PCSA x specific tension; slack lengths (muscles, tendons: neutral length; ligaments:
-// neutral length x ligament_slack_ratio, or x the row's slack_ratio=) and cartilage rest lengths (neutral distance) are
-// computed from the neutral geometry.
+// neutral length x ligament_slack_ratio, or x the row's slack_ratio=) and cartilage rest lengths
+// (neutral distance) are computed from the neutral geometry.
 #pragma once
 
 #include <somato/core/model/diagnostics.h>

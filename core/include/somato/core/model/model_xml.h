@@ -1,4 +1,5 @@
-// somato/core/model/model_xml.h -- reading, validating and writing model files (docs/model-format.md).
+// somato/core/model/model_xml.h -- reading, validating and writing model files
+// (docs/model-format.md).
 #pragma once
 
 #include <somato/core/model/diagnostics.h>

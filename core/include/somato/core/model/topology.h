@@ -29,28 +29,28 @@ namespace somato {
 
 /// One link of the tree with the mobilizer that connects it to its parent.
 struct Link {
-  std::string name;          ///< body or virtual link name (== joint name for virtual links)
-  std::string joint_name;    ///< joint name (DOF name prefix)
+  std::string name;        ///< body or virtual link name (== joint name for virtual links)
+  std::string joint_name;  ///< joint name (DOF name prefix)
   bool is_virtual = false;
-  int element = -1;          ///< index into Model::bodies, or Model::virtual_links if virtual
-  int joint = -1;            ///< index into Model::joints (-1 for virtual links)
-  int parent = -1;           ///< parent link index, -1 = ground
-  int depth = 1;             ///< ground = 0
+  int element = -1;  ///< index into Model::bodies, or Model::virtual_links if virtual
+  int joint = -1;    ///< index into Model::joints (-1 for virtual links)
+  int parent = -1;   ///< parent link index, -1 = ground
+  int depth = 1;     ///< ground = 0
   JointType type = JointType::Ball;
-  FramePose X_PF;            ///< parent joint frame in the parent link's frame
-  FramePose X_LM;            ///< child joint frame in this link's frame
+  FramePose X_PF;  ///< parent joint frame in the parent link's frame
+  FramePose X_LM;  ///< child joint frame in this link's frame
   Vec3 pin_axis_F = Vec3::UnitZ();
-  int dof_offset = 0;        ///< first generalized speed of this link's mobilizer
+  int dof_offset = 0;  ///< first generalized speed of this link's mobilizer
   int dof_count = 0;
-  int coord_offset = 0;      ///< first pose coordinate (rotation vector / angle layout)
+  int coord_offset = 0;  ///< first pose coordinate (rotation vector / angle layout)
   int coord_count = 0;
 };
 
 struct Topology {
-  std::vector<Link> links;                   ///< parent before child
-  std::vector<std::string> dof_names;        ///< size ndof
-  std::vector<std::string> coordinate_names; ///< pose coordinates, size ncoord
-  std::vector<int> dof_link;                 ///< link owning each DOF, size ndof
+  std::vector<Link> links;                    ///< parent before child
+  std::vector<std::string> dof_names;         ///< size ndof
+  std::vector<std::string> coordinate_names;  ///< pose coordinates, size ncoord
+  std::vector<int> dof_link;                  ///< link owning each DOF, size ndof
   int ndof = 0;
   int ncoord = 0;
 

@@ -1,4 +1,5 @@
-// somato/core/motion/bvh.h -- BVH (Biovision hierarchy) motion files: reader and forward kinematics.
+// somato/core/motion/bvh.h -- BVH (Biovision hierarchy) motion files: reader and forward
+// kinematics.
 //
 // A BVH file holds a HIERARCHY (ROOT/JOINT blocks with OFFSET, CHANNELS and End Site) and
 // a MOTION section (Frames:, Frame Time:, one row of channel values per frame, in the order
@@ -27,17 +28,17 @@ enum class BvhChannel { Xposition, Yposition, Zposition, Xrotation, Yrotation, Z
 /// A joint of the hierarchy (End Sites are not joints; they are stored on their parent).
 struct BvhJoint {
   std::string name;
-  int parent = -1;                  ///< index into BvhFile::joints, -1 for a root
-  Eigen::Vector3d offset;           ///< OFFSET in the parent frame (file units)
-  std::vector<BvhChannel> channels; ///< in file order
-  int first_channel = 0;            ///< column of channels[0] in BvhFile::motion
+  int parent = -1;                         ///< index into BvhFile::joints, -1 for a root
+  Eigen::Vector3d offset;                  ///< OFFSET in the parent frame (file units)
+  std::vector<BvhChannel> channels;        ///< in file order
+  int first_channel = 0;                   ///< column of channels[0] in BvhFile::motion
   std::vector<Eigen::Vector3d> end_sites;  ///< End Site offsets in this joint's frame
 };
 
 /// A whole BVH file.
 struct BvhFile {
   std::string path;
-  std::vector<BvhJoint> joints;     ///< parent before child (file order)
+  std::vector<BvhJoint> joints;  ///< parent before child (file order)
   int channel_count = 0;
   double frame_time_s = 0;
   /// frames x channel_count: degrees for rotations, file units for positions.
@@ -74,6 +75,7 @@ Eigen::Matrix3d bvhLocalRotation(const BvhFile& bvh, int joint, int frame);
 void bvhPose(const BvhFile& bvh, int frame, BvhPose& pose);
 
 /// Global position (file units) of End Site `site` of `joint` for a pose from bvhPose.
-Eigen::Vector3d bvhEndSitePosition(const BvhFile& bvh, const BvhPose& pose, int joint, int site = 0);
+Eigen::Vector3d bvhEndSitePosition(const BvhFile& bvh, const BvhPose& pose, int joint,
+                                   int site = 0);
 
 }  // namespace somato

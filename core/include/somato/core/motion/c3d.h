@@ -27,12 +27,12 @@ enum class C3dProcessor { Intel, Dec, Mips };
 
 /// One parameter of the parameter section, e.g. POINT:LABELS.
 struct C3dParameter {
-  std::string group;        ///< group name, upper case as stored, e.g. "POINT"
-  std::string name;         ///< parameter name, e.g. "LABELS"
+  std::string group;  ///< group name, upper case as stored, e.g. "POINT"
+  std::string name;   ///< parameter name, e.g. "LABELS"
   std::string description;
-  int type = 0;             ///< -1 char, 1 byte (signed), 2 int16, 4 float
-  bool locked = false;      ///< negative name length in the file
-  std::vector<int> dims;    ///< dimensions, first fastest; empty = scalar
+  int type = 0;           ///< -1 char, 1 byte (signed), 2 int16, 4 float
+  bool locked = false;    ///< negative name length in the file
+  std::vector<int> dims;  ///< dimensions, first fastest; empty = scalar
   /// Numeric values (types 1, 2, 4), first dimension fastest; empty for char parameters.
   std::vector<double> numbers;
   /// Char parameters: dims[0] characters per string, one string per remaining element
@@ -58,30 +58,30 @@ struct C3dEvent {
 /// and the free moment free_moment_Nm (moment about the CoP, along the plate normal), so
 /// that moment = (cop - C) x force + free_moment.
 struct C3dForcePlate {
-  int type = 0;                        ///< 1..4 (FORCE_PLATFORM:TYPE)
-  Eigen::Matrix<double, 3, 4> corners_m;  ///< p_LCorner per column (m)
-  Eigen::Vector3d centre_m;            ///< p_LC, mean of the corners (m)
-  Eigen::Vector3d origin_m;            ///< ORIGIN in P (m), sign normalised so z <= 0
-  Eigen::Matrix3d R_LP;                ///< plate axes in L (columns x, y, z)
-  std::vector<int> channels;           ///< 0-based analog channels (6, or 8 for type 3)
+  int type = 0;                            ///< 1..4 (FORCE_PLATFORM:TYPE)
+  Eigen::Matrix<double, 3, 4> corners_m;   ///< p_LCorner per column (m)
+  Eigen::Vector3d centre_m;                ///< p_LC, mean of the corners (m)
+  Eigen::Vector3d origin_m;                ///< ORIGIN in P (m), sign normalised so z <= 0
+  Eigen::Matrix3d R_LP;                    ///< plate axes in L (columns x, y, z)
+  std::vector<int> channels;               ///< 0-based analog channels (6, or 8 for type 3)
   Eigen::Matrix<double, 6, 6> cal_matrix;  ///< type 4 only (identity otherwise)
-  Eigen::Matrix3Xd force_N;            ///< 3 x analog samples
-  Eigen::Matrix3Xd moment_Nm;          ///< 3 x analog samples, about C
-  Eigen::Matrix3Xd cop_m;              ///< 3 x analog samples (NaN where |Fz| is ~0)
-  Eigen::Matrix3Xd free_moment_Nm;     ///< 3 x analog samples
+  Eigen::Matrix3Xd force_N;                ///< 3 x analog samples
+  Eigen::Matrix3Xd moment_Nm;              ///< 3 x analog samples, about C
+  Eigen::Matrix3Xd cop_m;                  ///< 3 x analog samples (NaN where |Fz| is ~0)
+  Eigen::Matrix3Xd free_moment_Nm;         ///< 3 x analog samples
 };
 
 /// A whole C3D file.
 struct C3dFile {
   std::string path;
   C3dProcessor processor = C3dProcessor::Intel;
-  bool float_storage = false;   ///< true if the data section holds floats
-  double point_scale = 1;       ///< POINT:SCALE (header scale if the parameter is absent)
-  int first_frame = 1;          ///< header word 4 (1-based frame number)
-  int frames = 0;               ///< 3-D frames (POINT:FRAMES trusted over the header)
-  double point_rate_Hz = 0;     ///< POINT:RATE (header rate if absent)
-  std::string point_units;      ///< POINT:UNITS, e.g. "mm"
-  double point_to_m = 1e-3;     ///< metres per point unit
+  bool float_storage = false;             ///< true if the data section holds floats
+  double point_scale = 1;                 ///< POINT:SCALE (header scale if the parameter is absent)
+  int first_frame = 1;                    ///< header word 4 (1-based frame number)
+  int frames = 0;                         ///< 3-D frames (POINT:FRAMES trusted over the header)
+  double point_rate_Hz = 0;               ///< POINT:RATE (header rate if absent)
+  std::string point_units;                ///< POINT:UNITS, e.g. "mm"
+  double point_to_m = 1e-3;               ///< metres per point unit
   std::vector<std::string> point_labels;  ///< npoints (POINT:LABELS, LABELS2, ...)
   /// frames x 3*npoints: x, y, z of each point in point_units, lab frame; NaN where the
   /// point is invalid (negative residual word) in that frame.
@@ -89,8 +89,8 @@ struct C3dFile {
   /// frames x npoints residuals in point_units (NaN where invalid).
   Eigen::MatrixXd residuals;
 
-  int analog_per_frame = 0;     ///< analog samples per channel per 3-D frame
-  double analog_rate_Hz = 0;    ///< ANALOG:RATE (point rate x analog_per_frame if absent)
+  int analog_per_frame = 0;   ///< analog samples per channel per 3-D frame
+  double analog_rate_Hz = 0;  ///< ANALOG:RATE (point rate x analog_per_frame if absent)
   std::vector<std::string> analog_labels;  ///< nchannels
   std::vector<std::string> analog_units;   ///< nchannels ("" if ANALOG:UNITS is absent)
   /// (frames*analog_per_frame) x nchannels, scaled: (raw - OFFSET) * SCALE * GEN_SCALE.

@@ -24,9 +24,9 @@
 // <lowpass_cutoff_frequency_for_load_kinematics> are kept for information.
 #pragma once
 
-#include <somato/core/motion/c3d.h>
-#include <somato/core/model/diagnostics.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/diagnostics.h>
+#include <somato/core/motion/c3d.h>
 
 #include <Eigen/Core>
 #include <functional>
@@ -38,23 +38,23 @@ namespace somato {
 
 /// One <ExternalForce> element of an OpenSim ExternalLoads file.
 struct ExternalForceSpec {
-  std::string name;                 ///< name attribute
-  int line = 0;                     ///< line of the element in the XML file
-  bool disabled = false;            ///< <isDisabled>true</isDisabled>
+  std::string name;       ///< name attribute
+  int line = 0;           ///< line of the element in the XML file
+  bool disabled = false;  ///< <isDisabled>true</isDisabled>
   std::string applied_to_body;
   std::string force_expressed_in_body = "ground";  ///< empty in the file -> ground
   std::string point_expressed_in_body = "ground";
   std::string force_identifier, point_identifier, torque_identifier;
-  std::string data_source_name;     ///< informative only
+  std::string data_source_name;  ///< informative only
 };
 
 /// An OpenSim ExternalLoads .xml file.
 struct ExternalLoadsFile {
-  std::string path;                 ///< the XML file (as given)
-  std::string name;                 ///< ExternalLoads name attribute
-  int version = 0;                  ///< OpenSimDocument Version (0 if absent)
-  std::string datafile;             ///< <datafile> as written (trimmed), may be empty
-  std::string datafile_path;        ///< datafile resolved against the XML file's folder
+  std::string path;                       ///< the XML file (as given)
+  std::string name;                       ///< ExternalLoads name attribute
+  int version = 0;                        ///< OpenSimDocument Version (0 if absent)
+  std::string datafile;                   ///< <datafile> as written (trimmed), may be empty
+  std::string datafile_path;              ///< datafile resolved against the XML file's folder
   std::string model_kinematics_file;      ///< older layout, informative
   double load_kinematics_cutoff_Hz = -1;  ///< older layout, informative (-1: absent)
   std::vector<ExternalForceSpec> forces;  ///< in file order, disabled ones included
@@ -71,14 +71,14 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& text, const std::stri
 
 /// The samples of one external load.
 struct LoadTrack {
-  std::string name;                 ///< ExternalForce name, "platform 1", or the body
-  std::string body;                 ///< body the load acts on
+  std::string name;                    ///< ExternalForce name, "platform 1", or the body
+  std::string body;                    ///< body the load acts on
   std::string force_frame = "ground";  ///< body the force and torque are expressed in
   std::string point_frame = "ground";  ///< body the point is expressed in
   bool has_force = true, has_point = false, has_torque = false;
-  std::string source;               ///< "file: element 'ExternalForce' name='right'" etc.
-  std::string file;                 ///< data file (for messages)
-  Eigen::VectorXd time_s;           ///< strictly increasing
+  std::string source;      ///< "file: element 'ExternalForce' name='right'" etc.
+  std::string file;        ///< data file (for messages)
+  Eigen::VectorXd time_s;  ///< strictly increasing
   /// frames x 9: force fx fy fz (N), point px py pz (m), torque tx ty tz (N m); parts the
   /// load does not have are 0.
   Eigen::MatrixXd values;
@@ -119,7 +119,7 @@ struct C3dLoadOptions {
   /// Platform number (1-based, the order of C3dFile::force_plates, i.e. the usable plates of
   /// FORCE_PLATFORM:USED) -> body it pushes on. Plates not listed are ignored.
   std::vector<std::pair<int, std::string>> plate_bodies;
-  Eigen::Matrix3d R_model_lab = labToModelRotation("z-up");  ///< v_M = R v_L
+  Eigen::Matrix3d R_model_lab = labToModelRotation("z-up");         ///< v_M = R v_L
   Eigen::Vector3d lab_origin_in_model_m = Eigen::Vector3d::Zero();  ///< p_M = R p_L + this
   double time_offset_s = 0;  ///< time of the first analog sample (s)
 };
@@ -147,37 +147,37 @@ std::vector<LoadTrack> loadTracksFromC3d(const C3dFile& c3d, const C3dLoadOption
 
 /// One force platform's samples in frame F.
 struct PlateSignal {
-  int plate = 0;                 ///< 1-based platform number (for messages and track names)
-  Eigen::VectorXd time_s;        ///< N sample times, increasing (s)
-  Eigen::Matrix3Xd force_N;      ///< 3 x N force on the subject (N)
-  Eigen::Matrix3Xd cop_m;        ///< 3 x N centre of pressure, point of F (m; NaN unloaded)
-  int samples_per_frame = 0;     ///< analog samples per 3-D frame (0: report samples only)
-  int first_frame = 1;           ///< C3D number of the frame of sample 0 (for messages)
+  int plate = 0;              ///< 1-based platform number (for messages and track names)
+  Eigen::VectorXd time_s;     ///< N sample times, increasing (s)
+  Eigen::Matrix3Xd force_N;   ///< 3 x N force on the subject (N)
+  Eigen::Matrix3Xd cop_m;     ///< 3 x N centre of pressure, point of F (m; NaN unloaded)
+  int samples_per_frame = 0;  ///< analog samples per 3-D frame (0: report samples only)
+  int first_frame = 1;        ///< C3D number of the frame of sample 0 (for messages)
 };
 
 /// One candidate body and its point in frame F over time.
 struct CandidatePoints {
-  std::string body;              ///< body the plate's load is applied to when assigned
-  std::string what;              ///< how the point was made, for messages ("origin", "RHEE+RTOE")
-  Eigen::VectorXd time_s;        ///< M times, increasing (s)
-  Eigen::Matrix3Xd point_m;      ///< 3 x M point of F (m); NaN where unknown (missing marker)
+  std::string body;          ///< body the plate's load is applied to when assigned
+  std::string what;          ///< how the point was made, for messages ("origin", "RHEE+RTOE")
+  Eigen::VectorXd time_s;    ///< M times, increasing (s)
+  Eigen::Matrix3Xd point_m;  ///< 3 x M point of F (m); NaN where unknown (missing marker)
 };
 
 /// Thresholds of the assignment.
 struct PlateAssignmentOptions {
-  double force_threshold_N = 20;   ///< a plate is loaded while |force| > this (N)
-  double max_distance_m = 0.25;    ///< largest accepted median CoP-to-point distance (m)
+  double force_threshold_N = 20;  ///< a plate is loaded while |force| > this (N)
+  double max_distance_m = 0.25;   ///< largest accepted median CoP-to-point distance (m)
 };
 
 /// One contact (loaded interval) of one plate and the body it was given to.
 struct PlateContact {
-  int plate = 0;                   ///< PlateSignal::plate
-  int plate_index = 0;             ///< index in the `plates` argument
+  int plate = 0;                                   ///< PlateSignal::plate
+  int plate_index = 0;                             ///< index in the `plates` argument
   Eigen::Index first_sample = 0, last_sample = 0;  ///< inclusive sample range
-  double start_s = 0, end_s = 0;   ///< times of first_sample and last_sample (s)
-  int candidate = -1;              ///< index in `candidates`; -1 = unassigned
-  int nearest = -1;                ///< candidate with the smallest median (-1: none had points)
-  double median_distance_m = 0;    ///< median CoP distance of `nearest` (inf if nearest < 0)
+  double start_s = 0, end_s = 0;                   ///< times of first_sample and last_sample (s)
+  int candidate = -1;                              ///< index in `candidates`; -1 = unassigned
+  int nearest = -1;              ///< candidate with the smallest median (-1: none had points)
+  double median_distance_m = 0;  ///< median CoP distance of `nearest` (inf if nearest < 0)
   /// Fraction of the contact's samples (those where `nearest` has a point) at which another
   /// candidate was nearer (near 0 for one foot; large when two feet shared the plate without
   /// unloading it).
@@ -219,7 +219,8 @@ CandidatePoints markerCentroidPoints(const C3dFile& c3d, const std::string& body
 /// are those of loadTracksFromC3d (force, plate centre, moment about the centre, model
 /// frame); elsewhere the force and torque are 0 (unloaded or given to another body). Plates
 /// with no assigned contact give no track.
-std::vector<LoadTrack> loadTracksFromC3dAssignment(const C3dFile& c3d, const C3dLoadOptions& options,
+std::vector<LoadTrack> loadTracksFromC3dAssignment(const C3dFile& c3d,
+                                                   const C3dLoadOptions& options,
                                                    const std::vector<CandidatePoints>& candidates,
                                                    const PlateAssignment& assignment);
 

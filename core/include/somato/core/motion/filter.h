@@ -58,8 +58,7 @@ Eigen::MatrixXd resampleCubic(const Eigen::VectorXd& time_s, const Eigen::Matrix
 /// sample_rate_Hz) in place with the zero-lag 4th-order Butterworth low-pass of cut-off
 /// cutoff_Hz. Throws std::invalid_argument if cutoff_Hz is not in (0, sample_rate_Hz / 2)
 /// or there are fewer than 2 frames.
-void lowPassZeroLag(Eigen::Ref<Eigen::MatrixXd> columns, double sample_rate_Hz,
-                    double cutoff_Hz);
+void lowPassZeroLag(Eigen::Ref<Eigen::MatrixXd> columns, double sample_rate_Hz, double cutoff_Hz);
 
 /// First and second derivatives of uniformly sampled columns (frames x channels, step dt_s
 /// seconds) by 5-point stencils; writes first (units/s) and second (units/s^2), resized.

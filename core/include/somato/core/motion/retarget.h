@@ -24,9 +24,9 @@
 // links are not written at all (inverse dynamics balances them, plugin/analysis/analysis.h).
 #pragma once
 
-#include <somato/core/motion/bvh.h>
 #include <somato/core/model/diagnostics.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/motion/bvh.h>
 
 #include <Eigen/Core>
 #include <string>
@@ -36,21 +36,21 @@ namespace somato {
 
 /// How a chain of model joints shares the relative rotation of its mapped body.
 enum class SpreadMode {
-  Even,      ///< equal scalar weights over the chain's ball and pin joints (free, weld: 0)
-  Weights,   ///< explicit scalar weights per joint (listed joints; others 0; sum 1)
-  Range      ///< per rotation-vector component, in proportion to each ball joint's range on
-             ///< that side (joints without that range: even share)
+  Even,     ///< equal scalar weights over the chain's ball and pin joints (free, weld: 0)
+  Weights,  ///< explicit scalar weights per joint (listed joints; others 0; sum 1)
+  Range     ///< per rotation-vector component, in proportion to each ball joint's range on
+            ///< that side (joints without that range: even share)
 };
 
 /// One `body` line of a map.
 struct RetargetBody {
-  std::string body;          ///< model body name
-  std::string bvh_joint;     ///< BVH joint whose segment orientation the body takes
+  std::string body;       ///< model body name
+  std::string bvh_joint;  ///< BVH joint whose segment orientation the body takes
   Eigen::Matrix3d R_rest = Eigen::Matrix3d::Identity();  ///< rest=, model world axes
   SpreadMode spread = SpreadMode::Even;
   std::vector<std::pair<std::string, double>> weights;  ///< spread=J:w,... (model joints)
-  int keep_axis = -1;        ///< keep=x|y|z: only the twist about that axis of the body's own
-                             ///< (ball) joint is kept; -1 = keep all
+  int keep_axis = -1;  ///< keep=x|y|z: only the twist about that axis of the body's own
+                       ///< (ball) joint is kept; -1 = keep all
   /// align=BODY:JOINT[/end]: after rest=, turn the segment by the smallest rotation that
   /// lays the model's neutral bone (this body's origin to BODY's origin) along the BVH rest
   /// bone (bvh_joint to JOINT, or to JOINT's first End Site with /end). Empty: no alignment.
@@ -74,8 +74,8 @@ struct RetargetLimb {
 struct RetargetMap {
   std::string path;
   Eigen::Matrix3d C = Eigen::Matrix3d::Identity();  ///< model = C * bvh (axes)
-  double unit_m = 1.0;                  ///< metres per BVH length unit (unit)
-  int first_frame = 0;                  ///< first_frame: earlier frames are not motion
+  double unit_m = 1.0;                              ///< metres per BVH length unit (unit)
+  int first_frame = 0;                              ///< first_frame: earlier frames are not motion
   // root BVHJOINT MODELJOINT [origin=J,..] [scale=S] [offset=x,y,z]
   std::string root_bvh, root_joint;
   std::vector<std::string> root_origin;  ///< BVH joints averaged for the root position
@@ -96,28 +96,28 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file_la
 /// its box range, or, for a joint with an anatomical limit (JointLimit, model.h), a joint
 /// angle outside its (possibly coupled) range.
 struct RangeViolation {
-  int frame = 0;            ///< output row
+  int frame = 0;  ///< output row
   double time_s = 0;
-  std::string coordinate;   ///< e.g. "hip_r.rz"; joint angles "knee_r:axial_rotation"
+  std::string coordinate;              ///< e.g. "hip_r.rz"; joint angles "knee_r:axial_rotation"
   double value = 0, min = 0, max = 0;  ///< rad (or m); joint angles: the range at this frame
   double excess() const { return value < min ? min - value : value - max; }  ///< > 0
 };
 
 struct RetargetOptions {
-  double start_s = -1;   ///< first output time (BVH time, s); < 0: the map's first_frame
-  double end_s = -1;     ///< last output time (s); < 0: the last frame
-  bool clamp = false;    ///< clamp coordinates into their ranges (violations still reported);
-                         ///< joints with an anatomical limit: its angles, not the box ranges.
-                         ///< Limb joints are clamped after the limb's redistribution, others
-                         ///< as their chain is solved: a motion inside every range is unchanged.
+  double start_s = -1;  ///< first output time (BVH time, s); < 0: the map's first_frame
+  double end_s = -1;    ///< last output time (s); < 0: the last frame
+  bool clamp = false;   ///< clamp coordinates into their ranges (violations still reported);
+                        ///< joints with an anatomical limit: its angles, not the box ranges.
+                        ///< Limb joints are clamped after the limb's redistribution, others
+                        ///< as their chain is solved: a motion inside every range is unchanged.
 };
 
 struct RetargetResult {
-  Eigen::VectorXd time_s;               ///< BVH time of each output frame (frame * frame time)
-  std::vector<int> bvh_frame;           ///< BVH frame of each output row
-  std::vector<std::string> labels;      ///< coordinate names written (skeletal links only)
-  std::vector<int> label_coordinate;    ///< index of each label in Topology::coordinate_names
-  Eigen::MatrixXd q;                    ///< frames x ncoord (all coordinates; virtual links default)
+  Eigen::VectorXd time_s;             ///< BVH time of each output frame (frame * frame time)
+  std::vector<int> bvh_frame;         ///< BVH frame of each output row
+  std::vector<std::string> labels;    ///< coordinate names written (skeletal links only)
+  std::vector<int> label_coordinate;  ///< index of each label in Topology::coordinate_names
+  Eigen::MatrixXd q;                  ///< frames x ncoord (all coordinates; virtual links default)
   std::vector<RangeViolation> violations;
   std::vector<std::string> unused_bvh_joints;  ///< BVH joints with rotation channels no body uses
 };
@@ -140,16 +140,16 @@ class Retargeter {
   Eigen::VectorXd frame(int bvh_frame, bool clamp = false) const;
 
   struct ChainJoint {
-    int link;          ///< topology link moved by this joint
-    double weight;     ///< scalar weight (Even/Weights)
+    int link;            ///< topology link moved by this joint
+    double weight;       ///< scalar weight (Even/Weights)
     Eigen::Vector3d w3;  ///< per-component weights (Range)
   };
   struct Chain {
-    int body_row;      ///< index into map.bodies
-    int link;          ///< mapped link
-    int top;           ///< link whose orientation is known before (-1 = ground)
+    int body_row;  ///< index into map.bodies
+    int link;      ///< mapped link
+    int top;       ///< link whose orientation is known before (-1 = ground)
     int bvh_joint;
-    Eigen::Matrix3d R_rest;  ///< rest= with align= applied
+    Eigen::Matrix3d R_rest;          ///< rest= with align= applied
     std::vector<ChainJoint> joints;  ///< from the top down; back() is the mapped link's joint
   };
   const std::vector<Chain>& chains() const { return chains_; }
@@ -168,8 +168,7 @@ class Retargeter {
   const std::vector<Limb>& limbs() const { return limbs_; }
 
  private:
-  Eigen::VectorXd solve(const BvhPose& pose, bool clamp,
-                        std::vector<Eigen::Matrix3d>& R_GL) const;
+  Eigen::VectorXd solve(const BvhPose& pose, bool clamp, std::vector<Eigen::Matrix3d>& R_GL) const;
   void clampCoordinates(int link, Eigen::Ref<Eigen::VectorXd> q) const;
   void redistribute(const Limb& limb, Eigen::Ref<Eigen::VectorXd> q,
                     std::vector<Eigen::Matrix3d>& R_GL) const;

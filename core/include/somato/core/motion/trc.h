@@ -18,20 +18,20 @@ namespace somato {
 
 /// A marker trajectory file.
 struct TrcFile {
-  std::string name;                 ///< line 1's file name field (informational)
+  std::string name;  ///< line 1's file name field (informational)
   double data_rate_Hz = 0;
   double camera_rate_Hz = 0;
   double orig_data_rate_Hz = 0;
   int orig_data_start_frame = 1;
   int orig_num_frames = 0;
-  std::string units = "mm";         ///< "mm", "m", ...
-  double unit_to_m = 1e-3;          ///< metres per unit
+  std::string units = "mm";               ///< "mm", "m", ...
+  double unit_to_m = 1e-3;                ///< metres per unit
   std::vector<std::string> marker_names;  ///< nmarkers
-  Eigen::VectorXi frame_numbers;    ///< nframes (the Frame# column)
-  Eigen::VectorXd time_s;           ///< nframes
+  Eigen::VectorXi frame_numbers;          ///< nframes (the Frame# column)
+  Eigen::VectorXd time_s;                 ///< nframes
   /// nframes x 3*nmarkers: x, y, z of each marker in `units`; NaN where missing.
   Eigen::MatrixXd positions;
-  std::vector<Diagnostic> warnings; ///< problems that did not stop reading
+  std::vector<Diagnostic> warnings;  ///< problems that did not stop reading
 
   int frames() const { return static_cast<int>(time_s.size()); }
   int markerCount() const { return static_cast<int>(marker_names.size()); }

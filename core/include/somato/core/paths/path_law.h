@@ -1,5 +1,5 @@
-// somato/core/paths/path_law.h -- the tension law of a path (a wire or a cartilage) as a function of
-// its length l (m) and lengthening speed ldot (m/s): the one law that forward dynamics, the
+// somato/core/paths/path_law.h -- the tension law of a path (a wire or a cartilage) as a function
+// of its length l (m) and lengthening speed ldot (m/s): the one law that forward dynamics, the
 // statics, the virtual-link balance and every tension computed from a length share.
 //
 // Notation: s = l - l0 the stretch (m; l0 the slack length of a wire, the rest length of a
@@ -46,10 +46,10 @@ struct PathLaw {
 
 /// The law at one length: its spring tension and the damping coefficient in effect.
 struct PathLawAtLength {
-  double spring_N = 0;           ///< e k s (wire, s > 0), k s (cartilage), else 0 (N)
-  double damping_Ns_per_m = 0;   ///< e c (wire, s > 0), c (cartilage), else 0 (N s/m)
-  bool engaged = false;          ///< a cartilage, or a wire with s > 0
-  bool pull_only = true;         ///< a wire: the tension is clamped at 0
+  double spring_N = 0;          ///< e k s (wire, s > 0), k s (cartilage), else 0 (N)
+  double damping_Ns_per_m = 0;  ///< e c (wire, s > 0), c (cartilage), else 0 (N s/m)
+  bool engaged = false;         ///< a cartilage, or a wire with s > 0
+  bool pull_only = true;        ///< a wire: the tension is clamped at 0
   /// Passive tension (N) at lengthening speed ldot (m/s): spring + damping ldot, for a wire
   /// clamped at 0 (0 while slack).
   double tension(double ldot_m_per_s) const {
@@ -79,8 +79,8 @@ double springStiffness(const PathLaw& law, double length_m);
 
 /// Partial derivatives of passiveTension at (l, ldot).
 struct PathTensionPartials {
-  double dT_dl_N_per_m = 0;          ///< dT/dl (N/m)
-  double dT_dldot_Ns_per_m = 0;      ///< dT/dldot (N s/m)
+  double dT_dl_N_per_m = 0;      ///< dT/dl (N/m)
+  double dT_dldot_Ns_per_m = 0;  ///< dT/dldot (N s/m)
 };
 /// dT/dl and dT/dldot at length l (m) and speed ldot (m/s): for an engaged path whose tension
 /// is not clamped, dT/dl = e' (k s + c ldot) + e k (= (2 k s + c ldot) / delta in the toe

@@ -38,11 +38,11 @@ struct WireKinematicsData;
 /// All rotational DOFs of one mobilizer turn about its child joint frame's origin (true of
 /// Simbody's Free, Ball and Pin mobilizers).
 struct PoseGeometry {
-  std::vector<Mat3> R_GL;          ///< per link, orientation of the link frame
-  std::vector<Vec3> p_GL_m;        ///< per link, origin of the link frame (m)
-  std::vector<Vec3> dof_axis_G;    ///< per DOF, unit axis
+  std::vector<Mat3> R_GL;              ///< per link, orientation of the link frame
+  std::vector<Vec3> p_GL_m;            ///< per link, origin of the link frame (m)
+  std::vector<Vec3> dof_axis_G;        ///< per DOF, unit axis
   std::vector<Vec3> joint_origin_G_m;  ///< per link, origin of its child joint frame M (m)
-  std::vector<char> dof_prismatic; ///< per DOF, 1 for translations
+  std::vector<char> dof_prismatic;     ///< per DOF, 1 for translations
 
   void resize(const Topology& topology);
   /// Position in ground of a point fixed on a link (-1 = ground).
@@ -68,8 +68,7 @@ constexpr double kSegmentContactRadius_m = 1e-4;
 
 /// The segment rule for one segment d (m) and contact radius r (m): returns L(d) (m), writes
 /// u(d) and the distance |d| (m).
-inline double segmentLength(const Vec3& d, double contact_radius_m, Vec3& u_G,
-                            double& distance_m) {
+inline double segmentLength(const Vec3& d, double contact_radius_m, Vec3& u_G, double& distance_m) {
   const double n2 = d.squaredNorm();
   const double n = std::sqrt(n2);
   distance_m = n;
@@ -134,14 +133,13 @@ class WirePaths {
   friend struct WireKinematicsData;
   friend void computeWireLengths(const WirePaths&, const PoseGeometry&,
                                  Eigen::Ref<Eigen::VectorXd>);
-  friend void computeWireKinematics(const WirePaths&, const PoseGeometry&,
-                                    WireKinematicsData&);
+  friend void computeWireKinematics(const WirePaths&, const PoseGeometry&, WireKinematicsData&);
   struct PathLink {
     int link;         ///< link index
     int parent_slot;  ///< slot of the parent link in this path's list, -1 if the parent is
                       ///< the common ancestor (accumulation stops there)
     int dof_offset, dof_count;
-    int value_offset; ///< position of the link's first DOF among the row's stored values
+    int value_offset;  ///< position of the link's first DOF among the row's stored values
   };
   struct PathPoint {
     int slot;  ///< slot of the point's link in the path's PathLink list, -1 if the point is
@@ -150,10 +148,10 @@ class WirePaths {
   int ndof_ = 0;
   std::vector<std::string> names_;
   std::vector<std::vector<Point>> points_;
-  std::vector<int> point_offset_;                 ///< N_l + 1
-  std::vector<std::vector<PathLink>> links_;      ///< per path, deepest-first order
+  std::vector<int> point_offset_;             ///< N_l + 1
+  std::vector<std::vector<PathLink>> links_;  ///< per path, deepest-first order
   std::vector<std::vector<PathPoint>> point_slot_;
-  std::vector<int> revolute_;                     ///< per DOF: 1 revolute, 0 prismatic
+  std::vector<int> revolute_;  ///< per DOF: 1 revolute, 0 prismatic
   SparseMatrixRM pattern_;
   int max_links_ = 0;
 };
@@ -161,8 +159,8 @@ class WirePaths {
 /// Results and scratch of the wire kinematics; allocate once per thread with the paths.
 struct WireKinematicsData {
   explicit WireKinematicsData(const WirePaths& paths);
-  Eigen::VectorXd length_m;       ///< N_l
-  SparseMatrixRM J;               ///< N_l x N_G, dl/du (m per rad, m/m for translations)
+  Eigen::VectorXd length_m;  ///< N_l
+  SparseMatrixRM J;          ///< N_l x N_G, dl/du (m per rad, m/m for translations)
   Eigen::VectorXd lengthening_speed_m_per_s;  ///< N_l, filled by computeLengtheningSpeeds
   /// Per point of all paths (flat, WirePaths::pointOffset), filled by computeWireKinematics:
   /// position in G (m), and of the segment to the next point of its path (0 at a path's last
@@ -184,7 +182,6 @@ void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
 
 /// data.lengthening_speed_m_per_s = data.J * u; requires computeWireKinematics first.
 /// u: generalized speeds (size N_G; rad/s and m/s).
-void computeLengtheningSpeeds(const Eigen::Ref<const Eigen::VectorXd>& u,
-                              WireKinematicsData& data);
+void computeLengtheningSpeeds(const Eigen::Ref<const Eigen::VectorXd>& u, WireKinematicsData& data);
 
 }  // namespace somato

@@ -1,6 +1,6 @@
-// somato/plugin/analysis/analysis.h -- the analysis pipeline: a motion in; per frame inverse dynamics,
-// balanced virtual links and force distribution; generalized forces, tensions, metrics and
-// per-frame statuses out. `somato inverse-dynamics` and `somato distribute` are this object
+// somato/plugin/analysis/analysis.h -- the analysis pipeline: a motion in; per frame inverse
+// dynamics, balanced virtual links and force distribution; generalized forces, tensions, metrics
+// and per-frame statuses out. `somato inverse-dynamics` and `somato distribute` are this object
 // plus argument parsing and file writing.
 //
 // Model and data: an Analysis is built once from a SomatoSystem and AnalysisOptions and is
@@ -16,7 +16,8 @@
 //   2. every frame through analyzeFrame, in order, with one workspace.
 // One frame (analyzeFrame), in this order:
 //   1. the skeletal pose q; the virtual links start from the workspace's last balanced pose
-//      (the previous frame's); VirtualLinkBalance::solvePoses (plugin/virtual_links/virtual_links.h);
+//      (the previous frame's); VirtualLinkBalance::solvePoses
+//      (plugin/virtual_links/virtual_links.h);
 //   2. the skeletal speeds u; VirtualLinkBalance::solveSpeeds;
 //   3. the frame's external loads turned into ground vectors with the balanced pose;
 //   4. InverseDynamics::compute: tau_G (N_G; N m, N) (plugin/dynamics/inverse_dynamics.h);
@@ -39,12 +40,12 @@
 //   for (const FrameStatus& s : r.distributions[0].status) if (!s.ok()) std::cerr << s.str();
 #pragma once
 
+#include <somato/core/distribution/force_distribution.h>
+#include <somato/core/distribution/residual_rows.h>
 #include <somato/core/model/diagnostics.h>
+#include <somato/core/model/frame_status.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
-#include <somato/core/distribution/force_distribution.h>
-#include <somato/core/model/frame_status.h>
-#include <somato/core/distribution/residual_rows.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
@@ -80,16 +81,16 @@ struct PlateAssignmentSpec {
 /// Where the external loads of a motion come from (any combination; none = no loads).
 /// docs/inverse-dynamics.md, "External loads".
 struct ExternalLoadsSpec {
-  std::string somato_table_path;   ///< somato's <body>.fx table (.sto), "" = none
-  std::string opensim_xml_path;    ///< OpenSim ExternalLoads .xml, "" = none
-  std::string opensim_data_path;   ///< its data file; "" = the XML's <datafile>
-  std::string c3d_path;            ///< C3D force platforms, "" = none (then `plates` applies)
+  std::string somato_table_path;  ///< somato's <body>.fx table (.sto), "" = none
+  std::string opensim_xml_path;   ///< OpenSim ExternalLoads .xml, "" = none
+  std::string opensim_data_path;  ///< its data file; "" = the XML's <datafile>
+  std::string c3d_path;           ///< C3D force platforms, "" = none (then `plates` applies)
   PlateAssignmentSpec plates;
   /// Renames the loads' bodies (applied-to and expressed-in) onto the model's: from -> to.
   std::vector<std::pair<std::string, std::string>> body_map;
-  std::string lab_frame = "z-up";             ///< C3D lab -> model axes (labToModelRotation)
-  Vec3 lab_origin_m = Vec3::Zero();           ///< C3D lab origin in model coordinates (m)
-  double cutoff_Hz = 0;                       ///< low-pass of the loads (Hz); 0 = none
+  std::string lab_frame = "z-up";    ///< C3D lab -> model axes (labToModelRotation)
+  Vec3 lab_origin_m = Vec3::Zero();  ///< C3D lab origin in model coordinates (m)
+  double cutoff_Hz = 0;              ///< low-pass of the loads (Hz); 0 = none
 };
 
 /// One force-distribution method of a run.
@@ -113,8 +114,8 @@ struct DistributionSettings {
 
 /// Everything an Analysis is built from besides the system. Plain data.
 struct AnalysisOptions {
-  MotionFilterOptions filter;   ///< resampling and low-pass of the motion
-  ExternalLoadsSpec loads;      ///< external loads of run(motion_path) / prepare()
+  MotionFilterOptions filter;  ///< resampling and low-pass of the motion
+  ExternalLoadsSpec loads;     ///< external loads of run(motion_path) / prepare()
   DistributionSettings distribution;
   ResidualRows residual_rows = ResidualRows::FreeJoints;  ///< rows of tau_G not distributed
   VirtualLinkOptions virtual_links;                       ///< the balance rule's parameters
@@ -134,9 +135,9 @@ struct SourceLoad {
 
 /// The automatic plate assignment of a prepared motion (for reports).
 struct PlateAssignmentReport {
-  std::string file;                        ///< the C3D file
-  std::vector<std::string> body, what;     ///< per candidate: body, how its point was made
-  PlateAssignment assignment;              ///< contacts (candidate indices) and warnings
+  std::string file;                     ///< the C3D file
+  std::vector<std::string> body, what;  ///< per candidate: body, how its point was made
+  PlateAssignment assignment;           ///< contacts (candidate indices) and warnings
   /// One line per assigned contact: "<file>: force platform 1, 0.57-1.15 s: on 'foot_l'
   /// (body origin, median distance to the CoP 0.05 m)".
   std::vector<std::string> lines() const;
@@ -150,19 +151,19 @@ struct AnalysisInput {
   /// frames x 9 (force N, point m, torque N m, each in its frame).
   std::vector<SourceLoad> loads;
   std::vector<Eigen::MatrixXd> load_values;
-  std::vector<std::string> load_labels;   ///< per load: the body, or body_<name> when several
-                                          ///< loads act on one body
+  std::vector<std::string> load_labels;  ///< per load: the body, or body_<name> when several
+                                         ///< loads act on one body
   std::optional<PlateAssignmentReport> plate_assignment;  ///< with automatic plates
-  std::vector<Diagnostic> warnings;       ///< from reading the motion and the loads
+  std::vector<Diagnostic> warnings;                       ///< from reading the motion and the loads
 };
 
 /// One frame of motion and loads (analyzeFrame). Sizes are checked.
 struct FrameInput {
-  int index = 0;              ///< frame number (messages, DistributionFrame::index)
-  double time_s = 0;          ///< the frame's time (s); the state's time
-  Eigen::VectorXd q;          ///< ncoord pose coordinates (rad, m); virtual links ignored
-  Eigen::VectorXd u;          ///< ndof generalized speeds (rad/s, m/s); virtual links ignored
-  Eigen::VectorXd udot;       ///< ndof accelerations (rad/s^2, m/s^2)
+  int index = 0;                  ///< frame number (messages, DistributionFrame::index)
+  double time_s = 0;              ///< the frame's time (s); the state's time
+  Eigen::VectorXd q;              ///< ncoord pose coordinates (rad, m); virtual links ignored
+  Eigen::VectorXd u;              ///< ndof generalized speeds (rad/s, m/s); virtual links ignored
+  Eigen::VectorXd udot;           ///< ndof accelerations (rad/s^2, m/s^2)
   std::vector<SourceLoad> loads;  ///< external loads of the frame (may be empty)
 };
 
@@ -171,11 +172,11 @@ struct FrameResult {
   /// Inverse dynamics: Solved, or InverseDynamicsFailed with the exception's text; a message
   /// "virtual links: ..." if the links did not balance.
   FrameStatus status;
-  VirtualLinkStatus vl_pose, vl_speed;  ///< the balance of poses and speeds
-  Eigen::VectorXd q;                    ///< ncoord coordinates with the balanced links
-  Eigen::VectorXd u;                    ///< ndof speeds with the balanced links
-  Eigen::VectorXd tau_G;                ///< ndof (N m, N); NaN if inverse dynamics failed
-  double virtual_row_max_abs = 0;       ///< InverseDynamics::virtualLinkRowMaxAbs (round-off)
+  VirtualLinkStatus vl_pose, vl_speed;      ///< the balance of poses and speeds
+  Eigen::VectorXd q;                        ///< ncoord coordinates with the balanced links
+  Eigen::VectorXd u;                        ///< ndof speeds with the balanced links
+  Eigen::VectorXd tau_G;                    ///< ndof (N m, N); NaN if inverse dynamics failed
+  double virtual_row_max_abs = 0;           ///< InverseDynamics::virtualLinkRowMaxAbs (round-off)
   std::vector<ExternalLoad> applied_loads;  ///< per load, in ground
   /// Per distribution method: the solver's result (valid when the code of
   /// distribution_status is not InverseDynamicsFailed) and the frame's status for that
@@ -188,10 +189,10 @@ struct FrameResult {
 /// The results of one method over a motion.
 struct DistributionRun {
   DistributionMethod method;
-  Eigen::MatrixXd tension_N;         ///< frames x N_l (N); NaN rows where the solver gave none
-  Eigen::MatrixXd metrics;           ///< frames x distributionMetricLabels(); failed: status 6
-  std::vector<FrameStatus> status;   ///< per frame
-  int failedFrames() const;          ///< frames whose status is not ok()
+  Eigen::MatrixXd tension_N;        ///< frames x N_l (N); NaN rows where the solver gave none
+  Eigen::MatrixXd metrics;          ///< frames x distributionMetricLabels(); failed: status 6
+  std::vector<FrameStatus> status;  ///< per frame
+  int failedFrames() const;         ///< frames whose status is not ok()
 };
 
 /// Columns of DistributionRun::metrics: status (FrameCode), iterations, time_s (solve wall
@@ -203,18 +204,18 @@ const std::vector<std::string>& distributionMetricLabels();
 struct AnalysisResult {
   /// time, coordinates and speeds with the virtual links balanced, accelerations as filtered.
   FilteredMotion motion;
-  Eigen::MatrixXd tau_G;                  ///< frames x ndof (N m, N); NaN rows: failed frames
-  std::vector<FrameStatus> status;        ///< per frame, inverse dynamics (FrameResult::status)
+  Eigen::MatrixXd tau_G;            ///< frames x ndof (N m, N); NaN rows: failed frames
+  std::vector<FrameStatus> status;  ///< per frame, inverse dynamics (FrameResult::status)
   std::vector<VirtualLinkStatus> vl_pose, vl_speed;  ///< per frame
-  double max_virtual_row = 0;             ///< largest virtual_row_max_abs over the frames
+  double max_virtual_row = 0;  ///< largest virtual_row_max_abs over the frames
   /// Applied external loads in ground, per frame: per load 9 columns force (N), point (m),
   /// moment (N m); load_labels name the loads.
   Eigen::MatrixXd applied_loads;
   std::vector<std::string> load_labels;
   std::vector<DistributionRun> distributions;  ///< per method of the options
   std::optional<PlateAssignmentReport> plate_assignment;
-  std::vector<Diagnostic> warnings;       ///< AnalysisInput::warnings
-  int failedFrames() const;               ///< frames whose inverse dynamics status is not ok()
+  std::vector<Diagnostic> warnings;  ///< AnalysisInput::warnings
+  int failedFrames() const;          ///< frames whose inverse dynamics status is not ok()
 };
 
 class Analysis;

@@ -29,7 +29,7 @@ namespace somato {
 /// An external load on one body in one frame, all in ground: force (N) acting at point
 /// point_G_m (m; e.g. a centre of pressure) plus a free moment (N m).
 struct ExternalLoad {
-  int link = -1;                    ///< topology link index (InverseDynamics::loadLink)
+  int link = -1;  ///< topology link index (InverseDynamics::loadLink)
   Vec3 force_G_N = Vec3::Zero();
   Vec3 moment_G_Nm = Vec3::Zero();
   Vec3 point_G_m = Vec3::Zero();

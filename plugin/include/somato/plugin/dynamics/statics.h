@@ -72,10 +72,11 @@ struct StaticsOptions {
   double max_translation_step_m = 0.05;
   /// Continuation of the wires' law (s = l - l0): one Newton stage per width e (m), in this
   /// order, with the C1 law k (s + e)^2 / (4 e) on |s| < e (0 below, k s above) for every wire
-  /// (also those with a toe region; the path law's smoothedSpringTension of width e), each to max |g| <= smoothed_relative_tolerance * W * 1 m *
-  /// e / smoothing_widths_m[0] (W the weight, N); then the exact law (with its toe region) to
-  /// relative_tolerance. Empty: the exact law from the start (human53 with the default toe
-  /// region: 196 iterations instead of 61; linear law: 218 instead of 54).
+  /// (also those with a toe region; the path law's smoothedSpringTension of width e), each to max
+  /// |g| <= smoothed_relative_tolerance * W * 1 m * e / smoothing_widths_m[0] (W the weight, N);
+  /// then the exact law (with its toe region) to relative_tolerance. Empty: the exact law from the
+  /// start (human53 with the default toe region: 196 iterations instead of 61; linear law: 218
+  /// instead of 54).
   std::vector<double> smoothing_widths_m = {1e-3, 1e-4, 1e-5};
   /// Toe region (m) of every wire whose parameters give none, exactly as
   /// ForceElementOptions::toe_stretch_m (same default), so statics and Simulation share one
@@ -87,17 +88,17 @@ struct StaticsOptions {
 /// Outcome of a solve. Energies of the final iterate.
 struct StaticsStatus {
   bool converged = false;
-  int iterations = 0;            ///< Newton iterations (Hessians formed)
+  int iterations = 0;  ///< Newton iterations (Hessians formed)
   /// iterations per stage: one per StaticsOptions::smoothing_widths_m, then the exact law
   std::vector<int> stage_iterations;
   int gradient_evaluations = 0;  ///< including the Hessians' columns
   double energy_J = 0;           ///< V = gravity_energy_J + elastic_energy_J
   double gravity_energy_J = 0;   ///< sum m (-g . p_com), zero at height 0
   double elastic_energy_J = 0;
-  double max_gradient = 0;       ///< max |g| (N m for rotations, N for translations)
-  int max_gradient_dof = -1;     ///< where (system().topology().dof_names)
-  double tolerance = 0;          ///< the convergence threshold on max |g|
-  std::string message;           ///< empty if converged; else iterations, residual and why
+  double max_gradient = 0;    ///< max |g| (N m for rotations, N for translations)
+  int max_gradient_dof = -1;  ///< where (system().topology().dof_names)
+  double tolerance = 0;       ///< the convergence threshold on max |g|
+  std::string message;        ///< empty if converged; else iterations, residual and why
 };
 
 /// Static equilibrium of a model with one body welded to ground. Holds scratch (mutable):
@@ -124,7 +125,7 @@ class StaticSolver {
   const std::string& fixedBody() const { return fixed_body_; }
   int fixedLink() const { return fixed_link_; }
   double totalMass() const { return total_mass_kg_; }  ///< kg, bodies only
-  double weight() const;                              ///< N, total mass times |g|
+  double weight() const;                               ///< N, total mass times |g|
   const StaticsOptions& options() const { return options_; }
 
   /// system()'s default pose (the model's default pose), zero speeds, Stage::Position.
@@ -188,8 +189,8 @@ class StaticSolver {
   mutable Eigen::MatrixXd H_;
   mutable Eigen::LDLT<Eigen::MatrixXd> ldlt_;
   mutable std::vector<PathLawRegion> region_;  ///< per path: its branch at the Hessian's pose
-  mutable bool frozen_ = false;     ///< gradient() with region_ frozen (Hessian columns)
-  mutable double smoothing_m_ = 0;  ///< solve()'s current width (m); 0 = the exact law
+  mutable bool frozen_ = false;                ///< gradient() with region_ frozen (Hessian columns)
+  mutable double smoothing_m_ = 0;             ///< solve()'s current width (m); 0 = the exact law
   mutable SimTK::State model_scratch_;
 };
 

@@ -1,6 +1,6 @@
-// somato/plugin/forces/forces.h -- the force elements of forward dynamics (docs/method.md section 4):
-// every wire and cartilage as a spring || damper along its path, muscles with an active
-// tension input, as one Simbody force element (SimTK::Force::Custom).
+// somato/plugin/forces/forces.h -- the force elements of forward dynamics (docs/method.md section
+// 4): every wire and cartilage as a spring || damper along its path, muscles with an active tension
+// input, as one Simbody force element (SimTK::Force::Custom).
 //
 // Sign convention: tensions are positive newtons (a wire pulls its points towards their
 // neighbours along the path). A cartilage's "tension" is negative while it pushes. The

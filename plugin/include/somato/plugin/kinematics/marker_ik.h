@@ -1,4 +1,5 @@
-// somato/plugin/kinematics/marker_ik.h -- marker-based inverse kinematics (docs/inverse-kinematics.md).
+// somato/plugin/kinematics/marker_ik.h -- marker-based inverse kinematics
+// (docs/inverse-kinematics.md).
 //
 // Notation: G = ground (the lab frame of the marker file, metres); p_GM_i the model position
 // of marker i (Model::markers, fixed on its body), o_i its observation in the frame.
@@ -48,15 +49,16 @@ struct IkOptions {
   /// Joints solved for (names). Empty: every joint with DOF whose child's subtree carries a
   /// model marker. See determinedJoints() for a set the markers determine.
   std::vector<std::string> joints;
-  double regularization = 0;    ///< lambda (m^2/rad^2, m^2/m^2), see the file comment
-  bool respect_ranges = true;   ///< GaussNewton: keep the coordinates inside Joint::ranges
+  double regularization = 0;   ///< lambda (m^2/rad^2, m^2/m^2), see the file comment
+  bool respect_ranges = true;  ///< GaussNewton: keep the coordinates inside Joint::ranges
   int max_iterations = 100;
   /// Converged when the step is below this (rad, m; max norm) or F stops decreasing.
   double step_tolerance = 1e-10;
   /// Also converged when a (nearly undamped) Gauss-Newton step promises to lower F by less
   /// than this fraction of F (F of a noisy frame never reaches 0).
-  /// The cost left to gain is then about this fraction or less (tests/plugin/kinematics/test_marker_ik.cpp:
-  /// within 1e-9 relative of a tightly converged solve). 0: only the step test.
+  /// The cost left to gain is then about this fraction or less
+  /// (tests/plugin/kinematics/test_marker_ik.cpp: within 1e-9 relative of a tightly converged
+  /// solve). 0: only the step test.
   double cost_tolerance = 1e-12;
   double assembler_accuracy = 1e-12;  ///< Simbody Assembler::setAccuracy
   /// Per-marker weights replacing the model's (Marker::weight), by marker name.
@@ -65,12 +67,12 @@ struct IkOptions {
 
 /// Outcome of one frame.
 enum class IkStatus {
-  Converged,       ///< step or decrease below tolerance
-  Underdetermined, ///< solved, but the markers present do not determine every solved DOF
-                   ///< (those stay at the warm start); warning
-  MaxIterations,   ///< iteration limit reached (pose = last iterate)
-  NoMarkers,       ///< no usable marker in the frame: pose unchanged; failed
-  Failed           ///< the solver threw (message in IkFrameResult::message); failed
+  Converged,        ///< step or decrease below tolerance
+  Underdetermined,  ///< solved, but the markers present do not determine every solved DOF
+                    ///< (those stay at the warm start); warning
+  MaxIterations,    ///< iteration limit reached (pose = last iterate)
+  NoMarkers,        ///< no usable marker in the frame: pose unchanged; failed
+  Failed            ///< the solver threw (message in IkFrameResult::message); failed
 };
 const char* toString(IkStatus);
 /// Numeric code written to files: Converged 0, Underdetermined 1, MaxIterations 2,
@@ -130,8 +132,7 @@ class MarkerIk {
   /// when options().respect_ranges. `second_order` false: the Gauss-Newton matrix 2 J^T W J
   /// (+ lambda terms) instead of the Hessian. Throws std::invalid_argument on a wrong size.
   double localModel(const Eigen::MatrixX3d& observations_m, const SimTK::State& state,
-                    Eigen::VectorXd& gradient, Eigen::MatrixXd& hessian,
-                    bool second_order = true);
+                    Eigen::VectorXd& gradient, Eigen::MatrixXd& hessian, bool second_order = true);
   /// Moves `state` by a step `dx` of the solver's variables (see localModel; no range
   /// projection); `state` is realized to Position before and after. Throws
   /// std::invalid_argument on a wrong size.
@@ -159,8 +160,8 @@ class MarkerIk {
 /// reference pose: joints are taken from the root outwards, each kept only if the weighted
 /// marker Jacobian of all kept DOF, columns scaled to unit length, keeps its smallest singular
 /// value above min_singular of its largest
-/// (well conditioned, not just full rank). Joints that do not make the cut (e.g. a ball joint with one marker
-/// beyond it, or a chain of unmarked vertebrae) are left out.
+/// (well conditioned, not just full rank). Joints that do not make the cut (e.g. a ball joint with
+/// one marker beyond it, or a chain of unmarked vertebrae) are left out.
 std::vector<std::string> determinedJoints(const SomatoSystem& system, double min_singular = 1e-3);
 
 }  // namespace somato

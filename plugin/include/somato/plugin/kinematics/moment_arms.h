@@ -1,5 +1,5 @@
-// somato/plugin/kinematics/moment_arms.h -- moment arms of paths over a coordinate sweep, and the world
-// poses of all bodies of a state (for pictures and bodies.sto).
+// somato/plugin/kinematics/moment_arms.h -- moment arms of paths over a coordinate sweep, and the
+// world poses of all bodies of a state (for pictures and bodies.sto).
 //
 // Moment arm of path i about pose coordinate c (docs/method.md section 3, docs/model-tools.md):
 //   r_i(q) = -dl_i/dq_c = -J_i(q) du/dq_c
@@ -52,8 +52,8 @@ bool isRotationalCoordinate(const Topology& topology, int coordinate);
 
 /// du/dq_c at pose coordinates q (size ncoord): writes du_dq (resized to ndof on first use;
 /// rad/s per rad/s, or m/s per m/s). Throws std::out_of_range for a bad coordinate index.
-void speedsPerCoordinateRate(const Topology& topology, const Eigen::VectorXd& q,
-                             int coordinate, Eigen::VectorXd& du_dq);
+void speedsPerCoordinateRate(const Topology& topology, const Eigen::VectorXd& q, int coordinate,
+                             Eigen::VectorXd& du_dq);
 
 /// One sample of a sweep.
 struct MomentArmSample {
@@ -113,7 +113,7 @@ class MomentArms {
   SimTK::State state_;
   std::unique_ptr<VirtualLinkBalance> balance_;  ///< null: links fixed
   VirtualLinkStatus status_;
-  bool warm_ = false;                            ///< state_ holds balanced link poses
+  bool warm_ = false;  ///< state_ holds balanced link poses
   Eigen::VectorXd du_dq_, u_, q_, length_m_, moment_arm_m_;
 };
 

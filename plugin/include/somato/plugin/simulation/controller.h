@@ -1,5 +1,5 @@
-// somato/plugin/simulation/controller.h -- a muscle-tension feedback controller for forward dynamics:
-// tracks desired muscle tensions by computing the active tension input of each muscle.
+// somato/plugin/simulation/controller.h -- a muscle-tension feedback controller for forward
+// dynamics: tracks desired muscle tensions by computing the active tension input of each muscle.
 //
 // At every control instant (Simulation's report interval) with measured total tension
 // T = a + T_passive(state) (N) and desired tension T_d(t) (N), the active input is updated

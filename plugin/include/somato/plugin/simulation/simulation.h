@@ -1,6 +1,7 @@
-// somato/plugin/simulation/simulation.h -- forward dynamics of a somato Model (docs/method.md section 4):
-// the SomatoSystem with all wire/cartilage force elements (forces.h), gravity, bodies welded
-// to ground, an integrator, and recording of states, tensions, lengths and the energy budget.
+// somato/plugin/simulation/simulation.h -- forward dynamics of a somato Model (docs/method.md
+// section 4): the SomatoSystem with all wire/cartilage force elements (forces.h), gravity, bodies
+// welded to ground, an integrator, and recording of states, tensions, lengths and the energy
+// budget.
 //
 // Virtual links are massless and quasi-static by default (carried by the force element, not
 // in Simbody's tree); with SimulationOptions::quasi_static_virtual_links = false (or no
@@ -58,9 +59,9 @@ struct SimulationOptions {
   /// rad or m), u (rad/s, m/s) and the element's z of the local error estimate, u and z each
   /// relative to max(1, |y_i|); Simbody's integrators: their own norm).
   double accuracy = 1e-6;
-  double fixed_step_s = 0;         ///< > 0: fixed step size (no error control)
-  double max_step_s = 0;           ///< > 0: upper limit of the step
-  double report_interval_s = 0.01; ///< recording (and control) interval
+  double fixed_step_s = 0;          ///< > 0: fixed step size (no error control)
+  double max_step_s = 0;            ///< > 0: upper limit of the step
+  double report_interval_s = 0.01;  ///< recording (and control) interval
   /// Bodies welded to ground at the initial pose, in addition to the model's <fixed> bodies
   /// when use_model_fixed_bodies.
   std::vector<std::string> fixed_bodies;
@@ -78,7 +79,7 @@ struct SimulationOptions {
   /// massless limit is first order in it (arm_biceps, fast swing: ~4 % of the motion at
   /// 0.01 kg; see docs/forward-dynamics.md).
   double virtual_link_mass_kg = 0.01;
-  double virtual_link_radius_m = 0.01; ///< inertia = m r^2 I about the link origin
+  double virtual_link_radius_m = 0.01;  ///< inertia = m r^2 I about the link origin
   ForceElementOptions forces;
 };
 

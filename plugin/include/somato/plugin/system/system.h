@@ -84,7 +84,7 @@ class SomatoSystem {
   // Subsystem handles (the system owns the subsystems; destroyed before system_).
   std::unique_ptr<SimTK::SimbodyMatterSubsystem> matter_;
   std::unique_ptr<SimTK::GeneralForceSubsystem> forces_;
-  std::vector<SimTK::MobilizedBodyIndex> mobod_;   ///< per link
+  std::vector<SimTK::MobilizedBodyIndex> mobod_;  ///< per link
 };
 
 }  // namespace somato

@@ -1,5 +1,5 @@
-// somato/plugin/virtual_links/virtual_links.h -- poses and speeds of the virtual links, which motion
-// capture does not observe (docs/method.md sections 1 and 5).
+// somato/plugin/virtual_links/virtual_links.h -- poses and speeds of the virtual links, which
+// motion capture does not observe (docs/method.md sections 1 and 5).
 //
 // Rule (docs/inverse-dynamics.md, "Virtual-link poses and speeds"): with the skeleton held,
 // the massless virtual links sit at a minimum of the potential energy of the paths that
@@ -10,11 +10,11 @@
 // whose path tension is T_i = dphi_i/dl_i: for a wire T_i = k_i max(0, l_i - l0_i) + T_nom,i
 // (psi blends the kink over |l - l0| < delta/2 with a quadratic, so T is C1; delta =
 // slack_blend_m: the core path law's smoothedSpringTension of width delta/2, without damping
-// or toe region, somato/core/paths/path_law.h), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i. k_i: the path's stiffness
-// (the wire's, else the model's per-kind default, else 1 N/m), l0_i its slack / rest length
-// (else its length at the default pose), T_nom,i a constant nominal tension: the pretension
-// (default 1 N for wires, 0 for cartilage) that keeps a link determined when all its wires are
-// slack. At a minimum the paths' forces on every link balance: zero net force and moment.
+// or toe region, somato/core/paths/path_law.h), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i.
+// k_i: the path's stiffness (the wire's, else the model's per-kind default, else 1 N/m), l0_i its
+// slack / rest length (else its length at the default pose), T_nom,i a constant nominal tension:
+// the pretension (default 1 N for wires, 0 for cartilage) that keeps a link determined when all its
+// wires are slack. At a minimum the paths' forces on every link balance: zero net force and moment.
 // For a link whose points all sit at its origin (27 of human53's 28) V is a convex function of
 // the link positions when no cartilage touches it, so the balanced pose is unique and varies
 // continuously with the skeleton.
@@ -72,10 +72,10 @@ struct VirtualLinkOptions {
 /// Outcome of one frame's solve.
 struct VirtualLinkStatus {
   bool converged = true;
-  int iterations = 0;        ///< largest Newton iteration count over the link groups
-  int restarts = 0;          ///< groups restarted from their default poses
-  double max_residual = 0;   ///< max |g| at the end (N, N m); speeds: max |H u + dg/dt|
-  std::string reason;        ///< empty if converged; else which link and why
+  int iterations = 0;       ///< largest Newton iteration count over the link groups
+  int restarts = 0;         ///< groups restarted from their default poses
+  double max_residual = 0;  ///< max |g| at the end (N, N m); speeds: max |H u + dg/dt|
+  std::string reason;       ///< empty if converged; else which link and why
 };
 
 /// The balance rule for all virtual links of one SomatoSystem. Holds scratch: one object per
@@ -134,13 +134,13 @@ class VirtualLinkBalance {
 
  private:
   struct PathPoint {
-    int link;      ///< topology link (-1 ground)
-    int vl;        ///< index among the virtual links, -1 for a skeletal point
-    Vec3 p_L;      ///< in the link frame (m)
+    int link;  ///< topology link (-1 ground)
+    int vl;    ///< index among the virtual links, -1 for a skeletal point
+    Vec3 p_L;  ///< in the link frame (m)
   };
   struct Path {
-    int index;        ///< row of J
-    int begin, end;   ///< its points in points_
+    int index;       ///< row of J
+    int begin, end;  ///< its points in points_
   };
   struct Group {
     std::vector<int> vls;    ///< virtual link indices (0..count-1)
@@ -170,8 +170,7 @@ class VirtualLinkBalance {
   double evaluate(Group& grp, const Poses& poses, Derivative d, bool rate, double* scale,
                   Eigen::VectorXd& g) const;
   /// Newton from the given poses; returns converged; writes iterations and the reason.
-  bool newton(Group& grp, Poses& poses, int* iterations, double* residual,
-              const char** why) const;
+  bool newton(Group& grp, Poses& poses, int* iterations, double* residual, const char** why) const;
   /// Modified Newton / pseudo-inverse solve of grp.H x = -b into x (floor: relative
   /// eigenvalue floor; pinv: drop small eigenvalues instead of flooring them).
   void solveModified(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool pinv) const;
@@ -195,10 +194,11 @@ class VirtualLinkBalance {
   // Scratch (mutable: solves are const; one object per thread).
   mutable std::vector<Group> groups_;
   mutable Poses poses_, trial_, start_;
-  mutable std::vector<Vec3> fixed_p_, fixed_v_;      ///< per point: ground position, velocity
-  mutable std::vector<Vec3> wp_, wu_, we_;           ///< per point: position, segment dL/dd, dl/dp
-  mutable std::vector<double> wlen_;                 ///< per point: segment distance |d| (m)
-  mutable std::vector<Vec3> w_P_, v_P_;              ///< per link: parent's angular velocity, origin velocity as fixed on the parent
+  mutable std::vector<Vec3> fixed_p_, fixed_v_;  ///< per point: ground position, velocity
+  mutable std::vector<Vec3> wp_, wu_, we_;       ///< per point: position, segment dL/dd, dl/dp
+  mutable std::vector<double> wlen_;             ///< per point: segment distance |d| (m)
+  mutable std::vector<Vec3> w_P_,
+      v_P_;  ///< per link: parent's angular velocity, origin velocity as fixed on the parent
 };
 
 }  // namespace somato
