@@ -23,9 +23,10 @@ target_include_directories(somato_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(somato_test_support PUBLIC somato_core GTest::gtest tinyxml2::tinyxml2)
 target_compile_definitions(somato_test_support PUBLIC ${SOMATO_TEST_DEFS})
 
-# somato_add_tests(<name> GLOBS <globs...> [EXCLUDE <regex>] [LIBS <libs...>] [PCH <headers...>])
+# somato_add_tests(<name> GLOBS <globs...> [EXCLUDE <regex>] [LIBS <libs...>]
+#                  [PCH <headers...> | PCH_FROM <test program with the same flags>])
 function(somato_add_tests name)
-  cmake_parse_arguments(T "" "EXCLUDE" "GLOBS;LIBS;PCH" ${ARGN})
+  cmake_parse_arguments(T "" "EXCLUDE;PCH_FROM" "GLOBS;LIBS;PCH" ${ARGN})
   set(globs)
   foreach(g IN LISTS T_GLOBS)
     list(APPEND globs ${CMAKE_CURRENT_SOURCE_DIR}/${g})
@@ -41,7 +42,11 @@ function(somato_add_tests name)
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE somato_test_support GTest::gtest_main ${T_LIBS})
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <Eigen/Core> ${T_PCH})
+  if(T_PCH_FROM)
+    target_precompile_headers(${name} REUSE_FROM ${T_PCH_FROM})
+  else()
+    target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <Eigen/Core> ${T_PCH})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
   if(EXISTS ${CMAKE_SOURCE_DIR}/tools/CMakeLists.txt)
     add_dependencies(${name} somato)  # tests may run the command-line program
@@ -56,7 +61,9 @@ if(mujoco_FOUND)
 else()
   message(WARNING "MuJoCo (libmujoco-dev) not found: the oracle tests are not built")
 endif()
+# Same flags as the plugin tests: their precompiled header serves these two as well.
 somato_add_tests(somato_integration_tests GLOBS integration/test_*.cpp
-  LIBS somato_plugin PCH <Simbody.h>)
-somato_add_tests(somato_model_tests GLOBS models/test_*.cpp LIBS somato_plugin PCH <Simbody.h>)
+  LIBS somato_plugin PCH_FROM somato_plugin_tests)
+somato_add_tests(somato_model_tests GLOBS models/test_*.cpp LIBS somato_plugin
+  PCH_FROM somato_plugin_tests)
 somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_cli tinyxml2::tinyxml2)

@@ -122,8 +122,12 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_EQ(m.joints[m.findJoint("thorax")].type, JointType::Free);
   EXPECT_EQ(m.joints[m.findJoint("thorax")].child, "chest");
   for (const Joint& j : m.joints) {
-    if (j.child.rfind("toes_", 0) == 0) EXPECT_EQ(j.type, JointType::Pin) << j.name;
-    if (j.child.rfind("kneecap_", 0) == 0) EXPECT_EQ(j.type, JointType::Weld) << j.name;
+    if (j.child.rfind("toes_", 0) == 0) {
+      EXPECT_EQ(j.type, JointType::Pin) << j.name;
+    }
+    if (j.child.rfind("kneecap_", 0) == 0) {
+      EXPECT_EQ(j.type, JointType::Weld) << j.name;
+    }
   }
   EXPECT_EQ(m.bodies[m.findBody("head")].bones.size(), 23u);    // 22 skull bones + hyoid
   EXPECT_EQ(m.bodies[m.findBody("hand_r")].bones.size(), 27u);  // carpals, metacarpals, phalanges
@@ -222,10 +226,11 @@ TEST(Human53, LeftSideIsTheExactMirrorOfTheRight) {
   // At the neutral pose (symmetric) the twins have equal lengths through Simbody.
   Human& h = neutral();
   for (const Wire& w : m.wires)
-    if (hasSuffix(w.name, "_r"))
+    if (hasSuffix(w.name, "_r")) {
       EXPECT_NEAR(h.kin.data().length_m[h.row(w.name)],
                   h.kin.data().length_m[h.row(mirrorName(w.name, {}))], 1e-12)
           << w.name;
+    }
   // The Plug-in-Gait markers, both sides.
   for (const char* k :
        {"LFHD", "RFHD", "LBHD", "RBHD", "C7",   "T10",  "CLAV", "STRN", "RBAK", "LSHO",
@@ -306,8 +311,9 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
     } else {
       EXPECT_NEAR(slack, l, 1e-12) << m.wires[w].name;
     }
-    if (m.wires[w].kind == WireKind::Muscle)
+    if (m.wires[w].kind == WireKind::Muscle) {
       EXPECT_GT(m.wires[w].max_isometric_force_N.value_or(0), 0);
+    }
   }
   // The neutral pose is the anatomical position: all body frames aligned with the world.
   for (const Link& L : h.system.topology().links)
@@ -985,7 +991,7 @@ struct OsimModel {
           break;
         }
         Point pt{last(text(p->FirstChildElement("socket_parent_frame"))),
-                 vec(p->FirstChildElement("location"))};
+                 vec(p->FirstChildElement("location")), ""};
         if (kind == "ConditionalPathPoint") {
           pt.conditional = true;
           pt.coordinate = last(text(p->FirstChildElement("socket_coordinate")));
