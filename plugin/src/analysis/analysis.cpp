@@ -235,15 +235,16 @@ std::vector<std::string> PlateAssignmentReport::lines() const {
   return out;
 }
 
-int DistributionRun::failedFrames() const {
+namespace {
+int countFailed(const std::vector<FrameStatus>& status) {
   return static_cast<int>(
       std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
 }
+}  // namespace
 
-int AnalysisResult::failedFrames() const {
-  return static_cast<int>(
-      std::count_if(status.begin(), status.end(), [](const FrameStatus& s) { return !s.ok(); }));
-}
+int DistributionRun::failedFrames() const { return countFailed(status); }
+
+int AnalysisResult::failedFrames() const { return countFailed(status); }
 
 const std::vector<std::string>& distributionMetricLabels() {
   static const std::vector<std::string> labels = {
@@ -373,8 +374,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       DistributionFrame& frame = ws.frame_;
       frame.time_s = state.getTime();
       frame.index = in.index;
-      frame.theta = system_.getCoordinates(state);
-      frame.theta_dot = system_.getSpeeds(state);
+      frame.theta = out.q;  // the balanced pose and speeds, read from the state above
+      frame.theta_dot = out.u;
       for (int k = 0; k < nm; ++k)
         out.distribution[k] = ws.distributors_[k].solve(ws.kin_.data().J, ws.tau_w_, frame);
       distributed = true;
