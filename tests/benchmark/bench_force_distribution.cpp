@@ -106,12 +106,11 @@ void run(benchmark::State& st, const Sequence* q, std::string name, Distribution
       cpu.push_back(threadCpuSeconds() - c0);
       times.push_back(r.solve_time_s);
       iterations += r.iterations;
-      failures += r.status != DistributionStatus::Solved;
-      if (pass == 0 && r.status != DistributionStatus::Solved)
-        failed.push_back("frame " + std::to_string(k) + ": " + toString(r.status) + ": " +
-                         r.reason);
+      failures += r.status.code != StatusCode::Ok;
+      if (pass == 0 && r.status.code != StatusCode::Ok)
+        failed.push_back("frame " + std::to_string(k) + ": " + r.status.str());
       if (pass == 0)
-        objective.push_back(r.status == DistributionStatus::Solved ? r.objective : std::nan(""));
+        objective.push_back(r.status.code == StatusCode::Ok ? r.objective : std::nan(""));
       worst_kkt = std::max(worst_kkt, r.kkt_residual);
       ++solves;
     }

@@ -47,8 +47,8 @@ TEST_F(ActiveSetHuman, MatchesIpoptRelaxedQP) {
               : Eigen::VectorXd(-(J.transpose() * test::randomTensions(c_->problem, 200 + k)));
     const DistributionResult a = fast.solve(J, tau);
     const DistributionResult b = ref.solve(J, tau);
-    ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-    ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     SCOPED_TRACE("problem " + std::to_string(k));
     EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
     EXPECT_LE(a.objective, b.objective * (1 + 1e-12));  // Ipopt's is an interior approximation
@@ -77,8 +77,8 @@ TEST_F(ActiveSetHuman, MatchesIpoptWeightedSquares) {
   const Eigen::VectorXd tau = test::randomTorques(c_->ng(), 32);
   const DistributionResult a = fast.solve(J, tau);
   const DistributionResult b = ref.solve(J, tau);
-  ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-  ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+  ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+  ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
   EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
   EXPECT_LE(a.kkt_residual, 1e-9);
   const Eigen::VectorXd h = p.max_force_N.array().square().inverse().matrix();
@@ -105,8 +105,8 @@ TEST_F(ActiveSetHuman, WarmStartOverSequence) {
     frame.index = f;
     const DistributionResult a = warm.solve(J, tau, frame);
     const DistributionResult b = cold.solve(J, tau, frame);
-    ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-    ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     EXPECT_NEAR(a.objective, b.objective, 1e-10 * b.objective);
     EXPECT_LE(a.kkt_residual, 1e-9);
     if (f > 0) {
@@ -127,7 +127,7 @@ TEST_F(ActiveSetHuman, LargerWeightSmallerResidual) {
     p.w_QP = w;
     ForceDistributor fd(p, DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);
     const DistributionResult r = fd.solve(J, tau);
-    ASSERT_EQ(r.status, DistributionStatus::Solved) << r.reason;
+    ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.message;
     EXPECT_LT(r.torque_residual_sq, last_res) << "w = " << w;
     EXPECT_GT(r.tension_deviation_sq, last_dev) << "w = " << w;
     last_res = r.torque_residual_sq;
@@ -152,8 +152,8 @@ TEST(ActiveSet, NominalTensionsAndWeightsMatchIpopt) {
   frame.time_s = 0.5;
   const DistributionResult a = fast.solve(J, tau, frame);
   const DistributionResult b = ref.solve(J, tau, frame);
-  ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-  ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+  ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+  ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
   EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
   EXPECT_LE(a.kkt_residual, 1e-9);
   // the metric uses T_s of this frame: 1.5 * constant
@@ -185,7 +185,7 @@ TEST(ActiveSetHuman53, MotionFramesSatisfyKKT) {
     for (size_t k = 0; k < m.J.size(); ++k) {
       SCOPED_TRACE("frame " + std::to_string(k));
       const DistributionResult a = fast.solve(m.J[k], m.tau[k]);
-      ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+      ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
       EXPECT_LE(a.kkt_residual, 1e-9);
       EXPECT_LE(kktError(p, m.J[k], m.tau[k], h, Eigen::VectorXd::Zero(m.nl()),
                          qp ? p.w_QP : p.w_residual, a.tension_N),

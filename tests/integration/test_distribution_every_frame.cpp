@@ -98,9 +98,9 @@ Deviations checkEveryFrame(const Motion& m, DistributionFormulation form) {
     SCOPED_TRACE(m.name + " frame " + std::to_string(k));
     const DistributionResult a = fast.solve(m.J[k], m.tau[k], m.frame[k]);
     const DistributionResult b = ref.solve(m.J[k], m.tau[k], m.frame[k]);
-    EXPECT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-    EXPECT_EQ(b.status, DistributionStatus::Solved) << b.reason;
-    if (a.status != DistributionStatus::Solved || b.status != DistributionStatus::Solved) continue;
+    EXPECT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    EXPECT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
+    if (a.status.code != StatusCode::Ok || b.status.code != StatusCode::Ok) continue;
     const double rel = std::abs(a.objective - b.objective) / std::abs(b.objective);
     EXPECT_LE(rel, 1e-8) << "active set " << a.objective << ", Ipopt " << b.objective;
     // Ipopt's point is an interior approximation: never (meaningfully) below the optimum

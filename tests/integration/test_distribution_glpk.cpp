@@ -37,9 +37,9 @@ TEST(Glpk, MatchesIpoptOnExactAndRelaxedLP) {
       if (f == DF::RelaxedLP) p.w_LP = 1e3;
       const DistributionResult g = solveOnce(p, f, DS::Glpk, J, tau);
       const DistributionResult i = solveOnce(p, f, DS::Ipopt, J, tau);
-      ASSERT_EQ(g.status, DistributionStatus::Solved) << toString(f) << ": " << g.reason;
-      ASSERT_EQ(i.status, DistributionStatus::Solved) << toString(f) << ": " << i.reason;
-      EXPECT_EQ(i.reason, "");
+      ASSERT_EQ(g.status.code, StatusCode::Ok) << toString(f) << ": " << g.status.message;
+      ASSERT_EQ(i.status.code, StatusCode::Ok) << toString(f) << ": " << i.status.message;
+      EXPECT_EQ(i.status.message, "");
       // Ipopt's interior-point answer to a degenerate LP sits slightly above the simplex
       // vertex (measured up to 3e-5 relative); the simplex optimum is never worse
       EXPECT_NEAR(g.objective, i.objective, 1e-4 * i.objective) << toString(f) << " k " << k;
@@ -65,8 +65,8 @@ TEST(Glpk, RelaxedLPPenaltyIsExact) {
   const Eigen::VectorXd tau = -(J.transpose() * test::randomTensions(c.problem, 3, 100));
   const DistributionResult g = solveOnce(c.problem, DF::RelaxedLP, DS::Glpk, J, tau);
   const DistributionResult i = solveOnce(c.problem, DF::ExactLP, DS::Ipopt, J, tau);
-  ASSERT_EQ(g.status, DistributionStatus::Solved) << g.reason;
-  ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
+  ASSERT_EQ(g.status.code, StatusCode::Ok) << g.status.message;
+  ASSERT_EQ(i.status.code, StatusCode::Ok) << i.status.message;
   // the simplex feasibility tolerance on the residual rows, times w_LP = 1e8, bounds the gap
   EXPECT_NEAR(g.objective, i.objective,
               1e-6 * i.objective + c.problem.w_LP * 1e-10 * (1 + tau.lpNorm<1>()));
@@ -79,7 +79,7 @@ TEST(Glpk, ExactLPSolutionIsAVertex) {
   const SparseMatrixRM J = c.jacobian(4);
   const Eigen::VectorXd tau = -(J.transpose() * test::randomTensions(c.problem, 5, 100, 0.0));
   const DistributionResult g = solveOnce(c.problem, DF::ExactLP, DS::Glpk, J, tau);
-  ASSERT_EQ(g.status, DistributionStatus::Solved) << g.reason;
+  ASSERT_EQ(g.status.code, StatusCode::Ok) << g.status.message;
   int nonzero = 0;
   for (int i = 0; i < c.nl(); ++i) nonzero += std::abs(g.tension_N[i]) > 1e-9;
   EXPECT_LE(nonzero, c.ng());
@@ -91,10 +91,10 @@ TEST(Glpk, InfeasibleExactLP) {
   const SparseMatrixRM J = c.jacobian(1);
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 2, 10);
   const DistributionResult e = solveOnce(c.problem, DF::ExactLP, DS::Glpk, J, tau);
-  EXPECT_EQ(e.status, DistributionStatus::Infeasible) << e.reason;
-  EXPECT_NE(e.reason.find("infeasible"), std::string::npos) << e.reason;
+  EXPECT_EQ(e.status.code, StatusCode::Infeasible) << e.status.message;
+  EXPECT_NE(e.status.message.find("infeasible"), std::string::npos) << e.status.message;
   const DistributionResult r = solveOnce(c.problem, DF::RelaxedLP, DS::Glpk, J, tau);
-  EXPECT_EQ(r.status, DistributionStatus::Solved) << r.reason;
+  EXPECT_EQ(r.status.code, StatusCode::Ok) << r.status.message;
   // pulling the other way is infeasible too: tau = +J^T T* for T* >= 0 on a model whose
   // wires can only pull (checked against Ipopt's verdict on the same data)
 }
@@ -114,8 +114,8 @@ TEST(Glpk, WarmStartSameOptimumFewerIterations) {
     const Eigen::VectorXd tau = -(J.transpose() * T0) + test::randomTorques(c.ng(), 10, 0.5);
     const DistributionResult a = warm.solve(J, tau);
     const DistributionResult b = cold.solve(J, tau);
-    ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-    ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     // simplex feasibility tolerance (1e-9 relative) on each of the N_G residual rows, times
     // w_LP = 1e8, bounds how well two optimal bases can agree
     EXPECT_NEAR(a.objective, b.objective,
@@ -138,8 +138,8 @@ TEST(Glpk, NominalTensionsMatchIpopt) {
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 7, 10);
   const DistributionResult g = solveOnce(p, DF::RelaxedLP, DS::Glpk, J, tau);
   const DistributionResult i = solveOnce(p, DF::RelaxedLP, DS::Ipopt, J, tau);
-  ASSERT_EQ(g.status, DistributionStatus::Solved) << g.reason;
-  ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
+  ASSERT_EQ(g.status.code, StatusCode::Ok) << g.status.message;
+  ASSERT_EQ(i.status.code, StatusCode::Ok) << i.status.message;
   EXPECT_NEAR(g.objective, i.objective, 1e-6 * i.objective);
 }
 
@@ -164,10 +164,10 @@ TEST(GlpkHuman53, UnreachableMotionFramesSolveExactly) {
       SCOPED_TRACE("x" + std::to_string(scale) + " frame " + std::to_string(k));
       const Eigen::VectorXd tau = scale * m.tau[k];
       const DistributionResult a = warm.solve(m.J[k], tau);
-      ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+      ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
       EXPECT_LE(a.kkt_residual, 1e-7);
       const DistributionResult b = cold.solve(m.J[k], tau);
-      ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+      ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
       EXPECT_LE(b.kkt_residual, 1e-7);
       EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
       for (int i = 0; i < m.nl(); ++i)
@@ -197,11 +197,11 @@ TEST(GlpkKick, HardFramesSolveExactly) {
     SCOPED_TRACE("kick frame " + std::to_string(k));
     ForceDistributor warm(m.problem, DF::RelaxedLP, DS::Glpk);
     ForceDistributor cold(m.problem, DF::RelaxedLP, DS::Glpk, cold_opt);
-    ASSERT_EQ(warm.solve(m.J[k - 1], m.tau[k - 1]).status, DistributionStatus::Solved);
+    ASSERT_EQ(warm.solve(m.J[k - 1], m.tau[k - 1]).status.code, StatusCode::Ok);
     const DistributionResult a = warm.solve(m.J[k], m.tau[k]);
     const DistributionResult b = cold.solve(m.J[k], m.tau[k]);
-    ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
-    ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     EXPECT_LE(a.kkt_residual, 1e-8);
     EXPECT_LE(b.kkt_residual, 1e-8);
     EXPECT_LE(std::abs(a.objective - b.objective), 1e-9 * std::abs(b.objective));

@@ -36,7 +36,7 @@ TEST_F(IpoptMedium, AllFormulationsSolveAReachableTorque) {
   for (DF f : {DF::ExactQP, DF::ExactLP, DF::RelaxedLP, DF::RelaxedQP, DF::WeightedSquares,
                DF::WeightedCubes, DF::MinMax}) {
     const DistributionResult r = solveOnce(c_.problem, f, DS::Ipopt, J_, feasible_tau_);
-    ASSERT_EQ(r.status, DistributionStatus::Solved) << toString(f) << ": " << r.reason;
+    ASSERT_EQ(r.status.code, StatusCode::Ok) << toString(f) << ": " << r.status.message;
     EXPECT_LE(r.kkt_residual, 1e-6) << toString(f);
     for (int i = 0; i < c_.nl(); ++i)
       if (c_.problem.kind[i] == PathKind::PullOnly) EXPECT_GE(r.tension_N[i], -1e-7) << toString(f);
@@ -52,8 +52,8 @@ TEST_F(IpoptMedium, RelaxedFormsTendToExactOnes) {
   DistributionProblem p = c_.problem;
   const DistributionResult lp = solveOnce(p, DF::ExactLP, DS::Ipopt, J_, feasible_tau_);
   const DistributionResult qp = solveOnce(p, DF::ExactQP, DS::Ipopt, J_, feasible_tau_);
-  ASSERT_EQ(lp.status, DistributionStatus::Solved);
-  ASSERT_EQ(qp.status, DistributionStatus::Solved);
+  ASSERT_EQ(lp.status.code, StatusCode::Ok);
+  ASSERT_EQ(qp.status.code, StatusCode::Ok);
   p.w_QP = 1e9;
   const DistributionResult rqp = solveOnce(p, DF::RelaxedQP, DS::Ipopt, J_, feasible_tau_);
   // relaxed objective is sum (T - T_s)^2 (no 1/2): -> 2 * exact objective
@@ -72,12 +72,12 @@ TEST(Ipopt, InfeasibleExactRelaxedSolve) {
   const Eigen::VectorXd tau = test::randomTorques(c.ng(), 2, 10);
   for (DF f : {DF::ExactQP, DF::ExactLP}) {
     const DistributionResult r = solveOnce(c.problem, f, DS::Ipopt, J, tau);
-    EXPECT_EQ(r.status, DistributionStatus::Infeasible) << toString(f) << ": " << r.reason;
-    EXPECT_NE(r.reason.find("infeasible"), std::string::npos) << r.reason;
+    EXPECT_EQ(r.status.code, StatusCode::Infeasible) << toString(f) << ": " << r.status.message;
+    EXPECT_NE(r.status.message.find("infeasible"), std::string::npos) << r.status.message;
   }
   for (DF f : {DF::RelaxedLP, DF::RelaxedQP, DF::WeightedSquares, DF::WeightedCubes, DF::MinMax}) {
     const DistributionResult r = solveOnce(c.problem, f, DS::Ipopt, J, tau);
-    EXPECT_EQ(r.status, DistributionStatus::Solved) << toString(f) << ": " << r.reason;
+    EXPECT_EQ(r.status.code, StatusCode::Ok) << toString(f) << ": " << r.status.message;
     EXPECT_GT(r.torque_residual_sq, 1e-3) << toString(f);
   }
 }
@@ -95,8 +95,8 @@ TEST(Ipopt, WeightsTradeResidualForDeviation) {
     p.w_LP = w;
     const DistributionResult qp = solveOnce(p, DF::RelaxedQP, DS::Ipopt, J, tau);
     const DistributionResult lp = solveOnce(p, DF::RelaxedLP, DS::Ipopt, J, tau);
-    ASSERT_EQ(qp.status, DistributionStatus::Solved) << qp.reason;
-    ASSERT_EQ(lp.status, DistributionStatus::Solved) << lp.reason;
+    ASSERT_EQ(qp.status.code, StatusCode::Ok) << qp.status.message;
+    ASSERT_EQ(lp.status.code, StatusCode::Ok) << lp.status.message;
     EXPECT_LT(qp.torque_residual_sq, last_qp) << "w = " << w;
     EXPECT_GT(qp.tension_deviation_sq, last_dev) << "w = " << w;
     EXPECT_LE(lp.torque_residual_sq, last_lp * (1 + 1e-6) + 1e-12) << "w = " << w;
@@ -109,7 +109,7 @@ TEST(Ipopt, WeightsTradeResidualForDeviation) {
 // Min-max: at the optimum the largest |T/F| is shared by several paths (the load is levelled).
 TEST_F(IpoptMedium, MinMaxLevelsTheLoad) {
   const DistributionResult r = solveOnce(c_.problem, DF::MinMax, DS::Ipopt, J_, feasible_tau_);
-  ASSERT_EQ(r.status, DistributionStatus::Solved) << r.reason;
+  ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.message;
   const Eigen::ArrayXd act = (r.tension_N.array() / c_.problem.max_force_N.array()).abs();
   const double s = act.maxCoeff();
   int at_max = 0;

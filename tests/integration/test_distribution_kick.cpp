@@ -101,8 +101,8 @@ TEST(DistributionKick, FramesEqualTheCommandsOutput) {
     for (int f = 0; f < m.frames(); ++f) {
       SCOPED_TRACE("frame " + std::to_string(f));
       const DistributionResult& a = fd.solve(m.J[f], m.tau[f], m.frame[f]);
-      EXPECT_EQ(static_cast<double>(a.status), M.data(f, status)) << a.reason;
-      if (a.status != DistributionStatus::Solved) continue;
+      EXPECT_EQ(static_cast<double>(a.status.code), M.data(f, status)) << a.status.message;
+      if (a.status.code != StatusCode::Ok) continue;
       const Eigen::VectorXd d = T.data.row(f).transpose() - a.tension_N;
       EXPECT_LE(maxAbs(d), 1e-9 * (1 + maxAbs(a.tension_N)));
       EXPECT_NEAR(M.data(f, residual), a.torque_residual_sq, 1e-9 * (1 + a.torque_residual_sq));
@@ -127,12 +127,12 @@ TEST(DistributionKick, ActiveSetMatchesIpoptOnKickFrames) {
   for (int f = 0; f < m.frames(); ++f) {
     SCOPED_TRACE("frame " + std::to_string(f));
     const DistributionResult a = fast.solve(m.J[f], m.tau[f], m.frame[f]);
-    ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
     EXPECT_LE(a.kkt_residual, 1e-9);
     EXPECT_GT(a.at_bound, 0);
     if (f % 4 != 0) continue;
     const DistributionResult b = ref.solve(m.J[f], m.tau[f], m.frame[f]);
-    ASSERT_EQ(b.status, DistributionStatus::Solved) << b.reason;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     EXPECT_LE(std::abs(a.objective - b.objective), 1e-8 * std::abs(b.objective));
     EXPECT_LE(a.objective, b.objective * (1 + 1e-12));
   }

@@ -39,9 +39,9 @@ TEST(Nlopt, WeightedSquaresThreeSolversAgree) {
   const DistributionResult i = solveOnce(s.c.problem, DF::WeightedSquares, DS::Ipopt, s.J, s.tau);
   const DistributionResult a =
       solveOnce(s.c.problem, DF::WeightedSquares, DS::ActiveSet, s.J, s.tau);
-  ASSERT_EQ(n.status, DistributionStatus::Solved) << n.reason;
-  ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
-  ASSERT_EQ(a.status, DistributionStatus::Solved) << a.reason;
+  ASSERT_EQ(n.status.code, StatusCode::Ok) << n.status.message;
+  ASSERT_EQ(i.status.code, StatusCode::Ok) << i.status.message;
+  ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
   EXPECT_NEAR(a.objective, i.objective, 1e-8 * i.objective);
   EXPECT_NEAR(n.objective, a.objective, 1e-6 * a.objective);
   EXPECT_LE(a.objective, n.objective * (1 + 1e-12));  // the exact method is never worse
@@ -53,8 +53,8 @@ TEST(Nlopt, WeightedCubesMatchesIpopt) {
   Small s;
   const DistributionResult n = solveOnce(s.c.problem, DF::WeightedCubes, DS::NLopt, s.J, s.tau);
   const DistributionResult i = solveOnce(s.c.problem, DF::WeightedCubes, DS::Ipopt, s.J, s.tau);
-  ASSERT_EQ(n.status, DistributionStatus::Solved) << n.reason;
-  ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
+  ASSERT_EQ(n.status.code, StatusCode::Ok) << n.status.message;
+  ASSERT_EQ(i.status.code, StatusCode::Ok) << i.status.message;
   EXPECT_NEAR(n.objective, i.objective, 1e-6 * i.objective);
   EXPECT_LE(i.kkt_residual, 1e-6);
   // cubes spread the load more evenly than squares: smaller largest activation
@@ -70,8 +70,8 @@ TEST(Nlopt, MinMaxMatchesIpopt) {
   Small s;
   const DistributionResult n = solveOnce(s.c.problem, DF::MinMax, DS::NLopt, s.J, s.tau);
   const DistributionResult i = solveOnce(s.c.problem, DF::MinMax, DS::Ipopt, s.J, s.tau);
-  ASSERT_EQ(n.status, DistributionStatus::Solved) << n.reason;
-  ASSERT_EQ(i.status, DistributionStatus::Solved) << i.reason;
+  ASSERT_EQ(n.status.code, StatusCode::Ok) << n.status.message;
+  ASSERT_EQ(i.status.code, StatusCode::Ok) << i.status.message;
   EXPECT_NEAR(n.objective, i.objective, 1e-5 * i.objective);
 }
 

@@ -85,23 +85,23 @@ TEST(ForceDistribution, BadNumbersGiveInvalidInput) {
   Eigen::VectorXd bad = tau;
   bad[2] = std::numeric_limits<double>::quiet_NaN();
   const DistributionResult r1 = fd.solve(J, bad, frame);
-  EXPECT_EQ(r1.status, DistributionStatus::InvalidInput);
-  EXPECT_NE(r1.reason.find("frame 7"), std::string::npos) << r1.reason;
-  EXPECT_NE(r1.reason.find("tau_G[2]"), std::string::npos) << r1.reason;
+  EXPECT_EQ(r1.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(r1.status.message.find("frame 7"), std::string::npos) << r1.status.message;
+  EXPECT_NE(r1.status.message.find("tau_G[2]"), std::string::npos) << r1.status.message;
   EXPECT_TRUE(r1.tension_N.array().isNaN().all());
 
   SparseMatrixRM Jbad = J;
   Jbad.valuePtr()[5] = std::numeric_limits<double>::infinity();
   const DistributionResult r2 = fd.solve(Jbad, tau, frame);
-  EXPECT_EQ(r2.status, DistributionStatus::InvalidInput);
-  EXPECT_NE(r2.reason.find("J("), std::string::npos) << r2.reason;
+  EXPECT_EQ(r2.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(r2.status.message.find("J("), std::string::npos) << r2.status.message;
 
   const DistributionResult r3 = fd.solve(J, Eigen::VectorXd::Zero(c.ng() + 1), frame);
-  EXPECT_EQ(r3.status, DistributionStatus::InvalidInput);
-  EXPECT_NE(r3.reason.find("columns"), std::string::npos) << r3.reason;
+  EXPECT_EQ(r3.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(r3.status.message.find("columns"), std::string::npos) << r3.status.message;
 
   const DistributionResult r4 = fd.solve(J, tau, frame);
-  EXPECT_EQ(r4.status, DistributionStatus::Solved) << r4.reason;
+  EXPECT_EQ(r4.status.code, StatusCode::Ok) << r4.status.message;
   EXPECT_TRUE(r4.tension_N.allFinite());
 
   DistributionProblem p = c.problem;
@@ -109,15 +109,15 @@ TEST(ForceDistribution, BadNumbersGiveInvalidInput) {
                          Eigen::VectorXd& Ts) { Ts[1] = std::nan(""); };
   ForceDistributor fd2(p, DF::RelaxedQP, DS::Ipopt);
   const DistributionResult r5 = fd2.solve(J, tau, frame);
-  EXPECT_EQ(r5.status, DistributionStatus::InvalidInput);
-  EXPECT_NE(r5.reason.find("path 1"), std::string::npos) << r5.reason;
+  EXPECT_EQ(r5.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(r5.status.message.find("path 1"), std::string::npos) << r5.status.message;
   p.nominal_tension = [](double, const Eigen::VectorXd&, const Eigen::VectorXd&, Eigen::VectorXd&) {
     throw std::runtime_error("no EMG for this frame");
   };
   ForceDistributor fd3(p, DF::RelaxedQP, DS::Ipopt);
   const DistributionResult r6 = fd3.solve(J, tau, frame);
-  EXPECT_EQ(r6.status, DistributionStatus::InvalidInput);
-  EXPECT_NE(r6.reason.find("no EMG"), std::string::npos) << r6.reason;
+  EXPECT_EQ(r6.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(r6.status.message.find("no EMG"), std::string::npos) << r6.status.message;
 }
 
 // The metrics against hand computation on a 3-path, 2-DOF problem.
@@ -165,7 +165,7 @@ TEST(ForceDistribution, ExactQPRoundTripHumanSized) {
   const Eigen::VectorXd tau = -(J.transpose() * Tstar);
   ForceDistributor fd(c.problem, DF::ExactQP, DS::Ipopt);
   const DistributionResult r = fd.solve(J, tau);
-  ASSERT_EQ(r.status, DistributionStatus::Solved) << r.reason;
+  ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.message;
   EXPECT_LE(std::sqrt(r.torque_residual_sq), 1e-8 * (1 + tau.norm()));
   // objective <= that of T* (T* is feasible)
   EXPECT_LE(r.objective, 0.5 * Tstar.squaredNorm() + 1e-6);
@@ -220,7 +220,8 @@ TEST(ForceDistribution, WeightedSquaresIsRelaxedQPWithForceWeights) {
     r.push_back(ForceDistributor(ws, DF::WeightedSquares, s).solve(J, tau));
     r.push_back(ForceDistributor(qp, DF::RelaxedQP, s).solve(J, tau));
   }
-  for (const DistributionResult& x : r) ASSERT_EQ(x.status, DistributionStatus::Solved) << x.reason;
+  for (const DistributionResult& x : r)
+    ASSERT_EQ(x.status.code, StatusCode::Ok) << x.status.message;
   const DistributionResult& ref = r[0];  // active set, weighted squares
   EXPECT_LE(ref.kkt_residual, 1e-9);
   EXPECT_GT(ref.at_bound, 0);               // the bounds matter

@@ -95,24 +95,6 @@ const char* toString(DistributionSolver s) {
   return "?";
 }
 
-const char* toString(DistributionStatus s) {
-  switch (s) {
-    case DistributionStatus::Solved:
-      return "solved";
-    case DistributionStatus::Infeasible:
-      return "infeasible";
-    case DistributionStatus::IterationLimit:
-      return "iteration-limit";
-    case DistributionStatus::InvalidInput:
-      return "invalid-input";
-    case DistributionStatus::NumericalFailure:
-      return "numerical-failure";
-    case DistributionStatus::Unsupported:
-      return "unsupported";
-  }
-  return "?";
-}
-
 DistributionFormulation parseFormulation(const std::string& text) {
   for (auto f : {DistributionFormulation::ExactQP, DistributionFormulation::ExactLP,
                  DistributionFormulation::RelaxedLP, DistributionFormulation::RelaxedQP,
@@ -366,13 +348,13 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
   const int nl = static_cast<int>(m.problem.kind.size());
   const int ng = static_cast<int>(J.cols());
   res.iterations = 0;
-  res.reason.clear();
+  res.status.message.clear();
   res.objective = res.torque_residual_sq = res.tension_deviation_sq = res.kkt_residual = 0;
   res.at_bound = 0;
   if (res.tension_N.size() != nl) res.tension_N.setZero(nl);
   auto invalid = [&](const std::string& why) -> const DistributionResult& {
-    res.status = DistributionStatus::InvalidInput;
-    res.reason = frameLabel(frame) + ": " + why;
+    res.status.code = StatusCode::InvalidInput;
+    res.status.message = frameLabel(frame) + ": " + why;
     res.tension_N.setConstant(std::numeric_limits<double>::quiet_NaN());
     res.objective = res.torque_residual_sq = res.tension_deviation_sq = res.kkt_residual =
         std::numeric_limits<double>::quiet_NaN();
@@ -435,13 +417,13 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
   try {
     br = m.backend->solve(fp, res.tension_N);
   } catch (const std::exception& e) {
-    br.status = DistributionStatus::NumericalFailure;
-    br.reason = std::string("solver threw: ") + e.what();
+    br.status.code = StatusCode::NumericalFailure;
+    br.status.message = std::string("solver threw: ") + e.what();
     m.backend->reset();
   }
   res.status = br.status;
   res.iterations = br.iterations;
-  if (!br.reason.empty()) res.reason = frameLabel(frame) + ": " + br.reason;
+  if (!br.status.message.empty()) res.status.message = frameLabel(frame) + ": " + br.status.message;
   if (res.tension_N.size() == nl && res.tension_N.allFinite()) {
     const DistributionMetrics met =
         evaluateDistribution(m.problem, m.formulation, J, tau_G, m.T_s, res.tension_N);
@@ -457,9 +439,9 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
     res.tension_N.setConstant(nl, std::numeric_limits<double>::quiet_NaN());
     res.objective = res.torque_residual_sq = res.tension_deviation_sq = res.kkt_residual =
         std::numeric_limits<double>::quiet_NaN();
-    if (res.status == DistributionStatus::Solved) {
-      res.status = DistributionStatus::NumericalFailure;
-      res.reason = frameLabel(frame) + ": solver returned non-finite tensions";
+    if (res.status.code == StatusCode::Ok) {
+      res.status.code = StatusCode::NumericalFailure;
+      res.status.message = frameLabel(frame) + ": solver returned non-finite tensions";
     }
   }
   if (!allFinite(res.tension_N)) m.backend->reset();

@@ -330,7 +330,9 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
   checkSize(in.u, topo.ndof, "u");
   checkSize(in.udot, topo.ndof, "udot");
   const int nm = static_cast<int>(ws.distributors_.size());
-  out.status = {in.index, in.time_s, FrameCode::Solved, ""};
+  out.status = FrameStatus{};
+  out.status.frame = in.index;
+  out.status.time_s = in.time_s;
   out.vl_pose = out.vl_speed = VirtualLinkStatus{};
   out.q = in.q;
   out.u = in.u;
@@ -381,22 +383,23 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       distributed = true;
     }
   } catch (const std::exception& e) {
-    out.status.code = FrameCode::InverseDynamicsFailed;
+    out.status.code = StatusCode::InverseDynamicsFailed;
     out.status.message = e.what();
   }
   // Per method: the distribution's code, its reason, the inverse dynamics' message.
   for (int k = 0; k < nm; ++k) {
     FrameStatus& s = out.distribution_status[k];
-    s = {in.index, in.time_s, FrameCode::Solved, ""};
+    s = FrameStatus{};
+    s.frame = in.index;
+    s.time_s = in.time_s;
     if (!distributed) {
-      s.code = FrameCode::InverseDynamicsFailed;
+      s.code = StatusCode::InverseDynamicsFailed;
       s.message = "inverse dynamics failed: " + out.status.message;
       continue;
     }
     const DistributionResult& d = out.distribution[k];
-    s.code = frameCode(d.status);
-    if (d.status != DistributionStatus::Solved)
-      s.message = std::string(toString(d.status)) + (d.reason.empty() ? "" : ": " + d.reason);
+    s.code = d.status.code;
+    if (d.status.code != StatusCode::Ok) s.message = d.status.str();
     if (!out.status.message.empty())  // e.g. virtual links not balanced: J is of the last iterate
       s.message += (s.message.empty() ? "" : "; ") + out.status.message;
   }
@@ -464,13 +467,13 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
     for (std::size_t k = 0; k < r.distributions.size(); ++k) {
       DistributionRun& d = r.distributions[k];
       d.status[f] = out.distribution_status[k];
-      if (d.status[f].code == FrameCode::InverseDynamicsFailed) {
-        d.metrics(f, 0) = static_cast<int>(FrameCode::InverseDynamicsFailed);
+      if (d.status[f].code == StatusCode::InverseDynamicsFailed) {
+        d.metrics(f, 0) = static_cast<int>(StatusCode::InverseDynamicsFailed);
         continue;
       }
       const DistributionResult& s = out.distribution[k];
       if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.transpose();
-      d.metrics.row(f) << static_cast<int>(s.status), s.iterations, s.solve_time_s,
+      d.metrics.row(f) << static_cast<int>(s.status.code), s.iterations, s.solve_time_s,
           s.torque_residual_sq, s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual;
     }
     if (per_frame) per_frame(out, ws);

@@ -160,12 +160,12 @@ TEST(Analysis, FailingFramesHaveACodeAndAMessageNamingTheFrame) {
   ASSERT_GE(bad.link, 0);
   in.loads = {bad};
   analysis.analyzeFrame(ws, in, out);
-  EXPECT_EQ(out.status.code, FrameCode::InverseDynamicsFailed);
+  EXPECT_EQ(out.status.code, StatusCode::InverseDynamicsFailed);
   EXPECT_FALSE(out.status.ok());
   EXPECT_EQ(out.status.str().rfind("frame 3 (time 0.03 s): ", 0), 0u) << out.status.str();
   EXPECT_TRUE(out.tau_G.array().isNaN().all());
   ASSERT_EQ(out.distribution_status.size(), 1u);
-  EXPECT_EQ(out.distribution_status[0].code, FrameCode::InverseDynamicsFailed);
+  EXPECT_EQ(out.distribution_status[0].code, StatusCode::InverseDynamicsFailed);
   EXPECT_EQ(static_cast<int>(out.distribution_status[0].code), 6);
   EXPECT_EQ(out.distribution_status[0].message, "inverse dynamics failed: " + out.status.message);
   // NaN accelerations: tau_G is NaN, the distribution rejects it (InvalidInput, code 3).
@@ -173,7 +173,7 @@ TEST(Analysis, FailingFramesHaveACodeAndAMessageNamingTheFrame) {
   in.udot.setConstant(NAN);
   analysis.analyzeFrame(ws, in, out);
   EXPECT_TRUE(out.status.ok()) << out.status.str();
-  EXPECT_EQ(out.distribution_status[0].code, FrameCode::InvalidInput);
+  EXPECT_EQ(out.distribution_status[0].code, StatusCode::InvalidInput);
   EXPECT_EQ(static_cast<int>(out.distribution_status[0].code), 3);
   EXPECT_EQ(out.distribution_status[0].message.rfind("invalid-input", 0), 0u)
       << out.distribution_status[0].message;
@@ -218,8 +218,7 @@ TEST(Analysis, ResidualRowsAreNotAskedOfTheWires) {
   in.udot = input.motion.accelerations.row(2).transpose();
   FrameResult out;
   analysis.analyzeFrame(ws, in, out);
-  ASSERT_EQ(out.distribution_status[0].code, FrameCode::Solved)
-      << out.distribution_status[0].message;
+  ASSERT_EQ(out.distribution_status[0].code, StatusCode::Ok) << out.distribution_status[0].message;
   Eigen::VectorXd tau_w = out.tau_G;
   for (int d : res) tau_w[d] = 0;
   const Eigen::VectorXd r =

@@ -270,8 +270,9 @@ class ActiveSetBackend : public Backend {
       if (!activeSet(T, out, converged)) return out;
       out.iterations = solves_;
       if (!converged) {
-        out.status = DistributionStatus::IterationLimit;
-        out.reason = "active set: no convergence after " + std::to_string(solves_) + " solves";
+        out.status.code = StatusCode::IterationLimit;
+        out.status.message =
+            "active set: no convergence after " + std::to_string(solves_) + " solves";
         free_.clear();
         return out;
       }
@@ -284,7 +285,7 @@ class ActiveSetBackend : public Backend {
       extended_ = true;
       ++accept_fail_;
     }
-    out.status = DistributionStatus::Solved;
+    out.status.code = StatusCode::Ok;
     return out;
   }
 
@@ -460,8 +461,8 @@ class ActiveSetBackend : public Backend {
   bool factorised(bool ok, const char* kind, BackendResult& out) {
     ++factorisations_total_;
     if (!ok) {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason =
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message =
           std::string("active set: ") + kind + " factorisation of W^-1 + J_F^T H^-1 J_F failed";
       out.iterations = solves_;
       reset();

@@ -27,8 +27,7 @@ struct FrameProblem {
 
 /// What a backend reports; the distributor adds the metrics.
 struct BackendResult {
-  DistributionStatus status = DistributionStatus::NumericalFailure;
-  std::string reason;
+  Status status{StatusCode::NumericalFailure, {}};  ///< message: what went wrong, if anything
   int iterations = 0;
   double solver_kkt = 0;  ///< solver's own final error (used for LP/exact/min-max forms)
 };

@@ -178,31 +178,32 @@ class GlpkBackend : public Backend {
     if (out.iterations < 0) out.iterations = glp_get_it_cnt(lp_);
     out.solver_kkt = std::isfinite(kkt) ? kkt : 0;
     if (rc == GLP_EITLIM || rc == GLP_ETMLIM) {
-      out.status = DistributionStatus::IterationLimit;
-      out.reason = rc == GLP_EITLIM ? "GLPK simplex: iteration limit" : "GLPK simplex: time limit";
+      out.status.code = StatusCode::IterationLimit;
+      out.status.message =
+          rc == GLP_EITLIM ? "GLPK simplex: iteration limit" : "GLPK simplex: time limit";
     } else if (rc != 0) {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason = "GLPK simplex failed with code " + std::to_string(rc);
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message = "GLPK simplex failed with code " + std::to_string(rc);
       have_basis_ = false;
       return out;
     } else if (st == GLP_OPT && kkt <= kAcceptKkt) {
-      out.status = DistributionStatus::Solved;
+      out.status.code = StatusCode::Ok;
     } else if (st == GLP_OPT) {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason =
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message =
           "GLPK simplex: optimal basis fails the optimality check (relative duality "
           "gap / dual infeasibility " +
           std::to_string(kkt) + ")";
     } else if (st == GLP_NOFEAS && !relaxed) {
-      out.status = DistributionStatus::Infeasible;
-      out.reason =
+      out.status.code = StatusCode::Infeasible;
+      out.status.message =
           "infeasible: tau_G cannot be produced by admissible tensions (GLPK: no "
           "primal feasible solution)";
     } else {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason = "GLPK simplex ended with status " + std::to_string(st);
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message = "GLPK simplex ended with status " + std::to_string(st);
     }
-    have_basis_ = out.status == DistributionStatus::Solved;
+    have_basis_ = out.status.code == StatusCode::Ok;
     if (st != GLP_OPT) loadX();  // else x_ holds the refined values of the last check
     for (int i = 0; i < nl; ++i) T[i] = Ts[i] + x_[i + 1] - x_[nl + i + 1];
     return out;

@@ -457,8 +457,8 @@ class IpoptBackend : public Backend {
   BackendResult solve(const FrameProblem& p, Eigen::VectorXd& T) override {
     BackendResult out;
     if (init_status_ != Ipopt::Solve_Succeeded) {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason = "Ipopt failed to initialise";
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message = "Ipopt failed to initialise";
       return out;
     }
     auto* nlp = static_cast<DistributionNlp*>(Ipopt::GetRawPtr(nlp_));
@@ -476,23 +476,23 @@ class IpoptBackend : public Backend {
     const bool exact = f_ == DF::ExactQP || f_ == DF::ExactLP;
     switch (st) {
       case Ipopt::Solve_Succeeded:
-        out.status = DistributionStatus::Solved;
+        out.status.code = StatusCode::Ok;
         break;
       case Ipopt::Solved_To_Acceptable_Level:
-        out.status = DistributionStatus::Solved;
-        out.reason = "Ipopt: solved to acceptable level only";
+        out.status.code = StatusCode::Ok;
+        out.status.message = "Ipopt: solved to acceptable level only";
         break;
       case Ipopt::Infeasible_Problem_Detected:
-        out.status = DistributionStatus::Infeasible;
-        out.reason =
+        out.status.code = StatusCode::Infeasible;
+        out.status.message =
             "infeasible: tau_G cannot be produced by admissible tensions (Ipopt: "
             "infeasible problem detected)";
         break;
       case Ipopt::Maximum_Iterations_Exceeded:
       case Ipopt::Maximum_CpuTime_Exceeded:
-        out.status = DistributionStatus::IterationLimit;
-        out.reason = st == Ipopt::Maximum_Iterations_Exceeded ? "Ipopt: maximum iterations"
-                                                              : "Ipopt: time limit";
+        out.status.code = StatusCode::IterationLimit;
+        out.status.message = st == Ipopt::Maximum_Iterations_Exceeded ? "Ipopt: maximum iterations"
+                                                                      : "Ipopt: time limit";
         break;
       case Ipopt::Not_Enough_Degrees_Of_Freedom:
         if (exact) {
@@ -502,36 +502,36 @@ class IpoptBackend : public Backend {
           const Eigen::VectorXd Tls = Jt.colPivHouseholderQr().solve(-*p.tau);
           const double miss = (*p.tau + Jt * Tls).norm();
           if (miss > 1e-8 * (1 + p.tau->norm())) {
-            out.status = DistributionStatus::Infeasible;
-            out.reason = "infeasible: " + std::to_string(p.ng()) + " torque equations, " +
-                         std::to_string(p.nl()) +
-                         " paths, tau_G outside the range of J^T "
-                         "(least-squares miss " +
-                         std::to_string(miss) + ")";
+            out.status.code = StatusCode::Infeasible;
+            out.status.message = "infeasible: " + std::to_string(p.ng()) + " torque equations, " +
+                                 std::to_string(p.nl()) +
+                                 " paths, tau_G outside the range of J^T "
+                                 "(least-squares miss " +
+                                 std::to_string(miss) + ")";
             break;
           }
         }
-        out.status = DistributionStatus::NumericalFailure;
-        out.reason =
+        out.status.code = StatusCode::NumericalFailure;
+        out.status.message =
             "Ipopt: not enough degrees of freedom (fewer free tensions than torque "
             "equations)";
         break;
       default: {
         std::ostringstream s;
         if (exact && nlp->final_violation > 1e-6) {
-          out.status = DistributionStatus::Infeasible;
+          out.status.code = StatusCode::Infeasible;
           s << "infeasible: Ipopt stopped (return code " << static_cast<int>(st)
             << ") with torque violation " << nlp->final_violation;
         } else {
-          out.status = DistributionStatus::NumericalFailure;
+          out.status.code = StatusCode::NumericalFailure;
           s << "Ipopt failed with return code " << static_cast<int>(st);
         }
-        out.reason = s.str();
+        out.status.message = s.str();
       }
     }
-    if (exact && out.status == DistributionStatus::IterationLimit && nlp->final_violation > 1e-3) {
-      out.status = DistributionStatus::Infeasible;
-      out.reason +=
+    if (exact && out.status.code == StatusCode::IterationLimit && nlp->final_violation > 1e-3) {
+      out.status.code = StatusCode::Infeasible;
+      out.status.message +=
           "; torque violation " + std::to_string(nlp->final_violation) + ": probably infeasible";
     }
     return out;

@@ -120,17 +120,18 @@ class NloptBackend : public Backend {
     try {
       const nlopt::result rc = opt.optimize(x, fmin);
       if (rc == nlopt::MAXEVAL_REACHED || rc == nlopt::MAXTIME_REACHED) {
-        out.status = DistributionStatus::IterationLimit;
-        out.reason = rc == nlopt::MAXEVAL_REACHED ? "NLopt: evaluation limit" : "NLopt: time limit";
+        out.status.code = StatusCode::IterationLimit;
+        out.status.message =
+            rc == nlopt::MAXEVAL_REACHED ? "NLopt: evaluation limit" : "NLopt: time limit";
       } else {
-        out.status = DistributionStatus::Solved;
+        out.status.code = StatusCode::Ok;
       }
     } catch (const nlopt::roundoff_limited&) {
-      out.status = DistributionStatus::Solved;
-      out.reason = "NLopt: stopped at round-off limit";
+      out.status.code = StatusCode::Ok;
+      out.status.message = "NLopt: stopped at round-off limit";
     } catch (const std::exception& e) {
-      out.status = DistributionStatus::NumericalFailure;
-      out.reason = std::string("NLopt SLSQP failed: ") + e.what();
+      out.status.code = StatusCode::NumericalFailure;
+      out.status.message = std::string("NLopt SLSQP failed: ") + e.what();
     }
     for (int i = 0; i < nl; ++i) T[i] = x[i];
     out.iterations = ctx.evaluations;

@@ -33,6 +33,7 @@
 #pragma once
 
 #include <somato/core/model/model.h>
+#include <somato/core/model/status.h>
 #include <somato/core/paths/wire_kinematics.h>
 
 #include <Eigen/Core>
@@ -115,20 +116,15 @@ struct DistributionOptions {
   bool warm_start = true;     ///< reuse the previous frame's active set / basis
 };
 
-enum class DistributionStatus {
-  Solved,
-  Infeasible,        ///< exact formulation: tau_G not reachable by admissible tensions
-  IterationLimit,    ///< max_iterations or time_limit_s reached; tensions = last iterate
-  InvalidInput,      ///< NaN/Inf or wrong size in J, tau_G or T_s; tensions NaN
-  NumericalFailure,  ///< the solver failed (reason says how); tensions = last iterate or NaN
-  Unsupported,       ///< formulation/solver pair not implemented (see isSupported)
-};
-const char* toString(DistributionStatus);
-
 /// Result of one frame.
 struct DistributionResult {
-  DistributionStatus status = DistributionStatus::NumericalFailure;
-  std::string reason;               ///< empty when Solved; else what went wrong (names the frame)
+  /// Ok, or Infeasible (exact formulation: tau_G not reachable by admissible tensions),
+  /// IterationLimit (max_iterations or time_limit_s reached; tensions = last iterate),
+  /// InvalidInput (NaN/Inf or wrong size in J, tau_G or T_s; tensions NaN),
+  /// NumericalFailure (the solver failed; tensions = last iterate or NaN), Unsupported
+  /// (formulation/solver pair not implemented, see isSupported). The message is empty when
+  /// Ok; else what went wrong (names the frame).
+  Status status{StatusCode::NumericalFailure, {}};
   int iterations = 0;               ///< Ipopt iterations, GLPK simplex iterations, NLopt
                                     ///< evaluations, active set: linear solves
   double solve_time_s = 0;          ///< wall time of the solve, including problem set-up

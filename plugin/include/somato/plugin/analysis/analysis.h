@@ -195,7 +195,7 @@ struct DistributionRun {
   int failedFrames() const;         ///< frames whose status is not ok()
 };
 
-/// Columns of DistributionRun::metrics: status (FrameCode), iterations, time_s (solve wall
+/// Columns of DistributionRun::metrics: status (StatusCode), iterations, time_s (solve wall
 /// time, s), torque_residual_sq, tension_deviation_sq (N^2), at_bound, objective,
 /// kkt_residual (DistributionResult's fields).
 const std::vector<std::string>& distributionMetricLabels();
