@@ -94,4 +94,12 @@ inline Eigen::VectorXd randomTorques(int ng, unsigned seed, double scale = 50) {
   return t;
 }
 
+/// One cold solve of one frame.
+inline DistributionResult solveOnce(const DistributionProblem& p, DistributionFormulation f,
+                                    DistributionSolver s, const SparseMatrixRM& J,
+                                    const Eigen::VectorXd& tau) {
+  ForceDistributor distributor(p, f, s);
+  return distributor.solve(J, tau);
+}
+
 }  // namespace somato::test

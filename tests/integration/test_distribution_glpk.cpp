@@ -15,11 +15,7 @@ namespace {
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
 
-DistributionResult solveOnce(const DistributionProblem& p, DF f, DS s, const SparseMatrixRM& J,
-                             const Eigen::VectorXd& tau) {
-  ForceDistributor fd(p, f, s);
-  return fd.solve(J, tau);
-}
+using test::solveOnce;
 
 TEST(Glpk, MatchesIpoptOnExactAndRelaxedLP) {
   test::DistributionCase c = test::makeSmallCase(4, 80, 6);

@@ -27,11 +27,7 @@ struct Small {
   }
 };
 
-DistributionResult solveOnce(const DistributionProblem& p, DF f, DS s, const SparseMatrixRM& J,
-                             const Eigen::VectorXd& tau) {
-  ForceDistributor fd(p, f, s);
-  return fd.solve(J, tau);
-}
+using test::solveOnce;
 
 TEST(Nlopt, WeightedSquaresThreeSolversAgree) {
   Small s;

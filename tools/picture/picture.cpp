@@ -1,5 +1,7 @@
 #include "picture/picture.h"
 
+#include <somato/core/io/text.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -106,33 +108,6 @@ std::string pointList(const std::vector<Point2>& pts) {
     s += num(pts[i].x) + "," + num(pts[i].y);
   }
   return s;
-}
-
-std::string xmlEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&apos;";
-        break;
-      default:
-        // Control characters are not allowed in XML 1.0 text.
-        if (static_cast<unsigned char>(c) >= 0x20 || c == '\t') out += c;
-    }
-  }
-  return out;
 }
 
 std::vector<Point2> ellipsePoints(double cx, double cy, double a, double b, double angle, int n) {
@@ -350,16 +325,20 @@ void Canvas::fillCircle(double cx, double cy, double radius_px, Rgb color) {
                "\" fill=\"" + hex(color) + "\"/>\n";
 }
 
+void Canvas::strokeOutline(const std::vector<Point2>& pts, double w_px, Rgb color) {
+  if (w_px <= 0) return;
+  for (size_t k = 0; k < pts.size(); ++k) {
+    const Point2& a = pts[k];
+    const Point2& b = pts[(k + 1) % pts.size()];
+    strokeSegment(a.x, a.y, b.x, b.y, w_px, color);
+  }
+}
+
 void Canvas::fillPolygon(const std::vector<Point2>& pts, Rgb color, double outline_px,
                          Rgb outline) {
   if (pts.size() < 3) return;
   fillSpans(pts, color);
-  if (outline_px > 0)
-    for (size_t k = 0; k < pts.size(); ++k) {
-      const Point2& a = pts[k];
-      const Point2& b = pts[(k + 1) % pts.size()];
-      strokeSegment(a.x, a.y, b.x, b.y, outline_px, outline);
-    }
+  strokeOutline(pts, outline_px, outline);
   svg_body_ +=
       "<polygon points=\"" + pointList(pts) + "\" fill=\"" + hex(color) +
       "\" fill-rule=\"evenodd\"" +
@@ -373,12 +352,7 @@ void Canvas::fillEllipse(double cx, double cy, double a_px, double b_px, double 
   const int n = std::clamp(static_cast<int>(std::max(a_px, b_px) * 2), 16, 256);
   const std::vector<Point2> pts = ellipsePoints(cx, cy, a_px, b_px, angle_rad, n);
   fillSpans(pts, color);
-  if (outline_px > 0)
-    for (size_t k = 0; k < pts.size(); ++k) {
-      const Point2& a = pts[k];
-      const Point2& b = pts[(k + 1) % pts.size()];
-      strokeSegment(a.x, a.y, b.x, b.y, outline_px, outline);
-    }
+  strokeOutline(pts, outline_px, outline);
   svg_body_ +=
       "<ellipse cx=\"" + num(cx) + "\" cy=\"" + num(cy) + "\" rx=\"" + num(a_px) + "\" ry=\"" +
       num(b_px) + "\" transform=\"rotate(" + num(angle_rad * 180 / M_PI) + " " + num(cx) + " " +
@@ -407,7 +381,7 @@ void Canvas::text(double x, double y, const std::string& s, Rgb color, int scale
   }
   svg_body_ += "<text x=\"" + num(x) + "\" y=\"" + num(y + 7 * scale) +
                "\" font-family=\"monospace\" font-size=\"" + num(9.5 * scale) + "\" fill=\"" +
-               hex(color) + "\">" + xmlEscape(s) + "</text>\n";
+               hex(color) + "\">" + text::xmlEscape(s) + "</text>\n";
 }
 
 std::string Canvas::png() const { return encodePng(width_, height_, rgb_); }

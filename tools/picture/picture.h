@@ -83,6 +83,8 @@ class Canvas {
   void fillSpans(const std::vector<Point2>& points, Rgb color);  // raster only
   void fillDisc(double cx, double cy, double r, Rgb color);      // raster only
   void strokeSegment(double x0, double y0, double x1, double y1, double w, Rgb color);
+  // Raster only: the closed outline through `points`, width w_px (nothing for w_px <= 0).
+  void strokeOutline(const std::vector<Point2>& points, double w_px, Rgb color);
   void put(int x, int y, Rgb c) {
     if (x < 0 || y < 0 || x >= width_ || y >= height_) return;
     std::uint8_t* p = &rgb_[3 * (static_cast<std::size_t>(y) * width_ + x)];

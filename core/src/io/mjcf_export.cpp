@@ -55,34 +55,8 @@ std::string quat(const Mat3& R) {
 
 bool isIdentity(const Mat3& R) { return (R - Mat3::Identity()).cwiseAbs().maxCoeff() == 0; }
 
-std::string escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&apos;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
-
 std::string attr(const char* name, const std::string& value) {
-  return std::string(" ") + name + "=\"" + escape(value) + "\"";
+  return std::string(" ") + name + "=\"" + text::xmlEscape(value) + "\"";
 }
 
 /// pos/quat attributes of a frame (omitted when zero/identity).

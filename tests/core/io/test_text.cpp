@@ -133,5 +133,12 @@ TEST(Text, RoundTripNumberIsTheFirstOf15To17DigitsThatReadsBack) {
   }
 }
 
+TEST(Text, XmlEscapeWritesEntitiesAndDropsControlCharacters) {
+  EXPECT_EQ(xmlEscape("a<b>&\"c'd"), "a&lt;b&gt;&amp;&quot;c&apos;d");
+  EXPECT_EQ(xmlEscape(std::string("x\ty\x01z\n", 7)), "x\tyz");
+  EXPECT_EQ(xmlEscape("m\xc3\xbcscle"), "m\xc3\xbcscle");  // UTF-8 bytes kept
+  EXPECT_EQ(xmlEscape(""), "");
+}
+
 }  // namespace
 }  // namespace somato::text

@@ -56,4 +56,8 @@ void appendSignificant(std::string& out, double v, int digits);
 /// The fewest of 15, 16 or 17 significant digits ("%.*g") that read back as v.
 std::string roundTripNumber(double v);
 
+/// `s` as XML 1.0 text or attribute value: & < > " ' as entities; control characters other
+/// than tab (not allowed in XML 1.0) dropped.
+std::string xmlEscape(std::string_view s);
+
 }  // namespace somato::text
