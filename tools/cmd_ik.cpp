@@ -107,8 +107,8 @@ int runIk(int argc, char** argv) {
            "  model's default pose. Writes DIR/coordinates.sto (pose coordinates, rad and m;\n"
            "  input of 'somato inverse-dynamics --motion'; failed frames left out) and\n"
            "  DIR/ik_errors.sto (every frame: RMS\n"
-           "  and max marker error (m, -1 if none), markers used, iterations, status 0 converged,\n"
-           "  1 underdetermined, 2 max-iterations, 3 no markers, 4 failed).\n";
+           "  and max marker error (m, -1 if none), markers used, iterations, status: 0 ok,\n"
+           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no markers).\n";
     return 0;
   }
   if (!args.positional().empty())
@@ -166,30 +166,30 @@ int runIk(int argc, char** argv) {
   SimTK::State state = system.makeDefaultState();
   Eigen::MatrixX3d obs(nobs, 3);
   int bad = 0, warned = 0;
+  std::vector<char> frame_failed(nframes, 0);
   for (int f = 0; f < nframes; ++f) {
     for (int k = 0; k < nobs; ++k) obs.row(k) = data.xyz_m.block<1, 3>(f, 3 * k);
     const IkFrameResult r = ik.solveFrame(obs, state);
-    const bool failed = r.status == IkStatus::NoMarkers || r.status == IkStatus::Failed;
+    const bool failed = ikFrameFailed(r.status.code);
+    frame_failed[f] = failed;
     coords.row(f) = failed ? Eigen::RowVectorXd::Constant(topo.ncoord, std::nan(""))
                            : Eigen::RowVectorXd(system.getCoordinates(state).transpose());
     // -1 where there is no error to report (no markers): .sto files hold finite numbers.
     errors.row(f) << (std::isfinite(r.rms_error_m) ? r.rms_error_m : -1),
         (std::isfinite(r.max_error_m) ? r.max_error_m : -1), r.markers_used, r.iterations,
-        statusCode(r.status);
-    if (r.status != IkStatus::Converged) {
+        static_cast<int>(r.status.code);
+    if (r.status.code != StatusCode::Ok) {
       failed ? ++bad : ++warned;
       std::cerr << "somato ik: " << (failed ? "frame failed: " : "warning: ") << marker_path
-                << ": frame " << f << " (time " << data.time_s[f] << " s): " << toString(r.status)
-                << ": " << r.message << "\n";
+                << ": frame " << f << " (time " << data.time_s[f] << " s): " << r.status.str()
+                << "\n";
     }
   }
   // Failed frames (no markers, solver failure) are left out of coordinates.sto, which
   // must hold finite numbers; ik_errors.sto lists every frame with its status.
   std::vector<int> good;
   for (int f = 0; f < nframes; ++f)
-    if (errors(f, 4) != statusCode(IkStatus::NoMarkers) &&
-        errors(f, 4) != statusCode(IkStatus::Failed))
-      good.push_back(f);
+    if (!frame_failed[f]) good.push_back(f);
   Eigen::MatrixXd good_coords(good.size(), topo.ncoord);
   Eigen::VectorXd good_time(good.size());
   for (size_t k = 0; k < good.size(); ++k) {

@@ -75,7 +75,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
       << out;
   EXPECT_NE(out.find("not in the model, ignored: EXTRA"), std::string::npos) << out;
   EXPECT_NE(out.find("frame 5"), std::string::npos) << out;
-  EXPECT_NE(out.find("no-markers"), std::string::npos) << out;
+  EXPECT_NE(out.find("no-data"), std::string::npos) << out;
   const Table q = readSto(dir + "/ik/coordinates.sto");
   const Eigen::MatrixXd c =
       poseCoordinatesFromTable(q, sys.model(), sys.topology(), "coordinates.sto");
@@ -86,7 +86,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
   double worst = 0;
   for (int f = 0; f < 12; ++f) {
     if (f == 5) {
-      EXPECT_EQ(e.data(f, 4), 3);  // no markers
+      EXPECT_EQ(e.data(f, 4), static_cast<int>(StatusCode::NoData));  // 9, no markers
       continue;
     }
     const int row = f < 5 ? f : f - 1;

@@ -20,23 +20,9 @@ namespace somato {
 
 const char* toString(IkSolver s) { return s == IkSolver::GaussNewton ? "gn" : "assembler"; }
 
-const char* toString(IkStatus s) {
-  switch (s) {
-    case IkStatus::Converged:
-      return "converged";
-    case IkStatus::Underdetermined:
-      return "underdetermined";
-    case IkStatus::MaxIterations:
-      return "max-iterations";
-    case IkStatus::NoMarkers:
-      return "no-markers";
-    case IkStatus::Failed:
-      return "failed";
-  }
-  return "?";
+bool ikFrameFailed(StatusCode code) {
+  return code == StatusCode::NoData || code == StatusCode::NumericalFailure;
 }
-
-int statusCode(IkStatus s) { return static_cast<int>(s); }
 
 namespace {
 
@@ -212,7 +198,7 @@ struct MarkerIk::Impl {
   Eigen::MatrixX3d err, pm;  ///< per observation: p - o, p (m, G)
   std::vector<char> used, fixed;
   std::vector<char> last_mask;
-  IkStatus last_mask_status = IkStatus::Converged;
+  StatusCode last_mask_status = StatusCode::Ok;
   std::string last_mask_message;
   std::vector<JointPose> cur, trial;
 
@@ -685,7 +671,7 @@ struct MarkerIk::Impl {
     res.iterations = 0;
     const bool bounded = opt.respect_ranges;
     if (bounded) project(cur);
-    IkStatus st = IkStatus::Converged;
+    StatusCode st = StatusCode::Ok;
     if (!warm) {  // cold start: place the root first, with the rest of the body rigid
       root_only = true;
       st = runLM(o, opt, bounded, res);
@@ -696,10 +682,10 @@ struct MarkerIk::Impl {
     mbs.realize(state, SimTK::Stage::Position);
     res.cost = markerCost(state, o) + regularizationCost(cur, lambda);
     res.ranges_active = bounded ? activeLimits(cur) : 0;
-    res.status = st;
-    if (st == IkStatus::MaxIterations)
-      res.message = "no convergence in " + std::to_string(opt.max_iterations) +
-                    " iterations (pose = last iterate)";
+    res.status.code = st;
+    if (st == StatusCode::IterationLimit)
+      res.status.message = "no convergence in " + std::to_string(opt.max_iterations) +
+                           " iterations (pose = last iterate)";
   }
 
   /// One LM run from `cur`; leaves the best pose in `cur`. Per iteration: the variables at a
@@ -708,8 +694,8 @@ struct MarkerIk::Impl {
   /// positive definite) is taken on the others, projected into the ranges, and kept if F
   /// decreases; the damping follows Nielsen's rule on the ratio of actual to predicted
   /// decrease of the projected step.
-  IkStatus runLM(const Eigen::MatrixX3d& o, const IkOptions& opt, bool bounded,
-                 IkFrameResult& res) {
+  StatusCode runLM(const Eigen::MatrixX3d& o, const IkOptions& opt, bool bounded,
+                   IkFrameResult& res) {
     const double lambda = opt.regularization;
     double F = cost(cur, o, lambda);
     buildModel(cur, lambda);
@@ -786,7 +772,7 @@ struct MarkerIk::Impl {
       // already passes the test.)
       if (change <= opt.step_tolerance || small_model) {
         if (F_new <= F) cur.swap(trial);
-        return IkStatus::Converged;
+        return StatusCode::Ok;
       }
       if (F_new < F) {
         const double rho = pred > 0 ? (F - F_new) / pred : 1;
@@ -800,10 +786,10 @@ struct MarkerIk::Impl {
       } else {
         mu *= nu;
         nu *= 2;
-        if (++rejected > 40) return IkStatus::Converged;  // no damped step decreases F
+        if (++rejected > 40) return StatusCode::Ok;  // no damped step decreases F
       }
     }
-    return IkStatus::MaxIterations;
+    return StatusCode::IterationLimit;
   }
 
   /// Rank of the weighted marker Jacobian over the solved DOF, for the used markers or for
@@ -1126,9 +1112,10 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
     res.max_error_m = res.markers_used ? mx : kNaN;
   };
   if (res.markers_used == 0) {
-    res.status = IkStatus::NoMarkers;
+    res.status.code = StatusCode::NoData;
     res.rms_error_m = res.max_error_m = kNaN;
-    res.message = "no usable marker in this frame (all missing/NaN or weight 0): pose not solved";
+    res.status.message =
+        "no usable marker in this frame (all missing/NaN or weight 0): pose not solved";
     return res;
   }
   const double lambda = options_.regularization;
@@ -1136,10 +1123,10 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
   if (options_.solver == IkSolver::GaussNewton) {
     try {
       I.gaussNewton(o, state, options_, res);
-      I.warm = res.status == IkStatus::Converged;
+      I.warm = res.status.code == StatusCode::Ok;
     } catch (const std::exception& e) {
-      res.status = IkStatus::Failed;
-      res.message = std::string("Gauss-Newton failed: ") + e.what();
+      res.status.code = StatusCode::NumericalFailure;
+      res.status.message = std::string("Gauss-Newton failed: ") + e.what();
     }
   } else {
     try {
@@ -1193,18 +1180,18 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
       I.asm_last_q = Eigen::VectorXd(state.getNQ());
       for (int k = 0; k < q.size(); ++k) I.asm_last_q[k] = state.getQ()[k];
       res.iterations = I.assembler->getNumGoalEvals() - evals0;
-      res.status = IkStatus::Converged;
+      res.status.code = StatusCode::Ok;
       I.readPoses(state, I.cur);
       res.cost = I.markerCost(state, o) + I.regularizationCost(I.cur, lambda);
     } catch (const std::exception& e) {
-      res.status = IkStatus::Failed;
-      res.message = std::string("Simbody Assembler failed: ") + e.what();
+      res.status.code = StatusCode::NumericalFailure;
+      res.status.message = std::string("Simbody Assembler failed: ") + e.what();
       // Its internal state may be anywhere: start from the caller's next state.
       I.asm_last_q.resize(0);
     }
   }
   finishStats(state);
-  if (res.status == IkStatus::Converged) {
+  if (res.status.code == StatusCode::Ok) {
     // Determinacy: do the markers present determine the solved DOF as well as all of them?
     if (I.last_mask != I.used) {
       I.last_mask = I.used;
@@ -1217,7 +1204,7 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
       const int r_all = I.markerRank(all);
       const int r_used = I.markerRank(present);
       I.used = present;
-      I.last_mask_status = IkStatus::Converged;
+      I.last_mask_status = StatusCode::Ok;
       I.last_mask_message.clear();
       if (r_used < r_all) {
         std::string missing;
@@ -1229,7 +1216,7 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
             ++nm;
           }
         if (nm > 10) missing += ", ...";
-        I.last_mask_status = IkStatus::Underdetermined;
+        I.last_mask_status = StatusCode::Underdetermined;
         I.last_mask_message = std::to_string(res.markers_used) +
                               " markers do not determine the pose (rank " + std::to_string(r_used) +
                               " of " + std::to_string(r_all) +
@@ -1237,8 +1224,8 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
                               "; undetermined DOF kept at the previous frame";
       }
     }
-    res.status = I.last_mask_status;
-    res.message = I.last_mask_message;
+    res.status.code = I.last_mask_status;
+    res.status.message = I.last_mask_message;
   }
   return res;
 }

@@ -218,7 +218,7 @@ TEST(MarkerIk, NoiseFreeRecoveryIsExact) {
   double max_err = 0, max_rms = 0;
   for (size_t f = 0; f < t.obs.size(); ++f) {
     const IkFrameResult r = ik.solveFrame(t.obs[f], s);
-    ASSERT_EQ(r.status, IkStatus::Converged) << "frame " << f << ": " << r.message;
+    ASSERT_EQ(r.status.code, StatusCode::Ok) << "frame " << f << ": " << r.status.message;
     EXPECT_EQ(r.markers_used, 39);
     max_rms = std::max(max_rms, r.rms_error_m);
     max_err =
@@ -245,12 +245,12 @@ TEST(MarkerIk, NoisyRecoveryWithDroppedMarkers) {
     const IkFrameResult r = ik.solveFrame(t.obs[f], s);
     // No frame may hit the iteration limit (the projected Newton handles the range limits
     // that noise pushes joints against).
-    ASSERT_NE(r.status, IkStatus::Failed) << r.message;
-    ASSERT_NE(r.status, IkStatus::NoMarkers) << r.message;
-    if (r.status == IkStatus::MaxIterations) ++slow;
-    if (r.status == IkStatus::Underdetermined) {
+    ASSERT_NE(r.status.code, StatusCode::NumericalFailure) << r.status.message;
+    ASSERT_NE(r.status.code, StatusCode::NoData) << r.status.message;
+    if (r.status.code == StatusCode::IterationLimit) ++slow;
+    if (r.status.code == StatusCode::Underdetermined) {
       ++under;
-      EXPECT_NE(r.message.find("missing"), std::string::npos);
+      EXPECT_NE(r.status.message.find("missing"), std::string::npos);
       continue;
     }
     EXPECT_GE(r.markers_used, 37);
@@ -294,8 +294,8 @@ TEST(MarkerIk, GaussNewtonAgreesWithAssembler) {
   for (size_t f = 0; f < t.obs.size(); ++f) {
     const IkFrameResult a = ik_gn.solveFrame(t.obs[f], s_gn);
     const IkFrameResult b = ik_as.solveFrame(t.obs[f], s_as);
-    ASSERT_EQ(a.status, IkStatus::Converged) << a.message;
-    ASSERT_EQ(b.status, IkStatus::Converged) << b.message;
+    ASSERT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
+    ASSERT_EQ(b.status.code, StatusCode::Ok) << b.status.message;
     worst = std::max(worst, maxJointDifference(sys, gn.joints, sys.getCoordinates(s_gn),
                                                sys.getCoordinates(s_as)));
     if (f == 0)
@@ -338,8 +338,8 @@ TEST(MarkerIk, DefaultTolerancesMatchTightSolve) {
       SimTK::State s_tight = s;  // same warm start
       const IkFrameResult a = ik_def.solveFrame(o, s);
       const IkFrameResult b = ik_tight.solveFrame(o, s_tight);
-      ASSERT_NE(a.status, IkStatus::MaxIterations) << a.message;
-      ASSERT_NE(b.status, IkStatus::MaxIterations) << b.message;
+      ASSERT_NE(a.status.code, StatusCode::IterationLimit) << a.status.message;
+      ASSERT_NE(b.status.code, StatusCode::IterationLimit) << b.status.message;
       ASSERT_GT(b.cost, 0);
       it_def += a.iterations;
       it_tight += b.iterations;
@@ -374,7 +374,7 @@ TEST(MarkerIk, RegularizedWholeBody) {
   for (size_t f = 0; f < t.obs.size(); ++f) {
     const IkFrameResult a = ik_gn.solveFrame(t.obs[f], s_gn);
     const IkFrameResult b = ik_as.solveFrame(t.obs[f], s_as);
-    EXPECT_EQ(a.status, IkStatus::Converged) << a.message;
+    EXPECT_EQ(a.status.code, StatusCode::Ok) << a.status.message;
     EXPECT_LT(a.rms_error_m, 0.01);
     EXPECT_LE(a.cost, b.cost * (1 + 1e-6) + 1e-14);
     // Started from the Assembler's answer, Gauss-Newton does not end higher.
@@ -493,7 +493,7 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
   for (int f = 0; f < 8; ++f) {
     const Eigen::MatrixX3d o = observe(sys, ik, motion.at(0.03 * f), 0.001, rng);
     const IkFrameResult r = ik.solveFrame(o, s);
-    ASSERT_EQ(r.status, IkStatus::Converged) << r.message;
+    ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.message;
     ++frames;
     const Eigen::VectorXd c = sys.getCoordinates(s);
     const double F = simbodyCost(sys, ik, o, s);
@@ -542,7 +542,7 @@ TEST(MarkerIk, RangesAreRespected) {
   const Eigen::MatrixX3d o = observe(sys, ik, c, 0, rng);
   SimTK::State s = sys.makeDefaultState();
   const IkFrameResult r = ik.solveFrame(o, s);
-  EXPECT_NE(r.status, IkStatus::Failed) << r.message;
+  EXPECT_NE(r.status.code, StatusCode::NumericalFailure) << r.status.message;
   EXPECT_GT(r.ranges_active, 0);
   const Eigen::VectorXd got = sys.getCoordinates(s);
   EXPECT_GE(got[knee], -110 * M_PI / 180 - 1e-12);
@@ -564,9 +564,9 @@ TEST(MarkerIk, BadFramesAndNames) {
   const Eigen::VectorXd before = sys.getCoordinates(s);
   Eigen::MatrixX3d o = Eigen::MatrixX3d::Constant(names.size(), 3, std::nan(""));
   IkFrameResult r = ik.solveFrame(o, s);  // NaN-only frame
-  EXPECT_EQ(r.status, IkStatus::NoMarkers);
+  EXPECT_EQ(r.status.code, StatusCode::NoData);
   EXPECT_EQ(r.markers_used, 0);
-  EXPECT_NE(r.message.find("no usable marker"), std::string::npos);
+  EXPECT_NE(r.status.message.find("no usable marker"), std::string::npos);
   EXPECT_EQ((sys.getCoordinates(s) - before).norm(), 0);
 
   // Only the four pelvis markers: the pelvis is determined, the rest is not.
@@ -577,10 +577,11 @@ TEST(MarkerIk, BadFramesAndNames) {
       o.row(i).setConstant(std::nan(""));
   }
   r = ik.solveFrame(o, s);
-  EXPECT_EQ(r.status, IkStatus::Underdetermined);
+  EXPECT_EQ(r.status.code, StatusCode::Underdetermined);
   EXPECT_EQ(r.markers_used, 4);
-  EXPECT_NE(r.message.find("do not determine the pose"), std::string::npos) << r.message;
-  EXPECT_NE(r.message.find("RFHD"), std::string::npos) << r.message;
+  EXPECT_NE(r.status.message.find("do not determine the pose"), std::string::npos)
+      << r.status.message;
+  EXPECT_NE(r.status.message.find("RFHD"), std::string::npos) << r.status.message;
 
   // Wrong size.
   EXPECT_THROW(ik.solveFrame(Eigen::MatrixX3d::Zero(3, 3), s), std::invalid_argument);

@@ -32,6 +32,7 @@
 //     lies outside them).
 #pragma once
 
+#include <somato/core/model/status.h>
 #include <somato/plugin/system/system.h>
 
 #include <map>
@@ -65,29 +66,28 @@ struct IkOptions {
   std::map<std::string, double> weights;
 };
 
-/// Outcome of one frame.
-enum class IkStatus {
-  Converged,        ///< step or decrease below tolerance
-  Underdetermined,  ///< solved, but the markers present do not determine every solved DOF
-                    ///< (those stay at the warm start); warning
-  MaxIterations,    ///< iteration limit reached (pose = last iterate)
-  NoMarkers,        ///< no usable marker in the frame: pose unchanged; failed
-  Failed            ///< the solver threw (message in IkFrameResult::message); failed
-};
-const char* toString(IkStatus);
-/// Numeric code written to files: Converged 0, Underdetermined 1, MaxIterations 2,
-/// NoMarkers 3, Failed 4.
-int statusCode(IkStatus);
+/// Outcome of one frame: IkFrameResult::status, a Status whose code is one of
+///   Ok              step or decrease below tolerance
+///   Underdetermined solved, but the markers present do not determine every solved DOF (those
+///                   stay at the warm start); a warning, the message names the missing markers
+///   IterationLimit  iteration limit reached (pose = last iterate)
+///   NoData          no usable marker in the frame: pose unchanged; the frame failed
+///   NumericalFailure the solver threw (the message says how); the frame failed
+/// The integer written to the status column of `somato ik`'s ik_errors.sto is the StatusCode's
+/// value (somato/core/model/status.h): 0, 8, 2, 9 and 4.
+
+/// True when a frame has no pose (NoData, NumericalFailure); Ok, Underdetermined and
+/// IterationLimit frames have one.
+bool ikFrameFailed(StatusCode code);
 
 struct IkFrameResult {
-  IkStatus status = IkStatus::Converged;
+  Status status;  ///< code and message (see above); the message is empty when the code is Ok
   int iterations = 0;
   int markers_used = 0;
   double rms_error_m = 0;  ///< sqrt(mean over used markers of |p - o|^2), unweighted (m)
   double max_error_m = 0;  ///< max over used markers of |p - o| (m)
   double cost = 0;         ///< F at the solution (m^2, weighted)
   int ranges_active = 0;   ///< GaussNewton: coordinates on a range limit at the solution
-  std::string message;     ///< why, for anything but Converged
 };
 
 /// Inverse kinematics for one model and one marker file layout (scratch inside: one per
