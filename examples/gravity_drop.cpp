@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
     for (const Diagnostic& d : sim.warnings()) std::cerr << "warning: " << d.str() << "\n";
     SimulationRecord rec;
     const auto t0 = std::chrono::steady_clock::now();
-    const SimulationStatus st = sim.run(duration, rec);
+    const SimulationReport st = sim.run(duration, rec);
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const Model& m = sim.system().model();
@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
         st.time_s, wall, st.time_s / wall, st.steps, st.rejected_steps, st.evaluations,
         toString(opt.integrator), opt.accuracy,
         sim.quasiStaticVirtualLinks() ? "quasi-static" : "with regularising mass");
-    if (!st.ok) std::printf("FAILED: %s\n", st.message.c_str());
+    if (!st.status.ok()) std::printf("FAILED: %s\n", st.status.message.c_str());
     const auto& e0 = rec.energy_J.front();
     const auto& e1 = rec.energy_J.back();
     std::printf("energy (J)      %14s %14s\n", "t=0", "end");
@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < m.wires.size() + m.cartilages.size() && i < 40; ++i)
       std::printf("  %-28s %12.3f   length %.5f m\n", sim.forces().parameters()[i].name.c_str(),
                   rec.tensions_N.back()[i], rec.lengths_m.back()[i]);
-    return st.ok ? 0 : 1;
+    return st.status.ok() ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "gravity_drop: " << e.what() << "\n";
     return 1;

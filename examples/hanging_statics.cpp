@@ -43,11 +43,12 @@ int main(int argc, char** argv) {
     }
   }
   try {
-    StaticSolver statics(loadModel(path), opt);
+    const StaticSolver statics(loadModel(path), opt);  // the model: only read
+    StaticsWorkspace ws(statics);                      // the scratch: one per thread
     SimTK::State s = statics.makeDefaultState();
-    const double V0 = statics.energy(s);
+    const double V0 = statics.energy(s, ws);
     const auto t0 = std::chrono::steady_clock::now();
-    const StaticsStatus st = statics.solve(s);
+    const StaticsReport st = statics.solve(s, ws);
     const double wall =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const Model& m = statics.modelSystem().model();
@@ -56,25 +57,25 @@ int main(int argc, char** argv) {
         m.name.c_str(), statics.system().ndof(), m.wires.size(), m.cartilages.size(),
         m.virtual_links.size(), statics.fixedBody().empty() ? "-" : statics.fixedBody().c_str());
     std::printf("%s after %d Newton iterations (%d gradient evaluations), %.3f s wall\n",
-                st.converged ? "converged" : "NOT converged", st.iterations,
+                st.status.ok() ? "converged" : "NOT converged", st.iterations,
                 st.gradient_evaluations, wall);
     std::printf("  iterations per stage (smoothing widths, then the exact law):");
     for (int k : st.stage_iterations) std::printf(" %d", k);
     std::printf("\n");
-    if (!st.converged) std::printf("  %s\n", st.message.c_str());
+    if (!st.status.ok()) std::printf("  %s\n", st.status.message.c_str());
     std::printf("max |generalized force residual| %.3g N m (tolerance %.3g)\n", st.max_gradient,
                 st.tolerance);
     std::printf("energy: default pose %.6f J, static pose %.6f J (gravity %.6f, elastic %.6f)\n",
                 V0, st.energy_J, st.gravity_energy_J, st.elastic_energy_J);
     Vec3 f, mo;
-    statics.fixedBodyReaction(s, f, mo);
+    statics.fixedBodyReaction(s, ws, f, mo);
     std::printf(
         "weld reaction (%.6f, %.6f, %.6f) N, |reaction| %.6f N, weight %.6f N "
         "(relative difference %.3g)\n",
         f.x(), f.y(), f.z(), f.norm(), statics.weight(),
         std::abs(f.norm() - statics.weight()) / statics.weight());
     Eigen::VectorXd l, T;
-    statics.tensions(s, l, T);
+    statics.tensions(s, ws, l, T);
     std::vector<int> order(T.size());
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(),
@@ -84,7 +85,7 @@ int main(int argc, char** argv) {
     for (int k = 0; k < std::min<int>(15, T.size()); ++k)
       std::printf("  %-28s %12.3f   length %.5f m\n", statics.parameters()[order[k]].name.c_str(),
                   T[order[k]], l[order[k]]);
-    return st.converged ? 0 : 1;
+    return st.status.ok() ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "hanging_statics: " << e.what() << "\n";
     return 1;

@@ -84,7 +84,7 @@ int runSimulate(int argc, char** argv) {
   for (const Diagnostic& d : sim.warnings()) std::cerr << "warning: " << d.str() << "\n";
   makeDirectory(out);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(duration, rec);
+  const SimulationReport st = sim.run(duration, rec);
 
   const Topology& topo = sim.system().topology();
   const int n = static_cast<int>(rec.time_s.size());
@@ -115,7 +115,7 @@ int runSimulate(int argc, char** argv) {
             << " evaluations (" << toString(opt.integrator) << ", accuracy " << opt.accuracy
             << "), " << topo.ndof << " DOF, " << nl << " wires+cartilages -> " << out
             << "/states.sto, tensions.sto, lengths.sto, energy.sto\n";
-  if (!st.ok) throw std::runtime_error(model_path + ": " + st.message);
+  if (!st.status.ok()) throw std::runtime_error(model_path + ": " + st.status.message);
   return 0;
 }
 

@@ -180,14 +180,14 @@ void BM_GravityDrop(benchmark::State& st, const Case* c) {
     st.ResumeTiming();
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
-    const somato::SimulationStatus s = sim.run(duration, rec);
+    const somato::SimulationReport s = sim.run(duration, rec);
     cpu += double(std::clock() - c0) / CLOCKS_PER_SEC;
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     steps += s.steps;
     rejected += s.rejected_steps;
     evals += static_cast<double>(s.evaluations);
     runs += 1;
-    if (!s.ok) st.SkipWithError(s.message.c_str());
+    if (!s.status.ok()) st.SkipWithError(s.status.message.c_str());
   }
   st.counters["sim_s"] = duration;
   st.counters["steps_per_sim_s"] = steps / runs / duration;

@@ -28,14 +28,15 @@ void BM_StaticsHuman53(benchmark::State& bs, bool continuation) {
   StaticsOptions o;
   o.fixed_bodies = {"head"};
   if (!continuation) o.smoothing_widths_m.clear();
-  StaticSolver solver(human53(), o);
-  StaticsStatus st;
+  const StaticSolver solver(human53(), o);
+  StaticsWorkspace ws(solver);
+  StaticsReport st;
   for (auto _ : bs) {
     SimTK::State s = solver.makeDefaultState();
-    st = solver.solve(s);
+    st = solver.solve(s, ws);
     benchmark::DoNotOptimize(st.max_gradient);
   }
-  if (!st.converged) bs.SkipWithError(st.message.c_str());
+  if (!st.status.ok()) bs.SkipWithError(st.status.message.c_str());
   bs.counters["iterations"] = st.iterations;
   bs.counters["gradient_evaluations"] = st.gradient_evaluations;
   for (size_t k = 0; k < st.stage_iterations.size(); ++k)

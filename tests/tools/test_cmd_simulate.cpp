@@ -57,7 +57,7 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
   SimulationOptions opt;
   opt.forces.dampers = false;  // the parameters as resolved, without the toe region
   opt.forces.toe_stretch_m = 0;
-  const Simulation sim(loadModel(model), opt);
+  const SimulationModel sim(loadModel(model), opt);
   const std::vector<PathForceParameters>& params = sim.forces().parameters();
   EXPECT_EQ(params.size(), tensions.labels.size());
   ToeLawCheck c;

@@ -107,13 +107,24 @@ StaticSolver::StaticSolver(Model model, StaticsOptions options) : options_(std::
   const Topology& st = system_->topology();
   if (!fixed_body_.empty()) fixed_link_ = st.findLink(fixed_body_);
   for (const Body& b : system_->model().bodies) total_mass_kg_ += b.mass_kg;
-  kin_ = std::make_unique<StateWireKinematics>(*system_);
-  body_forces_.resize(system_->matter().getNumBodies());
-  T_.resize(params_.size());
-  model_scratch_ = model_system_->makeDefaultState();
 }
 
 StaticSolver::~StaticSolver() = default;
+
+StaticsWorkspace::StaticsWorkspace(const StaticSolver& solver)
+    : kin_(std::make_unique<StateWireKinematics>(solver.system())),
+      model_state_(solver.modelSystem().makeDefaultState()) {
+  const int n = solver.system().ndof();
+  body_forces_.resize(solver.system().matter().getNumBodies());
+  T_.resize(solver.parameters().size());
+  g_scratch_.resize(n);
+  H_.resize(n, n);
+  region_.resize(solver.parameters().size());
+}
+
+StaticsWorkspace::~StaticsWorkspace() = default;
+StaticsWorkspace::StaticsWorkspace(StaticsWorkspace&&) noexcept = default;
+StaticsWorkspace& StaticsWorkspace::operator=(StaticsWorkspace&&) noexcept = default;
 
 double StaticSolver::weight() const {
   return total_mass_kg_ * system_->model().gravity_m_per_s2.norm();
@@ -122,6 +133,12 @@ double StaticSolver::weight() const {
 SimTK::State StaticSolver::makeDefaultState() const { return system_->makeDefaultState(); }
 
 double StaticSolver::energy(const SimTK::State& state, double* gravity_J, double* elastic_J) const {
+  StaticsWorkspace ws(*this);
+  return energy(state, ws, gravity_J, elastic_J);
+}
+
+double StaticSolver::energy(const SimTK::State& state, StaticsWorkspace& ws, double* gravity_J,
+                            double* elastic_J) const {
   const Topology& st = system_->topology();
   const Vec3 g = system_->model().gravity_m_per_s2;
   double vg = 0;
@@ -133,45 +150,59 @@ double StaticSolver::energy(const SimTK::State& state, double* gravity_J, double
                               .findStationLocationInGround(state, toSimTK(b.com_B_m));
     vg -= b.mass_kg * g.dot(toEigen(c));
   }
-  kin_->computeLengths(state);
+  ws.kin_->computeLengths(state);
   double ve = 0;
-  const Eigen::VectorXd& l = kin_->data().length_m;
-  for (int i = 0; i < l.size(); ++i) ve += smoothedElasticEnergy(params_[i], l[i], smoothing_m_);
+  const Eigen::VectorXd& l = ws.kin_->data().length_m;
+  for (int i = 0; i < l.size(); ++i) ve += smoothedElasticEnergy(params_[i], l[i], ws.smoothing_m_);
   if (gravity_J) *gravity_J = vg;
   if (elastic_J) *elastic_J = ve;
   return vg + ve;
 }
 
 void StaticSolver::gradient(const SimTK::State& state, Eigen::VectorXd& g) const {
-  kin_->compute(state, false);
-  const Eigen::VectorXd& l = kin_->data().length_m;
-  if (frozen_)  // the Hessian's smooth extension: each wire keeps its branch of the law
-    for (int i = 0; i < l.size(); ++i) T_[i] = springTensionOnRegion(params_[i], l[i], region_[i]);
+  StaticsWorkspace ws(*this);
+  gradient(state, ws, g);
+}
+
+void StaticSolver::gradient(const SimTK::State& state, StaticsWorkspace& ws,
+                            Eigen::VectorXd& g) const {
+  ws.kin_->compute(state, false);
+  const Eigen::VectorXd& l = ws.kin_->data().length_m;
+  Eigen::VectorXd& T = ws.T_;
+  if (ws.frozen_)  // the Hessian's smooth extension: each wire keeps its branch of the law
+    for (int i = 0; i < l.size(); ++i)
+      T[i] = springTensionOnRegion(params_[i], l[i], ws.region_[i]);
   else
     for (int i = 0; i < l.size(); ++i)
-      T_[i] = smoothedSpringTension(params_[i], l[i], smoothing_m_);
-  g.noalias() = kin_->data().J.transpose() * T_;
+      T[i] = smoothedSpringTension(params_[i], l[i], ws.smoothing_m_);
+  g.noalias() = ws.kin_->data().J.transpose() * T;
   // Gravity: m g at every mass centre, through Simbody's J^T.
   const SimTK::SimbodyMatterSubsystem& matter = system_->matter();
   const Topology& st = system_->topology();
   const SimTK::Vec3 grav = toSimTK(system_->model().gravity_m_per_s2);
-  body_forces_.setToZero();
+  ws.body_forces_.setToZero();
   for (size_t k = 0; k < st.links.size(); ++k) {
     const Link& L = st.links[k];
     if (L.is_virtual) continue;
     const Body& b = system_->model().bodies[L.element];
     matter.addInStationForce(state,
                              system_->mobilizedBody(static_cast<int>(k)).getMobilizedBodyIndex(),
-                             toSimTK(b.com_B_m), b.mass_kg * grav, body_forces_);
+                             toSimTK(b.com_B_m), b.mass_kg * grav, ws.body_forces_);
   }
-  matter.multiplyBySystemJacobianTranspose(state, body_forces_, tau_);
-  for (int d = 0; d < g.size(); ++d) g[d] -= tau_[d];
+  matter.multiplyBySystemJacobianTranspose(state, ws.body_forces_, ws.tau_);
+  for (int d = 0; d < g.size(); ++d) g[d] -= ws.tau_[d];
 }
 
 void StaticSolver::tensions(const SimTK::State& state, Eigen::VectorXd& length_m,
                             Eigen::VectorXd& tension_N) const {
-  kin_->computeLengths(state);
-  length_m = kin_->data().length_m;
+  StaticsWorkspace ws(*this);
+  tensions(state, ws, length_m, tension_N);
+}
+
+void StaticSolver::tensions(const SimTK::State& state, StaticsWorkspace& ws,
+                            Eigen::VectorXd& length_m, Eigen::VectorXd& tension_N) const {
+  ws.kin_->computeLengths(state);
+  length_m = ws.kin_->data().length_m;
   tension_N.resize(length_m.size());
   for (int i = 0; i < length_m.size(); ++i)
     tension_N[i] = passiveTension(params_[i], length_m[i], 0);
@@ -224,38 +255,45 @@ void StaticSolver::limitStep(Eigen::VectorXd& step, bool per_mobilizer) const {
   if (!per_mobilizer) step *= scale;
 }
 
-void StaticSolver::hessian(SimTK::State& state, const Eigen::VectorXd& g0, int* evaluations) const {
+void StaticSolver::hessian(SimTK::State& state, StaticsWorkspace& ws, const Eigen::VectorXd& g0,
+                           int* evaluations) const {
   const int n = system_->ndof();
   const SimTK::MultibodySystem& sys = system_->system();
-  H_.resize(n, n);
+  Eigen::MatrixXd& H = ws.H_;
+  H.resize(n, n);
   const SimTK::Vector q0 = state.getQ();
   Eigen::VectorXd du = Eigen::VectorXd::Zero(n);
   const double h = options_.hessian_difference_step;
   // Forward differences across a wire's slack kink would mix its stiffness into some columns
   // only (an unsymmetric, even indefinite artefact of order k): difference the smooth energy
   // with every wire's taut/slack state frozen at the current pose instead.
-  kin_->computeLengths(state);
-  region_.resize(params_.size());
+  ws.kin_->computeLengths(state);
+  ws.region_.resize(params_.size());
   for (size_t i = 0; i < params_.size(); ++i)
-    region_[i] = pathLawRegion(params_[i], kin_->data().length_m[i]);
-  frozen_ = smoothing_m_ == 0;  // the smoothed law is C1: difference it as it is
+    ws.region_[i] = pathLawRegion(params_[i], ws.kin_->data().length_m[i]);
+  ws.frozen_ = ws.smoothing_m_ == 0;  // the smoothed law is C1: difference it as it is
   for (int d = 0; d < n; ++d) {
     du[d] = h;
     perturb(state, du);
     du[d] = 0;
     sys.realize(state, SimTK::Stage::Position);
-    gradient(state, g_scratch_);
-    H_.col(d) = (g_scratch_ - g0) / h;
+    gradient(state, ws, ws.g_scratch_);
+    H.col(d) = (ws.g_scratch_ - g0) / h;
     state.updQ() = q0;
   }
-  frozen_ = false;
+  ws.frozen_ = false;
   *evaluations += n;
   sys.realize(state, SimTK::Stage::Position);
-  H_ = 0.5 * (H_ + H_.transpose()).eval();
+  H = 0.5 * (H + H.transpose()).eval();
 }
 
-StaticsStatus StaticSolver::solve(SimTK::State& state) const {
-  StaticsStatus st;
+StaticsReport StaticSolver::solve(SimTK::State& state) const {
+  StaticsWorkspace ws(*this);
+  return solve(state, ws);
+}
+
+StaticsReport StaticSolver::solve(SimTK::State& state, StaticsWorkspace& ws) const {
+  StaticsReport st;
   const int n = system_->ndof();
   const SimTK::MultibodySystem& sys = system_->system();
   const std::vector<std::string>& dof_names = system_->topology().dof_names;
@@ -277,94 +315,93 @@ StaticsStatus StaticSolver::solve(SimTK::State& state) const {
   struct ExactOnExit {
     double& e;
     ~ExactOnExit() { e = 0; }
-  } exact_on_exit{smoothing_m_};
+  } exact_on_exit{ws.smoothing_m_};
   std::vector<double> widths = options_.smoothing_widths_m;
   widths.push_back(0);
   size_t stage = 0;
   st.stage_iterations.assign(widths.size(), 0);
-  smoothing_m_ = widths[0];
+  ws.smoothing_m_ = widths[0];
   auto finish = [&](double V, const Eigen::VectorXd& grad) {
     (void)V;
-    if (smoothing_m_ != 0) {  // report the exact law's residual
-      smoothing_m_ = 0;
-      gradient(state, g);
+    if (ws.smoothing_m_ != 0) {  // report the exact law's residual
+      ws.smoothing_m_ = 0;
+      gradient(state, ws, g);
       ++st.gradient_evaluations;
       st.max_gradient = measure(g, &st.max_gradient_dof);
     } else {
       st.max_gradient = measure(grad, &st.max_gradient_dof);
     }
-    st.energy_J = energy(state, &st.gravity_energy_J, &st.elastic_energy_J);
+    st.energy_J = energy(state, ws, &st.gravity_energy_J, &st.elastic_energy_J);
   };
-  auto fail = [&](const std::string& why) {
-    st.converged = false;
+  auto fail = [&](StatusCode code, const std::string& why) {
+    st.status.code = code;
     std::string where =
         st.max_gradient_dof >= 0 ? " at DOF '" + dof_names[st.max_gradient_dof] + "'" : "";
-    st.message = "static equilibrium not found after " + std::to_string(st.iterations) +
-                 " iterations: " + why + "; max |generalized force residual| " +
-                 num(st.max_gradient) + " (N m or N)" + where + ", tolerance " + num(st.tolerance) +
-                 "; energy " + num(st.energy_J) + " J";
+    st.status.message = "static equilibrium not found after " + std::to_string(st.iterations) +
+                        " iterations: " + why + "; max |generalized force residual| " +
+                        num(st.max_gradient) + " (N m or N)" + where + ", tolerance " +
+                        num(st.tolerance) + "; energy " + num(st.energy_J) + " J";
     return st;
   };
 
-  double V = energy(state);
-  gradient(state, g);
+  double V = energy(state, ws);
+  gradient(state, ws, g);
   st.gradient_evaluations = 1;
   if (n == 0) {
     finish(V, g);
-    st.converged = true;
     return st;
   }
   if (!std::isfinite(V) || !g.allFinite()) {
     finish(V, g);
-    return fail("non-finite energy or gradient at the start pose");
+    return fail(StatusCode::InvalidInput, "non-finite energy or gradient at the start pose");
   }
   auto nextStage = [&] {
-    smoothing_m_ = widths[++stage];
-    V = energy(state);
-    gradient(state, g);
+    ws.smoothing_m_ = widths[++stage];
+    V = energy(state, ws);
+    gradient(state, ws, g);
     ++st.gradient_evaluations;
   };
   // A smoothed stage's tolerance shrinks with its width (its law differs from the exact one by
   // ~k e): smoothed_relative_tolerance * W * 1 m * e / (the first width).
   auto stageTolerance = [&] {
     return std::max(st.tolerance, options_.smoothed_relative_tolerance * weight() * 1.0 *
-                                      smoothing_m_ / widths[0]);
+                                      ws.smoothing_m_ / widths[0]);
   };
   for (st.iterations = 0; st.iterations < options_.max_iterations;) {
     int where = -1;
-    const bool smoothed = smoothing_m_ > 0;
+    const bool smoothed = ws.smoothing_m_ > 0;
     if (measure(g, &where) <= (smoothed ? stageTolerance() : st.tolerance)) {
       if (smoothed) {
         nextStage();
         continue;
       }
       finish(V, g);
-      st.converged = true;
       return st;
     }
     ++st.iterations;
     ++st.stage_iterations[stage];
-    hessian(state, g, &st.gradient_evaluations);
-    if (!H_.allFinite()) {
+    hessian(state, ws, g, &st.gradient_evaluations);
+    if (!ws.H_.allFinite()) {
       finish(V, g);
-      return fail("non-finite Hessian (a path length or tension became non-finite)");
+      return fail(StatusCode::NumericalFailure,
+                  "non-finite Hessian (a path length or tension became non-finite)");
     }
     // Modified Newton: H = P^T L D L^T P (LDL^T with symmetric pivoting), each pivot d
     // replaced by max(|d|, mu max|d|) -- a saddle direction is taken downhill, a flat one is
     // bounded; mu starts at 1e-10 and is raised by 10 whenever the line search fails.
-    ldlt_.compute(H_);
-    const Eigen::VectorXd piv = ldlt_.vectorD();
+    ws.ldlt_.compute(ws.H_);
+    const Eigen::VectorXd piv = ws.ldlt_.vectorD();
     const double dmax = std::max(piv.cwiseAbs().maxCoeff(), 1e-300);
     bool accepted = false;
     double mu = 1e-10;
     const SimTK::Vector q0 = state.getQ();
     for (int attempt = 0; attempt < 14 && !accepted; ++attempt) {
       if (attempt > 0) mu *= 10;
-      step = ldlt_.transpositionsP() * g;
-      ldlt_.matrixL().solveInPlace(step);
+      step = ws.ldlt_.transpositionsP() * g;
+      ws.ldlt_.matrixL().solveInPlace(step);
       for (int d = 0; d < n; ++d) step[d] /= std::max(std::abs(piv[d]), mu * dmax);
-      ldlt_.matrixU().solveInPlace(step);
-      step = -(ldlt_.transpositionsP().transpose() * step);
+      ws.ldlt_.matrixU().solveInPlace(step);
+      step = -(ws.ldlt_.transpositionsP().transpose() * step);
       if (!step.allFinite()) continue;
       limitStep(step, false);
       const double slope = g.dot(step);
@@ -374,13 +411,13 @@ StaticsStatus StaticSolver::solve(SimTK::State& state) const {
       for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
         perturb(state, alpha * step);
         sys.realize(state, SimTK::Stage::Position);
-        const double Vt = energy(state);
+        const double Vt = energy(state, ws);
         if (std::isfinite(Vt)) {
           const double noise = 1e-13 * (std::abs(V) + 1);
           if (Vt <= V + 1e-4 * alpha * slope) {
             accepted = true;
           } else if (Vt <= V + noise) {  // V's round-off level: judge by the residual
-            gradient(state, g_trial);
+            gradient(state, ws, g_trial);
             ++st.gradient_evaluations;
             int w = -1;
             accepted = measure(g_trial, &w) < g_max;
@@ -404,25 +441,30 @@ StaticsStatus StaticSolver::solve(SimTK::State& state) const {
     }
     if (!accepted) {
       finish(V, g);
-      return fail("no step lowers the energy (line search failed)");
+      return fail(StatusCode::NotConverged, "no step lowers the energy (line search failed)");
     }
-    gradient(state, g);
+    gradient(state, ws, g);
     ++st.gradient_evaluations;
     if (!g.allFinite()) {
       finish(V, g);
-      return fail("non-finite gradient");
+      return fail(StatusCode::NumericalFailure, "non-finite gradient");
     }
   }
   finish(V, g);
   if (st.max_gradient <= st.tolerance) {
-    st.converged = true;
     return st;
   }
-  return fail("iteration limit reached");
+  return fail(StatusCode::IterationLimit, "iteration limit reached");
 }
 
 void StaticSolver::fixedBodyReaction(const SimTK::State& state, Vec3& force_G_N,
                                      Vec3& moment_G_Nm) const {
+  StaticsWorkspace ws(*this);
+  fixedBodyReaction(state, ws, force_G_N, moment_G_Nm);
+}
+
+void StaticSolver::fixedBodyReaction(const SimTK::State& state, StaticsWorkspace& ws,
+                                     Vec3& force_G_N, Vec3& moment_G_Nm) const {
   force_G_N.setZero();
   moment_G_Nm.setZero();
   if (fixed_link_ < 0) return;
@@ -430,9 +472,9 @@ void StaticSolver::fixedBodyReaction(const SimTK::State& state, Vec3& force_G_N,
   Vec3 f = Vec3::Zero(), mo = Vec3::Zero();
   // Path forces on every body point: point k is pulled by T towards its neighbours (they
   // cancel in pairs except at points fixed to ground).
-  kin_->compute(state, false);
-  const WireKinematicsData& data = kin_->data();
-  const WirePaths& paths = kin_->paths();
+  ws.kin_->compute(state, false);
+  const WireKinematicsData& data = ws.kin_->data();
+  const WirePaths& paths = ws.kin_->paths();
   for (int i = 0; i < paths.size(); ++i) {
     const double T = passiveTension(params_[i], data.length_m[i], 0);
     if (T == 0) continue;
@@ -483,7 +525,7 @@ void StaticSolver::fitPoses(const SimTK::State& state, const SomatoSystem& to,
   to.system().realize(ts, SimTK::Stage::Velocity);
 }
 
-void StaticSolver::toSimulationState(const SimTK::State& state, const Simulation& sim,
+void StaticSolver::toSimulationState(const SimTK::State& state, const SimulationModel& sim,
                                      SimTK::State& sim_state) const {
   fitPoses(state, sim.simulatedSystem(), sim_state);
   const WireForceElement& fe = sim.forces();
@@ -503,8 +545,14 @@ void StaticSolver::toSimulationState(const SimTK::State& state, const Simulation
 }
 
 Eigen::VectorXd StaticSolver::modelCoordinates(const SimTK::State& state) const {
-  fitPoses(state, *model_system_, model_scratch_);
-  return model_system_->getCoordinates(model_scratch_);
+  StaticsWorkspace ws(*this);
+  return modelCoordinates(state, ws);
+}
+
+Eigen::VectorXd StaticSolver::modelCoordinates(const SimTK::State& state,
+                                               StaticsWorkspace& ws) const {
+  fitPoses(state, *model_system_, ws.model_state_);
+  return model_system_->getCoordinates(ws.model_state_);
 }
 
 }  // namespace somato

@@ -19,7 +19,7 @@ void checkTension(const PathForceParameters& p, double t, double time_s) {
 }
 }  // namespace
 
-MuscleTensionController::MuscleTensionController(const Simulation& sim, double gain)
+MuscleTensionController::MuscleTensionController(const SimulationModel& sim, double gain)
     : sim_(sim), gain_(gain), targets_(sim.forces().size()) {
   if (!(gain > 0 && gain <= 1))
     throw std::invalid_argument("MuscleTensionController: gain must be in (0, 1]");
@@ -48,23 +48,32 @@ double MuscleTensionController::desiredTension(int path, double time_s) const {
   return t;
 }
 
-void MuscleTensionController::apply(const Simulation& sim, SimTK::State& state) const {
+void MuscleTensionController::apply(const SimulationModel& sim, SimTK::State& state) const {
+  ControllerWorkspace ws;
+  apply(sim, state, ws);
+}
+
+void MuscleTensionController::apply(const SimulationModel& sim, SimTK::State& state,
+                                    ControllerWorkspace& ws) const {
   sim.simulatedSystem().system().realize(state, SimTK::Stage::Velocity);
   const WireForceElement& f = sim.forces();
-  f.evaluate(state, l_, ldot_, passive_, total_);
+  f.evaluate(state, ws.length_m, ws.speed_m_per_s, ws.passive_N, ws.total_N);
   const SimTK::Vector& a = f.activeTensions(state);
-  Eigen::VectorXd next(f.size());
+  Eigen::VectorXd& next = ws.next_N;
+  next.resize(f.size());
   for (int i = 0; i < f.size(); ++i) next[i] = a[i];
   for (int i = 0; i < f.size(); ++i) {
     if (!targets_[i]) continue;
     const double td = desiredTension(i, state.getTime());
-    next[i] = std::max(0.0, a[i] + gain_ * (td - total_[i]));
+    next[i] = std::max(0.0, a[i] + gain_ * (td - ws.total_N[i]));
   }
   f.setActiveTensions(state, next);
 }
 
-Simulation::Control MuscleTensionController::asControl() const {
-  return [this](const Simulation& sim, SimTK::State& state) { apply(sim, state); };
+SimulationRun::Control MuscleTensionController::asControl() const {
+  // Each copy of the Control (one per run) carries its own workspace.
+  return [this, ws = ControllerWorkspace()](const SimulationModel& sim,
+                                            SimTK::State& state) mutable { apply(sim, state, ws); };
 }
 
 }  // namespace somato

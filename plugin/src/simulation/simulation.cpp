@@ -32,9 +32,9 @@ std::unique_ptr<SimTK::Integrator> makeIntegrator(IntegratorKind kind, const Sim
     case IntegratorKind::Verlet:
       return std::make_unique<SimTK::VerletIntegrator>(sys);
     case IntegratorKind::Rosenbrock:
-      break;  // Simulation::RosenbrockStepper
+      break;  // SimulationRun::RosenbrockStepper
     case IntegratorKind::DormandPrince:
-      break;  // Simulation::DormandPrinceStepper
+      break;  // SimulationRun::DormandPrinceStepper
   }
   throw std::logic_error("unknown integrator");
 }
@@ -90,18 +90,18 @@ double nextStepSize(double h, double h_prev, double h_next) {
 // du'/dq = -M^-1 K N^-1 (C, K from WireForceElement::tensionLinearization), the rest 0, so
 // a solve W k = r is one Cholesky solve of the nu x nu matrix S = M + g h C + (g h)^2 K:
 //   S k_u = M r_u - g h K N^-1 r_q,   k_q = r_q + g h N k_u,   k_z = r_z.
-class Simulation::RosenbrockStepper {
+class SimulationRun::RosenbrockStepper {
  public:
-  explicit RosenbrockStepper(const Simulation& sim) : sim_(sim) {}
+  explicit RosenbrockStepper(const SimulationModel& sim) : sim_(sim) {}
 
   /// Advances `s` by accepted steps to t_end (counted in st: steps, rejections,
   /// evaluations). `s` is only ever overwritten by an accepted step. Throws std::runtime_error when
   /// the step size falls below its floor (naming it) or a fixed step fails; evaluation errors of a
   /// trial step (e.g. a non-finite tension) reject it and shrink the step.
-  void advance(SimTK::State& s, double t_end, SimulationStatus& st) {
-    const SimulationOptions& opt = sim_.options_;
-    const SimTK::MultibodySystem& sys = sim_.system_->system();
-    const SimTK::SimbodyMatterSubsystem& matter = sim_.system_->matter();
+  void advance(SimTK::State& s, double t_end, SimulationReport& st) {
+    const SimulationOptions& opt = sim_.options();
+    const SimTK::MultibodySystem& sys = sim_.simulatedSystem().system();
+    const SimTK::SimbodyMatterSubsystem& matter = sim_.simulatedSystem().matter();
     const int nq = s.getNQ(), nu = s.getNU(), nz = s.getNZ();
     const double g = 1 + 1 / std::sqrt(2.0);
     w_ = s;  // the discrete variables (active tensions) as the control left them
@@ -117,7 +117,7 @@ class Simulation::RosenbrockStepper {
       M_.resize(nu, nu);
       for (int i = 0; i < nu; ++i)
         for (int j = 0; j < nu; ++j) M_(i, j) = Msim_(i, j);
-      sim_.forces_->tensionLinearization(s, K_, C_);
+      sim_.forces().tensionLinearization(s, K_, C_);
       for (int attempt = 0;; ++attempt) {
         const double h = stepToTry(opt, h_, t, t_end);
         S_ = M_ + (g * h) * C_ + (g * h) * (g * h) * K_;
@@ -162,7 +162,7 @@ class Simulation::RosenbrockStepper {
              int nu) {
     rq_.resize(nq);
     for (int i = 0; i < nq; ++i) rq_[i] = r[i];
-    sim_.system_->matter().multiplyByNInv(s, false, rq_, v_);
+    sim_.simulatedSystem().matter().multiplyByNInv(s, false, rq_, v_);
     Eigen::VectorXd rhs(nu), vq(nu);
     for (int i = 0; i < nu; ++i) {
       rhs[i] = r[nq + i];
@@ -172,7 +172,7 @@ class Simulation::RosenbrockStepper {
     const Eigen::VectorXd ku = llt_.solve(rhs);
     ku_.resize(nu);
     for (int i = 0; i < nu; ++i) ku_[i] = ku[i];
-    sim_.system_->matter().multiplyByN(s, false, ku_, nku_);
+    sim_.simulatedSystem().matter().multiplyByN(s, false, ku_, nku_);
     k = r;
     for (int i = 0; i < nq; ++i) k[i] = r[i] + gh * nku_[i];
     for (int i = 0; i < nu; ++i) k[nq + i] = ku[i];
@@ -182,7 +182,7 @@ class Simulation::RosenbrockStepper {
   double errorNorm(const SimTK::State& s, int nq, int nu, int nz) {
     rq_.resize(nq);
     for (int i = 0; i < nq; ++i) rq_[i] = e_[i];
-    sim_.system_->matter().multiplyByNInv(s, false, rq_, v_);
+    sim_.simulatedSystem().matter().multiplyByNInv(s, false, rq_, v_);
     double sum = 0;
     for (int i = 0; i < nu; ++i) sum += v_[i] * v_[i];
     for (int i = nq; i < nq + nu + nz; ++i) {
@@ -193,7 +193,7 @@ class Simulation::RosenbrockStepper {
     return n > 0 ? std::sqrt(sum / n) : 0;
   }
 
-  const Simulation& sim_;
+  const SimulationModel& sim_;
   double h_ = 0;  ///< the next step size to try (s), kept across report intervals
   SimTK::State w_;
   SimTK::Matrix Msim_;
@@ -215,9 +215,9 @@ class Simulation::RosenbrockStepper {
 // (Dormand & Prince 1986; Hairer et al. II.6) instead of shortening steps to land on them,
 // unless the caller asks to land (the end of a run, or a control changes the state there).
 // The stepper then carries the integration state (t_n, y_n, y'_n) ahead of the reported one.
-class Simulation::DormandPrinceStepper {
+class SimulationRun::DormandPrinceStepper {
  public:
-  explicit DormandPrinceStepper(const Simulation& sim) : sim_(sim) {}
+  explicit DormandPrinceStepper(const SimulationRun& run) : sim_(run.model()), run_(run) {}
 
   /// Forget the integration state: the next advance() starts from the state it is given
   /// (at the start of a run: the state may have been changed since, discrete variables too).
@@ -228,12 +228,12 @@ class Simulation::DormandPrinceStepper {
   /// t_next, `s` is the integration state; else `s` gets the continuous extension's value at
   /// t_next (projected: unit quaternions). A state other than the one last given back (or
   /// after restart()) restarts the integration from it. Throws as RosenbrockStepper::advance.
-  void advance(SimTK::State& s, double t_next, double t_limit, SimulationStatus& st) {
-    const SimulationOptions& opt = sim_.options_;
-    const SimTK::MultibodySystem& sys = sim_.system_->system();
+  void advance(SimTK::State& s, double t_next, double t_limit, SimulationReport& st) {
+    const SimulationOptions& opt = sim_.options();
+    const SimTK::MultibodySystem& sys = sim_.simulatedSystem().system();
     const int nq = s.getNQ(), nu = s.getNU(), nz = s.getNZ(), ny = s.getNY();
     // A control may have changed the state's discrete variables (active tensions): restart.
-    if (!(have_ && !sim_.control_ && s.getTime() == t_out_ && map(s.getY()) == y_out_)) {
+    if (!(have_ && !run_.control_ && s.getTime() == t_out_ && map(s.getY()) == y_out_)) {
       w_ = s;  // the discrete variables (active tensions) as the control left them
       t_ = s.getTime();
       y_ = map(s.getY());
@@ -336,7 +336,8 @@ class Simulation::DormandPrinceStepper {
   void eval(double t, const Eigen::VectorXd& y, Eigen::VectorXd& f) {
     w_.setTime(t);
     map(w_.updY()) = y;
-    sim_.system_->system().realize(w_, SimTK::Stage::Acceleration);  // throws on non-finite
+    // Throws on a non-finite force.
+    sim_.simulatedSystem().system().realize(w_, SimTK::Stage::Acceleration);
     f = map(w_.getYDot());
   }
   /// The continuous extension of the accepted step h from y_ to yt_ (stages k_), Hairer's
@@ -360,8 +361,8 @@ class Simulation::DormandPrinceStepper {
   double errorNorm(int nq, int nu, int nz) {
     rq_.resize(nq);
     for (int i = 0; i < nq; ++i) rq_[i] = err_[i];
-    sim_.system_->matter().multiplyByNInv(w_, false, rq_, v_);
-    const int ze = nq + nu + sim_.forces_->energyIntegralZIndex(w_);
+    sim_.simulatedSystem().matter().multiplyByNInv(w_, false, rq_, v_);
+    const int ze = nq + nu + sim_.forces().energyIntegralZIndex(w_);
     double sum = 0, worst = 0;
     for (int i = 0; i < nu; ++i) sum += v_[i] * v_[i];
     for (int i = nq; i < nq + nu + nz; ++i) {
@@ -376,7 +377,8 @@ class Simulation::DormandPrinceStepper {
     return std::max(worst, n > 0 ? std::sqrt(sum / n) : 0.0);
   }
 
-  const Simulation& sim_;
+  const SimulationModel& sim_;
+  const SimulationRun& run_;
   double h_ = 0;  ///< the next step size to try (s), kept across report intervals
   double err_old_ = 1e-4;
   bool rejected_last_ = false;
@@ -429,7 +431,8 @@ const std::vector<std::string>& SimulationRecord::energyLabels() {
   return labels;
 }
 
-Simulation::Simulation(Model model, SimulationOptions options) : options_(std::move(options)) {
+SimulationModel::SimulationModel(Model model, SimulationOptions options)
+    : options_(std::move(options)) {
   if (!(options_.virtual_link_mass_kg > 0) && !model.virtual_links.empty() &&
       !(options_.quasi_static_virtual_links && options_.forces.dampers))
     throw std::invalid_argument(
@@ -547,7 +550,6 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
       map_link_.push_back(st.findLink(L.name));
       map_parent_.push_back(L.parent < 0 ? -1 : st.findLink(mt.links[L.parent].name));
     }
-    model_scratch_ = model_system_->makeDefaultState();
   }
   if (quasi_static) {
     forces_ = std::make_unique<WireForceElement>(*system_, *paths_model, std::move(params),
@@ -572,10 +574,17 @@ Simulation::Simulation(Model model, SimulationOptions options) : options_(std::m
     welds_.push_back(weld.getConstraintIndex());
   }
   system_->updSystem().realizeTopology();
-  reset();
 }
 
-void Simulation::toModelState(const SimTK::State& state, SimTK::State& ms) const {
+SimulationModel::~SimulationModel() = default;
+
+SimTK::State SimulationModel::makeDefaultState() const {
+  SimTK::State s = system_->makeDefaultState();
+  system_->system().realize(s, SimTK::Stage::Velocity);
+  return s;
+}
+
+void SimulationModel::toModelState(const SimTK::State& state, SimTK::State& ms) const {
   if (!model_system_) {
     ms = state;
     system_->system().realize(ms, SimTK::Stage::Velocity);
@@ -628,44 +637,69 @@ void Simulation::toModelState(const SimTK::State& state, SimTK::State& ms) const
   model_system_->system().realize(ms, SimTK::Stage::Velocity);
 }
 
-Eigen::VectorXd Simulation::modelCoordinates(const SimTK::State& state) const {
+Eigen::VectorXd SimulationModel::modelCoordinates(const SimTK::State& state,
+                                                  SimTK::State& model_state) const {
   if (!model_system_) return system_->getCoordinates(state);
-  toModelState(state, model_scratch_);
-  return model_system_->getCoordinates(model_scratch_);
+  toModelState(state, model_state);
+  return model_system_->getCoordinates(model_state);
 }
 
-Eigen::VectorXd Simulation::modelSpeeds(const SimTK::State& state) const {
+Eigen::VectorXd SimulationModel::modelSpeeds(const SimTK::State& state,
+                                             SimTK::State& model_state) const {
   if (!model_system_) return system_->getSpeeds(state);
-  toModelState(state, model_scratch_);
-  return model_system_->getSpeeds(model_scratch_);
+  toModelState(state, model_state);
+  return model_system_->getSpeeds(model_state);
 }
+
+SimulationRun::SimulationRun(const SimulationModel& model)
+    : model_(model),
+      forces_(&model.forces()),
+      model_state_(model.system().makeDefaultState()),
+      state_(model.makeDefaultState()) {}
+
+SimulationRun::~SimulationRun() = default;
+
+void SimulationRun::reset() {
+  ros_.reset();  // step sizes and stages start afresh
+  dopri_.reset();
+  state_ = model_.makeDefaultState();
+}
+
+Eigen::VectorXd SimulationRun::modelCoordinates(const SimTK::State& state) {
+  return model_.modelCoordinates(state, model_state_);
+}
+
+Eigen::VectorXd SimulationRun::modelSpeeds(const SimTK::State& state) {
+  return model_.modelSpeeds(state, model_state_);
+}
+
+void SimulationRun::recordFrame(const SimTK::State& state, SimulationRecord& record) {
+  model_.recordFrame(state, model_state_, record);
+}
+
+Simulation::Simulation(Model model, SimulationOptions options)
+    : SimulationModel(std::move(model), std::move(options)), run_(*this) {}
 
 Simulation::~Simulation() = default;
 
-void Simulation::reset() {
-  ros_.reset();  // step sizes and stages start afresh
-  dopri_.reset();
-  state_ = system_->makeDefaultState();
-  system_->system().realize(state_, SimTK::Stage::Velocity);
-}
-
-double Simulation::totalMass() const {
+double SimulationModel::totalMass() const {
   double mass = 0;
   for (const Body& b : system_->model().bodies) mass += b.mass_kg;
   if (quasiStaticVirtualLinks()) return mass;
   return mass + options_.virtual_link_mass_kg * system_->model().virtual_links.size();
 }
 
-void Simulation::recordFrame(const SimTK::State& s, SimulationRecord& rec) const {
+void SimulationModel::recordFrame(const SimTK::State& s, SimTK::State& model_state,
+                                  SimulationRecord& rec) const {
   const SimTK::MultibodySystem& sys = system_->system();
   sys.realize(s, SimTK::Stage::Acceleration);  // fills the (mutable) cache only: no copy
   Eigen::VectorXd l, ldot, tp, t;
   forces_->evaluate(s, l, ldot, tp, t);
   rec.time_s.push_back(s.getTime());
   if (model_system_) {
-    toModelState(s, model_scratch_);
-    rec.coordinates.push_back(model_system_->getCoordinates(model_scratch_));
-    rec.speeds.push_back(model_system_->getSpeeds(model_scratch_));
+    toModelState(s, model_state);
+    rec.coordinates.push_back(model_system_->getCoordinates(model_state));
+    rec.speeds.push_back(model_system_->getSpeeds(model_state));
   } else {
     rec.coordinates.push_back(system_->getCoordinates(s));
     rec.speeds.push_back(system_->getSpeeds(s));
@@ -682,8 +716,8 @@ void Simulation::recordFrame(const SimTK::State& s, SimulationRecord& rec) const
   rec.energy_J.push_back(e);
 }
 
-void Simulation::fixedBodyReaction(const SimTK::State& state, int k, Vec3& force_G_N,
-                                   Vec3& moment_G_Nm) const {
+void SimulationModel::fixedBodyReaction(const SimTK::State& state, int k, Vec3& force_G_N,
+                                        Vec3& moment_G_Nm) const {
   if (!welds_.at(k).isValid()) {  // the root's Weld mobilizer: its reaction on the body at M
     SimTK::Vector_<SimTK::SpatialVec> R;
     system_->matter().calcMobilizerReactionForces(state, R);
@@ -703,23 +737,24 @@ void Simulation::fixedBodyReaction(const SimTK::State& state, int k, Vec3& force
   force_G_N = -Vec3(f[1][0], f[1][1], f[1][2]);
 }
 
-SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
-  SimulationStatus status;
-  const SimTK::MultibodySystem& sys = system_->system();
+SimulationReport SimulationRun::run(double duration_s, SimulationRecord& record) {
+  SimulationReport report;
+  const SimulationOptions& opt = model_.options();
+  const SimTK::MultibodySystem& sys = model_.simulatedSystem().system();
   // Our own steppers advance state_ itself; Simbody's integrators their own state.
-  const bool own = options_.integrator == IntegratorKind::Rosenbrock ||
-                   options_.integrator == IntegratorKind::DormandPrince;
+  const bool own = opt.integrator == IntegratorKind::Rosenbrock ||
+                   opt.integrator == IntegratorKind::DormandPrince;
   std::unique_ptr<SimTK::Integrator> integ;
-  if (options_.integrator == IntegratorKind::Rosenbrock) {
-    if (!ros_) ros_ = std::make_unique<RosenbrockStepper>(*this);
-  } else if (options_.integrator == IntegratorKind::DormandPrince) {
+  if (opt.integrator == IntegratorKind::Rosenbrock) {
+    if (!ros_) ros_ = std::make_unique<RosenbrockStepper>(model_);
+  } else if (opt.integrator == IntegratorKind::DormandPrince) {
     if (!dopri_) dopri_ = std::make_unique<DormandPrinceStepper>(*this);
     dopri_->restart();  // the state (and its discrete variables) may have changed since
   } else {
-    integ = makeIntegrator(options_.integrator, sys);
-    integ->setAccuracy(options_.accuracy);
-    if (options_.fixed_step_s > 0) integ->setFixedStepSize(options_.fixed_step_s);
-    if (options_.max_step_s > 0) integ->setMaximumStepSize(options_.max_step_s);
+    integ = makeIntegrator(opt.integrator, sys);
+    integ->setAccuracy(opt.accuracy);
+    if (opt.fixed_step_s > 0) integ->setFixedStepSize(opt.fixed_step_s);
+    if (opt.max_step_s > 0) integ->setMaximumStepSize(opt.max_step_s);
     integ->setAllowInterpolation(false);
     integ->setReturnEveryInternalStep(false);
   }
@@ -735,19 +770,19 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     sys.realize(state_, SimTK::Stage::Velocity);
   };
   auto countSteps = [&]() {
-    status.steps = integ->getNumStepsTaken();
-    status.rejected_steps = integ->getNumStepsAttempted() - integ->getNumStepsTaken();
-    status.evaluations = integ->getNumRealizations();
+    report.steps = integ->getNumStepsTaken();
+    report.rejected_steps = integ->getNumStepsAttempted() - integ->getNumStepsTaken();
+    report.evaluations = integ->getNumRealizations();
   };
   auto fail = [&](const std::string& why) {
     try {
       realizeState();
-    } catch (const std::exception&) {  // a non-finite state: left unrealized, !ok says why
+    } catch (const std::exception&) {  // a non-finite state: left unrealized, the status says why
     }
-    status.ok = false;
-    status.time_s = current().getTime();
+    report.status.code = StatusCode::IntegrationFailed;
+    report.time_s = current().getTime();
     if (!own) countSteps();
-    std::string msg = "simulation failed at time " + timeText(status.time_s) + " s: " + why;
+    std::string msg = "simulation failed at time " + timeText(report.time_s) + " s: " + why;
     if (!forces_->lastProblem().empty() && why.find(forces_->lastProblem()) == std::string::npos)
       msg += " (last force problem: " + forces_->lastProblem() + ")";
     // Name the element most likely responsible: the largest tension of the last good frame.
@@ -759,7 +794,7 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
              " s: " + (p.is_cartilage ? "cartilage '" : "wire '") + p.name + "' " +
              timeText(record.tensions_N.back()[i]) + " N";
     }
-    status.message = msg;
+    report.status.message = msg;
   };
   try {
     if (own)
@@ -767,71 +802,72 @@ SimulationStatus Simulation::run(double duration_s, SimulationRecord& record) {
     else
       integ->initialize(state_);
   } catch (const std::exception& e) {
-    status.ok = false;
-    status.time_s = t0;
-    status.message = "simulation failed at time " + timeText(t0) + " s on start: " + e.what();
-    return status;
+    report.status.code = StatusCode::IntegrationFailed;
+    report.time_s = t0;
+    report.status.message =
+        "simulation failed at time " + timeText(t0) + " s on start: " + e.what();
+    return report;
   }
   if (record.time_s.empty()) recordFrame(current(), record);
-  const double dt = options_.report_interval_s > 0 ? options_.report_interval_s : duration_s;
+  const double dt = opt.report_interval_s > 0 ? opt.report_interval_s : duration_s;
   const int n = std::max(1, static_cast<int>(std::ceil(duration_s / dt - 1e-9)));
   for (int k = 1; k <= n; ++k) {
     const double t_next = k == n ? t_end : t0 + k * dt;
     if (control_) {
       SimTK::State& adv = own ? state_ : integ->updAdvancedState();
       try {
-        control_(*this, adv);
+        control_(model_, adv);
       } catch (const std::exception& e) {
         fail(std::string("control: ") + e.what());
-        return status;
+        return report;
       }
       if (!own) integ->reinitialize(SimTK::Stage::Dynamics, false);
     }
     try {
-      if (dopri_ && options_.integrator == IntegratorKind::DormandPrince) {
+      if (dopri_ && opt.integrator == IntegratorKind::DormandPrince) {
         // Land on report times only where the state must be exact: the end, and before a
         // control changes it; elsewhere the continuous extension fills them.
-        dopri_->advance(state_, t_next, control_ ? t_next : t_end, status);
+        dopri_->advance(state_, t_next, control_ ? t_next : t_end, report);
       } else if (own) {
-        ros_->advance(state_, t_next, status);
+        ros_->advance(state_, t_next, report);
       } else {
         while (integ->getTime() < t_next * (1 - 1e-15) - 1e-15) {
           const SimTK::Integrator::SuccessfulStepStatus st = integ->stepTo(t_next);
           if (st == SimTK::Integrator::EndOfSimulation) {
             fail("integrator stopped: " +
                  SimTK::Integrator::getTerminationReasonString(integ->getTerminationReason()));
-            return status;
+            return report;
           }
         }
       }
     } catch (const std::exception& e) {
       fail(e.what());
-      return status;
+      return report;
     }
     const SimTK::State& s = current();
     bool finite = true;
     for (int i = 0; i < s.getNY(); ++i) finite = finite && std::isfinite(s.getY()[i]);
     if (!finite) {
       fail("the state became non-finite");
-      return status;
+      return report;
     }
     try {
       recordFrame(s, record);
     } catch (const std::exception& e) {
       fail(e.what());
-      return status;
+      return report;
     }
-    status.time_s = s.getTime();
+    report.time_s = s.getTime();
   }
   if (!own) countSteps();
   try {
     realizeState();
   } catch (const std::exception& e) {
     fail(e.what());
-    return status;
+    return report;
   }
-  status.time_s = state_.getTime();
-  return status;
+  report.time_s = state_.getTime();
+  return report;
 }
 
 }  // namespace somato

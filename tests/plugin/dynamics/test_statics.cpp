@@ -11,6 +11,8 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <thread>
+#include <vector>
 
 #include "hanging_model.h"
 #include "test_support.h"
@@ -81,7 +83,7 @@ TEST(Statics, Human53HangingFromTheHead) {
   SimTK::State state = solver.makeDefaultState();
   const double V0 = solver.energy(state);
   const auto t1 = std::chrono::steady_clock::now();
-  const StaticsStatus st = solver.solve(state);
+  const StaticsReport st = solver.solve(state);
   std::printf(
       "human53 statics: set-up %.3f s, solve %.3f s wall; %d iterations, %d gradient "
       "evaluations, max |g| %.3g (tolerance %.3g), V %.9g J (gravity %.9g, elastic "
@@ -89,7 +91,7 @@ TEST(Statics, Human53HangingFromTheHead) {
       seconds(t0) - seconds(t1), seconds(t1), st.iterations, st.gradient_evaluations,
       st.max_gradient, st.tolerance, st.energy_J, st.gravity_energy_J, st.elastic_energy_J, V0,
       solver.system().ndof());
-  ASSERT_TRUE(st.converged) << st.message;
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   const double W = solver.weight();
   EXPECT_GT(W, 500);
   EXPECT_LT(st.energy_J, V0 - 1.0);  // the body stretched down
@@ -143,8 +145,8 @@ TEST(Statics, Human53HangingFromTheHead) {
     if (run == 0) solver.toSimulationState(state, drop, drop.updState());
     const SimTK::State start = drop.state();
     SimulationRecord rec;
-    const SimulationStatus r = drop.run(duration, rec);
-    ASSERT_TRUE(r.ok) << r.message;
+    const SimulationReport r = drop.run(duration, rec);
+    ASSERT_TRUE(r.status.ok()) << r.status.message;
     moved[run] = maxBodyOffset(drop.simulatedSystem(), start, drop.state());
     speed[run] = drop.simulatedSystem().getSpeeds(drop.state()).cwiseAbs().maxCoeff();
     std::printf(
@@ -209,14 +211,14 @@ TEST(Statics, HangingModelEqualsSettledSimulation) {
   StaticSolver solver(hangingModel());
   EXPECT_EQ(solver.fixedBody(), "head");
   SimTK::State s = solver.makeDefaultState();
-  const StaticsStatus st = solver.solve(s);
-  ASSERT_TRUE(st.converged) << st.message;
+  const StaticsReport st = solver.solve(s);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   std::printf("hanging: %d iterations, max |g| %.3g, V %.9g J\n", st.iterations, st.max_gradient,
               st.energy_J);
   Simulation sim(hangingModel());
   SimulationRecord rec;
-  const SimulationStatus run = sim.run(8.0, rec);
-  ASSERT_TRUE(run.ok) << run.message;
+  const SimulationReport run = sim.run(8.0, rec);
+  ASSERT_TRUE(run.status.ok()) << run.status.message;
   SimTK::State end = sim.state();
   sim.simulatedSystem().system().realize(end, SimTK::Stage::Velocity);
   const Eigen::VectorXd settled = sim.modelCoordinates(end);
@@ -246,8 +248,8 @@ TEST(Statics, HangingModelEqualsSettledSimulation) {
   exact.smoothing_widths_m.clear();
   StaticSolver exact_solver(hangingModel(), exact);
   SimTK::State se = exact_solver.makeDefaultState();
-  const StaticsStatus ste = exact_solver.solve(se);
-  ASSERT_TRUE(ste.converged) << ste.message;
+  const StaticsReport ste = exact_solver.solve(se);
+  ASSERT_TRUE(ste.status.ok()) << ste.status.message;
   ASSERT_EQ(st.stage_iterations.size(), solver.options().smoothing_widths_m.size() + 1);
   ASSERT_EQ(ste.stage_iterations.size(), 1u);
   EXPECT_EQ(ste.stage_iterations[0], ste.iterations);
@@ -265,7 +267,7 @@ TEST(Statics, HangingModelEqualsSettledSimulation) {
 TEST(Statics, HangingModelAtRestInSimulation) {
   StaticSolver solver(hangingModel());
   SimTK::State s = solver.makeDefaultState();
-  ASSERT_TRUE(solver.solve(s).converged);
+  ASSERT_TRUE(solver.solve(s).status.ok());
   Simulation sim(hangingModel());
   SimTK::State ss = sim.state();
   solver.toSimulationState(s, sim, ss);
@@ -345,6 +347,39 @@ TEST(Statics, RerootDropsLimitsOfReversedJoints) {
   }
 }
 
+// One solver, two threads, each with its own workspace and state: the same pose and report as
+// one thread alone, bit for bit (the solver is only read).
+TEST(Statics, OneSolverServesTwoThreads) {
+  const StaticSolver solver(hangingModel());
+  auto solveOnce = [&](StaticsWorkspace& ws, Eigen::VectorXd& pose, StaticsReport& report) {
+    SimTK::State s = solver.makeDefaultState();
+    report = solver.solve(s, ws);
+    pose = solver.modelCoordinates(s, ws);
+  };
+  StaticsWorkspace ws0(solver);
+  Eigen::VectorXd pose0;
+  StaticsReport r0;
+  solveOnce(ws0, pose0, r0);
+  ASSERT_TRUE(r0.status.ok()) << r0.status.message;
+  Eigen::VectorXd pose[2];
+  StaticsReport report[2];
+  std::vector<std::thread> threads;
+  for (int k = 0; k < 2; ++k)
+    threads.emplace_back([&, k] {
+      StaticsWorkspace ws(solver);
+      for (int repeat = 0; repeat < 3; ++repeat) solveOnce(ws, pose[k], report[k]);
+    });
+  for (std::thread& t : threads) t.join();
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_TRUE(pose[k] == pose0) << "thread " << k;
+    EXPECT_EQ(report[k].status.code, r0.status.code);
+    EXPECT_EQ(report[k].iterations, r0.iterations);
+    EXPECT_EQ(report[k].gradient_evaluations, r0.gradient_evaluations);
+    EXPECT_EQ(report[k].energy_J, r0.energy_J);
+    EXPECT_EQ(report[k].max_gradient, r0.max_gradient);
+  }
+}
+
 TEST(Statics, BadInput) {
   Model free_model = hangingModel();
   free_model.fixed_bodies.clear();
@@ -373,11 +408,12 @@ TEST(Statics, BadInput) {
   StaticSolver solver(hangingModel(), one);
   SimTK::State s = solver.makeDefaultState();
   const double V0 = solver.energy(s);
-  const StaticsStatus st = solver.solve(s);
-  EXPECT_FALSE(st.converged);
+  const StaticsReport st = solver.solve(s);
+  EXPECT_FALSE(st.status.ok());
+  EXPECT_EQ(st.status.code, StatusCode::IterationLimit);
   EXPECT_EQ(st.iterations, 1);
-  EXPECT_NE(st.message.find("after 1 iterations"), std::string::npos) << st.message;
-  EXPECT_NE(st.message.find("residual"), std::string::npos) << st.message;
+  EXPECT_NE(st.status.message.find("after 1 iterations"), std::string::npos) << st.status.message;
+  EXPECT_NE(st.status.message.find("residual"), std::string::npos) << st.status.message;
   EXPECT_GT(st.max_gradient, st.tolerance);
   EXPECT_LT(st.energy_J, V0);
   EXPECT_TRUE(solver.system().getCoordinates(s).allFinite());

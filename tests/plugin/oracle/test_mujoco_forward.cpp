@@ -83,8 +83,8 @@ TEST(MujocoForward, TendonPendulumAgrees) {
   c[0] = kAngle0;
   sim.system().setCoordinates(sim.updState(), c);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(1.0, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(1.0, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   ASSERT_EQ(rec.time_s.size(), 101u);
 
   double worst = 0, min_tension = 1e300, range = 0;

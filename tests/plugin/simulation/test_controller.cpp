@@ -21,8 +21,8 @@ TEST(Controller, TracksConstantAndVaryingTensions) {
   ctl.setDesiredTension(tri, [](double t) { return 40.0 + 10.0 * std::sin(6.0 * t); });
   sim.setControl(ctl.asControl());
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(0.3, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(0.3, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   // The recorded tension at the end of each control interval against the target at its start:
   // the error is what the passive tension changed within one interval.
   double worst_bra = 0, worst_tri = 0;
@@ -55,7 +55,7 @@ TEST(Controller, PartialGainConvergesGeometrically) {
   ctl.setDesiredTension(bra, 40.0);
   sim.setControl(ctl.asControl());
   SimulationRecord rec;
-  ASSERT_TRUE(sim.run(0.01, rec).ok);
+  ASSERT_TRUE(sim.run(0.01, rec).status.ok());
   // After k updates with gain 1/2 the error is about 40 / 2^k (plus the passive drift).
   EXPECT_NEAR(rec.tensions_N[1][bra], 20.0, 0.5);
   EXPECT_NEAR(rec.tensions_N[2][bra], 30.0, 0.5);
@@ -79,9 +79,9 @@ TEST(Controller, BadTargets) {
                         [](double t) { return t > 0.02 ? std::nan("") : 5.0; });
   sim.setControl(ctl.asControl());
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(0.1, rec);
-  EXPECT_FALSE(st.ok);
-  EXPECT_NE(st.message.find("brachialis"), std::string::npos) << st.message;
+  const SimulationReport st = sim.run(0.1, rec);
+  EXPECT_FALSE(st.status.ok());
+  EXPECT_NE(st.status.message.find("brachialis"), std::string::npos) << st.status.message;
   EXPECT_EQ(rec.time_s.size(), 4u);  // 0, 0.01, 0.02, 0.03 (the NaN appears at t = 0.03)
 }
 

@@ -2,12 +2,16 @@
 // dissipative), statics of a hanging body (weld reaction = total weight, tensions balance gravity),
 // the virtual-link regularisation error, and bad input.
 #include <somato/core/model/model_xml.h>
+#include <somato/plugin/simulation/controller.h>
 #include <somato/plugin/simulation/simulation.h>
 
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
+#include <memory>
 #include <random>
+#include <thread>
+#include <vector>
 
 #include "hanging_model.h"
 #include "test_support.h"
@@ -35,8 +39,8 @@ TEST(Simulation, EnergyConservedWithoutDampers) {
   setArmSpeeds(sim);
   SimulationRecord rec;
   // The 1 s (with Simbody's RK-Merson it was cut to 0.4 s: 2-4 s of test time).
-  const SimulationStatus st = sim.run(1.0, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(1.0, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   EXPECT_NEAR(rec.time_s.back(), 1.0, 1e-12);
   const double e0 = rec.energy_J.front()[5];
   double drift = 0, ke_max = 0, elastic_max = 0;
@@ -63,8 +67,8 @@ void checkDampedEnergyBudget(const SimulationOptions& opt, const char* label) {
   Simulation sim(armModel(), opt);
   setArmSpeeds(sim);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(1.0, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(1.0, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   const double e0 = rec.energy_J.front()[5];
   double prev = rec.energy_J.front()[0] + rec.energy_J.front()[1] + rec.energy_J.front()[2];
   double worst = 0, largest_rise = 0;
@@ -99,8 +103,8 @@ TEST(Simulation, StaticsAfterSettling) {
   Simulation sim(hangingModel());
   ASSERT_EQ(sim.fixedLinks().size(), 1u);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(8.0, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(8.0, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   SimTK::State s = sim.state();
   const SimTK::MultibodySystem& mbs = sim.simulatedSystem().system();
   mbs.realize(s, SimTK::Stage::Acceleration);
@@ -156,7 +160,7 @@ TEST(Simulation, VirtualLinkMassError) {
     opt.report_interval_s = 0.01;
     Simulation sim(armModel(), opt);
     setArmSpeeds(sim);
-    ASSERT_TRUE(sim.run(0.1, recs[k]).ok);
+    ASSERT_TRUE(sim.run(0.1, recs[k]).status.ok());
   }
   // Body coordinates only (the virtual links' own poses are not compared).
   Simulation probe(armModel());
@@ -199,8 +203,8 @@ TEST(Simulation, QuasiStaticVirtualLinksAreTheMasslessLimit) {
     Simulation sim(armModel(), opt);
     EXPECT_EQ(sim.quasiStaticVirtualLinks(), quasi_static);
     setArmSpeeds(sim);
-    const SimulationStatus st = sim.run(0.1, rec);
-    EXPECT_TRUE(st.ok) << st.message;
+    const SimulationReport st = sim.run(0.1, rec);
+    EXPECT_TRUE(st.status.ok()) << st.status.message;
     return st.steps;
   };
   SimulationRecord r1, r2, rq;
@@ -246,7 +250,7 @@ TEST(Simulation, RerootedFixedBodyMatchesWeldConstraint) {
     opt.integrator = IntegratorKind::RungeKuttaMerson;  // reference accuracy: 4th order
     Simulation sim(hangingModel(), opt);
     EXPECT_EQ(sim.rerooted(), k == 0);
-    ASSERT_TRUE(sim.run(0.5, rec[k]).ok);
+    ASSERT_TRUE(sim.run(0.5, rec[k]).status.ok());
     SimTK::State s = sim.state();
     sim.simulatedSystem().system().realize(s, SimTK::Stage::Acceleration);
     sim.fixedBodyReaction(s, 0, force[k], moment[k]);
@@ -284,8 +288,8 @@ TEST(Simulation, QuasiStaticLinksAddNoStiffModes) {
     opt.forces.link_drag_limits_rates = limit;
     Simulation sim(loadModel(test::modelPath("human53.xml")), opt);
     SimulationRecord rec;
-    const SimulationStatus st = sim.run(0.05, rec);
-    EXPECT_TRUE(st.ok) << st.message;
+    const SimulationReport st = sim.run(0.05, rec);
+    EXPECT_TRUE(st.status.ok()) << st.status.message;
     SimTK::State s = sim.state();
     const SimTK::MultibodySystem& sys = sim.simulatedSystem().system();
     const int ny = s.getNY();
@@ -381,8 +385,8 @@ Eigen::VectorXd armSwing(SimulationOptions opt, double duration, int* steps = nu
   Simulation sim(armModel(), opt);
   setArmSpeeds(sim);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(duration, rec);
-  EXPECT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(duration, rec);
+  EXPECT_TRUE(st.status.ok()) << st.status.message;
   if (steps) *steps = st.steps;
   return rec.coordinates.back();
 }
@@ -400,8 +404,8 @@ TEST(Simulation, StateAfterRunIsRealized) {
     if (variant < 2) setArmSpeeds(sim);
     SimulationRecord rec;
     for (int leg = 0; leg < 2; ++leg) {  // twice: run() continues from the realized state
-      const SimulationStatus st = sim.run(0.02, rec);
-      ASSERT_TRUE(st.ok) << st.message;
+      const SimulationReport st = sim.run(0.02, rec);
+      ASSERT_TRUE(st.status.ok()) << st.status.message;
       const SimTK::State& s = sim.state();
       ASSERT_GE(s.getSystemStage(), SimTK::Stage::Velocity) << "variant " << variant;
       SimTK::State fresh = s;
@@ -438,8 +442,8 @@ TEST(Simulation, RosenbrockIsSecondOrder) {
     auto drop = [&](const SimulationOptions& opt) {
       Simulation sim(model, opt);
       SimulationRecord rec;
-      const SimulationStatus st = sim.run(0.05, rec);
-      EXPECT_TRUE(st.ok) << st.message;
+      const SimulationReport st = sim.run(0.05, rec);
+      EXPECT_TRUE(st.status.ok()) << st.status.message;
       return Eigen::VectorXd(rec.coordinates.back());
     };
     SimulationOptions ref;
@@ -472,7 +476,7 @@ TEST(Simulation, RosenbrockIsSecondOrder) {
 // step.
 /// leg_cartilage without its wires (smooth forces: the cartilages push and pull) set swinging
 /// (2 rad/s or m/s on every DOF, alternating signs: nonlinear motion) for 0.2 s.
-SimulationRecord swingLegWithoutWires(const SimulationOptions& opt, SimulationStatus* status) {
+SimulationRecord swingLegWithoutWires(const SimulationOptions& opt, SimulationReport* status) {
   Model model = loadModel(test::modelPath("leg_cartilage.xml"));
   model.wires.clear();
   EXPECT_FALSE(model.cartilages.empty());
@@ -481,15 +485,15 @@ SimulationRecord swingLegWithoutWires(const SimulationOptions& opt, SimulationSt
   for (int d = 0; d < u.size(); ++d) u[d] = d % 2 ? -2.0 : 2.0;
   sim.simulatedSystem().setSpeeds(sim.updState(), u);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(0.2, rec);
-  EXPECT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(0.2, rec);
+  EXPECT_TRUE(st.status.ok()) << st.status.message;
   EXPECT_DOUBLE_EQ(sim.state().getTime(), 0.2);
   if (status) *status = st;
   return rec;
 }
 
 TEST(Simulation, DormandPrinceIsFifthOrder) {
-  auto drop = [&](const SimulationOptions& opt, SimulationStatus* status = nullptr) {
+  auto drop = [&](const SimulationOptions& opt, SimulationReport* status = nullptr) {
     SimulationOptions o = opt;
     o.report_interval_s = 0.04;
     return Eigen::VectorXd(swingLegWithoutWires(o, status).coordinates.back());
@@ -510,7 +514,7 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
     SimulationOptions opt;
     ASSERT_EQ(opt.integrator, IntegratorKind::DormandPrince);  // the default
     opt.fixed_step_s = h[k];
-    SimulationStatus st;
+    SimulationReport st;
     err[k] = (drop(opt, &st) - q_fine).cwiseAbs().maxCoeff();
     EXPECT_EQ(st.steps, static_cast<int>(std::lround(0.2 / h[k])));
     EXPECT_EQ(st.rejected_steps, 0);
@@ -526,7 +530,7 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
   // With error control at 1e-8 it lands close to the reference.
   SimulationOptions opt;
   opt.accuracy = 1e-8;
-  SimulationStatus st;
+  SimulationReport st;
   const double e = (drop(opt, &st) - q_ref).cwiseAbs().maxCoeff();
   std::printf("dopri5 at 1e-8: error %.3g (%d steps, %d rejected, %ld evaluations)\n", e, st.steps,
               st.rejected_steps, st.evaluations);
@@ -538,7 +542,7 @@ TEST(Simulation, DormandPrinceIsFifthOrder) {
 // converge like the method itself (~2^5 per halving) to a fine run's frames, and the last
 // frame (t = 0.2 s) is landed on exactly.
 TEST(Simulation, DormandPrinceFillsReportTimes) {
-  auto swing = [&](double h, SimulationStatus* status = nullptr) {
+  auto swing = [&](double h, SimulationReport* status = nullptr) {
     SimulationOptions opt;
     opt.fixed_step_s = h;
     const SimulationRecord rec = swingLegWithoutWires(opt, status);
@@ -549,7 +553,7 @@ TEST(Simulation, DormandPrinceFillsReportTimes) {
   double err[3];
   const double h[3] = {3e-3, 1.5e-3, 7.5e-4};
   for (int k = 0; k < 3; ++k) {
-    SimulationStatus st;
+    SimulationReport st;
     const SimulationRecord rec = swing(h[k], &st);
     err[k] = 0;
     for (size_t f = 1; f + 1 < rec.time_s.size(); ++f) {  // the interpolated frames
@@ -577,9 +581,9 @@ TEST(Simulation, RunsContinueFromTheStateGiven) {
   const Model model = loadModel(test::modelPath("leg_cartilage.xml"));
   Simulation a(model), b(model);
   SimulationRecord ra, rb;
-  ASSERT_TRUE(a.run(0.1, ra).ok);
-  ASSERT_TRUE(b.run(0.05, rb).ok);
-  ASSERT_TRUE(b.run(0.05, rb).ok);
+  ASSERT_TRUE(a.run(0.1, ra).status.ok());
+  ASSERT_TRUE(b.run(0.05, rb).status.ok());
+  ASSERT_TRUE(b.run(0.05, rb).status.ok());
   ASSERT_EQ(ra.time_s.size(), rb.time_s.size());
   const double d = (ra.coordinates.back() - rb.coordinates.back()).cwiseAbs().maxCoeff();
   EXPECT_LT(d, 1e-6);
@@ -591,9 +595,9 @@ TEST(Simulation, RunsContinueFromTheStateGiven) {
       b.forces().setActiveTension(b.updState(), static_cast<int>(i), 200.0);
   c.updState() = b.state();
   SimulationRecord ra2, rb2, rc;
-  ASSERT_TRUE(a.run(0.05, ra2).ok);  // a keeps moving
-  ASSERT_TRUE(b.run(0.05, rb2).ok);
-  ASSERT_TRUE(c.run(0.05, rc).ok);
+  ASSERT_TRUE(a.run(0.05, ra2).status.ok());  // a keeps moving
+  ASSERT_TRUE(b.run(0.05, rb2).status.ok());
+  ASSERT_TRUE(c.run(0.05, rc).status.ok());
   // b and c differ only by their step-size histories (accuracy level); had b kept its stale
   // derivative it would not follow c.
   const double bc = (rb2.coordinates.back() - rc.coordinates.back()).cwiseAbs().maxCoeff();
@@ -611,8 +615,8 @@ TEST(Simulation, RunsContinueFromTheStateGiven) {
 TEST(Simulation, LongStepsFillManyFramesAndStopAtTheEnd) {
   Simulation sim(armModel());
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(0.5, rec);
-  ASSERT_TRUE(st.ok) << st.message;
+  const SimulationReport st = sim.run(0.5, rec);
+  ASSERT_TRUE(st.status.ok()) << st.status.message;
   EXPECT_LT(st.steps, 25);
   ASSERT_EQ(rec.time_s.size(), 51u);
   for (size_t f = 0; f < rec.time_s.size(); ++f) EXPECT_NEAR(rec.time_s[f], 0.01 * f, 1e-12);
@@ -625,21 +629,21 @@ TEST(Simulation, LongStepsFillManyFramesAndStopAtTheEnd) {
 // from there on: the same as stopping the run, setting them and running on.
 TEST(Simulation, ControlChangesTheDynamics) {
   const Model model = loadModel(test::modelPath("leg_cartilage.xml"));
-  auto engage = [&](const Simulation& sim, SimTK::State& state) {
+  auto engage = [&](const SimulationModel& sim, SimTK::State& state) {
     for (size_t i = 0; i < model.wires.size(); ++i)
       if (model.wires[i].kind == WireKind::Muscle)
         sim.forces().setActiveTension(state, static_cast<int>(i), 200.0);
   };
   Simulation e(model), f(model), passive(model);
-  e.setControl([&](const Simulation& sim, SimTK::State& state) {
+  e.setControl([&](const SimulationModel& sim, SimTK::State& state) {
     if (state.getTime() >= 0.05 - 1e-12) engage(sim, state);
   });
   SimulationRecord re, rf, rp;
-  ASSERT_TRUE(e.run(0.1, re).ok);
-  ASSERT_TRUE(f.run(0.05, rf).ok);
+  ASSERT_TRUE(e.run(0.1, re).status.ok());
+  ASSERT_TRUE(f.run(0.05, rf).status.ok());
   engage(f, f.updState());
-  ASSERT_TRUE(f.run(0.05, rf).ok);
-  ASSERT_TRUE(passive.run(0.1, rp).ok);
+  ASSERT_TRUE(f.run(0.05, rf).status.ok());
+  ASSERT_TRUE(passive.run(0.1, rp).status.ok());
   const double ef = (re.coordinates.back() - rf.coordinates.back()).cwiseAbs().maxCoeff();
   const double ep = (re.coordinates.back() - rp.coordinates.back()).cwiseAbs().maxCoeff();
   std::printf("controlled vs stopped-and-set: %.3g; vs passive: %.3g\n", ef, ep);
@@ -668,6 +672,76 @@ TEST(Simulation, RosenbrockAccuracyWithErrorControl) {
   EXPECT_GT(err, 0.0);
 }
 
+/// The frames of two records are the same bit for bit.
+void expectSameRecords(const SimulationRecord& a, const SimulationRecord& b, const char* what) {
+  ASSERT_EQ(a.time_s.size(), b.time_s.size()) << what;
+  for (size_t f = 0; f < a.time_s.size(); ++f) {
+    EXPECT_EQ(a.time_s[f], b.time_s[f]) << what << ", frame " << f;
+    EXPECT_TRUE(a.coordinates[f] == b.coordinates[f]) << what << ", frame " << f;
+    EXPECT_TRUE(a.speeds[f] == b.speeds[f]) << what << ", frame " << f;
+    EXPECT_TRUE(a.tensions_N[f] == b.tensions_N[f]) << what << ", frame " << f;
+    EXPECT_TRUE(a.energy_J[f] == b.energy_J[f]) << what << ", frame " << f;
+  }
+}
+
+/// A run of arm_biceps swinging at the elbow, brachialis under a tension controller (the run
+/// keeps its own copy of the Control), on a shared model.
+struct ArmRun {
+  SimulationRun run;
+  SimulationRecord rec;
+  ArmRun(const SimulationModel& model, const MuscleTensionController& ctl) : run(model) {
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(model.simulatedSystem().ndof());
+    u[model.simulatedSystem().topology().findDof("elbow.angle")] = 2.0;
+    model.simulatedSystem().setSpeeds(run.updState(), u);
+    run.setControl(ctl.asControl());
+  }
+  void advance(double duration_s) {
+    const SimulationReport r = run.run(duration_s, rec);
+    ASSERT_TRUE(r.status.ok()) << r.status.message;
+  }
+};
+
+// Runs on one SimulationModel keep nothing in common: two runs advanced alternately, report
+// interval by report interval, give the frames of one run alone, bit for bit (default
+// stepper and Rosenbrock).
+TEST(Simulation, RunsOnOneModelAreIndependent) {
+  for (IntegratorKind kind : {IntegratorKind::DormandPrince, IntegratorKind::Rosenbrock}) {
+    SimulationOptions opt;
+    opt.integrator = kind;
+    const SimulationModel model(armModel(), opt);
+    MuscleTensionController ctl(model);
+    ctl.setDesiredTension(model.system().model().findWire("brachialis"),
+                          [](double t) { return 40.0 + 400.0 * t; });
+    ArmRun alone(model, ctl), a(model, ctl), b(model, ctl);
+    for (int k = 0; k < 5; ++k) alone.advance(0.01);
+    for (int k = 0; k < 5; ++k) {
+      a.advance(0.01);
+      b.advance(0.01);
+    }
+    expectSameRecords(a.rec, alone.rec, "first of two runs");
+    expectSameRecords(b.rec, alone.rec, "second of two runs");
+  }
+}
+
+// Two runs on one model in two threads at once. Disabled: Simbody 3.7 realizes a System's
+// forces through one task object of its GeneralForceSubsystem (it holds the State being
+// realized), and WireForceElement keeps its evaluation scratch in its own members, so two
+// threads must not realize states of one simulated system to Stage::Dynamics at once.
+TEST(Simulation, DISABLED_OneModelServesTwoThreads) {
+  const SimulationModel model(armModel());
+  MuscleTensionController ctl(model);
+  ctl.setDesiredTension(model.system().model().findWire("brachialis"),
+                        [](double t) { return 40.0 + 400.0 * t; });
+  ArmRun alone(model, ctl);
+  alone.advance(0.05);
+  std::vector<std::unique_ptr<ArmRun>> runs;
+  for (int k = 0; k < 2; ++k) runs.push_back(std::make_unique<ArmRun>(model, ctl));
+  std::vector<std::thread> threads;
+  for (int k = 0; k < 2; ++k) threads.emplace_back([&, k] { runs[k]->advance(0.05); });
+  for (std::thread& t : threads) t.join();
+  for (int k = 0; k < 2; ++k) expectSameRecords(runs[k]->rec, alone.rec, "a thread");
+}
+
 TEST(Simulation, UnknownFixedBody) {
   SimulationOptions opt;
   opt.fixed_bodies = {"hed"};
@@ -693,14 +767,14 @@ TEST(Simulation, FailureKeepsFramesAndNamesTime) {
   opt.report_interval_s = 0.01;
   Simulation sim(armModel(), opt);
   const int muscle = sim.system().model().findWire("brachialis");
-  sim.setControl([muscle](const Simulation& s, SimTK::State& state) {
+  sim.setControl([muscle](const SimulationModel& s, SimTK::State& state) {
     s.forces().setActiveTension(state, muscle, state.getTime() > 0.045 ? std::nan("") : 5.0);
   });
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(0.2, rec);
-  EXPECT_FALSE(st.ok);
-  EXPECT_NE(st.message.find("brachialis"), std::string::npos) << st.message;
-  EXPECT_NE(st.message.find("time 0.05"), std::string::npos) << st.message;
+  const SimulationReport st = sim.run(0.2, rec);
+  EXPECT_EQ(st.status.code, StatusCode::IntegrationFailed);
+  EXPECT_NE(st.status.message.find("brachialis"), std::string::npos) << st.status.message;
+  EXPECT_NE(st.status.message.find("time 0.05"), std::string::npos) << st.status.message;
   EXPECT_EQ(rec.time_s.size(), 6u);  // t = 0, 0.01 .. 0.05
   EXPECT_NEAR(rec.time_s.back(), 0.05, 1e-12);
 }
@@ -713,14 +787,15 @@ TEST(Simulation, IntegratorFailureReported) {
   for (Wire& w : m.wires) w.stiffness_N_per_m = 1e9;
   Simulation sim(m, opt);
   SimulationRecord rec;
-  const SimulationStatus st = sim.run(2.0, rec);
-  EXPECT_FALSE(st.ok);
-  EXPECT_NE(st.message.find("failed at time"), std::string::npos) << st.message;
-  EXPECT_NE(st.message.find("largest tension at t = "), std::string::npos) << st.message;
-  EXPECT_TRUE(st.message.find("wire 'lig") != std::string::npos ||
-              st.message.find("cartilage 'disc'") != std::string::npos)
-      << st.message;
-  std::printf("%s\n", st.message.c_str());
+  const SimulationReport st = sim.run(2.0, rec);
+  EXPECT_EQ(st.status.code, StatusCode::IntegrationFailed);
+  EXPECT_NE(st.status.message.find("failed at time"), std::string::npos) << st.status.message;
+  EXPECT_NE(st.status.message.find("largest tension at t = "), std::string::npos)
+      << st.status.message;
+  EXPECT_TRUE(st.status.message.find("wire 'lig") != std::string::npos ||
+              st.status.message.find("cartilage 'disc'") != std::string::npos)
+      << st.status.message;
+  std::printf("%s\n", st.status.message.c_str());
   EXPECT_GE(rec.time_s.size(), 1u);
   EXPECT_LT(rec.time_s.back(), 2.0);
   for (const auto& e : rec.energy_J) EXPECT_TRUE(std::isfinite(e[5]));

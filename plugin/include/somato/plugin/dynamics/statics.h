@@ -38,12 +38,19 @@
 // stage), ~1.7 s CPU; 218 iterations and ~6 s with the exact law only (docs/forward-dynamics.md,
 // "Statics").
 //
-//   StaticSolver statics(loadModel("models/human53.xml"), {});   // <fixed body="head"/>
+// Model and workspace: a StaticSolver is immutable once built (the systems, the force laws, the
+// options) and may serve several threads at once; each thread passes its own StaticsWorkspace
+// (the scratch of one computation) and its own state. The overloads without a workspace make
+// one per call.
+//
+//   const StaticSolver statics(loadModel("models/human53.xml"), {});   // <fixed body="head"/>
+//   StaticsWorkspace ws(statics);                                      // one per thread
 //   SimTK::State s = statics.makeDefaultState();
-//   StaticsStatus st = statics.solve(s);     // st.converged, st.iterations, st.max_gradient
-//   Vec3 f, m; statics.fixedBodyReaction(s, f, m);   // f = -(total weight vector)
+//   StaticsReport r = statics.solve(s, ws);  // r.status.ok(), r.iterations, r.max_gradient
+//   Vec3 f, m; statics.fixedBodyReaction(s, ws, f, m);   // f = -(total weight vector)
 #pragma once
 
+#include <somato/core/model/status.h>
 #include <somato/plugin/forces/forces.h>
 
 #include <Eigen/Cholesky>
@@ -54,7 +61,8 @@
 
 namespace somato {
 
-class Simulation;
+class SimulationModel;
+class StaticSolver;
 
 struct StaticsOptions {
   /// Body welded to ground (at its default pose), in addition to the model's <fixed> bodies
@@ -86,8 +94,12 @@ struct StaticsOptions {
 };
 
 /// Outcome of a solve. Energies of the final iterate.
-struct StaticsStatus {
-  bool converged = false;
+struct StaticsReport {
+  /// Ok: converged (max |g| <= tolerance). Otherwise the message gives the iterations, the
+  /// residual, the DOF where it is largest and why: IterationLimit (max_iterations reached),
+  /// NotConverged (no step lowers the energy), InvalidInput (non-finite energy or gradient at
+  /// the start pose), NumericalFailure (the Hessian or gradient became non-finite).
+  Status status;
   int iterations = 0;  ///< Newton iterations (Hessians formed)
   /// iterations per stage: one per StaticsOptions::smoothing_widths_m, then the exact law
   std::vector<int> stage_iterations;
@@ -98,11 +110,34 @@ struct StaticsStatus {
   double max_gradient = 0;    ///< max |g| (N m for rotations, N for translations)
   int max_gradient_dof = -1;  ///< where (system().topology().dof_names)
   double tolerance = 0;       ///< the convergence threshold on max |g|
-  std::string message;        ///< empty if converged; else iterations, residual and why
 };
 
-/// Static equilibrium of a model with one body welded to ground. Holds scratch (mutable):
-/// one object per thread. The state of system() is the mutable part.
+/// The scratch of a StaticSolver's computations (wire kinematics, forces, the Hessian and its
+/// factorisation, the law's current smoothing width): one per thread. Sized from, and used
+/// only with, the solver it is made for.
+class StaticsWorkspace {
+ public:
+  explicit StaticsWorkspace(const StaticSolver& solver);
+  ~StaticsWorkspace();
+  StaticsWorkspace(StaticsWorkspace&&) noexcept;
+  StaticsWorkspace& operator=(StaticsWorkspace&&) noexcept;
+
+ private:
+  friend class StaticSolver;
+  std::unique_ptr<StateWireKinematics> kin_;
+  SimTK::Vector_<SimTK::SpatialVec> body_forces_;  ///< gravity on the bodies (N, N m)
+  SimTK::Vector tau_;                              ///< generalized gravity forces
+  Eigen::VectorXd T_, g_scratch_;  ///< tensions (N), the gradient of a Hessian column
+  Eigen::MatrixXd H_;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt_;
+  std::vector<PathLawRegion> region_;  ///< per path: its branch at the Hessian's pose
+  bool frozen_ = false;                ///< gradient() with region_ frozen (Hessian columns)
+  double smoothing_m_ = 0;             ///< solve()'s current width (m); 0 = the exact law
+  SimTK::State model_state_;           ///< a state of modelSystem() (modelCoordinates)
+};
+
+/// Static equilibrium of a model with one body welded to ground. Immutable once built: one
+/// solver serves any number of threads, each with its own StaticsWorkspace and state.
 class StaticSolver {
  public:
   /// Throws InputError (naming the body and where it was given) for an unknown fixed body,
@@ -133,17 +168,23 @@ class StaticSolver {
 
   /// Newton's method from the state's pose; writes the last iterate (the equilibrium when
   /// converged; else the lowest-energy pose found) and realizes Stage::Position. Never throws
-  /// for non-convergence or a non-finite energy: the status says what happened.
-  StaticsStatus solve(SimTK::State& state) const;
+  /// for non-convergence or a non-finite energy: the report's status says what happened.
+  StaticsReport solve(SimTK::State& state, StaticsWorkspace& ws) const;
+  StaticsReport solve(SimTK::State& state) const;  ///< with a workspace of its own
 
   /// V (J) at a state realized to Stage::Position; its gravity and elastic parts if asked.
+  double energy(const SimTK::State& state, StaticsWorkspace& ws, double* gravity_J = nullptr,
+                double* elastic_J = nullptr) const;
   double energy(const SimTK::State& state, double* gravity_J = nullptr,
                 double* elastic_J = nullptr) const;
   /// g = dV/du = -(tau_gravity + tau_wires) (size ndof, N m / N) at a state realized to
   /// Stage::Position.
+  void gradient(const SimTK::State& state, StaticsWorkspace& ws, Eigen::VectorXd& g) const;
   void gradient(const SimTK::State& state, Eigen::VectorXd& g) const;
   /// Lengths (m) and passive tensions at rest (N, cartilage < 0 pushes), size N_l, at a state
   /// realized to Stage::Position.
+  void tensions(const SimTK::State& state, StaticsWorkspace& ws, Eigen::VectorXd& length_m,
+                Eigen::VectorXd& tension_N) const;
   void tensions(const SimTK::State& state, Eigen::VectorXd& length_m,
                 Eigen::VectorXd& tension_N) const;
   /// Applies a step du (size ndof, u-space, see the file comment) to the state's pose;
@@ -153,25 +194,29 @@ class StaticSolver {
   /// The force (N, ground) and moment about the fixed body's origin (N m, ground) the weld
   /// exerts on the model if the model is at rest in this pose: minus the sum of all weights and
   /// of all path forces on the bodies (path forces cancel in pairs but for points on ground),
-  /// moments included. Meaningful at an equilibrium (solve()); Simulation::fixedBodyReaction
+  /// moments included. Meaningful at an equilibrium (solve()); SimulationRun::fixedBodyReaction
   /// at the same pose is the independent check (it also needs zero accelerations). State
   /// realized to Stage::Position. Zero if there is no fixed body.
+  void fixedBodyReaction(const SimTK::State& state, StaticsWorkspace& ws, Vec3& force_G_N,
+                         Vec3& moment_G_Nm) const;
   void fixedBodyReaction(const SimTK::State& state, Vec3& force_G_N, Vec3& moment_G_Nm) const;
 
   /// Writes the state's pose into a state of sim.simulatedSystem() (skeletal mobilizers from
   /// the bodies' ground poses; quasi-static virtual links through the force element; speeds
   /// zero) and realizes it to Stage::Velocity. sim must simulate the same model with the same
-  /// fixed body; sim_state must be one of its states (e.g. a copy of sim.state()).
-  void toSimulationState(const SimTK::State& state, const Simulation& sim,
+  /// fixed body; sim_state must be one of its states (e.g. a copy of a run's state()).
+  void toSimulationState(const SimTK::State& state, const SimulationModel& sim,
                          SimTK::State& sim_state) const;
   /// The pose in the model's own coordinates (modelSystem().topology().coordinate_names).
+  Eigen::VectorXd modelCoordinates(const SimTK::State& state, StaticsWorkspace& ws) const;
   Eigen::VectorXd modelCoordinates(const SimTK::State& state) const;
 
  private:
   /// Fits every mobilizer of `to` (a system with bodies/virtual links named as in system())
   /// to the ground poses of `state`'s bodies; skips links `to` has that system() lacks.
   void fitPoses(const SimTK::State& state, const SomatoSystem& to, SimTK::State& to_state) const;
-  void hessian(SimTK::State& state, const Eigen::VectorXd& g, int* evaluations) const;
+  void hessian(SimTK::State& state, StaticsWorkspace& ws, const Eigen::VectorXd& g,
+               int* evaluations) const;
   void limitStep(Eigen::VectorXd& step, bool per_mobilizer) const;
 
   StaticsOptions options_;
@@ -181,17 +226,6 @@ class StaticSolver {
   std::string fixed_body_;
   int fixed_link_ = -1;
   double total_mass_kg_ = 0;
-  // Scratch.
-  mutable std::unique_ptr<StateWireKinematics> kin_;
-  mutable SimTK::Vector_<SimTK::SpatialVec> body_forces_;
-  mutable SimTK::Vector tau_;
-  mutable Eigen::VectorXd T_, g_scratch_;
-  mutable Eigen::MatrixXd H_;
-  mutable Eigen::LDLT<Eigen::MatrixXd> ldlt_;
-  mutable std::vector<PathLawRegion> region_;  ///< per path: its branch at the Hessian's pose
-  mutable bool frozen_ = false;                ///< gradient() with region_ frozen (Hessian columns)
-  mutable double smoothing_m_ = 0;             ///< solve()'s current width (m); 0 = the exact law
-  mutable SimTK::State model_scratch_;
 };
 
 }  // namespace somato

@@ -1,14 +1,17 @@
 // somato/plugin/simulation/controller.h -- a muscle-tension feedback controller for forward
 // dynamics: tracks desired muscle tensions by computing the active tension input of each muscle.
 //
-// At every control instant (Simulation's report interval) with measured total tension
+// At every control instant (the run's report interval) with measured total tension
 // T = a + T_passive(state) (N) and desired tension T_d(t) (N), the active input is updated
 //     a <- max(0, a + gain (T_d - T))
 // (discrete integral feedback on the tension error; gain = 1 gives a = T_d - T_passive, exact
 // at the control instant; 0 < gain < 1 smooths). Desired tensions below the passive tension
 // cannot be reached (a >= 0): then a = 0.
 //
-//   MuscleTensionController ctl(sim);
+// The controller holds only its targets (read-only while runs use it); the scratch of apply()
+// is a ControllerWorkspace, and each Control made by asControl() carries its own.
+//
+//   MuscleTensionController ctl(sim);   // sim: a SimulationModel (or a Simulation)
 //   ctl.setDesiredTension(sim.system().model().findWire("brachialis"), 100.0);
 //   sim.setControl(ctl.asControl());
 #pragma once
@@ -20,10 +23,15 @@
 
 namespace somato {
 
+/// The scratch of MuscleTensionController::apply (lengths, speeds, tensions per path).
+struct ControllerWorkspace {
+  Eigen::VectorXd length_m, speed_m_per_s, passive_N, total_N, next_N;
+};
+
 class MuscleTensionController {
  public:
   /// gain in (0, 1] (dimensionless). Throws std::invalid_argument otherwise.
-  explicit MuscleTensionController(const Simulation& sim, double gain = 1.0);
+  explicit MuscleTensionController(const SimulationModel& sim, double gain = 1.0);
 
   /// Constant desired tension (N, finite, >= 0) of muscle wire `wire` (index into
   /// Model::wires). Throws InputError (names the muscle) for NaN or negative tensions,
@@ -37,15 +45,16 @@ class MuscleTensionController {
   bool hasTarget(int path) const { return targets_[path] != nullptr; }
 
   /// Measures the state's tensions (realizes it to Velocity) and writes the new active inputs.
-  void apply(const Simulation& sim, SimTK::State& state) const;
-  /// A Simulation::Control calling apply (keeps a reference to this controller).
-  Simulation::Control asControl() const;
+  void apply(const SimulationModel& sim, SimTK::State& state, ControllerWorkspace& ws) const;
+  void apply(const SimulationModel& sim, SimTK::State& state) const;  ///< own workspace
+  /// A SimulationRun::Control calling apply with a workspace of its own; every copy (one per
+  /// run) has its own. Keeps a reference to this controller.
+  SimulationRun::Control asControl() const;
 
  private:
-  const Simulation& sim_;
+  const SimulationModel& sim_;
   double gain_;
   std::vector<std::function<double(double)>> targets_;
-  mutable Eigen::VectorXd l_, ldot_, passive_, total_;
 };
 
 }  // namespace somato

@@ -17,11 +17,26 @@
 // (SimulationRecord, states.sto) is in the model's coordinates (system()), mapped through the
 // body poses and velocities (toModelState).
 //
+// Model and run: a SimulationModel (the systems, the force element, the coordinate mappings,
+// the welds, the set-up warnings, the options) is built once and then only read; a
+// SimulationRun (the state, the integrator or stepper, the control, the recorder's scratch)
+// refers to one model and advances its own state. Runs on one model share nothing that
+// changes: advanced in turn, each gives the frames it gives alone. Two threads must not advance
+// runs of one model at the same time: Simbody 3.7 realizes a System's forces (Stage::Dynamics)
+// through one task object of its force subsystem, and WireForceElement keeps its evaluation
+// scratch in its members; concurrent runs need one SimulationModel each. Simulation is a model
+// with one run, for the common single-run use.
+//
 //   Simulation sim(loadModel("models/arm_biceps.xml"));
 //   SimulationRecord rec;
-//   SimulationStatus st = sim.run(2.0, rec);   // 2 s; rec keeps every frame computed
+//   SimulationReport r = sim.run(2.0, rec);   // 2 s; rec keeps every frame computed
+//
+//   const SimulationModel model(loadModel("models/arm_biceps.xml"));   // shared, read-only
+//   SimulationRun run(model);                                          // one per thread
+//   r = run.run(2.0, rec);
 #pragma once
 
+#include <somato/core/model/status.h>
 #include <somato/plugin/forces/forces.h>
 
 #include <functional>
@@ -96,40 +111,47 @@ struct SimulationRecord {
   static const std::vector<std::string>& energyLabels();
 };
 
-/// Outcome of a run: ok, or where and why the integration stopped.
-struct SimulationStatus {
-  bool ok = true;
-  double time_s = 0;       ///< time reached
+/// Outcome of a run: where it stopped and what it cost; status Ok, or IntegrationFailed with
+/// a message naming the time and, if known, the element.
+struct SimulationReport {
+  Status status;
+  double time_s = 0;       ///< time reached (s)
   int steps = 0;           ///< integrator steps taken (accepted)
   int rejected_steps = 0;  ///< steps rejected by the error control (and retried)
   long evaluations = 0;    ///< force-and-acceleration evaluations (Simbody: realizations)
-  std::string message;     ///< failure: names the time and the element if known
 };
 
-class Simulation {
+/// The immutable part of a simulation, built once from a model: the systems, the force
+/// element, the mappings to the model's coordinates, the welds, the warnings, the options.
+/// Its methods only read it: one SimulationModel serves any number of SimulationRuns, advanced
+/// one thread at a time (see the file comment).
+class SimulationModel {
  public:
   /// Builds the system. Throws InputError for an invalid model or an unknown fixed body
   /// (names it and where it was given).
-  explicit Simulation(Model model, SimulationOptions options = {});
-  ~Simulation();
-  Simulation(const Simulation&) = delete;
-  Simulation& operator=(const Simulation&) = delete;
+  explicit SimulationModel(Model model, SimulationOptions options = {});
+  ~SimulationModel();
+  SimulationModel(const SimulationModel&) = delete;
+  SimulationModel& operator=(const SimulationModel&) = delete;
 
   /// The system of the model as given: its Model has the wires, its Topology names the
   /// recorded coordinates and speeds (SimulationRecord, states.sto).
   const SomatoSystem& system() const { return model_system_ ? *model_system_ : *system_; }
-  /// The simulated Simbody system: state() and the states given to controls belong to it.
-  /// The same object as system() unless rerooted() or quasiStaticVirtualLinks(); then its
-  /// Model has the bodies and joints only (re-rooted), and its coordinates are its own.
+  /// The simulated Simbody system: a run's state and the states given to controls belong to
+  /// it. The same object as system() unless rerooted() or quasiStaticVirtualLinks(); then
+  /// its Model has the bodies and joints only (re-rooted), and its coordinates are its own.
   const SomatoSystem& simulatedSystem() const { return *system_; }
+  /// The initial state of a run: the default pose, zero speeds, zero active tensions and
+  /// energy integrals, t = 0, realized to Stage::Velocity.
+  SimTK::State makeDefaultState() const;
   /// Writes the model-system state with the same body poses and velocities as a simulated
   /// state realized to Stage::Velocity (realizes model_state to Velocity). model_state must
   /// come from system() (e.g. system().makeDefaultState()).
   void toModelState(const SimTK::State& state, SimTK::State& model_state) const;
   /// Model pose coordinates and speeds (system() names) of a simulated state realized to
-  /// Stage::Velocity.
-  Eigen::VectorXd modelCoordinates(const SimTK::State& state) const;
-  Eigen::VectorXd modelSpeeds(const SimTK::State& state) const;
+  /// Stage::Velocity; model_state is the scratch of toModelState.
+  Eigen::VectorXd modelCoordinates(const SimTK::State& state, SimTK::State& model_state) const;
+  Eigen::VectorXd modelSpeeds(const SimTK::State& state, SimTK::State& model_state) const;
   /// True if a fixed body was made the root of the simulated tree.
   bool rerooted() const { return rerooted_; }
   /// True if the virtual links are quasi-static (not Simbody bodies) in this simulation.
@@ -143,31 +165,10 @@ class Simulation {
   /// then options').
   const std::vector<int>& fixedLinks() const { return fixed_links_; }
 
-  /// The current state (initially the default pose, zero speeds, t = 0). Realized to
-  /// Stage::Velocity after construction, reset() and run() (also a failed run(), unless the
-  /// state became non-finite): body transforms, velocities and modelCoordinates() can be
-  /// read directly. Realize a copy to Acceleration for forces and reactions; a change
-  /// through updState() invalidates the stages as usual.
-  const SimTK::State& state() const { return state_; }
-  SimTK::State& updState() { return state_; }
-  /// Resets to the default pose, zero speeds, zero active tension and energy integrals.
-  void reset();
-
-  /// A per-report-interval control callback: may change discrete variables (active
-  /// tensions) of the state it is given; called before each interval's integration.
-  using Control = std::function<void(const Simulation&, SimTK::State&)>;
-  void setControl(Control control) { control_ = std::move(control); }
-
-  /// Integrates the current state for duration_s seconds, appending a frame to `record`
-  /// every report interval (and the initial frame if `record` is empty). On an integrator
-  /// failure or a non-finite force, stops and returns !ok with a message naming the time, the
-  /// path with a non-finite force if any, and the path with the largest tension in the last
-  /// good frame; `record` keeps every frame before the failure. The current state is
-  /// advanced.
-  SimulationStatus run(double duration_s, SimulationRecord& record);
-
-  /// Appends the frame of a state (realized here to Acceleration) to `record`.
-  void recordFrame(const SimTK::State& state, SimulationRecord& record) const;
+  /// Appends the frame of a state (realized here to Acceleration) to `record`; model_state is
+  /// the scratch of toModelState (a state of system()).
+  void recordFrame(const SimTK::State& state, SimTK::State& model_state,
+                   SimulationRecord& record) const;
   /// The force (N, in ground) and moment about the body origin (N m, in ground) the weld
   /// exerts on fixed body k (index into fixedLinks()); state realized to Acceleration.
   void fixedBodyReaction(const SimTK::State& state, int k, Vec3& force_G_N,
@@ -185,10 +186,56 @@ class Simulation {
   /// With model_system_: per model-system link, the simulated link of the same body (and of
   /// its parent, -1 ground), and the quasi-static link index (-1 if none)
   std::vector<int> map_link_, map_parent_, map_vl_;
-  mutable SimTK::State model_scratch_;
   std::vector<int> fixed_links_;
   std::vector<SimTK::ConstraintIndex> welds_;  ///< per fixed link (invalid for the root)
   std::vector<Diagnostic> warnings_;
+};
+
+/// One run of a SimulationModel: its state, its integrator or stepper, its control and the
+/// recorder's scratch. Refers to the model (which must outlive it) and changes only itself.
+class SimulationRun {
+ public:
+  explicit SimulationRun(const SimulationModel& model);
+  ~SimulationRun();
+  SimulationRun(const SimulationRun&) = delete;
+  SimulationRun& operator=(const SimulationRun&) = delete;
+
+  const SimulationModel& model() const { return model_; }
+
+  /// The current state (initially the default pose, zero speeds, t = 0). Realized to
+  /// Stage::Velocity after construction, reset() and run() (also a failed run(), unless the
+  /// state became non-finite): body transforms, velocities and modelCoordinates() can be
+  /// read directly. Realize a copy to Acceleration for forces and reactions; a change
+  /// through updState() invalidates the stages as usual.
+  const SimTK::State& state() const { return state_; }
+  SimTK::State& updState() { return state_; }
+  /// Resets to the default pose, zero speeds, zero active tension and energy integrals.
+  void reset();
+
+  /// A per-report-interval control callback: may change discrete variables (active
+  /// tensions) of the state it is given; called before each interval's integration.
+  using Control = std::function<void(const SimulationModel&, SimTK::State&)>;
+  void setControl(Control control) { control_ = std::move(control); }
+
+  /// Integrates the current state for duration_s seconds, appending a frame to `record`
+  /// every report interval (and the initial frame if `record` is empty). On an integrator
+  /// failure or a non-finite force, stops with status IntegrationFailed and a message naming
+  /// the time, the path with a non-finite force if any, and the path with the largest tension
+  /// in the last good frame; `record` keeps every frame before the failure. The current state
+  /// is advanced.
+  SimulationReport run(double duration_s, SimulationRecord& record);
+
+  /// Appends the frame of a state (realized here to Acceleration) to `record`.
+  void recordFrame(const SimTK::State& state, SimulationRecord& record);
+  /// Model pose coordinates and speeds (model().system() names) of a simulated state realized
+  /// to Stage::Velocity.
+  Eigen::VectorXd modelCoordinates(const SimTK::State& state);
+  Eigen::VectorXd modelSpeeds(const SimTK::State& state);
+
+ private:
+  const SimulationModel& model_;
+  const WireForceElement* forces_;  ///< model_.forces()
+  SimTK::State model_state_;        ///< a state of model_.system(): the recorder's scratch
   SimTK::State state_;
   Control control_;
   /// IntegratorKind::Rosenbrock's stepping of state_ to t_next (the caller records frames).
@@ -197,6 +244,40 @@ class Simulation {
   /// IntegratorKind::DormandPrince's stepping of state_ (the default).
   class DormandPrinceStepper;
   std::unique_ptr<DormandPrinceStepper> dopri_;
+};
+
+/// A SimulationModel with one SimulationRun on it: the single-run entry point. The model's
+/// methods are its own; the run's are forwarded.
+class Simulation : public SimulationModel {
+ public:
+  explicit Simulation(Model model, SimulationOptions options = {});
+  ~Simulation();
+
+  using SimulationModel::modelCoordinates;
+  using SimulationModel::modelSpeeds;
+  using SimulationModel::recordFrame;
+
+  const SimulationModel& model() const { return *this; }
+  SimulationRun& simulationRun() { return run_; }
+
+  const SimTK::State& state() const { return run_.state(); }
+  SimTK::State& updState() { return run_.updState(); }
+  void reset() { run_.reset(); }
+  using Control = SimulationRun::Control;
+  void setControl(Control control) { run_.setControl(std::move(control)); }
+  SimulationReport run(double duration_s, SimulationRecord& record) {
+    return run_.run(duration_s, record);
+  }
+  void recordFrame(const SimTK::State& state, SimulationRecord& record) {
+    run_.recordFrame(state, record);
+  }
+  Eigen::VectorXd modelCoordinates(const SimTK::State& state) {
+    return run_.modelCoordinates(state);
+  }
+  Eigen::VectorXd modelSpeeds(const SimTK::State& state) { return run_.modelSpeeds(state); }
+
+ private:
+  SimulationRun run_;
 };
 
 }  // namespace somato
