@@ -194,7 +194,7 @@ class StaticSolver {
   /// The force (N, ground) and moment about the fixed body's origin (N m, ground) the weld
   /// exerts on the model if the model is at rest in this pose: minus the sum of all weights and
   /// of all path forces on the bodies (path forces cancel in pairs but for points on ground),
-  /// moments included. Meaningful at an equilibrium (solve()); SimulationRun::fixedBodyReaction
+  /// moments included. Meaningful at an equilibrium (solve()); SimulationModel::fixedBodyReaction
   /// at the same pose is the independent check (it also needs zero accelerations). State
   /// realized to Stage::Position. Zero if there is no fixed body.
   void fixedBodyReaction(const SimTK::State& state, StaticsWorkspace& ws, Vec3& force_G_N,
