@@ -111,7 +111,7 @@ int runInverseDynamics(int argc, char** argv) {
     int c = 0;
     for (int col : vl_cols) vlm(f, c++) = r.motion.coordinates(f, col);
     for (int d : vl_dofs) vlm(f, c++) = r.motion.speeds(f, d);
-    vlm(f, c++) = r.vl_pose[f].converged ? 1 : 0;
+    vlm(f, c++) = r.vl_pose[f].ok() ? 1 : 0;
     vlm(f, c++) = r.vl_pose[f].iterations;
     vlm(f, c++) = r.vl_pose[f].max_residual;
     vlm(f, c++) = r.vl_speed[f].max_residual;

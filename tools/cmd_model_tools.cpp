@@ -95,7 +95,8 @@ int runModelMomentArms(int argc, char** argv) {
   const Model& m = system.model();
   const Topology& t = system.topology();
   MomentArms arms(system, options);
-  const std::vector<std::string>& paths = arms.kinematics().paths().names();
+  MomentArmsWorkspace ws(arms);
+  const std::vector<std::string>& paths = arms.paths().names();
   // W may be several paths joined by '+': their lengths and moment arms are summed (e.g. a
   // muscle and the tendons it drives through virtual links, the links held in their pose).
   std::vector<int> selected;
@@ -125,17 +126,17 @@ int runModelMomentArms(int argc, char** argv) {
     const double v =
         range.n == 1 ? range.from : range.from + (range.to - range.from) * k / (range.n - 1);
     q[c] = v;
-    arms.compute(q, c);
-    if (!arms.status().converged) {
+    arms.compute(q, c, ws);
+    if (!ws.status().ok()) {
       ++unconverged;
       std::cerr << "moment-arms: warning: at " << t.coordinate_names[c] << " = " << v
-                << " the virtual-link balance did not converge (" << arms.status().reason
+                << " the virtual-link balance did not converge (" << ws.status().status.message
                 << "); the sample uses its best iterate\n";
     }
     sweep[k].coordinate = v;
     for (int i : selected) {
-      sweep[k].length_m += arms.length_m()[i];
-      sweep[k].moment_arm_m += arms.moment_arm_m()[i];
+      sweep[k].length_m += ws.length_m()[i];
+      sweep[k].moment_arm_m += ws.moment_arm_m()[i];
     }
     sweep[k].moment_arm_m += 0.0;  // no "-0" in the output
   }

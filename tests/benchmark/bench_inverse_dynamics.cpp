@@ -85,13 +85,14 @@ void BM_VirtualLinkSolvePerFrame(benchmark::State& st) {
   somato::VirtualLinkOptions options;
   options.max_iterations = static_cast<int>(st.range(0));  // Newton iterations per start
   somato::VirtualLinkBalance vl(fx.sys, options);
+  somato::VirtualLinkWorkspace ws(vl);
   const somato::Topology& topo = fx.sys.topology();
   Eigen::VectorXd q = fx.sys.getCoordinates(fx.state);
-  const somato::VirtualLinkStatus s0 = vl.solvePoses(fx.state);
+  const somato::VirtualLinkReport s0 = vl.solvePoses(fx.state, ws);
   // A random model's links may hang on one or two random wires: say what did not converge.
   std::fprintf(stderr, "max_iterations %d, first (cold) frame: %d iterations, %d restarts, %s\n",
                options.max_iterations, s0.iterations, s0.restarts,
-               s0.converged ? "converged" : s0.reason.c_str());
+               s0.ok() ? "converged" : s0.status.message.c_str());
   int frame = 0, failed = 0, iterations = 0;
   for (auto _ : st) {
     st.PauseTiming();
@@ -103,10 +104,10 @@ void BM_VirtualLinkSolvePerFrame(benchmark::State& st) {
           qs[L.coord_offset + i] = q[L.coord_offset + i] + 0.05 * std::sin(t + i);
     fx.sys.setCoordinates(fx.state, qs);
     st.ResumeTiming();
-    const somato::VirtualLinkStatus s = vl.solvePoses(fx.state);
+    const somato::VirtualLinkReport s = vl.solvePoses(fx.state, ws);
     fx.sys.setSpeeds(fx.state, fx.u);
-    vl.solveSpeeds(fx.state);
-    failed += s.converged ? 0 : 1;
+    vl.solveSpeeds(fx.state, ws);
+    failed += s.ok() ? 0 : 1;
     iterations += s.iterations;
   }
   st.counters["nonconverged_frames"] = failed;
@@ -163,6 +164,7 @@ struct Human53 {
 void BM_VirtualLinksHuman53PosesAndSpeeds(benchmark::State& st) {
   Human53 h;
   somato::VirtualLinkBalance vl(h.sys);
+  somato::VirtualLinkWorkspace ws(vl);
   const somato::Topology& topo = h.sys.topology();
   SimTK::Vector q, u;
   int frame = 0, failed = 0, iterations = 0;
@@ -179,10 +181,10 @@ void BM_VirtualLinksHuman53PosesAndSpeeds(benchmark::State& st) {
     }
     st.ResumeTiming();
     h.state.updQ() = qs;
-    const somato::VirtualLinkStatus s = vl.solvePoses(h.state);
+    const somato::VirtualLinkReport s = vl.solvePoses(h.state, ws);
     h.state.updU() = u;
-    vl.solveSpeeds(h.state);
-    failed += s.converged ? 0 : 1;
+    vl.solveSpeeds(h.state, ws);
+    failed += s.ok() ? 0 : 1;
     iterations += s.iterations;
   }
   st.counters["nonconverged_frames"] = failed;

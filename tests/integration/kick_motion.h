@@ -52,7 +52,7 @@ struct RetargetedFrames {
   std::vector<Eigen::VectorXd> tau;      ///< per frame, tau_G with the free-joint rows zeroed
   std::vector<SparseMatrixRM> J;         ///< per frame, N_l x N_G (compressed)
   std::vector<DistributionFrame> frame;  ///< per frame: time (s), index, theta, theta_dot
-  std::vector<VirtualLinkStatus> vl_pose, vl_speed;
+  std::vector<VirtualLinkReport> vl_pose, vl_speed;
   int nl() const { return static_cast<int>(problem.kind.size()); }
   int ng() const { return system->ndof(); }
   int frames() const { return static_cast<int>(J.size()); }
@@ -104,6 +104,7 @@ inline RetargetedFrames makeRetargetedFrames(const std::string& model_path,
 
   InverseDynamics id(system);
   VirtualLinkBalance vl(system);
+  VirtualLinkWorkspace vl_ws(vl);
   StateWireKinematics kin(system);
   const int n = static_cast<int>(m.motion.time_s.size());
   SimTK::State state = system.makeDefaultState();
@@ -114,10 +115,10 @@ inline RetargetedFrames makeRetargetedFrames(const std::string& model_path,
       if (L.is_virtual)
         q.segment(L.coord_offset, L.coord_count) = q_links.segment(L.coord_offset, L.coord_count);
     system.setCoordinates(state, q);
-    m.vl_pose.push_back(vl.solvePoses(state));
+    m.vl_pose.push_back(vl.solvePoses(state, vl_ws));
     u = m.motion.speeds.row(f).transpose();
     system.setSpeeds(state, u);
-    m.vl_speed.push_back(vl.solveSpeeds(state));
+    m.vl_speed.push_back(vl.solveSpeeds(state, vl_ws));
     q_links = system.getCoordinates(state);
     m.motion.coordinates.row(f) = q_links.transpose();
     m.motion.speeds.row(f) = system.getSpeeds(state).transpose();

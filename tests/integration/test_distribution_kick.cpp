@@ -74,7 +74,7 @@ TEST(DistributionKick, FramesEqualTheCommandsOutput) {
   for (int f = 0; f < m.frames(); ++f) {
     SCOPED_TRACE("frame " + std::to_string(f));
     EXPECT_NEAR(tau.time_s[f], m.motion.time_s[f], 1e-12);
-    EXPECT_TRUE(m.vl_pose[f].converged) << m.vl_pose[f].reason;
+    EXPECT_TRUE(m.vl_pose[f].ok()) << m.vl_pose[f].status.message;
     const Eigen::VectorXd d = tau.data.row(f).transpose() - m.tau_G[f];
     EXPECT_LE(maxAbs(d), 1e-12 * (1 + maxAbs(m.tau_G[f])));
     // The kick asks real torques of the wires, and the free-joint rows are residuals.

@@ -451,12 +451,12 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
           Eigen::VectorXd q = c0;
           q[t.findCoordinate(m.joints[j].name + "." + r.coordinate)] = v;
           h.system.setCoordinates(s, q);
-          const VirtualLinkStatus st = vl.solvePoses(s);
+          const VirtualLinkReport st = vl.solvePoses(s);
           ++solves;
-          failed += !st.converged;
+          failed += !st.ok();
           // Near balance is enough for lengths (the solver's tolerance is 1e-9 N).
           EXPECT_LT(st.max_residual, 1e-2)
-              << m.joints[j].name << "." << r.coordinate << " = " << v << ": " << st.reason;
+              << m.joints[j].name << "." << r.coordinate << " = " << v << ": " << st.status.message;
           h.kin.computeLengths(s);
           for (int w : vl_wires) max_b[w] = std::max(max_b[w], h.kin.data().length_m[w]);
         }
@@ -1361,10 +1361,12 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
   SomatoSystem sys(human());
   const Topology& t = sys.topology();
   MomentArms arms(sys);
+  MomentArmsWorkspace arms_ws(arms);
   MomentArmOptions fixed_opt;
   fixed_opt.virtual_links = VirtualLinkMode::Fixed;
   MomentArms fixed(sys, fixed_opt);
-  const WirePaths& paths = arms.kinematics().paths();
+  MomentArmsWorkspace fixed_ws(fixed);
+  const WirePaths& paths = arms.paths();
   struct Pair {
     const char* mass;
     const char* ours;
@@ -1410,8 +1412,8 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
   for (const Pair& p : pairs) {
     const int c = t.findCoordinate(p.coordinate);
     ASSERT_GE(c, 0) << p.coordinate;
-    arms.compute(q0, c);
-    ASSERT_TRUE(arms.status().converged) << arms.status().reason;
+    arms.compute(q0, c, arms_ws);
+    ASSERT_TRUE(arms_ws.status().ok()) << arms_ws.status().status.message;
     const int dof =
         t.findDof(std::string(p.coordinate).substr(0, std::string(p.coordinate).size() - 2) + "w" +
                   std::string(p.coordinate).substr(std::string(p.coordinate).size() - 1));
@@ -1425,8 +1427,8 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
       std::stringstream ss(p.ours);
       for (std::string x; std::getline(ss, x, '+');) unit.push_back(x);
     }
-    fixed.compute(q0, c);
-    const MomentArms& src = unit.size() > 1 ? fixed : arms;
+    fixed.compute(q0, c, fixed_ws);
+    const MomentArmsWorkspace& src = unit.size() > 1 ? fixed_ws : arms_ws;
     double tendons = 0;
     for (size_t k = 1; k < unit.size(); ++k) {
       const auto it = std::find(paths.names().begin(), paths.names().end(), unit[k]);

@@ -259,7 +259,7 @@ AnalysisWorkspace::AnalysisWorkspace(const Analysis& analysis)
     : analysis_(analysis),
       state_(analysis.system().makeDefaultState()),
       id_(analysis.system()),
-      vl_(analysis.system(), analysis.options().virtual_links),
+      vl_(analysis.virtualLinks()),
       kin_(analysis.system()) {
   for (const DistributionMethod& m : analysis.options().distribution.methods)
     distributors_.emplace_back(analysis.problem(), m.formulation, m.solver,
@@ -276,13 +276,15 @@ void AnalysisWorkspace::reset() {
 // ---- analysis ---------------------------------------------------------------------------
 
 Analysis::Analysis(const SomatoSystem& system, AnalysisOptions options)
-    : system_(system), options_(std::move(options)), loads_check_(system) {
+    : system_(system),
+      options_(std::move(options)),
+      vl_(system_, options_.virtual_links),  // throws for bad options
+      loads_check_(system) {
   const DistributionSettings& d = options_.distribution;
   for (const DistributionMethod& m : d.methods)
     if (!isSupported(m.formulation, m.solver))
       throw std::invalid_argument(std::string("solver ") + toString(m.solver) +
                                   " does not implement " + toString(m.formulation));
-  VirtualLinkBalance check(system_, options_.virtual_links);  // throws for bad options
   problem_ = makeDistributionProblem(system_.model(), d.default_max_force_N);
   problem_.w_LP = d.w_LP;
   problem_.w_QP = d.w_QP;
@@ -333,7 +335,7 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
   out.status = FrameStatus{};
   out.status.frame = in.index;
   out.status.time_s = in.time_s;
-  out.vl_pose = out.vl_speed = VirtualLinkStatus{};
+  out.vl_pose = out.vl_speed = VirtualLinkReport{};
   out.q = in.q;
   out.u = in.u;
   out.tau_G.setConstant(topo.ndof, kNaN);
@@ -354,10 +356,10 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
             ws.q_links_.segment(L.coord_offset, L.coord_count);
     state.setTime(in.time_s);  // nominal-tension callbacks and messages see the frame's time
     system_.setCoordinates(state, ws.q_);
-    out.vl_pose = ws.vl_.solvePoses(state);
+    out.vl_pose = vl_.solvePoses(state, ws.vl_);
     ws.u_ = in.u;
     system_.setSpeeds(state, ws.u_);
-    out.vl_speed = ws.vl_.solveSpeeds(state);
+    out.vl_speed = vl_.solveSpeeds(state, ws.vl_);
     ws.q_links_ = system_.getCoordinates(state);
     out.q = ws.q_links_;
     out.u = system_.getSpeeds(state);
@@ -367,7 +369,7 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     // 4. Inverse dynamics.
     ws.id_.compute(state, in.udot, out.applied_loads, out.tau_G);
     out.virtual_row_max_abs = ws.id_.virtualLinkRowMaxAbs();
-    if (!out.vl_pose.converged) out.status.message = "virtual links: " + out.vl_pose.reason;
+    if (!out.vl_pose.ok()) out.status.message = "virtual links: " + out.vl_pose.status.message;
     // 5. Force distribution of tau_G without its residual rows.
     if (nm > 0) {
       ws.kin_.compute(state, false);

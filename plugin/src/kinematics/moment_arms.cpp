@@ -55,55 +55,63 @@ void speedsPerCoordinateRate(const Topology& t, const Eigen::VectorXd& q, int c,
 }
 
 MomentArms::MomentArms(const SomatoSystem& system, MomentArmOptions options)
-    : system_(system), kin_(system), state_(system.makeDefaultState()) {
-  du_dq_ = Eigen::VectorXd::Zero(system.ndof());
-  u_ = Eigen::VectorXd::Zero(system.ndof());
-  length_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
-  moment_arm_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+    : system_(system), paths_(system.model(), system.topology()) {
   if (options.virtual_links == VirtualLinkMode::Balanced && !system.model().virtual_links.empty())
     balance_ = std::make_unique<VirtualLinkBalance>(system, options.balance);
 }
 
-void MomentArms::compute(const Eigen::VectorXd& q, int coordinate) {
+MomentArmsWorkspace::MomentArmsWorkspace(const MomentArms& arms)
+    : system_(arms.system_), kin_(arms.system_), state_(arms.system_.makeDefaultState()) {
+  if (arms.balance_) balance_ = std::make_unique<VirtualLinkWorkspace>(*arms.balance_);
+  du_dq_ = Eigen::VectorXd::Zero(system_.ndof());
+  u_ = Eigen::VectorXd::Zero(system_.ndof());
+  length_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+  moment_arm_m_ = Eigen::VectorXd::Zero(kin_.paths().size());
+}
+
+Eigen::VectorXd MomentArmsWorkspace::coordinates() const { return system_.getCoordinates(state_); }
+
+void MomentArms::compute(const Eigen::VectorXd& q, int coordinate, MomentArmsWorkspace& ws) const {
   const Topology& t = system_.topology();
-  speedsPerCoordinateRate(t, q, coordinate, du_dq_);
+  speedsPerCoordinateRate(t, q, coordinate, ws.du_dq_);
   if (!balance_) {
-    system_.setCoordinates(state_, q);
-    system_.system().realize(state_, SimTK::Stage::Position);
-    kin_.compute(state_, false);
-    length_m_ = kin_.data().length_m;
-    moment_arm_m_.noalias() = kin_.data().J * du_dq_;
-    moment_arm_m_ = -moment_arm_m_;
+    system_.setCoordinates(ws.state_, q);
+    system_.system().realize(ws.state_, SimTK::Stage::Position);
+    ws.kin_.compute(ws.state_, false);
+    ws.length_m_ = ws.kin_.data().length_m;
+    ws.moment_arm_m_.noalias() = ws.kin_.data().J * ws.du_dq_;
+    ws.moment_arm_m_ = -ws.moment_arm_m_;
     return;
   }
   // Skeletal coordinates from q; the links' from the previous balance (warm start).
-  q_ = q;
-  if (warm_) {
-    const Eigen::VectorXd previous = system_.getCoordinates(state_);
+  ws.q_ = q;
+  if (ws.warm_) {
+    const Eigen::VectorXd previous = system_.getCoordinates(ws.state_);
     for (const Link& L : t.links)
       if (L.is_virtual)
-        q_.segment(L.coord_offset, L.coord_count) = previous.segment(L.coord_offset, L.coord_count);
+        ws.q_.segment(L.coord_offset, L.coord_count) =
+            previous.segment(L.coord_offset, L.coord_count);
   }
-  system_.setCoordinates(state_, q_);
-  status_ = balance_->solvePoses(state_);
+  system_.setCoordinates(ws.state_, ws.q_);
+  ws.status_ = balance_->solvePoses(ws.state_, *ws.balance_);
   // du_VL/dq_c: the balanced links' speeds for the skeletal speeds du/dq_c.
-  u_ = du_dq_;
-  system_.setSpeeds(state_, u_);
-  const VirtualLinkStatus speeds = balance_->solveSpeeds(state_);
-  if (status_.converged && !speeds.converged) status_ = speeds;
-  warm_ = true;
-  u_ = system_.getSpeeds(state_);
-  kin_.compute(state_, false);
-  length_m_ = kin_.data().length_m;
-  moment_arm_m_.noalias() = kin_.data().J * u_;
-  moment_arm_m_ = -moment_arm_m_;
+  ws.u_ = ws.du_dq_;
+  system_.setSpeeds(ws.state_, ws.u_);
+  const VirtualLinkReport speeds = balance_->solveSpeeds(ws.state_, *ws.balance_);
+  if (ws.status_.ok() && !speeds.ok()) ws.status_ = speeds;
+  ws.warm_ = true;
+  ws.u_ = system_.getSpeeds(ws.state_);
+  ws.kin_.compute(ws.state_, false);
+  ws.length_m_ = ws.kin_.data().length_m;
+  ws.moment_arm_m_.noalias() = ws.kin_.data().J * ws.u_;
+  ws.moment_arm_m_ = -ws.moment_arm_m_;
 }
 
 MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
-                                 double to, int n) {
-  if (path < 0 || path >= kin_.paths().size())
+                                 double to, int n, MomentArmsWorkspace& ws) const {
+  if (path < 0 || path >= paths_.size())
     throw std::out_of_range("path index " + std::to_string(path) + " outside 0.." +
-                            std::to_string(kin_.paths().size() - 1));
+                            std::to_string(paths_.size() - 1));
   if (n < 1) throw std::invalid_argument("sweep: need at least 1 sample, got " + std::to_string(n));
   linkOfCoordinate(system_.topology(), coordinate);  // validates the index
   MomentArmSweep out(n);
@@ -111,10 +119,16 @@ MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd
   for (int s = 0; s < n; ++s) {
     const double v = n == 1 ? from : from + (to - from) * s / (n - 1);
     q[coordinate] = v;
-    compute(q, coordinate);
-    out[s] = {v, length_m_[path], moment_arm_m_[path]};
+    compute(q, coordinate, ws);
+    out[s] = {v, ws.length_m_[path], ws.moment_arm_m_[path]};
   }
   return out;
+}
+
+MomentArmSweep MomentArms::sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
+                                 double to, int n) const {
+  MomentArmsWorkspace ws(*this);
+  return sweep(path, coordinate, base, from, to, n, ws);
 }
 
 void computeBodyPoses(const SomatoSystem& system, const SimTK::State& state,

@@ -783,8 +783,11 @@ SimulationReport SimulationRun::run(double duration_s, SimulationRecord& record)
     report.time_s = current().getTime();
     if (!own) countSteps();
     std::string msg = "simulation failed at time " + timeText(report.time_s) + " s: " + why;
-    if (!forces_->lastProblem().empty() && why.find(forces_->lastProblem()) == std::string::npos)
-      msg += " (last force problem: " + forces_->lastProblem() + ")";
+    // The force element's problem is kept in the State it was evaluated on.
+    std::string problem = forces_->problem(current()).message;
+    if (problem.empty() && !own) problem = forces_->problem(integ->getAdvancedState()).message;
+    if (!problem.empty() && why.find(problem) == std::string::npos)
+      msg += " (last force problem: " + problem + ")";
     // Name the element most likely responsible: the largest tension of the last good frame.
     if (!record.tensions_N.empty() && record.tensions_N.back().size() > 0) {
       Eigen::Index i = 0;

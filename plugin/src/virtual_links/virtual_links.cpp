@@ -21,10 +21,6 @@ constexpr double kR = VirtualLinkBalance::kContactRadius_m;
 // Per-iteration step limits per link (m, rad).
 constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
 
-int findRoot(std::vector<int>& parent, int i) {
-  while (parent[i] != i) i = parent[i] = parent[parent[i]];
-  return i;
-}
 SimTK::Rotation toRotation(const Mat3& R) {
   SimTK::Rotation Rs;
   Rs.setRotationFromApproximateMat33(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
@@ -75,7 +71,9 @@ void symmetricEigen(Eigen::MatrixXd& A, Eigen::MatrixXd& Q) {
 }  // namespace
 
 VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOptions options)
-    : system_(system), options_(std::move(options)) {
+    : system_(system),
+      options_(std::move(options)),
+      set_(system, system.model(), LinkPoseSource::State) {
   if (options_.max_iterations < 1)
     throw std::invalid_argument("virtual links: max_iterations must be >= 1");
   if (!(options_.tolerance_N >= 0))
@@ -84,17 +82,14 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
     throw std::invalid_argument("virtual links: pretension_N must be finite and >= 0");
   if (!(options_.slack_blend_m > 0) || !std::isfinite(options_.slack_blend_m))
     throw std::invalid_argument("virtual links: slack_blend_m must be finite and > 0");
-  const Topology& topo = system.topology();
   const Model& model = system.model();
-  std::vector<int> vl_of_link(topo.links.size(), -1);
-  for (int l = 0; l < static_cast<int>(topo.links.size()); ++l)
-    if (topo.links[l].is_virtual) {
-      vl_of_link[l] = static_cast<int>(vl_link_.size());
-      vl_link_.push_back(l);
-      const VirtualLink& V = model.virtual_links[topo.links[l].element];
-      R_FM0_.push_back(rotationFromVector(V.default_pose.rotation_rad));
-      p_FM0_.push_back(V.default_pose.position_m);
-    }
+  const int nv = count();
+  for (int v = 0; v < nv; ++v) {
+    vl_link_.push_back(set_.topologyLink(v));
+    const FramePose& X0 = set_.link(v).default_pose;
+    R_FM0_.push_back(rotationFromVector(X0.rotation_rad));
+    p_FM0_.push_back(X0.position_m);
+  }
   StateWireKinematics kin(system);
   const int nl = kin.paths().size();
   const int nw = static_cast<int>(model.wires.size());
@@ -134,72 +129,41 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
     laws_[i].stiffness_N_per_m = k_[i];  // no damping, no toe region
     laws_[i].slack_length_m = l0_[i];
   }
-  // Paths with a point on a virtual link, and groups of links that share a path.
-  const int nv = count();
-  vl_rot_.assign(nv, 0);
-  std::vector<int> parent(nv);
-  std::iota(parent.begin(), parent.end(), 0);
-  for (int i = 0; i < nl; ++i) {
-    int first_vl = -1;
-    for (const WirePaths::Point& pt : kin.paths().points(i)) {
-      const int vl = pt.link >= 0 ? vl_of_link[pt.link] : -1;
-      if (vl < 0) continue;
-      if (first_vl < 0) first_vl = vl;
-      parent[findRoot(parent, vl)] = findRoot(parent, first_vl);
-    }
-    if (first_vl < 0) continue;
-    Path p;
-    p.index = i;
-    p.begin = static_cast<int>(points_.size());
-    for (const WirePaths::Point& pt : kin.paths().points(i)) {
-      const int vl = pt.link >= 0 ? vl_of_link[pt.link] : -1;
-      points_.push_back({pt.link, vl, pt.p_L_m});
-      if (vl >= 0 && pt.p_L_m.norm() > 1e-12) vl_rot_[vl] = 1;
-    }
-    p.end = static_cast<int>(points_.size());
-    paths_.push_back(p);
-  }
-  vl_group_.assign(nv, -1);
+  // Unknowns per group: 6 per rotating link, 3 per point link.
   vl_offset_.assign(nv, -1);
-  std::vector<int> group_of_root(nv, -1);
-  for (int v = 0; v < nv; ++v) {
-    const int r = findRoot(parent, v);
-    if (group_of_root[r] < 0) {
-      group_of_root[r] = static_cast<int>(groups_.size());
-      groups_.emplace_back();
+  groups_.resize(set_.groups().size());
+  for (size_t gi = 0; gi < groups_.size(); ++gi) {
+    GroupInfo& g = groups_[gi];
+    for (int v : set_.groups()[gi].links) {
+      vl_offset_[v] = g.n;
+      g.n += rotates(v) ? 6 : 3;
+      g.convex = g.convex && !rotates(v);
     }
-    Group& g = groups_[group_of_root[r]];
-    vl_group_[v] = group_of_root[r];
-    vl_offset_[v] = g.n;
-    g.n += vl_rot_[v] ? 6 : 3;
-    g.vls.push_back(v);
+    for (int p : set_.groups()[gi].paths) g.convex = g.convex && !laws_[p].is_cartilage;
   }
-  for (int p = 0; p < static_cast<int>(paths_.size()); ++p)
-    for (int j = paths_[p].begin; j < paths_[p].end; ++j)
-      if (points_[j].vl >= 0) {
-        groups_[vl_group_[points_[j].vl]].paths.push_back(p);
-        break;
-      }
-  for (Group& g : groups_) {
-    for (int v : g.vls) g.convex = g.convex && !vl_rot_[v];
-    for (int p : g.paths) g.convex = g.convex && !laws_[paths_[p].index].is_cartilage;
-    g.H.setZero(g.n, g.n);
-    for (Eigen::VectorXd* v : {&g.g, &g.step, &g.dl, &g.rhs, &g.x, &g.tmp}) v->setZero(g.n);
-    g.E.setZero(g.n, g.n);
-    g.Q.setZero(g.n, g.n);
-    if (g.n > kEigenMax) {
-      g.S.setZero(g.n, g.n);
-      g.llt = Eigen::LLT<Eigen::MatrixXd>(g.n);
+}
+
+VirtualLinkWorkspace::VirtualLinkWorkspace(const VirtualLinkBalance& vl) {
+  const VirtualLinkSet& set = vl.set_;
+  groups_.resize(vl.groups_.size());
+  for (size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& g = groups_[gi];
+    const int n = vl.groups_[gi].n;
+    g.H.setZero(n, n);
+    for (Eigen::VectorXd* v : {&g.g, &g.step, &g.dl, &g.rhs, &g.x, &g.tmp}) v->setZero(n);
+    g.E.setZero(n, n);
+    g.Q.setZero(n, n);
+    if (n > VirtualLinkBalance::kEigenMax) {
+      g.S.setZero(n, n);
+      g.llt = Eigen::LLT<Eigen::MatrixXd>(n);
     }
   }
-  for (Poses* P : {&poses_, &trial_, &start_}) {
-    P->R_GP.assign(nv, Mat3::Identity());
-    P->R_G.assign(nv, Mat3::Identity());
-    P->p_GP.assign(nv, Vec3::Zero());
-    P->o_G.assign(nv, Vec3::Zero());
-  }
-  const size_t np = points_.size();
-  for (std::vector<Vec3>* v : {&fixed_p_, &fixed_v_, &wp_, &wu_, &we_}) v->assign(np, Vec3::Zero());
+  const int nv = vl.count();
+  for (VirtualLinkFrames* P : {&poses_, &trial_, &start_}) P->resize(nv);
+  bodies_.X_GB.resize(set.bodyCount());
+  bodies_.V_GB.resize(set.bodyCount());
+  const size_t np = set.pointCount();
+  for (std::vector<Vec3>* v : {&wp_, &wa_, &wu_, &fixed_v_}) v->assign(np, Vec3::Zero());
   wlen_.assign(np, 0.0);
   w_P_.assign(nv, Vec3::Zero());
   v_P_.assign(nv, Vec3::Zero());
@@ -221,50 +185,29 @@ double VirtualLinkBalance::tension(int path, double length_m, double* dT_dl) con
   return T;
 }
 
-void VirtualLinkBalance::readPoses(const SimTK::State& state, Poses& poses) const {
-  for (int v = 0; v < count(); ++v) {
-    const SimTK::MobilizedBody& mb = system_.mobilizedBody(vl_link_[v]);
-    // F is the parent's body frame and M the link's frame (virtual links' implicit joints).
-    const SimTK::Transform& X_GP = mb.getParentMobilizedBody().getBodyTransform(state);
-    const SimTK::Transform& X_GM = mb.getBodyTransform(state);
-    poses.R_GP[v] = toEigen(X_GP.R());
-    poses.p_GP[v] = toEigen(X_GP.p());
-    poses.R_G[v] = toEigen(X_GM.R());
-    poses.o_G[v] = toEigen(X_GM.p());
-  }
-}
-
-void VirtualLinkBalance::readFixedPoints(const SimTK::State& state, bool velocities) const {
-  for (size_t j = 0; j < points_.size(); ++j) {
-    const PathPoint& pt = points_[j];
-    if (pt.vl >= 0) continue;
-    if (pt.link < 0) {
-      fixed_p_[j] = pt.p_L;
-      fixed_v_[j].setZero();
-      continue;
-    }
-    const SimTK::MobilizedBody& mb = system_.mobilizedBody(pt.link);
-    const SimTK::Transform& X = mb.getBodyTransform(state);
-    const Vec3 r = toEigen(X.R() * toSimTK(pt.p_L));
-    fixed_p_[j] = toEigen(X.p()) + r;
-    if (velocities) {
-      const SimTK::SpatialVec& V = mb.getBodyVelocity(state);
-      fixed_v_[j] = toEigen(V[1]) + toEigen(V[0]).cross(r);
-    }
-  }
+void VirtualLinkBalance::readState(const SimTK::State& state, bool velocities,
+                                   VirtualLinkWorkspace& ws) const {
+  set_.readBodies(state, velocities, ws.bodies_);
+  set_.readFrames(ws.bodies_, ws.poses_);
+  for (const VirtualLinkSet::Group& grp : set_.groups())
+    for (int i : grp.paths)
+      for (int j = set_.pathBegin(i); j < set_.pathEnd(i); ++j) {
+        if (set_.point(j).link >= 0) continue;
+        set_.pointPosition(j, ws.bodies_, ws.poses_, ws.wp_[j], ws.wa_[j]);
+        if (velocities) ws.fixed_v_[j] = set_.pointVelocity(j, ws.wp_[j], ws.bodies_);
+      }
   if (!velocities) return;
   for (int v = 0; v < count(); ++v) {
-    const SimTK::MobilizedBody& parent =
-        system_.mobilizedBody(vl_link_[v]).getParentMobilizedBody();
-    const SimTK::SpatialVec& V = parent.getBodyVelocity(state);
-    w_P_[v] = toEigen(V[0]);
+    const VirtualLinkSet::Link& L = set_.link(v);
+    const SimTK::SpatialVec& V =
+        ws.bodies_.V_GB[L.parent.isValid() ? L.parent : SimTK::GroundIndex];
+    ws.w_P_[v] = toEigen(V[0]);
     // Velocity of the link's origin if it were fixed on its parent.
-    const Vec3 o = toEigen(system_.mobilizedBody(vl_link_[v]).getBodyTransform(state).p());
-    v_P_[v] = toEigen(V[1]) + w_P_[v].cross(o - toEigen(parent.getBodyTransform(state).p()));
+    ws.v_P_[v] = toEigen(V[1]) + ws.w_P_[v].cross(ws.poses_.o_G[v] - ws.poses_.p_GP[v]);
   }
 }
 
-void VirtualLinkBalance::writePoses(SimTK::State& state, const Poses& poses) const {
+void VirtualLinkBalance::writePoses(SimTK::State& state, const VirtualLinkFrames& poses) const {
   for (int v = 0; v < count(); ++v) {
     const Mat3 R_FM = poses.R_GP[v].transpose() * poses.R_G[v];
     const Vec3 p_FM = poses.R_GP[v].transpose() * (poses.o_G[v] - poses.p_GP[v]);
@@ -273,79 +216,88 @@ void VirtualLinkBalance::writePoses(SimTK::State& state, const Poses& poses) con
   }
 }
 
-double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative der, bool rate,
+double VirtualLinkBalance::evaluate(int gi, VirtualLinkWorkspace& ws,
+                                    const VirtualLinkFrames& poses, Derivative der, bool rate,
                                     double* scale, Eigen::VectorXd& g) const {
+  Group& grp = ws.groups_[gi];
   g.setZero();
   Eigen::MatrixXd& H = grp.H;
   if (der != Derivative::None) H.setZero();
   if (rate) grp.rhs.setZero();
   double V = 0, sum_T = 0;
+  std::vector<Vec3>&wp = ws.wp_, &wa = ws.wa_, &wu = ws.wu_;
   // Adds B_X^T M B_Y to H for path points X, Y on virtual links, B = dp/d(dtheta, dp) =
   // [-skew(a), I] (rotating link) or [I] (point link).
   auto addBlock = [&](int X, int Y, const Mat3& M) {
-    const int vx = points_[X].vl, vy = points_[Y].vl;
+    const int vx = set_.point(X).link, vy = set_.point(Y).link;
     const int ox = vl_offset_[vx], oy = vl_offset_[vy];
-    const bool rx = vl_rot_[vx], ry = vl_rot_[vy];
+    const bool rx = rotates(vx), ry = rotates(vy);
     const int tx = ox + (rx ? 3 : 0), ty = oy + (ry ? 3 : 0);
     H.block<3, 3>(tx, ty) += M;
     if (!rx && !ry) return;
-    const Vec3 ax = wp_[X] - poses.o_G[vx], ay = wp_[Y] - poses.o_G[vy];
+    const Vec3 &ax = wa[X], &ay = wa[Y];
     if (rx) H.block<3, 3>(ox, ty) += skew(ax) * M;
     if (ry) H.block<3, 3>(tx, oy) -= M * skew(ay);
     if (rx && ry) H.block<3, 3>(ox, oy) -= skew(ax) * M * skew(ay);
   };
   // Adds B_X^T w to the rows of X in v.
   auto addRows = [&](int X, const Vec3& w, Eigen::VectorXd& v) {
-    const int vx = points_[X].vl, ox = vl_offset_[vx];
-    if (vl_rot_[vx]) {
-      v.segment<3>(ox) += (wp_[X] - poses.o_G[vx]).cross(w);
+    const int vx = set_.point(X).link, ox = vl_offset_[vx];
+    if (rotates(vx)) {
+      v.segment<3>(ox) += wa[X].cross(w);
       v.segment<3>(ox + 3) += w;
     } else {
       v.segment<3>(ox) += w;
     }
   };
-  for (int pi : grp.paths) {
-    const Path& P = paths_[pi];
-    const int b = P.begin, e = P.end;
-    for (int j = b; j < e; ++j) {
-      const PathPoint& pt = points_[j];
-      wp_[j] = pt.vl >= 0 ? Vec3(poses.o_G[pt.vl] + poses.R_G[pt.vl] * pt.p_L) : fixed_p_[j];
-    }
-    const double l = computePathSegments(&wp_[b], e - b, kR, &wu_[b], &wlen_[b]);
+  for (int i : set_.groups()[gi].paths) {
+    const int b = set_.pathBegin(i), e = set_.pathEnd(i);
+    for (int j = b; j < e; ++j)
+      if (set_.point(j).link >= 0) set_.pointPosition(j, ws.bodies_, poses, wp[j], wa[j]);
+    const double l = computePathSegments(&wp[b], e - b, kR, &wu[b], &ws.wlen_[b]);
     double phi, T, dT;
-    law(P.index, l, &phi, &T, &dT);
+    law(i, l, &phi, &T, &dT);
     V += phi;
     sum_T += std::abs(T);
-    for (int j = b; j < e; ++j) we_[j] = lengthGradientAt(&wu_[b], e - b, j - b);
     const bool second = der != Derivative::None;
     if (second) grp.dl.setZero();
+    // The J_x row dl/dx of the path (VirtualLinkSet::linkGradient).
+    if (second)
+      for (int t = set_.touchBegin(i); t < set_.touchEnd(i); ++t) {
+        const int v = set_.touchedLink(t), o = vl_offset_[v];
+        Vec3 m, f;
+        set_.linkGradient(i, t, &wu[b], &wa[b], m, f);
+        if (rotates(v)) {
+          grp.dl.segment<3>(o) += m;
+          grp.dl.segment<3>(o + 3) += f;
+        } else {
+          grp.dl.segment<3>(o) += f;
+        }
+      }
     double ldot = 0;  // dl/dt from the skeletal points, links held still
     for (int j = b; j < e; ++j) {
-      const PathPoint& pt = points_[j];
-      if (pt.vl < 0) {
-        if (rate) ldot += we_[j].dot(fixed_v_[j]);
+      const int v = set_.point(j).link;
+      const Vec3 e_j = lengthGradientAt(&wu[b], e - b, j - b);
+      if (v < 0) {
+        if (rate) ldot += e_j.dot(ws.fixed_v_[j]);
         continue;
       }
-      const int v = pt.vl, o = vl_offset_[v];
-      const Vec3 c = T * we_[j];
-      if (vl_rot_[v]) {
-        const Vec3 a = wp_[j] - poses.o_G[v];
-        g.segment<3>(o) += a.cross(c);
-        g.segment<3>(o + 3) += c;
-        if (second) {
-          grp.dl.segment<3>(o) += a.cross(we_[j]);
-          grp.dl.segment<3>(o + 3) += we_[j];
-          // d(a x c)/dtheta through a = skew(c) skew(a); V's Hessian has its symmetric part.
-          const Mat3 M = skew(c) * skew(a);
-          if (der == Derivative::Hessian)
-            H.block<3, 3>(o, o) += 0.5 * (M + M.transpose());
-          else
-            H.block<3, 3>(o, o) += M;
-        }
-      } else {
+      // g += B_j^T c_j, c_j = T dl/dp_j, point by point.
+      const int o = vl_offset_[v];
+      const Vec3 c = T * e_j;
+      if (!rotates(v)) {
         g.segment<3>(o) += c;
-        if (second) grp.dl.segment<3>(o) += we_[j];
+        continue;
       }
+      g.segment<3>(o) += wa[j].cross(c);
+      g.segment<3>(o + 3) += c;
+      if (!second) continue;
+      // d(a x c)/dtheta through a = skew(c) skew(a); V's Hessian has its symmetric part.
+      const Mat3 M = skew(c) * skew(wa[j]);
+      if (der == Derivative::Hessian)
+        H.block<3, 3>(o, o) += 0.5 * (M + M.transpose());
+      else
+        H.block<3, 3>(o, o) += M;
     }
     if (!second) continue;
     H.noalias() += dT * grp.dl * grp.dl.transpose();
@@ -353,11 +305,11 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
     // Curvature of the segments: T (I - u u^T) / len, T I / r in contact (len < r).
     for (int j = b; j + 1 < e; ++j) {
       const int A = j, B = j + 1;
-      const bool va = points_[A].vl >= 0, vb = points_[B].vl >= 0;
+      const bool va = set_.point(A).link >= 0, vb = set_.point(B).link >= 0;
       if (!va && !vb) continue;
-      const Mat3 Pm = wlen_[j] >= kR
-                          ? Mat3((T / wlen_[j]) * (Mat3::Identity() - wu_[j] * wu_[j].transpose()))
-                          : Mat3((T / kR) * Mat3::Identity());
+      const double len = ws.wlen_[j];
+      const Mat3 Pm = len >= kR ? Mat3((T / len) * (Mat3::Identity() - wu[j] * wu[j].transpose()))
+                                : Mat3((T / kR) * Mat3::Identity());
       if (va) addBlock(A, A, Pm);
       if (vb) addBlock(B, B, Pm);
       if (va && vb) {
@@ -365,8 +317,8 @@ double VirtualLinkBalance::evaluate(Group& grp, const Poses& poses, Derivative d
         addBlock(B, A, -Pm);
       }
       if (rate) {
-        if (va && !vb) addRows(A, -Pm * fixed_v_[B], grp.rhs);
-        if (vb && !va) addRows(B, -Pm * fixed_v_[A], grp.rhs);
+        if (va && !vb) addRows(A, -Pm * ws.fixed_v_[B], grp.rhs);
+        if (vb && !va) addRows(B, -Pm * ws.fixed_v_[A], grp.rhs);
       }
     }
   }
@@ -383,7 +335,7 @@ void VirtualLinkBalance::solveModified(Group& grp, const Eigen::VectorXd& b, Eig
   const double lmax = lam.cwiseAbs().maxCoeff();
   const double floor = std::max(1e-10 * lmax, 1e-300);
   grp.tmp.noalias() = Q.transpose() * b;
-  for (int i = 0; i < grp.n; ++i) {
+  for (int i = 0; i < grp.H.rows(); ++i) {
     if (pinv)
       grp.tmp[i] = std::abs(lam[i]) > floor ? grp.tmp[i] / lam[i] : 0.0;
     else
@@ -410,10 +362,14 @@ double VirtualLinkBalance::solveShifted(Group& grp, const Eigen::VectorXd& b, Ei
   return tau;
 }
 
-bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, double* residual,
-                                const char** why) const {
+bool VirtualLinkBalance::newton(int gi, VirtualLinkWorkspace& ws, VirtualLinkFrames& poses,
+                                int* iterations, double* residual, const char** why) const {
+  Group& grp = ws.groups_[gi];
+  const GroupInfo& info = groups_[gi];
+  const std::vector<int>& vls = set_.groups()[gi].links;
+  VirtualLinkFrames& trial = ws.trial_;
   double scale = 0;
-  double V = evaluate(grp, poses, Derivative::Hessian, false, &scale, grp.g);
+  double V = evaluate(gi, ws, poses, Derivative::Hessian, false, &scale, grp.g);
   int escapes = 0;
   for (int it = 0;; ++it) {
     *iterations = it;
@@ -424,12 +380,12 @@ bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, doubl
       return false;
     }
     const bool small = res <= options_.tolerance_N + 1e-10 * scale;
-    if (small && grp.convex) return true;
+    if (small && info.convex) return true;
     if (it >= options_.max_iterations) {
       *why = "no convergence";
       return false;
     }
-    const bool large = grp.n > kEigenMax;
+    const bool large = info.n > kEigenMax;
     bool indefinite = false;
     if (large) {
       const double tau_min = 1e-10 * grp.H.diagonal().cwiseAbs().maxCoeff();
@@ -450,9 +406,9 @@ bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, doubl
       grp.step *= 1e-3 / grp.step.norm();  // 1 mm or 1 mrad, then the line search decides
     }
     double limit = 1;
-    for (int v : grp.vls) {
+    for (int v : vls) {
       const int o = vl_offset_[v];
-      if (vl_rot_[v]) {
+      if (rotates(v)) {
         limit = std::min(limit, kMaxStep_rad / std::max(grp.step.segment<3>(o).norm(), 1e-300));
         limit = std::min(limit, kMaxStep_m / std::max(grp.step.segment<3>(o + 3).norm(), 1e-300));
       } else {
@@ -466,18 +422,18 @@ bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, doubl
     double alpha = 1;
     bool accepted = false;
     for (int ls = 0; ls < 40 && !accepted; ++ls) {
-      for (int v : grp.vls) {
+      for (int v : vls) {
         const int o = vl_offset_[v];
-        if (vl_rot_[v]) {
-          trial_.R_G[v] = rotationFromVector(alpha * grp.step.segment<3>(o)) * poses.R_G[v];
-          trial_.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o + 3);
+        if (rotates(v)) {
+          trial.R_G[v] = rotationFromVector(alpha * grp.step.segment<3>(o)) * poses.R_G[v];
+          trial.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o + 3);
         } else {
-          trial_.R_G[v] = poses.R_G[v];
-          trial_.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o);
+          trial.R_G[v] = poses.R_G[v];
+          trial.o_G[v] = poses.o_G[v] + alpha * grp.step.segment<3>(o);
         }
       }
       double st = 0;
-      const double Vt = evaluate(grp, trial_, Derivative::None, false, &st, grp.x);
+      const double Vt = evaluate(gi, ws, trial, Derivative::None, false, &st, grp.x);
       if (Vt <= V + 1e-4 * alpha * slope || (std::abs(Vt - V) <= band && grp.x.norm() < gnorm))
         accepted = true;
       else
@@ -487,113 +443,120 @@ bool VirtualLinkBalance::newton(Group& grp, Poses& poses, int* iterations, doubl
       *why = "line search failed";
       return false;
     }
-    for (int v : grp.vls) {
-      poses.R_G[v] = trial_.R_G[v];
-      poses.o_G[v] = trial_.o_G[v];
+    for (int v : vls) {
+      poses.R_G[v] = trial.R_G[v];
+      poses.o_G[v] = trial.o_G[v];
     }
-    V = evaluate(grp, poses, Derivative::Hessian, false, &scale, grp.g);
+    V = evaluate(gi, ws, poses, Derivative::Hessian, false, &scale, grp.g);
   }
 }
 
-VirtualLinkStatus VirtualLinkBalance::solvePoses(SimTK::State& state) const {
-  VirtualLinkStatus status;
+VirtualLinkReport VirtualLinkBalance::solvePoses(SimTK::State& state,
+                                                 VirtualLinkWorkspace& ws) const {
+  VirtualLinkReport report;
   system_.system().realize(state, SimTK::Stage::Position);
-  if (count() == 0) return status;
-  readPoses(state, poses_);
-  readFixedPoints(state, false);
-  for (Group& grp : groups_) {
+  if (count() == 0) return report;
+  readState(state, false, ws);
+  VirtualLinkFrames& poses = ws.poses_;
+  VirtualLinkFrames& start = ws.start_;
+  std::string& message = report.status.message;
+  for (size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& grp = ws.groups_[gi];
+    const std::vector<int>& vls = set_.groups()[gi].links;
     int it = 0;
     double res = 0;
     const char* why = nullptr;
-    bool ok = newton(grp, poses_, &it, &res, &why);
+    bool ok = newton(static_cast<int>(gi), ws, poses, &it, &res, &why);
     int total = it;
     if (!ok) {
       // Restart from the default poses relative to the parents (the model's neutral).
       const double res_warm = res;
       const char* why_warm = why;
-      for (int v : grp.vls) {
-        start_.R_G[v] = poses_.R_G[v];
-        start_.o_G[v] = poses_.o_G[v];
-        poses_.R_G[v] = poses_.R_GP[v] * R_FM0_[v];
-        poses_.o_G[v] = poses_.p_GP[v] + poses_.R_GP[v] * p_FM0_[v];
+      for (int v : vls) {
+        start.R_G[v] = poses.R_G[v];
+        start.o_G[v] = poses.o_G[v];
+        poses.R_G[v] = poses.R_GP[v] * R_FM0_[v];
+        poses.o_G[v] = poses.p_GP[v] + poses.R_GP[v] * p_FM0_[v];
       }
-      ++status.restarts;
-      ok = newton(grp, poses_, &it, &res, &why);
+      ++report.restarts;
+      ok = newton(static_cast<int>(gi), ws, poses, &it, &res, &why);
       total += it;
       if (!ok) {
         if (res_warm < res) {  // keep the better iterate
-          for (int v : grp.vls) {
-            poses_.R_G[v] = start_.R_G[v];
-            poses_.o_G[v] = start_.o_G[v];
+          for (int v : vls) {
+            poses.R_G[v] = start.R_G[v];
+            poses.o_G[v] = start.o_G[v];
           }
           res = res_warm;
         }
         // The link with the largest unbalance in the kept iterate.
-        evaluate(grp, poses_, Derivative::None, false, nullptr, grp.g);
-        int worst_row = 0, worst = grp.vls[0];
+        evaluate(static_cast<int>(gi), ws, poses, Derivative::None, false, nullptr, grp.g);
+        int worst_row = 0, worst = vls[0];
         grp.g.cwiseAbs().maxCoeff(&worst_row);
-        for (int v : grp.vls)
+        for (int v : vls)
           if (vl_offset_[v] <= worst_row) worst = v;
-        status.converged = false;
-        if (!status.reason.empty()) status.reason += "; ";
-        const int m = static_cast<int>(grp.vls.size());
-        status.reason += "virtual link '" + system_.topology().links[vl_link_[grp.vls[0]]].name +
-                         "'" + (m > 1 ? " (and " + std::to_string(m - 1) + " linked)" : "") +
-                         ": warm start: " + why_warm + ", restart from the default pose: " + why +
-                         " after " + std::to_string(options_.max_iterations) +
-                         " iterations each (max |g| = " + std::to_string(res) + " at '" +
-                         system_.topology().links[vl_link_[worst]].name + "')";
+        report.status.code = StatusCode::NotConverged;
+        if (!message.empty()) message += "; ";
+        const int m = static_cast<int>(vls.size());
+        message += "virtual link '" + set_.link(vls[0]).name + "'" +
+                   (m > 1 ? " (and " + std::to_string(m - 1) + " linked)" : "") +
+                   ": warm start: " + why_warm + ", restart from the default pose: " + why +
+                   " after " + std::to_string(options_.max_iterations) +
+                   " iterations each (max |g| = " + std::to_string(res) + " at '" +
+                   set_.link(worst).name + "')";
       }
     }
-    status.iterations = std::max(status.iterations, total);
-    status.max_residual = std::max(status.max_residual, res);
+    report.iterations = std::max(report.iterations, total);
+    report.max_residual = std::max(report.max_residual, res);
   }
-  writePoses(state, poses_);
+  writePoses(state, poses);
   system_.system().realize(state, SimTK::Stage::Position);
-  return status;
+  return report;
 }
 
-VirtualLinkStatus VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
-  VirtualLinkStatus status;
+VirtualLinkReport VirtualLinkBalance::solveSpeeds(SimTK::State& state,
+                                                  VirtualLinkWorkspace& ws) const {
+  VirtualLinkReport report;
   system_.system().realize(state, SimTK::Stage::Velocity);
-  if (count() == 0) return status;
+  if (count() == 0) return report;
   // Everything the solve needs is read first: writing u invalidates Stage::Velocity.
-  readPoses(state, poses_);
-  readFixedPoints(state, true);
+  readState(state, true, ws);
   const Topology& topo = system_.topology();
-  for (Group& grp : groups_) {
+  for (size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& grp = ws.groups_[gi];
+    const std::vector<int>& vls = set_.groups()[gi].links;
     double scale = 0;
-    evaluate(grp, poses_, Derivative::Hessian, true, &scale, grp.g);
+    evaluate(static_cast<int>(gi), ws, ws.poses_, Derivative::Hessian, true, &scale, grp.g);
     // Links riding on their parents (u_VL = 0) move with x_P: dg/dt = rhs + H x_P.
-    for (int v : grp.vls) {
+    for (int v : vls) {
       const int o = vl_offset_[v];
-      if (vl_rot_[v]) {
-        grp.x.segment<3>(o) = w_P_[v];
-        grp.x.segment<3>(o + 3) = v_P_[v];
+      if (rotates(v)) {
+        grp.x.segment<3>(o) = ws.w_P_[v];
+        grp.x.segment<3>(o + 3) = ws.v_P_[v];
       } else {
-        grp.x.segment<3>(o) = v_P_[v];
+        grp.x.segment<3>(o) = ws.v_P_[v];
       }
     }
     grp.rhs.noalias() += grp.H * grp.x;
     // step = relative motion (ground frame)
-    if (grp.n > kEigenMax)
+    if (groups_[gi].n > kEigenMax)
       solveShifted(grp, grp.rhs, grp.step, 1e-12 * grp.H.diagonal().cwiseAbs().maxCoeff());
     else
       solveModified(grp, grp.rhs, grp.step, true);
     grp.x.noalias() = grp.H * grp.step;
     grp.x += grp.rhs;
-    status.max_residual = std::max(status.max_residual, grp.x.lpNorm<Eigen::Infinity>());
+    report.max_residual = std::max(report.max_residual, grp.x.lpNorm<Eigen::Infinity>());
     if (!grp.step.allFinite()) {
-      status.converged = false;
-      status.reason +=
-          "virtual link '" + topo.links[vl_link_[grp.vls[0]]].name + "': speeds are not finite; ";
+      report.status.code = StatusCode::NumericalFailure;
+      report.status.message +=
+          "virtual link '" + set_.link(vls[0]).name + "': speeds are not finite; ";
       continue;
     }
-    for (int v : grp.vls) {
+    for (int v : vls) {
       const int o = vl_offset_[v], d = topo.links[vl_link_[v]].dof_offset;
-      const Mat3& R = poses_.R_GP[v];
-      Vec3 w = Vec3::Zero(), p = R.transpose() * grp.step.segment<3>(vl_rot_[v] ? o + 3 : o);
-      if (vl_rot_[v]) w = R.transpose() * grp.step.segment<3>(o);
+      const Mat3& R = ws.poses_.R_GP[v];
+      Vec3 w = Vec3::Zero(), p = R.transpose() * grp.step.segment<3>(rotates(v) ? o + 3 : o);
+      if (rotates(v)) w = R.transpose() * grp.step.segment<3>(o);
       SimTK::Vector& u = state.updU();
       for (int i = 0; i < 3; ++i) {
         u[d + i] = w[i];
@@ -602,58 +565,78 @@ VirtualLinkStatus VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
     }
   }
   system_.system().realize(state, SimTK::Stage::Velocity);
-  return status;
+  return report;
+}
+
+VirtualLinkReport VirtualLinkBalance::solvePoses(SimTK::State& state) const {
+  VirtualLinkWorkspace ws(*this);
+  return solvePoses(state, ws);
+}
+
+VirtualLinkReport VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
+  VirtualLinkWorkspace ws(*this);
+  return solveSpeeds(state, ws);
 }
 
 void VirtualLinkBalance::residual(const SimTK::State& state, Eigen::VectorXd& g,
                                   Eigen::MatrixXd* J) const {
-  readPoses(state, poses_);
-  readFixedPoints(state, false);
+  VirtualLinkWorkspace ws(*this);
+  readState(state, false, ws);
+  const VirtualLinkFrames& poses = ws.poses_;
   g.setZero(6 * count());
   if (J) J->setZero(6 * count(), 6 * count());
-  for (Group& grp : groups_) {
-    evaluate(grp, poses_, J ? Derivative::Jacobian : Derivative::None, false, nullptr, grp.g);
+  for (size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& grp = ws.groups_[gi];
+    const std::vector<int>& vls = set_.groups()[gi].links;
+    evaluate(static_cast<int>(gi), ws, poses, J ? Derivative::Jacobian : Derivative::None, false,
+             nullptr, grp.g);
     // Group-local ground-frame layout -> 6 per link in F (point links: rotation rows 0).
-    for (int a : grp.vls) {
-      const Mat3& Ra = poses_.R_GP[a];
-      const int oa = vl_offset_[a], ta = oa + (vl_rot_[a] ? 3 : 0);
-      if (vl_rot_[a]) g.segment<3>(6 * a) = Ra.transpose() * grp.g.segment<3>(oa);
+    for (int a : vls) {
+      const Mat3& Ra = poses.R_GP[a];
+      const int oa = vl_offset_[a], ta = oa + (rotates(a) ? 3 : 0);
+      if (rotates(a)) g.segment<3>(6 * a) = Ra.transpose() * grp.g.segment<3>(oa);
       g.segment<3>(6 * a + 3) = Ra.transpose() * grp.g.segment<3>(ta);
       if (!J) continue;
-      for (int b : grp.vls) {
-        const Mat3& Rb = poses_.R_GP[b];
-        const int ob = vl_offset_[b], tb = ob + (vl_rot_[b] ? 3 : 0);
+      for (int b : vls) {
+        const Mat3& Rb = poses.R_GP[b];
+        const int ob = vl_offset_[b], tb = ob + (rotates(b) ? 3 : 0);
         auto put = [&](int r, int c, int gr, int gc) {
           J->block<3, 3>(6 * a + r, 6 * b + c) = Ra.transpose() * grp.H.block<3, 3>(gr, gc) * Rb;
         };
         put(3, 3, ta, tb);
-        if (vl_rot_[a]) put(0, 3, oa, tb);
-        if (vl_rot_[b]) put(3, 0, ta, ob);
-        if (vl_rot_[a] && vl_rot_[b]) put(0, 0, oa, ob);
+        if (rotates(a)) put(0, 3, oa, tb);
+        if (rotates(b)) put(3, 0, ta, ob);
+        if (rotates(a) && rotates(b)) put(0, 0, oa, ob);
       }
     }
   }
 }
 
 double VirtualLinkBalance::energy(const SimTK::State& state) const {
-  readPoses(state, poses_);
-  readFixedPoints(state, false);
+  VirtualLinkWorkspace ws(*this);
+  readState(state, false, ws);
   double V = 0;
-  for (Group& grp : groups_) V += evaluate(grp, poses_, Derivative::None, false, nullptr, grp.g);
+  for (size_t gi = 0; gi < groups_.size(); ++gi)
+    V += evaluate(static_cast<int>(gi), ws, ws.poses_, Derivative::None, false, nullptr,
+                  ws.groups_[gi].g);
   return V;
 }
 
 void VirtualLinkBalance::perturb(SimTK::State& state, const Eigen::VectorXd& delta) const {
   if (delta.size() != 6 * count())
     throw std::invalid_argument("virtual links: perturbation must have 6 entries per link");
-  readPoses(state, poses_);
+  BodyMotion bodies;
+  VirtualLinkFrames poses;
+  poses.resize(count());
+  set_.readBodies(state, false, bodies);
+  set_.readFrames(bodies, poses);
   for (int v = 0; v < count(); ++v) {
-    const Mat3& R = poses_.R_GP[v];
+    const Mat3& R = poses.R_GP[v];
     // Increments in F: R_FM <- exp(dtheta) R_FM, p_FM <- p_FM + dp.
-    poses_.R_G[v] = R * rotationFromVector(delta.segment<3>(6 * v)) * R.transpose() * poses_.R_G[v];
-    poses_.o_G[v] += R * delta.segment<3>(6 * v + 3);
+    poses.R_G[v] = R * rotationFromVector(delta.segment<3>(6 * v)) * R.transpose() * poses.R_G[v];
+    poses.o_G[v] += R * delta.segment<3>(6 * v + 3);
   }
-  writePoses(state, poses_);
+  writePoses(state, poses);
 }
 
 }  // namespace somato

@@ -291,5 +291,23 @@ TEST(Forces, BadActiveTension) {
   EXPECT_EQ(rig.forces->activeTensions(s)[0], 10.0);
 }
 
+// A non-finite speed in an evaluation throws and leaves a NumericalFailure naming the path in
+// that State (another State keeps Ok).
+TEST(Forces, ProblemIsKeptInTheState) {
+  Rig rig(loadModel(test::modelPath("arm_biceps.xml")));
+  SimTK::State good = rig.sys.makeDefaultState(), bad = good;
+  bad.updU() = std::nan("");
+  rig.sys.system().realize(good, SimTK::Stage::Velocity);
+  rig.sys.system().realize(bad, SimTK::Stage::Velocity);
+  Eigen::VectorXd l, ld, p, t;
+  EXPECT_THROW(rig.forces->evaluate(bad, l, ld, p, t), std::runtime_error);
+  const Status& st = rig.forces->problem(bad);
+  EXPECT_EQ(st.code, StatusCode::NumericalFailure);
+  EXPECT_NE(st.message.find("non-finite"), std::string::npos) << st.message;
+  EXPECT_NE(st.message.find("wire '"), std::string::npos) << st.message;
+  rig.forces->evaluate(good, l, ld, p, t);
+  EXPECT_TRUE(rig.forces->problem(good).ok());
+}
+
 }  // namespace
 }  // namespace somato

@@ -76,12 +76,13 @@ TEST(MomentArms, NamesAndBadArguments) {
   EXPECT_EQ(findSweepCoordinate(t, "elbow.flexion"), -1);
   EXPECT_EQ(findSweepCoordinate(t, "nothing"), -1);
   MomentArms ma(sys);
+  MomentArmsWorkspace ws(ma);
   const Eigen::VectorXd q0 = defaultCoordinates(sys.model(), t);
   EXPECT_THROW(ma.sweep(-1, 0, q0, 0, 1, 3), std::out_of_range);
-  EXPECT_THROW(ma.sweep(ma.kinematics().paths().size(), 0, q0, 0, 1, 3), std::out_of_range);
+  EXPECT_THROW(ma.sweep(ma.paths().size(), 0, q0, 0, 1, 3), std::out_of_range);
   EXPECT_THROW(ma.sweep(0, t.ncoord, q0, 0, 1, 3), std::out_of_range);
   EXPECT_THROW(ma.sweep(0, 0, q0, 0, 1, 0), std::invalid_argument);
-  EXPECT_THROW(ma.compute(Eigen::VectorXd::Zero(2), 0), std::invalid_argument);
+  EXPECT_THROW(ma.compute(Eigen::VectorXd::Zero(2), 0, ws), std::invalid_argument);
   const MomentArmSweep one = ma.sweep(0, 0, q0, 0.25, 9, 1);
   ASSERT_EQ(one.size(), 1u);
   EXPECT_EQ(one[0].coordinate, 0.25);
@@ -98,6 +99,7 @@ void checkAgainstFiniteDifferences(const std::string& file, unsigned seed) {
   MomentArmOptions fixed;
   fixed.virtual_links = VirtualLinkMode::Fixed;
   MomentArms ma(sys, fixed);
+  MomentArmsWorkspace ws(ma);
   Eigen::VectorXd q = defaultCoordinates(sys.model(), t);
   std::srand(seed);
   for (int c = 0; c < t.ncoord; ++c)
@@ -105,15 +107,15 @@ void checkAgainstFiniteDifferences(const std::string& file, unsigned seed) {
   const double h = 1e-6;
   double worst = 0, largest = 0;
   for (int c = 0; c < t.ncoord; ++c) {
-    ma.compute(q, c);
-    const Eigen::VectorXd r = ma.moment_arm_m();
+    ma.compute(q, c, ws);
+    const Eigen::VectorXd r = ws.moment_arm_m();
     Eigen::VectorXd qp = q, qm = q;
     qp[c] += h;
     qm[c] -= h;
-    ma.compute(qp, c);
-    const Eigen::VectorXd lp = ma.length_m();
-    ma.compute(qm, c);
-    const Eigen::VectorXd fd = -(lp - ma.length_m()) / (2 * h);
+    ma.compute(qp, c, ws);
+    const Eigen::VectorXd lp = ws.length_m();
+    ma.compute(qm, c, ws);
+    const Eigen::VectorXd fd = -(lp - ws.length_m()) / (2 * h);
     for (int i = 0; i < r.size(); ++i) {
       EXPECT_NEAR(r[i], fd[i], 1e-7) << t.coordinate_names[c] << " path " << i;
       worst = std::max(worst, std::abs(r[i] - fd[i]));
@@ -150,9 +152,11 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys,
   MomentArmOptions opt;
   opt.balance.tolerance_N = 1e-11;
   MomentArms ma(sys, opt);
+  MomentArmsWorkspace ws(ma);
   MomentArmOptions fixed_opt;
   fixed_opt.virtual_links = VirtualLinkMode::Fixed;
   MomentArms fixed(sys, fixed_opt);
+  MomentArmsWorkspace fixed_ws(fixed);
   EXPECT_TRUE(ma.balanced());
   EXPECT_FALSE(fixed.balanced());
   VirtualLinkOptions vo;
@@ -167,19 +171,19 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys,
       if (!L.is_virtual)
         c.segment(L.coord_offset, L.coord_count) = qq.segment(L.coord_offset, L.coord_count);
     sys.setCoordinates(s, c);
-    const VirtualLinkStatus st = vl.solvePoses(s);
-    EXPECT_TRUE(st.converged) << st.reason;
+    const VirtualLinkReport st = vl.solvePoses(s);
+    EXPECT_TRUE(st.ok()) << st.status.message;
     kin.computeLengths(s);
     return Eigen::VectorXd(kin.data().length_m);
   };
   BalancedCheck out;
   const double h = 1e-4;
   for (int c : coordinates) {
-    ma.compute(q, c);
-    EXPECT_TRUE(ma.status().converged) << ma.status().reason;
-    const Eigen::VectorXd r = ma.moment_arm_m(), warm = ma.coordinates();
+    ma.compute(q, c, ws);
+    EXPECT_TRUE(ws.status().ok()) << ws.status().status.message;
+    const Eigen::VectorXd r = ws.moment_arm_m(), warm = ws.coordinates();
     // The same pose with the links held where the balance put them: the partial derivative.
-    fixed.compute(warm, c);
+    fixed.compute(warm, c, fixed_ws);
     Eigen::VectorXd qp = q, qm = q;
     qp[c] += h;
     qm[c] -= h;
@@ -188,7 +192,7 @@ BalancedCheck checkBalancedAgainstFiniteDifferences(const SomatoSystem& sys,
       EXPECT_NEAR(r[i], fd[i], tol) << t.coordinate_names[c] << " path " << i;
       out.worst = std::max(out.worst, std::abs(r[i] - fd[i]));
       out.largest_link_effect =
-          std::max(out.largest_link_effect, std::abs(r[i] - fixed.moment_arm_m()[i]));
+          std::max(out.largest_link_effect, std::abs(r[i] - fixed_ws.moment_arm_m()[i]));
       ++out.compared;
     }
   }
@@ -249,15 +253,16 @@ TEST(MomentArms, EqualMinusJacobianColumnAtZeroRotation) {
   MomentArmOptions fixed;  // the links at their default pose: J's own column
   fixed.virtual_links = VirtualLinkMode::Fixed;
   MomentArms ma(sys, fixed);
+  MomentArmsWorkspace ws(ma);
   const Eigen::VectorXd q0 = defaultCoordinates(sys.model(), t);
   const int c = t.findCoordinate("shoulder.rz"), d = t.findDof("shoulder.wz");
-  ma.compute(q0, c);
-  const Eigen::MatrixXd J = Eigen::MatrixXd(ma.kinematics().data().J);
-  for (int i = 0; i < J.rows(); ++i) EXPECT_DOUBLE_EQ(ma.moment_arm_m()[i], -J(i, d));
+  ma.compute(q0, c, ws);
+  const Eigen::MatrixXd J = Eigen::MatrixXd(ws.kinematics().data().J);
+  for (int i = 0; i < J.rows(); ++i) EXPECT_DOUBLE_EQ(ws.moment_arm_m()[i], -J(i, d));
   // The brachialis flexes the elbow (shortens as the angle grows): about 1.2 cm in extension
   // by construction of the model file.
-  ma.compute(q0, t.findCoordinate("elbow.angle"));
-  const double r = ma.moment_arm_m()[sys.model().findWire("brachialis")];
+  ma.compute(q0, t.findCoordinate("elbow.angle"), ws);
+  const double r = ws.moment_arm_m()[sys.model().findWire("brachialis")];
   EXPECT_GT(r, 0.008);
   EXPECT_LT(r, 0.02);
 }

@@ -801,5 +801,66 @@ TEST(Simulation, IntegratorFailureReported) {
   for (const auto& e : rec.energy_J) EXPECT_TRUE(std::isfinite(e[5]));
 }
 
+// One simulated system and force element evaluated on several States in two threads at once
+// (each State holds the element's workspace): tensions, lengthening speeds, link velocities and
+// generalized forces equal those of one thread alone, bit for bit.
+TEST(Simulation, ForceElementServesTwoThreads) {
+  SimulationOptions opt;
+  opt.fixed_bodies = {"head"};
+  Simulation sim(loadModel(test::modelPath("human53.xml")), opt);
+  ASSERT_TRUE(sim.quasiStaticVirtualLinks());
+  const SomatoSystem& ss = sim.simulatedSystem();
+  const WireForceElement& forces = sim.forces();
+  ASSERT_GT(forces.quasiStaticLinkCount(), 0);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0, 0.05);
+  std::vector<SimTK::State> states;
+  for (int k = 0; k < 6; ++k) {
+    SimTK::State s = sim.state();
+    ss.system().realize(s, SimTK::Stage::Velocity);
+    Eigen::VectorXd c = ss.getCoordinates(s), u(ss.ndof());
+    for (int i = 0; i < c.size(); ++i) c[i] += n(rng);
+    for (int i = 0; i < u.size(); ++i) u[i] = n(rng);
+    ss.setCoordinates(s, c);
+    ss.setSpeeds(s, u);
+    states.push_back(s);
+  }
+  auto realized = [&] {
+    std::vector<SimTK::State> copy = states;
+    for (SimTK::State& s : copy) ss.system().realize(s, SimTK::Stage::Velocity);
+    return copy;
+  };
+  auto evaluate = [&](std::vector<SimTK::State>& sts, std::vector<Eigen::VectorXd>& out) {
+    Eigen::VectorXd l, ld, p, t;
+    std::vector<SimTK::Transform> X;
+    std::vector<SimTK::SpatialVec> V;
+    for (const SimTK::State& s : sts) {
+      forces.evaluate(s, l, ld, p, t);
+      const Eigen::VectorXd g = forces.generalizedForces(s);
+      forces.quasiStaticLinkMotions(s, X, V);
+      Eigen::VectorXd r(t.size() + ld.size() + g.size() + 6 * V.size());
+      r << t, ld, g, Eigen::VectorXd::Zero(6 * V.size());
+      for (size_t k = 0; k < V.size(); ++k)
+        for (int a = 0; a < 6; ++a)
+          r[t.size() + ld.size() + g.size() + 6 * k + a] = V[k][a / 3][a % 3];
+      out.push_back(r);
+    }
+  };
+  std::vector<SimTK::State> s0 = realized(), sa = realized(), sb = realized();
+  std::vector<Eigen::VectorXd> alone, a, b;
+  evaluate(s0, alone);
+  std::thread ta([&] { evaluate(sa, a); }), tb([&] { evaluate(sb, b); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(a.size(), alone.size());
+  ASSERT_EQ(b.size(), alone.size());
+  for (size_t k = 0; k < alone.size(); ++k) {
+    EXPECT_TRUE(alone[k].allFinite());
+    EXPECT_EQ((a[k] - alone[k]).cwiseAbs().maxCoeff(), 0) << "thread a, state " << k;
+    EXPECT_EQ((b[k] - alone[k]).cwiseAbs().maxCoeff(), 0) << "thread b, state " << k;
+    EXPECT_TRUE(forces.problem(sa[k]).ok());
+  }
+}
+
 }  // namespace
 }  // namespace somato

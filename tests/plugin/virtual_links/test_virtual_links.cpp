@@ -20,6 +20,7 @@
 #include <fstream>
 #include <new>
 #include <random>
+#include <thread>
 
 // Counts heap allocations (for the no-allocation-per-frame test).
 namespace {
@@ -194,7 +195,7 @@ double largestSubstep(const SomatoSystem& sys, const VirtualLinkBalance& vl, con
   for (int k = 1; k <= steps; ++k) {
     const double a = double(k) / steps;
     setSkeleton(sys, s, (1 - a) * qa + a * qb);
-    EXPECT_TRUE(vl.solvePoses(s).converged);
+    EXPECT_TRUE(vl.solvePoses(s).ok());
     const LinkPoses cur = linkPoses(sys, vl, s);
     for (int v = 0; v < vl.count(); ++v) largest = std::max(largest, (cur.p[v] - prev.p[v]).norm());
     prev = cur;
@@ -269,8 +270,8 @@ TEST(VirtualLinks, DefaultPoseStaysCloseAndSolutionsBalance) {
     SimTK::State s = sys.makeDefaultState();
     sys.system().realize(s, SimTK::Stage::Position);  // a copied state must be re-realized
     const LinkPoses p0 = linkPoses(sys, vl, s);
-    VirtualLinkStatus st = vl.solvePoses(s);
-    ASSERT_TRUE(st.converged) << file << ": " << st.reason;
+    VirtualLinkReport st = vl.solvePoses(s);
+    ASSERT_TRUE(st.ok()) << file << ": " << st.status.message;
     // At the default skeleton every wire is at its slack length: only the pretension acts, and
     // the links move to where it balances (sideways only the geometric stiffness T/l holds).
     const LinkPoses p1 = linkPoses(sys, vl, s);
@@ -283,7 +284,7 @@ TEST(VirtualLinks, DefaultPoseStaysCloseAndSolutionsBalance) {
     setSkeleton(sys, s, m.q(0.7));
     const Balance before = linkBalance(sys, vl, kin, s);
     st = vl.solvePoses(s);
-    EXPECT_TRUE(st.converged) << file << ": " << st.reason;
+    EXPECT_TRUE(st.ok()) << file << ": " << st.status.message;
     const Balance after = linkBalance(sys, vl, kin, s);
     std::cout << "[ measured ] " << file << ": |F| " << before.force_N << " -> " << after.force_N
               << " N, |M| " << after.moment_Nm << " N m (sum |T| " << after.tension_sum_N
@@ -345,8 +346,8 @@ TEST(VirtualLinks, LargeGroupShiftedCholesky) {
   const Motion m = makeMotion(sys, 5, 0.05);
   for (double t : {0.0, 0.01}) {
     setSkeleton(sys, s, m.q(t));
-    const VirtualLinkStatus st = vl.solvePoses(s);
-    ASSERT_TRUE(st.converged) << st.reason;
+    const VirtualLinkReport st = vl.solvePoses(s);
+    ASSERT_TRUE(st.ok()) << st.status.message;
     const Balance b = linkBalance(sys, vl, kin, s);
     std::cout << "[ measured ] human-sized random model, t = " << t << ": " << st.iterations
               << " iterations, |F| " << b.force_N << " N, |M| " << b.moment_Nm << " N m (sum |T| "
@@ -360,11 +361,11 @@ TEST(VirtualLinks, LargeGroupShiftedCholesky) {
   VirtualLinkBalance capped(sys, few);
   SimTK::State cold = sys.makeDefaultState();
   setSkeleton(sys, cold, m.q(0.5));
-  const VirtualLinkStatus st = capped.solvePoses(cold);
-  EXPECT_FALSE(st.converged);
+  const VirtualLinkReport st = capped.solvePoses(cold);
+  EXPECT_FALSE(st.ok());
   EXPECT_GT(st.max_residual, 1e-6);
-  EXPECT_NE(st.reason.find("after 3 iterations"), std::string::npos) << st.reason;
-  EXPECT_NE(st.reason.find("max |g|"), std::string::npos) << st.reason;
+  EXPECT_NE(st.status.message.find("after 3 iterations"), std::string::npos) << st.status.message;
+  EXPECT_NE(st.status.message.find("max |g|"), std::string::npos) << st.status.message;
 }
 
 TEST(VirtualLinks, EnergyGradientOnHuman53) {
@@ -418,9 +419,9 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
   for (int f = 0; f < n; ++f) {
     before = copyState(sys, s, SimTK::Stage::Position);
     setSkeleton(sys, s, m.q.row(f).transpose());
-    const VirtualLinkStatus st = vl.solvePoses(s);
-    failed += st.converged ? 0 : 1;
-    if (!st.converged) ADD_FAILURE() << "frame " << f << ": " << st.reason;
+    const VirtualLinkReport st = vl.solvePoses(s);
+    failed += st.ok() ? 0 : 1;
+    if (!st.ok()) ADD_FAILURE() << "frame " << f << ": " << st.status.message;
     restarts += st.restarts;
     max_it = std::max(max_it, st.iterations);
     total_it += st.iterations;
@@ -429,7 +430,7 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
     worst_F = std::max(worst_F, b.force_N / (1e-7 + 1e-9 * b.tension_sum_N));
     worst_M = std::max(worst_M, b.moment_Nm / (1e-8 + 1e-10 * b.tension_sum_N));
     setSkeletalSpeeds(sys, s, m.u.row(f).transpose());
-    ASSERT_TRUE(vl.solveSpeeds(s).converged);
+    ASSERT_TRUE(vl.solveSpeeds(s).ok());
     const LinkPoses cur = linkPoses(sys, vl, s);
     std::vector<SimTK::Vec3> cur_v;  // d p_FM / dt in F: the Free mobilizer's linear u
     for (int l : vl.links()) {
@@ -471,8 +472,8 @@ TEST(VirtualLinks, Human53SyntheticMotion) {
             qh[i] += (k == 0 ? h : -h) * qdot[i];
         }
         sh.updQ() = qh;
-        const VirtualLinkStatus sth = vl.solvePoses(sh);
-        ASSERT_TRUE(sth.converged) << sth.reason;
+        const VirtualLinkReport sth = vl.solvePoses(sh);
+        ASSERT_TRUE(sth.ok()) << sth.status.message;
         side[k] = linkPoses(sys, vl, sh);
         kin.computeLengths(sh);
         len[k] = kin.data().length_m;
@@ -547,10 +548,11 @@ TEST(VirtualLinks, Human53LargeRangePoses) {
       SimTK::State cold = sys.makeDefaultState();
       SimTK::State& s = start == 0 ? warm : cold;
       setSkeleton(sys, s, q);
-      const VirtualLinkStatus st = vl.solvePoses(s);
-      if (!st.converged) {
+      const VirtualLinkReport st = vl.solvePoses(s);
+      if (!st.ok()) {
         ++failed;
-        ADD_FAILURE() << "pose " << trial << (start ? " cold" : " warm") << ": " << st.reason;
+        ADD_FAILURE() << "pose " << trial << (start ? " cold" : " warm") << ": "
+                      << st.status.message;
       }
       restarts += st.restarts;
       max_it = std::max(max_it, st.iterations);
@@ -582,14 +584,14 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
       for (int sgn : {+1, -1}) {
         SimTK::State sh = copyState(sys, s, SimTK::Stage::Position);
         setSkeleton(sys, sh, m.q(t + sgn * h));
-        const VirtualLinkStatus sth = vl.solvePoses(sh);
-        ASSERT_TRUE(sth.converged) << sth.reason;
+        const VirtualLinkReport sth = vl.solvePoses(sh);
+        ASSERT_TRUE(sth.ok()) << sth.status.message;
         kin.computeLengths(sh);
         (sgn > 0 ? lp : lm) = kin.data().length_m;
       }
       setSkeleton(sys, s, m.q(t));
-      const VirtualLinkStatus st = vl.solvePoses(s);
-      ASSERT_TRUE(st.converged) << "frame " << k << ": " << st.reason;
+      const VirtualLinkReport st = vl.solvePoses(s);
+      ASSERT_TRUE(st.ok()) << "frame " << k << ": " << st.status.message;
       const Eigen::VectorXd q = sys.getCoordinates(s);
       // Skeletal speeds of the motion (rotation-vector rates -> w_FM), links zero.
       Eigen::VectorXd u = Eigen::VectorXd::Zero(sys.ndof());
@@ -605,8 +607,8 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
       }
       SimTK::State s2 = copyState(sys, s, SimTK::Stage::Position);
       sys.setSpeeds(s2, u);
-      const VirtualLinkStatus sv = vl.solveSpeeds(s2);
-      ASSERT_TRUE(sv.converged) << sv.reason;
+      const VirtualLinkReport sv = vl.solveSpeeds(s2);
+      ASSERT_TRUE(sv.ok()) << sv.status.message;
       kin.compute(s2, true);
       const Eigen::VectorXd ldot_fd = (lp - lm) / (2 * h);
       worst_speed = std::max(
@@ -688,8 +690,8 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
     qd[knee.coord_offset + 2] = -ad;
     qd[knee.coord_offset] = 0.3 * std::cos(3 * t);
     setSkeleton(sys, s, q);
-    const VirtualLinkStatus st = vl.solvePoses(s);
-    ASSERT_TRUE(st.converged) << "frame " << k << ": " << st.reason;
+    const VirtualLinkReport st = vl.solvePoses(s);
+    ASSERT_TRUE(st.ok()) << "frame " << k << ": " << st.status.message;
     kin.computeLengths(s);
     min_T = std::min(min_T, vl.tension(cart, kin.data().length_m[cart]));
     const Balance b = linkBalance(sys, vl, kin, s);
@@ -707,7 +709,7 @@ TEST(VirtualLinks, CartilageOnAVirtualLink) {
     u.segment<3>(knee.dof_offset) = angularVelocityFromRotationVectorRate(
         q.segment<3>(knee.coord_offset), qd.segment<3>(knee.coord_offset));
     sys.setSpeeds(s, u);
-    ASSERT_TRUE(vl.solveSpeeds(s).converged);
+    ASSERT_TRUE(vl.solveSpeeds(s).ok());
     const LinkPoses p = linkPoses(sys, vl, s);
     const int d = sys.topology().links[vl.links()[0]].dof_offset;
     const SimTK::Vec3 v(s.getU()[d + 3], s.getU()[d + 4], s.getU()[d + 5]);
@@ -751,13 +753,13 @@ TEST(VirtualLinks, SpeedsOfManyIndependentGroups) {
   for (int sgn : {0, 1}) {
     SimTK::State sh = sys.makeDefaultState();
     setSkeleton(sys, sh, m.q(sgn ? -h : h));
-    ASSERT_TRUE(vl.solvePoses(sh).converged);
+    ASSERT_TRUE(vl.solvePoses(sh).ok());
     kin.computeLengths(sh);
     l[sgn] = kin.data().length_m;
   }
   SimTK::State s = sys.makeDefaultState();
   setSkeleton(sys, s, m.q(0));
-  ASSERT_TRUE(vl.solvePoses(s).converged);
+  ASSERT_TRUE(vl.solvePoses(s).ok());
   Eigen::VectorXd u = Eigen::VectorXd::Zero(sys.ndof());
   const Eigen::VectorXd q0 = m.q(0), qd = (m.q(h) - m.q(-h)) / (2 * h);
   for (const Link& L : sys.topology().links) {
@@ -770,8 +772,8 @@ TEST(VirtualLinks, SpeedsOfManyIndependentGroups) {
       u.segment<3>(L.dof_offset + 3) = qd.segment<3>(L.coord_offset + 3);
   }
   sys.setSpeeds(s, u);
-  const VirtualLinkStatus st = vl.solveSpeeds(s);
-  ASSERT_TRUE(st.converged) << st.reason;
+  const VirtualLinkReport st = vl.solveSpeeds(s);
+  ASSERT_TRUE(st.ok()) << st.status.message;
   kin.compute(s, true);
   const Eigen::VectorXd fd = (l[0] - l[1]) / (2 * h);
   const double scale = fd.lpNorm<Eigen::Infinity>();
@@ -784,6 +786,7 @@ TEST(VirtualLinks, SpeedsOfManyIndependentGroups) {
 TEST(VirtualLinks, NoAllocationPerFrame) {
   SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
   VirtualLinkBalance vl(sys);
+  VirtualLinkWorkspace ws(vl);
   const Motion m = makeMotion(sys, 11, 0.2);
   SimTK::State s = sys.makeDefaultState();
   const Topology& topo = sys.topology();
@@ -805,15 +808,54 @@ TEST(VirtualLinks, NoAllocationPerFrame) {
     }
     const long before = g_allocations.load();
     s.updQ() = q;
-    const VirtualLinkStatus st = vl.solvePoses(s);
+    const VirtualLinkReport st = vl.solvePoses(s, ws);
     s.updU() = us[f];
-    const VirtualLinkStatus sv = vl.solveSpeeds(s);
+    const VirtualLinkReport sv = vl.solveSpeeds(s, ws);
     const long after = g_allocations.load();
-    ASSERT_TRUE(st.converged && sv.converged) << st.reason;
+    ASSERT_TRUE(st.ok() && sv.ok()) << st.status.message;
     if (f > 0) counted += after - before;
   }
   std::cout << "[ measured ] allocations in 5 frames of poses + speeds: " << counted << "\n";
   EXPECT_EQ(counted, 0);
+}
+
+// One balance object shared by two threads, each with its own workspace and State: the poses
+// and speeds of every frame equal those of one thread alone, bit for bit.
+TEST(VirtualLinks, TwoThreadsShareOneBalance) {
+  SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
+  const VirtualLinkBalance vl(sys);
+  const Motion m = makeMotion(sys, 5, 0.3);
+  const int frames = 6;
+  auto run = [&](std::vector<SimTK::Vector>& out) {
+    VirtualLinkWorkspace ws(vl);
+    SimTK::State s = sys.makeDefaultState();
+    for (int f = 0; f < frames; ++f) {
+      setSkeleton(sys, s, m.q(0.05 * f));
+      const bool poses_ok = vl.solvePoses(s, ws).ok();
+      setSkeletalSpeeds(sys, s, Eigen::VectorXd::Constant(sys.ndof(), 0.1 * (f + 1)));
+      const bool speeds_ok = vl.solveSpeeds(s, ws).ok();
+      SimTK::Vector qu(s.getNQ() + s.getNU() + 1);
+      for (int i = 0; i < s.getNQ(); ++i) qu[i] = s.getQ()[i];
+      for (int i = 0; i < s.getNU(); ++i) qu[s.getNQ() + i] = s.getU()[i];
+      qu[s.getNQ() + s.getNU()] = poses_ok && speeds_ok ? 1 : 0;
+      out.push_back(qu);
+    }
+  };
+  std::vector<SimTK::Vector> alone, a, b;
+  run(alone);
+  std::thread ta([&] { run(a); }), tb([&] { run(b); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(alone.size(), static_cast<size_t>(frames));
+  ASSERT_EQ(a.size(), alone.size());
+  ASSERT_EQ(b.size(), alone.size());
+  for (int f = 0; f < frames; ++f) {
+    EXPECT_EQ(alone[f][alone[f].size() - 1], 1) << "frame " << f << " did not converge";
+    for (int i = 0; i < alone[f].size(); ++i) {
+      ASSERT_EQ(a[f][i], alone[f][i]) << "thread a, frame " << f << ", entry " << i;
+      ASSERT_EQ(b[f][i], alone[f][i]) << "thread b, frame " << f << ", entry " << i;
+    }
+  }
 }
 
 }  // namespace

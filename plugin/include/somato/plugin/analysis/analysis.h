@@ -172,7 +172,7 @@ struct FrameResult {
   /// Inverse dynamics: Solved, or InverseDynamicsFailed with the exception's text; a message
   /// "virtual links: ..." if the links did not balance.
   FrameStatus status;
-  VirtualLinkStatus vl_pose, vl_speed;      ///< the balance of poses and speeds
+  VirtualLinkReport vl_pose, vl_speed;      ///< the balance of poses and speeds
   Eigen::VectorXd q;                        ///< ncoord coordinates with the balanced links
   Eigen::VectorXd u;                        ///< ndof speeds with the balanced links
   Eigen::VectorXd tau_G;                    ///< ndof (N m, N); NaN if inverse dynamics failed
@@ -206,7 +206,7 @@ struct AnalysisResult {
   FilteredMotion motion;
   Eigen::MatrixXd tau_G;            ///< frames x ndof (N m, N); NaN rows: failed frames
   std::vector<FrameStatus> status;  ///< per frame, inverse dynamics (FrameResult::status)
-  std::vector<VirtualLinkStatus> vl_pose, vl_speed;  ///< per frame
+  std::vector<VirtualLinkReport> vl_pose, vl_speed;  ///< per frame
   double max_virtual_row = 0;  ///< largest virtual_row_max_abs over the frames
   /// Applied external loads in ground, per frame: per load 9 columns force (N), point (m),
   /// moment (N m); load_labels name the loads.
@@ -239,7 +239,7 @@ class AnalysisWorkspace {
   const Analysis& analysis_;
   SimTK::State state_;
   InverseDynamics id_;
-  VirtualLinkBalance vl_;
+  VirtualLinkWorkspace vl_;
   StateWireKinematics kin_;
   std::vector<ForceDistributor> distributors_;
   Eigen::VectorXd q_links_, q_, u_, tau_w_;  ///< warm start and scratch
@@ -261,6 +261,8 @@ class Analysis {
 
   const SomatoSystem& system() const { return system_; }
   const AnalysisOptions& options() const { return options_; }
+  /// The virtual-link balance of every frame (its scratch is in the AnalysisWorkspace).
+  const VirtualLinkBalance& virtualLinks() const { return vl_; }
   /// The distribution problem every method solves (N_l paths, N_G DOFs).
   const DistributionProblem& problem() const { return problem_; }
   /// The residual rows of tau_G (options().residual_rows).
@@ -290,6 +292,7 @@ class Analysis {
 
   const SomatoSystem& system_;
   AnalysisOptions options_;
+  VirtualLinkBalance vl_;
   DistributionProblem problem_;
   std::vector<int> residual_dofs_;
   InverseDynamics loads_check_;  ///< for loadLink only (const, no scratch used)

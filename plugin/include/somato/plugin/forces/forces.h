@@ -34,19 +34,19 @@
 // Quasi-static (massless) virtual links (the constructor with a paths model): the Simbody
 // system has no virtual links; the element carries each link's pose X_FM (F = the parent
 // body's frame) as 7 continuous state variables (unit quaternion, position in F) and
-// obtains its velocity (w, v in F) from the massless-link balance  J_x^T T = 0,  T the
-// spring || damper tensions with ldot = ldot(skeleton) + J_x xdot: a linear system per group
-// of links sharing paths, with an active set for the tension-only clamp, regularised by a
-// small drag (ForceElementOptions::link_drag_fraction; a link with every path slack keeps its
-// pose), raised where taut paths hold a link sideways so that no link mode is faster than its
-// paths' k/c (ForceElementOptions::link_drag_limits_rates). The
-// net wrench of a balanced link is zero up to that drag's reaction, which its points' forces
-// carry to the link's parent body.
+// obtains its velocity (w, v in F) from the massless-link rate balance  J_x^T T = 0  with the
+// spring || damper tensions (VirtualLinkRateBalance, somato/plugin/virtual_links/link_rates.h:
+// per group of links sharing paths, an active set for the tension-only clamp, a small
+// regularising drag: ForceElementOptions::link_drag_fraction, link_drag_limits_rates). The
+// links, their points and groups are a VirtualLinkSet (External poses), the one shared with the
+// position balance of inverse dynamics. The net wrench of a balanced link is zero up to the
+// drag's reaction, which its points' forces carry to the link's parent body.
 // This needs damping on the paths through each link (a massless link on undamped springs is
 // an algebraic constraint, not an ODE); see docs/forward-dynamics.md.
 #pragma once
 
 #include <somato/core/model/diagnostics.h>
+#include <somato/core/model/status.h>
 #include <somato/core/paths/path_law.h>
 #include <somato/plugin/kinematics/kinematics.h>
 
@@ -118,8 +118,9 @@ struct ForceElementOptions {
 };
 
 /// The Simbody force element applying all wires and cartilages of a SomatoSystem. Create it
-/// before the system's topology is (re)realized; the SomatoSystem must outlive it. Not
-/// thread-safe (one scratch per element).
+/// before the system's topology is (re)realized; the SomatoSystem must outlive it. The element
+/// is immutable once built: each State holds its own workspace (a cache entry), so one system
+/// may be evaluated on several States in several threads.
 ///
 ///   WireForceElement forces(sys, params);        // adds a Force::Custom to sys
 ///   sys.updSystem().realizeTopology();
@@ -202,9 +203,10 @@ class WireForceElement {
   void setDisabled(SimTK::State& state, bool disabled) const;
   /// Resets both energy integrals to 0 in the state.
   void resetEnergyIntegrals(SimTK::State& state) const;
-  /// The last problem found during a force evaluation (non-finite length or tension: names
-  /// the path and the time), or "".
-  const std::string& lastProblem() const;
+  /// Ok, or NumericalFailure with the last problem found while evaluating this state
+  /// (non-finite length, speed or tension: names the path and the time). Each State (and each
+  /// integrator's work state) keeps its own; a copied State carries it along.
+  const Status& problem(const SimTK::State& state) const;
 
   class Impl;
 

@@ -26,7 +26,7 @@
 // tension produces a positive generalized force along that coordinate.
 //
 //   SomatoSystem sys(loadModel("models/arm_biceps.xml"));
-//   MomentArms ma(sys);
+//   const MomentArms ma(sys);
 //   const int c = findSweepCoordinate(sys.topology(), "elbow.angle");
 //   MomentArmSweep s = ma.sweep(sys.model().findWire("brachialis"), c,
 //                               defaultCoordinates(sys.model(), sys.topology()), 0, 2, 21);
@@ -75,46 +75,70 @@ struct MomentArmOptions {
   VirtualLinkOptions balance;
 };
 
-/// Moment arms of all paths (wires, then cartilages: WirePaths rows) of one system.
-/// Holds a state and scratch (use one per thread).
+class MomentArms;
+
+/// The per-run data of MomentArms (one per thread): the state, whose link poses warm-start the
+/// balance along a sweep, the wire kinematics, the balance's workspace and the results of the
+/// last compute.
+class MomentArmsWorkspace {
+ public:
+  explicit MomentArmsWorkspace(const MomentArms& arms);
+  /// Lengths (size N_l, m) and moment arms (size N_l) of the last compute.
+  const Eigen::VectorXd& length_m() const { return length_m_; }
+  const Eigen::VectorXd& moment_arm_m() const { return moment_arm_m_; }
+  /// Report of the last compute's balance (poses, then speeds; Ok if the links are fixed).
+  const VirtualLinkReport& status() const { return status_; }
+  /// Pose coordinates of the last compute (virtual links balanced), size ncoord.
+  Eigen::VectorXd coordinates() const;
+  /// The wire kinematics of the last compute's pose.
+  const StateWireKinematics& kinematics() const { return kin_; }
+
+ private:
+  friend class MomentArms;
+  const SomatoSystem& system_;
+  StateWireKinematics kin_;
+  SimTK::State state_;
+  std::unique_ptr<VirtualLinkWorkspace> balance_;  ///< null: links fixed
+  VirtualLinkReport status_;
+  bool warm_ = false;  ///< state_ holds balanced link poses
+  Eigen::VectorXd du_dq_, u_, q_, length_m_, moment_arm_m_;
+};
+
+/// Moment arms of all paths (wires, then cartilages: WirePaths rows) of one system. Immutable
+/// once built; the results go to a MomentArmsWorkspace.
 class MomentArms {
  public:
   /// Throws std::invalid_argument for bad balance options (VirtualLinkBalance).
   explicit MomentArms(const SomatoSystem& system, MomentArmOptions options = {});
 
   /// At pose coordinates q (size ncoord): lengths (size N_l, m) and moment arms about
-  /// coordinate c (size N_l) into length_m() and moment_arm_m(). Balanced mode (with
+  /// coordinate c (size N_l) into ws.length_m() and ws.moment_arm_m(). Balanced mode (with
   /// virtual links): the virtual-link entries of q are only the starting guess of the
-  /// balance on the first call; later calls start from the previous call's balanced link
-  /// poses (warm start along a sweep). status() tells whether the balance converged.
-  /// Throws std::out_of_range for a bad coordinate index, std::invalid_argument for a
-  /// wrong size of q.
-  void compute(const Eigen::VectorXd& q, int coordinate);
-  const Eigen::VectorXd& length_m() const { return length_m_; }
-  const Eigen::VectorXd& moment_arm_m() const { return moment_arm_m_; }
+  /// balance on the workspace's first call; later calls start from the previous call's
+  /// balanced link poses (warm start along a sweep). ws.status() tells whether the balance
+  /// converged. Throws std::out_of_range for a bad coordinate index, std::invalid_argument for
+  /// a wrong size of q.
+  void compute(const Eigen::VectorXd& q, int coordinate, MomentArmsWorkspace& ws) const;
   /// True if the links are re-balanced (Balanced mode and the model has virtual links).
   bool balanced() const { return balance_ != nullptr; }
-  /// Status of the last compute's balance (poses, then speeds; converged if !balanced()).
-  const VirtualLinkStatus& status() const { return status_; }
-  /// Pose coordinates of the last compute (virtual links balanced), size ncoord.
-  Eigen::VectorXd coordinates() const { return system_.getCoordinates(state_); }
+  const SomatoSystem& system() const { return system_; }
+  /// The paths (names and points), rows of the results.
+  const WirePaths& paths() const { return paths_; }
 
   /// Path `path` with coordinate c swept over n >= 1 equally spaced values from `from` to
   /// `to` (n == 1: `from` only); every other coordinate as in `base` (size ncoord).
   /// Throws std::out_of_range for a bad path or coordinate, std::invalid_argument for n < 1.
   MomentArmSweep sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
-                       double to, int n);
-
-  const StateWireKinematics& kinematics() const { return kin_; }
+                       double to, int n, MomentArmsWorkspace& ws) const;
+  /// The same with a workspace made for the call.
+  MomentArmSweep sweep(int path, int coordinate, const Eigen::VectorXd& base, double from,
+                       double to, int n) const;
 
  private:
+  friend class MomentArmsWorkspace;
   const SomatoSystem& system_;
-  StateWireKinematics kin_;
-  SimTK::State state_;
+  WirePaths paths_;
   std::unique_ptr<VirtualLinkBalance> balance_;  ///< null: links fixed
-  VirtualLinkStatus status_;
-  bool warm_ = false;  ///< state_ holds balanced link poses
-  Eigen::VectorXd du_dq_, u_, q_, length_m_, moment_arm_m_;
 };
 
 /// World pose of every Model::bodies entry (in model order) in a state realized to at least

@@ -41,12 +41,16 @@
 // Speeds: the time derivative of the balance, H u_VL = -(dg/dt at u_VL = 0) (H the Hessian of
 // V, the Jacobian of g at the balance), solved by pseudo-inverse given the skeletal speeds, so
 // that the lengthening speeds J u of the paths are those of the balanced motion.
-// No memory is allocated per frame (workspaces are made by the constructor; only a failure's
-// reason text allocates).
+// Links, points, groups, point positions and J_x rows: VirtualLinkSet (link_set.h), shared with
+// the rate balance of forward dynamics. The balance object is immutable; its scratch lives in a
+// VirtualLinkWorkspace the caller owns (one per thread), sized when it is made: no memory is
+// allocated per frame (only a failure's message allocates).
 #pragma once
 
+#include <somato/core/model/status.h>
 #include <somato/core/paths/path_law.h>
 #include <somato/plugin/kinematics/kinematics.h>
+#include <somato/plugin/virtual_links/link_set.h>
 
 #include <Eigen/Cholesky>
 
@@ -70,21 +74,50 @@ struct VirtualLinkOptions {
 };
 
 /// Outcome of one frame's solve.
-struct VirtualLinkStatus {
-  bool converged = true;
+struct VirtualLinkReport {
+  /// Ok; NotConverged (the message names the link group, why, and the largest residual and
+  /// where) or NumericalFailure (non-finite speeds, naming the link).
+  Status status;
   int iterations = 0;       ///< largest Newton iteration count over the link groups
   int restarts = 0;         ///< groups restarted from their default poses
   double max_residual = 0;  ///< max |g| at the end (N, N m); speeds: max |H u + dg/dt|
-  std::string reason;       ///< empty if converged; else which link and why
+  bool ok() const { return status.ok(); }
 };
 
-/// The balance rule for all virtual links of one SomatoSystem. Holds scratch: one object per
-/// thread. Example:
+class VirtualLinkBalance;
+
+/// The scratch of VirtualLinkBalance's solves (one per thread or per run; the warm start is
+/// the state's link poses). Sized for one balance object when it is made.
+class VirtualLinkWorkspace {
+ public:
+  explicit VirtualLinkWorkspace(const VirtualLinkBalance& balance);
+
+ private:
+  friend class VirtualLinkBalance;
+  struct Group {
+    Eigen::MatrixXd H, E, Q;  ///< Hessian (or Jacobian); its eigen-decomposition Q diag(E) Q^T
+    Eigen::LLT<Eigen::MatrixXd> llt;  ///< shifted Cholesky of H (groups above kEigenMax)
+    Eigen::MatrixXd S;                ///< H + shift I
+    Eigen::VectorXd g, step, dl, rhs, x, tmp;
+  };
+  std::vector<Group> groups_;  ///< per link group (sized n)
+  BodyMotion bodies_;
+  VirtualLinkFrames poses_, trial_, start_;
+  std::vector<Vec3> wp_, wa_, wu_, fixed_v_;  ///< per point: position, arm, segment dL/dd,
+                                              ///< velocity of a body point (m, m, -, m/s)
+  std::vector<double> wlen_;                  ///< per point: segment distance |d| (m)
+  std::vector<Vec3> w_P_, v_P_;  ///< per link: parent's angular velocity, origin velocity as
+                                 ///< fixed on the parent
+};
+
+/// The balance rule for all virtual links of one SomatoSystem. Immutable once built (one object
+/// serves any number of threads); the solves write only the state and the workspace. Example:
 ///   VirtualLinkBalance vl(system);
-///   system.setCoordinates(state, q);                  // skeletal q; link q = warm start
-///   VirtualLinkStatus st = vl.solvePoses(state);     // writes the links' q, realizes Position
-///   system.setSpeeds(state, u);                       // skeletal u
-///   st = vl.solveSpeeds(state);                       // writes the links' u, realizes Velocity
+///   VirtualLinkWorkspace ws(vl);
+///   system.setCoordinates(state, q);                     // skeletal q; link q = warm start
+///   VirtualLinkReport r = vl.solvePoses(state, ws);      // writes the links' q, realizes Position
+///   system.setSpeeds(state, u);                          // skeletal u
+///   r = vl.solveSpeeds(state, ws);                       // writes the links' u, realizes Velocity
 class VirtualLinkBalance {
  public:
   /// A link closer than this (m) to a neighbouring point of one of its wires (a junction
@@ -99,8 +132,10 @@ class VirtualLinkBalance {
   explicit VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOptions options = {});
 
   /// Number of virtual links and their topology link indices.
-  int count() const { return static_cast<int>(vl_link_.size()); }
+  int count() const { return set_.linkCount(); }
   const std::vector<int>& links() const { return vl_link_; }
+  /// The links, their path points and groups.
+  const VirtualLinkSet& linkSet() const { return set_; }
   /// Per path (N_l, wires then cartilages): the spring constant k_i (N/m), reference length
   /// l0_i (m) and nominal tension T_nom,i (N) of the rule.
   const Eigen::VectorXd& stiffness() const { return k_; }
@@ -109,17 +144,21 @@ class VirtualLinkBalance {
   /// Tension T_i (N) of the rule for path i at length l (m), and its derivative (N/m).
   double tension(int path, double length_m, double* dT_dl = nullptr) const;
   /// Whether a virtual link's rotation is part of the rule (some of its points off its origin).
-  bool rotates(int vl) const { return vl_rot_[vl] != 0; }
+  bool rotates(int vl) const { return set_.link(vl).rotates; }
 
   /// Solves the poses of all virtual links for the state's skeletal pose, starting from the
   /// state's current link poses; writes them into the state and realizes Stage::Position.
-  /// Never throws for non-convergence: the status says what happened (the links keep the
+  /// Never throws for non-convergence: the report says what happened (the links keep the
   /// best iterate).
-  VirtualLinkStatus solvePoses(SimTK::State& state) const;
+  VirtualLinkReport solvePoses(SimTK::State& state, VirtualLinkWorkspace& ws) const;
 
   /// With the links balanced (solvePoses) and the skeletal speeds set, solves and writes the
   /// links' speeds; realizes Stage::Velocity.
-  VirtualLinkStatus solveSpeeds(SimTK::State& state) const;
+  VirtualLinkReport solveSpeeds(SimTK::State& state, VirtualLinkWorkspace& ws) const;
+
+  /// Conveniences with a workspace made for the call (it allocates).
+  VirtualLinkReport solvePoses(SimTK::State& state) const;
+  VirtualLinkReport solveSpeeds(SimTK::State& state) const;
 
   /// The balance residual g (size 6 count(), N m then N per link, in F) at a state realized
   /// to Stage::Position, and if J is given its Jacobian dg/d(dtheta, dp) (6 count() square).
@@ -133,44 +172,27 @@ class VirtualLinkBalance {
   void perturb(SimTK::State& state, const Eigen::VectorXd& delta) const;
 
  private:
-  struct PathPoint {
-    int link;  ///< topology link (-1 ground)
-    int vl;    ///< index among the virtual links, -1 for a skeletal point
-    Vec3 p_L;  ///< in the link frame (m)
-  };
-  struct Path {
-    int index;       ///< row of J
-    int begin, end;  ///< its points in points_
-  };
-  struct Group {
-    std::vector<int> vls;    ///< virtual link indices (0..count-1)
-    std::vector<int> paths;  ///< indices into paths_
-    int n = 0;               ///< unknowns: 6 per rotating link, 3 per point link
-    bool convex = true;      ///< V convex: point links and wires only (no saddles)
-    // Workspaces (sized n).
-    Eigen::MatrixXd H, E, Q;  ///< Hessian (or Jacobian); its eigen-decomposition Q diag(E) Q^T
-    Eigen::LLT<Eigen::MatrixXd> llt;  ///< shifted Cholesky of H (groups above kEigenMax)
-    Eigen::MatrixXd S;                ///< H + shift I
-    Eigen::VectorXd g, step, dl, rhs, x, tmp;
-  };
-  /// Ground poses of every virtual link and of its parent: X_GP, and the link's R_GM, p_GM.
-  struct Poses {
-    std::vector<Mat3> R_GP, R_G;
-    std::vector<Vec3> p_GP, o_G;
+  friend class VirtualLinkWorkspace;
+  struct GroupInfo {
+    int n = 0;           ///< unknowns: 6 per rotating link, 3 per point link
+    bool convex = true;  ///< V convex: point links and wires only (no saddles)
   };
   enum class Derivative { None, Hessian, Jacobian };
-  void readPoses(const SimTK::State& state, Poses& poses) const;
-  void readFixedPoints(const SimTK::State& state, bool velocities) const;
-  void writePoses(SimTK::State& state, const Poses& poses) const;
+  using Group = VirtualLinkWorkspace::Group;
+  /// Body motion, the links' frames and the body points' positions (and velocities) of the
+  /// paths of every group into ws.
+  void readState(const SimTK::State& state, bool velocities, VirtualLinkWorkspace& ws) const;
+  void writePoses(SimTK::State& state, const VirtualLinkFrames& poses) const;
   /// Per-path energy phi, tension T = phi', and dT/dl.
   void law(int row, double l, double* phi, double* T, double* dT) const;
   /// V (returned), gradient g (group-local, ground frame) and, as asked, the symmetric
   /// Hessian or the Jacobian of g into grp.H; with rate: grp.rhs = dg/dt from the skeletal
   /// points' velocities (links held still in ground). scale: sum |T|.
-  double evaluate(Group& grp, const Poses& poses, Derivative d, bool rate, double* scale,
-                  Eigen::VectorXd& g) const;
+  double evaluate(int gi, VirtualLinkWorkspace& ws, const VirtualLinkFrames& poses, Derivative d,
+                  bool rate, double* scale, Eigen::VectorXd& g) const;
   /// Newton from the given poses; returns converged; writes iterations and the reason.
-  bool newton(Group& grp, Poses& poses, int* iterations, double* residual, const char** why) const;
+  bool newton(int gi, VirtualLinkWorkspace& ws, VirtualLinkFrames& poses, int* iterations,
+              double* residual, const char** why) const;
   /// Modified Newton / pseudo-inverse solve of grp.H x = -b into x (floor: relative
   /// eigenvalue floor; pinv: drop small eigenvalues instead of flooring them).
   void solveModified(Group& grp, const Eigen::VectorXd& b, Eigen::VectorXd& x, bool pinv) const;
@@ -181,24 +203,14 @@ class VirtualLinkBalance {
 
   const SomatoSystem& system_;
   VirtualLinkOptions options_;
+  VirtualLinkSet set_;
   std::vector<int> vl_link_;    ///< per virtual link, topology link
-  std::vector<int> vl_group_;   ///< per virtual link, group index
   std::vector<int> vl_offset_;  ///< per virtual link, first unknown inside its group
-  std::vector<char> vl_rot_;    ///< per virtual link, whether its rotation is an unknown
-  std::vector<Mat3> R_FM0_;     ///< per virtual link, default pose relative to its parent
+  std::vector<GroupInfo> groups_;
+  std::vector<Mat3> R_FM0_;  ///< per virtual link, default pose relative to its parent
   std::vector<Vec3> p_FM0_;
-  std::vector<PathPoint> points_;
-  std::vector<Path> paths_;
   Eigen::VectorXd k_, l0_, t_nom_;
   std::vector<PathLaw> laws_;  ///< per row of J: k_, l0_ and the kind (wire or cartilage)
-  // Scratch (mutable: solves are const; one object per thread).
-  mutable std::vector<Group> groups_;
-  mutable Poses poses_, trial_, start_;
-  mutable std::vector<Vec3> fixed_p_, fixed_v_;  ///< per point: ground position, velocity
-  mutable std::vector<Vec3> wp_, wu_, we_;       ///< per point: position, segment dL/dd, dl/dp
-  mutable std::vector<double> wlen_;             ///< per point: segment distance |d| (m)
-  mutable std::vector<Vec3> w_P_,
-      v_P_;  ///< per link: parent's angular velocity, origin velocity as fixed on the parent
 };
 
 }  // namespace somato
