@@ -725,8 +725,9 @@ TEST(Simulation, RunsOnOneModelAreIndependent) {
 
 // Two runs on one model in two threads at once. Disabled: Simbody 3.7 realizes a System's
 // forces through one task object of its GeneralForceSubsystem (it holds the State being
-// realized), and WireForceElement keeps its evaluation scratch in its own members, so two
-// threads must not realize states of one simulated system to Stage::Dynamics at once.
+// realized), so two threads must not realize states of one simulated system to
+// Stage::Dynamics at once (WireForceElement's own scratch is per State:
+// ForceElementServesTwoThreads).
 TEST(Simulation, DISABLED_OneModelServesTwoThreads) {
   const SimulationModel model(armModel());
   MuscleTensionController ctl(model);

@@ -119,8 +119,10 @@ struct ForceElementOptions {
 
 /// The Simbody force element applying all wires and cartilages of a SomatoSystem. Create it
 /// before the system's topology is (re)realized; the SomatoSystem must outlive it. The element
-/// is immutable once built: each State holds its own workspace (a cache entry), so one system
-/// may be evaluated on several States in several threads.
+/// is immutable once built: each State holds its own workspace (a cache entry), so its
+/// evaluations of several States (evaluate, generalizedForces, the link motions, energies) may
+/// run in several threads. (Simbody 3.7's own realization of one System to Stage::Dynamics is
+/// not concurrent: docs/architecture.md.)
 ///
 ///   WireForceElement forces(sys, params);        // adds a Force::Custom to sys
 ///   sys.updSystem().realizeTopology();
