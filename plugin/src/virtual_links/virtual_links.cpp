@@ -22,10 +22,9 @@ constexpr double kR = VirtualLinkBalance::kContactRadius_m;
 constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
 
 SimTK::Rotation toRotation(const Mat3& R) {
-  SimTK::Rotation Rs;
-  Rs.setRotationFromApproximateMat33(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1),
-                                                  R(1, 2), R(2, 0), R(2, 1), R(2, 2)));
-  return Rs;
+  // The nearest rotation to R (Simbody's setRotationFromApproximateMat33).
+  return SimTK::Rotation(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2),
+                                      R(2, 0), R(2, 1), R(2, 2)));
 }
 
 // Cyclic Jacobi eigen-decomposition of a small symmetric matrix, in place and without
