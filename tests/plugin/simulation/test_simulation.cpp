@@ -723,26 +723,6 @@ TEST(Simulation, RunsOnOneModelAreIndependent) {
   }
 }
 
-// Two runs on one model in two threads at once. Disabled: Simbody 3.7 realizes a System's
-// forces through one task object of its GeneralForceSubsystem (it holds the State being
-// realized), so two threads must not realize states of one simulated system to
-// Stage::Dynamics at once (WireForceElement's own scratch is per State:
-// ForceElementServesTwoThreads).
-TEST(Simulation, DISABLED_OneModelServesTwoThreads) {
-  const SimulationModel model(armModel());
-  MuscleTensionController ctl(model);
-  ctl.setDesiredTension(model.system().model().findWire("brachialis"),
-                        [](double t) { return 40.0 + 400.0 * t; });
-  ArmRun alone(model, ctl);
-  alone.advance(0.05);
-  std::vector<std::unique_ptr<ArmRun>> runs;
-  for (int k = 0; k < 2; ++k) runs.push_back(std::make_unique<ArmRun>(model, ctl));
-  std::vector<std::thread> threads;
-  for (int k = 0; k < 2; ++k) threads.emplace_back([&, k] { runs[k]->advance(0.05); });
-  for (std::thread& t : threads) t.join();
-  for (int k = 0; k < 2; ++k) expectSameRecords(runs[k]->rec, alone.rec, "a thread");
-}
-
 TEST(Simulation, UnknownFixedBody) {
   SimulationOptions opt;
   opt.fixed_bodies = {"hed"};

@@ -23,8 +23,8 @@
 // refers to one model and advances its own state. Runs on one model share nothing that
 // changes: advanced in turn, each gives the frames it gives alone. Two threads must not advance
 // runs of one model at the same time: Simbody 3.7 realizes a System's forces (Stage::Dynamics)
-// through one task object of its force subsystem, and WireForceElement keeps its evaluation
-// scratch in its members; concurrent runs need one SimulationModel each. Simulation is a model
+// through one task object of its force subsystem (WireForceElement's own scratch is per State);
+// concurrent runs need one SimulationModel each. Simulation is a model
 // with one run, for the common single-run use.
 //
 //   Simulation sim(loadModel("models/arm_biceps.xml"));
@@ -32,7 +32,7 @@
 //   SimulationReport r = sim.run(2.0, rec);   // 2 s; rec keeps every frame computed
 //
 //   const SimulationModel model(loadModel("models/arm_biceps.xml"));   // shared, read-only
-//   SimulationRun run(model);                                          // one per thread
+//   SimulationRun run(model);                            // several, advanced one at a time
 //   r = run.run(2.0, rec);
 #pragma once
 
