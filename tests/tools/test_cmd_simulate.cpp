@@ -65,7 +65,7 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
     for (size_t j = 0; j < params.size() && j < tensions.labels.size(); ++j) {
       EXPECT_EQ(params[j].toe_stretch_m, 0.0);
       PathForceParameters p = params[j], q = params[j];
-      if (!p.is_cartilage) {
+      if (!p.freeSign()) {
         p.toe_stretch_m = delta;
         q.toe_stretch_m = delta_other;
       }
@@ -73,7 +73,7 @@ ToeLawCheck checkToeLaw(const std::string& toe_args, double delta, double delta_
       c.worst = std::max(c.worst, std::abs(t - springTension(p, l)));
       c.largest = std::max(c.largest, std::abs(t));
       const double s = l - p.slack_length_m;
-      if (!p.is_cartilage && s > 0 && s < std::max(delta, delta_other) && t > 1e-3) {
+      if (!p.freeSign() && s > 0 && s < std::max(delta, delta_other) && t > 1e-3) {
         ++c.in_toe;
         c.gap = std::max(c.gap, std::abs(springTension(q, l) - t));
       }

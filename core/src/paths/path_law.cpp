@@ -12,9 +12,9 @@ double engagement(const PathLaw& law, double s) {
 
 PathLawAtLength pathLawAt(const PathLaw& law, double l) {
   PathLawAtLength at;
-  at.pull_only = !law.is_cartilage;
+  at.pull_only = !law.freeSign();
   const double s = l - law.slack_length_m;
-  if (law.is_cartilage) {
+  if (law.freeSign()) {
     at.spring_N = law.stiffness_N_per_m * s;
     at.damping_Ns_per_m = law.damping_Ns_per_m;
     at.engaged = true;
@@ -40,9 +40,9 @@ double passiveTension(const PathLaw& law, double l, double ldot) {
 
 double elasticEnergy(const PathLaw& law, double l) {
   double s = l - law.slack_length_m;
-  if (!law.is_cartilage && s < 0) s = 0;
+  if (!law.freeSign() && s < 0) s = 0;
   const double k = law.stiffness_N_per_m, d = law.toe_stretch_m;
-  if (!law.is_cartilage && d > 0) {  // integral of k x^2/d up to d, then of k x
+  if (!law.freeSign() && d > 0) {  // integral of k x^2/d up to d, then of k x
     if (s < d) return k * s * s * s / (3 * d);
     return k * d * d / 3 + 0.5 * k * (s * s - d * d);
   }
@@ -51,8 +51,8 @@ double elasticEnergy(const PathLaw& law, double l) {
 
 double springStiffness(const PathLaw& law, double l) {
   const double s = l - law.slack_length_m;
-  if (!law.is_cartilage && !(s > 0)) return 0.0;
-  const bool toe = !law.is_cartilage && law.toe_stretch_m > 0 && s < law.toe_stretch_m;
+  if (!law.freeSign() && !(s > 0)) return 0.0;
+  const bool toe = !law.freeSign() && law.toe_stretch_m > 0 && s < law.toe_stretch_m;
   return law.stiffness_N_per_m * (toe ? 2 * s / law.toe_stretch_m : 1.0);
 }
 
@@ -63,7 +63,7 @@ PathTensionPartials passiveTensionPartials(const PathLaw& law, double l, double 
   const double t = at.spring_N + at.damping_Ns_per_m * ldot;
   if (at.pull_only && !(t > 0)) return d;  // clamped at 0
   const double s = l - law.slack_length_m;
-  const bool toe = !law.is_cartilage && law.toe_stretch_m > 0 && s < law.toe_stretch_m;
+  const bool toe = !law.freeSign() && law.toe_stretch_m > 0 && s < law.toe_stretch_m;
   // T = e (k s + c ldot): dT/dl = e' (k s + c ldot) + e k, e' = 1/delta in the toe region.
   d.dT_dl_N_per_m =
       toe ? (2 * law.stiffness_N_per_m * s + law.damping_Ns_per_m * ldot) / law.toe_stretch_m
@@ -73,7 +73,7 @@ PathTensionPartials passiveTensionPartials(const PathLaw& law, double l, double 
 }
 
 PathLawRegion pathLawRegion(const PathLaw& law, double l) {
-  if (law.is_cartilage) return PathLawRegion::Linear;
+  if (law.freeSign()) return PathLawRegion::Linear;
   const double s = l - law.slack_length_m;
   if (!(s > 0)) return PathLawRegion::Slack;
   return law.toe_stretch_m > 0 && s < law.toe_stretch_m ? PathLawRegion::Toe
@@ -94,7 +94,7 @@ double springTensionOnRegion(const PathLaw& law, double l, PathLawRegion region)
 }
 
 double smoothedSpringTension(const PathLaw& law, double l, double w, double* dT_dl) {
-  if (law.is_cartilage || !(w > 0)) {
+  if (law.freeSign() || !(w > 0)) {
     if (dT_dl) *dT_dl = springStiffness(law, l);
     return springTension(law, l);
   }
@@ -112,7 +112,7 @@ double smoothedSpringTension(const PathLaw& law, double l, double w, double* dT_
 }
 
 double smoothedElasticEnergy(const PathLaw& law, double l, double w) {
-  if (law.is_cartilage || !(w > 0)) return elasticEnergy(law, l);
+  if (law.freeSign() || !(w > 0)) return elasticEnergy(law, l);
   const double k = law.stiffness_N_per_m, s = l - law.slack_length_m;
   if (s <= -w) return 0;
   if (s < w) return k * (s + w) * (s + w) * (s + w) / (12 * w);
@@ -121,7 +121,7 @@ double smoothedElasticEnergy(const PathLaw& law, double l, double w) {
 
 void applyToeRegion(PathLaw& law, double toe_stretch_m) {
   if (!(toe_stretch_m > 0)) return;
-  if (!law.is_cartilage && !(law.toe_stretch_m > 0)) law.toe_stretch_m = toe_stretch_m;
+  if (!law.freeSign() && !(law.toe_stretch_m > 0)) law.toe_stretch_m = toe_stretch_m;
 }
 
 }  // namespace somato

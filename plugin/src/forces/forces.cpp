@@ -27,7 +27,7 @@ std::vector<PathForceParameters> resolveForceParameters(const Model& model,
     const Wire& w = model.wires[i];
     PathForceParameters& p = out[i];
     p.name = w.name;
-    p.kind = w.kind;
+    p.wire_kind = w.kind;
     p.is_muscle = w.kind == WireKind::Muscle;
     p.where = w.where;
     p.slack_length_m = w.slack_length_m ? *w.slack_length_m : default_lengths_m[i];
@@ -68,7 +68,7 @@ std::vector<PathForceParameters> resolveForceParameters(const Model& model,
     const Cartilage& k = model.cartilages[c];
     PathForceParameters& p = out[nw + c];
     p.name = k.name;
-    p.is_cartilage = true;
+    p.kind = PathKind::FreeSign;
     p.where = k.where;
     p.stiffness_N_per_m = k.stiffness_N_per_m;
     p.damping_Ns_per_m = k.damping_Ns_per_m;
@@ -224,7 +224,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const double t = tp + a[i];
       if (!std::isfinite(l) || !std::isfinite(ldot) || !std::isfinite(t)) {
         ws.problem.code = StatusCode::NumericalFailure;
-        ws.problem.message = std::string(p.is_cartilage ? "cartilage" : "wire") + " '" + p.name +
+        ws.problem.message = std::string(p.freeSign() ? "cartilage" : "wire") + " '" + p.name +
                              "' at time " + timeText(state.getTime()) +
                              " s: non-finite length, speed or tension (l=" + std::to_string(l) +
                              " m, ldot=" + std::to_string(ldot) + " m/s, T=" + std::to_string(t) +
@@ -361,7 +361,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const PathForceParameters& p = params_[i];
       // Slopes of the force law where it is active (passive > 0: spring || damper engaged):
       // the spring's stiffness (2 k s / delta in a toe region) and the damping in effect.
-      if (!p.is_cartilage && !(ws.passive[i] > 0)) continue;
+      if (!p.freeSign() && !(ws.passive[i] > 0)) continue;
       const double kc = springStiffness(p, ws.length[i]);
       const double cc = dampingCoefficient(p, ws.length[i]);
       if (kc == 0 && cc == 0) continue;

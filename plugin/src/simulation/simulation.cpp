@@ -794,7 +794,7 @@ SimulationReport SimulationRun::run(double duration_s, SimulationRecord& record)
       record.tensions_N.back().cwiseAbs().maxCoeff(&i);
       const PathForceParameters& p = forces_->parameters()[i];
       msg += "; largest tension at t = " + timeText(record.time_s.back()) +
-             " s: " + (p.is_cartilage ? "cartilage '" : "wire '") + p.name + "' " +
+             " s: " + (p.freeSign() ? "cartilage '" : "wire '") + p.name + "' " +
              timeText(record.tensions_N.back()[i]) + " N";
     }
     report.status.message = msg;

@@ -139,7 +139,7 @@ void VirtualLinkRateBalance::solve(const VirtualLinkFrames& frames, const std::v
     for (int r = 0; r < m; ++r) {
       const int i = g.paths[r];
       ws.active_[i] =
-          laws_[i].is_cartilage || (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0[i] > 0);
+          laws_[i].freeSign() || (gs.taut[r] && gs.spring[r] + gs.damping[r] * ldot0[i] > 0);
     }
     for (int iter = 0; iter < 20; ++iter) {
       std::fill(A, A + n * n, 0.0);
@@ -165,7 +165,7 @@ void VirtualLinkRateBalance::solve(const VirtualLinkFrames& frames, const std::v
       bool changed = false;
       for (int r = 0; r < m; ++r) {
         const int i = g.paths[r];
-        if (laws_[i].is_cartilage || !gs.taut[r]) continue;
+        if (laws_[i].freeSign() || !gs.taut[r]) continue;
         const double* row = R + r * n;
         double jv = 0;
         for (int k = 0; k < n; ++k) jv += row[k] * xd[k];

@@ -23,8 +23,8 @@ constexpr double kMaxStep_m = 0.05, kMaxStep_rad = 0.5;
 
 SimTK::Rotation toRotation(const Mat3& R) {
   // The nearest rotation to R (Simbody's setRotationFromApproximateMat33).
-  return SimTK::Rotation(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2),
-                                      R(2, 0), R(2, 1), R(2, 2)));
+  return SimTK::Rotation(SimTK::Mat33(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
+                                      R(2, 1), R(2, 2)));
 }
 
 // Cyclic Jacobi eigen-decomposition of a small symmetric matrix, in place and without
@@ -121,7 +121,7 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
       const Cartilage& c = model.cartilages[i - nw];
       k = c.stiffness_N_per_m;
       rest = c.rest_length_m;
-      laws_[i].is_cartilage = true;
+      laws_[i].kind = PathKind::FreeSign;
     }
     k_[i] = k > 0 ? k : 1.0;
     l0_[i] = rest ? *rest : kin.data().length_m[i];
@@ -138,7 +138,7 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
       g.n += rotates(v) ? 6 : 3;
       g.convex = g.convex && !rotates(v);
     }
-    for (int p : set_.groups()[gi].paths) g.convex = g.convex && !laws_[p].is_cartilage;
+    for (int p : set_.groups()[gi].paths) g.convex = g.convex && !laws_[p].freeSign();
   }
 }
 

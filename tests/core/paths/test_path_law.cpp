@@ -23,7 +23,7 @@ PathLaw wire(double toe_m) {
 
 PathLaw cartilage() {
   PathLaw c = wire(0);
-  c.is_cartilage = true;
+  c.kind = PathKind::FreeSign;
   c.stiffness_N_per_m = 5e4;
   c.damping_Ns_per_m = 100;
   c.slack_length_m = 0.01;
@@ -36,12 +36,12 @@ const std::vector<double> kStretches = {2e-4, 7e-4, 1.3e-3, 0.01};
 TEST(PathLaw, TensionPartialsMatchCentralDifferences) {
   for (const PathLaw& law : {wire(1e-3), wire(0), cartilage()}) {
     std::vector<double> stretches = kStretches;
-    if (law.is_cartilage) stretches.insert(stretches.end(), {-3e-3, -2e-4});
+    if (law.freeSign()) stretches.insert(stretches.end(), {-3e-3, -2e-4});
     for (double s : stretches)
       for (double ldot : {0.0, 0.05, -0.005, -0.1}) {  // -0.1 clamps the wires at small stretch
         const double l = law.slack_length_m + s;
         const PathTensionPartials d = passiveTensionPartials(law, l, ldot);
-        if (!(passiveTension(law, l, ldot) > 0) && !law.is_cartilage) {
+        if (!(passiveTension(law, l, ldot) > 0) && !law.freeSign()) {
           EXPECT_EQ(d.dT_dl_N_per_m, 0.0) << s << " " << ldot;  // clamped: no slope
           EXPECT_EQ(d.dT_dldot_Ns_per_m, 0.0) << s << " " << ldot;
           continue;
@@ -65,7 +65,7 @@ TEST(PathLaw, TensionPartialsMatchCentralDifferences) {
 TEST(PathLaw, EnergyDerivativeIsSpringTensionAndStiffnessItsSlope) {
   for (const PathLaw& law : {wire(1e-3), wire(0), cartilage()}) {
     std::vector<double> stretches = kStretches;
-    stretches.push_back(law.is_cartilage ? -2e-3 : -1e-3);  // compressed / slack
+    stretches.push_back(law.freeSign() ? -2e-3 : -1e-3);  // compressed / slack
     for (double s : stretches) {
       const double l = law.slack_length_m + s, h = 1e-8;
       const double fd_E = (elasticEnergy(law, l + h) - elasticEnergy(law, l - h)) / (2 * h);
@@ -205,8 +205,8 @@ TEST(PathLaw, LawAtLengthGivesThePassiveTension) {
         const PathLawAtLength at = pathLawAt(law, l);
         EXPECT_EQ(at.tension(ldot), passiveTension(law, l, ldot));
         EXPECT_EQ(at.spring_N, springTension(law, l));
-        EXPECT_EQ(at.engaged, law.is_cartilage || s > 0);
-        if (!law.is_cartilage) EXPECT_GE(at.tension(ldot), 0.0);
+        EXPECT_EQ(at.engaged, law.freeSign() || s > 0);
+        if (!law.freeSign()) EXPECT_GE(at.tension(ldot), 0.0);
       }
 }
 

@@ -107,7 +107,7 @@ TEST(Forces, SpringLawsTensionOnlyBeyondSlack) {
   EXPECT_EQ(passiveTension(w, 0.21, -2.0), 0.0);  // damper cannot push
   EXPECT_EQ(elasticEnergy(w, 0.15), 0.0);
   PathForceParameters c = w;
-  c.is_cartilage = true;
+  c.kind = PathKind::FreeSign;
   EXPECT_NEAR(passiveTension(c, 0.19, 0.0), -10.0, 1e-12);  // compressed cartilage pushes
   EXPECT_NEAR(passiveTension(c, 0.21, -0.5), 5.0, 1e-12);
   EXPECT_NEAR(elasticEnergy(c, 0.19), 0.05, 1e-15);
@@ -188,7 +188,7 @@ TEST(Forces, ToeRegionIsContinuousAndConservative) {
     EXPECT_NEAR(springTension(w, l), passiveTension(w, l, 0), 1e-12) << l;
   }
   PathForceParameters c = w;  // cartilages ignore the toe region
-  c.is_cartilage = true;
+  c.kind = PathKind::FreeSign;
   EXPECT_NEAR(passiveTension(c, 0.19, 0.0), -10.0, 1e-12);
 }
 
@@ -218,9 +218,9 @@ void checkLinearization(Model model, const std::string& label) {
     const std::vector<PathForceParameters>& P = rig.forces->parameters();
     Eigen::VectorXd k = Eigen::VectorXd::Zero(t.size()), c = k;
     for (int i = 0; i < t.size(); ++i)
-      if (P[i].is_cartilage || tp[i] > 0) {
+      if (P[i].freeSign() || tp[i] > 0) {
         const double st = l[i] - P[i].slack_length_m;
-        const bool toe = !P[i].is_cartilage && P[i].toe_stretch_m > 0 && st < P[i].toe_stretch_m;
+        const bool toe = !P[i].freeSign() && P[i].toe_stretch_m > 0 && st < P[i].toe_stretch_m;
         k[i] = P[i].stiffness_N_per_m * (toe ? 2 * st / P[i].toe_stretch_m : 1.0);
         c[i] = P[i].damping_Ns_per_m * (toe ? st / P[i].toe_stretch_m : 1.0);
         ++engaged_total;

@@ -34,6 +34,7 @@
 
 #include <somato/core/model/model.h>
 #include <somato/core/model/status.h>
+#include <somato/core/paths/path_law.h>
 #include <somato/core/paths/wire_kinematics.h>
 
 #include <Eigen/Core>
@@ -43,12 +44,6 @@
 #include <vector>
 
 namespace somato {
-
-/// What sign a path's tension may take.
-enum class PathKind {
-  PullOnly,  ///< muscle, tendon, ligament: T >= 0
-  FreeSign,  ///< cartilage: T of either sign
-};
 
 enum class DistributionFormulation {
   ExactQP,          ///< eq. 11-13

@@ -25,18 +25,24 @@
 
 namespace somato {
 
+/// What sign a path's tension may take: the kind of path, for its law and for the force
+/// distribution alike.
+enum class PathKind {
+  PullOnly,  ///< wire (muscle, tendon, ligament): T >= 0, slack below its slack length
+  FreeSign,  ///< cartilage: a linear spring || damper that pushes (T < 0) and pulls
+};
+
 /// Parameters of one path's law. Example:
 ///   PathLaw tendon;
 ///   tendon.stiffness_N_per_m = 2e5;  tendon.damping_Ns_per_m = 2e3;
 ///   tendon.slack_length_m = 0.25;    tendon.toe_stretch_m = 1e-3;
 ///   double T = passiveTension(tendon, 0.2504, 0.01);   // N
 struct PathLaw {
-  /// Kind: false = wire (muscle, tendon, ligament; pulls only, slack below its slack length),
-  /// true = cartilage (a linear spring || damper that pushes and pulls).
-  bool is_cartilage = false;
-  double stiffness_N_per_m = 0;  ///< k (N/m)
-  double damping_Ns_per_m = 0;   ///< c (N s/m)
-  double slack_length_m = 0;     ///< l0 (m): wires: slack length; cartilages: rest length
+  PathKind kind = PathKind::PullOnly;
+  bool freeSign() const { return kind == PathKind::FreeSign; }  ///< a cartilage
+  double stiffness_N_per_m = 0;                                 ///< k (N/m)
+  double damping_Ns_per_m = 0;                                  ///< c (N s/m)
+  double slack_length_m = 0;  ///< l0 (m): wires: slack length; cartilages: rest length
   /// Wires: toe region delta (m), 0 = none. With delta > 0 both the spring and the damper
   /// engage linearly over the first delta of stretch: T = min(1, s/delta) (k s + c ldot), so T
   /// is continuous at slack and the path's rate k/c is the same throughout. Ignored for a

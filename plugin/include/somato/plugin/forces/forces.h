@@ -62,7 +62,7 @@ namespace somato {
 struct PathForceParameters : PathLaw {
   std::string name;
   bool is_muscle = false;
-  WireKind kind = WireKind::Muscle;  ///< wires only
+  WireKind wire_kind = WireKind::Muscle;  ///< wires only
   SourceLocation where;
 };
 
