@@ -23,6 +23,8 @@ target_include_directories(somato_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(somato_test_support PUBLIC somato_core GTest::gtest tinyxml2::tinyxml2)
 target_compile_definitions(somato_test_support PUBLIC ${SOMATO_TEST_DEFS})
 
+set(SOMATO_TEST_UNITY_BATCH 8 CACHE STRING "Test sources per unity-build translation unit")
+
 # somato_add_tests(<name> GLOBS <globs...> [EXCLUDE <regex>] [LIBS <libs...>]
 #                  [PCH <headers...> | PCH_FROM <test program with the same flags>])
 function(somato_add_tests name)
@@ -42,6 +44,11 @@ function(somato_add_tests name)
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE somato_test_support GTest::gtest_main ${T_LIBS})
   target_compile_options(${name} PRIVATE -Wall -Wextra)
+  # Unity build: the sources are compiled SOMATO_TEST_UNITY_BATCH at a time, which shares the
+  # instantiation of the common templates (gtest, Eigen, Simbody). Each test file keeps its helpers
+  # in a namespace of its own (<file>_test), so no two files' helpers can meet.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON
+    UNITY_BUILD_BATCH_SIZE ${SOMATO_TEST_UNITY_BATCH})
   if(T_PCH_FROM)
     target_precompile_headers(${name} REUSE_FROM ${T_PCH_FROM})
   else()
@@ -52,6 +59,11 @@ function(somato_add_tests name)
     add_dependencies(${name} somato)  # tests may run the command-line program
   endif()
 endfunction()
+
+# test_virtual_links.cpp replaces the global operator new (it counts allocations): it stays a
+# translation unit of its own, so no other file's code is compiled against the replacement.
+set_source_files_properties(plugin/virtual_links/test_virtual_links.cpp PROPERTIES
+  SKIP_UNITY_BUILD_INCLUSION ON)
 
 somato_add_tests(somato_core_tests GLOBS core/test_*.cpp)
 somato_add_tests(somato_plugin_tests GLOBS plugin/test_*.cpp EXCLUDE "/plugin/oracle/" LIBS somato_plugin PCH <Simbody.h>)

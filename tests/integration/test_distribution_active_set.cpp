@@ -11,7 +11,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace distribution_active_set_test {
 
 using test::DistributionCase;
 using test::kktError;
@@ -196,5 +196,5 @@ TEST(ActiveSetHuman53, MotionFramesSatisfyKKT) {
   }
 }
 
-}  // namespace
+}  // namespace distribution_active_set_test
 }  // namespace somato

@@ -30,7 +30,7 @@
 #include <vector>
 
 namespace somato {
-namespace {
+namespace distribution_every_frame_test {
 
 /// One motion's frames: J and tau per frame (the problem's a_tau is 0 on free-joint rows).
 struct Motion {
@@ -161,5 +161,5 @@ TEST(DistributionEveryFrame, KickWeightedSquares) {
   checkEveryFrame(kickMotion(), DistributionFormulation::WeightedSquares);
 }
 
-}  // namespace
+}  // namespace distribution_every_frame_test
 }  // namespace somato

@@ -10,7 +10,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace distribution_glpk_test {
 
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
@@ -216,5 +216,5 @@ TEST(GlpkKick, HardFramesSolveExactly) {
   }
 }
 
-}  // namespace
+}  // namespace distribution_glpk_test
 }  // namespace somato

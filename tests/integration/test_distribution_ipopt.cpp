@@ -8,7 +8,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace distribution_ipopt_test {
 
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
@@ -121,5 +121,5 @@ TEST_F(IpoptMedium, MinMaxLevelsTheLoad) {
   EXPECT_LE(s, s_qp * (1 + 1e-6) + c_.problem.w_residual * qp.torque_residual_sq);
 }
 
-}  // namespace
+}  // namespace distribution_ipopt_test
 }  // namespace somato

@@ -17,7 +17,7 @@
 #include <string>
 
 namespace somato {
-namespace {
+namespace distribution_kick_test {
 
 // 4.95-5.025 s of the BVH (120 Hz): 10 frames (54-63 of the benchmarks' 109) where the
 // kick asks the largest joint torques; LP frame 57 is among them.
@@ -138,5 +138,5 @@ TEST(DistributionKick, ActiveSetMatchesIpoptOnKickFrames) {
   }
 }
 
-}  // namespace
+}  // namespace distribution_kick_test
 }  // namespace somato

@@ -9,7 +9,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace distribution_nlopt_test {
 
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
@@ -75,5 +75,5 @@ TEST(Nlopt, MinMaxMatchesIpopt) {
   EXPECT_NEAR(n.objective, i.objective, 1e-5 * i.objective);
 }
 
-}  // namespace
+}  // namespace distribution_nlopt_test
 }  // namespace somato

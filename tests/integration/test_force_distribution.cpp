@@ -11,7 +11,7 @@
 #include <limits>
 
 namespace somato {
-namespace {
+namespace force_distribution_test {
 
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
@@ -236,5 +236,5 @@ TEST(ForceDistribution, WeightedSquaresIsRelaxedQPWithForceWeights) {
             1e-9 * (1 + ref.tension_N.cwiseAbs().maxCoeff()));
 }
 
-}  // namespace
+}  // namespace force_distribution_test
 }  // namespace somato

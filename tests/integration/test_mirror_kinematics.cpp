@@ -12,7 +12,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace mirror_kinematics_test {
 
 const Mat3 S = Vec3(1, 1, -1).asDiagonal();
 
@@ -169,5 +169,5 @@ TEST(Mirror, MirrorSideAddsAnExactLeftSide) {
 }
 
 // Every field of two joint limits, exactly.
-}  // namespace
+}  // namespace mirror_kinematics_test
 }  // namespace somato

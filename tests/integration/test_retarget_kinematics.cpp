@@ -9,7 +9,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace retarget_kinematics_test {
 
 using test::human53;
 using test::kTrials;
@@ -65,5 +65,5 @@ TEST(RetargetKick, KickingFootPeakSpeedAtTheKick) {
   }
 }
 
-}  // namespace
+}  // namespace retarget_kinematics_test
 }  // namespace somato

@@ -28,7 +28,7 @@
 #include <set>
 
 namespace somato {
-namespace {
+namespace human53_test {
 
 const std::string& xmlPath() {
   static const std::string p = test::modelPath("human53.xml");
@@ -1465,5 +1465,5 @@ TEST(Human53, MomentArmsAgreeWithMassForTrunkAndElbow) {
   EXPECT_GE(compared, 20);
 }
 
-}  // namespace
+}  // namespace human53_test
 }  // namespace somato

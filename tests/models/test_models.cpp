@@ -12,7 +12,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace models_test {
 
 namespace fs = std::filesystem;
 
@@ -357,5 +357,5 @@ TEST(Models, LegCartilageAndExtensorMechanism) {
   EXPECT_GT(L.length("posterior_cruciate"), pcl0);
 }
 
-}  // namespace
+}  // namespace models_test
 }  // namespace somato

@@ -10,7 +10,7 @@
 #include <sstream>
 
 namespace somato {
-namespace {
+namespace cli_test {
 
 using test::modelPath;
 using test::readFile;
@@ -315,5 +315,5 @@ TEST(Cli, ModelInfoPrintsRegions) {
   EXPECT_GT(out.find("| (none)"), out.find("| shank"));
 }
 
-}  // namespace
+}  // namespace cli_test
 }  // namespace somato

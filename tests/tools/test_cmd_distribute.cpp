@@ -9,7 +9,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace cmd_distribute_test {
 
 std::string bin() { return test::somatoBinary(); }
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
@@ -108,5 +108,5 @@ TEST(CmdDistribute, BadInputs) {
   EXPECT_NE(out.find("none.sto"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_distribute_test
 }  // namespace somato

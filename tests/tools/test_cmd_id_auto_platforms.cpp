@@ -21,7 +21,7 @@
 #include <fstream>
 
 namespace somato {
-namespace {
+namespace cmd_id_auto_platforms_test {
 
 std::string bin() { return test::somatoBinary(); }
 
@@ -175,5 +175,5 @@ TEST(CmdIdAutoPlatforms, BadInputs) {
   EXPECT_NE(out.find("--platform-markers"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_id_auto_platforms_test
 }  // namespace somato

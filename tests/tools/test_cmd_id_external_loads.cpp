@@ -25,7 +25,7 @@
 #include <sstream>
 
 namespace somato {
-namespace {
+namespace cmd_id_external_loads_test {
 
 std::string bin() { return test::somatoBinary(); }
 
@@ -363,5 +363,5 @@ TEST(CmdIdExternalLoads, C3dPlatformsBecomeLoadsOnTheMappedFeet) {
   EXPECT_NE(out.find("no force platform 3"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_id_external_loads_test
 }  // namespace somato

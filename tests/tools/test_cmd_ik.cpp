@@ -15,7 +15,7 @@
 #include <fstream>
 
 namespace somato {
-namespace {
+namespace cmd_ik_test {
 
 std::string bin() { return test::somatoBinary(); }
 std::string human() { return test::modelPath("human53.xml"); }
@@ -158,5 +158,5 @@ TEST(CmdIk, BadInputs) {
   EXPECT_NE(out.find("expected .trc or .c3d"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_ik_test
 }  // namespace somato

@@ -12,7 +12,7 @@
 #include <fstream>
 
 namespace somato {
-namespace {
+namespace cmd_inverse_dynamics_test {
 
 std::string bin() { return test::somatoBinary(); }
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
@@ -145,5 +145,5 @@ TEST(CmdInverseDynamics, BadInputsGiveClearErrors) {
   EXPECT_NE(out.find("--motion"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_inverse_dynamics_test
 }  // namespace somato

@@ -16,7 +16,7 @@
 #include <sstream>
 
 namespace somato {
-namespace {
+namespace cmd_model_tools_test {
 
 using test::modelPath;
 using test::readFile;
@@ -396,5 +396,5 @@ TEST(ModelPicture, Human53IfPresent) {
   EXPECT_LT(hist.at(kWhite), int(0.95 * w * h));
 }
 
-}  // namespace
+}  // namespace cmd_model_tools_test
 }  // namespace somato

@@ -9,7 +9,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace cmd_retarget_test {
 
 using test::mapPath;
 
@@ -53,5 +53,5 @@ TEST(RetargetCli, OutputLoadsInInverseDynamicsAndDistribute) {
   EXPECT_NE(out.find(bad + ":5: BVH joint 'rthigh' is not in"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_retarget_test
 }  // namespace somato

@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace cmd_simulate_test {
 
 using test::run;
 
@@ -153,5 +153,5 @@ TEST(CmdSimulate, BadInput) {
   EXPECT_NE(out.find("nothere.xml"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_simulate_test
 }  // namespace somato

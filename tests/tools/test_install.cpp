@@ -13,7 +13,7 @@
 
 namespace fs = std::filesystem;
 
-namespace {
+namespace install_test {
 
 /// Values of the main build's CMakeCache.txt ("NAME:TYPE=value").
 std::map<std::string, std::string> readCache(const std::string& build_dir) {
@@ -42,8 +42,6 @@ bool runStep(const std::string& what, const std::string& command, std::string* o
   }
   return true;
 }
-
-}  // namespace
 
 TEST(Install, ConsumerBuildsAgainstTheInstalledPackage) {
   const std::string build = SOMATO_BINARY_DIR;
@@ -111,3 +109,5 @@ TEST(Install, ConsumerBuildsAgainstTheInstalledPackage) {
   EXPECT_GT(topology.ndof, 0);
   EXPECT_GT(model.wires.size(), 0u);
 }
+
+}  // namespace install_test

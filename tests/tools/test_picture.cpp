@@ -12,7 +12,7 @@
 #include <stdexcept>
 
 namespace somato {
-namespace {
+namespace picture_test {
 
 // ---- an independent decoder --------------------------------------------------------------
 
@@ -283,5 +283,5 @@ TEST(Picture, SvgIsWellFormedAndHoldsEveryPrimitive) {
   EXPECT_DOUBLE_EQ(root->FirstChildElement("ellipse")->DoubleAttribute("rx"), 20);
 }
 
-}  // namespace
+}  // namespace picture_test
 }  // namespace somato

@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace residual_rows_test {
 
 TEST(ResidualRows, FreeJointsOnly) {
   const Model human = loadModel(test::modelPath("human53.xml"));
@@ -33,5 +33,5 @@ TEST(ResidualRows, FreeJointsOnly) {
   EXPECT_TRUE(residualDofs(buildTopology(arm)).empty());
 }
 
-}  // namespace
+}  // namespace residual_rows_test
 }  // namespace somato

@@ -20,7 +20,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace mjcf_export_test {
 
 using tinyxml2::XMLDocument;
 using tinyxml2::XMLElement;
@@ -374,5 +374,5 @@ TEST(MjcfExport, EscapesNames) {
   EXPECT_STREQ(doc.FirstChildElement("mujoco")->Attribute("model"), "a<b>&\"c\"");
 }
 
-}  // namespace
+}  // namespace mjcf_export_test
 }  // namespace somato

@@ -5,7 +5,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace pose_table_test {
 
 TEST(PoseTable, NamedColumnsDefaultsAndDegrees) {
   test::RandomModelSpec spec;
@@ -69,5 +69,5 @@ TEST(PoseTable, SpeedsDefaultToZero) {
   EXPECT_THROW(speedsFromTable(tab, t, "u.sto"), InputError);
 }
 
-}  // namespace
+}  // namespace pose_table_test
 }  // namespace somato

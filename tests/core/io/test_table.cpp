@@ -18,7 +18,7 @@ using somato::Diagnostic;
 using somato::InputError;
 using somato::Table;
 
-namespace {
+namespace table_test {
 
 std::uint64_t bits(double v) {
   std::uint64_t b;
@@ -45,8 +45,6 @@ std::vector<Diagnostic> parseErrors(const std::string& text, std::string* what =
 }
 
 const std::string kHeader = "test\nversion=1\ninDegrees=no\nendheader\n";
-
-}  // namespace
 
 // ---- parseDouble ------------------------------------------------------------------------
 
@@ -500,16 +498,12 @@ TEST(Csv, WritesHeaderAndRows) {
 
 // ---- real OpenSim files (../shared/data/opensim) --------------------------------------------
 
-namespace {
-
 int headerInt(const Table& t, const std::string& key) {
   for (const auto& [k, v] : t.header)
     if (k == key) return std::stoi(v);
   ADD_FAILURE() << "no header entry " << key;
   return -1;
 }
-
-}  // namespace
 
 TEST(StoSharedData, Arm26TutorialInverseKinematics) {
   SOMATO_REQUIRE_SHARED_DATA(data);
@@ -688,3 +682,5 @@ TEST(StoSharedData, EveryOpenSimTableReadsOrFailsCleanly) {
   }
   EXPECT_EQ(read, 37);
 }
+
+}  // namespace table_test

@@ -11,7 +11,7 @@
 #include <sstream>
 
 namespace somato::text {
-namespace {
+namespace text_test {
 
 using Strings = std::vector<std::string>;
 
@@ -133,5 +133,5 @@ TEST(Text, RoundTripNumberIsTheFirstOf15To17DigitsThatReadsBack) {
   }
 }
 
-}  // namespace
+}  // namespace text_test
 }  // namespace somato::text

@@ -8,7 +8,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace so3_test {
 
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
@@ -129,5 +129,5 @@ TEST(So3, AngularVelocityIsTheLeftJacobianTimesTheRate) {
     EXPECT_EQ(angularVelocityFromRotationVectorRate(r, rdot), Vec3(leftJacobian(r) * rdot));
 }
 
-}  // namespace
+}  // namespace so3_test
 }  // namespace somato

@@ -4,7 +4,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace diagnostics_test {
 
 TEST(Diagnostics, FullForm) {
   const Diagnostic d{"arm.xml", 12, "wire", "biceps_long", "unknown body 'humerous'"};
@@ -27,5 +27,5 @@ TEST(Diagnostics, InputErrorListsEveryProblem) {
   EXPECT_STREQ(InputError({}).what(), "invalid input");
 }
 
-}  // namespace
+}  // namespace diagnostics_test
 }  // namespace somato

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 namespace somato {
-namespace {
+namespace frame_status_test {
 
 TEST(FrameStatus, CodesAndMessages) {
   for (DistributionStatus s :
@@ -23,5 +23,5 @@ TEST(FrameStatus, CodesAndMessages) {
   EXPECT_EQ(st.str(), "frame 12 (time 0.125 s): virtual links: vl_x did not converge");
 }
 
-}  // namespace
+}  // namespace frame_status_test
 }  // namespace somato

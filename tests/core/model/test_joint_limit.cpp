@@ -10,7 +10,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace joint_limit_test {
 
 constexpr double kDeg = M_PI / 180;
 
@@ -215,5 +215,5 @@ TEST(JointLimitCheck, ReportsEveryProblem) {
   EXPECT_EQ(checkJointLimit(k, m)[0], "joint 'nope' is not in the model");
 }
 
-}  // namespace
+}  // namespace joint_limit_test
 }  // namespace somato

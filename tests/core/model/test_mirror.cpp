@@ -11,7 +11,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace mirror_test {
 
 const Mat3 S = Vec3(1, 1, -1).asDiagonal();
 
@@ -153,5 +153,5 @@ TEST(Mirror, JointLimitsAreMirrored) {
             h.joint_limits[h.findJointLimit("glenohumeral_r")].ranges[0].min_rad);
 }
 
-}  // namespace
+}  // namespace mirror_test
 }  // namespace somato

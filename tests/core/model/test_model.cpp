@@ -4,7 +4,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace model_test {
 
 TEST(Model, FindByName) {
   Model m;
@@ -29,5 +29,5 @@ TEST(Model, DofCountsAndNames) {
   EXPECT_STREQ(toString(Geometry::Shape::Capsule), "capsule");
 }
 
-}  // namespace
+}  // namespace model_test
 }  // namespace somato

@@ -11,7 +11,7 @@
 #include <fstream>
 
 namespace somato {
-namespace {
+namespace model_tables_test {
 
 void write(const std::string& dir, const std::string& file, const std::string& text) {
   std::ofstream(dir + "/" + file) << text;
@@ -225,5 +225,5 @@ TEST(ModelTables, JointLimitsAreReadInDegreesAndMirrored) {
       << q[0].str();
 }
 
-}  // namespace
+}  // namespace model_tables_test
 }  // namespace somato

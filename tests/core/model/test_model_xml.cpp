@@ -13,7 +13,7 @@
 #include <vector>
 
 namespace somato {
-namespace {
+namespace model_xml_test {
 
 // ---------------------------------------------------------------------------------------
 // Helpers
@@ -1594,5 +1594,5 @@ TEST(JointLimits, ErrorsNameTheLine) {
       << d.str();
 }
 
-}  // namespace
+}  // namespace model_xml_test
 }  // namespace somato

@@ -5,7 +5,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace topology_test {
 
 Model chain() {
   Model m;
@@ -97,5 +97,5 @@ TEST(Topology, RandomModelsParentsComeFirst) {
   }
 }
 
-}  // namespace
+}  // namespace topology_test
 }  // namespace somato

@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace bvh_test {
 
 using test::expectInputError;
 
@@ -248,5 +248,5 @@ TEST(Bvh, EveryTruncationLoadsAllFramesOrFailsClearly) {
   EXPECT_GT(rejected, 400);
 }
 
-}  // namespace
+}  // namespace bvh_test
 }  // namespace somato

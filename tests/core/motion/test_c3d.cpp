@@ -15,7 +15,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace c3d_test {
 
 using Bytes = std::vector<std::uint8_t>;
 
@@ -959,5 +959,5 @@ TEST(C3dBadInput, RandomCorruptionNeverCrashes) {
   EXPECT_GT(rejected, 0);
 }
 
-}  // namespace
+}  // namespace c3d_test
 }  // namespace somato

@@ -17,7 +17,7 @@
 #include <sstream>
 
 namespace somato {
-namespace {
+namespace external_loads_test {
 
 /// The fields of the data line whose first field is `time_text` in a whitespace-separated
 /// file (an oracle independent of the table reader). Empty if absent.
@@ -752,5 +752,5 @@ TEST(PlateAssignmentShared, GaitTrialsMatchTheirFootEventsAndStanceFeet) {
       {q.path, "marker 'RHEE' (for body 'foot_r') is not in POINT:LABELS", "'RTOE'"});
 }
 
-}  // namespace
+}  // namespace external_loads_test
 }  // namespace somato

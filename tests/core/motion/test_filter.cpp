@@ -10,7 +10,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace filter_test {
 
 // Amplitude and phase of the component at frequency f (Hz) of x(t) over samples [a, b).
 void fitSine(const Eigen::VectorXd& t, const Eigen::VectorXd& x, double f, int a, int b,
@@ -230,5 +230,5 @@ TEST(Filter, MotionOnIrregularGridIsResampledUniformly) {
   EXPECT_THROW(filterMotion(topo, time.head(4), q.topRows(4)), std::invalid_argument);
 }
 
-}  // namespace
+}  // namespace filter_test
 }  // namespace somato

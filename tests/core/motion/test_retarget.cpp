@@ -15,7 +15,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace retarget_test {
 
 using test::expectInputError;
 constexpr double kDeg = M_PI / 180.0;
@@ -572,5 +572,5 @@ TEST(RetargetKick, LimbsPointWhereTheBvhBonesPoint) {
   }
 }
 
-}  // namespace
+}  // namespace retarget_test
 }  // namespace somato

@@ -12,7 +12,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace synthetic_motion_test {
 
 TEST(SyntheticMotion, FramesCoordinatesAndVirtualLinks) {
   const Model model = loadModel(test::modelPath("arm_biceps.xml"));
@@ -77,5 +77,5 @@ TEST(SyntheticMotion, SpeedsAreTheDerivativeOfTheCoordinates) {
   EXPECT_LT(worst, 1e-6);
 }
 
-}  // namespace
+}  // namespace synthetic_motion_test
 }  // namespace somato

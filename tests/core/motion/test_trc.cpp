@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace trc_test {
 
 using test::expectInputError;
 
@@ -200,5 +200,5 @@ TEST(Trc, EveryTruncationLoadsWithAWarningOrFailsClearly) {
   EXPECT_GT(rejected, 10);
 }
 
-}  // namespace
+}  // namespace trc_test
 }  // namespace somato

@@ -10,7 +10,7 @@
 #include <vector>
 
 namespace somato {
-namespace {
+namespace path_law_test {
 
 PathLaw wire(double toe_m) {
   PathLaw w;
@@ -210,5 +210,5 @@ TEST(PathLaw, LawAtLengthGivesThePassiveTension) {
       }
 }
 
-}  // namespace
+}  // namespace path_law_test
 }  // namespace somato

@@ -8,7 +8,7 @@
 #include <Eigen/Geometry>
 
 namespace somato {
-namespace {
+namespace wire_kinematics_test {
 
 // Ground -> pin "elbow" about Z at the origin -> body "forearm"; a free "float" body.
 Model elbow() {
@@ -248,5 +248,5 @@ TEST(SegmentRule, ContactRadiusGivesAC1Length) {
   }
 }
 
-}  // namespace
+}  // namespace wire_kinematics_test
 }  // namespace somato

@@ -16,7 +16,7 @@
 #include <thread>
 
 namespace somato {
-namespace {
+namespace analysis_test {
 
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
 
@@ -265,5 +265,5 @@ TEST(Analysis, BadOptionsAndInputsAreReported) {
       {"short.sto"});
 }
 
-}  // namespace
+}  // namespace analysis_test
 }  // namespace somato

@@ -13,7 +13,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace inverse_dynamics_test {
 
 // Known generalized forces tau_d(t) = a_d sin(w_d t + phi_d), applied as mobility forces.
 struct KnownForces {
@@ -238,5 +238,5 @@ TEST(InverseDynamics, VirtualLinkRowsAreZeroAndMassRequiredZero) {
   EXPECT_THROW(InverseDynamics{sys2}, std::invalid_argument);
 }
 
-}  // namespace
+}  // namespace inverse_dynamics_test
 }  // namespace somato

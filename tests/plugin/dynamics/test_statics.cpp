@@ -16,7 +16,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace statics_test {
 
 using test::hangingModel;
 
@@ -383,5 +383,5 @@ TEST(Statics, BadInput) {
   EXPECT_TRUE(solver.system().getCoordinates(s).allFinite());
 }
 
-}  // namespace
+}  // namespace statics_test
 }  // namespace somato

@@ -12,7 +12,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace forces_test {
 
 struct Rig {
   explicit Rig(Model m, ForceElementOptions opt = {}) : sys(std::move(m)) {
@@ -291,5 +291,5 @@ TEST(Forces, BadActiveTension) {
   EXPECT_EQ(rig.forces->activeTensions(s)[0], 10.0);
 }
 
-}  // namespace
+}  // namespace forces_test
 }  // namespace somato

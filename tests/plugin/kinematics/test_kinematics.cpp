@@ -10,7 +10,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace kinematics_test {
 
 Mat3 skewExp(const Vec3& w) { return rotationFromVector(w); }
 
@@ -243,5 +243,5 @@ TEST(Kinematics, RejectsWrongTensionCount) {
                std::invalid_argument);
 }
 
-}  // namespace
+}  // namespace kinematics_test
 }  // namespace somato

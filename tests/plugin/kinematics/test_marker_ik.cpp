@@ -14,7 +14,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace marker_ik_test {
 
 const SomatoSystem& human53() {
   static SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
@@ -601,5 +601,5 @@ TEST(MarkerIk, BadFramesAndNames) {
                          {"RKNEE", "no marker of that name", "virtual link", "nope"});
 }
 
-}  // namespace
+}  // namespace marker_ik_test
 }  // namespace somato

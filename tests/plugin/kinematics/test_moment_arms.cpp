@@ -10,7 +10,7 @@
 #include <cstdio>
 
 namespace somato {
-namespace {
+namespace moment_arms_test {
 
 using test::modelPath;
 
@@ -298,5 +298,5 @@ TEST(MomentArms, BodyPosesComposeTheJointChain) {
   EXPECT_THROW(bodyPoseRow(R, p, short_row), std::invalid_argument);
 }
 
-}  // namespace
+}  // namespace moment_arms_test
 }  // namespace somato

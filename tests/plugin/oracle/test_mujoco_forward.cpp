@@ -14,7 +14,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace mujoco_forward_test {
 
 const double kStiffness = 200, kDamping = 2, kSlack = 0.3, kAngle0 = 0.5;
 
@@ -109,5 +109,5 @@ TEST(MujocoForward, TendonPendulumAgrees) {
   mj_deleteModel(mm);
 }
 
-}  // namespace
+}  // namespace mujoco_forward_test
 }  // namespace somato

@@ -25,7 +25,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace mujoco_oracle_test {
 
 struct MjDeleter {
   void operator()(mjModel* m) const { mj_deleteModel(m); }
@@ -278,5 +278,5 @@ TEST(MuJoCoOracle, RandomModels) {
   expectSmall(all, "random models");
 }
 
-}  // namespace
+}  // namespace mujoco_oracle_test
 }  // namespace somato

@@ -8,7 +8,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace controller_test {
 
 TEST(Controller, TracksConstantAndVaryingTensions) {
   SimulationOptions opt;
@@ -85,5 +85,5 @@ TEST(Controller, BadTargets) {
   EXPECT_EQ(rec.time_s.size(), 4u);  // 0, 0.01, 0.02, 0.03 (the NaN appears at t = 0.03)
 }
 
-}  // namespace
+}  // namespace controller_test
 }  // namespace somato

@@ -13,7 +13,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace simulation_test {
 
 using test::hangingModel;
 
@@ -726,5 +726,5 @@ TEST(Simulation, IntegratorFailureReported) {
   for (const auto& e : rec.energy_J) EXPECT_TRUE(std::isfinite(e[5]));
 }
 
-}  // namespace
+}  // namespace simulation_test
 }  // namespace somato

@@ -11,7 +11,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace system_test {
 
 Vec3 toEigen(const SimTK::Vec3& v) { return Vec3(v[0], v[1], v[2]); }
 
@@ -208,5 +208,5 @@ TEST(System, MasslessVirtualLinksOrRegularisingMass) {
   EXPECT_NEAR(regular.matter().calcSystemMass(b), total + 1e-3 * m.virtual_links.size(), 1e-12);
 }
 
-}  // namespace
+}  // namespace system_test
 }  // namespace somato

@@ -37,7 +37,7 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace somato {
-namespace {
+namespace virtual_links_test {
 
 Model randomVlModel() {
   test::RandomModelSpec spec;
@@ -816,5 +816,5 @@ TEST(VirtualLinks, NoAllocationPerFrame) {
   EXPECT_EQ(counted, 0);
 }
 
-}  // namespace
+}  // namespace virtual_links_test
 }  // namespace somato
