@@ -67,15 +67,17 @@ set_source_files_properties(plugin/virtual_links/test_virtual_links.cpp PROPERTI
 
 somato_add_tests(somato_core_tests GLOBS core/test_*.cpp)
 somato_add_tests(somato_plugin_tests GLOBS plugin/test_*.cpp EXCLUDE "/plugin/oracle/" LIBS somato_plugin PCH <Simbody.h>)
+# Same flags as the plugin tests: their precompiled header serves the other test programs as
+# well, and the benchmarks (tests/benchmark/CMakeLists.txt).
 if(mujoco_FOUND)
   somato_add_tests(somato_oracle_tests GLOBS plugin/oracle/test_*.cpp
-    LIBS somato_plugin somato_mujoco PCH <Simbody.h>)
+    LIBS somato_plugin somato_mujoco PCH_FROM somato_plugin_tests)
 else()
   message(WARNING "MuJoCo (libmujoco-dev) not found: the oracle tests are not built")
 endif()
-# Same flags as the plugin tests: their precompiled header serves these two as well.
 somato_add_tests(somato_integration_tests GLOBS integration/test_*.cpp
   LIBS somato_plugin PCH_FROM somato_plugin_tests)
 somato_add_tests(somato_model_tests GLOBS models/test_*.cpp LIBS somato_plugin
   PCH_FROM somato_plugin_tests)
-somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_cli tinyxml2::tinyxml2)
+somato_add_tests(somato_tool_tests GLOBS tools/test_*.cpp LIBS somato_cli tinyxml2::tinyxml2
+  PCH_FROM somato_plugin_tests)
