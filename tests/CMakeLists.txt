@@ -1,5 +1,6 @@
 # Unit tests: GoogleTest through CTest. The folders mirror the library's modules; each area is one
-# test program (fewer links, one precompiled header each), and every TEST is its own CTest test.
+# test program (fewer links; two precompiled headers in all: core's, and the plugin tests' that the
+# others reuse; unity builds), and every TEST is its own CTest test.
 #
 #   core/<module>/     -> somato_core_tests         links somato::core only (no Simbody)
 #   plugin/<module>/   -> somato_plugin_tests       the Simbody side
@@ -8,7 +9,9 @@
 #   models/            -> somato_model_tests        the shipped models
 #   tools/             -> somato_tool_tests         the command-line program: end to end, and its helpers
 #
-# New test files are picked up automatically (CMake re-runs on a changed glob).
+# New test files are picked up automatically (CMake re-runs on a changed glob). A test file keeps its
+# helpers and tests in a namespace named after it (test_foo.cpp: namespace foo_test), because the
+# unity build compiles several files as one translation unit.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
