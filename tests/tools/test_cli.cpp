@@ -10,7 +10,7 @@
 #include <sstream>
 
 namespace somato {
-namespace {
+namespace cli_test {
 
 using test::modelPath;
 using test::readFile;
@@ -287,7 +287,7 @@ TEST(Cli, ModelInfoPrintsRegions) {
   const Topology t = buildTopology(m);
   double mass = 0;
   int links = 0, dof = 0, wires = 0, cart = 0, markers = 0;
-  for (const std::string& region : {"thigh", "shank", "(none)"}) {
+  for (const char* region : {"thigh", "shank", "(none)"}) {
     const std::vector<std::string> c = row(region);
     ASSERT_EQ(c.size(), 10u) << region;
     double expect_mass = 0;
@@ -315,5 +315,5 @@ TEST(Cli, ModelInfoPrintsRegions) {
   EXPECT_GT(out.find("| (none)"), out.find("| shank"));
 }
 
-}  // namespace
+}  // namespace cli_test
 }  // namespace somato

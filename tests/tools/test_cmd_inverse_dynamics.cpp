@@ -12,7 +12,7 @@
 #include <fstream>
 
 namespace somato {
-namespace {
+namespace cmd_inverse_dynamics_test {
 
 std::string bin() { return test::somatoBinary(); }
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
@@ -62,8 +62,9 @@ TEST(CmdInverseDynamics, ArmMotionMatchesInProcessAndSynthSpeeds) {
   }
   // Virtual-link rows are zero; links converged every frame.
   for (int d = 0; d < topo.ndof; ++d)
-    if (topo.links[topo.dof_link[d]].is_virtual)
+    if (topo.links[topo.dof_link[d]].is_virtual) {
       EXPECT_EQ(tau.data.col(d).cwiseAbs().maxCoeff(), 0.0);
+    }
   const int conv = vl.findColumn("pose_converged");
   ASSERT_GE(conv, 0);
   EXPECT_EQ(vl.data.col(conv).minCoeff(), 1.0);
@@ -145,5 +146,5 @@ TEST(CmdInverseDynamics, BadInputsGiveClearErrors) {
   EXPECT_NE(out.find("--motion"), std::string::npos) << out;
 }
 
-}  // namespace
+}  // namespace cmd_inverse_dynamics_test
 }  // namespace somato

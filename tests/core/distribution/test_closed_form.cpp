@@ -10,7 +10,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace closed_form_test {
 
 using DF = DistributionFormulation;
 using DS = DistributionSolver;
@@ -185,5 +185,5 @@ TEST(DistributionClosedForm, MinMaxSharesEqualActivation) {
   }
 }
 
-}  // namespace
+}  // namespace closed_form_test
 }  // namespace somato

@@ -11,7 +11,7 @@
 #include <sstream>
 
 namespace somato::text {
-namespace {
+namespace text_test {
 
 using Strings = std::vector<std::string>;
 
@@ -140,5 +140,5 @@ TEST(Text, XmlEscapeWritesEntitiesAndDropsControlCharacters) {
   EXPECT_EQ(xmlEscape(""), "");
 }
 
-}  // namespace
+}  // namespace text_test
 }  // namespace somato::text

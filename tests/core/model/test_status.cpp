@@ -9,7 +9,7 @@
 #include <string>
 
 namespace somato {
-namespace {
+namespace status_test {
 
 TEST(Status, CodesAreStableAndNamed) {
   // The integer values are the status columns of metrics.sto and the IK summary.
@@ -61,5 +61,5 @@ TEST(FrameStatus, NamesTheFrame) {
   EXPECT_EQ(static_cast<int>(st.code), 6);
 }
 
-}  // namespace
+}  // namespace status_test
 }  // namespace somato

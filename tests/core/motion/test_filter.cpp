@@ -10,7 +10,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace filter_test {
 
 // Amplitude and phase of the component at frequency f (Hz) of x(t) over samples [a, b).
 void fitSine(const Eigen::VectorXd& t, const Eigen::VectorXd& x, double f, int a, int b,
@@ -40,7 +40,9 @@ TEST(Filter, ButterworthIsMinus6dBAtCutoffAndZeroLag) {
     const double w = std::tan(M_PI * f / fs) / std::tan(M_PI * fc / fs);
     const double expected = 1.0 / (1.0 + std::pow(w, 8));
     EXPECT_NEAR(amp, expected, 1e-6) << "f = " << f;
-    if (f == fc) EXPECT_NEAR(20 * std::log10(amp), -6.0206, 1e-4);
+    if (f == fc) {
+      EXPECT_NEAR(20 * std::log10(amp), -6.0206, 1e-4);
+    }
     EXPECT_NEAR(phase, 0.3, 1e-6) << "zero lag at f = " << f;
   }
 }
@@ -230,5 +232,5 @@ TEST(Filter, MotionOnIrregularGridIsResampledUniformly) {
   EXPECT_THROW(filterMotion(topo, time.head(4), q.topRows(4)), std::invalid_argument);
 }
 
-}  // namespace
+}  // namespace filter_test
 }  // namespace somato

@@ -12,7 +12,7 @@
 #include <cmath>
 
 namespace somato {
-namespace {
+namespace synthetic_motion_test {
 
 TEST(SyntheticMotion, FramesCoordinatesAndVirtualLinks) {
   const Model model = loadModel(test::modelPath("arm_biceps.xml"));
@@ -36,8 +36,9 @@ TEST(SyntheticMotion, FramesCoordinatesAndVirtualLinks) {
       }
     }
   for (const Link& L : topo.links)
-    if (L.is_virtual)
+    if (L.is_virtual) {
       EXPECT_EQ(m.speeds.middleCols(L.dof_offset, L.dof_count).cwiseAbs().maxCoeff(), 0.0);
+    }
   EXPECT_THROW(synth.sample(0, 100), std::invalid_argument);
   EXPECT_THROW(synth.sample(1, -1), std::invalid_argument);
 }
@@ -77,5 +78,5 @@ TEST(SyntheticMotion, SpeedsAreTheDerivativeOfTheCoordinates) {
   EXPECT_LT(worst, 1e-6);
 }
 
-}  // namespace
+}  // namespace synthetic_motion_test
 }  // namespace somato

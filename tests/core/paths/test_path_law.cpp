@@ -10,7 +10,7 @@
 #include <vector>
 
 namespace somato {
-namespace {
+namespace path_law_test {
 
 PathLaw wire(double toe_m) {
   PathLaw w;
@@ -206,9 +206,11 @@ TEST(PathLaw, LawAtLengthGivesThePassiveTension) {
         EXPECT_EQ(at.tension(ldot), passiveTension(law, l, ldot));
         EXPECT_EQ(at.spring_N, springTension(law, l));
         EXPECT_EQ(at.engaged, law.freeSign() || s > 0);
-        if (!law.freeSign()) EXPECT_GE(at.tension(ldot), 0.0);
+        if (!law.freeSign()) {
+          EXPECT_GE(at.tension(ldot), 0.0);
+        }
       }
 }
 
-}  // namespace
+}  // namespace path_law_test
 }  // namespace somato

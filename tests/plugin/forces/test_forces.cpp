@@ -12,7 +12,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace forces_test {
 
 struct Rig {
   explicit Rig(Model m, ForceElementOptions opt = {}) : sys(std::move(m)) {
@@ -309,5 +309,5 @@ TEST(Forces, ProblemIsKeptInTheState) {
   EXPECT_TRUE(rig.forces->problem(good).ok());
 }
 
-}  // namespace
+}  // namespace forces_test
 }  // namespace somato

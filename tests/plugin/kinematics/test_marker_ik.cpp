@@ -14,7 +14,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace marker_ik_test {
 
 const SomatoSystem& human53() {
   static SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
@@ -179,7 +179,9 @@ TEST(MarkerIk, DeterminedJointsGiveFullRank) {
   EXPECT_EQ(joints[0], "pelvis");
   // Every joint of the legs below the hip is in (two markers on femur, tibia+fibula, foot).
   int dofs = 0;
-  MarkerIk ik(sys, modelMarkerNames(sys.model()), IkOptions{IkSolver::GaussNewton, joints});
+  IkOptions options;
+  options.joints = joints;
+  MarkerIk ik(sys, modelMarkerNames(sys.model()), options);
   dofs = ik.solvedDofCount();
   std::cout << "determined: " << joints.size() << " joints, " << dofs << " DOF:";
   for (const std::string& j : joints) std::cout << " " << j;
@@ -347,7 +349,9 @@ TEST(MarkerIk, DefaultTolerancesMatchTightSolve) {
       worst = std::max(worst, (a.cost - b.cost) / b.cost);
       EXPECT_LE(a.cost, b.cost * (1 + 1e-9)) << "frame " << f << " ranges " << ranges;
     }
-    if (ranges) EXPECT_GT(active, 12);  // the limits are in play
+    if (ranges) {
+      EXPECT_GT(active, 12);  // the limits are in play
+    }
     std::cout << "ranges " << ranges << ": max relative cost excess of the default tolerances "
               << worst << ", iterations " << it_def << " (default) vs " << it_tight
               << " (tight), limits active " << active << "\n";
@@ -602,5 +606,5 @@ TEST(MarkerIk, BadFramesAndNames) {
                          {"RKNEE", "no marker of that name", "virtual link", "nope"});
 }
 
-}  // namespace
+}  // namespace marker_ik_test
 }  // namespace somato

@@ -17,7 +17,7 @@
 #include "test_support.h"
 
 namespace somato {
-namespace {
+namespace simulation_test {
 
 using test::hangingModel;
 
@@ -843,5 +843,5 @@ TEST(Simulation, ForceElementServesTwoThreads) {
   }
 }
 
-}  // namespace
+}  // namespace simulation_test
 }  // namespace somato

@@ -11,7 +11,7 @@
 #include <random>
 
 namespace somato {
-namespace {
+namespace system_test {
 
 Vec3 toEigen(const SimTK::Vec3& v) { return Vec3(v[0], v[1], v[2]); }
 
@@ -64,8 +64,12 @@ TEST(System, DofNamesOrderAndSimbodyIndicesAgree) {
     const Link& L = topo.links[k];
     EXPECT_EQ(L.dof_offset, expected);
     expected += L.dof_count;
-    if (L.dof_count) EXPECT_EQ(int(sys.mobilizedBody(int(k)).getFirstUIndex(s)), L.dof_offset);
-    if (L.parent >= 0) EXPECT_LT(L.parent, int(k));  // parent before child
+    if (L.dof_count) {
+      EXPECT_EQ(int(sys.mobilizedBody(int(k)).getFirstUIndex(s)), L.dof_offset);
+    }
+    if (L.parent >= 0) {
+      EXPECT_LT(L.parent, int(k));  // parent before child
+    }
   }
   EXPECT_EQ(expected, topo.ndof);
   // Names: <joint>.wx ... for ball/free, .vx.. for free, .angle for pins.
@@ -75,9 +79,12 @@ TEST(System, DofNamesOrderAndSimbodyIndicesAgree) {
       EXPECT_EQ(topo.dof_names[L.dof_offset + 5], L.joint_name + ".vz");
       EXPECT_EQ(topo.coordinate_names[L.coord_offset + 3], L.joint_name + ".px");
     }
-    if (L.type == JointType::Ball)
+    if (L.type == JointType::Ball) {
       EXPECT_EQ(topo.dof_names[L.dof_offset + 2], L.joint_name + ".wz");
-    if (L.type == JointType::Pin) EXPECT_EQ(topo.dof_names[L.dof_offset], L.joint_name + ".angle");
+    }
+    if (L.type == JointType::Pin) {
+      EXPECT_EQ(topo.dof_names[L.dof_offset], L.joint_name + ".angle");
+    }
   }
 }
 
@@ -208,5 +215,5 @@ TEST(System, MasslessVirtualLinksOrRegularisingMass) {
   EXPECT_NEAR(regular.matter().calcSystemMass(b), total + 1e-3 * m.virtual_links.size(), 1e-12);
 }
 
-}  // namespace
+}  // namespace system_test
 }  // namespace somato

@@ -38,7 +38,7 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace somato {
-namespace {
+namespace virtual_links_test {
 
 Model randomVlModel() {
   test::RandomModelSpec spec;
@@ -858,5 +858,5 @@ TEST(VirtualLinks, TwoThreadsShareOneBalance) {
   }
 }
 
-}  // namespace
+}  // namespace virtual_links_test
 }  // namespace somato

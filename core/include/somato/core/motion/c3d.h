@@ -58,17 +58,19 @@ struct C3dEvent {
 /// and the free moment free_moment_Nm (moment about the CoP, along the plate normal), so
 /// that moment = (cop - C) x force + free_moment.
 struct C3dForcePlate {
-  int type = 0;                            ///< 1..4 (FORCE_PLATFORM:TYPE)
-  Eigen::Matrix<double, 3, 4> corners_m;   ///< p_LCorner per column (m)
-  Eigen::Vector3d centre_m;                ///< p_LC, mean of the corners (m)
-  Eigen::Vector3d origin_m;                ///< ORIGIN in P (m), sign normalised so z <= 0
-  Eigen::Matrix3d R_LP;                    ///< plate axes in L (columns x, y, z)
-  std::vector<int> channels;               ///< 0-based analog channels (6, or 8 for type 3)
-  Eigen::Matrix<double, 6, 6> cal_matrix;  ///< type 4 only (identity otherwise)
-  Eigen::Matrix3Xd force_N;                ///< 3 x analog samples
-  Eigen::Matrix3Xd moment_Nm;              ///< 3 x analog samples, about C
-  Eigen::Matrix3Xd cop_m;                  ///< 3 x analog samples (NaN where |Fz| is ~0)
-  Eigen::Matrix3Xd free_moment_Nm;         ///< 3 x analog samples
+  int type = 0;  ///< 1..4 (FORCE_PLATFORM:TYPE)
+  /// p_LCorner per column (m)
+  Eigen::Matrix<double, 3, 4> corners_m = Eigen::Matrix<double, 3, 4>::Zero();
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();  ///< p_LC, mean of the corners (m)
+  Eigen::Vector3d origin_m = Eigen::Vector3d::Zero();  ///< ORIGIN in P (m), normalised z <= 0
+  Eigen::Matrix3d R_LP = Eigen::Matrix3d::Identity();  ///< plate axes in L (columns x, y, z)
+  std::vector<int> channels;  ///< 0-based analog channels (6, or 8 for type 3)
+  Eigen::Matrix<double, 6, 6> cal_matrix =
+      Eigen::Matrix<double, 6, 6>::Identity();  ///< type 4 only (identity otherwise)
+  Eigen::Matrix3Xd force_N;                     ///< 3 x analog samples
+  Eigen::Matrix3Xd moment_Nm;                   ///< 3 x analog samples, about C
+  Eigen::Matrix3Xd cop_m;                       ///< 3 x analog samples (NaN where |Fz| is ~0)
+  Eigen::Matrix3Xd free_moment_Nm;              ///< 3 x analog samples
 };
 
 /// A whole C3D file.
