@@ -18,6 +18,11 @@ target_compile_options(somato_plugin PRIVATE -Wall -Wextra)
 target_compile_options(somato_plugin PUBLIC -UNDEBUG)
 # Simbody's umbrella header dominates every translation unit's compile time: precompile it.
 target_precompile_headers(somato_plugin PRIVATE <Simbody.h> <Eigen/Core>)
+# Unity build, eight sources per batch; files whose file-local helpers share names with
+# another's stay on their own.
+set_target_properties(somato_plugin PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+set_source_files_properties(src/dynamics/inverse_dynamics.cpp src/dynamics/statics.cpp
+  src/forces/forces.cpp src/kinematics/marker_ik.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 install(TARGETS somato_plugin EXPORT somatoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -7,6 +7,7 @@ add_library(somato_cli STATIC ${SOMATO_CLI_SOURCES})
 target_include_directories(somato_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(somato_cli PUBLIC somato_plugin)
 target_compile_options(somato_cli PRIVATE -Wall -Wextra)
+set_target_properties(somato_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 
 add_executable(somato somato.cpp)
 target_link_libraries(somato PRIVATE somato_cli)

@@ -4,6 +4,7 @@
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 #include <somato/core/motion/c3d.h>
+#include <somato/plugin/system/convert.h>
 
 #include <algorithm>
 #include <cctype>
@@ -15,9 +16,6 @@ namespace somato {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-Vec3 toEigen(const SimTK::Vec3& v) { return Vec3(v[0], v[1], v[2]); }
-SimTK::Vec3 toSimTK(const Vec3& v) { return SimTK::Vec3(v[0], v[1], v[2]); }
 
 /// Automatic plates: candidate points (marker centroids from the C3D, else body origins from
 /// the motion, both in the model frame), the assignment (reported, its warnings kept) and
