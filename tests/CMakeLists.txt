@@ -46,7 +46,9 @@ function(somato_add_tests name)
   endif()
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE somato_test_support GTest::gtest_main ${T_LIBS})
-  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  # -O1: the test code is glue around the libraries (built -O3); -O1 compiles it ~30 % faster
+  # than -O3 and the suite runs as fast (the heavy numerics are in the libraries).
+  target_compile_options(${name} PRIVATE -Wall -Wextra $<$<CONFIG:Release>:-O1>)
   # Unity build: the sources are compiled SOMATO_TEST_UNITY_BATCH at a time, which shares the
   # instantiation of the common templates (gtest, Eigen, Simbody). Each test file keeps its helpers
   # in a namespace of its own (<file>_test), so no two files' helpers can meet.

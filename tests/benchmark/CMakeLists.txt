@@ -11,12 +11,10 @@ foreach(source IN LISTS SOMATO_BENCH_SOURCES)
     target_link_libraries(${name} PRIVATE somato_mujoco)
     target_compile_definitions(${name} PRIVATE SOMATO_HAVE_MUJOCO=1)
   endif()
-  # Simbody's umbrella header dominates each benchmark's compile time: the plugin tests'
-  # precompiled header (same flags) serves them; without the tests, the first benchmark's own.
+  # Simbody's umbrella header dominates each benchmark's compile time: one precompiled header
+  # serves them all (the tests' is built -O1; benchmarks stay -O3 like the libraries they time).
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  if(TARGET somato_plugin_tests)
-    target_precompile_headers(${name} REUSE_FROM somato_plugin_tests)
-  elseif(NOT somato_bench_pch)
+  if(NOT somato_bench_pch)
     target_precompile_headers(${name} PRIVATE <Simbody.h> <Eigen/Core>)
     set(somato_bench_pch ${name})
   else()

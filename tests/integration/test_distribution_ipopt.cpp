@@ -34,10 +34,14 @@ TEST_F(IpoptMedium, AllFormulationsSolveAReachableTorque) {
     const DistributionResult r = solveOnce(c_.problem, f, DS::Ipopt, J_, feasible_tau_);
     ASSERT_EQ(r.status.code, StatusCode::Ok) << toString(f) << ": " << r.status.message;
     EXPECT_LE(r.kkt_residual, 1e-6) << toString(f);
-    for (int i = 0; i < c_.nl(); ++i)
-      if (c_.problem.kind[i] == PathKind::PullOnly) EXPECT_GE(r.tension_N[i], -1e-7) << toString(f);
-    if (f == DF::ExactQP || f == DF::ExactLP)
+    for (int i = 0; i < c_.nl(); ++i) {
+      if (c_.problem.kind[i] == PathKind::PullOnly) {
+        EXPECT_GE(r.tension_N[i], -1e-7) << toString(f);
+      }
+    }
+    if (f == DF::ExactQP || f == DF::ExactLP) {
       EXPECT_LE(std::sqrt(r.torque_residual_sq), 1e-7 * (1 + feasible_tau_.norm())) << toString(f);
+    }
   }
 }
 

@@ -111,10 +111,12 @@ TEST(Models, EveryModelLoadsAndEveryPathIsSound) {
       }
     }
     // Cartilage rest lengths given in the file are the default-pose distances.
-    for (size_t c = 0; c < model.cartilages.size(); ++c)
-      if (model.cartilages[c].rest_length_m)
+    for (size_t c = 0; c < model.cartilages.size(); ++c) {
+      if (model.cartilages[c].rest_length_m) {
         EXPECT_NEAR(*model.cartilages[c].rest_length_m, k.length_m[model.wires.size() + c], 1e-9)
             << model.cartilages[c].name;
+      }
+    }
     // Tendon couplings name muscles.
     for (const Wire& w : model.wires)
       if (!w.muscle.empty()) {

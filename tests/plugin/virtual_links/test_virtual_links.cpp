@@ -22,7 +22,10 @@
 #include <random>
 #include <thread>
 
-// Counts heap allocations (for the no-allocation-per-frame test).
+// Counts heap allocations (for the no-allocation-per-frame test). The replacements pair
+// malloc with free; GCC, inlining them into this file's new/delete expressions, takes the pair
+// for a mismatch.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 namespace {
 std::atomic<long> g_allocations{0};
 }
