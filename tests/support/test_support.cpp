@@ -1,5 +1,6 @@
 #include "test_support.h"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <array>
 #include <cstdio>
@@ -26,7 +27,12 @@ std::string sharedDataDir() {
 }
 
 std::string tempDir(const std::string& name) {
-  fs::path p = fs::path(SOMATO_BINARY_DIR) / "test_tmp" / name;
+  // One folder per test: CTest runs the tests of a program in parallel processes, and two
+  // tests asking for the same name must not remove each other's files.
+  fs::path p = fs::path(SOMATO_BINARY_DIR) / "test_tmp";
+  if (const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info())
+    p /= std::string(t->test_suite_name()) + "." + t->name();
+  p /= name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();

@@ -16,7 +16,8 @@ std::string sourceDir();
 std::string modelPath(const std::string& file);
 /// ../shared/data next to the repository, or "" if it is absent.
 std::string sharedDataDir();
-/// A fresh empty temporary directory for one test (removed by nobody; under the build tree).
+/// A fresh empty temporary directory <build>/test_tmp/<Suite>.<Test>/<name> (one per test, so
+/// tests running in parallel never share one; removed by nobody).
 std::string tempDir(const std::string& name);
 /// Reads a whole file; throws std::runtime_error if it cannot.
 std::string readFile(const std::string& path);
