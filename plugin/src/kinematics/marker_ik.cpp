@@ -248,6 +248,15 @@ struct MarkerIk::Impl {
     if (j.type == JointType::Pin) return P.angle;
     return a < 3 ? P.r[a] : P.p[a - 3];
   }
+  /// Sets variable a of P (the rotation matrix is not updated).
+  static void setVariable(const FreeJoint& j, JointPose& P, int a, double value) {
+    if (j.type == JointType::Pin)
+      P.angle = value;
+    else if (a < 3)
+      P.r[a] = value;
+    else
+      P.p[a - 3] = value;
+  }
 
   void writePose(int k, const JointPose& P, SimTK::State& s) const {
     const FreeJoint& j = joints[k];
@@ -280,12 +289,7 @@ struct MarkerIk::Impl {
         if (y == x) continue;
         any = true;
         ++moved;
-        if (j.type == JointType::Pin)
-          T.angle = y;
-        else if (a < 3)
-          T.r[a] = y;
-        else
-          T.p[a - 3] = y;
+        setVariable(j, T, a, y);
       }
       if (any && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
     }
@@ -639,12 +643,7 @@ struct MarkerIk::Impl {
           const double x = variable(j, T, a), y = std::min(std::max(x, j.lo[a]), j.hi[a]);
           if (y == x) continue;
           clipped = true;
-          if (j.type == JointType::Pin)
-            T.angle = y;
-          else if (a < 3)
-            T.r[a] = y;
-          else
-            T.p[a - 3] = y;
+          setVariable(j, T, a, y);
           dx[j.dof + a] = y - variable(j, C, a);
         }
       if (j.cspace && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
