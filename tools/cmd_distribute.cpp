@@ -15,38 +15,176 @@
 #include <iostream>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 namespace somato::cli {
+
+namespace {
+
+std::vector<std::string> dofNames(const Topology& topo, const std::vector<int>& dofs) {
+  std::vector<std::string> names;
+  for (int j : dofs) names.push_back(topo.dof_names[j]);
+  return names;
+}
+
+Eigen::MatrixXd columns(const Eigen::MatrixXd& m, const std::vector<int>& cols) {
+  Eigen::MatrixXd out(m.rows(), static_cast<Eigen::Index>(cols.size()));
+  for (std::size_t k = 0; k < cols.size(); ++k) out.col(k) = m.col(cols[k]);
+  return out;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+/// The physiological checks of one method over the frames it solved: muscles and F_max,
+/// passive paths and their failure loads, reserves against the joint torques, the root
+/// residual against body weight.
+void physiologySummary(std::ostream& os, const Analysis& analysis, const AnalysisResult& id,
+                       const DistributionRun& r) {
+  const Model& model = analysis.system().model();
+  const Topology& topo = analysis.system().topology();
+  const DistributionProblem& problem = analysis.problem();
+  const int n = static_cast<int>(id.motion.time_s.size());
+  const int nl = static_cast<int>(problem.kind.size());
+  const int nw = static_cast<int>(model.wires.size());
+  std::vector<int> solved;
+  for (int f = 0; f < n; ++f)
+    if (r.status[f].ok()) solved.push_back(f);
+  if (solved.empty()) return;
+  const auto& labels = distributionMetricLabels();
+  auto col = [&](const char* name) {
+    return static_cast<int>(std::find(labels.begin(), labels.end(), name) - labels.begin());
+  };
+  // Muscles against F_max.
+  int over_fmax = 0;
+  double worst = 0;
+  std::string worst_name;
+  for (int i = 0; i < nw; ++i) {
+    if (model.wires[i].kind != WireKind::Muscle) continue;
+    double m = 0;
+    for (int f : solved) m = std::max(m, r.tension_N(f, i) / problem.max_force_N[i]);
+    over_fmax += m > 1 + 1e-9;
+    if (m > worst) {
+      worst = m;
+      worst_name = problem.names[i];
+    }
+  }
+  os << "  muscles above F_max: " << over_fmax << "; largest T/F_max " << worst << " ("
+     << worst_name << ")\n";
+  // Passive paths against their failure loads.
+  const Eigen::VectorXd& fail = analysis.failureLoads();
+  int frames_over = 0, paths_over = 0;
+  double worst_frac = 0;
+  std::string worst_passive;
+  for (int f : solved) frames_over += r.metrics(f, col("over_failure")) > 0;
+  for (int i = 0; i < nl; ++i) {
+    if (!analysis.passivePaths()[i]) continue;
+    double m = 0;
+    for (int f : solved) {
+      const double load = problem.kind[i] == PathKind::FreeSign ? -r.tension_N(f, i)
+                                                                : r.tension_N(f, i);
+      m = std::max(m, load / fail[i]);
+    }
+    paths_over += m > 1;
+    if (m > worst_frac) {
+      worst_frac = m;
+      worst_passive = problem.names[i];
+    }
+  }
+  os << "  passive paths beyond their failure load: " << paths_over << " (in " << frames_over
+     << " frames); largest load/failure load " << worst_frac << " (" << worst_passive << ")\n";
+  // Reserves against the joint torques (RMS over the solved frames), worst DOFs first.
+  std::vector<std::pair<double, int>> ratio;
+  double res_sq = 0, tau_sq = 0;
+  for (int j : analysis.reserveDofs()) {
+    double rr = 0, tt = 0;
+    for (int f : solved) {
+      rr += r.residual(f, j) * r.residual(f, j);
+      tt += id.tau_G(f, j) * id.tau_G(f, j);
+    }
+    res_sq += rr;
+    tau_sq += tt;
+    ratio.emplace_back(std::sqrt(rr / std::max(tt, 1e-300)), j);
+  }
+  std::sort(ratio.rbegin(), ratio.rend());
+  os << "  reserves: RMS over all distributed DOFs " << std::sqrt(res_sq / solved.size())
+     << " (joint torques " << std::sqrt(tau_sq / solved.size()) << "); largest reserve/torque "
+     << "RMS ratios:";
+  for (std::size_t k = 0; k < std::min<std::size_t>(5, ratio.size()); ++k)
+    os << " " << topo.dof_names[ratio[k].second] << " " << ratio[k].first;
+  os << "\n";
+  // The root residual against body weight.
+  double mass = 0;
+  for (const Body& b : model.bodies) mass += b.mass_kg;
+  const double weight = mass * model.gravity_m_per_s2.norm();
+  std::vector<double> force;
+  for (int f : solved) force.push_back(r.metrics(f, col("root_force_N")));
+  double bal = 0;
+  for (int f : solved) bal = std::max(bal, r.metrics(f, col("balance_rel")));
+  os << "  root residual force: median " << median(force) << " N = "
+     << median(force) / weight << " body weights (" << weight << " N)\n"
+     << "  balance on the distributed DOFs: largest ||tau + J^T T - R|| / ||tau|| " << bal
+     << "\n";
+}
+
+/// --method / --criterion text -> a criterion formulation (pow2, pow3, minmax and the long
+/// names); nullopt for anything else.
+std::optional<DistributionFormulation> criterionOf(const std::string& text) {
+  if (text == "pow2" || text == "weighted-squares") return DistributionFormulation::WeightedSquares;
+  if (text == "pow3" || text == "weighted-cubes") return DistributionFormulation::WeightedCubes;
+  if (text == "minmax" || text == "min-max") return DistributionFormulation::MinMax;
+  return std::nullopt;
+}
+
+}  // namespace
 
 int runDistribute(int argc, char** argv) {
   std::vector<std::string> names = analysisOptionNames();
   names.insert(names.end(),
                {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual", "--lp-solver",
-                "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force"});
-  Args args(argc, argv, 2, names, {"--help", "--compare", "--exact"});
+                "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force",
+                "--preset", "--reserve-torque", "--reserve-force", "--passive-deformation"});
+  Args args(argc, argv, 2, names, {"--help", "--compare", "--exact", "--unbounded"});
   if (args.has("--help")) {
     std::cout
-        << "usage: somato distribute --model M.xml --motion Q.sto [--method lp|qp|both] "
-           "[--compare]\n"
-           "         [--exact] [--w-lp W] [--w-qp W] [--lp-solver glpk|ipopt]\n"
-           "         [--qp-solver active-set|ipopt] [--criterion weighted-squares|weighted-cubes|\n"
-           "         min-max [--solver S] [--w-residual W] [--max-force N]] [--nominal-tension N]\n"
+        << "usage: somato distribute --model M.xml --motion Q.sto [--preset physiological|paper]\n"
+           "         physiological (the default): [--method pow2|pow3|minmax] [--solver S]\n"
+           "           [--reserve-torque NM] [--reserve-force N] [--passive-deformation M]\n"
+           "           [--unbounded]\n"
+           "         paper: [--method lp|qp|both] [--compare] [--exact] [--w-lp W] [--w-qp W]\n"
+           "           [--lp-solver glpk|ipopt] [--qp-solver active-set|ipopt]\n"
+           "           [--criterion weighted-squares|weighted-cubes|min-max [--solver S]\n"
+           "           [--w-residual W] [--max-force N]] [--nominal-tension N]\n"
            "         [--cutoff HZ] [--rate HZ] [external loads as `somato inverse-dynamics`:\n"
            "          --loads L.sto | --external-loads X.xml [--grf G.mot] | --c3d T.c3d\n"
            "          --platform N=body,...] --out DIR [--digits N]\n"
            "  Inverse dynamics as `somato inverse-dynamics`, then per frame the wire tensions T\n"
-           "  (N, positive pulls) with tau_G = -J^T T (free-joint rows excluded: residuals).\n"
-           "  lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32); --exact: the exact\n"
-           "  forms (eq. 11-13, 20-24). Defaults: w_LP 1e8, w_QP 1e6 (the paper), GLPK, active "
-           "set.\n"
-           "  Writes DIR/tensions.sto and metrics.sto (one method) or tensions_<m>.sto and\n"
-           "  metrics_<m>.sto, and summary.txt (per method: solved/failed frames, mean and median\n"
-           "  time, mean and max of both error measures); --compare (or --method both) also\n"
-           "  compare.sto and the side-by-side summary in summary.txt.\n"
+           "  (N, positive pulls) with tau_G = -J^T T + R.\n"
+           "  physiological: min sum (T/F_max)^p (pow2 = OpenSim's static optimisation, the\n"
+           "  default; pow3; minmax = AnyBody's min-max) with 0 <= T <= F_max for muscles\n"
+           "  (--unbounded: T >= 0), passive tissues (ligaments, cartilages) held at their\n"
+           "  path-law tension (a deviation of k x 1 mm costs as much as one muscle at F_max;\n"
+           "  --passive-deformation), tendons that continue a muscle carrying its tension,\n"
+           "  reserve actuators R on every skeletal DOF but the root's (cost (R/R_opt)^2,\n"
+           "  R_opt 1 N m and 10 N; --reserve-torque, --reserve-force), virtual links balanced\n"
+           "  exactly, only the root's six rows residual. Solver: active-set (default) or ipopt.\n"
+           "  paper: the paper's forms; lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32);\n"
+           "  --exact: eq. 11-13, 20-24; free-joint rows residual. Defaults: w_LP 1e8, w_QP 1e6,\n"
+           "  GLPK, active set. (--method lp|qp|both and --compare select the paper preset.)\n"
+           "  Writes DIR/tensions.sto (every wire and cartilage), reserves.sto (N m or N per\n"
+           "  distributed skeletal DOF), residuals.sto (the root's six generalized forces),\n"
+           "  pose.sto (the coordinates used, virtual links balanced), tau.sto, metrics.sto and\n"
+           "  summary.txt; with two methods tensions_<m>.sto etc.; --compare (or --method both)\n"
+           "  also compare.sto and the side-by-side summary.\n"
            "  metrics: status (0 solved, 1 infeasible, 2 iteration limit, 3 invalid input,\n"
            "  4 numerical failure, 5 unsupported, 6 frame failed before the solve), iterations,\n"
-           "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual.\n";
+           "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual,\n"
+           "  balance_rel, max_activation (T/F_max), over_failure (passive paths beyond their\n"
+           "  failure load), reserve_max, root_force_N, root_moment_Nm.\n";
     return 0;
   }
   if (!args.positional().empty())
@@ -56,6 +194,7 @@ int runDistribute(int argc, char** argv) {
   const int digits = args.digits();
   const bool exact = args.has("--exact");
   std::vector<DistributionMethod>& runs = in.options.distribution.methods;
+  DistributionSettings& settings = in.options.distribution;
   auto solverOf = [](const std::string& text) {
     try {
       return parseSolver(text);
@@ -63,27 +202,64 @@ int runDistribute(int argc, char** argv) {
       throw UsageError(e.what());
     }
   };
-  if (args.has("--criterion")) {
-    DistributionFormulation f;
-    try {
-      f = parseFormulation(args.get("--criterion", ""));
-    } catch (const std::exception& e) {
-      throw UsageError(e.what());
-    }
-    const DistributionSolver s = solverOf(args.get("--solver", "ipopt"));
-    runs.push_back({args.get("--criterion", ""), f, s});
+  // The preset: given, or implied by the paper's options.
+  const std::string method_text = args.get("--method", "");
+  const bool paper_method = method_text == "lp" || method_text == "qp" || method_text == "both";
+  const bool paper_options = paper_method || args.has("--compare") || exact ||
+                             args.has("--w-lp") || args.has("--w-qp") ||
+                             args.has("--lp-solver") || args.has("--qp-solver") ||
+                             args.has("--nominal-tension");
+  const std::string preset = args.get("--preset", paper_options ? "paper" : "physiological");
+  if (preset != "physiological" && preset != "paper")
+    throw UsageError("--preset must be physiological or paper, not '" + preset + "'");
+  const bool physiological = preset == "physiological";
+  if (physiological) {
+    if (paper_options)
+      throw UsageError(
+          "--method lp|qp|both, --compare, --exact, --w-lp, --w-qp, --lp-solver, --qp-solver "
+          "and --nominal-tension are the paper preset's (--preset paper)");
+    settings.preset = DistributionPreset::Physiological;
+    const std::string text = args.has("--criterion") ? args.get("--criterion", "")
+                                                     : (method_text.empty() ? "pow2" : method_text);
+    const std::optional<DistributionFormulation> f = criterionOf(text);
+    if (!f)
+      throw UsageError("--method must be pow2, pow3 or minmax (physiological preset) or lp, qp, "
+                       "both (paper preset), not '" + text + "'");
+    runs.push_back({text, *f, solverOf(args.get("--solver", "active-set"))});
+    PhysiologicalOptions& ph = settings.physiological;
+    ph.reserve_optimal_torque_Nm = args.number("--reserve-torque", ph.reserve_optimal_torque_Nm);
+    ph.reserve_optimal_force_N = args.number("--reserve-force", ph.reserve_optimal_force_N);
+    ph.passive_deformation_m = args.number("--passive-deformation", ph.passive_deformation_m);
+    ph.bound_muscles = !args.has("--unbounded");
   } else {
-    const std::string method = args.get("--method", args.has("--compare") ? "both" : "qp");
-    if (method != "lp" && method != "qp" && method != "both")
-      throw UsageError("--method must be lp, qp or both, not '" + method + "'");
-    if (method == "lp" || method == "both")
-      runs.push_back({"lp",
-                      exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
-                      solverOf(args.get("--lp-solver", "glpk"))});
-    if (method == "qp" || method == "both")
-      runs.push_back({"qp",
-                      exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
-                      solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
+    settings.preset = DistributionPreset::Paper;
+    if (args.has("--reserve-torque") || args.has("--reserve-force") ||
+        args.has("--passive-deformation") || args.has("--unbounded"))
+      throw UsageError("--reserve-torque, --reserve-force, --passive-deformation and "
+                       "--unbounded are the physiological preset's");
+    if (args.has("--criterion")) {
+      DistributionFormulation f;
+      try {
+        f = parseFormulation(args.get("--criterion", ""));
+      } catch (const std::exception& e) {
+        throw UsageError(e.what());
+      }
+      const DistributionSolver s = solverOf(args.get("--solver", "ipopt"));
+      runs.push_back({args.get("--criterion", ""), f, s});
+    } else {
+      const std::string method = method_text.empty() ? (args.has("--compare") ? "both" : "qp")
+                                                     : method_text;
+      if (method != "lp" && method != "qp" && method != "both")
+        throw UsageError("--method must be lp, qp or both (paper preset), not '" + method + "'");
+      if (method == "lp" || method == "both")
+        runs.push_back({"lp",
+                        exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
+                        solverOf(args.get("--lp-solver", "glpk"))});
+      if (method == "qp" || method == "both")
+        runs.push_back({"qp",
+                        exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
+                        solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
+    }
   }
   const bool compare = args.has("--compare") || runs.size() == 2;
   if (args.has("--compare") && runs.size() != 2)
@@ -93,7 +269,6 @@ int runDistribute(int argc, char** argv) {
       throw UsageError(std::string("solver ") + toString(r.solver) + " does not implement " +
                        toString(r.formulation));
 
-  DistributionSettings& settings = in.options.distribution;
   settings.default_max_force_N = args.number("--max-force", 1000);
   settings.w_LP = args.number("--w-lp", settings.w_LP);
   settings.w_QP = args.number("--w-qp", settings.w_QP);
@@ -125,7 +300,18 @@ int runDistribute(int argc, char** argv) {
         makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
                   distributionMetricLabels(), time, r.metrics),
         out + "/metrics" + suffix + ".sto", digits);
+    writeSto(makeTable("reserve actuators R = tau + J^T T (N m, N), " + m.tag,
+                       dofNames(topo, analysis.reserveDofs()), time,
+                       columns(r.residual, analysis.reserveDofs())),
+             out + "/reserves" + suffix + ".sto", digits);
+    writeSto(makeTable("root residual generalized forces (N m, N), " + m.tag,
+                       dofNames(topo, analysis.residualDofs()), time,
+                       columns(r.residual, analysis.residualDofs())),
+             out + "/residuals" + suffix + ".sto", digits);
   }
+  writeSto(makeTable("pose coordinates used (rad, m), virtual links balanced",
+                     topo.coordinate_names, time, id.motion.coordinates),
+           out + "/pose.sto", digits);
   int failed = 0;
   for (const DistributionRun& r : dist)
     for (const FrameStatus& st : r.status)
@@ -163,6 +349,7 @@ int runDistribute(int argc, char** argv) {
             << bound_sum / solved << "\n"
             << "  ||tau - J^T f||^2: mean " << res_sum / solved << " max " << res_max << "\n"
             << "  ||f - f_s||^2 (N^2): mean " << dev_sum / solved << " max " << dev_max << "\n";
+    physiologySummary(summary, analysis, id, r);
   }
   if (!compare) {
     std::ofstream(out + "/summary.txt") << summary.str();

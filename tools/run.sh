@@ -31,9 +31,10 @@ case "$1" in
       --out "$out/motion.sto" --speeds-out "$out/motion_speeds.sto"
     "$somato" kinematics --model "$model" --pose "$out/motion.sto" \
       --speeds "$out/motion_speeds.sto" --out "$out"
-    # Inverse dynamics and force distribution (relaxed QP, the paper's eq. 31-32): the tension
-    # of every muscle, tendon and ligament and the force of every cartilage per frame.
-    "$somato" distribute --model "$model" --motion "$out/motion.sto" --method qp --out "$out"
+    # Inverse dynamics and force distribution (the physiological preset: muscles within F_max,
+    # passive tissues at their path-law tension, reserves): the tension of every muscle,
+    # tendon and ligament and the force of every cartilage per frame.
+    "$somato" distribute --model "$model" --motion "$out/motion.sto" --out "$out"
     echo "demo: results in $ROOT/$out:"
     ls -l "$out"
     ;;

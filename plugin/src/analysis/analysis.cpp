@@ -3,6 +3,7 @@
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
+#include <somato/core/model/failure_load.h>
 #include <somato/core/motion/c3d.h>
 #include <somato/plugin/system/convert.h>
 
@@ -246,8 +247,10 @@ int AnalysisResult::failedFrames() const { return countFailed(status); }
 
 const std::vector<std::string>& distributionMetricLabels() {
   static const std::vector<std::string> labels = {
-      "status",   "iterations", "time_s",      "torque_residual_sq", "tension_deviation_sq",
-      "at_bound", "objective",  "kkt_residual"};
+      "status",      "iterations",     "time_s",       "torque_residual_sq",
+      "tension_deviation_sq", "at_bound", "objective", "kkt_residual",
+      "balance_rel", "max_activation", "over_failure", "reserve_max",
+      "root_force_N", "root_moment_Nm"};
   return labels;
 }
 
@@ -287,12 +290,102 @@ Analysis::Analysis(const SomatoSystem& system, AnalysisOptions options)
   problem_.w_LP = d.w_LP;
   problem_.w_QP = d.w_QP;
   problem_.w_residual = d.w_residual;
-  if (d.nominal_tension_N)
-    problem_.nominal_tension_N =
-        Eigen::VectorXd::Constant(problem_.kind.size(), *d.nominal_tension_N);
-  problem_.nominal_tension = d.nominal_tension;
-  problem_.a_tau = distributedDofWeights(system_.topology(), options_.residual_rows);
-  residual_dofs_ = somato::residualDofs(system_.topology(), options_.residual_rows);
+  const Model& model = system_.model();
+  const Topology& topo = system_.topology();
+  const int nw = static_cast<int>(model.wires.size());
+  const int nl = static_cast<int>(problem_.kind.size());
+  {  // every path's law (lengths at the default pose for slack lengths the model leaves out)
+    StateWireKinematics kin(system_);
+    const SimTK::State s0 = system_.makeDefaultState();
+    system_.system().realize(s0, SimTK::Stage::Position);
+    kin.computeLengths(s0);
+    laws_ = resolveForceParameters(model, kin.data().length_m);
+  }
+  passive_.assign(nl, false);
+  muscle_.assign(nl, false);
+  failure_N_.resize(nl);
+  for (int i = 0; i < nl; ++i) {
+    failure_N_[i] = failureLoadN(model, i);
+    muscle_[i] = i < nw && model.wires[i].kind == WireKind::Muscle;
+  }
+  const bool physiological = d.preset == DistributionPreset::Physiological;
+  const ResidualRows rows = physiological ? ResidualRows::Root : options_.residual_rows;
+  residual_dofs_ = somato::residualDofs(topo, rows);
+  problem_.a_tau = distributedDofWeights(topo, rows);
+  for (int j = 0; j < topo.ndof; ++j)
+    if (!topo.links[topo.dof_link[j]].is_virtual &&
+        !std::binary_search(residual_dofs_.begin(), residual_dofs_.end(), j))
+      reserve_dofs_.push_back(j);
+  if (!physiological) {
+    if (d.nominal_tension_N)
+      problem_.nominal_tension_N = Eigen::VectorXd::Constant(nl, *d.nominal_tension_N);
+    problem_.nominal_tension = d.nominal_tension;
+    return;
+  }
+  // The physiological preset (docs/force-distribution.md, "Physiological preset").
+  for (const DistributionMethod& m : d.methods)
+    if (m.formulation != DistributionFormulation::WeightedSquares &&
+        m.formulation != DistributionFormulation::WeightedCubes &&
+        m.formulation != DistributionFormulation::MinMax)
+      throw std::invalid_argument(std::string("the physiological preset solves the criterion "
+                                              "forms (weighted-squares, weighted-cubes, "
+                                              "min-max), not ") +
+                                  toString(m.formulation) + "; use the paper preset");
+  if (d.nominal_tension_N || d.nominal_tension)
+    throw std::invalid_argument(
+        "nominal tensions are the paper preset's: the physiological preset takes them from "
+        "the path law");
+  const PhysiologicalOptions& ph = d.physiological;
+  if (!(ph.passive_deformation_m > 0) || !(ph.passive_weight > 0) ||
+      !(ph.reserve_optimal_torque_Nm > 0) || !(ph.reserve_optimal_force_N > 0) ||
+      !(ph.link_tendon_scale > 0))
+    throw std::invalid_argument("physiological options: every constant must be > 0");
+  const double inf = std::numeric_limits<double>::infinity();
+  problem_.role.assign(nl, PathRole::Criterion);
+  problem_.series_with.assign(nl, -1);
+  problem_.upper_tension_N = Eigen::VectorXd::Constant(nl, inf);
+  problem_.a_f = Eigen::VectorXd::Ones(nl);
+  auto onSkeleton = [&](const AttachmentPoint& p) {
+    const int link = topo.findLink(p.body);
+    return link >= 0 && !topo.links[link].is_virtual;
+  };
+  auto samePoint = [&](const AttachmentPoint& a, const AttachmentPoint& b) {
+    return a.body == b.body && (a.position_m - b.position_m).norm() <= 1e-9 && onSkeleton(a);
+  };
+  auto makePassive = [&](int i) {
+    passive_[i] = true;
+    problem_.role[i] = PathRole::Deviation;
+    problem_.a_f[i] = ph.passive_weight;
+    problem_.max_force_N[i] = std::max(laws_[i].stiffness_N_per_m, 1.0) * ph.passive_deformation_m;
+  };
+  for (int i = 0; i < nw; ++i) {
+    const Wire& w = model.wires[i];
+    if (w.kind == WireKind::Muscle) {
+      if (ph.bound_muscles) problem_.upper_tension_N[i] = problem_.max_force_N[i];
+      continue;
+    }
+    const int m = w.kind == WireKind::Tendon && !w.muscle.empty() ? model.findWire(w.muscle) : -1;
+    if (m < 0) {
+      makePassive(i);
+      continue;
+    }
+    const Wire& mw = model.wires[m];
+    if (samePoint(w.points.front(), mw.points.back()) ||
+        samePoint(w.points.back(), mw.points.front())) {
+      problem_.series_with[i] = m;  // continues its muscle over a bone point: one tension
+      continue;
+    }
+    problem_.max_force_N[i] = ph.link_tendon_scale * problem_.max_force_N[m];
+  }
+  for (int i = nw; i < nl; ++i) makePassive(i);
+  for (int j : reserve_dofs_) {
+    const Link& L = topo.links[topo.dof_link[j]];
+    const bool translation = L.type == JointType::Free && j - L.dof_offset >= 3;
+    const double R = translation ? ph.reserve_optimal_force_N : ph.reserve_optimal_torque_Nm;
+    problem_.a_tau[j] = 1.0 / (problem_.w_residual * R * R);
+  }
+  for (int j = 0; j < topo.ndof; ++j)
+    if (topo.links[topo.dof_link[j]].is_virtual) problem_.a_tau[j] = inf;  // exact balance
 }
 
 AnalysisInput Analysis::prepare(const std::string& motion_path) const {
@@ -343,6 +436,7 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     e.force_G_N = e.moment_G_Nm = e.point_G_m = Vec3::Constant(kNaN);
   out.distribution.resize(nm);
   out.distribution_status.resize(nm);
+  out.checks.assign(nm, DistributionChecks{});
   SimTK::State& state = ws.state_;
   bool distributed = false;
   try {
@@ -370,7 +464,10 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     if (!out.vl_pose.ok()) out.status.message = "virtual links: " + out.vl_pose.status.message;
     // 5. Force distribution of tau_G without its residual rows.
     if (nm > 0) {
-      ws.kin_.compute(state, false);
+      const bool physiological =
+          options_.distribution.preset == DistributionPreset::Physiological;
+      ws.kin_.compute(state, physiological);
+      const WireKinematicsData& kd = ws.kin_.data();
       ws.tau_w_ = out.tau_G;
       for (int d : residual_dofs_) ws.tau_w_[d] = 0;
       DistributionFrame& frame = ws.frame_;
@@ -378,8 +475,18 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       frame.index = in.index;
       frame.theta = out.q;  // the balanced pose and speeds, read from the state above
       frame.theta_dot = out.u;
-      for (int k = 0; k < nm; ++k)
-        out.distribution[k] = ws.distributors_[k].solve(ws.kin_.data().J, ws.tau_w_, frame);
+      if (physiological) {  // passive tissues at their path-law tension
+        const int nl = static_cast<int>(problem_.kind.size());
+        frame.nominal_tension_N.setZero(nl);
+        for (int i = 0; i < nl; ++i)
+          if (passive_[i])
+            frame.nominal_tension_N[i] =
+                passiveTension(laws_[i], kd.length_m[i], kd.lengthening_speed_m_per_s[i]);
+      }
+      for (int k = 0; k < nm; ++k) {
+        out.distribution[k] = ws.distributors_[k].solve(kd.J, ws.tau_w_, frame);
+        checkDistribution(kd.J, out.tau_G, out.distribution[k], out.checks[k]);
+      }
       distributed = true;
     }
   } catch (const std::exception& e) {
@@ -403,6 +510,45 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
     if (!out.status.message.empty())  // e.g. virtual links not balanced: J is of the last iterate
       s.message += (s.message.empty() ? "" : "; ") + out.status.message;
   }
+}
+
+void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
+                                 const DistributionResult& d, DistributionChecks& c) const {
+  const double nan = kNaN;
+  c = DistributionChecks{};
+  const Eigen::Index nl = J.rows();
+  if (d.tension_N.size() != nl || !d.tension_N.allFinite()) {
+    c.balance_rel = c.max_activation = c.reserve_max = c.root_force_N = c.root_moment_Nm = nan;
+    return;
+  }
+  const Eigen::VectorXd& T = d.tension_N;
+  const Eigen::VectorXd produced = J.transpose() * T;  // -(what the paths produce)
+  const Topology& topo = system_.topology();
+  double bal = 0;
+  const bool have_r = d.residual.size() == topo.ndof;
+  for (int j = 0; j < topo.ndof; ++j) {
+    if (std::binary_search(residual_dofs_.begin(), residual_dofs_.end(), j)) continue;
+    const double R = have_r ? d.residual[j] : 0.0;
+    const double e = tau_G[j] + produced[j] - R;
+    bal += e * e;
+  }
+  c.balance_rel = std::sqrt(bal) / std::max(tau_G.norm(), 1e-300);
+  for (Eigen::Index i = 0; i < nl; ++i) {
+    if (muscle_[i]) c.max_activation = std::max(c.max_activation, T[i] / problem_.max_force_N[i]);
+    if (passive_[i]) {
+      const double load = problem_.kind[i] == PathKind::FreeSign ? -T[i] : T[i];
+      c.over_failure += load > failure_N_[i];
+    }
+  }
+  const Eigen::VectorXd r = tau_G + produced;  // the true residual on every row
+  for (int j : reserve_dofs_) c.reserve_max = std::max(c.reserve_max, std::abs(r[j]));
+  double f2 = 0, m2 = 0;
+  for (int j : residual_dofs_) {
+    const Link& L = topo.links[topo.dof_link[j]];
+    (L.type == JointType::Free && j - L.dof_offset >= 3 ? f2 : m2) += r[j] * r[j];
+  }
+  c.root_force_N = std::sqrt(f2);
+  c.root_moment_Nm = std::sqrt(m2);
 }
 
 AnalysisResult Analysis::run(const std::string& motion_path, const FrameCallback& per_frame) const {
@@ -429,6 +575,7 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
     d.method = m;
     d.tension_N = Eigen::MatrixXd::Constant(n, nl, kNaN);
     d.metrics = Eigen::MatrixXd::Constant(n, distributionMetricLabels().size(), kNaN);
+    d.residual = Eigen::MatrixXd::Constant(n, topo.ndof, kNaN);
     d.status.resize(n);
     r.distributions.push_back(std::move(d));
   }
@@ -473,8 +620,12 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
       }
       const DistributionResult& s = out.distribution[k];
       if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.transpose();
+      const DistributionChecks& c = out.checks[k];
       d.metrics.row(f) << static_cast<int>(s.status.code), s.iterations, s.solve_time_s,
-          s.torque_residual_sq, s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual;
+          s.torque_residual_sq, s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual,
+          c.balance_rel, c.max_activation, c.over_failure, c.reserve_max, c.root_force_N,
+          c.root_moment_Nm;
+      if (s.residual.size() == topo.ndof) d.residual.row(f) = s.residual.transpose();
     }
     if (per_frame) per_frame(out, ws);
   }

@@ -34,6 +34,7 @@ std::string writeSynth(const SomatoSystem& system, const std::string& dir, doubl
 
 AnalysisOptions qpOptions() {
   AnalysisOptions o;
+  o.distribution.preset = DistributionPreset::Paper;
   o.distribution.methods = {
       {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
   return o;
@@ -62,6 +63,7 @@ TEST(Analysis, ReproducesTheCommandsFiles) {
             0)
       << out;
   AnalysisOptions o;
+  o.distribution.preset = DistributionPreset::Paper;
   o.distribution.methods = {
       {"lp", DistributionFormulation::RelaxedLP, DistributionSolver::Glpk},
       {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};

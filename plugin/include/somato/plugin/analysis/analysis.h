@@ -47,6 +47,7 @@
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
+#include <somato/plugin/forces/forces.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
 #include <somato/plugin/virtual_links/virtual_links.h>
@@ -95,9 +96,41 @@ struct ExternalLoadsSpec {
 
 /// One force-distribution method of a run.
 struct DistributionMethod {
-  std::string tag;  ///< names the method in results and messages ("lp", "qp", "min-max")
-  DistributionFormulation formulation = DistributionFormulation::RelaxedQP;
+  std::string tag;  ///< names the method in results and messages ("pow2", "lp", "qp", "min-max")
+  DistributionFormulation formulation = DistributionFormulation::WeightedSquares;
   DistributionSolver solver = DistributionSolver::ActiveSet;
+};
+
+/// Which problem the force distribution solves (docs/force-distribution.md, "Presets").
+enum class DistributionPreset {
+  /// Muscles bounded 0 <= T <= F_max; passive tissues (ligaments, cartilages, tendons that do
+  /// not continue a muscle) held at their path-law tension T_s(l, l-dot) by a deviation cost;
+  /// a tendon that continues its muscle at a shared point carries the muscle's tension
+  /// (series); reserve actuators on every skeletal DOF but the root's; virtual-link rows
+  /// balanced exactly; only the root's six rows residual. Criterion forms only
+  /// (WeightedSquares, WeightedCubes, MinMax).
+  Physiological,
+  /// The paper's problem as written (docs/method.md section 5): constant T_s (0 unless
+  /// given), a_f = 1, no upper bounds, the residual rows of AnalysisOptions::residual_rows;
+  /// any formulation.
+  Paper,
+};
+
+/// The constants of the physiological preset (docs/force-distribution.md, "Physiological
+/// preset", gives the reasons for the defaults).
+struct PhysiologicalOptions {
+  /// Passive tissue i (stiffness k_i) costs passive_weight ((T_i - T_s,i) / (k_i delta))^2:
+  /// delta (m) is the unmeasured deformation that costs as much as one muscle at F_max.
+  double passive_deformation_m = 1e-3;
+  double passive_weight = 1;
+  /// Reserve actuators: R_j costs (R_j / R_opt)^2, R_opt in N m (rotational DOF) or N
+  /// (translational DOF of an interior free joint).
+  double reserve_optimal_torque_Nm = 1;
+  double reserve_optimal_force_N = 10;
+  /// A tendon coupled to a muscle that leaves a virtual link (a furcation: its tension is
+  /// set by the link's balance) costs ((T / (scale F_max,muscle))^2 with this scale.
+  double link_tendon_scale = 10;
+  bool bound_muscles = true;  ///< T <= F_max (false: T >= 0 only)
 };
 
 /// The force distribution of a run: its methods and the problem's constants.
@@ -110,6 +143,8 @@ struct DistributionSettings {
   std::optional<double> nominal_tension_N;  ///< one constant T_s for every path (N); none = 0
   NominalTensionCallback nominal_tension;   ///< optional per-frame T_s (overrides the constant)
   DistributionOptions solver;               ///< tolerances, iteration limits, warm start
+  DistributionPreset preset = DistributionPreset::Physiological;
+  PhysiologicalOptions physiological;  ///< the Physiological preset's constants
 };
 
 /// Everything an Analysis is built from besides the system. Plain data.
@@ -167,6 +202,17 @@ struct FrameInput {
   std::vector<SourceLoad> loads;  ///< external loads of the frame (may be empty)
 };
 
+/// Checks of one frame's distribution, computed by the analysis from J, T, tau_G and the
+/// solver's reserves (distributionMetricLabels explains each).
+struct DistributionChecks {
+  double balance_rel = 0;     ///< ||tau + J^T T - R|| on the distributed DOFs / ||tau_G||
+  double max_activation = 0;  ///< largest T / F_max of a muscle
+  int over_failure = 0;       ///< passive paths beyond their failure load
+  double reserve_max = 0;     ///< largest |R| on a distributed skeletal DOF (N m or N)
+  double root_force_N = 0;    ///< norm of the root residual's force
+  double root_moment_Nm = 0;  ///< norm of the root residual's moment
+};
+
 /// What one frame gave (analyzeFrame). Reused frame after frame without allocation.
 struct FrameResult {
   /// Inverse dynamics: Solved, or InverseDynamicsFailed with the exception's text; a message
@@ -184,6 +230,7 @@ struct FrameResult {
   /// inverse dynamics message appended after "; ".
   std::vector<DistributionResult> distribution;
   std::vector<FrameStatus> distribution_status;
+  std::vector<DistributionChecks> checks;  ///< per distribution method
 };
 
 /// The results of one method over a motion.
@@ -192,12 +239,22 @@ struct DistributionRun {
   Eigen::MatrixXd tension_N;        ///< frames x N_l (N); NaN rows where the solver gave none
   Eigen::MatrixXd metrics;          ///< frames x distributionMetricLabels(); failed: status 6
   std::vector<FrameStatus> status;  ///< per frame
-  int failedFrames() const;         ///< frames whose status is not ok()
+  /// frames x ndof: r = tau_G + J^T T (N m, N), what the paths do not produce: the reserve
+  /// actuators on distributed DOFs (Analysis::reserveDofs), the residuals on the root's
+  /// (Analysis::residualDofs); NaN rows where the solver gave none.
+  Eigen::MatrixXd residual;
+  int failedFrames() const;  ///< frames whose status is not ok()
 };
 
 /// Columns of DistributionRun::metrics: status (StatusCode), iterations, time_s (solve wall
 /// time, s), torque_residual_sq, tension_deviation_sq (N^2), at_bound, objective,
-/// kkt_residual (DistributionResult's fields).
+/// kkt_residual (DistributionResult's fields); then, computed by the analysis from J, T and
+/// tau_G: balance_rel (||tau + J^T T - R|| over the distributed DOFs, R the solver's
+/// reserves, relative to ||tau_G||: the balance holds when this is round-off),
+/// max_activation (largest T / F_max of a muscle), over_failure (passive paths loaded beyond
+/// their failure load, failureLoadN: wires in tension, cartilages in compression),
+/// reserve_max (largest |R| on a distributed skeletal DOF; N m or N), root_force_N and
+/// root_moment_Nm (norms of the root residual's force and moment).
 const std::vector<std::string>& distributionMetricLabels();
 
 /// The results of a run, per frame of the motion's uniform grid.
@@ -267,6 +324,13 @@ class Analysis {
   const DistributionProblem& problem() const { return problem_; }
   /// The residual rows of tau_G (options().residual_rows).
   const std::vector<int>& residualDofs() const { return residual_dofs_; }
+  /// The distributed skeletal DOFs (every skeletal DOF not in residualDofs): where the
+  /// physiological preset's reserve actuators act.
+  const std::vector<int>& reserveDofs() const { return reserve_dofs_; }
+  /// Per path (N_l): its failure load (N; failureLoadN; +inf for muscles) and whether it is
+  /// passive tissue (held at its path-law tension by the physiological preset).
+  const Eigen::VectorXd& failureLoads() const { return failure_N_; }
+  const std::vector<bool>& passivePaths() const { return passive_; }
 
   /// Step 1 of run(): reads the motion's pose table (`motion_path`, .sto/.mot) and the
   /// external loads of options().loads. Throws InputError naming the file(s) and every
@@ -289,12 +353,17 @@ class Analysis {
 
  private:
   void gatherLoads(AnalysisInput& input) const;
+  void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
+                         const DistributionResult& d, DistributionChecks& c) const;
 
   const SomatoSystem& system_;
   AnalysisOptions options_;
   VirtualLinkBalance vl_;
   DistributionProblem problem_;
-  std::vector<int> residual_dofs_;
+  std::vector<int> residual_dofs_, reserve_dofs_;
+  std::vector<PathForceParameters> laws_;  ///< every path's law (passive tensions T_s)
+  std::vector<bool> passive_, muscle_;     ///< per path
+  Eigen::VectorXd failure_N_;
   InverseDynamics loads_check_;  ///< for loadLink only (const, no scratch used)
 };
 
