@@ -146,11 +146,20 @@ TEST(ForceDistribution, MetricsByHand) {
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::ExactQP, J, tau, Ts, T).objective, 1000);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::ExactLP, J, tau, Ts, T).objective, 60);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::RelaxedLP, J, tau, Ts, T).objective, 60 + 100 * 1.5);
+  // the criteria in x = (T - T_s) / F_max = (0.4, 0, -0.05)
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::WeightedSquares, J, tau, Ts, T).objective,
-                   0.25 + 0.0025 + 5 * rsq);
+                   0.16 + 0.0025 + 5 * rsq);
   EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::WeightedCubes, J, tau, Ts, T).objective,
-                   0.125 + 0.000125 + 5 * rsq);
-  EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::MinMax, J, tau, Ts, T).objective, 0.5 + 5 * rsq);
+                   0.064 + 0.000125 + 5 * rsq);
+  EXPECT_DOUBLE_EQ(evaluateDistribution(p, DF::MinMax, J, tau, Ts, T).objective,
+                   0.4 + p.minmax_quadratic * (0.16 + 0.0025) + 5 * rsq);
+  // path 2 a passive (Deviation) path: quadratic in every criterion
+  DistributionProblem pd = p;
+  pd.role = {PathRole::Criterion, PathRole::Criterion, PathRole::Deviation};
+  EXPECT_DOUBLE_EQ(evaluateDistribution(pd, DF::WeightedCubes, J, tau, Ts, T).objective,
+                   0.064 + 0.0025 + 5 * rsq);
+  EXPECT_DOUBLE_EQ(evaluateDistribution(pd, DF::MinMax, J, tau, Ts, T).objective,
+                   0.4 + p.minmax_quadratic * 0.16 + 0.0025 + 5 * rsq);
   EXPECT_GT(qp.kkt_residual, 0.01);  // not an optimum
   EXPECT_THROW(evaluateDistribution(p, DF::RelaxedQP, J, Eigen::Vector3d::Zero(), Ts, T),
                std::invalid_argument);
