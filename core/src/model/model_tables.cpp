@@ -180,6 +180,8 @@ Model generateModelFromTables(const std::string& directory) {
           d->stiffness_N_per_m = rd.number(r, v, k);
         else if (k == "damping")
           d->damping_Ns_per_m = rd.number(r, v, k);
+        else if (k == "failure_N")
+          d->failure_load_N = rd.number(r, v, k);
         else
           rd.problem(r, "unknown key '" + k + "'");
       }
@@ -385,7 +387,7 @@ Model generateModelFromTables(const std::string& directory) {
           length += (neutral(points[k + 1]) - neutral(points[k])).norm();
         std::set<std::string> allowed;
         if (kind == "cartilage") {
-          allowed = {"k", "damping", "area_m2"};
+          allowed = {"k", "damping", "area_m2", "failure_N"};
           Cartilage c;
           c.name = name;
           c.where = {r.file, r.line};
@@ -405,15 +407,20 @@ Model generateModelFromTables(const std::string& directory) {
           else
             rd.problem(r, "cartilage needs area_m2= (contact area)");
           c.rest_length_m = length;
+          if (keys.count("failure_N"))
+            c.failure_load_N = rd.number(r, keys["failure_N"], "failure_N") / parts;
           m.cartilages.push_back(c);
         } else {
           Wire w;
           w.name = name;
           w.where = {r.file, r.line};
           w.points = points;
+          // failure_N=: the whole structure's failure load (N), shared evenly by its parts.
+          if (keys.count("failure_N"))
+            w.failure_load_N = rd.number(r, keys["failure_N"], "failure_N") / parts;
           if (kind == "muscle") {
             w.kind = WireKind::Muscle;
-            allowed = {"pcsa_cm2", "parts"};
+            allowed = {"pcsa_cm2", "parts", "failure_N"};
             if (keys.count("pcsa_cm2"))
               w.max_isometric_force_N =
                   rd.number(r, keys["pcsa_cm2"], "pcsa_cm2") * 1e-4 * specific_tension_Pa / parts;
@@ -422,13 +429,13 @@ Model generateModelFromTables(const std::string& directory) {
             w.slack_length_m = length;
           } else if (kind == "tendon") {
             w.kind = WireKind::Tendon;
-            allowed = {"muscle", "parts"};
+            allowed = {"muscle", "parts", "failure_N"};
             if (keys.count("muscle"))
               w.muscle = parts == 1 ? keys["muscle"] : partName(keys["muscle"], i);
             w.slack_length_m = length;
           } else if (kind == "ligament") {
             w.kind = WireKind::Ligament;
-            allowed = {"parts", "slack_ratio"};
+            allowed = {"parts", "slack_ratio", "failure_N"};
             // slack_ratio= overrides the model's ligament_slack_ratio for this ligament.
             const double ratio = keys.count("slack_ratio")
                                      ? rd.number(r, keys["slack_ratio"], "slack_ratio")

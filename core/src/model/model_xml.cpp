@@ -268,6 +268,8 @@ class Validator {
         checkPositive(*d.stiffness_N_per_m, where, "defaults", "", prefix + "stiffness", false);
       if (d.damping_Ns_per_m)
         checkPositive(*d.damping_Ns_per_m, where, "defaults", "", prefix + "damping", true);
+      if (d.failure_load_N)
+        checkPositive(*d.failure_load_N, where, "defaults", "", prefix + "failure_load", false);
     }
   }
 
@@ -658,6 +660,8 @@ class Validator {
                      toString(w.kind) + ")");
         checkPositive(*w.max_isometric_force_N, at, "wire", w.name, "max_isometric_force", false);
       }
+      if (w.failure_load_N)
+        checkPositive(*w.failure_load_N, at, "wire", w.name, "failure_load", false);
     }
   }
 
@@ -683,6 +687,8 @@ class Validator {
       checkPositive(c.contact_area_m2, at, "cartilage", c.name, "contact_area", false);
       if (c.rest_length_m)
         checkPositive(*c.rest_length_m, at, "cartilage", c.name, "rest_length", false);
+      if (c.failure_load_N)
+        checkPositive(*c.failure_load_N, at, "cartilage", c.name, "failure_load", false);
     }
   }
 
@@ -964,7 +970,7 @@ class Parser {
 
   void parseDefaults(const XMLElement* e, Model* model) {
     Context c = contextOf(e);
-    checkAttributes(e, c, {"kind", "stiffness", "damping"});
+    checkAttributes(e, c, {"kind", "stiffness", "damping", "failure_load"});
     const char* kind_text = e->Attribute("kind");
     int kind = -1;
     for (int k = 0; k < 4 && kind_text; ++k)
@@ -972,6 +978,7 @@ class Parser {
     if (kind >= 0) c.prefix = std::string("kind '") + kDefaultKinds[kind] + "': ";
     const std::optional<double> stiffness = number(e, "stiffness", c);
     const std::optional<double> damping = number(e, "damping", c);
+    const std::optional<double> failure_load = number(e, "failure_load", c);
     for (const XMLElement* child : children(e, c)) unknownChild(child, c, {}, "defaults");
     if (!kind_text) {
       report(c, "missing attribute 'kind' (muscle, tendon, ligament or cartilage)");
@@ -991,6 +998,7 @@ class Parser {
     KindDefaults& d = defaultsOf(*model, kind);
     d.stiffness_N_per_m = stiffness;
     d.damping_Ns_per_m = damping;
+    d.failure_load_N = failure_load;
   }
 
   Body parseBody(const XMLElement* e) {
@@ -1178,7 +1186,8 @@ class Parser {
     const Context c = contextOf(e);
     checkAttributes(
         e, c,
-        {"name", "kind", "slack_length", "stiffness", "damping", "max_isometric_force", "muscle"});
+        {"name", "kind", "slack_length", "stiffness", "damping", "max_isometric_force", "muscle",
+         "failure_load"});
     Wire wire;
     wire.where = locate(e);
     wire.name = attribute(e, "name");
@@ -1196,6 +1205,7 @@ class Parser {
     wire.stiffness_N_per_m = number(e, "stiffness", c);
     wire.damping_Ns_per_m = number(e, "damping", c);
     wire.max_isometric_force_N = number(e, "max_isometric_force", c);
+    wire.failure_load_N = number(e, "failure_load", c);
     for (const XMLElement* child : children(e, c)) {
       if (std::string(child->Name()) == "point")
         wire.points.push_back(parsePoint(
@@ -1208,7 +1218,8 @@ class Parser {
 
   Cartilage parseCartilage(const XMLElement* e, size_t index) {
     const Context c = contextOf(e);
-    checkAttributes(e, c, {"name", "stiffness", "damping", "contact_area", "rest_length"});
+    checkAttributes(e, c,
+                    {"name", "stiffness", "damping", "contact_area", "rest_length", "failure_load"});
     Cartilage cartilage;
     cartilage.where = locate(e);
     cartilage.name = attribute(e, "name");
@@ -1220,6 +1231,7 @@ class Parser {
     if (!e->Attribute("damping")) missing_damping_.push_back(index);
     cartilage.contact_area_m2 = requiredNumber(e, "contact_area", c, 1.0);
     cartilage.rest_length_m = number(e, "rest_length", c);
+    cartilage.failure_load_N = number(e, "failure_load", c);
     int count = 0;
     for (const XMLElement* child : children(e, c)) {
       if (std::string(child->Name()) != "point") {
@@ -1413,11 +1425,12 @@ class Writer {
     }
     for (int kind = 0; kind < 4; ++kind) {
       const KindDefaults& d = defaultsOf(m, kind);
-      if (!d.stiffness_N_per_m && !d.damping_Ns_per_m) continue;
+      if (!d.stiffness_N_per_m && !d.damping_Ns_per_m && !d.failure_load_N) continue;
       printer_.OpenElement("defaults");
       attr("kind", kDefaultKinds[kind]);
       optionalNumber("stiffness", d.stiffness_N_per_m);
       optionalNumber("damping", d.damping_Ns_per_m);
+      optionalNumber("failure_load", d.failure_load_N);
       printer_.CloseElement();
     }
     for (const Body& b : m.bodies) body(b);
@@ -1565,6 +1578,7 @@ class Writer {
     optionalNumber("stiffness", w.stiffness_N_per_m);
     optionalNumber("damping", w.damping_Ns_per_m);
     optionalNumber("max_isometric_force", w.max_isometric_force_N);
+    optionalNumber("failure_load", w.failure_load_N);
     if (!w.muscle.empty()) attr("muscle", w.muscle);
     for (const AttachmentPoint& p : w.points) point(p);
     printer_.CloseElement();
@@ -1577,6 +1591,7 @@ class Writer {
     attr("damping", exactNumber(c.damping_Ns_per_m));
     attr("contact_area", exactNumber(c.contact_area_m2));
     optionalNumber("rest_length", c.rest_length_m);
+    optionalNumber("failure_load", c.failure_load_N);
     point(c.a);
     point(c.b);
     printer_.CloseElement();

@@ -1,5 +1,5 @@
-// Tests of core/residual_rows.cpp: the six rows of every skeletal free joint, never a
-// virtual link's.
+// Tests of core/residual_rows.cpp: the six rows of every skeletal free joint (FreeJoints) or of
+// the free joint to ground only (Root), never a virtual link's.
 #include <somato/core/distribution/residual_rows.h>
 #include <somato/core/model/model_xml.h>
 
@@ -31,6 +31,43 @@ TEST(ResidualRows, FreeJointsOnly) {
   // A fixed-base arm (its virtual links have free mobilizers) has none.
   const Model arm = loadModel(test::modelPath("arm_biceps.xml"));
   EXPECT_TRUE(residualDofs(buildTopology(arm)).empty());
+}
+
+TEST(ResidualRows, RootIsOnlyTheFreeJointToGround) {
+  Model human = loadModel(test::modelPath("human53.xml"));
+  const Topology topo = buildTopology(human);
+  const int pelvis = topo.findLink("pelvis");
+  const int chest = topo.findLink("chest");
+  ASSERT_GE(pelvis, 0);
+  ASSERT_GE(chest, 0);
+  ASSERT_EQ(topo.links[pelvis].parent, -1);
+  ASSERT_EQ(topo.links[chest].type, JointType::Free);  // thorax: an interior free joint
+  std::vector<int> expected;
+  for (int i = 0; i < 6; ++i) expected.push_back(topo.links[pelvis].dof_offset + i);
+  EXPECT_EQ(residualDofs(topo, ResidualRows::Root), expected);
+  EXPECT_EQ(residualDofs(human, topo, ResidualRows::Root), expected);
+  // FreeJoints (the paper's rule) still holds both.
+  const std::vector<int> both = residualDofs(topo, ResidualRows::FreeJoints);
+  EXPECT_EQ(both.size(), 12u);
+  EXPECT_EQ(residualDofs(human, topo, ResidualRows::FreeJoints), both);
+  const Eigen::VectorXd a = distributedDofWeights(topo, ResidualRows::Root);
+  ASSERT_EQ(a.size(), topo.ndof);
+  EXPECT_EQ(a.sum(), topo.ndof - 6.0);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(a[topo.links[pelvis].dof_offset + i], 0.0);
+    EXPECT_EQ(a[topo.links[chest].dof_offset + i], 1.0);
+  }
+  // Default unchanged: FreeJoints.
+  EXPECT_EQ(residualDofs(topo), both);
+  // A fixed body (welded to ground): the weld carries the external wrench, no row is residual.
+  human.fixed_bodies.push_back(FixedBody{"head", {}});
+  EXPECT_TRUE(residualDofs(human, topo, ResidualRows::Root).empty());
+  EXPECT_EQ(distributedDofWeights(human, topo, ResidualRows::Root),
+            Eigen::VectorXd::Ones(topo.ndof));
+  EXPECT_EQ(residualDofs(human, topo, ResidualRows::FreeJoints), both);  // the paper's rule
+  // A fixed-base arm: its joint to ground is anatomical, not residual.
+  const Model arm = loadModel(test::modelPath("arm_biceps.xml"));
+  EXPECT_TRUE(residualDofs(buildTopology(arm), ResidualRows::Root).empty());
 }
 
 }  // namespace residual_rows_test

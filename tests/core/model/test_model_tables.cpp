@@ -96,6 +96,33 @@ TEST(ModelTables, DerivesMassesFramesFansForcesAndSlackLengths) {
   EXPECT_TRUE(validate(m).empty());
 }
 
+TEST(ModelTables, FailureLoadsOnRowsAndDefaults) {
+  const std::string dir = tables("tables_failure");
+  write(dir, "model.tsv",
+        "name mini\ndescription d\nmass_kg 80\nspecific_tension_Pa 500000\n"
+        "ligament_slack_ratio 1.1\ndefaults ligament stiffness=1e5 failure_N=900\n");
+  write(dir, "wires_a.tsv",
+        "muscle m_flexor_r parts=2 pcsa_cm2=6 failure_N=3000 trunk:0.05,0.4,0.1~0.05,0.4,0.2 "
+        "upper_r:0,-0.1,0\n"
+        "ligament lig_r failure_N=2160 upper_r:0,-0.28,0.04 lower_r:0,-0.02,0.03\n"
+        "ligament lig_plain_r upper_r:0,-0.28,0.05 lower_r:0,-0.02,0.04\n"
+        "cartilage c_mid k=1e5 area_m2=2e-4 failure_N=5e3 trunk:0,0.35,0.15 upper_r:0,0.03,-0.03\n");
+  const Model m = generateModelFromTables(dir);
+  EXPECT_EQ(m.ligament_defaults.failure_load_N, 900.0);
+  EXPECT_EQ(m.wires[m.findWire("m_flexor_1_r")].failure_load_N, 1500.0);  // shared by 2 parts
+  EXPECT_EQ(m.wires[m.findWire("lig_r")].failure_load_N, 2160.0);
+  EXPECT_EQ(m.wires[m.findWire("lig_l")].failure_load_N, 2160.0);  // mirrored
+  EXPECT_FALSE(m.wires[m.findWire("lig_plain_r")].failure_load_N);
+  EXPECT_EQ(m.cartilages[0].failure_load_N, 5e3);
+  write(dir, "header.txt", "  mini\n");
+  const Model again = parseModel(generateModelXml(dir), "mini.xml");
+  EXPECT_EQ(again.wires[again.findWire("lig_r")].failure_load_N, 2160.0);
+  EXPECT_EQ(again.ligament_defaults.failure_load_N, 900.0);
+  write(dir, "wires_a.tsv",
+        "ligament lig_r failure_N=strong upper_r:0,-0.28,0.04 lower_r:0,-0.02,0.03\n");
+  EXPECT_THROW(generateModelFromTables(dir), InputError);
+}
+
 TEST(ModelTables, XmlTextStartsWithTheHeaderCommentAndReadsBack) {
   const std::string dir = tables("tables_xml");
   write(dir, "header.txt", "  mini: where the numbers come from\n");

@@ -113,6 +113,7 @@ void expectSame(const AttachmentPoint& a, const AttachmentPoint& b, const std::s
 void expectSame(const KindDefaults& a, const KindDefaults& b, const std::string& what) {
   expectSame(a.stiffness_N_per_m, b.stiffness_N_per_m, what + ".stiffness");
   expectSame(a.damping_Ns_per_m, b.damping_Ns_per_m, what + ".damping");
+  expectSame(a.failure_load_N, b.failure_load_N, what + ".failure_load");
 }
 
 void expectSameModel(const Model& a, const Model& b) {
@@ -181,6 +182,7 @@ void expectSameModel(const Model& a, const Model& b) {
     expectSame(x.stiffness_N_per_m, y.stiffness_N_per_m, w + ".stiffness");
     expectSame(x.damping_Ns_per_m, y.damping_Ns_per_m, w + ".damping");
     expectSame(x.max_isometric_force_N, y.max_isometric_force_N, w + ".max_isometric_force");
+    expectSame(x.failure_load_N, y.failure_load_N, w + ".failure_load");
     ASSERT_EQ(x.points.size(), y.points.size()) << w;
     for (size_t k = 0; k < x.points.size(); ++k)
       expectSame(x.points[k], y.points[k], w + ".point " + std::to_string(k));
@@ -196,6 +198,7 @@ void expectSameModel(const Model& a, const Model& b) {
     expectSame(x.damping_Ns_per_m, y.damping_Ns_per_m, w + ".damping");
     expectSame(x.contact_area_m2, y.contact_area_m2, w + ".contact_area");
     expectSame(x.rest_length_m, y.rest_length_m, w + ".rest_length");
+    expectSame(x.failure_load_N, y.failure_load_N, w + ".failure_load");
   }
   ASSERT_EQ(a.fixed_bodies.size(), b.fixed_bodies.size());
   for (size_t i = 0; i < a.fixed_bodies.size(); ++i)
@@ -223,6 +226,8 @@ Model everyFeatureModel() {
   m.ligament_defaults.damping_Ns_per_m = 12.5;
   m.cartilage_defaults.stiffness_N_per_m = 3e6;
   m.cartilage_defaults.damping_Ns_per_m = 7.0;
+  m.ligament_defaults.failure_load_N = 1000.0 / 7.0;
+  m.cartilage_defaults.failure_load_N = 5.5e3;
 
   Body pelvis;
   pelvis.name = "pelvis";
@@ -338,6 +343,7 @@ Model everyFeatureModel() {
   rf.stiffness_N_per_m = 1.0 / 7.0;
   rf.damping_Ns_per_m = 0.0;
   rf.max_isometric_force_N = 1169;
+  rf.failure_load_N = 2104.2;
   m.wires.push_back(rf);
   Wire vas;  // every optional field empty
   vas.name = "vastus_r";
@@ -372,6 +378,7 @@ Model everyFeatureModel() {
   knee_cart.stiffness_N_per_m = 1e6;
   knee_cart.damping_Ns_per_m = 100;
   knee_cart.contact_area_m2 = 4e-4;
+  knee_cart.failure_load_N = 1e4 / 3.0;
   knee_cart.rest_length_m = 0.005;
   m.cartilages.push_back(knee_cart);
   Cartilage no_rest = knee_cart;
@@ -1293,6 +1300,47 @@ TEST(Defaults, Rules) {
   EXPECT_NE(d.message.find("kind 'ligament': damping must be >= 0"), std::string::npos);
   d = onlyProblem(model("<defaults kind=\"ligament\" slack=\"1\"/>"));
   EXPECT_NE(d.message.find("unknown attribute 'slack'"), std::string::npos);
+}
+
+TEST(FailureLoads, ReadOnWiresCartilagesAndDefaults) {
+  const std::string points = "<point body=\"a\" pos=\"0 0 0\"/><point body=\"b\" pos=\"0 1 0\"/>";
+  const Model m = parseModel(
+      model("<defaults kind=\"ligament\" failure_load=\"800\"/>"
+            "<wire name=\"w\" kind=\"ligament\" failure_load=\"2160\">" + points + "</wire>"
+            "<cartilage name=\"c\" stiffness=\"1\" contact_area=\"1e-3\" failure_load=\"5e3\">" +
+            points + "</cartilage>"));
+  EXPECT_EQ(m.ligament_defaults.failure_load_N, 800.0);
+  EXPECT_FALSE(m.muscle_defaults.failure_load_N);
+  EXPECT_EQ(m.wires[0].failure_load_N, 2160.0);
+  EXPECT_EQ(m.cartilages[0].failure_load_N, 5e3);
+  // Written back and read again: the same values.
+  const Model again = parseModel(writeModel(m));
+  EXPECT_EQ(again.ligament_defaults.failure_load_N, 800.0);
+  EXPECT_EQ(again.wires[0].failure_load_N, 2160.0);
+  EXPECT_EQ(again.cartilages[0].failure_load_N, 5e3);
+}
+
+TEST(FailureLoads, BadValuesNameTheLine) {
+  const std::string points = "<point body=\"a\" pos=\"0 0 0\"/><point body=\"b\" pos=\"0 1 0\"/>";
+  Diagnostic d = onlyProblem(
+      model("<wire name=\"w\" kind=\"ligament\" failure_load=\"0\">" + points + "</wire>"));
+  EXPECT_EQ(d.str(), "bad.xml:6: element 'wire' name='w': failure_load must be > 0 (is 0)");
+  d = onlyProblem(model("\n<cartilage name=\"c\" stiffness=\"1\" contact_area=\"1\" "
+                        "failure_load=\"-5\">" + points + "</cartilage>"));
+  EXPECT_EQ(d.str(),
+            "bad.xml:7: element 'cartilage' name='c': failure_load must be > 0 (is -5)");
+  d = onlyProblem(model("<defaults kind=\"tendon\" failure_load=\"strong\"/>"));
+  EXPECT_EQ(d.file, "bad.xml");
+  EXPECT_EQ(d.line, 6);
+  EXPECT_NE(d.message.find("attribute 'failure_load'"), std::string::npos) << d.str();
+  d = onlyProblem(model("<defaults kind=\"muscle\" failure_load=\"inf\"/>"));
+  EXPECT_EQ(d.line, 6);
+  EXPECT_NE(d.message.find("failure_load"), std::string::npos) << d.str();
+  d = onlyProblem(model("<wire name=\"w\" kind=\"muscle\" failure_load=\"1 2\">" + points +
+                        "</wire>"));
+  EXPECT_NE(d.message.find("attribute 'failure_load': '1 2' is not a single number"),
+            std::string::npos)
+      << d.str();
 }
 
 TEST(Markers, Rules) {

@@ -157,6 +157,8 @@ struct Wire {
   std::optional<double> stiffness_N_per_m;
   std::optional<double> damping_Ns_per_m;
   std::optional<double> max_isometric_force_N;  ///< muscles
+  /// Tension at which the tissue fails (N, > 0); empty: the kind default (failure_load.h).
+  std::optional<double> failure_load_N;
   std::string muscle;  ///< tendons: name of the muscle wire it is coupled to (may be empty)
   SourceLocation where;
 };
@@ -169,6 +171,9 @@ struct Cartilage {
   std::optional<double> rest_length_m;  ///< empty: distance at the default pose
   double damping_Ns_per_m = 0;
   double contact_area_m2 = 0;
+  /// Compressive force at which the joint fails (N, magnitude, > 0); empty: the cartilage
+  /// kind default (failure_load.h).
+  std::optional<double> failure_load_N;
   SourceLocation where;
 };
 
@@ -192,6 +197,7 @@ struct FixedBody {
 struct KindDefaults {
   std::optional<double> stiffness_N_per_m;
   std::optional<double> damping_Ns_per_m;
+  std::optional<double> failure_load_N;  ///< N, > 0 (failure_load.h)
 };
 
 /// The whole model. Element order is meaningful: wire rows of J follow `wires` then
