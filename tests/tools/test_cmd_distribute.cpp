@@ -84,6 +84,65 @@ TEST(CmdDistribute, CompareWritesBothAndMetricsAreConsistent) {
   EXPECT_NEAR(mean, Mlo.data.col(c).mean(), 1e-5 * Mlo.data.col(c).mean()) << s1;
 }
 
+TEST(CmdDistribute, PhysiologicalPresetIsTheDefault) {
+  const std::string dir = test::tempDir("cmd_distribute_phys");
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.3 --rate 100",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  const Table T = readSto(dir + "/d/tensions.sto"), M = readSto(dir + "/d/metrics.sto"),
+              R = readSto(dir + "/d/reserves.sto"), P = readSto(dir + "/d/pose.sto"),
+              tau = readSto(dir + "/d/tau.sto");
+  ASSERT_EQ(T.rows(), 31);
+  ASSERT_EQ(P.rows(), 31);
+  SomatoSystem sys(loadModel(arm()));
+  const Model& model = sys.model();
+  EXPECT_EQ(static_cast<int>(P.labels.size()), sys.topology().ncoord);
+  EXPECT_EQ(M.data.col(M.findColumn("status")).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LE(M.data.col(M.findColumn("max_activation")).maxCoeff(), 1 + 1e-9);
+  EXPECT_LE(M.data.col(M.findColumn("balance_rel")).maxCoeff(), 1e-8);
+  // Muscles within F_max in the file, and the reserves = tau + J^T T recomputed from the
+  // written pose and tensions on every distributed (here: every skeletal) DOF.
+  for (std::size_t i = 0; i < model.wires.size(); ++i)
+    if (model.wires[i].kind == WireKind::Muscle) {
+      EXPECT_LE(T.data.col(i).maxCoeff(), *model.wires[i].max_isometric_force_N * (1 + 1e-9));
+    }
+  StateWireKinematics kin(sys);
+  SimTK::State s = sys.makeDefaultState();
+  for (int f : {0, 15, 30}) {
+    sys.setCoordinates(s, P.data.row(f).transpose());
+    sys.system().realize(s, SimTK::Stage::Position);
+    kin.compute(s, false);
+    const Eigen::VectorXd r =
+        tau.data.row(f).transpose() + kin.data().J.transpose() * T.data.row(f).transpose();
+    for (std::size_t c = 0; c < R.labels.size(); ++c) {
+      const int j = sys.topology().findDof(R.labels[c]);
+      ASSERT_GE(j, 0) << R.labels[c];
+      EXPECT_NEAR(R.data(f, c), r[j], 1e-6 * (1 + tau.data.row(f).norm())) << R.labels[c];
+    }
+  }
+  const std::string summary = test::readFile(dir + "/d/summary.txt");
+  EXPECT_NE(summary.find("muscles above F_max: 0"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("reserves: RMS"), std::string::npos) << summary;
+  // The paper's options belong to the paper preset.
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --preset physiological --method lp --out " + dir + "/x",
+                      &out),
+            2);
+  EXPECT_NE(out.find("--preset paper"), std::string::npos) << out;
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --preset paper --reserve-torque 2 --out " + dir + "/x",
+                      &out),
+            2);
+}
+
 TEST(CmdDistribute, BadInputs) {
   const std::string dir = test::tempDir("cmd_distribute_bad");
   std::string out;

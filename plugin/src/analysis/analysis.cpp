@@ -286,6 +286,17 @@ Analysis::Analysis(const SomatoSystem& system, AnalysisOptions options)
     if (!isSupported(m.formulation, m.solver))
       throw std::invalid_argument(std::string("solver ") + toString(m.solver) +
                                   " does not implement " + toString(m.formulation));
+  buildProblem();
+  for (const DistributionMethod& m : d.methods) {
+    std::string why;
+    if (!isSupported(problem_, m.formulation, m.solver, &why))
+      throw std::invalid_argument(std::string("solver ") + toString(m.solver) + " cannot solve " +
+                                  toString(m.formulation) + " for this problem: " + why);
+  }
+}
+
+void Analysis::buildProblem() {
+  const DistributionSettings& d = options_.distribution;
   problem_ = makeDistributionProblem(system_.model(), d.default_max_force_N);
   problem_.w_LP = d.w_LP;
   problem_.w_QP = d.w_QP;

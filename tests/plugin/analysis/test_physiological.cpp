@@ -72,8 +72,9 @@ TEST(Physiological, ProblemOfHuman53) {
   for (int i = nw; i < nl; ++i) EXPECT_EQ(p.role[i], PathRole::Deviation);
   // Virtual-link rows are exact, the root's ignored, the others reserves.
   for (int j = 0; j < topo.ndof; ++j) {
-    if (topo.links[topo.dof_link[j]].is_virtual)
+    if (topo.links[topo.dof_link[j]].is_virtual) {
       EXPECT_EQ(p.a_tau[j], std::numeric_limits<double>::infinity());
+    }
   }
   for (int j : analysis.residualDofs()) EXPECT_EQ(p.a_tau[j], 0.0);
   // A non-criterion form is refused.
@@ -106,19 +107,25 @@ TEST(Physiological, FramesOfHuman53KeepEveryPromise) {
     const int nl = static_cast<int>(T.size());
     // Bounds and series ties.
     for (int i = 0; i < nl; ++i) {
-      if (p.kind[i] == PathKind::PullOnly) EXPECT_GE(T[i], -1e-9) << p.names[i];
+      if (p.kind[i] == PathKind::PullOnly) {
+        EXPECT_GE(T[i], -1e-9) << p.names[i];
+      }
       if (model.wires.size() > static_cast<std::size_t>(i) &&
-          model.wires[i].kind == WireKind::Muscle)
+          model.wires[i].kind == WireKind::Muscle) {
         EXPECT_LE(T[i], p.max_force_N[i] * (1 + 1e-9)) << p.names[i];
-      if (p.series_with[i] >= 0) EXPECT_DOUBLE_EQ(T[i], T[p.series_with[i]]) << p.names[i];
+      }
+      if (p.series_with[i] >= 0) {
+        EXPECT_DOUBLE_EQ(T[i], T[p.series_with[i]]) << p.names[i];
+      }
     }
     // Reserves are tau + J^T T on the distributed DOFs, and exactly 0 on the link rows.
     const Eigen::VectorXd r_true = f.tau_G + kd.J.transpose() * T;
     const double scale = f.tau_G.norm();
     for (int j = 0; j < topo.ndof; ++j) {
       EXPECT_NEAR(d.residual[j], r_true[j], 1e-8 * scale) << topo.dof_names[j];
-      if (topo.links[topo.dof_link[j]].is_virtual)
+      if (topo.links[topo.dof_link[j]].is_virtual) {
         EXPECT_LE(std::abs(r_true[j]), 1e-8 * scale) << topo.dof_names[j];
+      }
     }
     EXPECT_LE(f.checks[0].balance_rel, 1e-8);
     // The objective with nominal tensions from the path law, recomputed here.

@@ -352,6 +352,7 @@ class Analysis {
   AnalysisResult run(const std::string& motion_path, const FrameCallback& per_frame = {}) const;
 
  private:
+  void buildProblem();
   void gatherLoads(AnalysisInput& input) const;
   void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
                          const DistributionResult& d, DistributionChecks& c) const;
