@@ -60,7 +60,8 @@ bool isSupported(DistributionFormulation f, DistributionSolver s) {
     case DistributionSolver::NLopt:
       return f == F::WeightedSquares || f == F::WeightedCubes || f == F::MinMax;
     case DistributionSolver::ActiveSet:
-      return f == F::RelaxedQP || f == F::WeightedSquares;
+      return f == F::RelaxedQP || f == F::WeightedSquares || f == F::WeightedCubes ||
+             f == F::MinMax;
   }
   return false;
 }

@@ -206,6 +206,12 @@ class SparseLdl {
         ok = false;
         continue;
       }
+      // a downdate that cancels a pivot to below 1e-8 of itself (the last free path of a hard
+      // row) loses its digits: refactorise instead
+      if (a_new < 1e-8 * alpha) {
+        ok = false;
+        continue;
+      }
       const double gamma = sigma * p / (a_new * D_[j]);
       D_[j] *= a_new / alpha;
       alpha = a_new;
@@ -235,6 +241,8 @@ class ActiveSetBackend : public Backend {
     free_.clear();
     have_factor_ = false;
     y_prev_.resize(0);
+    mult_prev_.resize(0);
+    s_prev_ = -1;
   }
 
   BackendResult solve(const FrameProblem& p, Eigen::VectorXd& T) override {
@@ -243,78 +251,194 @@ class ActiveSetBackend : public Backend {
     nl_ = p.nl();
     ng_ = p.ng();
     if (!samePattern(*p.J)) buildPattern(*p.J);
-    leastSquaresForm(f_, p, h_, c_, w_);
-    hinv_ = h_.cwiseInverse();
-    Dinv_.resize(ng_);
-    for (int j = 0; j < ng_; ++j) {
-      const double wb = w_ * (*p.a_tau)[j];
-      Dinv_[j] = wb > 1e-100 ? 1 / wb : 1e100;
+    if (static_cast<int>(free_.size()) != nl_) {
+      free_.assign(nl_, 1);
+      atup_.assign(nl_, 0);
     }
-    if (static_cast<int>(free_.size()) != nl_) free_.assign(nl_, 1);
     q_.resize(nl_);
-    tmp_l_.resize(nl_);
-    const auto& pull = *p.pull;
-    for (int i = 0; i < nl_; ++i)
-      if (!pull[i]) free_[i] = 1;
-    // New J: factorise once at the frame's first solve. A stale factor from the previous frame
-    // is a poor preconditioner when w |J|^2 / h is large (measured: CG stalls near 1e-7), while
-    // within the frame the active-set changes are low-rank and CG on the current factor
-    // converges in a few iterations.
+    lo0_.resize(nl_);
+    for (int i = 0; i < nl_; ++i) lo0_[i] = lowerBound(p, i);
+    up0_ = *p.upper;
+    // New J: factorise once at the frame's first solve (a stale factor is a poor start).
     have_factor_ = false;
     factor_current_ = false;
     solves_ = 0;
-
     extended_ = false;
-    for (int attempt = 0; attempt < 2; ++attempt) {
-      bool converged = false;
-      if (!activeSet(T, out, converged)) return out;
-      out.iterations = solves_;
-      if (!converged) {
-        out.status.code = StatusCode::IterationLimit;
-        out.status.message =
-            "active set: no convergence after " + std::to_string(solves_) + " solves";
-        free_.clear();
-        return out;
-      }
-      for (int i = 0; i < nl_; ++i)
-        if (pull[i] && T[i] < 0) T[i] = 0;
-      // own acceptance test on the natural KKT residual; a stale preconditioner that left
-      // the answer short is replaced by a fresh factorisation and the frame solved again.
-      if (kktResidual(T) <= std::max(1e-12, 10 * opt_.tolerance) || attempt == 1) break;
-      have_factor_ = false;
-      extended_ = true;
-      ++accept_fail_;
+    bool ok = false;
+    if (f_ == DF::RelaxedQP || f_ == DF::WeightedSquares) {
+      leastSquaresForm(f_, p, h_, c_, w_);
+      lo_ = lo0_;
+      up_ = up0_;
+      setWeights();
+      ok = boxQP(T, out, true);
+    } else if (f_ == DF::WeightedCubes) {
+      w_ = p.w_residual;
+      setWeights();
+      ok = newtonCubes(T, out);
+    } else {
+      w_ = p.w_residual;
+      setWeights();
+      ok = minMax(T, out);
     }
-    out.status.code = StatusCode::Ok;
+    out.iterations = solves_;
+    if (!ok) return out;
+    if (p.has_hard) {
+      out.row_multiplier.setZero(ng_);
+      for (int j = 0; j < ng_; ++j)
+        if ((*p.hard)[j]) out.row_multiplier[j] = 2 * mult_[j];
+    }
     return out;
   }
 
  private:
-  // counters over the distributor's life (for tuning; not reported): rank updates, refactor-
-  // isations forced by too many changes or a failed downdate, rejected solves
-  long cg_total_ = 0, cg_fail_ = 0, accept_fail_ = 0, solves_total_ = 0, refine_total_ = 0;
-  int pdas_total_ = 0;
+  // ---- the box-constrained least-squares QP -------------------------------------------------
+  //   min sum h_i (T_i - c_i)^2 + sum_j Wd_j (r_j + e_j)^2,  lo <= T <= up,
+  // Wd = w a_tau (penalised), 0 (ignored: Dinv = 1e100), 1 / delta_j (hard rows; e the shift
+  // of the method of multipliers that drives r_j to 0).
+
+  /// Row weights of the frame (after w_ is set): Dinv = 1 / Wd, hard rows delta_j.
+  void setWeights() {
+    const auto& hard = *p_->hard;
+    Dinv_.resize(ng_);
+    Wd_.resize(ng_);
+    e_.setZero(ng_);
+    for (int j = 0; j < ng_; ++j) {
+      const double wb = w_ * (*p_->a_tau)[j];
+      Dinv_[j] = wb > 1e-100 ? 1 / wb : 1e100;
+      Wd_[j] = wb;
+    }
+    if (!p_->has_hard) return;
+    // delta_j = kHardRegularisation x (the row's scale sum_i J_ij^2 / h_i, all paths free):
+    // the hard row is a penalty 1 / delta_j, whose shift e is updated until r_j = 0
+    // (augmented Lagrangian); a hard row without free paths keeps M positive definite.
+    const Eigen::VectorXd hs = hScale();
+    const double* jv = p_->J->valuePtr();
+    Eigen::VectorXd S = Eigen::VectorXd::Zero(ng_);
+    for (int i = 0; i < nl_; ++i)
+      for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
+        S[pat_inner_[a]] += jv[a] * jv[a] / hs[i];
+    const double Smax = std::max(1e-300, S.maxCoeff());
+    for (int j = 0; j < ng_; ++j)
+      if (hard[j]) {
+        Dinv_[j] = kHardRegularisation * std::max(S[j], 1e-12 * Smax);
+        Wd_[j] = 1 / Dinv_[j];
+        // warm start: the previous frame's multiplier y_j = Wd_j (r_j + e_j)
+        if (mult_prev_.size() == ng_) e_[j] = Dinv_[j] * mult_prev_[j];
+      }
+  }
+  /// h of the frame's first QP (for the hard-row scale): the criterion's curvature.
+  Eigen::VectorXd hScale() const {
+    Eigen::VectorXd hs(nl_);
+    for (int i = 0; i < nl_; ++i) {
+      const double F = (*p_->F_max)[i], a = (*p_->a_f)[i];
+      if (f_ == DF::RelaxedQP)
+        hs[i] = a;
+      else if (f_ == DF::MinMax && (*p_->criterion)[i])
+        hs[i] = p_->minmax_quadratic / (F * F);
+      else
+        hs[i] = a / (F * F);
+    }
+    return hs;
+  }
+
+  /// Fixed value of a bound path.
+  double boundValue(int i) const { return atup_[i] ? up_[i] : lo_[i]; }
+  bool pinned(int i) const { return !(lo_[i] < up_[i]); }  // lo == up: never free
+
+  /// Brings the state in line with the bounds (a free path stays free; a bound path moves with
+  /// its bound; pinned paths fixed).
+  void normaliseState() {
+    for (int i = 0; i < nl_; ++i) {
+      if (pinned(i)) {
+        free_[i] = 0;
+        atup_[i] = 0;
+      } else if (!free_[i]) {
+        if (atup_[i] && !std::isfinite(up_[i])) free_[i] = 1;
+        if (!atup_[i] && !std::isfinite(lo_[i])) free_[i] = 1;
+      }
+      if (free_[i]) atup_[i] = 0;
+    }
+  }
+
+  /// Solves the box QP for the current h_, c_, lo_, up_, warm-started from the state; the hard
+  /// rows by shifted-penalty (augmented Lagrangian) passes. T = the solution. `accept`: own KKT
+  /// test and a long-double retry (the final QP of a frame).
+  bool boxQP(Eigen::VectorXd& T, BackendResult& out, bool accept) {
+    hinv_ = h_.cwiseInverse();
+    normaliseState();
+    double last_hard = HUGE_VAL;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      for (int al = 0; al < kMaxMultiplierPasses; ++al) {
+        bool converged = false;
+        if (!activeSet(T, out, converged)) return false;
+        if (!converged) {
+          out.status.code = StatusCode::IterationLimit;
+          out.status.message =
+              "active set: no convergence after " + std::to_string(solves_) + " solves";
+          free_.clear();
+          return false;
+        }
+        if (!p_->has_hard) break;
+        // r (without the shift) on the hard rows; e += r
+        residual(T, r_);
+        double worst = 0, tscale = 1 + p_->tau->cwiseAbs().maxCoeff();
+        for (int j = 0; j < ng_; ++j)
+          if ((*p_->hard)[j]) worst = std::max(worst, std::abs(r_[j]));
+        if (worst <= 1e-13 * tscale || worst > 0.5 * last_hard) break;  // met, or infeasible
+        last_hard = worst;
+        for (int j = 0; j < ng_; ++j)
+          if ((*p_->hard)[j]) e_[j] += r_[j];
+      }
+      // multipliers of the frame: y = Wd (r + e)
+      residual(T, r_);
+      mult_.resize(ng_);
+      for (int j = 0; j < ng_; ++j) mult_[j] = Wd_[j] * (r_[j] + e_[j]);
+      if (!accept) break;
+      if (kktResidual(T) <= std::max(1e-12, 10 * opt_.tolerance) || attempt == 1) break;
+      have_factor_ = false;
+      extended_ = true;
+    }
+    mult_prev_ = mult_;
+    out.status.code = StatusCode::Ok;
+    return true;
+  }
+
+  /// r = tau + J^T T (no shift).
+  void residual(const Eigen::VectorXd& T, Eigen::VectorXd& r) const {
+    const double* jv = p_->J->valuePtr();
+    r = *p_->tau;
+    for (int i = 0; i < nl_; ++i)
+      if (T[i] != 0)
+        for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) r[pat_inner_[a]] += jv[a] * T[i];
+  }
+
   /// PDAS, then the primal fall-back. Returns false on a numerical failure (out filled).
   bool activeSet(Eigen::VectorXd& T, BackendResult& out, bool& converged) {
-    const auto& pull = *p_->pull;
     converged = false;
     const int pdas_limit = 30;
     for (int it = 0; it < pdas_limit && solves_ < opt_.max_iterations; ++it) {
       if (!solveFree(T, out)) return false;
-      ++pdas_total_;
       gradientHalf(T, q_);
-      // a negative tension is fixed at once (no tolerance: clamping a tiny negative free T
-      // later would break stationarity by H_ii |T_i|); a bound is released only for a clearly
-      // negative multiplier, so degenerate paths (T = 0 and gradient 0) cannot cycle.
+      // a bound violation is fixed at once (no tolerance: clamping a small violation later
+      // would break stationarity by H_ii |dT_i|); a bound is released only for a clearly
+      // wrong-signed multiplier, so degenerate paths cannot cycle.
       const double sG = 1e-13 * gradScale();
       int changes = 0;
       for (int i = 0; i < nl_; ++i) {
-        if (!pull[i]) continue;
-        if (free_[i] && T[i] < 0) {
-          free_[i] = 0;
-          ++changes;
-        } else if (!free_[i] && q_[i] < -sG) {
+        if (pinned(i)) continue;
+        if (free_[i]) {
+          if (T[i] < lo_[i]) {
+            free_[i] = 0;
+            atup_[i] = 0;
+            ++changes;
+          } else if (T[i] > up_[i]) {
+            free_[i] = 0;
+            atup_[i] = 1;
+            ++changes;
+          }
+        } else if (atup_[i] ? q_[i] > sG : q_[i] < -sG) {
           free_[i] = 1;
+          atup_[i] = 0;
           ++changes;
         }
       }
@@ -326,34 +450,55 @@ class ActiveSetBackend : public Backend {
     }
     // monotone primal active set from the feasible projection
     factor_current_ = false;
-    for (int i = 0; i < nl_; ++i)
-      if (pull[i]) {
-        if (T[i] <= 0) {
-          T[i] = 0;
-          free_[i] = 0;
-        } else
-          free_[i] = 1;
+    for (int i = 0; i < nl_; ++i) {
+      if (pinned(i)) {
+        T[i] = lo_[i];
+        continue;
       }
+      if (T[i] <= lo_[i]) {
+        T[i] = lo_[i];
+        free_[i] = 0;
+        atup_[i] = 0;
+      } else if (T[i] >= up_[i]) {
+        T[i] = up_[i];
+        free_[i] = 0;
+        atup_[i] = 1;
+      } else {
+        free_[i] = 1;
+        atup_[i] = 0;
+      }
+    }
     x_ = T;
     while (solves_ < opt_.max_iterations) {
       if (!solveFree(T, out)) return false;  // T = solution on the free set
       double alpha = 1;
       int block = -1;
-      for (int i = 0; i < nl_; ++i)
-        if (pull[i] && free_[i] && T[i] < 0) {
-          const double a = x_[i] / (x_[i] - T[i]);
-          if (a < alpha) {
-            alpha = a;
-            block = i;
-          }
+      for (int i = 0; i < nl_; ++i) {
+        if (!free_[i]) continue;
+        double a = 1;
+        if (T[i] < lo_[i])
+          a = (x_[i] - lo_[i]) / (x_[i] - T[i]);
+        else if (T[i] > up_[i])
+          a = (up_[i] - x_[i]) / (T[i] - x_[i]);
+        if (a < alpha) {
+          alpha = a;
+          block = i;
         }
+      }
       if (block >= 0) {
         x_ += alpha * (T - x_);
-        for (int i = 0; i < nl_; ++i)
-          if (pull[i] && free_[i] && (x_[i] <= 0 || i == block)) {
-            x_[i] = 0;
+        for (int i = 0; i < nl_; ++i) {
+          if (!free_[i]) continue;
+          if (x_[i] <= lo_[i] || (i == block && T[i] < lo_[i])) {
+            x_[i] = lo_[i];
             free_[i] = 0;
+            atup_[i] = 0;
+          } else if (x_[i] >= up_[i] || (i == block && T[i] > up_[i])) {
+            x_[i] = up_[i];
+            free_[i] = 0;
+            atup_[i] = 1;
           }
+        }
         factor_current_ = false;
         continue;
       }
@@ -361,17 +506,21 @@ class ActiveSetBackend : public Backend {
       gradientHalf(T, q_);
       const double sG = 1e-13 * gradScale();
       int worst = -1;
-      double most = -sG;
-      for (int i = 0; i < nl_; ++i)
-        if (pull[i] && !free_[i] && q_[i] < most) {
-          most = q_[i];
+      double most = sG;
+      for (int i = 0; i < nl_; ++i) {
+        if (free_[i] || pinned(i)) continue;
+        const double v = atup_[i] ? q_[i] : -q_[i];
+        if (v > most) {
+          most = v;
           worst = i;
         }
+      }
       if (worst < 0) {
         converged = true;
         return true;
       }
       free_[worst] = 1;
+      atup_[worst] = 0;
       factor_current_ = false;
     }
     T = x_;
@@ -483,7 +632,6 @@ class ActiveSetBackend : public Backend {
     // ~N_G^3/3; sparse: an update touches one elimination-tree path)
     const int kMaxUpdates = sparse_ ? 64 : 24;
     ++solves_;
-    ++solves_total_;
     if (!have_factor_ && !factorise(out)) return false;
     if (!factor_current_) {
       int changed = 0;
@@ -524,15 +672,18 @@ class ActiveSetBackend : public Backend {
     return true;
   }
 
-  /// Solves the equality-constrained problem on the free set into T (T_A = 0).
+
+  /// Solves the equality-constrained problem on the free set into T (bound paths at their
+  /// bound values).
   bool solveFree(Eigen::VectorXd& T, BackendResult& out) {
     const double* jv = p_->J->valuePtr();
-    // rhs = tau + J_F^T c_F
-    rhs_ = *p_->tau;
-    for (int i = 0; i < nl_; ++i)
-      if (free_[i] && c_[i] != 0)
-        for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
-          rhs_[pat_inner_[a]] += jv[a] * c_[i];
+    // rhs = tau + e + J_A^T T_A + J_F^T c_F
+    rhs_ = *p_->tau + e_;
+    for (int i = 0; i < nl_; ++i) {
+      const double v = free_[i] ? c_[i] : boundValue(i);
+      if (v != 0)
+        for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) rhs_[pat_inner_[a]] += jv[a] * v;
+    }
     if (y_prev_.size() == ng_)
       y_ = y_prev_;
     else
@@ -541,14 +692,14 @@ class ActiveSetBackend : public Backend {
     y_prev_ = y_;
     for (int i = 0; i < nl_; ++i) {
       if (!free_[i]) {
-        T[i] = 0;
+        T[i] = boundValue(i);
         continue;
       }
       double jy = 0;
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) jy += jv[a] * y_[pat_inner_[a]];
       T[i] = c_[i] - hinv_[i] * jy;
     }
-    // iterative refinement of  h_F (T_F - c_F) + w J_F B r = 0  (long-double residual):
+    // iterative refinement of  h_F (T_F - c_F) + J_F Wd (r + e) = 0  :
     // dT_F = -(H + J_F W J_F^T)^-1 q_F = -(u - H^-1 J_F M^-1 J_F^T u),  u = H^-1 q_F
     // Stops at 1e-12 of the gradient scale, or when a pass gains less than 2x (the floor set
     // by T's own rounding, about eps H_ii |T_i|).
@@ -560,7 +711,6 @@ class ActiveSetBackend : public Backend {
         if (free_[i]) worst = std::max(worst, std::abs(q_[i]));
       if (worst <= 1e-12 * gradScale() || worst > 0.5 * last) break;
       last = worst;
-      ++refine_total_;
       rhs_.setZero();
       for (int i = 0; i < nl_; ++i) {
         if (!free_[i]) continue;
@@ -579,7 +729,7 @@ class ActiveSetBackend : public Backend {
     return true;
   }
 
-  /// q = gradient / 2 = h (T - c) + w J B r, r = tau + J^T T; also keeps its scale terms.
+  /// q = gradient / 2 = h (T - c) + J Wd (r + e), r = tau + J^T T; also keeps its scale terms.
   /// r is a small difference of large torques; its rounding in double is within the KKT
   /// measure's scale (which holds the terms summed), so the refinement runs in double. If a
   /// frame is not accepted, it is redone with r and J B r accumulated in long double
@@ -600,7 +750,7 @@ class ActiveSetBackend : public Backend {
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) r[pat_inner_[a]] += jv[a] * t;
     }
     for (int j = 0; j < ng_; ++j)
-      r[j] = (r[j] + (*p_->tau)[j]) * (static_cast<A>(w_) * (*p_->a_tau)[j]);
+      r[j] = (r[j] + (*p_->tau)[j] + static_cast<A>(e_[j])) * static_cast<A>(Wd_[j]);
     scale_res_ = 0;
     scale_dev_ = 0;
     for (int i = 0; i < nl_; ++i) {
@@ -614,10 +764,8 @@ class ActiveSetBackend : public Backend {
   }
   double gradScale() const { return std::max({1.0, scale_res_, scale_dev_}); }
 
-  /// Natural KKT residual |min(H_ii T_i, g_i)| (pull) / |g_i| (free), relative to gradScale;
-  /// H_ii = h_i + w sum_j b_j J_ij^2 (everything halved like q).
-  /// The scale also holds the magnitude of the terms summed in w J B (tau + J^T T), whose
-  /// rounding (about eps H_ii |T_i|) bounds any attainable stationarity.
+  /// Natural KKT residual of the current QP (two-sided bounds), relative to gradScale and the
+  /// terms summed in Wd (tau + J^T T), whose rounding bounds attainable stationarity.
   double kktResidual(const Eigen::VectorXd& T) {
     gradientHalf(T, q_);
     const double* jv = p_->J->valuePtr();
@@ -629,23 +777,228 @@ class ActiveSetBackend : public Backend {
     for (int i = 0; i < nl_; ++i) {
       double t = 0;
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
-        t += std::abs(jv[a]) * (*p_->a_tau)[pat_inner_[a]] * cg_r_[pat_inner_[a]];
-      terms = std::max(terms, w_ * t);
+        if (!(*p_->hard)[pat_inner_[a]]) t += std::abs(jv[a]) * Wd_[pat_inner_[a]] * cg_r_[pat_inner_[a]];
+      terms = std::max(terms, t);
     }
     double worst = 0;
     for (int i = 0; i < nl_; ++i) {
-      if (!(*p_->pull)[i]) {
-        worst = std::max(worst, std::abs(q_[i]));
-        continue;
-      }
       double hii = h_[i];
       for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a)
-        hii += w_ * (*p_->a_tau)[pat_inner_[a]] * jv[a] * jv[a];
-      const double e = std::abs(std::min(hii * T[i], q_[i]));
+        if (!(*p_->hard)[pat_inner_[a]]) hii += Wd_[pat_inner_[a]] * jv[a] * jv[a];
+      const double g = q_[i];
+      double e = g > 0 ? std::min(g, hii * std::max(0.0, T[i] - lo_[i]))
+                       : std::min(-g, hii * std::max(0.0, up_[i] - T[i]));
       worst = std::max(worst, e);
     }
     return worst / terms;
   }
+
+  // ---- WeightedCubes: Newton outer iterations ----------------------------------------------
+  /// min sum_C a |x|^3 + sum_D a x^2 + w sum b r^2 on the box. Each iteration minimises the
+  /// second-order model (exact in the quadratic parts; curvature of |x|^3 floored at
+  /// 6 a kCubeFloor / F^2) with the box QP warm-started from the last free set, then a
+  /// backtracking (Armijo) line search on the true objective. Converged when a full step
+  /// changes no activation x by more than kNewtonStep.
+  double cubesObjective(const Eigen::VectorXd& T) {
+    residual(T, r_);
+    double v = 0;
+    for (int j = 0; j < ng_; ++j) v += Wd_[j] * r_[j] * r_[j] * !(*p_->hard)[j];
+    for (int i = 0; i < nl_; ++i) {
+      const double x = (T[i] - (*p_->T_s)[i]) / (*p_->F_max)[i], a = (*p_->a_f)[i];
+      v += (*p_->criterion)[i] ? a * std::abs(x) * x * x : a * x * x;
+    }
+    return v;
+  }
+  bool newtonCubes(Eigen::VectorXd& T, BackendResult& out) {
+    const auto& Ts = *p_->T_s;
+    const auto& F = *p_->F_max;
+    const auto& af = *p_->a_f;
+    const auto& crit = *p_->criterion;
+    lo_ = lo0_;
+    up_ = up0_;
+    h_.resize(nl_);
+    c_.resize(nl_);
+    for (int i = 0; i < nl_; ++i) T[i] = std::min(std::max(T[i], lo_[i]), up_[i]);
+    Eigen::VectorXd Tq(nl_), d(nl_);
+    double fT = HUGE_VAL;
+    for (int k = 0; k < kMaxNewton; ++k) {
+      for (int i = 0; i < nl_; ++i) {
+        const double F2 = F[i] * F[i];
+        if (!crit[i]) {
+          h_[i] = af[i] / F2;
+          c_[i] = Ts[i];
+          continue;
+        }
+        const double x = (T[i] - Ts[i]) / F[i];
+        const double d1 = 3 * af[i] * x * std::abs(x) / F[i];
+        const double d2 = 6 * af[i] * std::max(std::abs(x), kCubeFloor) / F2;
+        h_[i] = 0.5 * d2;
+        c_[i] = T[i] - d1 / d2;
+      }
+      have_factor_ = false;
+      factor_current_ = false;
+      Tq = T;
+      if (!boxQP(Tq, out, false)) return false;
+      d = Tq - T;
+      double alpha = 1;
+      if (k > 0) {  // the first step reaches the hard rows' balance: always taken
+        // Armijo on the true objective (the model is exact on the quadratic parts)
+        residual(T, r_);
+        double slope = 0;
+        const double* jv = p_->J->valuePtr();
+        for (int i = 0; i < nl_; ++i) {
+          if (d[i] == 0) continue;
+          const double x = (T[i] - Ts[i]) / F[i];
+          double g = crit[i] ? 3 * af[i] * x * std::abs(x) / F[i] : 2 * af[i] * x / F[i];
+          for (int a = pat_outer_[i]; a < pat_outer_[i + 1]; ++a) {
+            const int j = pat_inner_[a];
+            if (!(*p_->hard)[j]) g += 2 * Wd_[j] * jv[a] * r_[j];
+          }
+          slope += g * d[i];
+        }
+        for (int ls = 0; ls < 30; ++ls) {
+          const double fn = cubesObjective(T + alpha * d);
+          if (fn <= fT + 1e-4 * alpha * std::min(0.0, slope) + 1e-15 * std::abs(fT)) {
+            fT = fn;
+            break;
+          }
+          alpha *= 0.5;
+        }
+      }
+      T += alpha * d;
+      if (k == 0) fT = cubesObjective(T);
+      double step = 0;
+      for (int i = 0; i < nl_; ++i) step = std::max(step, std::abs(d[i]) / F[i]);
+      if (alpha == 1 && step <= kNewtonStep) {
+        // final pass: the QP of the converged model (exact stationarity in it) is the answer
+        T = Tq;
+        out.status.code = StatusCode::Ok;
+        newton_last_ = k + 1;
+        return true;
+      }
+    }
+    out.status.code = StatusCode::IterationLimit;
+    out.status.message = "active set (weighted cubes): Newton did not converge in " +
+                         std::to_string(kMaxNewton) + " iterations";
+    free_.clear();
+    return false;
+  }
+
+  // ---- MinMax: 1-D convex search on s -------------------------------------------------------
+  /// phi(s) = s + Q(s), Q(s) = min of eps sum_C x^2 + sum_D a x^2 + w sum b r^2 over the box
+  /// with |x_i| <= s on criterion paths: convex, C^1, phi'(s) = 1 - sum of the s-bound
+  /// multipliers (F_i |g_i| of the criterion paths held by s). The root of phi' (monotone,
+  /// piecewise linear) is bracketed from the previous frame's s and found by Illinois
+  /// regula falsi; each Q(s) is the warm-started box QP (same h: the factor is kept and updated).
+  void setMinMaxBox(double s) {
+    const auto& Ts = *p_->T_s;
+    const auto& F = *p_->F_max;
+    for (int i = 0; i < nl_; ++i) {
+      if (!(*p_->criterion)[i]) continue;
+      lo_[i] = std::max(lo0_[i], Ts[i] - s * F[i]);
+      up_[i] = std::min(up0_[i], Ts[i] + s * F[i]);
+      if (up_[i] < lo_[i]) up_[i] = lo_[i];
+    }
+  }
+  /// phi'(s) at the QP solution T of box(s).
+  double minMaxSlope(double s, Eigen::VectorXd& T, BackendResult& out, bool& ok) {
+    setMinMaxBox(s);
+    ok = boxQP(T, out, false);
+    if (!ok) return 0;
+    gradientHalf(T, q_);
+    const auto& Ts = *p_->T_s;
+    const auto& F = *p_->F_max;
+    double mu = 0;
+    for (int i = 0; i < nl_; ++i) {
+      if (!(*p_->criterion)[i] || free_[i]) continue;
+      const double g = 2 * q_[i];
+      if (atup_[i] && up_[i] <= Ts[i] + s * F[i] && up_[i] < up0_[i]) mu += std::max(0.0, -g) * F[i];
+      if (!atup_[i] && lo_[i] >= Ts[i] - s * F[i] && lo_[i] > lo0_[i]) mu += std::max(0.0, g) * F[i];
+    }
+    return 1 - mu;
+  }
+  bool minMax(Eigen::VectorXd& T, BackendResult& out) {
+    const auto& Ts = *p_->T_s;
+    const auto& F = *p_->F_max;
+    h_ = hScale();
+    c_ = Ts;
+    lo_ = lo0_;
+    up_ = up0_;
+    double s_min = 0, s_warm = 0;
+    for (int i = 0; i < nl_; ++i)
+      if ((*p_->criterion)[i]) {
+        s_min = std::max({s_min, (lo0_[i] - Ts[i]) / F[i], (Ts[i] - up0_[i]) / F[i]});
+        s_warm = std::max(s_warm, std::abs(T[i] - Ts[i]) / F[i]);
+      }
+    double s = s_prev_ > 0 ? s_prev_ : (s_warm > 0 ? s_warm : 0.1);
+    s = std::max(s, s_min);
+    bool ok = true;
+    int evals = 0;
+    double d = minMaxSlope(s, T, out, ok);
+    ++evals;
+    if (!ok) return false;
+    const double tol = kMinMaxSlope;
+    double sa = s, da = d, sb = s, db = d;
+    Eigen::VectorXd Ta = T, Tb = T;
+    // bracket
+    while (std::abs(d) > tol && evals < kMaxMinMax) {
+      if (d < 0) {
+        sa = s, da = d, Ta = T;
+        if (db > 0) break;
+        s = 2 * s + 1e-3;
+      } else {
+        sb = s, db = d, Tb = T;
+        if (da < 0) break;
+        if (s <= s_min) break;  // phi' >= 0 at the smallest admissible s: the optimum
+        s = std::max(s_min, 0.5 * s);
+      }
+      d = minMaxSlope(s, T, out, ok);
+      ++evals;
+      if (!ok) return false;
+    }
+    if (d < 0) sa = s, da = d, Ta = T;
+    if (d >= 0) sb = s, db = d, Tb = T;
+    int side = 0;
+    while (std::abs(d) > tol && da < 0 && db > 0 && sb - sa > 1e-14 * (1 + sb) &&
+           evals < kMaxMinMax) {
+      s = sb - db * (sb - sa) / (db - da);
+      if (!(s > sa && s < sb)) s = 0.5 * (sa + sb);
+      T = da < -db ? Tb : Ta;
+      d = minMaxSlope(s, T, out, ok);
+      ++evals;
+      if (!ok) return false;
+      if (d < 0) {
+        sa = s, da = d;
+        if (side == -1) db *= 0.5;  // Illinois
+        side = -1;
+      } else {
+        sb = s, db = d;
+        if (side == 1) da *= 0.5;
+        side = 1;
+      }
+    }
+    minmax_last_ = evals;
+    const bool converged = std::abs(d) <= tol || sb - sa <= 1e-14 * (1 + sb) ||
+                           (s <= s_min && d >= 0);
+    if (!converged) {
+      out.status.code = StatusCode::IterationLimit;
+      out.status.message = "active set (min-max): search on s stopped after " +
+                           std::to_string(evals) + " QPs with phi'(s) = " + std::to_string(d);
+      s_prev_ = -1;
+      return true;  // T = last iterate (finite)
+    }
+    s_prev_ = s;
+    out.status.code = StatusCode::Ok;
+    return true;
+  }
+
+  static constexpr double kHardRegularisation = 1e-9;
+  static constexpr int kMaxMultiplierPasses = 20;
+  static constexpr double kCubeFloor = 1e-4;
+  static constexpr double kNewtonStep = 1e-10;
+  static constexpr int kMaxNewton = 60;
+  static constexpr double kMinMaxSlope = 1e-10;
+  static constexpr int kMaxMinMax = 80;
 
   DF f_;
   DistributionOptions opt_;
@@ -662,20 +1015,23 @@ class ActiveSetBackend : public Backend {
   std::vector<int> mslot_start_, mslot_, dslot_;  ///< per path: slots of its pairs in M
   std::vector<double> upd_val_;
   bool have_factor_ = false, factor_current_ = false;
-  int solves_ = 0;
-  long factorisations_total_ = 0;
+  int solves_ = 0, newton_last_ = 0, minmax_last_ = 0;
+  long factorisations_total_ = 0, cg_total_ = 0, cg_fail_ = 0;
   // per frame
-  Eigen::VectorXd h_, hinv_, c_, Dinv_, rhs_, y_, y_prev_, dy_, q_, x_, tmp_l_;
+  Eigen::VectorXd h_, hinv_, c_, Dinv_, Wd_, e_, rhs_, y_, y_prev_, dy_, q_, x_, r_;
+  Eigen::VectorXd lo0_, up0_, lo_, up_, mult_, mult_prev_;
   Eigen::VectorXd cg_r_, vec_;
   std::vector<char> factor_free_;  ///< free set the current factor was computed for
   std::vector<long double> rl_;
   std::vector<double> rd_;
   bool extended_ = false;  ///< long-double residuals (the retry of a frame not accepted)
-  double w_ = 0, scale_res_ = 0, scale_dev_ = 0;
-  std::vector<char> free_;  ///< warm-start state: 1 = free, 0 = at T = 0
+  double w_ = 0, scale_res_ = 0, scale_dev_ = 0, s_prev_ = -1;
+  std::vector<char> free_;  ///< warm-start state: 1 = free, 0 = at a bound
+  std::vector<char> atup_;  ///< bound paths: 1 = at the upper bound, 0 = at the lower
 };
 
 }  // namespace
+
 
 std::unique_ptr<Backend> makeActiveSetBackend(DistributionFormulation f,
                                               const DistributionOptions& o) {

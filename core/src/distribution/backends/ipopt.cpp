@@ -29,15 +29,24 @@ class DistributionNlp : public Ipopt::TNLP {
   double final_violation = 0;
 
   // layout
-  int nl = 0, ng = 0, nnzJ = 0, nfree = 0;
+  int nl = 0, ng = 0, nnzJ = 0, nfree = 0, ncrit = 0;
+  std::vector<int> crit_rows, two_sided;  // MinMax: criterion paths; those bounded below by -s
   int off_d = -1, off_e = -1, off_r = -1, off_s = -1, n = 0, m = 0;
 
   void layout() {
     nl = p->nl();
     ng = p->ng();
     nnzJ = static_cast<int>(p->J->nonZeros());
-    nfree = 0;
-    for (int i = 0; i < nl; ++i) nfree += (*p->pull)[i] ? 0 : 1;
+    crit_rows.clear();
+    two_sided.clear();
+    for (int i = 0; i < nl; ++i)
+      if ((*p->criterion)[i]) {
+        crit_rows.push_back(i);
+        // -s <= x_i is implied by T_i >= 0 when T_s,i <= 0 on a pull-only path
+        if (!(*p->pull)[i] || (*p->T_s)[i] > 0) two_sided.push_back(i);
+      }
+    ncrit = static_cast<int>(crit_rows.size());
+    nfree = static_cast<int>(two_sided.size());
     n = nl;
     off_d = off_e = off_r = off_s = -1;
     switch (f_) {
@@ -68,7 +77,7 @@ class DistributionNlp : public Ipopt::TNLP {
         n += ng;
         off_s = n;
         n += 1;
-        m = ng + nl + nfree;
+        m = ng + ncrit + nfree;
         break;
     }
   }
@@ -97,8 +106,8 @@ class DistributionNlp : public Ipopt::TNLP {
         nnz_h = nl + ng;
         break;
       case DF::MinMax:
-        nnz_jac = nnzJ + ng + 2 * nl + 2 * nfree;
-        nnz_h = ng;
+        nnz_jac = nnzJ + ng + 2 * ncrit + 2 * nfree;
+        nnz_h = nl + ng;
         break;
     }
     style = C_STYLE;
@@ -112,8 +121,16 @@ class DistributionNlp : public Ipopt::TNLP {
       xl[i] = -kInf;
       xu[i] = kInf;
     }
-    for (int i = 0; i < nl; ++i)
+    for (int i = 0; i < nl; ++i) {
       if ((*p->pull)[i]) xl[i] = 0;
+      if ((*p->upper)[i] < kInf) xu[i] = (*p->upper)[i];
+    }
+    // hard rows: the residual variable (r, or the LP's e) fixed at 0
+    for (int j = 0; j < ng; ++j)
+      if ((*p->hard)[j]) {
+        if (off_r >= 0) xl[off_r + j] = xu[off_r + j] = 0;
+        if (off_e >= 0) xl[off_e + j] = xu[off_e + j] = 0;
+      }
     if (off_d >= 0)
       for (int i = 0; i < nl; ++i) xl[off_d + i] = 0;
     if (off_e >= 0)
@@ -153,14 +170,16 @@ class DistributionNlp : public Ipopt::TNLP {
       case DF::MinMax:
         for (int j = 0; j < ng; ++j, ++row) gl[row] = gu[row] = tau[j];  // r - J^T T
         if (f_ == DF::MinMax) {
-          for (int i = 0; i < nl; ++i, ++row) {
+          for (int i : crit_rows) {
             gl[row] = -kInf;
-            gu[row] = 0;
-          }  // T/F - s
-          for (int k = 0; k < nfree; ++k, ++row) {
+            gu[row] = Ts[i] / (*p->F_max)[i];
+            ++row;
+          }  // T/F - s <= T_s/F
+          for (int i : two_sided) {
             gl[row] = -kInf;
-            gu[row] = 0;
-          }  // -T/F - s
+            gu[row] = -Ts[i] / (*p->F_max)[i];
+            ++row;
+          }  // -T/F - s <= -T_s/F
         }
         break;
     }
@@ -177,8 +196,9 @@ class DistributionNlp : public Ipopt::TNLP {
     if (off_e >= 0)
       for (int j = 0; j < ng; ++j) x[off_e + j] = std::abs(r[j]) + 1;
     if (off_r >= 0)
-      for (int j = 0; j < ng; ++j) x[off_r + j] = r[j];
-    if (off_s >= 0) x[off_s] = (Tv.array() / p->F_max->array()).abs().maxCoeff() + 1;
+      for (int j = 0; j < ng; ++j) x[off_r + j] = (*p->hard)[j] ? 0.0 : r[j];
+    if (off_s >= 0)
+      x[off_s] = ((Tv - *p->T_s).array() / p->F_max->array()).abs().maxCoeff() + 1;
     return true;
   }
 
@@ -238,24 +258,25 @@ class DistributionNlp : public Ipopt::TNLP {
         v += residualTerm(x, g);
         break;
       case DF::WeightedSquares:
-        for (int i = 0; i < nl; ++i) {
-          const double y = x[i] / F[i];
-          v += y * y;
-          if (g) g[i] = 2 * y / F[i];
-        }
-        v += residualTerm(x, g);
-        break;
       case DF::WeightedCubes:
-        for (int i = 0; i < nl; ++i) {
-          const double y = x[i] / F[i];
-          v += std::abs(y) * y * y;
-          if (g) g[i] = 3 * y * std::abs(y) / F[i];
-        }
-        v += residualTerm(x, g);
-        break;
       case DF::MinMax:
-        v = x[off_s];
-        if (g) g[off_s] = 1;
+        // x = (T - T_s) / F: criterion paths a |x|^p (MinMax: eps x^2 and s), deviation a x^2
+        for (int i = 0; i < nl; ++i) {
+          const double y = (x[i] - Ts[i]) / F[i];
+          const bool c = (*p->criterion)[i];
+          if (c && f_ == DF::WeightedCubes) {
+            v += a[i] * std::abs(y) * y * y;
+            if (g) g[i] = 3 * a[i] * y * std::abs(y) / F[i];
+          } else {
+            const double k = c && f_ == DF::MinMax ? p->minmax_quadratic : a[i];
+            v += k * y * y;
+            if (g) g[i] = 2 * k * y / F[i];
+          }
+        }
+        if (f_ == DF::MinMax) {
+          v += x[off_s];
+          if (g) g[off_s] = 1;
+        }
         v += residualTerm(x, g);
         break;
     }
@@ -285,9 +306,8 @@ class DistributionNlp : public Ipopt::TNLP {
       default:
         for (int j = 0; j < ng; ++j) gv[row++] = x[off_r + j] - JtT[j];
         if (f_ == DF::MinMax) {
-          for (int i = 0; i < nl; ++i) gv[row++] = x[i] / (*p->F_max)[i] - x[off_s];
-          for (int i = 0; i < nl; ++i)
-            if (!(*p->pull)[i]) gv[row++] = -x[i] / (*p->F_max)[i] - x[off_s];
+          for (int i : crit_rows) gv[row++] = x[i] / (*p->F_max)[i] - x[off_s];
+          for (int i : two_sided) gv[row++] = -x[i] / (*p->F_max)[i] - x[off_s];
         }
         break;
     }
@@ -353,16 +373,16 @@ class DistributionNlp : public Ipopt::TNLP {
         for (int j = 0; j < ng; ++j) entry(j, off_r + j, 1);
         if (f_ == DF::MinMax) {
           int row = ng;
-          for (int i = 0; i < nl; ++i, ++row) {
+          for (int i : crit_rows) {
             entry(row, i, 1 / (*p->F_max)[i]);
             entry(row, off_s, -1);
+            ++row;
           }
-          for (int i = 0; i < nl; ++i)
-            if (!(*p->pull)[i]) {
-              entry(row, i, -1 / (*p->F_max)[i]);
-              entry(row, off_s, -1);
-              ++row;
-            }
+          for (int i : two_sided) {
+            entry(row, i, -1 / (*p->F_max)[i]);
+            entry(row, off_s, -1);
+            ++row;
+          }
         }
         break;
       }
@@ -394,19 +414,21 @@ class DistributionNlp : public Ipopt::TNLP {
       case DF::RelaxedQP:
       case DF::WeightedSquares:
       case DF::WeightedCubes:
+      case DF::MinMax:
         for (int i = 0; i < nl; ++i) {
+          const double a = (*p->a_f)[i], F2 = F[i] * F[i];
+          const bool c = (*p->criterion)[i];
           double h = 0;
           if (f_ == DF::RelaxedQP)
-            h = 2 * (*p->a_f)[i];
-          else if (f_ == DF::WeightedSquares)
-            h = 2 / (F[i] * F[i]);
+            h = 2 * a;
+          else if (c && f_ == DF::WeightedCubes)
+            h = x ? 6 * a * std::abs((x[i] - (*p->T_s)[i]) / F[i]) / F2 : 0;
+          else if (c && f_ == DF::MinMax)
+            h = 2 * p->minmax_quadratic / F2;
           else
-            h = x ? 6 * std::abs(x[i] / F[i]) / F[i] / F[i] : 0;
+            h = 2 * a / F2;
           diag(i, h);
         }
-        for (int j = 0; j < ng; ++j) diag(off_r + j, 2 * w * (*p->a_tau)[j]);
-        break;
-      case DF::MinMax:
         for (int j = 0; j < ng; ++j) diag(off_r + j, 2 * w * (*p->a_tau)[j]);
         break;
     }

@@ -39,14 +39,17 @@ class NloptBackend : public Backend {
       g = 2 * p.w_residual * (*p.J * c.br);
     }
     const auto& F = *p.F_max;
+    const auto& a = *p.a_f;
     for (int i = 0; i < nl; ++i) {
-      const double y = x[i] / F[i];
-      if (c.f == DF::WeightedSquares) {
-        v += y * y;
-        if (grad) grad[i] += 2 * y / F[i];
-      } else if (c.f == DF::WeightedCubes) {
-        v += std::abs(y) * y * y;
-        if (grad) grad[i] += 3 * y * std::abs(y) / F[i];
+      const double y = (x[i] - (*p.T_s)[i]) / F[i];
+      const bool crit = (*p.criterion)[i];
+      if (crit && c.f == DF::WeightedCubes) {
+        v += a[i] * std::abs(y) * y * y;
+        if (grad) grad[i] += 3 * a[i] * y * std::abs(y) / F[i];
+      } else {
+        const double k = crit && c.f == DF::MinMax ? p.minmax_quadratic : a[i];
+        v += k * y * y;
+        if (grad) grad[i] += 2 * k * y / F[i];
       }
     }
     if (c.f == DF::MinMax) {
@@ -58,7 +61,7 @@ class NloptBackend : public Backend {
     return v;
   }
 
-  // MinMax constraints: rows 0..nl-1: T_i/F_i - s <= 0; then -T_i/F_i - s <= 0 (free-sign).
+  // MinMax constraints on criterion paths: (T_i - T_s,i)/F_i - s <= 0, -(T_i - T_s,i)/F_i - s <= 0.
   static void constraints(unsigned m, double* result, unsigned n, const double* x, double* grad,
                           void* data) {
     auto& c = *static_cast<Ctx*>(data);
@@ -67,22 +70,16 @@ class NloptBackend : public Backend {
     const double s = x[nl];
     if (grad) std::fill(grad, grad + static_cast<size_t>(m) * n, 0.0);
     int row = 0;
-    for (int i = 0; i < nl; ++i, ++row) {
-      result[row] = x[i] / (*p.F_max)[i] - s;
-      if (grad) {
-        grad[row * n + i] = 1 / (*p.F_max)[i];
-        grad[row * n + nl] = -1;
-      }
-    }
-    for (int i = 0; i < nl; ++i)
-      if (!(*p.pull)[i]) {
-        result[row] = -x[i] / (*p.F_max)[i] - s;
-        if (grad) {
-          grad[row * n + i] = -1 / (*p.F_max)[i];
-          grad[row * n + nl] = -1;
+    for (int sign : {1, -1})
+      for (int i = 0; i < nl; ++i)
+        if ((*p.criterion)[i]) {
+          result[row] = sign * (x[i] - (*p.T_s)[i]) / (*p.F_max)[i] - s;
+          if (grad) {
+            grad[row * n + i] = sign / (*p.F_max)[i];
+            grad[row * n + nl] = -1;
+          }
+          ++row;
         }
-        ++row;
-      }
   }
 
   BackendResult solve(const FrameProblem& p, Eigen::VectorXd& T) override {
@@ -94,12 +91,14 @@ class NloptBackend : public Backend {
     std::vector<double> lb(n, -HUGE_VAL), ub(n, HUGE_VAL), x(n);
     for (int i = 0; i < nl; ++i) {
       if ((*p.pull)[i]) lb[i] = 0;
-      x[i] = (*p.pull)[i] ? std::max(0.0, T[i]) : T[i];
+      if (std::isfinite((*p.upper)[i])) ub[i] = (*p.upper)[i];
+      x[i] = std::min(std::max(lb[i], T[i]), ub[i]);
     }
     if (minmax) {
       lb[nl] = 0;
       double s = 0;
-      for (int i = 0; i < nl; ++i) s = std::max(s, std::abs(x[i]) / (*p.F_max)[i]);
+      for (int i = 0; i < nl; ++i)
+        if ((*p.criterion)[i]) s = std::max(s, std::abs(x[i] - (*p.T_s)[i]) / (*p.F_max)[i]);
       x[nl] = s;
     }
     opt.set_lower_bounds(lb);
@@ -107,9 +106,9 @@ class NloptBackend : public Backend {
     Ctx ctx{&p, f_, {}, {}, {}, 0};
     opt.set_min_objective(&NloptBackend::objective, &ctx);
     if (minmax) {
-      int nfree = 0;
-      for (int i = 0; i < nl; ++i) nfree += (*p.pull)[i] ? 0 : 1;
-      std::vector<double> tol(nl + nfree, 1e-12);
+      int ncrit = 0;
+      for (int i = 0; i < nl; ++i) ncrit += (*p.criterion)[i] ? 1 : 0;
+      std::vector<double> tol(2 * ncrit, 1e-12);
       opt.add_inequality_mconstraint(&NloptBackend::constraints, &ctx, tol);
     }
     opt.set_ftol_rel(std::max(1e-15, opt_.tolerance * 1e-2));
