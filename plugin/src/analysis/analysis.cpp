@@ -524,7 +524,7 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
 }
 
 void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
-                                 const DistributionResult& d, DistributionChecks& c) const {
+                                 DistributionResult& d, DistributionChecks& c) const {
   const double nan = kNaN;
   c = DistributionChecks{};
   const Eigen::Index nl = J.rows();
@@ -552,6 +552,10 @@ void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd&
     }
   }
   const Eigen::VectorXd r = tau_G + produced;  // the true residual on every row
+  // The solver saw the residual rows as 0: their residual is the root's generalized force
+  // that the paths leave, tau_G + J^T T there.
+  if (have_r)
+    for (int j : residual_dofs_) d.residual[j] = r[j];
   for (int j : reserve_dofs_) c.reserve_max = std::max(c.reserve_max, std::abs(r[j]));
   double f2 = 0, m2 = 0;
   for (int j : residual_dofs_) {

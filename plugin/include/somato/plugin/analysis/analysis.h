@@ -355,7 +355,7 @@ class Analysis {
   void buildProblem();
   void gatherLoads(AnalysisInput& input) const;
   void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
-                         const DistributionResult& d, DistributionChecks& c) const;
+                         DistributionResult& d, DistributionChecks& c) const;
 
   const SomatoSystem& system_;
   AnalysisOptions options_;
