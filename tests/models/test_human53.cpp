@@ -111,11 +111,11 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_EQ(t.ndof, 323);
   int kinds[3] = {0, 0, 0};
   for (const Wire& w : m.wires) kinds[static_cast<int>(w.kind)]++;
-  EXPECT_EQ(kinds[0], 366);
+  EXPECT_EQ(kinds[0], 392);
   EXPECT_EQ(kinds[1], 56);
-  EXPECT_EQ(kinds[2], 91);
-  EXPECT_EQ(m.cartilages.size(), 34u);
-  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 547u);
+  EXPECT_EQ(kinds[2], 137);
+  EXPECT_EQ(m.cartilages.size(), 76u);
+  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 661u);
   // The 6-DOF links are the pelvis and the chest, the 1-DOF the toes, the 0-DOF the kneecaps;
   // head and hands are one link each.
   EXPECT_EQ(m.joints[m.findJoint("pelvis")].type, JointType::Free);
@@ -495,6 +495,34 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
     listed_wires.insert(static_cast<int>(w));
   }
   EXPECT_EQ(listed, 10);
+  // Listed too: the ligaments between the chest and T7 (radiate ligament and superior
+  // costotransverse ligament of rib 8). They span only the free joint `thorax`, which has no
+  // range to sample (the chest moves on T7 by the few millimetres its springs allow); they
+  // pull when the chest moves on T7 (checked: longer than slack with the chest lifted 1 cm).
+  {
+    SomatoSystem& sys = h.system;
+    SimTK::State s = sys.makeDefaultState();
+    Eigen::VectorXd q = defaultCoordinates(m, sys.topology());
+    const int py = sys.topology().findCoordinate("thorax.py");
+    for (const char* n : {"lig_capitis_costae_radiatum_8_", "lig_costotransversarium_superius_8_"})
+      for (const char* side : {"r", "l"}) {
+        const int w = m.findWire(std::string(n) + side);
+        ASSERT_GE(w, 0) << n << side;
+        listed_wires.insert(w);
+        ++listed;
+        EXPECT_LT(e.max_m[w] - e.min_m[w], 1e-9) << m.wires[w].name << " spans more than thorax";
+        double longest = 0;
+        for (double dy : {-0.01, 0.01}) {
+          q[py] = dy;
+          sys.setCoordinates(s, q);
+          sys.system().realize(s, SimTK::Stage::Position);
+          h.kin.computeLengths(s);
+          longest = std::max(longest, h.kin.data().length_m[w]);
+        }
+        EXPECT_GT(longest, *m.wires[w].slack_length_m) << m.wires[w].name;
+      }
+  }
+  EXPECT_EQ(listed, 14);
   int ligaments = 0, tendons = 0, never = 0, slack_at_neutral = 0;
   double min_peak = 1e9;
   std::string min_peak_what, list;
@@ -527,7 +555,7 @@ TEST(Human53, EveryLigamentAndTendonIsTautSomewhereInItsRange) {
       "%.4f (%s)\n",
       e.poses, ligaments, slack_at_neutral, listed, tendons, never, list.c_str(), min_peak,
       min_peak_what.c_str());
-  EXPECT_EQ(ligaments, 91);
+  EXPECT_EQ(ligaments, 137);
   EXPECT_EQ(tendons, 56);
   EXPECT_EQ(never, 0);
 }
