@@ -29,7 +29,9 @@ std::vector<std::string> analysisOptionNames() {
           "--platform-bodies",
           "--platform-markers",
           "--platform-threshold",
-          "--platform-distance"};
+          "--platform-distance",
+          "--floor",
+          "--friction"};
 }
 
 namespace {
@@ -70,7 +72,23 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   in.filter.resample_rate_Hz = args.number("--rate", 0.0);
   if (in.filter.resample_rate_Hz < 0) throw UsageError("--rate must be >= 0");
   loads.opensim_xml_path = args.get("--external-loads", "");
-  loads.opensim_data_path = args.get("--grf", "");
+  // `--grf predict`: ground reactions as unknowns of the distribution (no force plates);
+  // any other value is the data file of --external-loads.
+  const bool predict = args.get("--grf", "") == "predict";
+  in.ground.predict = predict;
+  loads.opensim_data_path = predict ? "" : args.get("--grf", "");
+  if (args.has("--floor")) {
+    if (!predict) throw UsageError("--floor needs --grf predict");
+    const std::string floor = args.get("--floor", "");
+    if (floor != "auto") {
+      in.ground.floor_from_motion = false;
+      in.ground.contact.floor_height_m = args.number("--floor", 0);
+    }
+  }
+  if (args.has("--friction")) {
+    if (!predict) throw UsageError("--friction needs --grf predict");
+    in.ground.contact.friction_coefficient = args.number("--friction", 0.5);
+  }
   loads.c3d_path = args.get("--c3d", "");
   if (!loads.opensim_data_path.empty() && loads.opensim_xml_path.empty())
     throw UsageError(
@@ -144,6 +162,8 @@ AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_p
     for (const std::string& line : input.plate_assignment->lines())
       std::cerr << "somato: " << line << "\n";
   for (const Diagnostic& w : input.warnings) std::cerr << "somato: warning: " << w.str() << "\n";
+  if (analysis.groundContact())
+    std::cerr << "somato: ground contact: " << input.floor_decision << "\n";
   return analysis.run(input);
 }
 

@@ -125,6 +125,19 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
   for (int f : solved) force.push_back(r.metrics(f, col("root_force_N")));
   double bal = 0;
   for (int f : solved) bal = std::max(bal, r.metrics(f, col("balance_rel")));
+  if (analysis.groundContact() && r.ground_reaction.cols() > 0) {
+    std::vector<double> vertical;
+    const Vec3 n = analysis.groundContact()->options().floor_normal_G.normalized();
+    for (int f : solved) {
+      double fn = 0;
+      for (Eigen::Index c = 0; c + 6 < r.ground_reaction.cols(); c += 7)
+        fn += n.dot(r.ground_reaction.block<1, 3>(f, c).transpose());
+      vertical.push_back(fn);
+    }
+    os << "  predicted ground reaction: normal force median " << median(vertical) / weight
+       << " body weights, largest " << *std::max_element(vertical.begin(), vertical.end()) / weight
+       << "\n";
+  }
   os << "  root residual force: median " << median(force) << " N = "
      << median(force) / weight << " body weights (" << weight << " N)\n"
      << "  balance on the distributed DOFs: largest ||tau + J^T T - R|| / ||tau|| " << bal
@@ -154,7 +167,7 @@ int runDistribute(int argc, char** argv) {
         << "usage: somato distribute --model M.xml --motion Q.sto [--preset physiological|paper]\n"
            "         physiological (the default): [--method pow2|pow3|minmax] [--solver S]\n"
            "           [--reserve-torque NM] [--reserve-force N] [--passive-deformation M]\n"
-           "           [--unbounded]\n"
+           "           [--unbounded] [--grf predict [--floor auto|H] [--friction MU]]\n"
            "         paper: [--method lp|qp|both] [--compare] [--exact] [--w-lp W] [--w-qp W]\n"
            "           [--lp-solver glpk|ipopt] [--qp-solver active-set|ipopt]\n"
            "           [--criterion weighted-squares|weighted-cubes|min-max [--solver S]\n"
@@ -172,6 +185,9 @@ int runDistribute(int argc, char** argv) {
            "  reserve actuators R on every skeletal DOF but the root's (cost (R/R_opt)^2,\n"
            "  R_opt 1 N m and 10 N; --reserve-torque, --reserve-force), virtual links balanced\n"
            "  exactly, only the root's six rows residual. Solver: active-set (default) or ipopt.\n"
+           "  --grf predict (no force plates): the model's contact points push on the floor\n"
+           "  (unilateral, friction cone mu = 0.5) as extra unknowns; contact from height and\n"
+           "  speed; the floor from the motion (--floor auto) or at H m; writes DIR/grf.sto.\n"
            "  paper: the paper's forms; lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32);\n"
            "  --exact: eq. 11-13, 20-24; free-joint rows residual. Defaults: w_LP 1e8, w_QP 1e6,\n"
            "  GLPK, active set. (--method lp|qp|both and --compare select the paper preset.)\n"
@@ -309,6 +325,14 @@ int runDistribute(int argc, char** argv) {
                        columns(r.residual, analysis.residualDofs())),
              out + "/residuals" + suffix + ".sto", digits);
   }
+  for (const DistributionRun& r : dist)
+    if (analysis.groundContact()) {
+      const std::string suffix = dist.size() == 1 ? "" : "_" + r.method.tag;
+      writeSto(makeTable("predicted ground reaction per foot, in ground: force (N), centre of "
+                         "pressure (m), free moment (N m), " + r.method.tag,
+                         analysis.groundReactionLabels(), time, r.ground_reaction),
+               out + "/grf" + suffix + ".sto", digits);
+    }
   writeSto(makeTable("pose coordinates used (rad, m), virtual links balanced",
                      topo.coordinate_names, time, id.motion.coordinates),
            out + "/pose.sto", digits);

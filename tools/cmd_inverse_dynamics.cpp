@@ -57,6 +57,9 @@ int runInverseDynamics(int argc, char** argv) {
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const AnalysisArgs in = analysisArgsFromArgs(args);
+  if (in.options.ground.predict)
+    throw UsageError("--grf predict makes the ground reaction an unknown of the force "
+                     "distribution: use `somato distribute --grf predict`");
   const std::string out = args.required("--out");
   const int digits = args.digits();
   SomatoSystem system(loadModel(in.model_path));

@@ -305,6 +305,7 @@ void Analysis::buildProblem() {
   const Topology& topo = system_.topology();
   const int nw = static_cast<int>(model.wires.size());
   const int nl = static_cast<int>(problem_.kind.size());
+  path_count_ = nl;
   {  // every path's law (lengths at the default pose for slack lengths the model leaves out)
     StateWireKinematics kin(system_);
     const SimTK::State s0 = system_.makeDefaultState();
@@ -328,6 +329,9 @@ void Analysis::buildProblem() {
         !std::binary_search(residual_dofs_.begin(), residual_dofs_.end(), j))
       reserve_dofs_.push_back(j);
   if (!physiological) {
+    if (options_.ground.predict)
+      throw std::invalid_argument(
+          "predicted ground contact needs the physiological preset (its criterion forms)");
     if (d.nominal_tension_N)
       problem_.nominal_tension_N = Eigen::VectorXd::Constant(nl, *d.nominal_tension_N);
     problem_.nominal_tension = d.nominal_tension;
@@ -397,7 +401,67 @@ void Analysis::buildProblem() {
   }
   for (int j = 0; j < topo.ndof; ++j)
     if (topo.links[topo.dof_link[j]].is_virtual) problem_.a_tau[j] = inf;  // exact balance
+  if (!options_.ground.predict) return;
+  // Predicted ground contact: the pyramid-edge unknowns after the paths, the root's rows
+  // penalised (the contacts are to carry them).
+  const GroundContactSettings& g = options_.ground;
+  if (!(g.root_optimal_force_N > 0) || !(g.root_optimal_moment_Nm > 0) ||
+      !(g.floor_percentile >= 0 && g.floor_percentile <= 1))
+    throw std::invalid_argument("ground contact: root optimal forces must be > 0 and the floor "
+                                "percentile in [0, 1]");
+  contact_ = std::make_shared<const GroundContact>(system_, g.contact);
+  const int nc = contact_->edgeCount();
+  const int n_all = nl + nc;
+  problem_.kind.resize(n_all, PathKind::PullOnly);
+  problem_.names.insert(problem_.names.end(), contact_->unknownNames().begin(),
+                        contact_->unknownNames().end());
+  problem_.max_force_N.conservativeResize(n_all);
+  problem_.max_force_N.tail(nc) = contact_->capacity_N();
+  problem_.upper_tension_N.conservativeResize(n_all);
+  problem_.upper_tension_N.tail(nc) = contact_->capacity_N();
+  problem_.a_f.conservativeResize(n_all);
+  problem_.a_f.tail(nc).setOnes();
+  problem_.role.resize(n_all, PathRole::Criterion);
+  problem_.series_with.resize(n_all, -1);
+  failure_N_.conservativeResize(n_all);
+  failure_N_.tail(nc).setConstant(inf);
+  passive_.resize(n_all, false);
+  muscle_.resize(n_all, false);
+  for (int j : residual_dofs_) {
+    const Link& L = topo.links[topo.dof_link[j]];
+    const bool force = L.type == JointType::Free && j - L.dof_offset >= 3;
+    const double R = force ? g.root_optimal_force_N : g.root_optimal_moment_Nm;
+    problem_.a_tau[j] = 1.0 / (problem_.w_residual * R * R);
+  }
+  for (const ContactFoot& foot : contact_->feet())
+    for (const char* q : {"_fx", "_fy", "_fz", "_copx", "_copy", "_copz", "_tn"})
+      grf_labels_.push_back(foot.name + q);
 }
+
+namespace {
+/// out = [A; B] (rows of B under A's), both row-major with fixed patterns: built once, then
+/// only the values are copied.
+void stackRows(const SparseMatrixRM& A, const SparseMatrixRM& B, SparseMatrixRM& out) {
+  const Eigen::Index nnz = A.nonZeros() + B.nonZeros();
+  if (out.rows() != A.rows() + B.rows() || out.cols() != A.cols() || out.nonZeros() != nnz ||
+      !out.isCompressed() || !A.isCompressed() || !B.isCompressed()) {
+    std::vector<Eigen::Triplet<double, int>> t;
+    t.reserve(static_cast<std::size_t>(nnz));
+    for (int r = 0; r < A.outerSize(); ++r)
+      for (SparseMatrixRM::InnerIterator it(A, r); it; ++it) t.emplace_back(r, it.col(), 1.0);
+    for (int r = 0; r < B.outerSize(); ++r)
+      for (SparseMatrixRM::InnerIterator it(B, r); it; ++it)
+        t.emplace_back(static_cast<int>(A.rows()) + r, it.col(), 1.0);
+    out.resize(A.rows() + B.rows(), A.cols());
+    out.setFromTriplets(t.begin(), t.end());  // explicit entries, values set below
+    out.makeCompressed();
+    if (out.nonZeros() != nnz)
+      throw std::logic_error("stackRows: duplicate entries in the rows' patterns");
+  }
+  std::copy(A.valuePtr(), A.valuePtr() + A.nonZeros(), out.valuePtr());
+  std::copy(B.valuePtr(), B.valuePtr() + B.nonZeros(), out.valuePtr() + A.nonZeros());
+}
+}  // namespace
 
 AnalysisInput Analysis::prepare(const std::string& motion_path) const {
   const Table table = readSto(motion_path);
@@ -420,7 +484,41 @@ AnalysisInput Analysis::prepare(const Eigen::VectorXd& time_s, const Eigen::Matr
     throw InputError({{label, 0, "", "", e.what()}});
   }
   gatherLoads(input);
+  if (contact_) chooseFloor(input);
   return input;
+}
+
+void Analysis::chooseFloor(AnalysisInput& input) const {
+  const GroundContactSettings& g = options_.ground;
+  input.floor_height_m = g.contact.floor_height_m;
+  std::ostringstream os;
+  if (!g.floor_from_motion || input.motion.time_s.size() == 0) {
+    os << "floor at " << input.floor_height_m << " m (given)";
+    input.floor_decision = os.str();
+    return;
+  }
+  // The lowest contact point of every frame, along the floor normal.
+  SimTK::State state = system_.makeDefaultState();
+  GroundContactFrame frame;
+  const Eigen::Index n = input.motion.time_s.size();
+  std::vector<double> lowest(static_cast<std::size_t>(n));
+  const double h0 = g.contact.floor_height_m;
+  for (Eigen::Index f = 0; f < n; ++f) {
+    system_.setCoordinates(state, input.motion.coordinates.row(f).transpose());
+    system_.system().realize(state, SimTK::Stage::Position);
+    contact_->evaluate(state, frame);
+    lowest[f] = frame.height_m.minCoeff() + h0;  // height above the plane n . p = 0
+  }
+  std::vector<double> sorted = lowest;
+  const std::size_t k = std::min(sorted.size() - 1,
+                                 static_cast<std::size_t>(g.floor_percentile * sorted.size()));
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
+  input.floor_height_m = sorted[k];
+  os << "floor at " << input.floor_height_m << " m: the " << 100 * g.floor_percentile
+     << "th percentile over " << n << " frames of the lowest contact point (lowest "
+     << *std::min_element(lowest.begin(), lowest.end()) << " m, highest "
+     << *std::max_element(lowest.begin(), lowest.end()) << " m)";
+  input.floor_decision = os.str();
 }
 
 void Analysis::gatherLoads(AnalysisInput& input) const {
@@ -489,14 +587,26 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       if (physiological) {  // passive tissues at their path-law tension
         const int nl = static_cast<int>(problem_.kind.size());
         frame.nominal_tension_N.setZero(nl);
-        for (int i = 0; i < nl; ++i)
+        for (int i = 0; i < path_count_; ++i)
           if (passive_[i])
             frame.nominal_tension_N[i] =
                 passiveTension(laws_[i], kd.length_m[i], kd.lengthening_speed_m_per_s[i]);
       }
+      const SparseMatrixRM* J = &kd.J;
+      if (contact_) {  // the contact rows under the paths'; the root is theirs to carry
+        contact_->evaluate(state, ws.contact_frame_, in.floor_height_m);
+        stackRows(kd.J, ws.contact_frame_.rows, ws.J_all_);
+        J = &ws.J_all_;
+        ws.tau_w_ = out.tau_G;
+      }
+      out.ground.resize(contact_ ? nm : 0);
       for (int k = 0; k < nm; ++k) {
-        out.distribution[k] = ws.distributors_[k].solve(kd.J, ws.tau_w_, frame);
-        checkDistribution(kd.J, out.tau_G, out.distribution[k], out.checks[k]);
+        out.distribution[k] = ws.distributors_[k].solve(*J, ws.tau_w_, frame);
+        checkDistribution(*J, out.tau_G, out.distribution[k], out.checks[k]);
+        if (contact_ && out.distribution[k].tension_N.size() == J->rows())
+          contact_->resolve(ws.contact_frame_,
+                            out.distribution[k].tension_N.tail(contact_->edgeCount()),
+                            out.ground[k]);
       }
       distributed = true;
     }
@@ -588,15 +698,19 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
   for (const DistributionMethod& m : options_.distribution.methods) {
     DistributionRun d;
     d.method = m;
-    d.tension_N = Eigen::MatrixXd::Constant(n, nl, kNaN);
+    d.tension_N = Eigen::MatrixXd::Constant(n, path_count_, kNaN);
     d.metrics = Eigen::MatrixXd::Constant(n, distributionMetricLabels().size(), kNaN);
     d.residual = Eigen::MatrixXd::Constant(n, topo.ndof, kNaN);
+    if (contact_)
+      d.ground_reaction =
+          Eigen::MatrixXd::Constant(n, static_cast<Eigen::Index>(grf_labels_.size()), kNaN);
     d.status.resize(n);
     r.distributions.push_back(std::move(d));
   }
   AnalysisWorkspace ws(*this);
   FrameInput in;
   in.loads = input.loads;
+  in.floor_height_m = input.floor_height_m;
   FrameResult out;
   for (int f = 0; f < n; ++f) {
     // The frame's input from the prepared motion.
@@ -634,7 +748,16 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
         continue;
       }
       const DistributionResult& s = out.distribution[k];
-      if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.transpose();
+      if (s.tension_N.size() == nl) d.tension_N.row(f) = s.tension_N.head(path_count_).transpose();
+      if (contact_ && k < out.ground.size() && s.tension_N.size() == nl) {
+        const GroundReaction& g = out.ground[k];
+        for (std::size_t foot = 0; foot < g.feet.size(); ++foot) {
+          const FootReaction& fr = g.feet[foot];
+          d.ground_reaction.block<1, 3>(f, 7 * foot) = fr.force_G_N.transpose();
+          d.ground_reaction.block<1, 3>(f, 7 * foot + 3) = fr.cop_G_m.transpose();
+          d.ground_reaction(f, 7 * foot + 6) = fr.free_moment_Nm;
+        }
+      }
       const DistributionChecks& c = out.checks[k];
       d.metrics.row(f) << static_cast<int>(s.status.code), s.iterations, s.solve_time_s,
           s.torque_residual_sq, s.tension_deviation_sq, s.at_bound, s.objective, s.kkt_residual,

@@ -46,6 +46,7 @@
 #include <somato/core/model/frame_status.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
+#include <somato/plugin/contact/ground_contact.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/forces/forces.h>
 #include <somato/plugin/kinematics/kinematics.h>
@@ -55,6 +56,7 @@
 #include <Eigen/Core>
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -148,12 +150,29 @@ struct DistributionSettings {
 };
 
 /// Everything an Analysis is built from besides the system. Plain data.
+/// Ground reactions predicted without force plates (docs/ground-contact.md): the model's
+/// contact points become extra unknowns of the physiological distribution.
+struct GroundContactSettings {
+  bool predict = false;  ///< `--grf predict`
+  GroundContactOptions contact;
+  /// The floor from the motion instead of contact.floor_height_m: the floor is put at a low
+  /// percentile (floor_percentile) over the frames of the lowest contact point's height
+  /// (motion capture and retargeting rarely put the floor at exactly 0).
+  bool floor_from_motion = true;
+  double floor_percentile = 0.02;
+  /// With predicted contact the root's six rows are penalised like reserves: cost
+  /// (r / R_root)^2 with R_root in N (forces) and N m (moments).
+  double root_optimal_force_N = 1;
+  double root_optimal_moment_Nm = 1;
+};
+
 struct AnalysisOptions {
   MotionFilterOptions filter;  ///< resampling and low-pass of the motion
   ExternalLoadsSpec loads;     ///< external loads of run(motion_path) / prepare()
   DistributionSettings distribution;
   ResidualRows residual_rows = ResidualRows::FreeJoints;  ///< rows of tau_G not distributed
   VirtualLinkOptions virtual_links;                       ///< the balance rule's parameters
+  GroundContactSettings ground;  ///< predicted ground reactions (physiological preset only)
 };
 
 /// One external load of one frame as its source gives it: vectors expressed in body frames.
@@ -190,11 +209,16 @@ struct AnalysisInput {
                                          ///< loads act on one body
   std::optional<PlateAssignmentReport> plate_assignment;  ///< with automatic plates
   std::vector<Diagnostic> warnings;                       ///< from reading the motion and the loads
+  /// Predicted ground contact: the floor height (m, along the floor normal) used, and how it
+  /// was chosen (for reports).
+  double floor_height_m = 0;
+  std::string floor_decision;
 };
 
 /// One frame of motion and loads (analyzeFrame). Sizes are checked.
 struct FrameInput {
   int index = 0;                  ///< frame number (messages, DistributionFrame::index)
+  double floor_height_m = 0;      ///< predicted ground contact: the floor (AnalysisInput)
   double time_s = 0;              ///< the frame's time (s); the state's time
   Eigen::VectorXd q;              ///< ncoord pose coordinates (rad, m); virtual links ignored
   Eigen::VectorXd u;              ///< ndof generalized speeds (rad/s, m/s); virtual links ignored
@@ -231,6 +255,7 @@ struct FrameResult {
   std::vector<DistributionResult> distribution;
   std::vector<FrameStatus> distribution_status;
   std::vector<DistributionChecks> checks;  ///< per distribution method
+  std::vector<GroundReaction> ground;      ///< per method, with predicted ground contact
 };
 
 /// The results of one method over a motion.
@@ -243,6 +268,9 @@ struct DistributionRun {
   /// actuators on distributed DOFs (Analysis::reserveDofs), the residuals on the root's
   /// (Analysis::residualDofs); NaN rows where the solver gave none.
   Eigen::MatrixXd residual;
+  /// Predicted ground contact: frames x groundReactionLabels() (per foot force N, centre of
+  /// pressure m, free moment N m, in ground); empty otherwise.
+  Eigen::MatrixXd ground_reaction;
   int failedFrames() const;  ///< frames whose status is not ok()
 };
 
@@ -301,6 +329,8 @@ class AnalysisWorkspace {
   std::vector<ForceDistributor> distributors_;
   Eigen::VectorXd q_links_, q_, u_, tau_w_;  ///< warm start and scratch
   DistributionFrame frame_;
+  GroundContactFrame contact_frame_;
+  SparseMatrixRM J_all_;  ///< the wires' rows with the contact rows under them
 };
 
 /// The pipeline for one system. Immutable; every method is const and thread-safe given one
@@ -331,6 +361,14 @@ class Analysis {
   /// passive tissue (held at its path-law tension by the physiological preset).
   const Eigen::VectorXd& failureLoads() const { return failure_N_; }
   const std::vector<bool>& passivePaths() const { return passive_; }
+  /// The model's paths (wires, then cartilages): the first pathCount() unknowns of problem();
+  /// with predicted ground contact the contact unknowns follow.
+  int pathCount() const { return path_count_; }
+  /// The ground contact (nullptr unless options().ground.predict).
+  const GroundContact* groundContact() const { return contact_.get(); }
+  /// Columns of DistributionRun::ground_reaction: per foot <foot>_fx, _fy, _fz (N),
+  /// _copx, _copy, _copz (m), _tn (free moment, N m).
+  const std::vector<std::string>& groundReactionLabels() const { return grf_labels_; }
 
   /// Step 1 of run(): reads the motion's pose table (`motion_path`, .sto/.mot) and the
   /// external loads of options().loads. Throws InputError naming the file(s) and every
@@ -353,6 +391,7 @@ class Analysis {
 
  private:
   void buildProblem();
+  void chooseFloor(AnalysisInput& input) const;
   void gatherLoads(AnalysisInput& input) const;
   void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
                          DistributionResult& d, DistributionChecks& c) const;
@@ -365,6 +404,9 @@ class Analysis {
   std::vector<PathForceParameters> laws_;  ///< every path's law (passive tensions T_s)
   std::vector<bool> passive_, muscle_;     ///< per path
   Eigen::VectorXd failure_N_;
+  int path_count_ = 0;
+  std::shared_ptr<const GroundContact> contact_;
+  std::vector<std::string> grf_labels_;
   InverseDynamics loads_check_;  ///< for loadLink only (const, no scratch used)
 };
 
