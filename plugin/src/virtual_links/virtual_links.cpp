@@ -81,6 +81,11 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
     throw std::invalid_argument("virtual links: pretension_N must be finite and >= 0");
   if (!(options_.slack_blend_m > 0) || !std::isfinite(options_.slack_blend_m))
     throw std::invalid_argument("virtual links: slack_blend_m must be finite and > 0");
+  if (!(options_.tone_fraction >= 0) || !std::isfinite(options_.tone_fraction))
+    throw std::invalid_argument("virtual links: tone_fraction must be finite and >= 0");
+  if (!(options_.anchor_stiffness_N_per_m >= 0) ||
+      !std::isfinite(options_.anchor_stiffness_N_per_m))
+    throw std::invalid_argument("virtual links: anchor_stiffness_N_per_m must be finite and >= 0");
   const Model& model = system.model();
   const int nv = count();
   for (int v = 0; v < nv; ++v) {
@@ -102,6 +107,35 @@ VirtualLinkBalance::VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOp
   for (int i = 0; i < nl; ++i)
     t_nom_[i] = options_.nominal_tension_N.size() ? options_.nominal_tension_N[i]
                                                   : (i < nw ? options_.pretension_N : 0.0);
+  if (options_.nominal_tension_N.size() == 0 && options_.tone_fraction > 0) {
+    // Passive tone: a muscle's f F_max; a tendon that meets muscles at a link passes on the
+    // sum of their tones, any other tendon coupled to a muscle (`muscle=`) that muscle's.
+    auto tone = [&](int w) {
+      return options_.tone_fraction * model.wires[w].max_isometric_force_N.value_or(0.0);
+    };
+    std::vector<std::vector<int>> on_link(nw);  // per wire: the links it has a point on
+    for (int i = 0; i < nw; ++i)
+      for (const AttachmentPoint& p : model.wires[i].points)
+        for (size_t l = 0; l < model.virtual_links.size(); ++l)
+          if (model.virtual_links[l].name == p.body) on_link[i].push_back(static_cast<int>(l));
+    std::vector<double> muscle_tone(model.virtual_links.size(), 0.0);  // per link
+    for (int i = 0; i < nw; ++i)
+      if (model.wires[i].kind == WireKind::Muscle)
+        for (int l : on_link[i]) muscle_tone[l] += tone(i);
+    for (int i = 0; i < nw; ++i) {
+      const Wire& w = model.wires[i];
+      if (w.kind == WireKind::Muscle) {
+        t_nom_[i] += tone(i);
+        continue;
+      }
+      if (w.kind != WireKind::Tendon) continue;
+      double sum = 0;
+      for (int l : on_link[i]) sum += muscle_tone[l];
+      const int m = w.muscle.empty() ? -1 : model.findWire(w.muscle);
+      if (sum == 0 && m >= 0 && model.wires[m].kind == WireKind::Muscle) sum = tone(m);
+      t_nom_[i] += sum;
+    }
+  }
   const SimTK::State s0 = system.makeDefaultState();
   kin.computeLengths(s0);
   k_.resize(nl);
@@ -321,6 +355,23 @@ double VirtualLinkBalance::evaluate(int gi, VirtualLinkWorkspace& ws,
       }
     }
   }
+  // The anchors of the group's links to their authored poses in their parents' frames.
+  const double ka = options_.anchor_stiffness_N_per_m;
+  // The parents' frames are those read from the state (ws.poses_; trial poses have only the
+  // links' frames).
+  const VirtualLinkFrames& parents = ws.poses_;
+  if (ka > 0)
+    for (int v : set_.groups()[gi].links) {
+      const int o = vl_offset_[v], t = o + (rotates(v) ? 3 : 0);
+      const Vec3 d = poses.o_G[v] - (parents.p_GP[v] + parents.R_GP[v] * p_FM0_[v]);
+      V += 0.5 * ka * d.squaredNorm();
+      const Vec3 gt = ka * d;
+      g.segment<3>(t) += gt;
+      if (der != Derivative::None) H.diagonal().segment<3>(t).array() += ka;
+      // dg/dt with the link held still in G: the target moves with the parent at
+      // v_P + w_P x (o0 - o); the caller adds H x_P (x_P = the link riding on its parent).
+      if (rate) grp.rhs.segment<3>(t) += ws.w_P_[v].cross(gt) - ka * ws.v_P_[v];
+    }
   if (scale) *scale = sum_T;
   return V;
 }

@@ -20,6 +20,7 @@
 #include <fstream>
 #include <new>
 #include <random>
+#include <set>
 #include <thread>
 
 // Counts heap allocations (for the no-allocation-per-frame test). The replacements pair
@@ -177,6 +178,15 @@ Balance linkBalance(const SomatoSystem& sys, const VirtualLinkBalance& vl, State
       F[v] += f;
       M[v] += (p[j] - sys.mobilizedBody(vl.links()[v]).getBodyOriginLocation(s)) % f;
     }
+  }
+  // The anchors to the authored positions in the parents' frames (VirtualLinkOptions): force
+  // -k_a (p - p0) on the link's origin.
+  const double ka = vl.options().anchor_stiffness_N_per_m;
+  for (int v = 0; v < vl.count(); ++v) {
+    const SimTK::MobilizedBody& mb = sys.mobilizedBody(vl.links()[v]);
+    const SimTK::Transform& X_GP = mb.getParentMobilizedBody().getBodyTransform(s);
+    const FramePose& X0 = vl.linkSet().link(v).default_pose;
+    F[v] -= ka * (mb.getBodyOriginLocation(s) - X_GP * toSimTK(X0.position_m));
   }
   for (int v = 0; v < vl.count(); ++v) {
     b.force_N = std::max(b.force_N, std::max(0.0, F[v].norm() - held[v]));
@@ -578,11 +588,16 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
     StateWireKinematics kin(sys);
     const Motion m = makeMotion(sys, 17, 0.3);
     SimTK::State s = sys.makeDefaultState();
-    const double dt = 0.01, h = 1e-5;
+    // h: central differences whose step stays inside a wire's slack blend (0.1 mm) where a
+    // frame sits at one (1e-5 crossed one on arm_biceps with the anchored, toned links).
+    const double dt = 0.01, h = 1e-6;
     Eigen::VectorXd prev, prev2;
     double max_jerk = 0, max_step = 0, worst_speed = 0, scale = 0;
+    SimTK::State before = s, before_largest = s;
+    int largest_at = 0;
     for (int k = 0; k <= 100; ++k) {
       const double t = k * dt;
+      before = copyState(sys, s, SimTK::Stage::Position);
       Eigen::VectorXd lp, lm;
       for (int sgn : {+1, -1}) {
         SimTK::State sh = copyState(sys, s, SimTK::Stage::Position);
@@ -626,19 +641,28 @@ TEST(VirtualLinks, PoseIsContinuousAndSpeedsGiveLengtheningSpeeds) {
               step = std::max(step, std::abs(q[c] - prev[c]));
               if (k > 1) jerk = std::max(jerk, std::abs(q[c] - 2 * prev[c] + prev2[c]));
             }
-        max_step = std::max(max_step, step);
+        if (step > max_step) {
+          max_step = step;
+          largest_at = k;
+          before_largest = before;
+        }
         max_jerk = std::max(max_jerk, jerk);
       }
       prev2 = prev;
       prev = q;
     }
+    // Continuous: the largest frame step, refined 100 times, gives substeps far below it (a
+    // jump between branches keeps one substep as large as the step). (The second differences
+    // are no test: anchored links move little, and where a wire turns taut or slack their
+    // speed changes within a frame.)
+    const double sub = largestSubstep(sys, vl, before_largest, m.q(dt * (largest_at - 1)),
+                                      m.q(dt * largest_at), 100);
     std::cout << "[ measured ] model " << which
               << ": largest per-frame change of a link coordinate " << max_step
-              << ", largest second difference " << max_jerk << "; lengthening speed error "
-              << worst_speed << " m/s of " << scale << "\n";
-    // Continuous: a jump of size d gives a second difference ~ d, as large as the largest step.
+              << " (in 100 substeps: " << sub << " m), largest second difference " << max_jerk
+              << "; lengthening speed error " << worst_speed << " m/s of " << scale << "\n";
     EXPECT_GT(max_step, 0.0);
-    EXPECT_LT(max_jerk, 0.5 * max_step);
+    EXPECT_LT(sub, 0.1 * max_step);
     EXPECT_LT(worst_speed, 1e-5 * scale + 1e-9);
     EXPECT_GT(scale, 1e-3);
   }
@@ -858,6 +882,299 @@ TEST(VirtualLinks, TwoThreadsShareOneBalance) {
       ASSERT_EQ(a[f][i], alone[f][i]) << "thread a, frame " << f << ", entry " << i;
       ASSERT_EQ(b[f][i], alone[f][i]) << "thread b, frame " << f << ", entry " << i;
     }
+  }
+}
+
+}  // namespace virtual_links_test
+}  // namespace somato
+
+namespace somato {
+namespace virtual_links_test {
+
+// Largest distance (m) of a link origin from its authored place in its parent's frame.
+double worstOffset(const SomatoSystem& sys, const VirtualLinkBalance& vl, const SimTK::State& s,
+                   std::string* where) {
+  const LinkPoses p = linkPoses(sys, vl, s);
+  double worst = 0;
+  for (int v = 0; v < vl.count(); ++v) {
+    const Vec3 d = toEigen(p.p[v]) - vl.linkSet().link(v).default_pose.position_m;
+    if (d.norm() > worst) {
+      worst = d.norm();
+      if (where) *where = vl.linkSet().link(v).name;
+    }
+  }
+  return worst;
+}
+
+// The pose coordinate index of a coordinate name (e.g. "hip_r.rz"), -1 if absent.
+int coordinateIndex(const SomatoSystem& sys, const std::string& name) {
+  return sys.topology().findCoordinate(name);
+}
+
+// At neutral (the default skeleton, where every wire is at its slack length and only the 1 N
+// pretensions act) every link sits near its authored place: the anchor holds it. Without
+// the anchor (the rule before it) the links settle where the pretensions alone balance.
+TEST(VirtualLinks, Human53NeutralPoseNearTheAuthoredPose) {
+  SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
+  double worst[2] = {0, 0};
+  std::string where[2];
+  for (int rule = 0; rule < 2; ++rule) {
+    VirtualLinkOptions opt;
+    if (rule == 1) opt.anchor_stiffness_N_per_m = opt.tone_fraction = 0;  // pretension only
+    VirtualLinkBalance vl(sys, opt);
+    ASSERT_EQ(vl.count(), 28);
+    SimTK::State s = sys.makeDefaultState();
+    const VirtualLinkReport r = vl.solvePoses(s);
+    ASSERT_TRUE(r.ok()) << r.status.message;
+    worst[rule] = worstOffset(sys, vl, s, &where[rule]);
+  }
+  std::cout << "[ measured ] human53 at neutral: largest link offset from its authored place "
+            << worst[0] << " m (" << where[0] << "); without the anchor " << worst[1] << " m ("
+            << where[1] << ")\n";
+  EXPECT_LT(worst[0], 0.016);
+  EXPECT_GT(worst[1], 0.03);  // the ill-posed rule: the iliopsoas link 6 cm off
+}
+
+// A muscle-tendon unit through virtual links: its wires (the muscle and the tendons beyond
+// its link), lengths summed.
+struct Unit {
+  std::vector<const char*> wires;
+  const char* coordinate;
+  int sign;  ///< textbook sign of -dl/dq (right side; signs as docs/human53.md)
+  const char* reference;
+  double lo = 0, hi = 0;  ///< range checked (rad); equal: the middle of the joint's range
+};
+
+// Length (m) of a unit at skeletal pose q, the links balanced from the state's poses.
+double unitLength(const SomatoSystem& sys, const VirtualLinkBalance& vl, StateWireKinematics& kin,
+                  SimTK::State& s, const Eigen::VectorXd& q, const std::vector<int>& wires) {
+  setSkeleton(sys, s, q);
+  const VirtualLinkReport r = vl.solvePoses(s);
+  EXPECT_TRUE(r.ok()) << r.status.message;
+  kin.computeLengths(s);
+  double l = 0;
+  for (int w : wires) l += kin.data().length_m[w];
+  return l;
+}
+
+// Moment arms -dl/dq of units through virtual links over a coordinate's range by central
+// differences (+-5 degrees) of lengths with the links balanced (warm-started along the sweep).
+std::vector<double> unitMomentArms(const SomatoSystem& sys, const VirtualLinkBalance& vl,
+                                   StateWireKinematics& kin, const std::vector<int>& wires,
+                                   int coordinate, const std::vector<double>& at_rad) {
+  SimTK::State s = sys.makeDefaultState();
+  Eigen::VectorXd q = defaultCoordinates(sys.model(), sys.topology());
+  const double h = 5 * M_PI / 180;
+  std::vector<double> r;
+  for (double x : at_rad) {
+    q[coordinate] = x - h;
+    const double lm = unitLength(sys, vl, kin, s, q, wires);
+    q[coordinate] = x + h;
+    const double lp = unitLength(sys, vl, kin, s, q, wires);
+    r.push_back(-(lp - lm) / (2 * h));
+  }
+  return r;
+}
+
+std::vector<int> wireIndices(const Model& model, const std::vector<const char*>& names) {
+  std::vector<int> ids;
+  for (const char* n : names) {
+    ids.push_back(model.findWire(n));
+    EXPECT_GE(ids.back(), 0) << n;
+  }
+  return ids;
+}
+
+// Psoas major (5 parts) and iliacus (2) flex the hip over 0-90 degrees: the moment arm of each
+// muscle-tendon unit (the muscle wire to vl_iliopsoas_r, then t_iliopsoas_r to the lesser
+// trochanter) is positive and within published values: iliopsoas hip flexion moment arm
+// 1.5-5.5 cm at neutral (Nemeth & Ohlsen 1985, J Biomech 18:129; Delp et al. 1990, the range
+// tests/models/test_human53.cpp uses), falling with flexion towards 90 degrees (Arnold et al.
+// 2000 / Delp lower-limb model; Blemker & Delp 2005: psoas 1-4 cm): here 1-5.5 cm.
+TEST(VirtualLinks, Human53IliopsoasFlexesTheHip) {
+  SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
+  StateWireKinematics kin(sys);
+  const int hip = coordinateIndex(sys, "hip_r.rz");
+  ASSERT_GE(hip, 0);
+  std::vector<double> at;  // 5, 15, ..., 85 degrees: secants covering 0-90
+  for (int deg = 5; deg <= 85; deg += 10) at.push_back(deg * M_PI / 180);
+  const std::vector<const char*> muscles = {"m_psoas_major_1_r", "m_psoas_major_2_r",
+                                            "m_psoas_major_3_r", "m_psoas_major_4_r",
+                                            "m_psoas_major_5_r", "m_iliacus_1_r",
+                                            "m_iliacus_2_r"};
+  for (int rule = 0; rule < 2; ++rule) {
+    VirtualLinkOptions opt;
+    if (rule == 1) opt.anchor_stiffness_N_per_m = opt.tone_fraction = 0;
+    VirtualLinkBalance vl(sys, opt);
+    double lo = 1e300, hi = -1e300;
+    for (const char* m : muscles) {
+      const std::vector<int> unit = wireIndices(sys.model(), {m, "t_iliopsoas_r"});
+      const std::vector<double> r = unitMomentArms(sys, vl, kin, unit, hip, at);
+      const std::vector<double> wire = unitMomentArms(sys, vl, kin, {unit[0]}, hip, at);
+      std::cout << "[ measured ] " << (rule ? "no anchor: " : "") << m
+                << " about hip flexion at 5..85 deg, unit (wire alone) mm:";
+      for (size_t k = 0; k < r.size(); ++k) {
+        std::cout << " " << std::round(r[k] * 1e4) / 10 << " (" << std::round(wire[k] * 1e4) / 10
+                  << ")";
+        lo = std::min(lo, r[k]);
+        hi = std::max(hi, r[k]);
+        if (rule == 0) {
+          EXPECT_GT(r[k], 0.010) << m << " at " << at[k] * 180 / M_PI << " deg";
+          EXPECT_LT(r[k], 0.055) << m << " at " << at[k] * 180 / M_PI << " deg";
+        }
+      }
+      std::cout << "\n";
+    }
+    std::cout << "[ measured ] " << (rule ? "no anchor" : "anchored")
+              << ": iliopsoas unit moment arms " << lo << " .. " << hi << " m\n";
+    if (rule == 1) {
+      EXPECT_LT(lo, 0.0);  // the ill-posed rule: psoas an extensor near neutral
+    }
+  }
+}
+
+// Every muscle that passes through a virtual link acts as the textbook says: the sign of the
+// moment arm of its muscle-tendon unit (through the links, balanced) over the middle of the
+// coordinate's range. References: M = Moore, Dalley & Agur, Clinically Oriented Anatomy;
+// N = Neumann, Kinesiology of the Musculoskeletal System (as tests/models/test_human53.cpp).
+TEST(VirtualLinks, Human53MuscleActionsThroughLinks) {
+  SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
+  StateWireKinematics kin(sys);
+  const Model& model = sys.model();
+  const char* kIlio = "t_iliopsoas_r";
+  const char* kTfl = "t_tractus_iliotibialis_r";
+  const char* kPes = "t_pes_anserinus_r";
+  const char* kQuad = "t_quadriceps_r";
+  const char* kBf = "t_biceps_femoris_r";
+  const char* kAch = "t_calcaneus_r";
+  const char* kFlex = "t_origo_flexorum_r";
+  const char* kExt = "t_origo_extensorum_r";
+  const char* kApo = "t_aponeurosis_abdominis_r";
+  const std::vector<Unit> units = {
+      {{"m_psoas_major_1_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_psoas_major_2_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_psoas_major_3_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_psoas_major_4_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_psoas_major_5_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_iliacus_1_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_iliacus_2_r", kIlio}, "hip_r.rz", 1, "M: iliopsoas flexes the thigh"},
+      {{"m_biceps_brachii_caput_longum_r", "t_biceps_brachii_r", "t_biceps_brachii_radius_r"},
+       "elbow_r.rz", 1, "M: biceps flexes the forearm"},
+      {{"m_biceps_brachii_caput_breve_r", "t_biceps_brachii_r", "t_aponeurosis_bicipitalis_r"},
+       "elbow_r.rz", 1, "M: biceps flexes the forearm"},
+      {{"m_triceps_brachii_caput_longum_r", "t_triceps_brachii_r"}, "elbow_r.rz", -1,
+       "M: triceps extends the forearm"},
+      {{"m_triceps_brachii_caput_laterale_r", "t_triceps_brachii_r"}, "elbow_r.rz", -1,
+       "M: triceps extends the forearm"},
+      {{"m_triceps_brachii_caput_mediale_r", "t_triceps_brachii_r"}, "elbow_r.rz", -1,
+       "M: triceps extends the forearm"},
+      {{kFlex, "m_flexor_carpi_radialis_r", "t_flexor_carpi_radialis_r"}, "wrist_r.rz", 1,
+       "M: FCR flexes the wrist"},
+      {{kFlex, "m_palmaris_longus_r"}, "wrist_r.rz", 1, "M: palmaris longus flexes the wrist"},
+      {{kFlex, "m_flexor_carpi_ulnaris_caput_humerale_r", "t_flexor_carpi_ulnaris_r"},
+       "wrist_r.rz", 1, "M: FCU flexes the wrist"},
+      {{kFlex, "m_flexor_digitorum_superficialis_caput_humeroulnare_r",
+        "t_flexor_digitorum_superficialis_r"},
+       "wrist_r.rz", 1, "M: FDS flexes the wrist"},
+      {{kExt, "m_extensor_carpi_radialis_brevis_r", "t_extensor_carpi_radialis_brevis_r"},
+       "wrist_r.rz", -1, "M: ECRB extends the wrist"},
+      {{kExt, "m_extensor_digitorum_r", "t_extensor_digitorum_r"}, "wrist_r.rz", -1,
+       "M: extensor digitorum extends the wrist"},
+      {{kExt, "m_extensor_carpi_ulnaris_r", "t_extensor_carpi_ulnaris_r"}, "wrist_r.rz", -1,
+       "M: ECU extends the wrist"},
+      {{"m_sternocleidomastoideus_caput_sternale_r", "t_sternocleidomastoideus_r"}, "C5_C6.rz",
+       -1, "M: bilateral SCM flexes the neck"},
+      {{"m_sternocleidomastoideus_caput_claviculare_r", "t_sternocleidomastoideus_r"},
+       "C5_C6.rz", -1, "M: bilateral SCM flexes the neck"},
+      {{"m_obliquus_externus_abdominis_1_r", kApo}, "L3_L4.rz", -1,
+       "M: the obliques flex the trunk"},
+      {{"m_obliquus_externus_abdominis_2_r", kApo}, "L3_L4.rz", -1,
+       "M: the obliques flex the trunk"},
+      {{"m_tensor_fasciae_latae_r", kTfl}, "hip_r.rz", 1, "M: TFL flexes the thigh"},
+      {{"m_gluteus_maximus_5_r", kTfl}, "hip_r.rz", -1, "M: gluteus maximus extends the thigh",
+       -0.5, 0.2},
+      {{"m_gluteus_maximus_6_r", kTfl}, "hip_r.rz", -1, "M: gluteus maximus extends the thigh",
+       -0.5, 0.2},
+      {{"m_sartorius_r", kPes}, "knee_r.rz", -1, "M: sartorius flexes the leg"},
+      {{"m_sartorius_r", kPes}, "hip_r.rz", 1, "M: sartorius flexes the thigh"},
+      {{"m_gracilis_r", kPes}, "knee_r.rz", -1, "M: gracilis flexes the leg"},
+      {{"m_semitendinosus_r", kPes}, "knee_r.rz", -1, "M: hamstrings flex the leg"},
+      {{"m_semitendinosus_r", kPes}, "hip_r.rz", -1, "M: hamstrings extend the thigh"},
+      {{"m_rectus_femoris_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_rectus_femoris_r", kQuad}, "hip_r.rz", 1, "M: rectus femoris flexes the thigh"},
+      {{"m_vastus_lateralis_1_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_lateralis_2_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_lateralis_3_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_medialis_1_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_medialis_2_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_intermedius_1_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_vastus_intermedius_2_r", kQuad}, "knee_r.rz", 1, "M: quadriceps extends the leg"},
+      {{"m_biceps_femoris_caput_longum_r", kBf}, "knee_r.rz", -1, "M: hamstrings flex the leg"},
+      {{"m_biceps_femoris_caput_longum_r", kBf}, "hip_r.rz", -1,
+       "M: hamstrings extend the thigh"},
+      {{"m_biceps_femoris_caput_breve_r", kBf}, "knee_r.rz", -1, "M: biceps femoris flexes"},
+      {{"m_gastrocnemius_caput_mediale_r", kAch}, "ankle_r.rz", -1,
+       "M: triceps surae plantarflexes the foot"},
+      {{"m_gastrocnemius_caput_laterale_r", kAch}, "ankle_r.rz", -1,
+       "M: triceps surae plantarflexes the foot"},
+      {{"m_gastrocnemius_caput_mediale_r", kAch}, "knee_r.rz", -1,
+       "M: gastrocnemius flexes the leg"},
+      {{"m_soleus_1_r", kAch}, "ankle_r.rz", -1, "M: triceps surae plantarflexes the foot"},
+      {{"m_soleus_2_r", kAch}, "ankle_r.rz", -1, "M: triceps surae plantarflexes the foot"},
+  };
+  // Every muscle with a point on a link appears in some unit (two excepted, below).
+  std::set<std::string> listed;
+  for (const Unit& u : units)
+    for (const char* w : u.wires) listed.insert(w);
+  int through = 0;
+  for (const Wire& w : model.wires) {
+    if (w.kind != WireKind::Muscle || w.name.back() != 'r') continue;
+    bool on_link = false;
+    for (const AttachmentPoint& p : w.points)
+      on_link = on_link || p.body.rfind("vl_", 0) == 0;
+    if (!on_link) continue;
+    ++through;
+    // Not checked: transversus abdominis (textbooks give it no flexion action) and the
+    // internal oblique's part from the iliac crest, which with its link and tendon lies on the
+    // pelvis: it spans no lumbar joint.
+    if (w.name.rfind("m_transversus_abdominis", 0) == 0) continue;
+    if (w.name == "m_obliquus_internus_abdominis_1_r") continue;
+    EXPECT_TRUE(listed.count(w.name)) << w.name << " passes through a link but is not checked";
+  }
+  for (int rule = 0; rule < 2; ++rule) {
+  VirtualLinkOptions opt;
+  if (rule == 1) opt.anchor_stiffness_N_per_m = opt.tone_fraction = 0;
+  VirtualLinkBalance vl(sys, opt);
+  int checked = 0, wrong = 0;
+  for (const Unit& u : units) {
+    const int c = coordinateIndex(sys, u.coordinate);
+    ASSERT_GE(c, 0) << u.coordinate;
+    // The middle of the range (bodies.tsv): 20, 35, 50, 65, 80 % and neutral.
+    const std::string name = u.coordinate;
+    const std::string joint = name.substr(0, name.rfind('.')), comp = name.substr(name.rfind('.') + 1);
+    double lo = -0.5, hi = 0.5;
+    for (const Joint& J : model.joints)
+      if (J.name == joint)
+        for (const CoordinateRange& r : J.ranges)
+          if (r.coordinate == comp) lo = r.min, hi = r.max;
+    if (u.lo < u.hi) lo = u.lo, hi = u.hi;
+    std::vector<double> at = {0.0};
+    for (double f : {0.2, 0.35, 0.5, 0.65, 0.8}) at.push_back(lo + f * (hi - lo));
+    const std::vector<double> r =
+        unitMomentArms(sys, vl, kin, wireIndices(model, u.wires), c, at);
+    for (size_t k = 0; k < at.size(); ++k) {
+      ++checked;
+      const bool ok = u.sign * r[k] > 0;
+      wrong += !ok;
+      if (rule == 1) continue;
+      EXPECT_TRUE(ok) << u.wires[0] << " (" << u.wires.size() << " wires) about " << u.coordinate
+                      << " at " << at[k] << " rad: moment arm " << r[k] << " m, expected sign "
+                      << u.sign << " (" << u.reference << ")";
+    }
+  }
+  std::cout << "[ measured ] " << through << " right-side muscles pass through links; "
+            << units.size() << " unit-actions at " << checked << " poses, " << wrong
+            << " with the wrong sign\n";
   }
 }
 

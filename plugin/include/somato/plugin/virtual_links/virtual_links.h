@@ -71,6 +71,18 @@ struct VirtualLinkOptions {
   double pretension_N = 1.0;
   /// Width (m) of the quadratic blend of a wire's tension law about its slack length.
   double slack_blend_m = 1e-4;
+  /// Passive tone (dimensionless): every muscle wire's T_nom gets tone_fraction F_max (N); a
+  /// tendon that meets muscles at a link gets the sum of their tones (the tension the junction
+  /// passes on), another tendon coupled to a muscle (`muscle=`) that muscle's; ignored when
+  /// nominal_tension_N is given. 2 % of F_max (resting tone): enough for a junction to
+  /// follow its tendon against the anchor (biceps over the whole elbow range).
+  double tone_fraction = 0.02;
+  /// Anchor of each link's origin to its authored place in its parent's frame (the wrap over
+  /// bone that the authored place stands for): V += 1/2 k_a |p_FM - p_FM0|^2, k_a in N/m;
+  /// 0 = no anchor. 2000 N/m, the stiffness of a default muscle wire: the wires' tones move a
+  /// link at most ~1.4 cm off its authored place at neutral (human53), while a taut tendon or
+  /// ligament (1e5-2e5 N/m) still drags its link along.
+  double anchor_stiffness_N_per_m = 2000.0;
 };
 
 /// Outcome of one frame's solve.
@@ -131,6 +143,8 @@ class VirtualLinkBalance {
   /// wrong size.
   explicit VirtualLinkBalance(const SomatoSystem& system, VirtualLinkOptions options = {});
 
+  /// The options the balance was made with.
+  const VirtualLinkOptions& options() const { return options_; }
   /// Number of virtual links and their topology link indices.
   int count() const { return set_.linkCount(); }
   const std::vector<int>& links() const { return vl_link_; }
