@@ -9,6 +9,11 @@
 //               120 Hz), retargeted and run through the `somato distribute` pipeline
 //               (tests/integration/kick_motion.h: 6 Hz Butterworth, balanced virtual links,
 //               Simbody inverse dynamics); only when ../shared/data is present
+//   kick_physio the kick frames with the physiological problem of issue 13
+//               (tests/integration/physiological_problem.h: muscles 0 <= T <= F_max, passive
+//               tissue Deviation, reserves R_opt = 1 N m, virtual-link rows hard, root rows
+//               ignored, 40 contact rows appended): weighted squares, cubes and min-max,
+//               active set against Ipopt
 //   human_sized the synthetic human-sized model (547 paths, 323 DOF, J 3.7x denser than
 //               human53's) over 20 smoothly varying poses, torques a reachable part -J^T T(s)
 //               plus an unreachable part
@@ -18,6 +23,7 @@
 #include "../integration/distribution_problems.h"
 #include "../integration/human53_motion.h"
 #include "../integration/kick_motion.h"
+#include "../integration/physiological_problem.h"
 
 #include <benchmark/benchmark.h>
 
@@ -39,6 +45,7 @@ struct Sequence {
   DistributionProblem problem;
   std::vector<SparseMatrixRM> J;
   std::vector<Eigen::VectorXd> tau;
+  bool physiological = false;
 };
 
 std::vector<Sequence>& sequences() {
@@ -144,7 +151,12 @@ int main(int argc, char** argv) {
   if (!test::kickBvhPath().empty() && fs::exists(test::kickBvhPath())) {
     try {
       test::RetargetedFrames m = test::makeKickFrames();
+      const test::PhysiologicalSetup ps =
+          test::physiologicalSetup(m.system->model(), m.system->topology(), m.J[0], 40);
+      Sequence phys{"kick_physio", ps.problem, {}, m.tau, true};
+      for (int k = 0; k < m.frames(); ++k) phys.J.push_back(test::withContactRows(ps, m.J[k], 0.1 * k));
       sequences().push_back({"kick", m.problem, std::move(m.J), std::move(m.tau)});
+      sequences().push_back(std::move(phys));
     } catch (const std::exception& e) {
       std::fprintf(stderr, "skipping kick: %s\n", e.what());
     }
@@ -160,6 +172,7 @@ int main(int argc, char** argv) {
     DF f;
     DS s;
     bool once;  // slow baseline: one pass only
+    bool physiological = false;
   };
   const Method methods[] = {
       {"RelaxedQP_ActiveSet", DF::RelaxedQP, DS::ActiveSet, false},
@@ -167,9 +180,16 @@ int main(int argc, char** argv) {
       {"RelaxedQP_Ipopt", DF::RelaxedQP, DS::Ipopt, true},
       {"RelaxedLP_Glpk", DF::RelaxedLP, DS::Glpk, false},
       {"RelaxedLP_Ipopt", DF::RelaxedLP, DS::Ipopt, true},
+      {"WeightedSquares_ActiveSet", DF::WeightedSquares, DS::ActiveSet, false, true},
+      {"WeightedSquares_Ipopt", DF::WeightedSquares, DS::Ipopt, true, true},
+      {"WeightedCubes_ActiveSet", DF::WeightedCubes, DS::ActiveSet, false, true},
+      {"WeightedCubes_Ipopt", DF::WeightedCubes, DS::Ipopt, true, true},
+      {"MinMax_ActiveSet", DF::MinMax, DS::ActiveSet, false, true},
+      {"MinMax_Ipopt", DF::MinMax, DS::Ipopt, true, true},
   };
   for (const Sequence& q : sequences())
     for (const Method& m : methods) {
+      if (m.physiological != q.physiological) continue;
       const std::string name = std::string(m.name) + "/" + q.name;
       auto* b = benchmark::RegisterBenchmark(("BM_" + name).c_str(), run, &q, name, m.f, m.s);
       b->Unit(benchmark::kMillisecond);
@@ -186,6 +206,8 @@ int main(int argc, char** argv) {
   for (const Sequence& q : sequences()) {
     ratio("RelaxedQP_Ipopt/" + q.name, "RelaxedQP_ActiveSet/" + q.name);
     ratio("RelaxedLP_Ipopt/" + q.name, "RelaxedLP_Glpk/" + q.name);
+    for (const char* c : {"WeightedSquares", "WeightedCubes", "MinMax"})
+      ratio(std::string(c) + "_Ipopt/" + q.name, std::string(c) + "_ActiveSet/" + q.name);
   }
   // Same optimum as the reference, frame by frame (required: objective within 1e-8 relative).
   auto agreement = [&](const std::string& ref, const std::string& fast) {
@@ -207,6 +229,8 @@ int main(int argc, char** argv) {
   for (const Sequence& q : sequences()) {
     agreement("RelaxedQP_Ipopt/" + q.name, "RelaxedQP_ActiveSet/" + q.name);
     agreement("RelaxedLP_Ipopt/" + q.name, "RelaxedLP_Glpk/" + q.name);
+    for (const char* c : {"WeightedSquares", "WeightedCubes", "MinMax"})
+      agreement(std::string(c) + "_Ipopt/" + q.name, std::string(c) + "_ActiveSet/" + q.name);
   }
   for (const auto& [name, frames] : failedFrames()) {
     if (frames.empty()) continue;

@@ -26,6 +26,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <cstdio>
+#include <cstdlib>
 
 namespace somato::distribution {
 namespace {
@@ -365,8 +367,10 @@ class ActiveSetBackend : public Backend {
   /// test and a long-double retry (the final QP of a frame).
   bool boxQP(Eigen::VectorXd& T, BackendResult& out, bool accept) {
     hinv_ = h_.cwiseInverse();
+    qp_start_ = solves_;  // max_iterations bounds the solves of each QP
     normaliseState();
     double last_hard = HUGE_VAL;
+    hard_met_ = true;
     for (int attempt = 0; attempt < 2; ++attempt) {
       for (int al = 0; al < kMaxMultiplierPasses; ++al) {
         bool converged = false;
@@ -384,6 +388,9 @@ class ActiveSetBackend : public Backend {
         double worst = 0, tscale = 1 + p_->tau->cwiseAbs().maxCoeff();
         for (int j = 0; j < ng_; ++j)
           if ((*p_->hard)[j]) worst = std::max(worst, std::abs(r_[j]));
+        if (std::getenv("SOMATO_AS_DEBUG"))
+          std::fprintf(stderr, "  AL %d hard %g solves %d\n", al, worst, solves_);
+        hard_met_ = worst <= 1e-11 * tscale;
         if (worst <= 1e-13 * tscale || worst > 0.5 * last_hard) break;  // met, or infeasible
         last_hard = worst;
         for (int j = 0; j < ng_; ++j)
@@ -416,7 +423,7 @@ class ActiveSetBackend : public Backend {
   bool activeSet(Eigen::VectorXd& T, BackendResult& out, bool& converged) {
     converged = false;
     const int pdas_limit = 30;
-    for (int it = 0; it < pdas_limit && solves_ < opt_.max_iterations; ++it) {
+    for (int it = 0; it < pdas_limit && solves_ - qp_start_ < opt_.max_iterations; ++it) {
       if (!solveFree(T, out)) return false;
       gradientHalf(T, q_);
       // a bound violation is fixed at once (no tolerance: clamping a small violation later
@@ -469,7 +476,7 @@ class ActiveSetBackend : public Backend {
       }
     }
     x_ = T;
-    while (solves_ < opt_.max_iterations) {
+    while (solves_ - qp_start_ < opt_.max_iterations) {
       if (!solveFree(T, out)) return false;  // T = solution on the free set
       double alpha = 1;
       int block = -1;
@@ -869,6 +876,9 @@ class ActiveSetBackend : public Backend {
       if (k == 0) fT = cubesObjective(T);
       double step = 0;
       for (int i = 0; i < nl_; ++i) step = std::max(step, std::abs(d[i]) / F[i]);
+      if (std::getenv("SOMATO_AS_DEBUG"))
+        std::fprintf(stderr, "newton %d alpha %g step %g f %.15g solves %d\n", k, alpha, step, fT,
+                     solves_);
       if (alpha == 1 && step <= kNewtonStep) {
         // final pass: the QP of the converged model (exact stationarity in it) is the answer
         T = Tq;
@@ -900,11 +910,19 @@ class ActiveSetBackend : public Backend {
       if (up_[i] < lo_[i]) up_[i] = lo_[i];
     }
   }
-  /// phi'(s) at the QP solution T of box(s).
+  /// phi'(s) at the QP solution T of box(s); -inf if the hard rows cannot be balanced with
+  /// |x| <= s (s below the feasible range: the hard rows' shifts are then restored).
   double minMaxSlope(double s, Eigen::VectorXd& T, BackendResult& out, bool& ok) {
     setMinMaxBox(s);
+    e_saved_ = e_;
     ok = boxQP(T, out, false);
     if (!ok) return 0;
+    if (!hard_met_) {
+      e_ = e_saved_;
+      if (std::getenv("SOMATO_AS_DEBUG"))
+        std::fprintf(stderr, "minmax s %.12g infeasible solves %d\n", s, solves_);
+      return -HUGE_VAL;
+    }
     gradientHalf(T, q_);
     const auto& Ts = *p_->T_s;
     const auto& F = *p_->F_max;
@@ -915,6 +933,8 @@ class ActiveSetBackend : public Backend {
       if (atup_[i] && up_[i] <= Ts[i] + s * F[i] && up_[i] < up0_[i]) mu += std::max(0.0, -g) * F[i];
       if (!atup_[i] && lo_[i] >= Ts[i] - s * F[i] && lo_[i] > lo0_[i]) mu += std::max(0.0, g) * F[i];
     }
+    if (std::getenv("SOMATO_AS_DEBUG"))
+      std::fprintf(stderr, "minmax s %.12g slope %.6g solves %d\n", s, 1 - mu, solves_);
     return 1 - mu;
   }
   bool minMax(Eigen::VectorXd& T, BackendResult& out) {
@@ -934,51 +954,70 @@ class ActiveSetBackend : public Backend {
     s = std::max(s, s_min);
     bool ok = true;
     int evals = 0;
-    double d = minMaxSlope(s, T, out, ok);
-    ++evals;
+    auto eval = [&](double at, Eigen::VectorXd& Tv) {
+      ++evals;
+      return minMaxSlope(at, Tv, out, ok);
+    };
+    double d = eval(s, T);
     if (!ok) return false;
     const double tol = kMinMaxSlope;
-    double sa = s, da = d, sb = s, db = d;
-    Eigen::VectorXd Ta = T, Tb = T;
-    // bracket
-    while (std::abs(d) > tol && evals < kMaxMinMax) {
-      if (d < 0) {
-        sa = s, da = d, Ta = T;
-        if (db > 0) break;
+    // bracket [sa, sb]: phi'(sa) < 0 (or infeasible), phi'(sb) >= 0
+    double sa = -1, da = -HUGE_VAL, sb = -1, db = 0;
+    Eigen::VectorXd Tb = T;
+    if (d < 0) {
+      sa = s, da = d;
+    } else {
+      sb = s, db = d, Tb = T;
+    }
+    while (std::abs(d) > tol && evals < kMaxMinMax && (sa < 0 || sb < 0)) {
+      if (sb < 0) {
         s = 2 * s + 1e-3;
       } else {
-        sb = s, db = d, Tb = T;
-        if (da < 0) break;
         if (s <= s_min) break;  // phi' >= 0 at the smallest admissible s: the optimum
         s = std::max(s_min, 0.5 * s);
       }
-      d = minMaxSlope(s, T, out, ok);
-      ++evals;
-      if (!ok) return false;
-    }
-    if (d < 0) sa = s, da = d, Ta = T;
-    if (d >= 0) sb = s, db = d, Tb = T;
-    int side = 0;
-    while (std::abs(d) > tol && da < 0 && db > 0 && sb - sa > 1e-14 * (1 + sb) &&
-           evals < kMaxMinMax) {
-      s = sb - db * (sb - sa) / (db - da);
-      if (!(s > sa && s < sb)) s = 0.5 * (sa + sb);
-      T = da < -db ? Tb : Ta;
-      d = minMaxSlope(s, T, out, ok);
-      ++evals;
+      d = eval(s, T);
       if (!ok) return false;
       if (d < 0) {
         sa = s, da = d;
-        if (side == -1) db *= 0.5;  // Illinois
+      } else {
+        sb = s, db = d, Tb = T;
+      }
+    }
+    int side = 0;
+    while (std::abs(d) > tol && sa >= 0 && sb >= 0 && sb - sa > 1e-13 * (1 + sb) &&
+           evals < kMaxMinMax) {
+      // regula falsi (Illinois) where phi'(sa) is finite, bisection while sa is infeasible
+      s = std::isfinite(da) ? sb - db * (sb - sa) / (db - da) : 0.5 * (sa + sb);
+      if (!(s > sa && s < sb)) s = 0.5 * (sa + sb);
+      T = Tb;
+      d = eval(s, T);
+      if (!ok) return false;
+      if (d < 0) {
+        sa = s, da = d;
+        if (side == -1) db *= 0.5;
         side = -1;
       } else {
-        sb = s, db = d;
-        if (side == 1) da *= 0.5;
+        sb = s, db = d, Tb = T;
+        if (side == 1 && std::isfinite(da)) da *= 0.5;
         side = 1;
       }
     }
+    // the answer: the last point on the feasible side (phi' >= 0), or the root itself
+    if (d < 0 && sb >= 0 && !(std::abs(d) <= tol)) {
+      s = sb;
+      d = db;
+      T = Tb;
+      setMinMaxBox(s);
+    }
+    if (!std::isfinite(d)) {  // never feasible
+      out.status.code = StatusCode::Infeasible;
+      out.status.message = "active set (min-max): hard rows cannot be balanced at any s tried";
+      s_prev_ = -1;
+      return true;
+    }
     minmax_last_ = evals;
-    const bool converged = std::abs(d) <= tol || sb - sa <= 1e-14 * (1 + sb) ||
+    const bool converged = std::abs(d) <= tol || (sa >= 0 && sb - sa <= 1e-13 * (1 + sb)) ||
                            (s <= s_min && d >= 0);
     if (!converged) {
       out.status.code = StatusCode::IterationLimit;
@@ -997,7 +1036,7 @@ class ActiveSetBackend : public Backend {
   static constexpr double kCubeFloor = 1e-4;
   static constexpr double kNewtonStep = 1e-10;
   static constexpr int kMaxNewton = 60;
-  static constexpr double kMinMaxSlope = 1e-10;
+  static constexpr double kMinMaxSlope = 1e-8;
   static constexpr int kMaxMinMax = 80;
 
   DF f_;
@@ -1025,6 +1064,9 @@ class ActiveSetBackend : public Backend {
   std::vector<long double> rl_;
   std::vector<double> rd_;
   bool extended_ = false;  ///< long-double residuals (the retry of a frame not accepted)
+  bool hard_met_ = true;   ///< the last box QP balanced its hard rows
+  int qp_start_ = 0;       ///< solves_ at the start of the current box QP
+  Eigen::VectorXd e_saved_;
   double w_ = 0, scale_res_ = 0, scale_dev_ = 0, s_prev_ = -1;
   std::vector<char> free_;  ///< warm-start state: 1 = free, 0 = at a bound
   std::vector<char> atup_;  ///< bound paths: 1 = at the upper bound, 0 = at the lower
