@@ -117,6 +117,14 @@ Marker mirrorMarker(const Marker& k, const MirrorNames& n) {
   return m;
 }
 
+ContactPoint mirrorContactPoint(const ContactPoint& p, const MirrorNames& n) {
+  ContactPoint m = p;
+  m.name = mirrorName(p.name, n);
+  m.body = mirrorName(p.body, n);
+  m.position_m = mirrorPoint(p.position_m);
+  return m;
+}
+
 JointLimit mirrorLimit(const JointLimit& l, const MirrorNames& n) {
   int axes[3];
   if (!parseAngleSequence(l.sequence, axes, nullptr)) {  // validate() reports it at l.where
@@ -138,6 +146,7 @@ Model mirrorModel(const Model& model, const MirrorNames& n) {
   for (Marker& k : m.markers) k = mirrorMarker(k, n);
   for (FixedBody& f : m.fixed_bodies) f.body = mirrorName(f.body, n);
   for (JointLimit& l : m.joint_limits) l = mirrorLimit(l, n);
+  for (ContactPoint& p : m.contact_points) p = mirrorContactPoint(p, n);
   return m;
 }
 
@@ -193,6 +202,10 @@ Model mirrorSide(const Model& model, const MirrorNames& n) {
         return from(e.joint) && parseAngleSequence(e.sequence, axes, nullptr);
       },
       [&](const JointLimit& e) { return mirrorLimit(e, n); });
+  regenerate(
+      m.contact_points, [&](const ContactPoint& e) { return to(e.body); },
+      [&](const ContactPoint& e) { return from(e.body); },
+      [&](const ContactPoint& e) { return mirrorContactPoint(e, n); });
   return m;
 }
 

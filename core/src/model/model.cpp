@@ -17,6 +17,9 @@ int Model::findVirtualLink(const std::string& n) const { return findByName(virtu
 int Model::findWire(const std::string& n) const { return findByName(wires, n); }
 int Model::findCartilage(const std::string& n) const { return findByName(cartilages, n); }
 int Model::findMarker(const std::string& n) const { return findByName(markers, n); }
+int Model::findContactPoint(const std::string& n) const {
+  return findByName(contact_points, n);
+}
 int Model::findJointLimit(const std::string& joint) const {
   for (size_t i = 0; i < joint_limits.size(); ++i)
     if (joint_limits[i].joint == joint) return static_cast<int>(i);

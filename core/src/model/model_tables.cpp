@@ -471,6 +471,20 @@ Model generateModelFromTables(const std::string& directory) {
   }
   m.markers.insert(m.markers.end(), midline_mirrors.begin(), midline_mirrors.end());
 
+  // contacts.tsv (optional): name body pos -- floor contact points (right side; mirrored).
+  for (const Row& r : rd.table("contacts.tsv", false)) {
+    if (!rd.enough(r, 3, "name body pos")) continue;
+    if (r.tokens.size() > 3) rd.problem(r, "expected 3 columns (name body pos), got more");
+    ContactPoint p;
+    p.name = r.tokens[0];
+    p.body = r.tokens[1];
+    p.position_m = rd.vec3(r, r.tokens[2], "pos");
+    p.where = {r.file, r.line};
+    if (hasSuffix(p.body, "_l"))
+      rd.problem(r, "contact points on left-side bodies are made by mirroring the right side");
+    m.contact_points.push_back(p);
+  }
+
   // joint_limits.tsv (optional): anatomical joint limits in joint angles, degrees.
   //   joint sequence angle name range(min:max|-) coupled(qN=by:min:max,...|-)
   //   joint source text...

@@ -217,6 +217,7 @@ class Validator {
     checkMarkers();
     checkFixedBodies();
     checkJointLimits();
+    checkContactPoints();
     return std::move(problems_);
   }
 
@@ -303,6 +304,8 @@ class Validator {
     for (const Wire& w : model_.wires) requireName(w.name, w.where, "wire", false);
     for (const Cartilage& c : model_.cartilages) requireName(c.name, c.where, "cartilage", false);
     for (const Marker& m : model_.markers) requireName(m.name, m.where, "marker", false);
+    for (const ContactPoint& p : model_.contact_points)
+      requireName(p.name, p.where, "contact_point", false);
 
     // Links: bodies and virtual links.
     Namespace links;
@@ -326,6 +329,9 @@ class Validator {
     for (const Cartilage& c : model_.cartilages) addName(&rows, c.name, "cartilage", c.where);
     Namespace markers;
     for (const Marker& m : model_.markers) addName(&markers, m.name, "marker", m.where);
+    Namespace contact_points;
+    for (const ContactPoint& p : model_.contact_points)
+      addName(&contact_points, p.name, "contact_point", p.where);
 
     // Lookups by the first element of each name; 'ground' (reported above) is left out so
     // that it keeps meaning the world.
@@ -712,18 +718,30 @@ class Validator {
     }
   }
 
+  // A point fixed on a body (marker, contact point): the body exists and is not a virtual
+  // link, the position is finite.
+  void checkPointOnBody(const SourceLocation& where, const char* element, const char* plural,
+                        const std::string& name, const std::string& body, const Vec3& pos) {
+    if (body.empty())
+      report(where, element, name, "has no body");
+    else if (isVirtualLink(body))
+      report(where, element, name,
+             "body '" + body + "' is a virtual link; " + plural + " go on bodies");
+    else if (!isBody(body))
+      report(where, element, name, unknownBody(body));
+    checkFinite(pos, where, element, name, "pos");
+  }
+
   void checkMarkers() {
     for (const Marker& m : model_.markers) {
-      if (m.body.empty())
-        report(m.where, "marker", m.name, "has no body");
-      else if (isVirtualLink(m.body))
-        report(m.where, "marker", m.name,
-               "body '" + m.body + "' is a virtual link; markers go on bodies");
-      else if (!isBody(m.body))
-        report(m.where, "marker", m.name, unknownBody(m.body));
-      checkFinite(m.position_m, m.where, "marker", m.name, "pos");
+      checkPointOnBody(m.where, "marker", "markers", m.name, m.body, m.position_m);
       checkPositive(m.weight, m.where, "marker", m.name, "weight", true);
     }
+  }
+
+  void checkContactPoints() {
+    for (const ContactPoint& p : model_.contact_points)
+      checkPointOnBody(p.where, "contact_point", "contact points", p.name, p.body, p.position_m);
   }
 
   const Model& model_;
@@ -916,7 +934,7 @@ class Parser {
 
     const std::vector<std::string> allowed = {"description",  "defaults",   "body",      "joint",
                                               "virtual_link", "wire",       "cartilage", "marker",
-                                              "fixed",        "joint_limit"};
+                                              "fixed",        "joint_limit", "contact_point"};
     int description_line = 0;
     for (const XMLElement* e : children(root, c)) {
       const std::string tag = e->Name();
@@ -943,6 +961,8 @@ class Parser {
         model->fixed_bodies.push_back(FixedBody{attribute(e, "body"), locate(e)});
       } else if (tag == "joint_limit") {
         model->joint_limits.push_back(parseJointLimit(e));
+      } else if (tag == "contact_point") {
+        model->contact_points.push_back(parseContactPoint(e));
       } else {
         unknownChild(e, c, allowed, "somato_model");
       }
@@ -1266,6 +1286,18 @@ class Parser {
     return marker;
   }
 
+  ContactPoint parseContactPoint(const XMLElement* e) {
+    const Context c = contextOf(e);
+    checkAttributes(e, c, {"name", "body", "pos"});
+    for (const XMLElement* x : children(e, c)) unknownChild(x, c, {}, "contact_point");
+    ContactPoint point;
+    point.where = locate(e);
+    point.name = attribute(e, "name");
+    point.body = attribute(e, "body");
+    point.position_m = requiredVec3(e, "pos", c);
+    return point;
+  }
+
   // An angle number attribute (1, 2, 3 in the file; 0, 1, 2 returned); -1 if bad (reported).
   int angleIndex(const XMLElement* e, const char* attr, const Context& c) {
     if (!e->Attribute(attr)) {
@@ -1445,6 +1477,13 @@ class Writer {
       printer_.CloseElement();
     }
     for (const JointLimit& l : m.joint_limits) jointLimit(l);
+    for (const ContactPoint& p : m.contact_points) {
+      printer_.OpenElement("contact_point");
+      attr("name", p.name);
+      attr("body", p.body);
+      attr("pos", exactVector(p.position_m));
+      printer_.CloseElement();
+    }
     printer_.CloseElement();
     return printer_.CStr();
   }

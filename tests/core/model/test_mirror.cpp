@@ -77,6 +77,17 @@ TEST(Mirror, MirrorTwiceIsTheIdentity) {
   EXPECT_EQ(writeModel(mirrorModel(mirrorModel(arm))), writeModel(arm));
 }
 
+TEST(Mirror, ContactPointsSwapNameAndBody) {
+  const ContactPoint p{"heel_r", "foot_r", Vec3(-0.033, -0.075, 0.005), {}};
+  const ContactPoint m = mirrorContactPoint(p, MirrorNames{});
+  EXPECT_EQ(m.name, "heel_l");
+  EXPECT_EQ(m.body, "foot_l");
+  EXPECT_EQ(m.position_m, Vec3(-0.033, -0.075, -0.005));
+  const ContactPoint back = mirrorContactPoint(m, MirrorNames{});
+  EXPECT_EQ(back.name, p.name);
+  EXPECT_EQ(back.position_m, p.position_m);
+}
+
 void expectSameLimit(const JointLimit& a, const JointLimit& b) {
   EXPECT_EQ(a.joint, b.joint);
   EXPECT_EQ(a.sequence, b.sequence) << a.joint;

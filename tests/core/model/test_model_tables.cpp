@@ -117,6 +117,17 @@ std::vector<Diagnostic> problemsOf(const std::string& dir) {
   return {};
 }
 
+/// True if a problem is at `line` of a file whose path ends in `file` and contains `text`.
+bool hasProblemAt(const std::vector<Diagnostic>& p, const std::string& file, int line,
+                  const std::string& text) {
+  for (const Diagnostic& d : p)
+    if (d.file.size() >= file.size() &&
+        d.file.compare(d.file.size() - file.size(), file.size(), file) == 0 && d.line == line &&
+        d.str().find(text) != std::string::npos)
+      return true;
+  return false;
+}
+
 TEST(ModelTables, ErrorsNameTheFileAndLine) {
   const std::string dir = tables("tables_bad");
   write(dir, "wires_a.tsv",
@@ -128,12 +139,7 @@ TEST(ModelTables, ErrorsNameTheFileAndLine) {
   write(dir, "segments.tsv", "trunk 50\narm 5\n");  // A and B gone: bodies.tsv line 2 is wrong
   const std::vector<Diagnostic> p = problemsOf(dir);
   auto has = [&](const std::string& file, int line, const std::string& text) {
-    for (const Diagnostic& d : p)
-      if (d.file.size() >= file.size() &&
-          d.file.compare(d.file.size() - file.size(), file.size(), file) == 0 && d.line == line &&
-          d.str().find(text) != std::string::npos)
-        return true;
-    return false;
+    return hasProblemAt(p, file, line, text);
   };
   EXPECT_TRUE(has("bodies.tsv", 2, "unknown segment 'A'"));
   EXPECT_TRUE(has("wires_a.tsv", 2, "'six' is not a number"));
@@ -157,6 +163,34 @@ TEST(ModelTables, ErrorsNameTheFileAndLine) {
   const std::vector<Diagnostic> r = problemsOf(dir3);
   ASSERT_FALSE(r.empty());
   EXPECT_NE(r[0].str().find("model.tsv"), std::string::npos);
+}
+
+TEST(ModelTables, ContactPointsAreReadAndMirrored) {
+  const std::string dir = tables("tables_contacts");
+  write(dir, "contacts.tsv",
+        "# name body pos\nknuckle_r lower_r 0.01,-0.25,0.02  # landmark\nrump trunk -0.1,-0.1,0\n");
+  const Model m = generateModelFromTables(dir);
+  ASSERT_EQ(m.contact_points.size(), 3u);  // knuckle_r, rump, then the mirrored knuckle_l
+  EXPECT_EQ(m.contact_points[0].name, "knuckle_r");
+  EXPECT_EQ(m.contact_points[0].position_m, Vec3(0.01, -0.25, 0.02));
+  EXPECT_EQ(m.contact_points[0].where.line, 2);
+  EXPECT_EQ(m.contact_points[1].name, "rump");
+  EXPECT_EQ(m.contact_points[2].name, "knuckle_l");
+  EXPECT_EQ(m.contact_points[2].body, "lower_l");
+  EXPECT_EQ(m.contact_points[2].position_m, Vec3(0.01, -0.25, -0.02));
+  // Errors name the row.
+  write(dir, "contacts.tsv", "a_r lower_r 0,x,0\nb_r lower_l 0,0,0\nc_r lower_r\nd_r elbow_r 0,0,0\n");
+  const std::vector<Diagnostic> p = problemsOf(dir);
+  auto has = [&](int line, const std::string& text) {
+    return hasProblemAt(p, "contacts.tsv", line, text);
+  };
+  EXPECT_TRUE(has(1, "'x' is not a number"));
+  EXPECT_TRUE(has(2, "made by mirroring the right side"));
+  EXPECT_TRUE(has(3, "expected 3 columns"));
+  write(dir, "contacts.tsv", "d_r elbow_r 0,0,0\n");  // unknown body: validate(), same row
+  const std::vector<Diagnostic> q = problemsOf(dir);
+  EXPECT_TRUE(hasProblemAt(q, "contacts.tsv", 1, "unknown body 'elbow_r'"))
+      << (q.empty() ? std::string("no problem") : q[0].str());
 }
 
 TEST(ModelTables, JointLimitsAreReadInDegreesAndMirrored) {

@@ -208,6 +208,13 @@ void expectSameModel(const Model& a, const Model& b) {
     expectSameMatrix(x.position_m, y.position_m, "marker " + x.name + ".position");
     expectSame(x.weight, y.weight, "marker " + x.name + ".weight");
   }
+  ASSERT_EQ(a.contact_points.size(), b.contact_points.size());
+  for (size_t i = 0; i < a.contact_points.size(); ++i) {
+    const ContactPoint &x = a.contact_points[i], &y = b.contact_points[i];
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.body, y.body) << x.name;
+    expectSameMatrix(x.position_m, y.position_m, "contact_point " + x.name + ".position");
+  }
 }
 
 // A model made in code that uses every feature of the format, with numbers that do not
@@ -384,6 +391,8 @@ Model everyFeatureModel() {
   m.fixed_bodies.push_back({"pelvis", {}});
   m.markers.push_back({"RKNE", "femur_r", Vec3(0.0, -0.4, 0.05), 0.25, {}});
   m.markers.push_back({"RANK", "tibia_r", Vec3(0.0, -0.41, 0.04), 0.0, {}});
+  m.contact_points.push_back({"heel_r", "tibia_r", Vec3(-0.033, -0.495, 1.0 / 3.0), {}});
+  m.contact_points.push_back({"sit_r", "femur_r", Vec3(0.1, -0.1, 0.05), {}});
   return m;
 }
 
@@ -1306,6 +1315,46 @@ TEST(Markers, Rules) {
   EXPECT_NE(d.message.find("missing attribute 'pos'"), std::string::npos);
   d = onlyProblem(model("<marker name=\"m\" pos=\"0 0 0\"/>"));
   EXPECT_NE(d.message.find("has no body"), std::string::npos);
+}
+
+TEST(ContactPoints, ReadAndRules) {
+  const std::string xml = model(
+      "<contact_point name=\"heel\" body=\"a\" pos=\"-0.03 -0.075 0.005\"/>");
+  const Model m = parseModel(xml, "ok.xml");
+  ASSERT_EQ(m.contact_points.size(), 1u);
+  EXPECT_EQ(m.contact_points[0].name, "heel");
+  EXPECT_EQ(m.contact_points[0].body, "a");
+  EXPECT_EQ(m.contact_points[0].position_m, Vec3(-0.03, -0.075, 0.005));
+  EXPECT_EQ(m.contact_points[0].where.line, 6);
+  EXPECT_EQ(m.findContactPoint("heel"), 0);
+  EXPECT_EQ(m.findContactPoint("toe"), -1);
+
+  Diagnostic d = onlyProblem(model("<contact_point name=\"p\" body=\"c\" pos=\"0 0 0\"/>"));
+  EXPECT_EQ(d.str(), "bad.xml:6: element 'contact_point' name='p': unknown body 'c'");
+  d = onlyProblem(
+      model("<virtual_link name=\"v\"/><contact_point name=\"p\" body=\"v\" pos=\"0 0 0\"/>"));
+  EXPECT_NE(d.message.find("is a virtual link; contact points go on bodies"), std::string::npos);
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"ground\" pos=\"0 0 0\"/>"));
+  EXPECT_EQ(d.element, "contact_point");
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"a\" pos=\"0 1e0x 0\"/>"));
+  EXPECT_EQ(d.line, 6);
+  EXPECT_NE(d.message.find("pos"), std::string::npos) << d.str();
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"a\" pos=\"0 0\"/>"));
+  EXPECT_NE(d.message.find("pos"), std::string::npos) << d.str();
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"a\"/>"));
+  EXPECT_NE(d.message.find("missing attribute 'pos'"), std::string::npos);
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"a\" pos=\"0 0 0\" weight=\"1\"/>"));
+  EXPECT_NE(d.message.find("unknown attribute 'weight'"), std::string::npos);
+  d = onlyProblem(model("<contact_point name=\"p\" pos=\"0 0 0\"/>"));
+  EXPECT_NE(d.message.find("has no body"), std::string::npos);
+  d = onlyProblem(model("<contact_point name=\"p\" body=\"a\" pos=\"0 0 0\"/>\n"
+                        "<contact_point name=\"p\" body=\"a\" pos=\"0 0 1\"/>"));
+  EXPECT_EQ(d.line, 7);
+  EXPECT_NE(d.message.find("duplicate name 'p'"), std::string::npos) << d.str();
+  // Contact points have their own namespace: a marker may share the name.
+  EXPECT_NO_THROW(parseModel(model("<marker name=\"p\" body=\"a\" pos=\"0 0 0\"/>"
+                                   "<contact_point name=\"p\" body=\"a\" pos=\"0 0 0\"/>"),
+                             "ok.xml"));
 }
 
 // ---------------------------------------------------------------------------------------

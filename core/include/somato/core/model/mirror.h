@@ -57,6 +57,8 @@ Wire mirrorWire(const Wire& w, const MirrorNames& names);
 Cartilage mirrorCartilage(const Cartilage& c, const MirrorNames& names);
 /// The marker's name swaps its prefix (mirrorMarkerName); its body swaps its suffix.
 Marker mirrorMarker(const Marker& m, const MirrorNames& names);
+/// The contact point's name and body swap their suffixes (mirrorName); position reflected.
+ContactPoint mirrorContactPoint(const ContactPoint& p, const MirrorNames& names);
 
 /// The limit of the mirror-image joint: mirrorJointLimit (joint_limit.h) with the joint's
 /// name swapped. A limit whose sequence is not valid only gets the name swapped (its angles
@@ -74,8 +76,9 @@ Model mirrorModel(const Model& model, const MirrorNames& names = {});
 /// own list) the mirrored copies, in order, of every element whose name ends in `from`, of
 /// every marker on a body whose name ends in `from` and of every joint limit (mirrorLimit)
 /// of a joint whose name ends in `from` (not of one with an invalid sequence, which
-/// validate() reports). Midline elements stay as they are. On a model whose `to` side was made this
-/// way, the result equals the input.
+/// validate() reports). Contact points follow the markers' rule (by their body's suffix).
+/// Midline elements stay as they are. On a model whose `to` side was made this way, the
+/// result equals the input.
 Model mirrorSide(const Model& model, const MirrorNames& names = {});
 
 }  // namespace somato

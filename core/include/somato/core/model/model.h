@@ -181,6 +181,15 @@ struct Marker {
   SourceLocation where;
 };
 
+/// A point of a body that may touch the floor (ground-reaction prediction without force
+/// plates, plugin/contact/ground_contact.h): e.g. the heel or a metatarsal head, on the sole.
+struct ContactPoint {
+  std::string name;
+  std::string body;                ///< a body (not a virtual link, not ground)
+  Vec3 position_m = Vec3::Zero();  ///< p_BP, in the body's frame
+  SourceLocation where;
+};
+
 /// A body welded to ground in simulations of this model (boundary condition; e.g. the head in
 /// the paper's gravity-drop test). Kinematics ignores it.
 struct FixedBody {
@@ -210,6 +219,7 @@ struct Model {
   std::vector<Marker> markers;
   std::vector<FixedBody> fixed_bodies;
   std::vector<JointLimit> joint_limits;  ///< optional anatomical limits (ball joints)
+  std::vector<ContactPoint> contact_points;  ///< optional floor contact points
   KindDefaults muscle_defaults, tendon_defaults, ligament_defaults, cartilage_defaults;
   std::string source_file;  ///< file it was loaded from (empty if built in code)
 
@@ -221,6 +231,7 @@ struct Model {
   int findCartilage(const std::string& name) const;
   int findMarker(const std::string& name) const;
   int findJointLimit(const std::string& joint) const;  ///< by joint name
+  int findContactPoint(const std::string& name) const;
 };
 
 const char* toString(JointType);

@@ -5,7 +5,8 @@
 // comment: model.tsv (name, description, anthropometry, kind defaults), segments.tsv (mass
 // fraction of each anthropometric segment), bodies.tsv (one link per row: joint, neutral
 // position of its origin in the world, mass share of a segment, COM, radii of gyration,
-// ranges), bones.tsv, geometry.tsv, virtual_links.tsv, markers.tsv, and every wires_*.tsv
+// ranges), bones.tsv, geometry.tsv, virtual_links.tsv, markers.tsv, contacts.tsv (optional,
+// floor contact points), and every wires_*.tsv
 // (wires and cartilages, points in the bone-local frame of their body, metres).
 //
 // Conventions: ISB frames (X anterior, Y superior, Z right); at the neutral pose every body
