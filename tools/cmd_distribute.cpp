@@ -49,7 +49,7 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
   const Topology& topo = analysis.system().topology();
   const DistributionProblem& problem = analysis.problem();
   const int n = static_cast<int>(id.motion.time_s.size());
-  const int nl = static_cast<int>(problem.kind.size());
+  const int nl = analysis.pathCount();  // wires and cartilages (contact unknowns follow)
   const int nw = static_cast<int>(model.wires.size());
   std::vector<int> solved;
   for (int f = 0; f < n; ++f)
@@ -104,7 +104,7 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
     double rr = 0, tt = 0;
     for (int f : solved) {
       rr += r.residual(f, j) * r.residual(f, j);
-      tt += id.tau_G(f, j) * id.tau_G(f, j);
+      tt += r.joint_torque(f, j) * r.joint_torque(f, j);
     }
     res_sq += rr;
     tau_sq += tt;
@@ -116,6 +116,13 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
      << "RMS ratios:";
   for (std::size_t k = 0; k < std::min<std::size_t>(5, ratio.size()); ++k)
     os << " " << topo.dof_names[ratio[k].second] << " " << ratio[k].first;
+  os << "\n  reserve/torque RMS at the large joints' flexion (wz):";
+  for (const auto& [value, j] : ratio) {
+    const std::string& name = topo.dof_names[j];
+    for (const char* joint : {"hip_", "knee_", "ankle_", "L5_S1.", "L4_L5.", "L3_L4."})
+      if (name.rfind(joint, 0) == 0 && name.size() > 3 && name.substr(name.size() - 3) == ".wz")
+        os << " " << name << " " << value;
+  }
   os << "\n";
   // The root residual against body weight.
   double mass = 0;
@@ -296,7 +303,8 @@ int runDistribute(int argc, char** argv) {
   const Topology& topo = system.topology();
   const Analysis analysis(system, in.options);
   const DistributionProblem& problem = analysis.problem();
-  const int nl = static_cast<int>(problem.kind.size());
+  const int nl = analysis.pathCount();
+  const std::vector<std::string> path_names(problem.names.begin(), problem.names.begin() + nl);
   const AnalysisResult id = runAnalysis(analysis, in.motion_path);
   const std::vector<DistributionRun>& dist = id.distributions;
   const int n = static_cast<int>(id.motion.time_s.size());
@@ -310,7 +318,7 @@ int runDistribute(int argc, char** argv) {
     const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;
     writeSto(makeTable(std::string("tensions (N), ") + toString(m.formulation) + " / " +
                            toString(m.solver),
-                       problem.names, time, r.tension_N),
+                       path_names, time, r.tension_N),
              out + "/tensions" + suffix + ".sto", digits);
     writeSto(
         makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
@@ -332,6 +340,10 @@ int runDistribute(int argc, char** argv) {
                          "pressure (m), free moment (N m), " + r.method.tag,
                          analysis.groundReactionLabels(), time, r.ground_reaction),
                out + "/grf" + suffix + ".sto", digits);
+      writeSto(makeTable("joint torques with the predicted ground reaction (N m, N), " +
+                             r.method.tag,
+                         topo.dof_names, time, r.joint_torque),
+               out + "/tau_grf" + suffix + ".sto", digits);
     }
   writeSto(makeTable("pose coordinates used (rad, m), virtual links balanced",
                      topo.coordinate_names, time, id.motion.coordinates),

@@ -497,17 +497,29 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
     input.floor_decision = os.str();
     return;
   }
-  // The lowest contact point of every frame, along the floor normal.
+  // The lowest contact point that stands still (speed below the contact's full-strength
+  // speed) in every frame where one does, along the floor normal.
   SimTK::State state = system_.makeDefaultState();
   GroundContactFrame frame;
   const Eigen::Index n = input.motion.time_s.size();
-  std::vector<double> lowest(static_cast<std::size_t>(n));
+  std::vector<double> lowest;
   const double h0 = g.contact.floor_height_m;
   for (Eigen::Index f = 0; f < n; ++f) {
     system_.setCoordinates(state, input.motion.coordinates.row(f).transpose());
+    system_.setSpeeds(state, input.motion.speeds.row(f).transpose());
     system_.system().realize(state, SimTK::Stage::Position);
     contact_->evaluate(state, frame);
-    lowest[f] = frame.height_m.minCoeff() + h0;  // height above the plane n . p = 0
+    double h = std::numeric_limits<double>::infinity();
+    for (Eigen::Index c = 0; c < frame.height_m.size(); ++c)
+      if (frame.speed_m_per_s[c] <= g.contact.speed_full_m_per_s)
+        h = std::min(h, frame.height_m[c] + h0);  // height above the plane n . p = 0
+    if (std::isfinite(h)) lowest.push_back(h);
+  }
+  if (lowest.empty()) {
+    os << "floor at " << input.floor_height_m << " m (given: no contact point stands still in "
+       << "any frame)";
+    input.floor_decision = os.str();
+    return;
   }
   std::vector<double> sorted = lowest;
   const std::size_t k = std::min(sorted.size() - 1,
@@ -515,7 +527,8 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
   input.floor_height_m = sorted[k];
   os << "floor at " << input.floor_height_m << " m: the " << 100 * g.floor_percentile
-     << "th percentile over " << n << " frames of the lowest contact point (lowest "
+     << " % percentile of the lowest contact point standing still, over the " << lowest.size()
+     << " of " << n << " frames that have one (lowest "
      << *std::min_element(lowest.begin(), lowest.end()) << " m, highest "
      << *std::max_element(lowest.begin(), lowest.end()) << " m)";
   input.floor_decision = os.str();
@@ -701,6 +714,7 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
     d.tension_N = Eigen::MatrixXd::Constant(n, path_count_, kNaN);
     d.metrics = Eigen::MatrixXd::Constant(n, distributionMetricLabels().size(), kNaN);
     d.residual = Eigen::MatrixXd::Constant(n, topo.ndof, kNaN);
+    d.joint_torque = Eigen::MatrixXd::Constant(n, topo.ndof, kNaN);
     if (contact_)
       d.ground_reaction =
           Eigen::MatrixXd::Constant(n, static_cast<Eigen::Index>(grf_labels_.size()), kNaN);
@@ -764,6 +778,11 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
           c.balance_rel, c.max_activation, c.over_failure, c.reserve_max, c.root_force_N,
           c.root_moment_Nm;
       if (s.residual.size() == topo.ndof) d.residual.row(f) = s.residual.transpose();
+      d.joint_torque.row(f) = out.tau_G.transpose();
+      if (contact_ && k < out.ground.size() && s.tension_N.size() == nl)
+        d.joint_torque.row(f) +=
+            (ws.contact_frame_.rows.transpose() * s.tension_N.tail(contact_->edgeCount()))
+                .transpose();
     }
     if (per_frame) per_frame(out, ws);
   }

@@ -166,7 +166,8 @@ Eigen::MatrixXd GroundContact::stationJacobian(const PoseGeometry& pose, int poi
 }
 
 void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
-                             GroundContactFrame& frame) const {
+                             GroundContactFrame& frame, double floor_height_m) const {
+  frame.floor_height_m = std::isnan(floor_height_m) ? options_.floor_height_m : floor_height_m;
   if (u.size() != ndof_ || static_cast<int>(pose.dof_axis_G.size()) != ndof_)
     throw std::invalid_argument("GroundContact::evaluate: speeds / pose have " +
                                 std::to_string(u.size()) + " / " +
@@ -195,7 +196,7 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
       const Vec3 col = contactStationColumn(pose, topology, d, p);
       v += col * u[d];
     }
-    const double h = n.dot(p) - options_.floor_height_m;
+    const double h = n.dot(p) - frame.floor_height_m;
     const double s = strength(h, v.norm());
     frame.p_GP_m[c] = p;
     frame.v_GP_m_per_s[c] = v;
@@ -211,18 +212,19 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
   }
 }
 
-void GroundContact::evaluate(const SimTK::State& state, GroundContactFrame& frame) const {
+void GroundContact::evaluate(const SimTK::State& state, GroundContactFrame& frame,
+                             double floor_height_m) const {
   system_.fillPoseGeometry(state, frame.pose);
   const SimTK::Vector& u = state.getU();
   frame.u.resize(ndof_);
   for (int d = 0; d < ndof_; ++d) frame.u[d] = u[d];
-  evaluate(frame.pose, frame.u, frame);
+  evaluate(frame.pose, frame.u, frame, floor_height_m);
 }
 
 void GroundContact::reduce(const GroundContactFrame& frame, const GroundReaction& r,
                            const std::vector<int>& points, FootReaction& out) const {
   const Vec3& n = options_.floor_normal_G;
-  const Vec3 O = options_.floor_height_m * n;  // the floor point nearest G's origin
+  const Vec3 O = frame.floor_height_m * n;  // the floor point nearest G's origin
   Vec3 F = Vec3::Zero(), M = Vec3::Zero(), centroid = Vec3::Zero();
   for (int c : points) {
     F += r.point_force_G_N[c];
@@ -238,7 +240,7 @@ void GroundContact::reduce(const GroundContactFrame& frame, const GroundReaction
     out.free_moment_Nm = n.dot(M - r_OC.cross(F));
   } else {
     centroid /= std::max<size_t>(points.size(), 1);
-    out.cop_G_m = centroid - (n.dot(centroid) - options_.floor_height_m) * n;
+    out.cop_G_m = centroid - (n.dot(centroid) - frame.floor_height_m) * n;
     out.free_moment_Nm = 0;
   }
 }

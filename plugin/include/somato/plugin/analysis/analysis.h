@@ -155,11 +155,13 @@ struct DistributionSettings {
 struct GroundContactSettings {
   bool predict = false;  ///< `--grf predict`
   GroundContactOptions contact;
-  /// The floor from the motion instead of contact.floor_height_m: the floor is put at a low
-  /// percentile (floor_percentile) over the frames of the lowest contact point's height
-  /// (motion capture and retargeting rarely put the floor at exactly 0).
+  /// The floor from the motion instead of contact.floor_height_m (motion capture and
+  /// retargeting rarely put the floor at exactly 0, and a retargeted floor drifts): per frame
+  /// the height of the lowest contact point that stands still (speed <= the contact's
+  /// speed_full_m_per_s), and the floor at the floor_percentile of these heights (the median:
+  /// stance points then lie within the full-strength band above and below it).
   bool floor_from_motion = true;
-  double floor_percentile = 0.02;
+  double floor_percentile = 0.5;
   /// With predicted contact the root's six rows are penalised like reserves: cost
   /// (r / R_root)^2 with R_root in N (forces) and N m (moments).
   double root_optimal_force_N = 1;
@@ -271,6 +273,9 @@ struct DistributionRun {
   /// Predicted ground contact: frames x groundReactionLabels() (per foot force N, centre of
   /// pressure m, free moment N m, in ground); empty otherwise.
   Eigen::MatrixXd ground_reaction;
+  /// frames x ndof: the generalized forces the tissues and reserves provide (N m, N), tau_G
+  /// with the predicted ground reaction applied (tau_G + J_c^T x); = tau_G without it.
+  Eigen::MatrixXd joint_torque;
   int failedFrames() const;  ///< frames whose status is not ok()
 };
 

@@ -51,6 +51,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -102,6 +103,7 @@ struct GroundContactFrame {
   std::vector<Vec3> v_GP_m_per_s;  ///< N_p velocities in G (m/s)
   PoseGeometry pose;               ///< scratch of evaluate(state, ...)
   Eigen::VectorXd u;               ///< scratch of evaluate(state, ...): speeds (N_G)
+  double floor_height_m = 0;       ///< the floor of the last evaluate (m, along the normal)
 };
 
 /// The reaction of one foot (or of all points) in G.
@@ -155,10 +157,13 @@ class GroundContact {
   /// Fills `frame` from link poses and DOF axes in G (`pose`, from
   /// SomatoSystem::fillPoseGeometry) and generalized speeds `u` (N_G). Throws
   /// std::invalid_argument on a wrong size.
-  void evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
-                GroundContactFrame& frame) const;
+  /// `floor_height_m` (m along the normal) replaces options().floor_height_m for this frame
+  /// (NaN: the option's), e.g. a floor found from the motion.
+  void evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u, GroundContactFrame& frame,
+                double floor_height_m = std::numeric_limits<double>::quiet_NaN()) const;
   /// Same from a state realized to at least Stage::Position (speeds read from the state).
-  void evaluate(const SimTK::State& state, GroundContactFrame& frame) const;
+  void evaluate(const SimTK::State& state, GroundContactFrame& frame,
+                double floor_height_m = std::numeric_limits<double>::quiet_NaN()) const;
 
   /// The 3 x N_G station Jacobian J_P of point `point` at `pose` (dense; for tests/reports).
   Eigen::MatrixXd stationJacobian(const PoseGeometry& pose, int point) const;
