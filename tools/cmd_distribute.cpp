@@ -167,7 +167,8 @@ int runDistribute(int argc, char** argv) {
   names.insert(names.end(),
                {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual", "--lp-solver",
                 "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force",
-                "--preset", "--reserve-torque", "--reserve-force", "--passive-deformation"});
+                "--preset", "--reserve-torque", "--reserve-force", "--passive-deformation",
+                "--cartilage-deformation"});
   Args args(argc, argv, 2, names, {"--help", "--compare", "--exact", "--unbounded"});
   if (args.has("--help")) {
     std::cout
@@ -253,11 +254,14 @@ int runDistribute(int argc, char** argv) {
     ph.reserve_optimal_torque_Nm = args.number("--reserve-torque", ph.reserve_optimal_torque_Nm);
     ph.reserve_optimal_force_N = args.number("--reserve-force", ph.reserve_optimal_force_N);
     ph.passive_deformation_m = args.number("--passive-deformation", ph.passive_deformation_m);
+    ph.cartilage_deformation_m =
+        args.number("--cartilage-deformation", ph.cartilage_deformation_m);
     ph.bound_muscles = !args.has("--unbounded");
   } else {
     settings.preset = DistributionPreset::Paper;
     if (args.has("--reserve-torque") || args.has("--reserve-force") ||
-        args.has("--passive-deformation") || args.has("--unbounded"))
+        args.has("--passive-deformation") || args.has("--cartilage-deformation") ||
+        args.has("--unbounded"))
       throw UsageError("--reserve-torque, --reserve-force, --passive-deformation and "
                        "--unbounded are the physiological preset's");
     if (args.has("--criterion")) {

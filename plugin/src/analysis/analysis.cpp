@@ -351,7 +351,8 @@ void Analysis::buildProblem() {
         "nominal tensions are the paper preset's: the physiological preset takes them from "
         "the path law");
   const PhysiologicalOptions& ph = d.physiological;
-  if (!(ph.passive_deformation_m > 0) || !(ph.passive_weight > 0) ||
+  if (!(ph.passive_deformation_m > 0) || !(ph.cartilage_deformation_m > 0) ||
+      !(ph.passive_weight > 0) ||
       !(ph.reserve_optimal_torque_Nm > 0) || !(ph.reserve_optimal_force_N > 0) ||
       !(ph.link_tendon_scale > 0))
     throw std::invalid_argument("physiological options: every constant must be > 0");
@@ -371,7 +372,9 @@ void Analysis::buildProblem() {
     passive_[i] = true;
     problem_.role[i] = PathRole::Deviation;
     problem_.a_f[i] = ph.passive_weight;
-    problem_.max_force_N[i] = std::max(laws_[i].stiffness_N_per_m, 1.0) * ph.passive_deformation_m;
+    const double delta =
+        i < nw ? ph.passive_deformation_m : ph.cartilage_deformation_m;  // wires, cartilages
+    problem_.max_force_N[i] = std::max(laws_[i].stiffness_N_per_m, 1.0) * delta;
   };
   for (int i = 0; i < nw; ++i) {
     const Wire& w = model.wires[i];
@@ -399,8 +402,17 @@ void Analysis::buildProblem() {
     const double R = translation ? ph.reserve_optimal_force_N : ph.reserve_optimal_torque_Nm;
     problem_.a_tau[j] = 1.0 / (problem_.w_residual * R * R);
   }
-  for (int j = 0; j < topo.ndof; ++j)
-    if (topo.links[topo.dof_link[j]].is_virtual) problem_.a_tau[j] = inf;  // exact balance
+  if (!(ph.link_reaction_force_N >= 0))
+    throw std::invalid_argument("physiological options: link_reaction_force_N must be >= 0");
+  for (int j = 0; j < topo.ndof; ++j) {
+    const Link& L = topo.links[topo.dof_link[j]];
+    if (!L.is_virtual) continue;
+    problem_.a_tau[j] = inf;  // exact balance
+    const bool on_bone = L.parent >= 0 && !topo.links[L.parent].is_virtual;
+    if (on_bone && ph.link_reaction_force_N > 0 && j - L.dof_offset >= 3)  // the wrap's reaction
+      problem_.a_tau[j] =
+          1.0 / (problem_.w_residual * ph.link_reaction_force_N * ph.link_reaction_force_N);
+  }
   if (!options_.ground.predict) return;
   // Predicted ground contact: the pyramid-edge unknowns after the paths, the root's rows
   // penalised (the contacts are to carry them).

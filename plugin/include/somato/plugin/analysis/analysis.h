@@ -124,6 +124,8 @@ struct PhysiologicalOptions {
   /// Passive tissue i (stiffness k_i) costs passive_weight ((T_i - T_s,i) / (k_i delta))^2:
   /// delta (m) is the unmeasured deformation that costs as much as one muscle at F_max.
   double passive_deformation_m = 1e-3;
+  /// The same for cartilages (m; they carry the joint loads a rigid-body pose cannot resolve).
+  double cartilage_deformation_m = 1e-3;
   double passive_weight = 1;
   /// Reserve actuators: R_j costs (R_j / R_opt)^2, R_opt in N m (rotational DOF) or N
   /// (translational DOF of an interior free joint).
@@ -132,6 +134,12 @@ struct PhysiologicalOptions {
   /// A tendon coupled to a muscle that leaves a virtual link (a furcation: its tension is
   /// set by the link's balance) costs ((T / (scale F_max,muscle))^2 with this scale.
   double link_tendon_scale = 10;
+  /// A virtual link on a bone is held at its place by the wrap over that bone (the anchor of
+  /// its balance, plugin/virtual_links): the distribution may put a reaction force between
+  /// link and bone at the link's origin -- a residual on the link's three translational rows
+  /// -- at cost (F / this)^2 per component (N). 0: the link rows are hard (exact balance by
+  /// the paths alone). Links whose parent is ground or another link are always hard.
+  double link_reaction_force_N = 100;
   bool bound_muscles = true;  ///< T <= F_max (false: T >= 0 only)
 };
 
