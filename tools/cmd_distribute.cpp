@@ -17,6 +17,7 @@
 #include <numeric>
 #include <optional>
 #include <sstream>
+#include <tuple>
 
 namespace somato::cli {
 
@@ -77,26 +78,28 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
      << worst_name << ")\n";
   // Passive paths against their failure loads.
   const Eigen::VectorXd& fail = analysis.failureLoads();
-  int frames_over = 0, paths_over = 0;
-  double worst_frac = 0;
-  std::string worst_passive;
+  int frames_over = 0;
   for (int f : solved) frames_over += r.metrics(f, col("over_failure")) > 0;
+  std::vector<std::tuple<double, int, int>> over;  // (largest load / failure, path, frames)
   for (int i = 0; i < nl; ++i) {
     if (!analysis.passivePaths()[i]) continue;
     double m = 0;
+    int frames = 0;
     for (int f : solved) {
       const double load = problem.kind[i] == PathKind::FreeSign ? -r.tension_N(f, i)
                                                                 : r.tension_N(f, i);
       m = std::max(m, load / fail[i]);
+      frames += load > fail[i];
     }
-    paths_over += m > 1;
-    if (m > worst_frac) {
-      worst_frac = m;
-      worst_passive = problem.names[i];
-    }
+    if (m > 1) over.emplace_back(m, i, frames);
   }
-  os << "  passive paths beyond their failure load: " << paths_over << " (in " << frames_over
-     << " frames); largest load/failure load " << worst_frac << " (" << worst_passive << ")\n";
+  std::sort(over.rbegin(), over.rend());
+  os << "  passive paths beyond their failure load: " << over.size() << " (in " << frames_over
+     << " frames)" << (over.empty() ? "" : "; largest load/failure load (frames):");
+  for (std::size_t k = 0; k < std::min<std::size_t>(8, over.size()); ++k)
+    os << " " << problem.names[std::get<1>(over[k])] << " " << std::get<0>(over[k]) << " ("
+       << std::get<2>(over[k]) << ")";
+  os << "\n";
   // Reserves against the joint torques (RMS over the solved frames), worst DOFs first.
   std::vector<std::pair<double, int>> ratio;
   double res_sq = 0, tau_sq = 0;
