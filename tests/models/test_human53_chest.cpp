@@ -3,7 +3,8 @@
 //  * Every generalized force on the thorax's six DOFs is reachable by admissible tensions
 //    (pull-only wires T >= 0, cartilages of free sign): for each of the twelve directions
 //    +-e_k an exact LP (GLPK, ExactLP on the thorax's six columns of J) is feasible, at the
-//    neutral pose and at every frame of the CMU 10_01 kick.
+//    neutral pose and at every frame of the CMU kicks (10_01 window, all of 10_03).
+//  * With ResidualRows::Root the paper's relaxed QP balances the thorax rows at every kick frame.
 //  * Standing (the neutral pose at rest, tau_G from inverse dynamics: the chest and arms'
 //    weight on the thorax rows), the whole interior is balanced with ResidualRows::Root by
 //    tensions of physiological size: weighted squares with F_max = the muscles' maximal force
@@ -23,6 +24,8 @@
 #include <Eigen/LU>
 
 #include <algorithm>
+#include <filesystem>
+#include <functional>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -142,9 +145,9 @@ TEST(Human53Chest, ThoraxRowsArePositivelySpannedAtTheNeutralPose) {
               failed_w.empty() ? "" : failed_w.front().c_str());
 }
 
-TEST(Human53Chest, ThoraxRowsArePositivelySpannedOverTheKick) {
-  SOMATO_REQUIRE_KICK();
-  const test::RetargetedFrames k = test::makeKickFrames();
+// Every +-e_k of the thorax reachable at every frame of a motion; prints the largest demand and
+// the largest rib-joint spring tension k (l - l0) over it.
+void expectThoraxSpannedOverMotion(const test::RetargetedFrames& k, const char* label) {
   const Model& model = k.system->model();
   const Topology& topo = k.system->topology();
   const int thorax = topo.links[topo.findLink("chest")].dof_offset;
@@ -174,18 +177,88 @@ TEST(Human53Chest, ThoraxRowsArePositivelySpannedOverTheKick) {
     const std::vector<std::string> failed = unreachableDirections(lp, thoraxColumns(k.J[f], thorax));
     if (!failed.empty()) {
       ++bad_frames;
-      ADD_FAILURE() << "frame " << f << ": " << failed.size() << " directions unreachable, first "
-                    << failed.front();
+      ADD_FAILURE() << label << " frame " << f << ": " << failed.size()
+                    << " directions unreachable, first " << failed.front();
     }
     max_demand_Nm = std::max(max_demand_Nm, k.tau_G[f].segment<3>(thorax).norm());
     max_demand_N = std::max(max_demand_N, k.tau_G[f].segment<3>(thorax + 3).norm());
   }
   std::printf(
-      "human53 thorax over the kick: %d frames, every +-e_k reachable in %d (largest thorax "
-      "demand |tau| %.0f N m, %.0f N); largest rib-joint spring tension k (l - l0) %.0f N "
-      "(%s)\n",
-      k.frames(), k.frames() - bad_frames, max_demand_Nm, max_demand_N, max_spring_N,
+      "human53 thorax over %s: %d frames, every +-e_k reachable in %d (largest thorax demand "
+      "|tau| %.0f N m, %.0f N); largest rib-joint spring tension k (l - l0) %.0f N (%s)\n",
+      label, k.frames(), k.frames() - bad_frames, max_demand_Nm, max_demand_N, max_spring_N,
       max_spring.c_str());
+}
+
+// Runs `check` on the CMU 10_01 window of the benchmarks (109 frames) and on every frame of 10_03;
+// false if 10_03 is absent (after 10_01 was checked).
+bool checkKicks(const std::string& data,
+                const std::function<void(const test::RetargetedFrames&, const char*)>& check) {
+  const test::RetargetedFrames k01 = test::makeKickFrames();
+  check(k01, "CMU 10_01 4.5-5.4 s");
+  const std::string bvh = data + "/mocap_kick/cmu_bvh/cmu_10_03.bvh";
+  if (!std::filesystem::exists(bvh)) return false;
+  const test::RetargetedFrames k03 = test::makeRetargetedFrames(
+      test::modelPath("human53.xml"), bvh, test::sourceDir() + "/models/retarget/cmu.map.tsv", -1,
+      -1);
+  check(k03, "CMU 10_03 (all frames)");
+  return true;
+}
+
+
+// The paper's relaxed QP (active set) over the kick with ResidualRows::Root: the thorax rows,
+// which FreeJoints leaves unexplained, are now balanced by the wires and rib joints.
+void expectThoraxBalancedWithRootRule(const test::RetargetedFrames& k, const char* label) {
+  const Model& model = k.system->model();
+  const Topology& topo = k.system->topology();
+  const int thorax = topo.links[topo.findLink("chest")].dof_offset;
+  DistributionProblem p = k.problem;
+  p.a_tau = distributedDofWeights(model, topo, ResidualRows::Root);
+  const std::vector<int> root = residualDofs(model, topo, ResidualRows::Root);
+  ForceDistributor qp(p, DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet);
+  const int nw = static_cast<int>(model.wires.size());
+  double worst_rel = 0, max_thorax_tau = 0, max_costal = 0;
+  std::string max_costal_name;
+  int solved = 0;
+  for (int f = 0; f < k.frames(); ++f) {
+    Eigen::VectorXd tau = k.tau_G[f];
+    for (int d : root) tau[d] = 0;
+    const DistributionResult& r = qp.solve(k.J[f], tau, k.frame[f]);
+    if (!r.status.ok()) {
+      ADD_FAILURE() << "frame " << f << ": " << r.status.message;
+      continue;
+    }
+    ++solved;
+    const Eigen::VectorXd res = tau + Eigen::MatrixXd(k.J[f]).transpose() * r.tension_N;
+    const double t = tau.segment<6>(thorax).norm();
+    max_thorax_tau = std::max(max_thorax_tau, t);
+    worst_rel = std::max(worst_rel, res.segment<6>(thorax).norm() / std::max(t, 1.0));
+    for (int i = 0; i < static_cast<int>(r.tension_N.size()); ++i) {
+      const std::string& name = i < nw ? model.wires[i].name : model.cartilages[i - nw].name;
+      if (isCostalElement(name) && std::abs(r.tension_N[i]) > max_costal) {
+        max_costal = std::abs(r.tension_N[i]);
+        max_costal_name = name + " at frame " + std::to_string(f);
+      }
+    }
+  }
+  std::printf(
+      "human53 %s, relaxed QP with only the root residual: %d of %d frames solved; thorax "
+      "|tau| up to %.0f, its residual at most %.2g of |tau|; largest rib-joint / costal "
+      "ligament / levator |T| %.0f N (%s)\n",
+      label, solved, k.frames(), max_thorax_tau, worst_rel, max_costal, max_costal_name.c_str());
+  EXPECT_EQ(solved, k.frames()) << label;
+  EXPECT_LE(worst_rel, 1e-3) << label;
+}
+
+// One test for both checks: CTest runs every test in a process of its own, and retargeting the
+// kicks is most of the time.
+TEST(Human53Chest, ThoraxSpannedAndBalancedWithOnlyTheRootResidualOverTheKicks) {
+  SOMATO_REQUIRE_KICK();
+  const bool both = checkKicks(data_, [](const test::RetargetedFrames& k, const char* label) {
+    expectThoraxSpannedOverMotion(k, label);
+    expectThoraxBalancedWithRootRule(k, label);
+  });
+  if (!both) GTEST_SKIP() << "no CMU 10_03 (10_01 checked)";
 }
 
 TEST(Human53Chest, StandingChestLoadIsCarriedByPhysiologicalTensions) {
