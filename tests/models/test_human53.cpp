@@ -2,6 +2,7 @@
 // from models/human53/, it has the paper's Table 1 dimensions, the de Leva (1996) masses, an
 // exact mirror-image left side, sound wires over the joint ranges, and plausible actions:
 // the sign of >= 80 textbook muscle actions and a dozen published moment-arm magnitudes.
+#include <somato/core/model/failure_load.h>
 #include <somato/core/model/joint_limit.h>
 #include <somato/core/model/mirror.h>
 #include <somato/core/model/model_tables.h>
@@ -136,6 +137,41 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_GE(m.findWire("m_biceps_brachii_caput_longum_r"), 0);
   for (const Body& b : m.bodies) EXPECT_FALSE(b.region.empty()) << b.name;
   for (const Body& b : m.bodies) EXPECT_FALSE(b.geometry.empty()) << b.name;
+}
+
+// Failure loads (docs/human53.md, "Failure loads"): the cited element values, the kind defaults,
+// and a finite positive value for every path.
+TEST(Human53, FailureLoadsAreTheCitedValues) {
+  const Model& m = human();
+  auto of = [&](const std::string& name) {
+    const int w = m.findWire(name);
+    if (w >= 0) return failureLoadN(m, w);
+    const int c = m.findCartilage(name);
+    EXPECT_GE(c, 0) << name;
+    return failureLoadN(m, static_cast<int>(m.wires.size()) + c);
+  };
+  for (const char* side : {"_r", "_l"}) {
+    const std::string s = side;
+    EXPECT_EQ(of("lig_cruciatum_anterius" + s), 2160);  // Woo et al. 1991
+    EXPECT_EQ(of("lig_cruciatum_posterius" + s), 1620);  // Race & Amis 1994
+    EXPECT_EQ(of("lig_collaterale_fibulare" + s), 750);  // Sugita & Amis 2001
+    EXPECT_EQ(of("lig_talofibulare_anterius" + s), 139);  // Attarian et al. 1985
+    EXPECT_EQ(of("lig_calcaneofibulare" + s), 346);
+    EXPECT_EQ(of("lig_deltoideum" + s), 714);
+    EXPECT_EQ(of("t_calcaneus" + s), 4617);  // Wren et al. 2001
+    EXPECT_EQ(of("c_meniscus_medialis" + s), 12500);  // 25 MPa x area
+    EXPECT_EQ(of("c_articulatio_capitis_costae_7" + s), 2500);
+    EXPECT_EQ(of("lig_collaterale_tibiale" + s), 1000);  // the ligament kind default
+  }
+  EXPECT_EQ(of("c_discus_L4_L5"), 5600);  // Brinckmann et al. 1989
+  EXPECT_DOUBLE_EQ(of("c_discus_C4_C5"), kFailureCartilageStressPa * 3e-4);  // built-in
+  const int soleus = m.findWire("m_soleus_1_r");
+  EXPECT_DOUBLE_EQ(of("m_soleus_1_r"), kFailureMuscleRatio * *m.wires[soleus].max_isometric_force_N);
+  const int paths = static_cast<int>(m.wires.size() + m.cartilages.size());
+  for (int i = 0; i < paths; ++i) {
+    const double f = failureLoadN(m, i);
+    EXPECT_TRUE(std::isfinite(f) && f > 0) << i << ": " << f;
+  }
 }
 
 TEST(Human53, LoadsAndBuildsQuickly) {
