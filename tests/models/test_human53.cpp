@@ -167,6 +167,13 @@ TEST(Human53, FailureLoadsAreTheCitedValues) {
   EXPECT_DOUBLE_EQ(of("c_discus_C4_C5"), kFailureCartilageStressPa * 3e-4);  // built-in
   const int soleus = m.findWire("m_soleus_1_r");
   EXPECT_DOUBLE_EQ(of("m_soleus_1_r"), kFailureMuscleRatio * *m.wires[soleus].max_isometric_force_N);
+  // The quadriceps tendon carries rectus femoris and the vasti (they meet at vl_quadriceps).
+  double quadriceps_N = 0;
+  for (const Wire& w : m.wires)
+    if (w.kind == WireKind::Muscle && w.points.back().body == "vl_quadriceps_r")
+      quadriceps_N += *w.max_isometric_force_N;
+  EXPECT_GT(quadriceps_N, 4000);
+  EXPECT_DOUBLE_EQ(of("t_quadriceps_r"), kFailureTendonRatio * quadriceps_N);
   const int paths = static_cast<int>(m.wires.size() + m.cartilages.size());
   for (int i = 0; i < paths; ++i) {
     const double f = failureLoadN(m, i);

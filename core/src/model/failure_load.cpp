@@ -1,11 +1,28 @@
 // Failure loads per path (see failure_load.h).
 #include <somato/core/model/failure_load.h>
 
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
 #include <string>
 
 namespace somato {
+
+namespace {
+// Sum of the maximal forces (N) of the muscles with a point on virtual link `link` (0 if none).
+double muscleForceIntoLinkN(const Model& model, const std::string& link) {
+  double sum_N = 0;
+  for (const Wire& m : model.wires) {
+    if (m.kind != WireKind::Muscle || !m.max_isometric_force_N) continue;
+    for (const AttachmentPoint& p : m.points)
+      if (p.body == link) {
+        sum_N += *m.max_isometric_force_N;
+        break;
+      }
+  }
+  return sum_N;
+}
+}  // namespace
 
 double failureLoadN(const Model& model, int path) {
   const int n_wires = static_cast<int>(model.wires.size());
@@ -28,6 +45,11 @@ double failureLoadN(const Model& model, int path) {
                                      : std::numeric_limits<double>::infinity();
     case WireKind::Tendon: {
       if (model.tendon_defaults.failure_load_N) return *model.tendon_defaults.failure_load_N;
+      double into_link_N = 0;  // the muscles that meet at a virtual link the tendon leaves
+      for (const AttachmentPoint& p : w.points)
+        if (model.findVirtualLink(p.body) >= 0)
+          into_link_N = std::max(into_link_N, muscleForceIntoLinkN(model, p.body));
+      if (into_link_N > 0) return kFailureTendonRatio * into_link_N;
       const int m = w.muscle.empty() ? -1 : model.findWire(w.muscle);
       if (m >= 0 && model.wires[m].max_isometric_force_N)
         return kFailureTendonRatio * *model.wires[m].max_isometric_force_N;

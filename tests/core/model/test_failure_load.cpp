@@ -46,6 +46,24 @@ TEST(FailureLoad, BuiltInDefaultsPerKind) {
   EXPECT_THROW(failureLoadN(m, -1), std::out_of_range);
 }
 
+TEST(FailureLoad, TendonOutOfAVirtualLinkCarriesTheMusclesThatMeetThere) {
+  Model m;
+  m.name = "m";
+  m.virtual_links.push_back(VirtualLink{"vl", "a", {}, {}});
+  Wire m1 = wireOf("m1", WireKind::Muscle), m2 = wireOf("m2", WireKind::Muscle);
+  m1.points[1].body = m2.points[1].body = "vl";
+  m1.max_isometric_force_N = 300;
+  m2.max_isometric_force_N = 200;
+  Wire t = wireOf("t", WireKind::Tendon);
+  t.points[0].body = "vl";
+  t.muscle = "m1";
+  Wire elsewhere = wireOf("t2", WireKind::Tendon);  // coupled, on no link
+  elsewhere.muscle = "m2";
+  m.wires = {m1, m2, t, elsewhere};
+  EXPECT_DOUBLE_EQ(failureLoadN(m, 2), kFailureTendonRatio * 500);  // both muscles, not m1 only
+  EXPECT_DOUBLE_EQ(failureLoadN(m, 3), kFailureTendonRatio * 200);
+}
+
 TEST(FailureLoad, ElementBeatsKindDefaultBeatsBuiltIn) {
   Model m = fourKinds();
   m.muscle_defaults.failure_load_N = 900;

@@ -11,10 +11,12 @@
 //   muscle    kFailureMuscleRatio x max_isometric_force (1.8: the force plateau of a muscle
 //             stretched while active, Katz 1939 J Physiol 96:45; strain injury happens in such
 //             eccentric contractions); +inf for a muscle without max_isometric_force.
-//   tendon    coupled to a muscle (Wire::muscle) with max_isometric_force:
-//             kFailureTendonRatio x that force (3: ultimate tensile stress of tendon ~100 MPa
-//             against <= 30 MPa at the muscle's maximal force, Ker, Alexander & Bennett 1988
-//             J Zool 216:309); otherwise kFailureTendonN.
+//   tendon    kFailureTendonRatio x the maximal force of the muscles it carries (3: ultimate
+//             tensile stress of tendon ~100 MPa against <= 30 MPa at the muscle's maximal
+//             force, Ker, Alexander & Bennett 1988 J Zool 216:309): a tendon with a point on a
+//             virtual link carries the muscles that have a point on that link (their forces
+//             summed; the largest sum over its links); else the muscle it is coupled to
+//             (Wire::muscle), if that has max_isometric_force; otherwise kFailureTendonN.
 //   ligament  kFailureLigamentN (1000 N: the order of the failure loads of human ligaments,
 //             150-500 N spinal, Myklebust et al. 1988 Spine 13:526; 750-2200 N at the knee,
 //             Woo et al. 1991, Race & Amis 1994, Sugita & Amis 2001).
@@ -29,8 +31,8 @@
 namespace somato {
 
 constexpr double kFailureMuscleRatio = 1.8;           ///< x max_isometric_force (muscle)
-constexpr double kFailureTendonRatio = 3.0;           ///< x the coupled muscle's force
-constexpr double kFailureTendonN = 4000.0;            ///< tendon without a coupled muscle (N)
+constexpr double kFailureTendonRatio = 3.0;           ///< x the force of the muscles carried
+constexpr double kFailureTendonN = 4000.0;            ///< tendon carrying no muscle (N)
 constexpr double kFailureLigamentN = 1000.0;          ///< ligament (N)
 constexpr double kFailureCartilageStressPa = 3.5e6;   ///< cartilage: x contact area (Pa)
 
