@@ -322,8 +322,8 @@ void Analysis::buildProblem() {
   }
   const bool physiological = d.preset == DistributionPreset::Physiological;
   const ResidualRows rows = physiological ? ResidualRows::Root : options_.residual_rows;
-  residual_dofs_ = somato::residualDofs(topo, rows);
-  problem_.a_tau = distributedDofWeights(topo, rows);
+  residual_dofs_ = somato::residualDofs(model, topo, rows);
+  problem_.a_tau = distributedDofWeights(model, topo, rows);
   for (int j = 0; j < topo.ndof; ++j)
     if (!topo.links[topo.dof_link[j]].is_virtual &&
         !std::binary_search(residual_dofs_.begin(), residual_dofs_.end(), j))
