@@ -149,8 +149,9 @@ TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   // distal tendon carries the elbow moment arm (positive: flexion, in extension).
   for (size_t k = 0; k < 7; ++k) EXPECT_EQ(a.rows[k][2], 0);
   EXPECT_GT(sum.rows[0][2], 0.01);
-  // Balanced (the default): the junction link moves with the tendons, so the head alone has
-  // an elbow flexion moment arm, equal to the library's balanced sweep.
+  // Balanced (the default), equal to the library's balanced sweep: the junction link is
+  // anchored near its authored place (docs/inverse-dynamics.md), so the head alone barely
+  // changes length with the elbow; its muscle-tendon unit (the sum above) carries the moment.
   const std::string balanced = bin() + " model moment-arms --model " + modelPath("arm_biceps.xml") +
                                " --dof elbow.angle --range 0:2.4:7 --wire biceps_long_head --out " +
                                dir + "/h.csv";
@@ -165,7 +166,7 @@ TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   ASSERT_EQ(h.rows.size(), 7u);
   for (size_t k = 0; k < 7; ++k) {
     EXPECT_EQ(h.rows[k][2], ref[k].moment_arm_m);
-    EXPECT_GT(h.rows[k][2], 0.005) << h.rows[k][0];
+    EXPECT_LT(std::abs(h.rows[k][2]), 0.001) << h.rows[k][0];
   }
   EXPECT_EQ(run(balanced + " --virtual-links loose", &out), 2);
   EXPECT_NE(out.find("expected balanced or fixed"), std::string::npos) << out;

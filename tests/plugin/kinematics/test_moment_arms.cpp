@@ -225,7 +225,7 @@ TEST(MomentArms, BalancedVirtualLinksMatchFiniteDifferencesOfRebalancedLengths) 
 
 // With balanced links the biceps long head alone (which ends on the junction link) has an
 // elbow flexion moment arm over the range; with the link fixed to the humerus it has none.
-TEST(MomentArms, BalancedBicepsHeadFlexesTheElbow) {
+TEST(MomentArms, BalancedBicepsUnitFlexesTheElbow) {
   SomatoSystem sys(loadModel(modelPath("arm_biceps.xml")));
   const Topology& t = sys.topology();
   MomentArms balanced(sys);
@@ -237,11 +237,22 @@ TEST(MomentArms, BalancedBicepsHeadFlexesTheElbow) {
   const Eigen::VectorXd q0 = defaultCoordinates(sys.model(), t);
   const MomentArmSweep b = balanced.sweep(head, c, q0, 0, 2.0, 11);
   const MomentArmSweep f = fixed.sweep(head, c, q0, 0, 2.0, 11);
+  // The muscle-tendon unit: the head, the tendon to the split, the tendon to the radius.
+  MomentArmSweep unit = b;
+  for (const char* w : {"biceps_tendon", "biceps_tendon_radius"}) {
+    const MomentArmSweep s = balanced.sweep(sys.model().findWire(w), c, q0, 0, 2.0, 11);
+    for (size_t k = 0; k < s.size(); ++k) unit[k].moment_arm_m += s[k].moment_arm_m;
+  }
   for (size_t k = 0; k < b.size(); ++k) {
-    std::printf("  elbow %.2f rad: biceps long head %.2f mm balanced, %.2f mm fixed\n",
-                b[k].coordinate, 1e3 * b[k].moment_arm_m, 1e3 * f[k].moment_arm_m);
-    EXPECT_GT(b[k].moment_arm_m, 0.002) << b[k].coordinate;  // flexor over the range
-    EXPECT_EQ(f[k].moment_arm_m, 0) << f[k].coordinate;      // link fixed to the humerus
+    std::printf("  elbow %.2f rad: biceps long head %.2f mm balanced (unit %.2f mm), %.2f mm "
+                "fixed\n",
+                b[k].coordinate, 1e3 * b[k].moment_arm_m, 1e3 * unit[k].moment_arm_m,
+                1e3 * f[k].moment_arm_m);
+    // The links anchored near their authored places (virtual_links.h): the head alone barely
+    // moves with the elbow; the unit flexes it over the range.
+    EXPECT_LT(std::abs(b[k].moment_arm_m), 0.001) << b[k].coordinate;
+    EXPECT_GT(unit[k].moment_arm_m, 0.01) << b[k].coordinate;  // flexor over the range
+    EXPECT_EQ(f[k].moment_arm_m, 0) << f[k].coordinate;         // link fixed to the humerus
   }
 }
 

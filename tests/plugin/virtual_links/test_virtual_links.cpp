@@ -1,7 +1,9 @@
 // Tests of plugin/virtual_links.cpp: the balance (checked by an independent force sum), the
 // gradient and Jacobian against finite differences, human53 over the synthetic motion and
 // large-range poses, continuity, speeds against finite differences, cartilage, and that a
-// frame allocates nothing.
+// frame allocates nothing; the rule where wires are slack (anchor and tone): human53's links
+// near their authored places at neutral, the iliopsoas flexing the hip, the textbook actions
+// of the muscles through links, the cost per frame.
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 #include <somato/core/model/model_xml.h>
@@ -15,6 +17,7 @@
 #include "test_support.h"
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -911,6 +914,68 @@ int coordinateIndex(const SomatoSystem& sys, const std::string& name) {
   return sys.topology().findCoordinate(name);
 }
 
+// Per link: how far the wires alone are from balancing it with nonnegative tensions at the
+// current pose, min |sum_i T_i d_i| over T >= 0, sum T_i = 1 (d_i the unit-tension force of
+// wire i on the link, N/N; Frank-Wolfe with exact line search). 0: some nonnegative tensions
+// balance the link by wires alone, as the force distribution's link rows ask; > 0: only
+// with a force the wires lack (the anchor's). Point links only; returns the largest and
+// names its link.
+double wireOnlyImbalance(const SomatoSystem& sys, const VirtualLinkBalance& vl,
+                         StateWireKinematics& kin, const SimTK::State& s, std::string* where,
+                         int* unbalanced = nullptr) {
+  kin.computeLengths(s);
+  std::vector<int> vl_of_link(sys.topology().links.size(), -1);
+  for (int v = 0; v < vl.count(); ++v) vl_of_link[vl.links()[v]] = v;
+  std::vector<std::vector<SimTK::Vec3>> d(vl.count());
+  const int nw = static_cast<int>(sys.model().wires.size());
+  for (int i = 0; i < nw; ++i) {
+    const auto& pts = kin.paths().points(i);
+    std::vector<SimTK::Vec3> p;
+    for (const auto& pt : pts)
+      p.push_back(pt.link < 0 ? toSimTK(pt.p_L_m)
+                              : sys.mobilizedBody(pt.link).getBodyTransform(s) * toSimTK(pt.p_L_m));
+    std::vector<SimTK::Vec3> f(vl.count(), SimTK::Vec3(0));
+    std::vector<char> on(vl.count(), 0);
+    for (size_t j = 0; j < pts.size(); ++j) {
+      const int v = pts[j].link >= 0 ? vl_of_link[pts[j].link] : -1;
+      if (v < 0 || vl.rotates(v)) continue;
+      on[v] = 1;
+      if (j + 1 < pts.size() && (p[j + 1] - p[j]).norm() > 1e-12)
+        f[v] += (p[j + 1] - p[j]).normalize();
+      if (j > 0 && (p[j] - p[j - 1]).norm() > 1e-12) f[v] -= (p[j] - p[j - 1]).normalize();
+    }
+    for (int v = 0; v < vl.count(); ++v)
+      if (on[v]) d[v].push_back(f[v]);
+  }
+  double worst = 0;
+  for (int v = 0; v < vl.count(); ++v) {
+    if (d[v].empty()) continue;
+    const int m = static_cast<int>(d[v].size());
+    std::vector<double> lam(m, 1.0 / m);
+    SimTK::Vec3 x(0);
+    for (int i = 0; i < m; ++i) x += lam[i] * d[v][i];
+    for (int it = 0; it < 20000; ++it) {
+      int best = 0;
+      for (int i = 1; i < m; ++i)
+        if (~x * d[v][i] < ~x * d[v][best]) best = i;
+      const SimTK::Vec3 dir = d[v][best] - x;
+      const double dd = dir.normSqr();
+      if (dd < 1e-30) break;
+      const double t = std::min(1.0, std::max(0.0, -(~x * dir) / dd));
+      if (t <= 0) break;
+      for (double& l : lam) l *= 1 - t;
+      lam[best] += t;
+      x += t * dir;
+    }
+    if (unbalanced && x.norm() > 1e-3) ++*unbalanced;
+    if (x.norm() > worst) {
+      worst = x.norm();
+      if (where) *where = vl.linkSet().link(v).name;
+    }
+  }
+  return worst;
+}
+
 // At neutral (the default skeleton, where every wire is at its slack length and only the 1 N
 // pretensions act) every link sits near its authored place: the anchor holds it. Without
 // the anchor (the rule before it) the links settle where the pretensions alone balance.
@@ -927,12 +992,79 @@ TEST(VirtualLinks, Human53NeutralPoseNearTheAuthoredPose) {
     const VirtualLinkReport r = vl.solvePoses(s);
     ASSERT_TRUE(r.ok()) << r.status.message;
     worst[rule] = worstOffset(sys, vl, s, &where[rule]);
+    StateWireKinematics kin(sys);
+    std::string at;
+    int unbalanced = 0;
+    const double gap = wireOnlyImbalance(sys, vl, kin, s, &at, &unbalanced);
+    std::cout << "[ measured ] " << (rule ? "without the anchor" : "anchored")
+              << ": wires alone cannot balance " << unbalanced
+              << " point links at neutral with nonnegative tensions (largest imbalance " << gap
+              << " N per N of tension, " << at << ")\n";
+    if (rule == 1) {
+      EXPECT_EQ(unbalanced, 0);  // the pretensions balance every link by wires alone
+    }
   }
   std::cout << "[ measured ] human53 at neutral: largest link offset from its authored place "
             << worst[0] << " m (" << where[0] << "); without the anchor " << worst[1] << " m ("
             << where[1] << ")\n";
   EXPECT_LT(worst[0], 0.016);
   EXPECT_GT(worst[1], 0.03);  // the ill-posed rule: the iliopsoas link 6 cm off
+}
+
+// The rule keeps the per-frame balance cheap and continuous: over the synthetic human53 motion
+// (warm-started from the previous frame) Newton needs no more iterations than with the
+// pretension alone, every frame balances at its tolerance, and no link moves more than
+// 1 cm in a 10 ms frame. Times are printed, not asserted (shared machine).
+TEST(VirtualLinks, Human53BalanceCostPerFrame) {
+  SomatoSystem sys(loadModel(test::modelPath("human53.xml")));
+  const Synth m = synthMotion(sys, "human53.xml", 2.0);
+  const int n = static_cast<int>(m.time.size());
+  StateWireKinematics kin(sys);
+  double mean_it[2] = {0, 0}, us[2] = {0, 0}, step[2] = {0, 0}, res[2] = {0, 0};
+  double worst_gap[2] = {0, 0};
+  int max_unbalanced[2] = {0, 0};
+  for (int rule = 0; rule < 2; ++rule) {
+    VirtualLinkOptions opt;
+    if (rule == 1) opt.anchor_stiffness_N_per_m = opt.tone_fraction = 0;
+    VirtualLinkBalance vl(sys, opt);
+    VirtualLinkWorkspace ws(vl);
+    SimTK::State s = sys.makeDefaultState();
+    LinkPoses prev = linkPoses(sys, vl, s);
+    for (int f = 0; f < n; ++f) {
+      setSkeleton(sys, s, m.q.row(f).transpose());
+      const auto t0 = std::chrono::steady_clock::now();
+      const VirtualLinkReport r = vl.solvePoses(s, ws);
+      us[rule] += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
+                      .count();
+      ASSERT_TRUE(r.ok()) << "frame " << f << ": " << r.status.message;
+      mean_it[rule] += double(r.iterations) / n;
+      res[rule] = std::max(res[rule], r.max_residual);
+      const LinkPoses cur = linkPoses(sys, vl, s);
+      if (f > 0)
+        for (int v = 0; v < vl.count(); ++v)
+          step[rule] = std::max(step[rule], (cur.p[v] - prev.p[v]).norm());
+      prev = cur;
+      if (f % 40 == 20) {  // what the force distribution's link rows see (printed only)
+        int unbalanced = 0;
+        std::string at;
+        const double gap = wireOnlyImbalance(sys, vl, kin, s, &at, &unbalanced);
+        worst_gap[rule] = std::max(worst_gap[rule], gap);
+        max_unbalanced[rule] = std::max(max_unbalanced[rule], unbalanced);
+      }
+    }
+    us[rule] /= n;
+  }
+  std::cout << "[ measured ] human53 synth, every 40th frame: wires alone cannot balance up to "
+            << max_unbalanced[0] << " point links (largest imbalance " << worst_gap[0]
+            << " N per N) anchored, " << max_unbalanced[1] << " (" << worst_gap[1]
+            << ") with the pretension only\n";
+  std::cout << "[ measured ] human53 synth, poses per frame: anchored " << us[0] << " us, "
+            << mean_it[0] << " iterations, largest link step " << step[0]
+            << " m, largest residual " << res[0] << "; pretension only " << us[1] << " us, "
+            << mean_it[1] << " iterations, step " << step[1] << " m, residual " << res[1]
+            << "\n";
+  EXPECT_LE(mean_it[0], mean_it[1]);
+  EXPECT_LT(step[0], 0.01);
 }
 
 // A muscle-tendon unit through virtual links: its wires (the muscle and the tendons beyond

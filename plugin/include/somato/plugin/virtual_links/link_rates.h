@@ -11,7 +11,9 @@
 //   eps = drag_fraction max(c_max, 1e-3 N s/m) of the group's paths, raised (drag_limits_rates)
 //   to G / r, G = sum T (1/a + 1/b) the lateral stiffness of its link points (a, b the adjacent
 //   segment lengths, at least kSegmentContactRadius_m), r the largest k/c of its paths.
-// The drag's power eps xdot^2 is returned as dissipation.
+// The drag's power eps xdot^2 is returned as dissipation. No pretension, tone or anchor (the
+// position balance's rule for unknown tensions, virtual_links.h): the tensions are the force
+// element's, and a link whose paths are all slack keeps its pose (velocity 0).
 #pragma once
 
 #include <somato/core/paths/path_law.h>

@@ -3,8 +3,8 @@
 //
 // Rule (docs/inverse-dynamics.md, "Virtual-link poses and speeds"): with the skeleton held,
 // the massless virtual links sit at a minimum of the potential energy of the paths that
-// touch them,
-//     V = sum_i phi_i(l_i),
+// touch them and of the links' anchors,
+//     V = sum_i phi_i(l_i) + sum_v 1/2 k_a |p_FM,v - p_FM0,v|^2,
 //   wires (muscle, tendon, ligament; pull only):  phi_i = k_i psi(l_i - l0_i) + T_nom,i l_i,
 //   cartilage (pushes and pulls):                 phi_i = 1/2 k_i (l_i - l0_i)^2 + T_nom,i l_i,
 // whose path tension is T_i = dphi_i/dl_i: for a wire T_i = k_i max(0, l_i - l0_i) + T_nom,i
@@ -13,11 +13,17 @@
 // or toe region, somato/core/paths/path_law.h), for cartilage T_i = k_i (l_i - l0_i) + T_nom,i.
 // k_i: the path's stiffness (the wire's, else the model's per-kind default, else 1 N/m), l0_i its
 // slack / rest length (else its length at the default pose), T_nom,i a constant nominal tension:
-// the pretension (default 1 N for wires, 0 for cartilage) that keeps a link determined when all its
-// wires are slack. At a minimum the paths' forces on every link balance: zero net force and moment.
-// For a link whose points all sit at its origin (27 of human53's 28) V is a convex function of
-// the link positions when no cartilage touches it, so the balanced pose is unique and varies
-// continuously with the skeleton.
+// the pretension (default 1 N for wires, 0 for cartilage) plus the passive tone (muscles
+// tone_fraction F_max, default 2 %; a tendon the tones of the muscles it meets at a link).
+// The anchor (anchor_stiffness_N_per_m k_a, default 2000 N/m) holds each link's origin near its
+// authored place p_FM0 in its parent's frame: it stands for the bone the wires wrap over
+// there (the iliopsoas over the iliopubic eminence), which pushes where the wires' tensions
+// would pull the link off its place. Where every wire at a link is slack the anchor alone
+// fixes its position; a taut tendon or ligament (1e5-2e5 N/m) still drags it along.
+// At a minimum the paths' forces and the anchor's on every link balance: zero net force and
+// moment. For a link whose points all sit at its origin (27 of human53's 28) V is a strictly
+// convex function of the link positions when no cartilage touches it (k_a > 0), so the
+// balanced pose is unique and varies continuously with the skeleton.
 //
 // Coordinates: each virtual link's implicit Free mobilizer (F = parent body frame, M = link
 // frame). Perturbations and speeds are the mobilizer's: (dtheta, dp) = rotation vector of the
