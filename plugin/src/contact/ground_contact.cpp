@@ -259,4 +259,18 @@ void GroundContact::resolve(const GroundContactFrame& frame, const Eigen::Vector
   reduce(frame, out, all_points_, out.total);
 }
 
+double estimateFloorHeight(std::vector<double> lowest_m, double quantile) {
+  if (lowest_m.empty()) throw std::invalid_argument("estimateFloorHeight: no heights");
+  if (!(quantile >= 0 && quantile <= 1))
+    throw std::invalid_argument("estimateFloorHeight: quantile must be in [0, 1], got " +
+                                std::to_string(quantile));
+  for (double h : lowest_m)
+    if (!std::isfinite(h)) throw std::invalid_argument("estimateFloorHeight: a height is not finite");
+  std::sort(lowest_m.begin(), lowest_m.end());
+  const double at = quantile * static_cast<double>(lowest_m.size() - 1);
+  const size_t i = static_cast<size_t>(std::floor(at));
+  if (i + 1 >= lowest_m.size()) return lowest_m.back();
+  return lowest_m[i] + (at - static_cast<double>(i)) * (lowest_m[i + 1] - lowest_m[i]);
+}
+
 }  // namespace somato

@@ -446,6 +446,22 @@ TEST(GroundContact, BodyTenCentimetresUpGetsNoGroundForce) {
   EXPECT_NEAR(s.grf.total.cop_G_m.y(), 0, 1e-15);  // the points' centroid, on the floor
 }
 
+TEST(GroundContact, FloorHeightIsALowQuantileOfTheLowestPoints) {
+  EXPECT_EQ(estimateFloorHeight({0.3, 0.1, 0.2}, 0), 0.1);
+  EXPECT_EQ(estimateFloorHeight({0.3, 0.1, 0.2}, 1), 0.3);
+  EXPECT_NEAR(estimateFloorHeight({0.3, 0.1, 0.2}, 0.25), 0.15, 1e-15);
+  EXPECT_EQ(estimateFloorHeight({0.02}), 0.02);
+  // 100 frames at 1.5 cm ... 2.49 cm and two tracking errors far below: the 5 % quantile.
+  std::vector<double> h;
+  for (int i = 0; i < 100; ++i) h.push_back(0.015 + 1e-4 * i);
+  h.push_back(-0.2);
+  h.push_back(-0.3);
+  EXPECT_NEAR(estimateFloorHeight(h), 0.015 + 1e-4 * 3.05, 1e-12);
+  EXPECT_THROW(estimateFloorHeight({}), std::invalid_argument);
+  EXPECT_THROW(estimateFloorHeight({0.1}, 1.5), std::invalid_argument);
+  EXPECT_THROW(estimateFloorHeight({0.1, std::nan("")}), std::invalid_argument);
+}
+
 TEST(GroundContact, ResolveChecksSizes) {
   const GroundContact contact(human53());
   GroundContactFrame frame;

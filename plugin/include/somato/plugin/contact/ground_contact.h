@@ -30,7 +30,9 @@
 // out of contact (s = 0) has zero rows, and any criterion that penalises x sets x_e = 0.
 //
 // Example (the lead's pipeline; J and tau_G as for the wires):
-//   GroundContact contact(system);                 // once: constant, shareable by threads
+//   GroundContactOptions options;                  // motion without a floor reference (BVH):
+//   options.floor_height_m = estimateFloorHeight(lowest_per_frame);   // first pass, see below
+//   GroundContact contact(system, options);        // once: constant, shareable by threads
 //   GroundContactFrame frame;                      // one per thread
 //   DistributionProblem problem = makeDistributionProblem(model);
 //   for (int e = 0; e < contact.edgeCount(); ++e) {   // append the unknowns to the paths
@@ -123,6 +125,15 @@ struct GroundReaction {
   std::vector<FootReaction> feet;     ///< per GroundContact::feet()
   FootReaction total;                 ///< all points together
 };
+
+/// A floor height (m, along the floor normal) for a motion recorded without a floor reference
+/// (BVH, retargeted motion): the `quantile` (linear between order statistics) of the
+/// per-frame lowest contact-point elevations n . p_GP (m; e.g. GroundContactFrame::height_m
+/// minimum of each frame evaluated with floor_height_m = 0). A foot in stance has its lowest
+/// point on the floor; a low quantile rather than the minimum ignores a few frames of
+/// tracking error below it. Throws std::invalid_argument if `lowest_m` is empty or has a
+/// non-finite value, or quantile is outside [0, 1].
+double estimateFloorHeight(std::vector<double> lowest_m, double quantile = 0.05);
 
 /// The contact model of one system: constant after construction (thread-safe to share).
 class GroundContact {
