@@ -70,12 +70,22 @@ TEST(Physiological, ProblemOfHuman53) {
   EXPECT_GT(series, 20);  // the distal tendons of the forearm and leg muscles
   EXPECT_GT(passive, 80);
   for (int i = nw; i < nl; ++i) EXPECT_EQ(p.role[i], PathRole::Deviation);
-  // Virtual-link rows are exact, the root's ignored, the others reserves.
+  // Virtual-link rows are exact but for the wrap reaction of a link on a bone (its
+  // translational rows, cost (F / 100 N)^2); the root's rows are ignored, the others reserves.
+  const double wrap = 1.0 / (p.w_residual * 100.0 * 100.0);
+  int wrap_rows = 0;
   for (int j = 0; j < topo.ndof; ++j) {
-    if (topo.links[topo.dof_link[j]].is_virtual) {
-      EXPECT_EQ(p.a_tau[j], std::numeric_limits<double>::infinity());
+    const Link& L = topo.links[topo.dof_link[j]];
+    if (!L.is_virtual) continue;
+    const bool on_bone = L.parent >= 0 && !topo.links[L.parent].is_virtual;
+    if (on_bone && j - L.dof_offset >= 3) {
+      EXPECT_DOUBLE_EQ(p.a_tau[j], wrap) << topo.dof_names[j];
+      ++wrap_rows;
+    } else {
+      EXPECT_EQ(p.a_tau[j], std::numeric_limits<double>::infinity()) << topo.dof_names[j];
     }
   }
+  EXPECT_GT(wrap_rows, 30);
   for (int j : analysis.residualDofs()) EXPECT_EQ(p.a_tau[j], 0.0);
   // A non-criterion form is refused.
   EXPECT_THROW(Analysis(system, physiological(DistributionFormulation::RelaxedQP)),
