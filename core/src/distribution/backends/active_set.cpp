@@ -26,8 +26,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <cstdio>
-#include <cstdlib>
 
 namespace somato::distribution {
 namespace {
@@ -388,10 +386,9 @@ class ActiveSetBackend : public Backend {
         double worst = 0, tscale = 1 + p_->tau->cwiseAbs().maxCoeff();
         for (int j = 0; j < ng_; ++j)
           if ((*p_->hard)[j]) worst = std::max(worst, std::abs(r_[j]));
-        if (std::getenv("SOMATO_AS_DEBUG"))
-          std::fprintf(stderr, "  AL %d hard %g solves %d\n", al, worst, solves_);
-        hard_met_ = worst <= 1e-11 * tscale;
-        if (worst <= 1e-13 * tscale || worst > 0.5 * last_hard) break;  // met, or infeasible
+        hard_met_ = worst <= 1e-9 * (1 + p_->tau->norm());  // the distributor: 1e-8 (1 + |tau|)
+        // met, or no progress (infeasible: the paths at the rows are at their bounds)
+        if (worst <= 1e-13 * tscale || worst > 0.9 * last_hard) break;
         last_hard = worst;
         for (int j = 0; j < ng_; ++j)
           if ((*p_->hard)[j]) e_[j] += r_[j];
@@ -827,7 +824,7 @@ class ActiveSetBackend : public Backend {
     c_.resize(nl_);
     for (int i = 0; i < nl_; ++i) T[i] = std::min(std::max(T[i], lo_[i]), up_[i]);
     Eigen::VectorXd Tq(nl_), d(nl_);
-    double fT = HUGE_VAL;
+    double fT = HUGE_VAL, f_before = HUGE_VAL;
     for (int k = 0; k < kMaxNewton; ++k) {
       for (int i = 0; i < nl_; ++i) {
         const double F2 = F[i] * F[i];
@@ -846,6 +843,12 @@ class ActiveSetBackend : public Backend {
       factor_current_ = false;
       Tq = T;
       if (!boxQP(Tq, out, false)) return false;
+      if (!hard_met_) {  // the model's QP cannot balance the hard rows: neither can the problem
+        T = Tq;
+        out.status.code = StatusCode::Infeasible;
+        out.status.message = "active set (weighted cubes): hard rows cannot be balanced";
+        return true;
+      }
       d = Tq - T;
       double alpha = 1;
       if (k > 0) {  // the first step reaches the hard rows' balance: always taken
@@ -876,10 +879,17 @@ class ActiveSetBackend : public Backend {
       if (k == 0) fT = cubesObjective(T);
       double step = 0;
       for (int i = 0; i < nl_; ++i) step = std::max(step, std::abs(d[i]) / F[i]);
-      if (std::getenv("SOMATO_AS_DEBUG"))
-        std::fprintf(stderr, "newton %d alpha %g step %g f %.15g solves %d\n", k, alpha, step, fT,
-                     solves_);
-      if (alpha == 1 && step <= kNewtonStep) {
+      bool done = alpha == 1 && step <= kNewtonStep;
+      const double decrease = f_before - fT;
+      f_before = fT;
+      if (alpha == 1 && !done && k > 0 && decrease <= 1e-12 * std::abs(fT)) {
+        // or stationary enough: the KKT measure of the distributor (docs/force-distribution.md)
+        rho_.setZero(ng_);
+        for (int j = 0; j < ng_; ++j)
+          if ((*p_->hard)[j]) rho_[j] = 2 * mult_[j];
+        done = frameMetrics(f_, *p_, Tq, &rho_).kkt <= std::max(1e-12, opt_.tolerance);
+      }
+      if (done) {
         // final pass: the QP of the converged model (exact stationarity in it) is the answer
         T = Tq;
         out.status.code = StatusCode::Ok;
@@ -919,8 +929,6 @@ class ActiveSetBackend : public Backend {
     if (!ok) return 0;
     if (!hard_met_) {
       e_ = e_saved_;
-      if (std::getenv("SOMATO_AS_DEBUG"))
-        std::fprintf(stderr, "minmax s %.12g infeasible solves %d\n", s, solves_);
       return -HUGE_VAL;
     }
     gradientHalf(T, q_);
@@ -933,8 +941,6 @@ class ActiveSetBackend : public Backend {
       if (atup_[i] && up_[i] <= Ts[i] + s * F[i] && up_[i] < up0_[i]) mu += std::max(0.0, -g) * F[i];
       if (!atup_[i] && lo_[i] >= Ts[i] - s * F[i] && lo_[i] > lo0_[i]) mu += std::max(0.0, g) * F[i];
     }
-    if (std::getenv("SOMATO_AS_DEBUG"))
-      std::fprintf(stderr, "minmax s %.12g slope %.6g solves %d\n", s, 1 - mu, solves_);
     return 1 - mu;
   }
   bool minMax(Eigen::VectorXd& T, BackendResult& out) {
@@ -973,7 +979,7 @@ class ActiveSetBackend : public Backend {
       if (sb < 0) {
         s = 2 * s + 1e-3;
       } else {
-        if (s <= s_min) break;  // phi' >= 0 at the smallest admissible s: the optimum
+        if (s <= s_min + 1e-12) break;  // phi' >= 0 at the smallest admissible s: the optimum
         s = std::max(s_min, 0.5 * s);
       }
       d = eval(s, T);
@@ -1010,15 +1016,17 @@ class ActiveSetBackend : public Backend {
       T = Tb;
       setMinMaxBox(s);
     }
-    if (!std::isfinite(d)) {  // never feasible
-      out.status.code = StatusCode::Infeasible;
-      out.status.message = "active set (min-max): hard rows cannot be balanced at any s tried";
+    if (!std::isfinite(d)) {  // never balanced: infeasible, or the multipliers too slow
+      out.status.code = StatusCode::NotConverged;
+      out.status.message =
+          "active set (min-max): the hard rows were not balanced to 1e-9 (1 + |tau|) at any s "
+          "tried (infeasible, or slow multiplier convergence; use ipopt for this frame)";
       s_prev_ = -1;
       return true;
     }
     minmax_last_ = evals;
     const bool converged = std::abs(d) <= tol || (sa >= 0 && sb - sa <= 1e-13 * (1 + sb)) ||
-                           (s <= s_min && d >= 0);
+                           (s <= s_min + 1e-12 && d >= 0);
     if (!converged) {
       out.status.code = StatusCode::IterationLimit;
       out.status.message = "active set (min-max): search on s stopped after " +
@@ -1032,8 +1040,8 @@ class ActiveSetBackend : public Backend {
   }
 
   static constexpr double kHardRegularisation = 1e-9;
-  static constexpr int kMaxMultiplierPasses = 20;
-  static constexpr double kCubeFloor = 1e-4;
+  static constexpr int kMaxMultiplierPasses = 60;
+  static constexpr double kCubeFloor = 1e-2;
   static constexpr double kNewtonStep = 1e-10;
   static constexpr int kMaxNewton = 60;
   static constexpr double kMinMaxSlope = 1e-8;
@@ -1066,7 +1074,7 @@ class ActiveSetBackend : public Backend {
   bool extended_ = false;  ///< long-double residuals (the retry of a frame not accepted)
   bool hard_met_ = true;   ///< the last box QP balanced its hard rows
   int qp_start_ = 0;       ///< solves_ at the start of the current box QP
-  Eigen::VectorXd e_saved_;
+  Eigen::VectorXd e_saved_, rho_;
   double w_ = 0, scale_res_ = 0, scale_dev_ = 0, s_prev_ = -1;
   std::vector<char> free_;  ///< warm-start state: 1 = free, 0 = at a bound
   std::vector<char> atup_;  ///< bound paths: 1 = at the upper bound, 0 = at the lower
