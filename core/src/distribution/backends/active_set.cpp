@@ -1,22 +1,34 @@
-// somato's fast solver for the bound-constrained least-squares forms (RelaxedQP and
-// WeightedSquares):   min  sum_i h_i (T_i - c_i)^2 + w sum_j b_j r_j^2,  r = tau + J^T T,
-//                     T_i >= 0 for pull-only paths.
-// On a free set F (the others at their bound T = 0) the stationarity conditions are solved in
-// dual form: with y = w B r (N_G),
-//     M y = tau + J_F^T c_F,   M = W^-1 + J_F^T H_F^-1 J_F,   T_F = c_F - H_F^-1 J_F y,
-// W = w B, H = diag(h): an N_G x N_G SPD system. Its sparsity pattern (all paths free) is
+// somato's fast solver for the least-squares forms (RelaxedQP, WeightedSquares) and, by outer
+// iterations on the same QP, the criteria WeightedCubes and MinMax (docs/force-distribution.md).
+// The core is the box-constrained least-squares QP
+//     min  sum_i h_i (T_i - c_i)^2 + sum_j Wd_j (r_j + e_j)^2,  r = tau + J^T T,  lo <= T <= up
+// (Wd = w a_tau on penalised rows, 0 on ignored rows, 1 / delta_j on hard rows, whose shift e is
+// updated e += r until r_j = 0: the method of multipliers on a regularised dual; delta_j =
+// 1e-9 x the row's scale sum_i J_ij^2 / h_i, so a hard row without free paths keeps the dual
+// matrix positive definite and the frame finite).
+// On a free set F (the others at a bound, lower or upper) the stationarity conditions are solved
+// in dual form: with y = Wd (r + e) (N_G),
+//     M y = tau + e + J_A^T T_A + J_F^T c_F,  M = Wd^-1 + J_F^T H_F^-1 J_F,  T_F = c_F - H_F^-1 J_F y,
+// H = diag(h): an N_G x N_G SPD system. Its sparsity pattern (all paths free) is
 // fixed by J's; after an approximate-minimum-degree ordering the factor of human53's M has
 // 7 % of the entries of a dense triangle, the synthetic human-sized model's about 75 %. So M
 // is factorised either as a sparse LDL^T on the fixed symbolic pattern of all paths free
 // (bound paths are explicit zeros; up-looking, Davis's LDL) or as a dense Cholesky, whichever
-// the symbolic count says is cheaper. It is formed and factorised once per frame; the
-// active-set changes within the frame are applied to that factor as rank-one updates and
-// downdates (a path entering / leaving F adds / removes j_i j_i^T / h_i): O(N_G^2) dense,
-// along the elimination-tree path of the path's first DOF for the sparse factor.
-// The free set is found by a primal-dual active-set iteration (Hintermueller-Ito-Kunisch)
-// warm-started from the previous frame's set, with a monotone primal active-set method as
-// fall-back if it does not settle. Each solution is polished by iterative refinement of the
-// primal stationarity with a long-double residual.
+// the symbolic count says is cheaper. It is formed and factorised once per frame (per Newton
+// iteration for the cubes); the active-set changes are applied to that factor as rank-one
+// updates and downdates (a path entering / leaving F adds / removes j_i j_i^T / h_i): O(N_G^2)
+// dense, along the elimination-tree path of the path's first DOF for the sparse factor.
+// The free set is found by a primal-dual active-set iteration (Hintermueller-Ito-Kunisch) on
+// the two-sided box, warm-started from the previous frame's set, with a monotone primal
+// active-set method as fall-back if it does not settle. Each solution is polished by iterative
+// refinement of the primal stationarity with a long-double residual.
+// WeightedCubes: Newton outer iterations, each the QP of the second-order model (curvature of
+// |x|^3 floored at 6 a 1e-2 / F^2; the fixed point is exact whatever the floor) and an Armijo
+// line search on the true objective; stop when a full step moves no activation by 1e-10, or
+// when the objective stalls (1e-12 relative) with the KKT measure <= tolerance.
+// MinMax: phi(s) = s + Q(s), Q the QP with |x_i| <= s on criterion paths (eps quadratic);
+// phi' = 1 - sum of the s-bound multipliers is monotone; its root is bracketed from the last
+// frame's s and found by Illinois regula falsi (bisection while the hard rows are infeasible).
 #include "distribution/backends/backend.h"
 
 #include <Eigen/Cholesky>
