@@ -322,7 +322,8 @@ TEST(DistributionPhysiological, KickHuman53) {
   const test::RetargetedFrames m = test::makeKickFrames(4.8, 4.9);
   const test::PhysiologicalSetup s =
       test::physiologicalSetup(m.system->model(), m.system->topology(), m.J[0], 40);
-  ASSERT_EQ(s.n_paths, 547);
+  ASSERT_EQ(s.n_paths, static_cast<int>(m.system->model().wires.size() +
+                                         m.system->model().cartilages.size()));
   for (DF f : {DF::WeightedSquares, DF::WeightedCubes, DF::MinMax}) {
     SCOPED_TRACE(toString(f));
     ForceDistributor fast(s.problem, f, DS::ActiveSet);

@@ -30,6 +30,7 @@ TrialResult runTrial(const std::string& bvh) {
       *t.system, bvh, test::sourceDir() + "/models/retarget/cmu.map.tsv", -1, -1, time);
   AnalysisOptions o;  // the library's default: the physiological preset, weighted squares
   o.distribution.methods = {{"pow2"}};
+  o.ground.predict = true;  // a BVH has no force plates
   t.analysis = std::make_unique<Analysis>(*t.system, o);
   t.result = t.analysis->run(t.analysis->prepare(time, q, bvh));
   return t;
@@ -44,25 +45,50 @@ void checkTrial(const std::string& trial) {
   const Topology& topo = t.system->topology();
   const int n = static_cast<int>(r.motion.time_s.size());
   ASSERT_GT(n, 100) << trial;
-  EXPECT_EQ(d.failedFrames(), 0) << trial << ": " << (d.failedFrames() ? d.status[0].str() : "");
+  for (const FrameStatus& st : d.status) EXPECT_TRUE(st.ok()) << trial << ": " << st.str();
   const auto& labels = distributionMetricLabels();
   auto col = [&](const char* name) {
     return static_cast<int>(std::find(labels.begin(), labels.end(), name) - labels.begin());
   };
   EXPECT_LE(d.metrics.col(col("max_activation")).maxCoeff(), 1 + 1e-9) << trial;
   EXPECT_LE(d.metrics.col(col("balance_rel")).maxCoeff(), 1e-8) << trial;
-  const int over = static_cast<int>(d.metrics.col(col("over_failure")).sum());
-  // Reserves against joint torques at the large joints (RMS over the motion).
+  // Passive wires (ligaments; tendons are tied to their muscles) beyond their failure load,
+  // outside the first and last 15 frames (the trials start and end with filter transients).
+  const Model& model = t.system->model();
+  int wire_frames_over = 0;
+  std::string worst;
+  for (std::size_t i = 0; i < model.wires.size(); ++i) {
+    if (!a.passivePaths()[i]) continue;
+    int over = 0;
+    for (int f = 15; f < n - 15; ++f) over += d.tension_N(f, i) > a.failureLoads()[i];
+    wire_frames_over += over;
+    if (over > 0) worst += " " + model.wires[i].name + " (" + std::to_string(over) + ")";
+  }
+  // The root residual against body weight (median frame).
+  double mass = 0;
+  for (const Body& b : model.bodies) mass += b.mass_kg;
+  const double weight = mass * model.gravity_m_per_s2.norm();
+  std::vector<double> root(d.metrics.col(col("root_force_N")).data(),
+                           d.metrics.col(col("root_force_N")).data() + n);
+  std::nth_element(root.begin(), root.begin() + n / 2, root.end());
+  EXPECT_LE(root[n / 2], 0.05 * weight) << trial;
+  // Reserves against the joint torques with the predicted ground reaction (RMS).
   auto ratio = [&](const std::string& dof) {
     const int j = topo.findDof(dof);
     EXPECT_GE(j, 0) << dof;
-    return std::sqrt(d.residual.col(j).squaredNorm() / r.tau_G.col(j).squaredNorm());
+    return std::sqrt(d.residual.col(j).squaredNorm() / d.joint_torque.col(j).squaredNorm());
   };
+  for (const char* dof : {"hip_r.wz", "hip_l.wz", "knee_r.wz", "knee_l.wz", "ankle_r.wz",
+                          "ankle_l.wz"})
+    EXPECT_LE(ratio(dof), 0.10) << trial << " " << dof;
   std::cout << trial << ": " << n << " frames; largest T/F_max "
-            << d.metrics.col(col("max_activation")).maxCoeff() << "; passive over failure "
-            << over << " path-frames; reserve/torque RMS hip_r.wz " << ratio("hip_r.wz")
-            << " knee_r.wz " << ratio("knee_r.wz") << " ankle_r.wz " << ratio("ankle_r.wz")
-            << " L5_S1.wz " << ratio("L5_S1.wz") << "\n";
+            << d.metrics.col(col("max_activation")).maxCoeff() << "; root residual median "
+            << root[n / 2] / weight << " body weights; reserve/torque RMS hip_r "
+            << ratio("hip_r.wz") << " knee_r " << ratio("knee_r.wz") << " ankle_l "
+            << ratio("ankle_l.wz") << " L5_S1 " << ratio("L5_S1.wz") << " L4_L5 "
+            << ratio("L4_L5.wz") << "; passive wires beyond failure: " << wire_frames_over
+            << " wire-frames:"
+            << (worst.empty() ? " none" : worst) << "\n";
   (void)a;
 }
 

@@ -764,12 +764,20 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
   if (!m.options.warm_start) m.backend->reset();
   if (m.T_u.size() != nu || !m.T_u.allFinite()) m.T_u.setZero(nu);
   distribution::BackendResult br;
-  try {
-    br = m.backend->solve(fp, m.T_u);
-  } catch (const std::exception& e) {
-    br.status.code = StatusCode::NumericalFailure;
-    br.status.message = std::string("solver threw: ") + e.what();
+  // A warm start that ends in non-finite numbers (a factor updated into indefiniteness) is
+  // retried once from a cold start (fresh factorisation, no active set carried over).
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    try {
+      br = m.backend->solve(fp, m.T_u);
+    } catch (const std::exception& e) {
+      br = distribution::BackendResult{};
+      br.status.code = StatusCode::NumericalFailure;
+      br.status.message = std::string("solver threw: ") + e.what();
+    }
+    const bool finite = m.T_u.size() == nu && m.T_u.allFinite();
+    if (finite && br.status.code != StatusCode::NumericalFailure) break;
     m.backend->reset();
+    if (attempt == 0) m.T_u.setZero(nu);
   }
   res.status = br.status;
   res.iterations = br.iterations;

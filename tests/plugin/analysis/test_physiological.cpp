@@ -133,7 +133,7 @@ TEST(Physiological, FramesOfHuman53KeepEveryPromise) {
     const double scale = f.tau_G.norm();
     for (int j = 0; j < topo.ndof; ++j) {
       EXPECT_NEAR(d.residual[j], r_true[j], 1e-8 * scale) << topo.dof_names[j];
-      if (topo.links[topo.dof_link[j]].is_virtual) {
+      if (std::isinf(p.a_tau[j])) {  // hard rows: exact; wrap reactions are reported
         EXPECT_LE(std::abs(r_true[j]), 1e-8 * scale) << topo.dof_names[j];
       }
     }
