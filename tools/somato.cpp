@@ -17,6 +17,7 @@ int runSimulate(int argc, char** argv);         // argv[1] == "simulate" (cmd_si
 int runInverseDynamics(int argc, char** argv);  // "inverse-dynamics" (cmd_inverse_dynamics.cpp)
 int runDistribute(int argc, char** argv);       // argv[1] == "distribute" (cmd_distribute.cpp)
 int runIk(int argc, char** argv);               // argv[1] == "ik" (cmd_ik.cpp)
+int runPlot(int argc, char** argv);             // argv[1] == "plot" (cmd_plot.cpp)
 }  // namespace somato::cli
 
 namespace {
@@ -32,7 +33,10 @@ const char* kUsage =
     "                            author models: see 'somato model --help'\n"
     "  simulate ...              forward dynamics (gravity drop): see 'somato simulate --help'\n"
     "  inverse-dynamics ...      joint torques from a motion\n"
-    "  distribute ...            wire tensions from a motion (QP/LP force distribution)\n"
+    "  distribute ...            wire tensions from a motion (physiological criteria or the\n"
+    "                            paper's QP/LP), reserves, predicted ground reactions\n"
+    "  plot --sto F.sto --columns a,b --out P.svg|P.png\n"
+    "                            line plots of .sto columns over time\n"
     "  ik --model M.xml --markers T.trc|T.c3d --out DIR\n"
     "                            marker inverse kinematics: see 'somato ik --help'\n"
     "  kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR [--digits N]\n"
@@ -61,6 +65,7 @@ int main(int argc, char** argv) {
     if (cmd == "inverse-dynamics") return runInverseDynamics(argc, argv);
     if (cmd == "distribute") return runDistribute(argc, argv);
     if (cmd == "ik") return runIk(argc, argv);
+    if (cmd == "plot") return runPlot(argc, argv);
     if (cmd == "--version") {
       std::cout << "somato 0.1.0\n";
       return 0;
