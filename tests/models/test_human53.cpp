@@ -112,7 +112,7 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_EQ(t.ndof, 323);
   int kinds[3] = {0, 0, 0};
   for (const Wire& w : m.wires) kinds[static_cast<int>(w.kind)]++;
-  EXPECT_EQ(kinds[0], 392);
+  EXPECT_EQ(kinds[0], 422);
   EXPECT_EQ(kinds[1], 56);
   EXPECT_EQ(kinds[2], 137);
   EXPECT_EQ(m.cartilages.size(), 76u);
@@ -411,6 +411,36 @@ TEST(Human53, MuscleLengthsStayWithin50To150PercentOverEachJointRange) {
 // their default pose relative to their parent. Poses: for every joint with ranges, the 3^k
 // grid {min, 0, max} of its k coordinates (the rest neutral); and the 3^3 "whole body" poses
 // with every ball joint at the same grid corner (e.g. the whole spine flexed at once).
+
+// The medial patellofemoral ligament is taut near extension and slackens as the knee flexes
+// (Amis et al. 2003 Knee 10:215; Stephen et al. 2012 Am J Sports Med 40:1871), although the
+// model's kneecap is welded to the tibia (wires_leg.tsv: its femoral end on the flexion axis).
+// Before, it reached 1.36 x its neutral length at 90 deg and 2-3 x its failure load in the kicks.
+TEST(Human53, MedialPatellofemoralLigamentSlackensInFlexion) {
+  Human h;
+  const Model& m = human();
+  const Topology& t = h.system.topology();
+  const Eigen::VectorXd c0 = defaultCoordinates(m, t);
+  for (const char* s : {"_r", "_l"}) {
+    const std::string name = std::string("lig_patellofemorale_mediale") + s;
+    const int w = h.row(name);
+    const double slack = *m.wires[static_cast<size_t>(w)].slack_length_m;
+    const int c = t.findCoordinate(std::string("knee") + s + ".rz");
+    ASSERT_GE(c, 0);
+    double previous = 1e9;
+    for (double deg : {0.0, 15.0, 30.0, 45.0, 60.0, 90.0, 110.0}) {
+      Eigen::VectorXd q = c0;
+      q[c] = -deg * M_PI / 180.0;  // flexion is -rz at the knee
+      h.pose(q);
+      const double l = h.kin.data().length_m[w];
+      EXPECT_LE(l, slack * (1 + 1e-9)) << name << " at " << deg << " deg";
+      EXPECT_LT(l, previous + 1e-12) << name << " lengthens at " << deg << " deg";
+      if (deg == 0.0) EXPECT_NEAR(l, slack, 1e-9) << name << ": taut at extension";
+      if (deg == 90.0) EXPECT_LT(l, 0.96 * slack) << name << ": slack at 90 deg";
+      previous = l;
+    }
+  }
+}
 
 struct RangeExtremes {
   Eigen::VectorXd max_m, min_m;  ///< per path (wires then cartilages)

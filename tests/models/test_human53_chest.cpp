@@ -339,5 +339,54 @@ TEST(Human53Chest, StandingChestLoadIsCarriedByPhysiologicalTensions) {
   EXPECT_FALSE(chest.empty());
 }
 
+// Each lumbar joint's extension can be produced alone by the muscles (issue 13: the lumbar
+// reserves). At the neutral pose, links balanced, for each joint L1/L2 ... L5/S1 an exact LP
+// (GLPK) over the 15 lumbar DOFs (wx wy wz of the five joints) finds muscle tensions
+// 0 <= T <= F_max (ligaments, tendons and cartilages left out) whose generalized force is
+// 10 N m of extension (+wz) at that joint and zero on the other 14 lumbar DOFs. Before the
+// segmental muscles of wires_lumbar.tsv every lumbar extensor also spanned the joint below
+// with a nearly equal moment arm, and L5/S1 alone could not be extended.
+TEST(Human53Chest, EachLumbarJointIsExtendedAloneByTheMuscles) {
+  const Neutral n;
+  const Model& model = n.model;
+  const Topology& topo = n.system.topology();
+  const std::vector<std::string> joints = {"L1_L2", "L2_L3", "L3_L4", "L4_L5", "L5_S1"};
+  std::vector<int> dofs;
+  for (const std::string& j : joints)
+    for (const char* c : {".wx", ".wy", ".wz"}) {
+      const int d = topo.findDof(j + c);
+      ASSERT_GE(d, 0) << j << c;
+      dofs.push_back(d);
+    }
+  const Eigen::MatrixXd Jfull(n.J);
+  Eigen::MatrixXd B(Jfull.rows(), static_cast<int>(dofs.size()));
+  for (size_t k = 0; k < dofs.size(); ++k) B.col(static_cast<int>(k)) = Jfull.col(dofs[k]);
+  const int nw = static_cast<int>(model.wires.size());
+  DistributionProblem p = makeDistributionProblem(model, 1000);
+  p.a_tau = Eigen::VectorXd::Ones(static_cast<int>(dofs.size()));
+  p.upper_tension_N = Eigen::VectorXd::Zero(B.rows());
+  int muscles = 0;
+  for (int i = 0; i < B.rows(); ++i) {
+    if (i < nw && model.wires[i].kind == WireKind::Muscle && B.row(i).norm() > 0) {
+      p.upper_tension_N[i] = p.max_force_N[i];
+      ++muscles;
+    } else {
+      B.row(i).setZero();  // only the muscles act here
+    }
+  }
+  const SparseMatrixRM Bs = B.sparseView();
+  ForceDistributor lp(p, DistributionFormulation::ExactLP, DistributionSolver::Glpk);
+  for (size_t j = 0; j < joints.size(); ++j) {
+    Eigen::VectorXd tau = Eigen::VectorXd::Zero(static_cast<int>(dofs.size()));
+    tau[static_cast<int>(3 * j + 2)] = 10.0;  // N m of extension at joint j alone
+    const DistributionResult& r = lp.solve(Bs, tau);
+    EXPECT_TRUE(r.status.ok()) << joints[j] << ": " << r.status.message;
+    EXPECT_LT(std::sqrt(r.torque_residual_sq), 1e-6 * 10.0) << joints[j];
+  }
+  std::printf("human53 lumbar spine at neutral: %d muscles cross L1/L2-L5/S1; each joint's "
+              "10 N m extension alone is reachable within F_max\n",
+              muscles);
+}
+
 }  // namespace human53_chest_test
 }  // namespace somato
