@@ -112,11 +112,11 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_EQ(t.ndof, 323);
   int kinds[3] = {0, 0, 0};
   for (const Wire& w : m.wires) kinds[static_cast<int>(w.kind)]++;
-  EXPECT_EQ(kinds[0], 422);
+  EXPECT_EQ(kinds[0], 412);
   EXPECT_EQ(kinds[1], 56);
   EXPECT_EQ(kinds[2], 137);
   EXPECT_EQ(m.cartilages.size(), 76u);
-  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 661u);
+  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 681u);
   // The 6-DOF links are the pelvis and the chest, the 1-DOF the toes, the 0-DOF the kneecaps;
   // head and hands are one link each.
   EXPECT_EQ(m.joints[m.findJoint("pelvis")].type, JointType::Free);
@@ -344,12 +344,15 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
           << h.kin.paths().names()[i] << " segment " << j;
   }
   // Slack lengths are the neutral lengths (ligaments 3 % longer, or as the row's slack_ratio=
-  // says: 1.0 for those taut in the anatomical position).
+  // says: 1.0 for those taut in the anatomical position, 2.6 for a redundant pouch).
   const Model& m = human();
   for (size_t w = 0; w < m.wires.size(); ++w) {
     const double l = h.kin.data().length_m[w], slack = *m.wires[w].slack_length_m;
     if (m.wires[w].kind == WireKind::Ligament) {
-      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12)
+      // The inferior glenohumeral ligament's axillary pouch is redundant at the side: 2.6.
+      const bool pouch = m.wires[w].name.rfind("lig_glenohumerale_inferius", 0) == 0;
+      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12 ||
+                  (pouch && std::abs(slack - 2.6 * l) < 1e-12))
           << m.wires[w].name;
     } else {
       EXPECT_NEAR(slack, l, 1e-12) << m.wires[w].name;
@@ -435,8 +438,12 @@ TEST(Human53, MedialPatellofemoralLigamentSlackensInFlexion) {
       const double l = h.kin.data().length_m[w];
       EXPECT_LE(l, slack * (1 + 1e-9)) << name << " at " << deg << " deg";
       EXPECT_LT(l, previous + 1e-12) << name << " lengthens at " << deg << " deg";
-      if (deg == 0.0) EXPECT_NEAR(l, slack, 1e-9) << name << ": taut at extension";
-      if (deg == 90.0) EXPECT_LT(l, 0.96 * slack) << name << ": slack at 90 deg";
+      if (deg == 0.0) {
+        EXPECT_NEAR(l, slack, 1e-9) << name << ": taut at extension";
+      }
+      if (deg == 90.0) {
+        EXPECT_LT(l, 0.96 * slack) << name << ": slack at 90 deg";
+      }
       previous = l;
     }
   }

@@ -341,11 +341,12 @@ TEST(Human53Chest, StandingChestLoadIsCarriedByPhysiologicalTensions) {
 
 // Each lumbar joint's extension can be produced alone by the muscles (issue 13: the lumbar
 // reserves). At the neutral pose, links balanced, for each joint L1/L2 ... L5/S1 an exact LP
-// (GLPK) over the 15 lumbar DOFs (wx wy wz of the five joints) finds muscle tensions
+// (Ipopt: GLPK has no upper bounds) over the 15 lumbar DOFs (wx wy wz of the five joints) finds muscle tensions
 // 0 <= T <= F_max (ligaments, tendons and cartilages left out) whose generalized force is
 // 10 N m of extension (+wz) at that joint and zero on the other 14 lumbar DOFs. Before the
 // segmental muscles of wires_lumbar.tsv every lumbar extensor also spanned the joint below
-// with a nearly equal moment arm, and L5/S1 alone could not be extended.
+// with a nearly equal moment arm, and L2/L3, L3/L4 and L5/S1 could not be extended alone (this
+// LP infeasible).
 TEST(Human53Chest, EachLumbarJointIsExtendedAloneByTheMuscles) {
   const Neutral n;
   const Model& model = n.model;
@@ -375,7 +376,7 @@ TEST(Human53Chest, EachLumbarJointIsExtendedAloneByTheMuscles) {
     }
   }
   const SparseMatrixRM Bs = B.sparseView();
-  ForceDistributor lp(p, DistributionFormulation::ExactLP, DistributionSolver::Glpk);
+  ForceDistributor lp(p, DistributionFormulation::ExactLP, DistributionSolver::Ipopt);
   for (size_t j = 0; j < joints.size(); ++j) {
     Eigen::VectorXd tau = Eigen::VectorXd::Zero(static_cast<int>(dofs.size()));
     tau[static_cast<int>(3 * j + 2)] = 10.0;  // N m of extension at joint j alone
