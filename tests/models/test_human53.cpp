@@ -112,11 +112,11 @@ TEST(Human53, HasTheDimensionsOfTable1) {
   EXPECT_EQ(t.ndof, 323);
   int kinds[3] = {0, 0, 0};
   for (const Wire& w : m.wires) kinds[static_cast<int>(w.kind)]++;
-  EXPECT_EQ(kinds[0], 392);
+  EXPECT_EQ(kinds[0], 412);
   EXPECT_EQ(kinds[1], 56);
   EXPECT_EQ(kinds[2], 137);
   EXPECT_EQ(m.cartilages.size(), 76u);
-  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 661u);
+  EXPECT_EQ(m.wires.size() + m.cartilages.size(), 681u);
   // The 6-DOF links are the pelvis and the chest, the 1-DOF the toes, the 0-DOF the kneecaps;
   // head and hands are one link each.
   EXPECT_EQ(m.joints[m.findJoint("pelvis")].type, JointType::Free);
@@ -344,12 +344,15 @@ TEST(Human53, EveryPathIsSoundAtTheNeutralPose) {
           << h.kin.paths().names()[i] << " segment " << j;
   }
   // Slack lengths are the neutral lengths (ligaments 3 % longer, or as the row's slack_ratio=
-  // says: 1.0 for those taut in the anatomical position).
+  // says: 1.0 for those taut in the anatomical position, 2.6 for a redundant pouch).
   const Model& m = human();
   for (size_t w = 0; w < m.wires.size(); ++w) {
     const double l = h.kin.data().length_m[w], slack = *m.wires[w].slack_length_m;
     if (m.wires[w].kind == WireKind::Ligament) {
-      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12)
+      // The inferior glenohumeral ligament's axillary pouch is redundant at the side: 2.6.
+      const bool pouch = m.wires[w].name.rfind("lig_glenohumerale_inferius", 0) == 0;
+      EXPECT_TRUE(std::abs(slack - 1.03 * l) < 1e-12 || std::abs(slack - l) < 1e-12 ||
+                  (pouch && std::abs(slack - 2.6 * l) < 1e-12))
           << m.wires[w].name;
     } else {
       EXPECT_NEAR(slack, l, 1e-12) << m.wires[w].name;
@@ -411,6 +414,40 @@ TEST(Human53, MuscleLengthsStayWithin50To150PercentOverEachJointRange) {
 // their default pose relative to their parent. Poses: for every joint with ranges, the 3^k
 // grid {min, 0, max} of its k coordinates (the rest neutral); and the 3^3 "whole body" poses
 // with every ball joint at the same grid corner (e.g. the whole spine flexed at once).
+
+// The medial patellofemoral ligament is taut near extension and slackens as the knee flexes
+// (Amis et al. 2003 Knee 10:215; Stephen et al. 2012 Am J Sports Med 40:1871), although the
+// model's kneecap is welded to the tibia (wires_leg.tsv: its femoral end on the flexion axis).
+// Before, it reached 1.36 x its neutral length at 90 deg and 2-3 x its failure load in the kicks.
+TEST(Human53, MedialPatellofemoralLigamentSlackensInFlexion) {
+  Human h;
+  const Model& m = human();
+  const Topology& t = h.system.topology();
+  const Eigen::VectorXd c0 = defaultCoordinates(m, t);
+  for (const char* s : {"_r", "_l"}) {
+    const std::string name = std::string("lig_patellofemorale_mediale") + s;
+    const int w = h.row(name);
+    const double slack = *m.wires[static_cast<size_t>(w)].slack_length_m;
+    const int c = t.findCoordinate(std::string("knee") + s + ".rz");
+    ASSERT_GE(c, 0);
+    double previous = 1e9;
+    for (double deg : {0.0, 15.0, 30.0, 45.0, 60.0, 90.0, 110.0}) {
+      Eigen::VectorXd q = c0;
+      q[c] = -deg * M_PI / 180.0;  // flexion is -rz at the knee
+      h.pose(q);
+      const double l = h.kin.data().length_m[w];
+      EXPECT_LE(l, slack * (1 + 1e-9)) << name << " at " << deg << " deg";
+      EXPECT_LT(l, previous + 1e-12) << name << " lengthens at " << deg << " deg";
+      if (deg == 0.0) {
+        EXPECT_NEAR(l, slack, 1e-9) << name << ": taut at extension";
+      }
+      if (deg == 90.0) {
+        EXPECT_LT(l, 0.96 * slack) << name << ": slack at 90 deg";
+      }
+      previous = l;
+    }
+  }
+}
 
 struct RangeExtremes {
   Eigen::VectorXd max_m, min_m;  ///< per path (wires then cartilages)
