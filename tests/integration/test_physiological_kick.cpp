@@ -79,7 +79,7 @@ void checkTrial(const std::string& trial) {
     return std::sqrt(d.residual.col(j).squaredNorm() / d.joint_torque.col(j).squaredNorm());
   };
   for (const char* dof : {"hip_r.wz", "hip_l.wz", "knee_r.wz", "knee_l.wz", "ankle_r.wz",
-                          "ankle_l.wz"})
+                          "ankle_l.wz", "L5_S1.wz", "L4_L5.wz", "L3_L4.wz"})
     EXPECT_LE(ratio(dof), 0.10) << trial << " " << dof;
   std::cout << trial << ": " << n << " frames; largest T/F_max "
             << d.metrics.col(col("max_activation")).maxCoeff() << "; root residual median "

@@ -122,8 +122,9 @@ enum class DistributionPreset {
 /// preset", gives the reasons for the defaults).
 struct PhysiologicalOptions {
   /// Passive tissue i (stiffness k_i) costs passive_weight ((T_i - T_s,i) / (k_i delta))^2:
-  /// delta (m) is the unmeasured deformation that costs as much as one muscle at F_max.
-  double passive_deformation_m = 1e-3;
+  /// delta (m) is the unmeasured deformation that costs as much as one muscle at F_max
+  /// (wires: ligaments, tendons without a muscle; docs/force-distribution.md gives the reasons).
+  double passive_deformation_m = 2.5e-4;
   /// The same for cartilages (m; they carry the joint loads a rigid-body pose cannot resolve).
   double cartilage_deformation_m = 1e-3;
   double passive_weight = 1;
