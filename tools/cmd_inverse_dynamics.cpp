@@ -48,8 +48,9 @@ int runInverseDynamics(int argc, char** argv) {
            "low-pass\n"
            "  of the loads at their own rate before interpolation (Hz; default 0 = none, as "
            "OpenSim).\n"
-           "  Writes DIR/tau.sto (generalized forces per DOF, N m / N), residuals.sto (free\n"
-           "  joints' rows of tau), virtual_links.sto (balanced link poses, speeds and solver\n"
+           "  Writes DIR/tau.sto (generalized forces per DOF, N m / N), residuals.sto (the rows\n"
+           "  of tau of the root, the free joint to ground: the external wrench the model's\n"
+           "  tissues cannot produce), virtual_links.sto (balanced link poses, speeds and solver\n"
            "  status), motion.sto, speeds.sto, accelerations.sto (the smoothed motion), and with\n"
            "  loads loads.sto (applied loads in ground per frame: force N, point m, moment N m).\n";
     return 0;
@@ -103,7 +104,7 @@ int runInverseDynamics(int argc, char** argv) {
   }
   Eigen::MatrixXd res(n, free_dofs.size());
   for (size_t j = 0; j < free_dofs.size(); ++j) res.col(j) = r.tau_G.col(free_dofs[j]);
-  writeSto(makeTable("free-joint residuals (N m, N)", free_names, time, res),
+  writeSto(makeTable("root residuals (N m, N)", free_names, time, res),
            out + "/residuals.sto", digits);
   std::vector<std::string> vl_labels = vl_names;
   for (int d : vl_dofs) vl_labels.push_back(topo.dof_names[d]);

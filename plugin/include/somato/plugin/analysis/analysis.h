@@ -21,18 +21,25 @@
 //   2. the skeletal speeds u; VirtualLinkBalance::solveSpeeds;
 //   3. the frame's external loads turned into ground vectors with the balanced pose;
 //   4. InverseDynamics::compute: tau_G (N_G; N m, N) (plugin/dynamics/inverse_dynamics.h);
-//   5. if distribution methods are given: the length Jacobian J (StateWireKinematics), tau_G with
-//      the residual rows zeroed (core/distribution/residual_rows.h), and per method
-//      ForceDistributor::solve (core/distribution/force_distribution.h).
+//   5. if distribution methods are given: the length Jacobian J and lengthening speeds
+//      (StateWireKinematics), tau_G with the residual rows zeroed
+//      (core/distribution/residual_rows.h); the physiological preset's passive nominal tensions
+//      from the path law; with predicted ground contact the contact rows stacked under J
+//      (plugin/contact/ground_contact.h) and the root rows kept; per method
+//      ForceDistributor::solve (core/distribution/force_distribution.h) and the checks
+//      (DistributionChecks) from J, T and tau_G.
 // A frame never throws: an exception in steps 1-5 becomes the frame's status (code
 // InverseDynamicsFailed, its message); virtual links that do not balance leave the code
 // Solved with a message "virtual links: ...".
 //
 // Example:
 //   SomatoSystem system(loadModel("models/human53.xml"));
-//   AnalysisOptions options;
-//   options.distribution.methods = {{"qp", DistributionFormulation::RelaxedQP,
+//   AnalysisOptions options;   // the physiological preset (DistributionPreset)
+//   options.distribution.methods = {{"pow2", DistributionFormulation::WeightedSquares,
 //                                    DistributionSolver::ActiveSet}};
+//   options.ground.predict = true;  // no force plates: predicted ground contact
+//   // the paper's relaxed QP instead: options.distribution.preset = DistributionPreset::Paper;
+//   //   methods = {{"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}}
 //   const Analysis analysis(system, options);
 //   const AnalysisResult r = analysis.run("out/demo/motion.sto");
 //   r.tau_G;                            // frames x N_G (N m, N)
@@ -151,6 +158,7 @@ struct DistributionSettings {
   double w_LP = 1e8;                        ///< DistributionProblem::w_LP
   double w_QP = 1e6;                        ///< DistributionProblem::w_QP
   double w_residual = 1e2;                  ///< DistributionProblem::w_residual
+  /// Paper preset only (the physiological preset takes T_s from the path law and refuses these):
   std::optional<double> nominal_tension_N;  ///< one constant T_s for every path (N); none = 0
   NominalTensionCallback nominal_tension;   ///< optional per-frame T_s (overrides the constant)
   DistributionOptions solver;               ///< tolerances, iteration limits, warm start
@@ -181,7 +189,8 @@ struct AnalysisOptions {
   MotionFilterOptions filter;  ///< resampling and low-pass of the motion
   ExternalLoadsSpec loads;     ///< external loads of run(motion_path) / prepare()
   DistributionSettings distribution;
-  ResidualRows residual_rows = ResidualRows::FreeJoints;  ///< rows of tau_G not distributed
+  /// Rows of tau_G not distributed, paper preset (the physiological preset uses Root).
+  ResidualRows residual_rows = ResidualRows::FreeJoints;
   VirtualLinkOptions virtual_links;                       ///< the balance rule's parameters
   GroundContactSettings ground;  ///< predicted ground reactions (physiological preset only)
 };
