@@ -2,6 +2,7 @@
 // force distribution.
 #include <somato/core/io/table.h>
 
+#include <cmath>
 #include <fstream>
 #include <string>
 
@@ -51,6 +52,45 @@ TEST(RetargetCli, OutputLoadsInInverseDynamicsAndDistribute) {
                            test::modelPath("human53.xml") + " --out " + dir + "/q2.sto";
   EXPECT_EQ(test::run(cmd2, &out), 1) << out;
   EXPECT_NE(out.find(bad + ":5: BVH joint 'rthigh' is not in"), std::string::npos) << out;
+}
+
+// `somato distribute --grf predict` on a stretch of the kick: grf.sto (per foot force, centre
+// of pressure, free moment) and tau_grf.sto are written; the predicted feet carry the body's
+// weight plus its acceleration, and the reserves are tau_grf + J^T T (the root's row removed).
+TEST(RetargetCli, DistributePredictsTheGroundReaction) {
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const std::string dir = test::tempDir("retarget_grf");
+  std::string out;
+  ASSERT_EQ(test::run(test::somatoBinary() + " motion retarget --bvh " + data +
+                          "/mocap_kick/cmu_bvh/cmu_10_01.bvh --map " + mapPath("cmu.map.tsv") +
+                          " --model " + test::modelPath("human53.xml") + " --out " + dir +
+                          "/q.sto --start 1.0 --end 1.5",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(test::somatoBinary() + " distribute --model " +
+                          test::modelPath("human53.xml") + " --motion " + dir +
+                          "/q.sto --grf predict --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("ground contact: floor at"), std::string::npos) << out;
+  const Table g = readSto(dir + "/d/grf.sto"), tg = readSto(dir + "/d/tau_grf.sto"),
+              res = readSto(dir + "/d/residuals.sto");
+  ASSERT_EQ(g.rows(), 61);
+  for (const char* c : {"foot_r_fy", "foot_l_fy", "foot_r_copx", "foot_l_tn"})
+    EXPECT_GE(g.findColumn(c), 0) << c;
+  const double weight = 73.0 * 9.80665;  // human53's mass (kg) x g
+  for (int f = 10; f < 51; f += 10) {
+    const double fy = g.data(f, g.findColumn("foot_r_fy")) + g.data(f, g.findColumn("foot_l_fy"));
+    EXPECT_GT(fy, 0.7 * weight) << f;  // quiet double stance before the kick
+    EXPECT_LT(fy, 1.3 * weight) << f;
+    EXPECT_GE(g.data(f, g.findColumn("foot_r_fy")), 0.0);
+    EXPECT_GE(g.data(f, g.findColumn("foot_l_fy")), 0.0);
+    // The root's residual force is small against the weight once the feet carry it.
+    EXPECT_LT(std::abs(res.data(f, res.findColumn("pelvis.vy"))), 0.05 * weight) << f;
+  }
+  EXPECT_EQ(tg.labels.size(), readSto(dir + "/d/tau.sto").labels.size());
 }
 
 }  // namespace cmd_retarget_test
