@@ -9,7 +9,7 @@
 //               120 Hz), retargeted and run through the `somato distribute` pipeline
 //               (tests/integration/kick_motion.h: 6 Hz Butterworth, balanced virtual links,
 //               Simbody inverse dynamics); only when ../shared/data is present
-//   kick_physio the kick frames with the physiological problem of issue 13
+//   kick_physio the kick frames with the physiological problem (bounds, roles, hard rows, contacts)
 //               (tests/integration/physiological_problem.h: muscles 0 <= T <= F_max, passive
 //               tissue Deviation, reserves R_opt = 1 N m, virtual-link rows hard, root rows
 //               ignored, 40 contact rows appended): weighted squares, cubes and min-max,

@@ -1,6 +1,6 @@
-// Test/benchmark-only helper (header only): the "physiological" force-distribution problem of
-// issue 13 built on a model's frames, for the solver tests and the benchmark (the preset itself
-// lives in plugin/ and is another engineer's: this is an emulation with the same structure):
+// Test/benchmark-only helper (header only): the "physiological" force-distribution problem
+// built on a model's frames, for the solver tests and the benchmark (the preset itself lives in
+// plugin/analysis; this is an emulation with the same structure):
 //   muscles        Criterion, F_max from the model, 0 <= T <= F_max
 //   ligaments,     Deviation, F_max := k x 1 mm (k the stiffness; 1e5 N/m if absent), a_f = 1,
 //   tendons        T_s = 0.5 k x 1 mm (a plausible constant in place of the path law)

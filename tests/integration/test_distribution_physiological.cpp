@@ -1,4 +1,4 @@
-// The physiological force-distribution problem (issue 13): bounded muscles (0 <= T <= F_max),
+// The physiological force-distribution problem: bounded muscles (0 <= T <= F_max),
 // passive tissue held near its nominal tension (PathRole::Deviation), reserves, hard rows
 // (a_tau = inf), series ties and the three criteria (weighted squares, cubes, min-max), with
 // somato's active set against Ipopt and an independent dense KKT check (kkt_check.h).

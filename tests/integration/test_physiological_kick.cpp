@@ -1,4 +1,4 @@
-// Acceptance of the physiological preset (issue 13) on real motion: both CMU kick trials in
+// Acceptance of the physiological preset on real motion: both CMU kick trials in
 // ../shared/data/mocap_kick (every frame, retargeted onto human53 as `somato motion retarget`
 // does), through the analysis pipeline as `somato distribute` runs it. Checks what a
 // biomechanist reads first: no muscle above F_max, every frame balanced on every distributed

@@ -1,4 +1,4 @@
-// human53 holds its chest (issue 13, "only the root is residual"): the six rows of the free
+// human53 holds its chest (only the root is residual): the six rows of the free
 // joint `thorax` (T7 -> chest) are asked of the wires and cartilages, not treated as residuals.
 //  * Every generalized force on the thorax's six DOFs is reachable by admissible tensions
 //    (pull-only wires T >= 0, cartilages of free sign): for each of the twelve directions
@@ -334,13 +334,13 @@ TEST(Human53Chest, StandingChestLoadIsCarriedByPhysiologicalTensions) {
       "thorax %.3f (%s); over all paths %.3f (%s)\n",
       chest_worst_ratio, chest_worst.c_str(), worst_ratio, worst.c_str());
   // Across the thorax: no muscle above F_max, no tissue beyond its failure load. (Elsewhere the
-  // shoulder girdle is not yet credible: see the output and issue 13.)
+  // shoulder girdle is not yet credible: see the output.)
   EXPECT_LE(chest_worst_ratio, 1.0) << chest_worst;
   EXPECT_FALSE(chest.empty());
 }
 
-// Each lumbar joint's extension can be produced alone by the muscles (issue 13: the lumbar
-// reserves). At the neutral pose, links balanced, for each joint L1/L2 ... L5/S1 an exact LP
+// Each lumbar joint's extension can be produced alone by the muscles (so that the lumbar
+// reserves can vanish). At the neutral pose, links balanced, for each joint L1/L2 ... L5/S1 an exact LP
 // (Ipopt: GLPK has no upper bounds) over the 15 lumbar DOFs (wx wy wz of the five joints) finds muscle tensions
 // 0 <= T <= F_max (ligaments, tendons and cartilages left out) whose generalized force is
 // 10 N m of extension (+wz) at that joint and zero on the other 14 lumbar DOFs. Before the

@@ -213,6 +213,13 @@ void toGround(const SomatoSystem& system, const SimTK::State& state, const Sourc
     e.point_G_m = toEigen(system.mobilizedBody(L.link).getBodyOriginLocation(state));
 }
 
+/// True if DOF `dof` is a translation (N) rather than a rotation (N m): the last three DOFs of
+/// a free joint.
+bool isTranslationDof(const Topology& topo, int dof) {
+  const Link& L = topo.links[topo.dof_link[dof]];
+  return L.type == JointType::Free && dof - L.dof_offset >= 3;
+}
+
 void checkSize(const Eigen::VectorXd& v, int n, const char* what) {
   if (v.size() != n)
     throw std::invalid_argument(std::string("analyzeFrame: ") + what + " has size " +
@@ -397,9 +404,8 @@ void Analysis::buildProblem() {
   }
   for (int i = nw; i < nl; ++i) makePassive(i);
   for (int j : reserve_dofs_) {
-    const Link& L = topo.links[topo.dof_link[j]];
-    const bool translation = L.type == JointType::Free && j - L.dof_offset >= 3;
-    const double R = translation ? ph.reserve_optimal_force_N : ph.reserve_optimal_torque_Nm;
+    const double R =
+        isTranslationDof(topo, j) ? ph.reserve_optimal_force_N : ph.reserve_optimal_torque_Nm;
     problem_.a_tau[j] = 1.0 / (problem_.w_residual * R * R);
   }
   if (!(ph.link_reaction_force_N >= 0))
@@ -409,7 +415,7 @@ void Analysis::buildProblem() {
     if (!L.is_virtual) continue;
     problem_.a_tau[j] = inf;  // exact balance
     const bool on_bone = L.parent >= 0 && !topo.links[L.parent].is_virtual;
-    if (on_bone && ph.link_reaction_force_N > 0 && j - L.dof_offset >= 3)  // the wrap's reaction
+    if (on_bone && ph.link_reaction_force_N > 0 && isTranslationDof(topo, j))  // wrap reaction
       problem_.a_tau[j] =
           1.0 / (problem_.w_residual * ph.link_reaction_force_N * ph.link_reaction_force_N);
   }
@@ -440,9 +446,8 @@ void Analysis::buildProblem() {
   passive_.resize(n_all, false);
   muscle_.resize(n_all, false);
   for (int j : residual_dofs_) {
-    const Link& L = topo.links[topo.dof_link[j]];
-    const bool force = L.type == JointType::Free && j - L.dof_offset >= 3;
-    const double R = force ? g.root_optimal_force_N : g.root_optimal_moment_Nm;
+    const double R =
+        isTranslationDof(topo, j) ? g.root_optimal_force_N : g.root_optimal_moment_Nm;
     problem_.a_tau[j] = 1.0 / (problem_.w_residual * R * R);
   }
   for (const ContactFoot& foot : contact_->feet())
@@ -533,13 +538,10 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
     input.floor_decision = os.str();
     return;
   }
-  std::vector<double> sorted = lowest;
-  const std::size_t k = std::min(sorted.size() - 1,
-                                 static_cast<std::size_t>(g.floor_percentile * sorted.size()));
-  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
-  input.floor_height_m = sorted[k];
-  os << "floor at " << input.floor_height_m << " m: the " << 100 * g.floor_percentile
-     << " % percentile of the lowest contact point standing still, over the " << lowest.size()
+  input.floor_height_m = estimateFloorHeight(lowest, g.floor_percentile);
+  os << "floor at " << input.floor_height_m << " m: the quantile " << g.floor_percentile
+     << " (estimateFloorHeight) of the lowest contact point standing still, over the "
+     << lowest.size()
      << " of " << n << " frames that have one (lowest "
      << *std::min_element(lowest.begin(), lowest.end()) << " m, highest "
      << *std::max_element(lowest.begin(), lowest.end()) << " m)";
@@ -627,11 +629,11 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       out.ground.resize(contact_ ? nm : 0);
       for (int k = 0; k < nm; ++k) {
         out.distribution[k] = ws.distributors_[k].solve(*J, ws.tau_w_, frame);
-        checkDistribution(*J, out.tau_G, out.distribution[k], out.checks[k]);
-        if (contact_ && out.distribution[k].tension_N.size() == J->rows())
-          contact_->resolve(ws.contact_frame_,
-                            out.distribution[k].tension_N.tail(contact_->edgeCount()),
-                            out.ground[k]);
+        checkDistribution(*J, out.tau_G, out.distribution[k], out.checks[k], ws.produced_);
+        if (contact_ && out.distribution[k].tension_N.size() == J->rows()) {
+          ws.x_contact_ = out.distribution[k].tension_N.tail(contact_->edgeCount());
+          contact_->resolve(ws.contact_frame_, ws.x_contact_, out.ground[k]);
+        }
       }
       distributed = true;
     }
@@ -659,7 +661,8 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
 }
 
 void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
-                                 DistributionResult& d, DistributionChecks& c) const {
+                                 DistributionResult& d, DistributionChecks& c,
+                                 Eigen::VectorXd& produced) const {
   const double nan = kNaN;
   c = DistributionChecks{};
   const Eigen::Index nl = J.rows();
@@ -668,7 +671,7 @@ void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd&
     return;
   }
   const Eigen::VectorXd& T = d.tension_N;
-  const Eigen::VectorXd produced = J.transpose() * T;  // -(what the paths produce)
+  produced.noalias() = J.transpose() * T;  // -(what the paths produce)
   const Topology& topo = system_.topology();
   double bal = 0;
   const bool have_r = d.residual.size() == topo.ndof;
@@ -686,16 +689,15 @@ void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd&
       c.over_failure += load > failure_N_[i];
     }
   }
-  const Eigen::VectorXd r = tau_G + produced;  // the true residual on every row
-  // The solver saw the residual rows as 0: their residual is the root's generalized force
-  // that the paths leave, tau_G + J^T T there.
-  if (have_r)
-    for (int j : residual_dofs_) d.residual[j] = r[j];
-  for (int j : reserve_dofs_) c.reserve_max = std::max(c.reserve_max, std::abs(r[j]));
+  // r = tau_G + J^T T, the true residual on every row. The solver saw the residual rows as 0:
+  // their residual is the root's generalized force that the paths leave.
+  for (int j : reserve_dofs_)
+    c.reserve_max = std::max(c.reserve_max, std::abs(tau_G[j] + produced[j]));
   double f2 = 0, m2 = 0;
   for (int j : residual_dofs_) {
-    const Link& L = topo.links[topo.dof_link[j]];
-    (L.type == JointType::Free && j - L.dof_offset >= 3 ? f2 : m2) += r[j] * r[j];
+    const double r = tau_G[j] + produced[j];
+    if (have_r) d.residual[j] = r;
+    (isTranslationDof(topo, j) ? f2 : m2) += r * r;
   }
   c.root_force_N = std::sqrt(f2);
   c.root_moment_Nm = std::sqrt(m2);
@@ -738,6 +740,7 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
   in.loads = input.loads;
   in.floor_height_m = input.floor_height_m;
   FrameResult out;
+  Eigen::VectorXd joint_torque(topo.ndof);  // scratch: tau_G with the predicted contacts
   for (int f = 0; f < n; ++f) {
     // The frame's input from the prepared motion.
     in.index = f;
@@ -790,11 +793,11 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
           c.balance_rel, c.max_activation, c.over_failure, c.reserve_max, c.root_force_N,
           c.root_moment_Nm;
       if (s.residual.size() == topo.ndof) d.residual.row(f) = s.residual.transpose();
-      d.joint_torque.row(f) = out.tau_G.transpose();
+      joint_torque = out.tau_G;
       if (contact_ && k < out.ground.size() && s.tension_N.size() == nl)
-        d.joint_torque.row(f) +=
-            (ws.contact_frame_.rows.transpose() * s.tension_N.tail(contact_->edgeCount()))
-                .transpose();
+        joint_torque.noalias() +=
+            ws.contact_frame_.rows.transpose() * s.tension_N.tail(contact_->edgeCount());
+      d.joint_torque.row(f) = joint_torque.transpose();
     }
     if (per_frame) per_frame(out, ws);
   }

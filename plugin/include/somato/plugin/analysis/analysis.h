@@ -354,6 +354,7 @@ class AnalysisWorkspace {
   DistributionFrame frame_;
   GroundContactFrame contact_frame_;
   SparseMatrixRM J_all_;  ///< the wires' rows with the contact rows under them
+  Eigen::VectorXd produced_, x_contact_;  ///< scratch: J^T T; the contact unknowns
 };
 
 /// The pipeline for one system. Immutable; every method is const and thread-safe given one
@@ -417,7 +418,8 @@ class Analysis {
   void chooseFloor(AnalysisInput& input) const;
   void gatherLoads(AnalysisInput& input) const;
   void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
-                         DistributionResult& d, DistributionChecks& c) const;
+                         DistributionResult& d, DistributionChecks& c,
+                         Eigen::VectorXd& produced) const;  ///< produced: scratch, J^T T
 
   const SomatoSystem& system_;
   AnalysisOptions options_;
