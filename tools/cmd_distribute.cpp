@@ -67,15 +67,33 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
   for (int i = 0; i < nw; ++i) {
     if (model.wires[i].kind != WireKind::Muscle) continue;
     double m = 0;
-    for (int f : solved) m = std::max(m, r.tension_N(f, i) / problem.max_force_N[i]);
+    for (int f : solved) {
+      const double cap = id.max_force_N.size() ? id.max_force_N(f, i) : problem.max_force_N[i];
+      m = std::max(m, r.tension_N(f, i) / cap);
+    }
     over_fmax += m > 1 + 1e-9;
     if (m > worst) {
       worst = m;
       worst_name = problem.names[i];
     }
   }
-  os << "  muscles above F_max: " << over_fmax << "; largest T/F_max " << worst << " ("
-     << worst_name << ")\n";
+  const char* cap_name = id.max_force_N.size() ? "F_max fl fv cos(alpha)" : "F_max";
+  os << "  muscles above " << cap_name << ": " << over_fmax << "; largest T/(" << cap_name
+     << ") " << worst << " (" << worst_name << ")\n";
+  if (id.max_force_N.size()) {  // how far the fibres take the capacities from F_max
+    int estimated = 0;
+    std::vector<double> frac;
+    for (const Analysis::FiberMuscle& fm : analysis.fiberMuscles()) {
+      estimated += fm.estimated;
+      for (int f : solved) frac.push_back(id.max_force_N(f, fm.path) / problem.max_force_N[fm.path]);
+    }
+    std::sort(frac.begin(), frac.end());
+    if (!frac.empty())
+      os << "  force-length-velocity: " << analysis.fiberMuscles().size() << " muscles ("
+         << estimated << " with l_opt estimated from the default pose); capacity / F_max "
+         << "median " << frac[frac.size() / 2] << ", 5th percentile " << frac[frac.size() / 20]
+         << ", min " << frac.front() << "\n";
+  }
   // Passive paths against their failure loads.
   const Eigen::VectorXd& fail = analysis.failureLoads();
   int frames_over = 0;
@@ -172,14 +190,15 @@ int runDistribute(int argc, char** argv) {
                 "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force",
                 "--preset", "--reserve-torque", "--reserve-force", "--passive-deformation",
                 "--cartilage-deformation"});
-  Args args(argc, argv, 2, names, {"--help", "--compare", "--exact", "--unbounded"});
+  Args args(argc, argv, 2, names, {"--help", "--compare", "--exact", "--unbounded", "--force-length-velocity"});
   if (args.has("--help")) {
     std::cout
         << "usage: somato distribute --model M.xml --motion Q.sto [--preset physiological|paper]\n"
            "         physiological (the default): [--method pow2|pow3|minmax] [--solver S]\n"
            "           [--reserve-torque NM] [--reserve-force N] [--passive-deformation M]\n"
            "           [--cartilage-deformation M]\n"
-           "           [--unbounded] [--grf predict [--floor auto|H] [--friction MU]]\n"
+           "           [--unbounded] [--force-length-velocity]\n"
+           "           [--grf predict [--floor auto|H] [--friction MU]]\n"
            "         paper: [--method lp|qp|both] [--compare] [--exact] [--w-lp W] [--w-qp W]\n"
            "           [--lp-solver glpk|ipopt] [--qp-solver active-set|ipopt]\n"
            "           [--criterion weighted-squares|weighted-cubes|min-max [--solver S]\n"
@@ -199,6 +218,10 @@ int runDistribute(int argc, char** argv) {
            "  reserve actuators R on every skeletal DOF but the root's (cost (R/R_opt)^2,\n"
            "  R_opt 1 N m and 10 N; --reserve-torque, --reserve-force), virtual links balanced\n"
            "  exactly, only the root's six rows residual. Solver: active-set (default) or ipopt.\n"
+           "  --force-length-velocity: F_max per frame scaled by the active force-length-velocity\n"
+           "  curves with a rigid tendon (OpenSim's physiological static optimisation; muscles\n"
+           "  without optimal_fiber_length: l_opt = the muscle wire at the default pose); writes\n"
+           "  DIR/capacity.sto (each muscle's F_max fl fv cos(alpha), N).\n"
            "  --grf predict (no force plates): the model's contact points push on the floor\n"
            "  (unilateral, friction cone mu = 0.5) as extra unknowns; contact from height and\n"
            "  speed; the floor from the motion (--floor auto) or at H m; writes DIR/grf.sto.\n"
@@ -263,13 +286,14 @@ int runDistribute(int argc, char** argv) {
     ph.cartilage_deformation_m =
         args.number("--cartilage-deformation", ph.cartilage_deformation_m);
     ph.bound_muscles = !args.has("--unbounded");
+    ph.force_length_velocity = args.has("--force-length-velocity");
   } else {
     settings.preset = DistributionPreset::Paper;
     if (args.has("--reserve-torque") || args.has("--reserve-force") ||
         args.has("--passive-deformation") || args.has("--cartilage-deformation") ||
-        args.has("--unbounded"))
-      throw UsageError("--reserve-torque, --reserve-force, --passive-deformation and "
-                       "--unbounded are the physiological preset's");
+        args.has("--unbounded") || args.has("--force-length-velocity"))
+      throw UsageError("--reserve-torque, --reserve-force, --passive-deformation, --unbounded "
+                       "and --force-length-velocity are the physiological preset's");
     if (args.has("--criterion")) {
       DistributionFormulation f;
       try {
@@ -323,6 +347,16 @@ int runDistribute(int argc, char** argv) {
   const Eigen::VectorXd& time = id.motion.time_s;
   writeSto(makeTable("generalized forces tau_G (N m, N)", topo.dof_names, time, id.tau_G),
            out + "/tau.sto", digits);
+  if (id.max_force_N.size()) {  // the muscles' capacities of each frame
+    std::vector<std::string> labels;
+    Eigen::MatrixXd cap(n, analysis.fiberMuscles().size());
+    for (const Analysis::FiberMuscle& fm : analysis.fiberMuscles()) {
+      cap.col(labels.size()) = id.max_force_N.col(fm.path);
+      labels.push_back(path_names[fm.path]);
+    }
+    writeSto(makeTable("active force capacity F_max fl fv cos(alpha) (N)", labels, time, cap),
+             out + "/capacity.sto", digits);
+  }
   for (const DistributionRun& r : dist) {
     const DistributionMethod& m = r.method;
     const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;

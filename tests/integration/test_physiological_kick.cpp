@@ -22,7 +22,7 @@ struct TrialResult {
   std::unique_ptr<Analysis> analysis;
 };
 
-TrialResult runTrial(const std::string& bvh) {
+TrialResult runTrial(const std::string& bvh, bool force_length_velocity = false) {
   TrialResult t;
   t.system = std::make_unique<SomatoSystem>(loadModel(test::modelPath("human53.xml")));
   Eigen::VectorXd time;
@@ -31,6 +31,7 @@ TrialResult runTrial(const std::string& bvh) {
   AnalysisOptions o;  // the library's default: the physiological preset, weighted squares
   o.distribution.methods = {{"pow2"}};
   o.ground.predict = true;  // a BVH has no force plates
+  o.distribution.physiological.force_length_velocity = force_length_velocity;
   t.analysis = std::make_unique<Analysis>(*t.system, o);
   t.result = t.analysis->run(t.analysis->prepare(time, q, bvh));
   return t;
@@ -100,6 +101,43 @@ TEST(PhysiologicalKick, Cmu10_01) {
 TEST(PhysiologicalKick, Cmu10_03) {
   SOMATO_REQUIRE_KICK();
   checkTrial("10_03");
+}
+
+TEST(PhysiologicalKick, ForceLengthVelocityBoundsMusclesByTheirCapacity) {
+  // The same trial with OpenSim's "physiological" capacities (fibre lengths estimated from
+  // human53's default pose): every frame solved and balanced, each muscle within
+  // F_max fl fv cos(alpha) of its frame, capacities below F_max where the fibres move away
+  // from their optimum or shorten.
+  SOMATO_REQUIRE_SHARED_DATA(data);
+  const TrialResult t = runTrial(data + "/mocap_kick/cmu_bvh/cmu_10_01.bvh", true);
+  const AnalysisResult& r = t.result;
+  const DistributionRun& d = r.distributions.at(0);
+  const DistributionProblem& p = t.analysis->problem();
+  const int n = static_cast<int>(r.motion.time_s.size());
+  ASSERT_EQ(r.max_force_N.rows(), n);
+  for (const FrameStatus& st : d.status) EXPECT_TRUE(st.ok()) << st.str();
+  const auto& labels = distributionMetricLabels();
+  const int act = static_cast<int>(std::find(labels.begin(), labels.end(), "max_activation") -
+                                   labels.begin());
+  const int bal = static_cast<int>(std::find(labels.begin(), labels.end(), "balance_rel") -
+                                   labels.begin());
+  EXPECT_LE(d.metrics.col(bal).maxCoeff(), 1e-8);
+  EXPECT_LE(d.metrics.col(act).maxCoeff(), 1 + 1e-9);
+  double lowest = 1, worst = 0;
+  int below_90 = 0, samples = 0;
+  for (const Analysis::FiberMuscle& fm : t.analysis->fiberMuscles())
+    for (int f = 0; f < n; ++f) {
+      const double cap = r.max_force_N(f, fm.path);
+      worst = std::max(worst, d.tension_N(f, fm.path) / cap);
+      lowest = std::min(lowest, cap / p.max_force_N[fm.path]);
+      below_90 += cap < 0.9 * p.max_force_N[fm.path];
+      ++samples;
+    }
+  EXPECT_LE(worst, 1 + 1e-9);
+  std::cout << "[ kick 10_01 with force-length-velocity ] capacity/F_max min " << lowest << ", "
+            << below_90 << " of " << samples << " muscle-frames below 0.9\n";
+  EXPECT_LT(lowest, 0.6);        // some fibres move far from the optimum (or shorten fast)
+  EXPECT_GT(below_90, samples / 100);  // and not only a handful
 }
 
 }  // namespace physiological_kick_test

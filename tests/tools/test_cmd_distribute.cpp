@@ -143,6 +143,47 @@ TEST(CmdDistribute, PhysiologicalPresetIsTheDefault) {
             2);
 }
 
+TEST(CmdDistribute, ForceLengthVelocityWritesCapacitiesThatBoundTheMuscles) {
+  const std::string dir = test::tempDir("cmd_distribute_flv");
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.3 --rate 100",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --force-length-velocity --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  const Table T = readSto(dir + "/d/tensions.sto"), C = readSto(dir + "/d/capacity.sto");
+  const Model model = loadModel(arm());
+  int muscles = 0;
+  for (std::size_t i = 0; i < model.wires.size(); ++i) {
+    if (model.wires[i].kind != WireKind::Muscle) continue;
+    ++muscles;
+    const int c = C.findColumn(model.wires[i].name);
+    ASSERT_GE(c, 0) << model.wires[i].name;
+    const double fmax = *model.wires[i].max_isometric_force_N;
+    for (Eigen::Index f = 0; f < C.rows(); ++f) {
+      EXPECT_GT(C.data(f, c), 0.01 * fmax * (1 - 1e-12));
+      EXPECT_LE(C.data(f, c), 1.8 * fmax);  // the eccentric plateau at most
+      EXPECT_LE(T.data(f, i), C.data(f, c) * (1 + 1e-9)) << model.wires[i].name;
+    }
+  }
+  EXPECT_EQ(static_cast<int>(C.labels.size()), muscles);
+  const std::string summary = test::readFile(dir + "/d/summary.txt");
+  EXPECT_NE(summary.find("muscles above F_max fl fv cos(alpha): 0"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("force-length-velocity: " + std::to_string(muscles) + " muscles"),
+            std::string::npos)
+      << summary;
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --method qp --force-length-velocity --out " + dir + "/x",
+                      &out),
+            2);
+  EXPECT_NE(out.find("physiological preset"), std::string::npos) << out;
+}
+
 TEST(CmdDistribute, BadInputs) {
   const std::string dir = test::tempDir("cmd_distribute_bad");
   std::string out;

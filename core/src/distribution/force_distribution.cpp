@@ -447,10 +447,12 @@ struct FrameVectors {
   /// Fills everything from full-length (N_l) vectors; J merged if tied.
   void set(const DistributionProblem& prob, const TiedUnknowns& un, const SparseMatrixRM& J,
            const Eigen::VectorXd& tau, const Eigen::VectorXd& Ts_full,
-           const Eigen::VectorXd& upper_full) {
+           const Eigen::VectorXd& upper_full, const Eigen::VectorXd* Fmax_full) {
     const int nl = static_cast<int>(prob.kind.size()), ng = static_cast<int>(J.cols());
     Eigen::VectorXd af = prob.a_f.size() ? prob.a_f : Eigen::VectorXd::Ones(nl);
-    Eigen::VectorXd Fm = prob.max_force_N.size() ? prob.max_force_N : Eigen::VectorXd::Ones(nl);
+    Eigen::VectorXd Fm = Fmax_full              ? *Fmax_full
+                         : prob.max_force_N.size() ? prob.max_force_N
+                                                   : Eigen::VectorXd::Ones(nl);
     std::vector<char> pl(nl), cr(nl);
     for (int i = 0; i < nl; ++i) {
       pl[i] = prob.kind[i] == PathKind::PullOnly;
@@ -531,7 +533,7 @@ DistributionMetrics evaluateDistribution(const DistributionProblem& problem,
   distribution::TiedUnknowns un;
   un.build(problem.series_with, nl);
   distribution::FrameVectors fd;
-  fd.set(problem, un, J, tau_G, T_s_N, upper);
+  fd.set(problem, un, J, tau_G, T_s_N, upper, nullptr);
   Eigen::VectorXd Tu;
   un.gather(T_N, Tu);
   const distribution::FrameMetrics fm = distribution::frameMetrics(f, fd.fp, Tu, nullptr);
@@ -758,7 +760,19 @@ const DistributionResult& ForceDistributor::solve(const SparseMatrixRM& J,
     }
     upper = &frame.upper_tension_N;
   }
-  m.data.set(m.problem, m.unknowns, J, tau_G, m.T_s, *upper);
+  const Eigen::VectorXd* max_force = nullptr;
+  if (frame.max_force_N.size()) {
+    if (frame.max_force_N.size() != nl)
+      return invalid("DistributionFrame::max_force_N has " +
+                     std::to_string(frame.max_force_N.size()) + " entries, expected " +
+                     std::to_string(nl));
+    for (int i = 0; i < nl; ++i)
+      if (!(frame.max_force_N[i] > 0) || !std::isfinite(frame.max_force_N[i]))
+        return invalid("max force of " + pathName(i) + " (" +
+                       std::to_string(frame.max_force_N[i]) + ") must be > 0 and finite");
+    max_force = &frame.max_force_N;
+  }
+  m.data.set(m.problem, m.unknowns, J, tau_G, m.T_s, *upper, max_force);
   const distribution::FrameProblem& fp = m.data.fp;
   const int nu = m.unknowns.count();
   if (!m.options.warm_start) m.backend->reset();

@@ -666,6 +666,25 @@ class Validator {
                      toString(w.kind) + ")");
         checkPositive(*w.max_isometric_force_N, at, "wire", w.name, "max_isometric_force", false);
       }
+      const std::pair<const char*, const std::optional<double>*> muscle_params[] = {
+          {"optimal_fiber_length", &w.optimal_fiber_length_m},
+          {"tendon_slack_length", &w.tendon_slack_length_m},
+          {"pennation_angle", &w.pennation_angle_rad},
+          {"max_contraction_velocity", &w.max_contraction_velocity_per_s}};
+      for (const auto& [attr, value] : muscle_params) {
+        if (!*value) continue;
+        if (w.kind != WireKind::Muscle)
+          report(at, "wire", w.name,
+                 std::string(attr) + " applies to muscles only (this is a " + toString(w.kind) +
+                     ")");
+        const bool zero_ok = std::string(attr) == "pennation_angle" ||
+                             std::string(attr) == "tendon_slack_length";
+        checkPositive(**value, at, "wire", w.name, attr, zero_ok);
+      }
+      if (w.pennation_angle_rad && !(*w.pennation_angle_rad < 1.5))
+        report(at, "wire", w.name,
+               "pennation_angle " + std::to_string(*w.pennation_angle_rad) +
+                   " rad: must be below 1.5 rad (86 deg)");
       if (w.failure_load_N)
         checkPositive(*w.failure_load_N, at, "wire", w.name, "failure_load", false);
     }
@@ -1207,7 +1226,8 @@ class Parser {
     checkAttributes(
         e, c,
         {"name", "kind", "slack_length", "stiffness", "damping", "max_isometric_force", "muscle",
-         "failure_load"});
+         "failure_load", "optimal_fiber_length", "tendon_slack_length", "pennation_angle",
+         "max_contraction_velocity"});
     Wire wire;
     wire.where = locate(e);
     wire.name = attribute(e, "name");
@@ -1226,6 +1246,10 @@ class Parser {
     wire.damping_Ns_per_m = number(e, "damping", c);
     wire.max_isometric_force_N = number(e, "max_isometric_force", c);
     wire.failure_load_N = number(e, "failure_load", c);
+    wire.optimal_fiber_length_m = number(e, "optimal_fiber_length", c);
+    wire.tendon_slack_length_m = number(e, "tendon_slack_length", c);
+    wire.pennation_angle_rad = number(e, "pennation_angle", c);
+    wire.max_contraction_velocity_per_s = number(e, "max_contraction_velocity", c);
     for (const XMLElement* child : children(e, c)) {
       if (std::string(child->Name()) == "point")
         wire.points.push_back(parsePoint(
@@ -1618,6 +1642,10 @@ class Writer {
     optionalNumber("damping", w.damping_Ns_per_m);
     optionalNumber("max_isometric_force", w.max_isometric_force_N);
     optionalNumber("failure_load", w.failure_load_N);
+    optionalNumber("optimal_fiber_length", w.optimal_fiber_length_m);
+    optionalNumber("tendon_slack_length", w.tendon_slack_length_m);
+    optionalNumber("pennation_angle", w.pennation_angle_rad);
+    optionalNumber("max_contraction_velocity", w.max_contraction_velocity_per_s);
     if (!w.muscle.empty()) attr("muscle", w.muscle);
     for (const AttachmentPoint& p : w.points) point(p);
     printer_.CloseElement();

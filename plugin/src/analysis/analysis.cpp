@@ -313,12 +313,14 @@ void Analysis::buildProblem() {
   const int nw = static_cast<int>(model.wires.size());
   const int nl = static_cast<int>(problem_.kind.size());
   path_count_ = nl;
+  Eigen::VectorXd default_length_m;  // every path at the default pose
   {  // every path's law (lengths at the default pose for slack lengths the model leaves out)
     StateWireKinematics kin(system_);
     const SimTK::State s0 = system_.makeDefaultState();
     system_.system().realize(s0, SimTK::Stage::Position);
     kin.computeLengths(s0);
-    laws_ = resolveForceParameters(model, kin.data().length_m);
+    default_length_m = kin.data().length_m;
+    laws_ = resolveForceParameters(model, default_length_m);
   }
   passive_.assign(nl, false);
   muscle_.assign(nl, false);
@@ -403,6 +405,42 @@ void Analysis::buildProblem() {
     problem_.max_force_N[i] = ph.link_tendon_scale * problem_.max_force_N[m];
   }
   for (int i = nw; i < nl; ++i) makePassive(i);
+  if (ph.force_length_velocity) {  // muscles whose capacity follows the fibre
+    const MuscleCurveParams& c = ph.curves;
+    if (!(c.width_gamma > 0) || !(c.af > 0) || !(c.lengthening_plateau > 1) ||
+        !(c.min_fraction > 0 && c.min_fraction <= 1))
+      throw std::invalid_argument("force-length-velocity curves: gamma and A_f must be > 0, "
+                                  "the lengthening plateau > 1, the floor in (0, 1]");
+    for (int i = 0; i < nw; ++i) {
+      const Wire& w = model.wires[i];
+      if (w.kind != WireKind::Muscle) continue;
+      FiberMuscle fm;
+      fm.path = i;
+      fm.unit.push_back(i);
+      for (int t = 0; t < nw; ++t)
+        if (problem_.series_with[t] == i) fm.unit.push_back(t);
+      fm.params = c;
+      double unit0 = 0;
+      for (int p : fm.unit) unit0 += default_length_m[p];
+      if (w.optimal_fiber_length_m) {
+        fm.params.optimal_fiber_length_m = *w.optimal_fiber_length_m;
+        fm.params.tendon_slack_length_m = w.tendon_slack_length_m.value_or(
+            std::max(0.0, unit0 - *w.optimal_fiber_length_m));
+      } else if (ph.estimate_fiber_lengths) {
+        fm.estimated = true;
+        fm.params.optimal_fiber_length_m = default_length_m[i];
+        fm.params.tendon_slack_length_m = unit0 - default_length_m[i];
+      } else {
+        continue;
+      }
+      fm.params.pennation_angle_rad = w.pennation_angle_rad.value_or(0);
+      fm.params.max_contraction_velocity_per_s = w.max_contraction_velocity_per_s.value_or(10);
+      if (!(fm.params.optimal_fiber_length_m > 0))
+        throw std::invalid_argument("force-length-velocity: muscle '" + w.name +
+                                    "' has no positive optimal fibre length");
+      fiber_muscles_.push_back(std::move(fm));
+    }
+  }
   for (int j : reserve_dofs_) {
     const double R =
         isTranslationDof(topo, j) ? ph.reserve_optimal_force_N : ph.reserve_optimal_torque_Nm;
@@ -553,6 +591,20 @@ void Analysis::gatherLoads(AnalysisInput& input) const {
   resolveLoads(tracks, loads_check_, options_.loads.cutoff_Hz, input);
 }
 
+void Analysis::frameMaxForces(const Eigen::VectorXd& length_m,
+                              const Eigen::VectorXd& speed_m_per_s,
+                              Eigen::VectorXd& max_force_N) const {
+  max_force_N = problem_.max_force_N;
+  for (const FiberMuscle& fm : fiber_muscles_) {
+    double l = 0, v = 0;
+    for (int p : fm.unit) {
+      l += length_m[p];
+      v += speed_m_per_s[p];
+    }
+    max_force_N[fm.path] *= muscleFiberState(fm.params, l, v).capacity_fraction;
+  }
+}
+
 void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameResult& out) const {
   const Topology& topo = system_.topology();
   checkSize(in.q, topo.ncoord, "q");
@@ -619,6 +671,15 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
             frame.nominal_tension_N[i] =
                 passiveTension(laws_[i], kd.length_m[i], kd.lengthening_speed_m_per_s[i]);
       }
+      if (!fiber_muscles_.empty()) {  // capacities at the frame's fibre lengths and speeds
+        frameMaxForces(kd.length_m, kd.lengthening_speed_m_per_s, out.max_force_N);
+        frame.max_force_N = out.max_force_N;
+        if (options_.distribution.physiological.bound_muscles) {
+          frame.upper_tension_N = problem_.upper_tension_N;
+          for (const FiberMuscle& fm : fiber_muscles_)
+            frame.upper_tension_N[fm.path] = out.max_force_N[fm.path];
+        }
+      }
       const SparseMatrixRM* J = &kd.J;
       if (contact_) {  // the contact rows under the paths'; the root is theirs to carry
         contact_->evaluate(state, ws.contact_frame_, in.floor_height_m);
@@ -629,7 +690,9 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
       out.ground.resize(contact_ ? nm : 0);
       for (int k = 0; k < nm; ++k) {
         out.distribution[k] = ws.distributors_[k].solve(*J, ws.tau_w_, frame);
-        checkDistribution(*J, out.tau_G, out.distribution[k], out.checks[k], ws.produced_);
+        checkDistribution(*J, out.tau_G,
+                          out.max_force_N.size() ? out.max_force_N : problem_.max_force_N,
+                          out.distribution[k], out.checks[k], ws.produced_);
         if (contact_ && out.distribution[k].tension_N.size() == J->rows()) {
           ws.x_contact_ = out.distribution[k].tension_N.tail(contact_->edgeCount());
           contact_->resolve(ws.contact_frame_, ws.x_contact_, out.ground[k]);
@@ -661,6 +724,7 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
 }
 
 void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
+                                 const Eigen::VectorXd& max_force,
                                  DistributionResult& d, DistributionChecks& c,
                                  Eigen::VectorXd& produced) const {
   const double nan = kNaN;
@@ -683,7 +747,7 @@ void Analysis::checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd&
   }
   c.balance_rel = std::sqrt(bal) / std::max(tau_G.norm(), 1e-300);
   for (Eigen::Index i = 0; i < nl; ++i) {
-    if (muscle_[i]) c.max_activation = std::max(c.max_activation, T[i] / problem_.max_force_N[i]);
+    if (muscle_[i]) c.max_activation = std::max(c.max_activation, T[i] / max_force[i]);
     if (passive_[i]) {
       const double load = problem_.kind[i] == PathKind::FreeSign ? -T[i] : T[i];
       c.over_failure += load > failure_N_[i];
@@ -735,6 +799,7 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
     d.status.resize(n);
     r.distributions.push_back(std::move(d));
   }
+  if (!fiber_muscles_.empty()) r.max_force_N = Eigen::MatrixXd::Constant(n, path_count_, kNaN);
   AnalysisWorkspace ws(*this);
   FrameInput in;
   in.loads = input.loads;
@@ -763,6 +828,9 @@ AnalysisResult Analysis::run(const AnalysisInput& input, const FrameCallback& pe
     r.motion.speeds.row(f) = out.u.transpose();
     r.tau_G.row(f) = out.tau_G.transpose();
     r.max_virtual_row = std::max(r.max_virtual_row, out.virtual_row_max_abs);
+    if (r.max_force_N.size() && out.status.code != StatusCode::InverseDynamicsFailed &&
+        out.max_force_N.size() >= path_count_)
+      r.max_force_N.row(f) = out.max_force_N.head(path_count_).transpose();
     for (std::size_t k = 0; k < nloads; ++k) {
       const ExternalLoad& e = out.applied_loads[k];
       r.applied_loads.block<1, 3>(f, 9 * k) = e.force_G_N.transpose();

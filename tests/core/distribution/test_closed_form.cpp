@@ -185,5 +185,49 @@ TEST(DistributionClosedForm, MinMaxSharesEqualActivation) {
   }
 }
 
+TEST(DistributionClosedForm, FrameMaxForcesReplaceTheProblemsAndTheirBounds) {
+  // The same closed form as WeightedSquaresScalesWithMaxForce, but the problem holds other
+  // F_max and the frame gives the right ones (a muscle's capacity of the frame): the solution
+  // is the closed form of the frame's F_max; with a frame upper bound below it, the wire sits
+  // on the bound; a bad frame vector is InvalidInput naming the path.
+  const Eigen::MatrixXd J = denseJ();
+  DistributionProblem p = problem(4);
+  p.max_force_N = Eigen::Vector4d(500, 500, 500, 500);
+  p.w_residual = 1e2;
+  const Eigen::Vector4d F(1500, 800, 1200, 3000);
+  const Eigen::Vector2d c(-0.006, 0.001);
+  const Eigen::VectorXd tau = torquesOf(J, F.cwiseAbs2().cwiseProduct(Eigen::Vector4d(J * c)));
+  Eigen::MatrixXd H = p.w_residual * J * J.transpose();
+  H.diagonal() += F.cwiseInverse().cwiseAbs2();
+  const Eigen::VectorXd expected = H.ldlt().solve(-p.w_residual * J * tau);
+  DistributionFrame frame;
+  frame.max_force_N = F;
+  for (DS s : {DS::ActiveSet, DS::Ipopt}) {
+    SCOPED_TRACE(toString(s));
+    ForceDistributor d(p, DF::WeightedSquares, s);
+    const DistributionResult& r = d.solve(sparse(J), tau, frame);
+    ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.str();
+    EXPECT_LT(relError(r.tension_N, expected), s == DS::ActiveSet ? 1e-9 : 1e-5);
+    // the metrics see the frame's normalisers too
+    const double x2 = r.tension_N.cwiseQuotient(F).squaredNorm();
+    EXPECT_NEAR(r.objective, x2 + p.w_residual * r.torque_residual_sq, 1e-8 * r.objective);
+  }
+  // the frame's capacity as an upper bound: wire 0 held at it
+  DistributionFrame bounded = frame;
+  bounded.upper_tension_N = Eigen::Vector4d(0.5 * expected[0], 1e9, 1e9, 1e9);
+  ForceDistributor d(p, DF::WeightedSquares, DS::ActiveSet);
+  const DistributionResult& r = d.solve(sparse(J), tau, bounded);
+  ASSERT_EQ(r.status.code, StatusCode::Ok) << r.status.str();
+  EXPECT_NEAR(r.tension_N[0], 0.5 * expected[0], 1e-9 * expected[0]);
+  EXPECT_EQ(r.at_upper, 1);
+  DistributionFrame bad = frame;
+  bad.max_force_N[2] = 0;
+  const DistributionResult& rb = d.solve(sparse(J), tau, bad);
+  EXPECT_EQ(rb.status.code, StatusCode::InvalidInput);
+  EXPECT_NE(rb.status.message.find("path 2"), std::string::npos) << rb.status.message;
+  bad.max_force_N.resize(3);
+  EXPECT_EQ(d.solve(sparse(J), tau, bad).status.code, StatusCode::InvalidInput);
+}
+
 }  // namespace closed_form_test
 }  // namespace somato

@@ -183,6 +183,11 @@ void expectSameModel(const Model& a, const Model& b) {
     expectSame(x.damping_Ns_per_m, y.damping_Ns_per_m, w + ".damping");
     expectSame(x.max_isometric_force_N, y.max_isometric_force_N, w + ".max_isometric_force");
     expectSame(x.failure_load_N, y.failure_load_N, w + ".failure_load");
+    expectSame(x.optimal_fiber_length_m, y.optimal_fiber_length_m, w + ".optimal_fiber_length");
+    expectSame(x.tendon_slack_length_m, y.tendon_slack_length_m, w + ".tendon_slack_length");
+    expectSame(x.pennation_angle_rad, y.pennation_angle_rad, w + ".pennation_angle");
+    expectSame(x.max_contraction_velocity_per_s, y.max_contraction_velocity_per_s,
+               w + ".max_contraction_velocity");
     ASSERT_EQ(x.points.size(), y.points.size()) << w;
     for (size_t k = 0; k < x.points.size(); ++k)
       expectSame(x.points[k], y.points[k], w + ".point " + std::to_string(k));
@@ -351,6 +356,10 @@ Model everyFeatureModel() {
   rf.damping_Ns_per_m = 0.0;
   rf.max_isometric_force_N = 1169;
   rf.failure_load_N = 2104.2;
+  rf.optimal_fiber_length_m = 0.114;  // Delp 1990's rectus femoris
+  rf.tendon_slack_length_m = 0.31;
+  rf.pennation_angle_rad = 0.087;
+  rf.max_contraction_velocity_per_s = 10;
   m.wires.push_back(rf);
   Wire vas;  // every optional field empty
   vas.name = "vastus_r";
@@ -1689,6 +1698,25 @@ TEST(JointLimits, ErrorsNameTheLine) {
                            std::to_string(kFirstExtraLine)),
             std::string::npos)
       << d.str();
+}
+
+TEST(ParseModel, MuscleFibreParametersAreChecked) {
+  const std::string xml = R"(<somato_model version="1" name="m">
+  <body name="a" mass="1" com="0 0 0" inertia="1 1 1"/>
+  <joint name="j" type="ball" parent="ground" child="a"/>
+  <wire name="mu" kind="muscle" optimal_fiber_length="-0.1" pennation_angle="1.6">
+    <point body="ground" pos="0 0 0"/><point body="a" pos="0 1 0"/>
+  </wire>
+  <wire name="li" kind="ligament" tendon_slack_length="0.2">
+    <point body="ground" pos="0 0 0"/><point body="a" pos="0 1 0"/>
+  </wire>
+</somato_model>
+)";
+  const std::vector<Diagnostic> p = problemsOf(xml);
+  EXPECT_TRUE(hasProblem(p, "bad.xml:4: ", {"mu", "optimal_fiber_length must be > 0"})) << listing(p);
+  EXPECT_TRUE(hasProblem(p, "bad.xml:4: ", {"mu", "pennation_angle", "below 1.5 rad"})) << listing(p);
+  EXPECT_TRUE(hasProblem(p, "bad.xml:7: ", {"li", "tendon_slack_length applies to muscles only"}))
+      << listing(p);
 }
 
 }  // namespace model_xml_test

@@ -205,6 +205,10 @@ struct DistributionFrame {
   Eigen::VectorXd nominal_tension_N;
   /// N_l upper bounds of this frame (N; +inf allowed); empty = the problem's upper_tension_N.
   Eigen::VectorXd upper_tension_N;
+  /// N_l criterion normalisers F_max of this frame (N, > 0 and finite); empty = the problem's
+  /// max_force_N. E.g. a muscle's active force capacity F_max fl fv cos(alpha) at the frame's
+  /// fibre length and speed (core/paths/muscle_curves.h).
+  Eigen::VectorXd max_force_N;
 };
 
 class ForceDistributorImpl;

@@ -157,6 +157,15 @@ struct Wire {
   std::optional<double> stiffness_N_per_m;
   std::optional<double> damping_Ns_per_m;
   std::optional<double> max_isometric_force_N;  ///< muscles
+  /// Muscles, Hill-type parameters for the active force-length-velocity scaling
+  /// (core/paths/muscle_curves.h); any may be empty (the user of the curves says what then).
+  std::optional<double> optimal_fiber_length_m;  ///< l_opt: fibre length of peak active force
+  /// Rigid-tendon slack length of the musculotendon unit (m): fibre length along the tendon =
+  /// unit length - this.
+  std::optional<double> tendon_slack_length_m;
+  std::optional<double> pennation_angle_rad;  ///< alpha_0 at l_opt, in [0, pi/2)
+  /// v_max in optimal fibre lengths per second (> 0; Thelen 2003's default is 10).
+  std::optional<double> max_contraction_velocity_per_s;
   /// Tension at which the tissue fails (N, > 0); empty: the kind default (failure_load.h).
   std::optional<double> failure_load_N;
   std::string muscle;  ///< tendons: name of the muscle wire it is coupled to (may be empty)

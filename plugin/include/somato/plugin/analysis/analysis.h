@@ -53,6 +53,7 @@
 #include <somato/core/model/frame_status.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
+#include <somato/core/paths/muscle_curves.h>
 #include <somato/plugin/contact/ground_contact.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/forces/forces.h>
@@ -149,6 +150,17 @@ struct PhysiologicalOptions {
   /// the paths alone). Links whose parent is ground or another link are always hard.
   double link_reaction_force_N = 100;
   bool bound_muscles = true;  ///< T <= F_max (false: T >= 0 only)
+  /// Active force-length-velocity with a rigid tendon (OpenSim's "physiological" static
+  /// optimisation, core/paths/muscle_curves.h): per frame a muscle's F_max (its bound and its
+  /// criterion normaliser) becomes F_max fl(l~) fv(v~) cos(alpha) at the fibre length and
+  /// speed of its unit (the muscle wire and the tendons in series with it). Muscles without
+  /// optimal_fiber_length take the estimate below, or keep F_max if estimation is off.
+  bool force_length_velocity = false;
+  /// A muscle without optimal_fiber_length: l_opt = its muscle wire's length at the default
+  /// pose (the wire is the belly; the fibre at its optimum in the anatomical position),
+  /// l_ts = the unit's other wires at the default pose; pennation 0, v_max 10 l_opt/s.
+  bool estimate_fiber_lengths = true;
+  MuscleCurveParams curves;  ///< curve shapes and capacity floor (the lengths are per muscle)
 };
 
 /// The force distribution of a run: its methods and the problem's constants.
@@ -250,7 +262,7 @@ struct FrameInput {
 /// solver's reserves (distributionMetricLabels explains each).
 struct DistributionChecks {
   double balance_rel = 0;     ///< ||tau + J^T T - R|| on the distributed DOFs / ||tau_G||
-  double max_activation = 0;  ///< largest T / F_max of a muscle
+  double max_activation = 0;  ///< largest T / F_max of a muscle (F_max of the frame)
   int over_failure = 0;       ///< passive paths beyond their failure load
   double reserve_max = 0;     ///< largest |R| on a distributed skeletal DOF (N m or N)
   double root_force_N = 0;    ///< norm of the root residual's force
@@ -276,6 +288,9 @@ struct FrameResult {
   std::vector<FrameStatus> distribution_status;
   std::vector<DistributionChecks> checks;  ///< per distribution method
   std::vector<GroundReaction> ground;      ///< per method, with predicted ground contact
+  /// With force-length-velocity: the frame's F_max per unknown (N; muscles' capacities);
+  /// empty otherwise.
+  Eigen::VectorXd max_force_N;
 };
 
 /// The results of one method over a motion.
@@ -321,6 +336,9 @@ struct AnalysisResult {
   Eigen::MatrixXd applied_loads;
   std::vector<std::string> load_labels;
   std::vector<DistributionRun> distributions;  ///< per method of the options
+  /// With force-length-velocity: frames x N_l, each path's F_max of the frame (N; a muscle's
+  /// active capacity F_max fl fv cos(alpha), the constant F_max of the others); else empty.
+  Eigen::MatrixXd max_force_N;
   std::optional<PlateAssignmentReport> plate_assignment;
   std::vector<Diagnostic> warnings;  ///< AnalysisInput::warnings
   int failedFrames() const;          ///< frames whose inverse dynamics status is not ok()
@@ -393,6 +411,21 @@ class Analysis {
   /// Columns of DistributionRun::ground_reaction: per foot <foot>_fx, _fy, _fz (N),
   /// _copx, _copy, _copz (m), _tn (free moment, N m).
   const std::vector<std::string>& groundReactionLabels() const { return grf_labels_; }
+  /// With PhysiologicalOptions::force_length_velocity: one entry per muscle whose capacity
+  /// follows its fibre (path index, the unit's wires, the curve parameters used, whether the
+  /// lengths were estimated); else empty.
+  struct FiberMuscle {
+    int path = -1;              ///< the muscle wire
+    std::vector<int> unit;      ///< the muscle wire and the wires in series with it
+    MuscleCurveParams params;   ///< with the muscle's l_opt, l_ts, alpha_0, v_max
+    bool estimated = false;     ///< l_opt and l_ts estimated from the default pose
+  };
+  const std::vector<FiberMuscle>& fiberMuscles() const { return fiber_muscles_; }
+  /// The per-frame F_max of every unknown (N) for the wires' lengths and lengthening speeds
+  /// of a frame (N_l vectors as WireKinematicsData gives them): muscles with a fibre get
+  /// F_max fl fv cos(alpha), the others problem().max_force_N.
+  void frameMaxForces(const Eigen::VectorXd& length_m, const Eigen::VectorXd& speed_m_per_s,
+                      Eigen::VectorXd& max_force_N) const;
 
   /// Step 1 of run(): reads the motion's pose table (`motion_path`, .sto/.mot) and the
   /// external loads of options().loads. Throws InputError naming the file(s) and every
@@ -418,6 +451,7 @@ class Analysis {
   void chooseFloor(AnalysisInput& input) const;
   void gatherLoads(AnalysisInput& input) const;
   void checkDistribution(const SparseMatrixRM& J, const Eigen::VectorXd& tau_G,
+                         const Eigen::VectorXd& max_force,
                          DistributionResult& d, DistributionChecks& c,
                          Eigen::VectorXd& produced) const;  ///< produced: scratch, J^T T
 
@@ -428,6 +462,7 @@ class Analysis {
   std::vector<int> residual_dofs_, reserve_dofs_;
   std::vector<PathForceParameters> laws_;  ///< every path's law (passive tensions T_s)
   std::vector<bool> passive_, muscle_;     ///< per path
+  std::vector<FiberMuscle> fiber_muscles_;  ///< force-length-velocity muscles
   Eigen::VectorXd failure_N_;
   int path_count_ = 0;
   std::shared_ptr<const GroundContact> contact_;
