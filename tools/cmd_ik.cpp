@@ -1,7 +1,9 @@
 // somato ik --model M.xml --markers trial.trc|trial.c3d [--weights W.tsv] [--weight N=w,...]
+//           [--marker-map MAP] [--strip-prefix] [--lab-up AXIS] [--lab-forward AXIS]
 //           [--solver gn|assembler] [--joints auto|all|J1,J2,...] [--regularization L]
 //           --out DIR [--digits N]
 #include "cli.h"
+#include "marker_input.h"
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
@@ -53,49 +55,33 @@ void readWeights(const std::string& path, std::map<std::string, double>& weights
   if (!problems.empty()) throw InputError(problems);
 }
 
+/// The marker columns IK fits: the labels that map to a model marker, renamed to it.
 struct MarkerData {
-  std::vector<std::string> names;
+  std::vector<std::string> names;  ///< model marker names
   Eigen::VectorXd time_s;
-  Eigen::MatrixXd xyz_m;  ///< frames x 3*markers (m), NaN where missing
+  Eigen::MatrixXd xyz_m;  ///< frames x 3*markers (m, model frame), NaN where missing
   std::string units;
 };
 
-MarkerData readMarkers(const std::string& path) {
-  MarkerData d;
-  const auto dot = path.find_last_of('.');
-  const std::string ext = text::lower(dot == std::string::npos ? "" : path.substr(dot + 1));
-  if (ext == "c3d") {
-    const C3dFile c3d = readC3d(path);
-    for (const Diagnostic& w : c3d.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
-    d.names = c3d.point_labels;
-    d.time_s.resize(c3d.frames);
-    for (int f = 0; f < c3d.frames; ++f) d.time_s[f] = f / c3d.point_rate_Hz;
-    d.xyz_m = c3d.points * c3d.point_to_m;
-    d.units = c3d.point_units;
-  } else if (ext == "trc") {
-    const TrcFile trc = readTrc(path);
-    for (const Diagnostic& w : trc.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
-    d.names = trc.marker_names;
-    d.time_s = trc.time_s;
-    d.xyz_m = trc.positions * trc.unit_to_m;
-    d.units = trc.units;
-  } else {
-    throw InputError(
-        {{path, 0, "", "", "unknown marker file type '." + ext + "' (expected .trc or .c3d)"}});
-  }
-  return d;
+MarkerData markerData(const MarkerTrial& trial) {
+  MappedMarkers m = mappedMarkers(trial);
+  return {std::move(m.names), trial.time_s, std::move(m.xyz_m), trial.units};
 }
 
 }  // namespace
 
 int runIk(int argc, char** argv) {
-  Args args(argc, argv, 2,
-            {"--model", "--markers", "--weights", "--weight", "--solver", "--joints",
-             "--regularization", "--out", "--digits"},
-            {"--help"});
+  std::vector<std::string> options = {"--model",  "--markers",        "--weights",
+                                      "--weight", "--solver",         "--joints",
+                                      "--regularization", "--out",    "--digits"};
+  for (const std::string& o : markerInputOptionNames("--marker-map")) options.push_back(o);
+  std::vector<std::string> flags = markerInputFlagNames();
+  flags.push_back("--help");
+  Args args(argc, argv, 2, options, flags);
   if (args.has("--help")) {
     std::cout
         << "usage: somato ik --model M.xml --markers trial.trc|trial.c3d --out DIR\n"
+           "         [--marker-map MAP] [--strip-prefix] [--lab-up AXIS] [--lab-forward AXIS]\n"
            "         [--weights W.tsv] [--weight NAME=w,NAME2=w2] [--solver gn|assembler]\n"
            "         [--joints auto|all|J1,J2,...] [--regularization L] [--digits N]\n"
            "  Marker-based inverse kinematics (docs/inverse-kinematics.md). Units of the marker\n"
@@ -108,7 +94,9 @@ int runIk(int argc, char** argv) {
            "  input of 'somato inverse-dynamics --motion'; failed frames left out) and\n"
            "  DIR/ik_errors.sto (every frame: RMS\n"
            "  and max marker error (m, -1 if none), markers used, iterations, status: 0 ok,\n"
-           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no markers).\n";
+           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no markers).\n"
+           "  Weights: the model's, then the map's, then W.tsv, then --weight.\n"
+        << markerInputHelp("--marker-map");
     return 0;
   }
   if (!args.positional().empty())
@@ -127,28 +115,37 @@ int runIk(int argc, char** argv) {
     throw UsageError("--solver must be gn or assembler, got '" + solver + "'");
   opt.regularization = args.number("--regularization", 0);
   if (!(opt.regularization >= 0)) throw UsageError("--regularization must be >= 0");
-  if (args.has("--weights")) readWeights(args.get("--weights", ""), opt.weights);
+  const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--marker-map");
+  std::map<std::string, double> cli_weights;  // --weights, --weight: over the map's
+  if (args.has("--weights")) readWeights(args.get("--weights", ""), cli_weights);
   if (args.has("--weight"))
     for (const std::string& item : text::splitNonEmpty(args.get("--weight", ""), ',')) {
       const size_t eq = item.find('=');
       if (eq == std::string::npos || eq == 0)
         throw UsageError("--weight expects NAME=w, got '" + item + "'");
-      opt.weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
+      cli_weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
     }
 
-  SomatoSystem system(loadModel(model_path));
+  Model model = loadModel(model_path);
+  addMarkerMapMarkers(model, marker_input);
+  SomatoSystem system(std::move(model));
   const std::string joints = args.get("--joints", "auto");
   if (joints == "auto")
     opt.joints = determinedJoints(system);
   else if (joints != "all")
     opt.joints = text::splitNonEmpty(joints, ',');
 
-  const MarkerData data = readMarkers(marker_path);
+  const MarkerTrial trial = readMarkerTrial(marker_path, system, marker_input);
+  std::cout << "somato ik: " << trial.lab_decision << "\n";
+  for (const Diagnostic& w : trial.warnings) std::cerr << "somato ik: warning: " << w.str() << "\n";
+  opt.weights = trial.mapping.weights;
+  for (const auto& [name, w] : cli_weights) opt.weights[name] = w;
+  const MarkerData data = markerData(trial);
   MarkerIk ik(system, data.names, opt);
-  if (!ik.unknownNames().empty()) {
-    std::cerr << "somato ik: warning: " << marker_path << ": " << ik.unknownNames().size()
-              << " marker(s) not in the model, ignored:";
-    for (const std::string& n : ik.unknownNames()) std::cerr << " " << n;
+  if (!trial.mapping.unmapped.empty()) {
+    std::cerr << "somato ik: warning: " << marker_path << ": " << trial.mapping.unmapped.size()
+              << " label(s) mapped to no model marker, ignored:";
+    for (const std::string& n : trial.mapping.unmapped) std::cerr << " " << n;
     std::cerr << "\n";
   }
   if (!ik.unobservedMarkers().empty()) {

@@ -281,7 +281,12 @@ TEST(Human53, LeftSideIsTheExactMirrorOfTheRight) {
         "LTHI", "LKNE", "LTIB", "LANK", "LHEE", "LTOE", "RSHO", "RUPA", "RELB", "RFRM",
         "RWRA", "RWRB", "RFIN", "RTHI", "RKNE", "RTIB", "RANK", "RHEE", "RTOE"})
     EXPECT_GE(m.findMarker(k), 0) << k;
-  EXPECT_EQ(m.markers.size(), 39u);
+  // The other landmarks (docs/human53.md, "Markers").
+  for (const char* k : {"SACR", "STRM", "HTOP", "RTMP", "LTMP", "RKNM", "LKNM", "RANM", "LANM",
+                        "RMT1", "LMT1", "RMT5", "LMT5", "RMFS", "LMFS", "RMFL", "LMFL", "RTTP",
+                        "LTTP"})
+    EXPECT_GE(m.findMarker(k), 0) << k;
+  EXPECT_EQ(m.markers.size(), 58u);
   EXPECT_LT(m.markers[m.findMarker("LASI")].position_m.z(), 0);  // left is -Z
 }
 

@@ -105,36 +105,6 @@ bool parseNumber(std::string_view token, double* value, std::string* why) {
   return true;
 }
 
-// Edits (insert, delete, substitute, swap two neighbours) that turn a into b.
-size_t editDistance(const std::string& a, const std::string& b) {
-  std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
-  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
-  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
-  for (size_t i = 1; i <= a.size(); ++i)
-    for (size_t j = 1; j <= b.size(); ++j) {
-      d[i][j] = std::min(
-          {d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
-        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
-    }
-  return d[a.size()][b.size()];
-}
-
-// " (did you mean 'x'?)" for the closest candidate that is a likely typo (at most two edits,
-// and at most a third of the longer word), else "".
-std::string didYouMean(const std::string& word, const std::vector<std::string>& candidates) {
-  const std::string* best = nullptr;
-  size_t best_distance = 3;
-  for (const std::string& candidate : candidates) {
-    const size_t d = editDistance(word, candidate);
-    if (d < best_distance && 3 * d <= std::max(word.size(), candidate.size())) {
-      best_distance = d;
-      best = &candidate;
-    }
-  }
-  return best ? " (did you mean '" + *best + "'?)" : std::string();
-}
-
 std::string joinWords(const std::vector<std::string>& words) {
   std::string text;
   for (const std::string& w : words) text += (text.empty() ? "" : " ") + w;

@@ -3,6 +3,7 @@
 #include <somato/core/io/text.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
+#include <somato/core/motion/lab_frame.h>
 
 #include <tinyxml2.h>
 
@@ -301,12 +302,37 @@ std::vector<LoadTrack> loadTracksFromSomatoTable(
 
 Eigen::Matrix3d labToModelRotation(const std::string& spec_in) {
   const std::string spec = lower(trim(spec_in));
-  Eigen::Matrix3d R;
-  if (spec == "z-up" || spec == "zup") {
-    R << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-    return R;
+  const std::string expected =
+      "expected z-up, y-up, up=A,forward=B (A, B lab axes x, +y, -z, ...) or 9 comma-separated "
+      "numbers (rows of R_ML)";
+  if (spec == "z-up" || spec == "zup") return labRotationFromAxes("+z", "+x");
+  if (spec == "y-up" || spec == "yup") return labRotationFromAxes("+y", "+x");
+  if (spec.find('=') != std::string::npos) {
+    // up=A,forward=B (either order; commas or blanks between)
+    std::string up, forward;
+    for (std::string item : text::splitNonEmpty(spec, ',')) {
+      for (const std::string_view part : text::splitWhitespace(item)) {
+        const std::string p(part);
+        const size_t eq = p.find('=');
+        const std::string key = p.substr(0, eq),
+                          value = eq == std::string::npos ? "" : p.substr(eq + 1);
+        if (key == "up" && up.empty())
+          up = value;
+        else if (key == "forward" && forward.empty())
+          forward = value;
+        else
+          throw std::invalid_argument("lab frame '" + spec_in + "': '" + p + "': " + expected);
+      }
+    }
+    if (up.empty() || forward.empty())
+      throw std::invalid_argument("lab frame '" + spec_in + "': give both up= and forward=");
+    try {
+      return labRotationFromAxes(up, forward);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("lab frame '" + spec_in + "': " + e.what());
+    }
   }
-  if (spec == "y-up" || spec == "yup") return Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d R;
   std::vector<double> v;
   std::stringstream ss(spec);
   std::string item;
@@ -315,16 +341,12 @@ Eigen::Matrix3d labToModelRotation(const std::string& spec_in) {
     char* end = nullptr;
     const double x = std::strtod(item.c_str(), &end);
     if (item.empty() || *end != 0 || !std::isfinite(x))
-      throw std::invalid_argument(
-          "lab frame '" + spec_in +
-          "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML)");
+      throw std::invalid_argument("lab frame '" + spec_in + "': " + expected);
     v.push_back(x);
   }
   if (v.size() != 9)
-    throw std::invalid_argument(
-        "lab frame '" + spec_in +
-        "': expected z-up, y-up or 9 comma-separated numbers (rows of R_ML), got " +
-        std::to_string(v.size()) + " numbers");
+    throw std::invalid_argument("lab frame '" + spec_in + "': " + expected + ", got " +
+                                std::to_string(v.size()) + " numbers");
   R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
   if ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 ||
       std::abs(R.determinant() - 1) > 1e-6)

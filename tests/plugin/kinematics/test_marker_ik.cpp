@@ -221,7 +221,7 @@ TEST(MarkerIk, NoiseFreeRecoveryIsExact) {
   for (size_t f = 0; f < t.obs.size(); ++f) {
     const IkFrameResult r = ik.solveFrame(t.obs[f], s);
     ASSERT_EQ(r.status.code, StatusCode::Ok) << "frame " << f << ": " << r.status.message;
-    EXPECT_EQ(r.markers_used, 39);
+    EXPECT_EQ(r.markers_used, static_cast<int>(sys.model().markers.size()));
     max_rms = std::max(max_rms, r.rms_error_m);
     max_err =
         std::max(max_err, maxJointDifference(sys, opt.joints, sys.getCoordinates(s), t.truth[f]));

@@ -28,4 +28,10 @@ class InputError : public std::runtime_error {
   std::vector<Diagnostic> problems_;
 };
 
+/// " (did you mean 'x'?)" for the candidate closest to `word` that is a likely typo (at most
+/// two edits -- insert, delete, substitute, swap two neighbours -- and at most a third of the
+/// longer word), else "". Names longer than 100 characters get no suggestion (the cost is
+/// bounded: lengths * candidates).
+std::string didYouMean(const std::string& word, const std::vector<std::string>& candidates);
+
 }  // namespace somato

@@ -109,9 +109,10 @@ std::vector<LoadTrack> loadTracksFromSomatoTable(
 
 /// The rotation R_ML taking lab-frame vectors into the model frame (v_M = R_ML v_L). Names:
 /// "z-up" (default; lab X anterior, Z up -> model X anterior, Y up: v_M = (x, z, -y)),
-/// "y-up" (identity: the lab already has the model's axes), or nine comma-separated
-/// numbers, the rows of R_ML (checked orthonormal with determinant +1 to 1e-6). Throws
-/// std::invalid_argument naming the problem.
+/// "y-up" (identity: the lab already has the model's axes), "up=A,forward=B" with lab axes
+/// A, B in the language of lab_frame.h ("+z", "-y", ...; labRotationFromAxes: "z-up" is
+/// "up=+z,forward=+x"), or nine comma-separated numbers, the rows of R_ML (checked
+/// orthonormal with determinant +1 to 1e-6). Throws std::invalid_argument naming the problem.
 Eigen::Matrix3d labToModelRotation(const std::string& spec);
 
 /// How C3D force platforms become loads.
