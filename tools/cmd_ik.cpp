@@ -71,9 +71,9 @@ MarkerData markerData(const MarkerTrial& trial) {
 }  // namespace
 
 int runIk(int argc, char** argv) {
-  std::vector<std::string> options = {"--model",  "--markers",        "--weights",
-                                      "--weight", "--solver",         "--joints",
-                                      "--regularization", "--out",    "--digits"};
+  std::vector<std::string> options = {"--model",          "--markers", "--weights",
+                                      "--weight",         "--solver",  "--joints",
+                                      "--regularization", "--out",     "--digits"};
   for (const std::string& o : markerInputOptionNames("--marker-map")) options.push_back(o);
   std::vector<std::string> flags = markerInputFlagNames();
   flags.push_back("--help");
@@ -144,7 +144,8 @@ int runIk(int argc, char** argv) {
   MarkerIk ik(system, data.names, opt);
   if (!trial.mapping.unmapped.empty()) {
     std::cerr << "somato ik: warning: " << marker_path << ": " << trial.mapping.unmapped.size()
-              << " label(s) mapped to no model marker, ignored:";
+              << " marker(s) not in the " << (marker_input.map_path.empty() ? "" : "map or the ")
+              << "model, ignored:";
     for (const std::string& n : trial.mapping.unmapped) std::cerr << " " << n;
     std::cerr << "\n";
   }

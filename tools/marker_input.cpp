@@ -7,6 +7,7 @@
 #include <somato/core/motion/trc.h>
 #include <somato/plugin/system/convert.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -14,7 +15,8 @@ namespace somato::cli {
 
 namespace {
 
-constexpr int kDetectionFrames = 10;  // frames averaged for the lab-frame detection
+constexpr int kDetectionFrames = 10;      // frames the lab-frame detection fits at most
+constexpr double kDetectionSpan_s = 2.0;  // ... spread over the trial's first 2 s
 
 bool isAuto(const std::string& axis) { return axis.empty() || text::lower(axis) == "auto"; }
 
@@ -141,55 +143,78 @@ MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
                           raw.labels[0].find(':') != std::string::npos;
     throw InputError(
         {{path, 0, "markers", "",
-          "none of the " + std::to_string(nlabels) + " labels (" + list +
+          "none of the " + std::to_string(nlabels) + " marker names of the file (" + list +
               ") is a marker of model '" + model.name + "'" +
               (options.map_path.empty() ? " (no marker map given: --marker-map MAP)" : "") +
               (prefixed ? " (subject prefixes: --strip-prefix)" : "")}});
   }
+
+  bool any = false;
+  for (int k : mapped) any = any || raw.xyz_m.middleCols<3>(3 * k).array().isFinite().any();
+  if (!any)
+    throw InputError({{path, 0, "markers", "",
+                       "none of the " + std::to_string(mapped.size()) +
+                           " labels that map to model markers has a position in any of the " +
+                           std::to_string(nframes) +
+                           " frames (every point invalid or missing): no marker data"}});
 
   if (!isAuto(options.lab_up) && !isAuto(options.lab_forward)) {
     t.R_model_lab = labRotationFromAxes(options.lab_up, options.lab_forward);
     t.lab_decision = "lab frame: up = " + labAxisName(labAxis(options.lab_up)) +
                      ", forward = " + labAxisName(labAxis(options.lab_forward)) + " (given)";
   } else {
-    // The model's markers at the default pose, and each mapped marker's mean position over
-    // the first frames that show at least 3 of them.
+    // The model's markers at the default pose against the trial's in up to 10 frames spread
+    // over its first 2 s (a gait cycle: the legs' and arms' swing averages out of the fitted
+    // heading), each frame's points and the model's same markers centred on their own
+    // centroid (so a subject walking through the lab and markers missing in some frames do
+    // not bias the fit).
     SimTK::State state = system.makeDefaultState();
     system.system().realize(state, SimTK::Stage::Position);
     const Topology& topo = system.topology();
     const int n = static_cast<int>(mapped.size());
-    Eigen::Matrix3Xd model_points(3, n), sum = Eigen::Matrix3Xd::Zero(3, n);
-    Eigen::VectorXi count = Eigen::VectorXi::Zero(n);
+    Eigen::Matrix3Xd model_points(3, n);
     for (int j = 0; j < n; ++j) {
       const Marker& mk = model.markers[model.findMarker(t.model_names[mapped[j]])];
       const SimTK::Vec3 p = system.mobilizedBody(topo.findLink(mk.body))
                                 .findStationLocationInGround(state, toSimTK(mk.position_m));
       model_points.col(j) << p[0], p[1], p[2];
     }
-    int used = 0, first = -1, last = -1;
-    for (int f = 0; f < nframes && used < kDetectionFrames; ++f) {
+    std::vector<int> candidates;  // frames with >= 3 mapped markers, in the first 2 s
+    for (int f = 0; f < nframes && raw.time_s[f] - raw.time_s[0] <= kDetectionSpan_s; ++f) {
       int valid = 0;
       for (int j = 0; j < n; ++j) valid += raw.xyz_m.block<1, 3>(f, 3 * mapped[j]).allFinite();
-      if (valid < 3) continue;
+      if (valid >= 3) candidates.push_back(f);
+    }
+    std::vector<int> frames;
+    const int nc = static_cast<int>(candidates.size());
+    for (int i = 0; i < std::min(nc, kDetectionFrames); ++i)
+      frames.push_back(
+          candidates[nc <= kDetectionFrames ? i : (i * (nc - 1)) / (kDetectionFrames - 1)]);
+    Eigen::Matrix3Xd model_stack(3, n * frames.size()), lab_stack(3, n * frames.size());
+    int cols = 0;
+    for (int f : frames) {
+      const int start = cols;
       for (int j = 0; j < n; ++j) {
         const Eigen::Vector3d p = raw.xyz_m.block<1, 3>(f, 3 * mapped[j]).transpose();
         if (!p.allFinite()) continue;
-        sum.col(j) += p;
-        ++count[j];
+        model_stack.col(cols) = model_points.col(j);
+        lab_stack.col(cols++) = p;
       }
-      if (first < 0) first = f;
-      last = f;
-      ++used;
+      for (Eigen::Matrix3Xd* P : {&model_stack, &lab_stack}) {
+        auto block = P->middleCols(start, cols - start);
+        const Eigen::Vector3d centroid = block.rowwise().mean();
+        block.colwise() -= centroid;
+      }
     }
-    Eigen::Matrix3Xd lab_points(3, n);
-    for (int j = 0; j < n; ++j)
-      lab_points.col(j) = count[j] > 0 ? Eigen::Vector3d(sum.col(j) / count[j])
-                                       : Eigen::Vector3d::Constant(std::nan(""));
-    const std::string frames =
-        used == 0 ? std::string(" (no frame with 3 mapped markers)")
-                  : " frames " + std::to_string(first) + ".." + std::to_string(last);
-    const LabFrameDetection d = detectLabFrame(model_points, lab_points, path + frames,
-                                               isAuto(options.lab_up) ? "" : options.lab_up);
+    model_stack.conservativeResize(3, cols);
+    lab_stack.conservativeResize(3, cols);
+    const std::string what =
+        frames.empty() ? path + " (no frame with 3 mapped markers in the first 2 s)"
+                       : path + ": " + std::to_string(n) + " markers, " +
+                             std::to_string(frames.size()) + " frames in " +
+                             std::to_string(frames.front()) + ".." + std::to_string(frames.back());
+    const LabFrameDetection d =
+        detectLabFrame(model_stack, lab_stack, what, isAuto(options.lab_up) ? "" : options.lab_up);
     t.R_model_lab = d.R_model_lab;
     t.lab_decision = d.decision;
     if (isAuto(options.lab_up) && d.up != raw.implied_up)

@@ -62,10 +62,11 @@ void addMarkerMapMarkers(Model& model, const MarkerInputOptions& options);
 
 /// Reads .trc/.c3d, maps names (the model of `system` must already have the map's created
 /// markers: addMarkerMapMarkers), rotates into the model frame: explicit axes, or detection
-/// (detectLabFrame) comparing the model's markers at its default pose with the mean of each
-/// mapped marker over the first 10 frames that show at least 3 of them (with --lab-up alone:
-/// up given, forward detected). Throws InputError for a bad file or map, when no label maps to
-/// a model marker, and when the frame cannot be detected.
+/// (detectLabFrame) comparing the model's markers at its default pose with the mapped markers
+/// in up to 10 frames spread over the trial's first 2 s that show at least 3 of them, each
+/// frame centred on its own centroid (with --lab-up alone: up given, forward detected). Throws
+/// InputError for a bad file or map, when no label maps to a model marker, and when the frame
+/// cannot be detected.
 MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
                             const MarkerInputOptions& options);
 

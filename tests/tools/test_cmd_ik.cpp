@@ -91,7 +91,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
     }
     const int row = f < 5 ? f : f - 1;
     EXPECT_EQ(e.data(f, 4), 0) << "frame " << f;
-    EXPECT_EQ(e.data(f, 2), 39);
+    EXPECT_EQ(e.data(f, 2), static_cast<int>(sys.model().markers.size()));
     EXPECT_LT(e.data(f, 0), 1e-9);  // RMS (m); the file was in mm
     for (const char* name : {"knee_r.rz", "hip_l.rz", "pelvis.px", "pelvis.ry"}) {
       const int k = sys.topology().findCoordinate(name);
@@ -125,7 +125,7 @@ TEST(CmdIk, BadInputs) {
                           dir + "/o",
                       &out),
             1);
-  EXPECT_NE(out.find("none of the 40 marker names"), std::string::npos) << out;
+  EXPECT_NE(out.find("none of the 59 marker names"), std::string::npos) << out;
   // Truncated TRC (header only).
   writeTrc(trc, dir + "/t.trc");
   const std::string text = test::readFile(dir + "/t.trc");

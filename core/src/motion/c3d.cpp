@@ -733,8 +733,11 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
         x = r.f32At(o);
         y = r.f32At(o + 4);
         z = r.f32At(o + 8);
+        // The residual word as a float: the 16-bit word's value, so 32768..65535 (the word's
+        // sign bit set; 65535 is the word -1, e.g. 16bitanalog.c3d) and negative floats are
+        // invalid.
         const float w = r.f32At(o + 12);
-        valid = std::isfinite(w) && w >= 0 && w < 65536.0f;
+        valid = std::isfinite(w) && w >= 0 && w < 32768.0f;
         rword = valid ? static_cast<int>(w) : -1;
       } else {
         x = static_cast<std::int16_t>(r.u16At(o)) * scale;
