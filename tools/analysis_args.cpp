@@ -2,6 +2,8 @@
 // analysis_args.h).
 #include "analysis_args.h"
 
+#include "marker_input.h"
+
 #include <somato/core/io/table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/motion/external_loads.h>
@@ -24,6 +26,8 @@ std::vector<std::string> analysisOptionNames() {
           "--platform",
           "--body-map",
           "--lab-frame",
+          "--lab-up",
+          "--lab-forward",
           "--lab-origin",
           "--loads-cutoff",
           "--platform-bodies",
@@ -135,6 +139,15 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--lab-frame: ") + e.what());
   }
+  if (args.has("--lab-up") || args.has("--lab-forward")) {
+    if (args.has("--lab-frame"))
+      throw UsageError("give --lab-frame or --lab-up/--lab-forward, not both");
+    if (loads.c3d_path.empty()) throw UsageError("--lab-up/--lab-forward need --c3d");
+    const LabAxesArgs lab = labAxesFromArgs(args);
+    loads.lab_frame = !lab.upGiven()        ? "auto"
+                      : !lab.forwardGiven() ? "auto,up=" + lab.up
+                                            : "up=" + lab.up + ",forward=" + lab.forward;
+  }
   if (args.has("--lab-origin")) {
     const std::string t = args.get("--lab-origin", "");
     double v[3];
@@ -158,6 +171,7 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
 
 AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path) {
   const AnalysisInput input = analysis.prepare(motion_path);
+  if (!input.lab_decision.empty()) std::cerr << "somato: " << input.lab_decision << "\n";
   if (input.plate_assignment)
     for (const std::string& line : input.plate_assignment->lines())
       std::cerr << "somato: " << line << "\n";

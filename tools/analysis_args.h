@@ -17,8 +17,8 @@ namespace somato::cli {
 /// optional --grf (its data file, overriding <datafile>), --c3d with --platform N=body,... or
 /// --platform auto (and --platform-bodies, --platform-markers, --platform-threshold (N),
 /// --platform-distance (m)), --body-map from=to,... (renames the loads' bodies onto the
-/// model's), --lab-frame and --lab-origin (C3D lab -> model, m), --loads-cutoff (Hz, 0 =
-/// unfiltered).
+/// model's), --lab-frame or --lab-up/--lab-forward (marker_input.h; auto: detected) and
+/// --lab-origin (C3D lab -> model, m), --loads-cutoff (Hz, 0 = unfiltered).
 struct AnalysisArgs {
   std::string model_path, motion_path;
   AnalysisOptions options;

@@ -8,8 +8,6 @@
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/motion/c3d.h>
-#include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <somato/core/motion/c3d.h>
 #include <somato/core/motion/lab_frame.h>
 #include <somato/core/motion/trc.h>
-#include <somato/plugin/system/convert.h>
+#include <somato/plugin/kinematics/marker_ik.h>
 
 #include <algorithm>
 #include <cmath>
@@ -71,27 +71,38 @@ void checkAxis(const std::string& option, const std::string& value) {
 
 }  // namespace
 
+bool LabAxesArgs::upGiven() const { return !isAuto(up); }
+bool LabAxesArgs::forwardGiven() const { return !isAuto(forward); }
+
+LabAxesArgs labAxesFromArgs(const Args& args) {
+  LabAxesArgs a;
+  a.up = args.get("--lab-up", "auto");
+  a.forward = args.get("--lab-forward", "auto");
+  checkAxis("--lab-up", a.up);
+  checkAxis("--lab-forward", a.forward);
+  if (!a.upGiven() && a.forwardGiven())
+    throw UsageError(
+        "--lab-forward needs --lab-up (the up axis decides; forward alone is not "
+        "enough)");
+  if (a.upGiven() && a.forwardGiven()) {
+    try {
+      labRotationFromAxes(a.up, a.forward);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--lab-up/--lab-forward: ") + e.what());
+    }
+  }
+  return a;
+}
+
 MarkerInputOptions markerInputOptionsFromArgs(const Args& args, const std::string& map_option) {
   MarkerInputOptions o;
   o.map_path = args.get(map_option, "");
   if (args.has(map_option) && o.map_path.empty())
     throw UsageError(map_option + " needs a map file");
   o.strip_prefix = args.has("--strip-prefix");
-  o.lab_up = args.get("--lab-up", "auto");
-  o.lab_forward = args.get("--lab-forward", "auto");
-  checkAxis("--lab-up", o.lab_up);
-  checkAxis("--lab-forward", o.lab_forward);
-  if (isAuto(o.lab_up) && !isAuto(o.lab_forward))
-    throw UsageError(
-        "--lab-forward needs --lab-up (the up axis decides; forward alone is not "
-        "enough)");
-  if (!isAuto(o.lab_up) && !isAuto(o.lab_forward)) {
-    try {
-      labRotationFromAxes(o.lab_up, o.lab_forward);
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--lab-up/--lab-forward: ") + e.what());
-    }
-  }
+  const LabAxesArgs lab = labAxesFromArgs(args);
+  o.lab_up = lab.up;
+  o.lab_forward = lab.forward;
   return o;
 }
 
@@ -163,58 +174,20 @@ MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
     t.lab_decision = "lab frame: up = " + labAxisName(labAxis(options.lab_up)) +
                      ", forward = " + labAxisName(labAxis(options.lab_forward)) + " (given)";
   } else {
-    // The model's markers at the default pose against the trial's in up to 10 frames spread
-    // over its first 2 s (a gait cycle: the legs' and arms' swing averages out of the fitted
-    // heading), each frame's points and the model's same markers centred on their own
-    // centroid (so a subject walking through the lab and markers missing in some frames do
-    // not bias the fit).
+    // The model's markers at the default pose against the trial's (detectLabFrameInTrial).
+    const int n = static_cast<int>(mapped.size());
+    std::vector<std::string> names;
+    Eigen::MatrixXd lab(nframes, 3 * n);
+    for (int j = 0; j < n; ++j) {
+      names.push_back(t.model_names[mapped[j]]);
+      lab.middleCols<3>(3 * j) = raw.xyz_m.middleCols<3>(3 * mapped[j]);
+    }
     SimTK::State state = system.makeDefaultState();
     system.system().realize(state, SimTK::Stage::Position);
-    const Topology& topo = system.topology();
-    const int n = static_cast<int>(mapped.size());
-    Eigen::Matrix3Xd model_points(3, n);
-    for (int j = 0; j < n; ++j) {
-      const Marker& mk = model.markers[model.findMarker(t.model_names[mapped[j]])];
-      const SimTK::Vec3 p = system.mobilizedBody(topo.findLink(mk.body))
-                                .findStationLocationInGround(state, toSimTK(mk.position_m));
-      model_points.col(j) << p[0], p[1], p[2];
-    }
-    std::vector<int> candidates;  // frames with >= 3 mapped markers, in the first 2 s
-    for (int f = 0; f < nframes && raw.time_s[f] - raw.time_s[0] <= kDetectionSpan_s; ++f) {
-      int valid = 0;
-      for (int j = 0; j < n; ++j) valid += raw.xyz_m.block<1, 3>(f, 3 * mapped[j]).allFinite();
-      if (valid >= 3) candidates.push_back(f);
-    }
-    std::vector<int> frames;
-    const int nc = static_cast<int>(candidates.size());
-    for (int i = 0; i < std::min(nc, kDetectionFrames); ++i)
-      frames.push_back(
-          candidates[nc <= kDetectionFrames ? i : (i * (nc - 1)) / (kDetectionFrames - 1)]);
-    Eigen::Matrix3Xd model_stack(3, n * frames.size()), lab_stack(3, n * frames.size());
-    int cols = 0;
-    for (int f : frames) {
-      const int start = cols;
-      for (int j = 0; j < n; ++j) {
-        const Eigen::Vector3d p = raw.xyz_m.block<1, 3>(f, 3 * mapped[j]).transpose();
-        if (!p.allFinite()) continue;
-        model_stack.col(cols) = model_points.col(j);
-        lab_stack.col(cols++) = p;
-      }
-      for (Eigen::Matrix3Xd* P : {&model_stack, &lab_stack}) {
-        auto block = P->middleCols(start, cols - start);
-        const Eigen::Vector3d centroid = block.rowwise().mean();
-        block.colwise() -= centroid;
-      }
-    }
-    model_stack.conservativeResize(3, cols);
-    lab_stack.conservativeResize(3, cols);
-    const std::string what =
-        frames.empty() ? path + " (no frame with 3 mapped markers in the first 2 s)"
-                       : path + ": " + std::to_string(n) + " markers, " +
-                             std::to_string(frames.size()) + " frames in " +
-                             std::to_string(frames.front()) + ".." + std::to_string(frames.back());
-    const LabFrameDetection d =
-        detectLabFrame(model_stack, lab_stack, what, isAuto(options.lab_up) ? "" : options.lab_up);
+    const Eigen::Matrix3Xd model_points =
+        MarkerIk(system, names).markerPositions(state).transpose();
+    const LabFrameDetection d = detectLabFrameInTrial(model_points, lab, raw.time_s, path,
+                                                      isAuto(options.lab_up) ? "" : options.lab_up);
     t.R_model_lab = d.R_model_lab;
     t.lab_decision = d.decision;
     if (isAuto(options.lab_up) && d.up != raw.implied_up)

@@ -49,6 +49,16 @@ struct MarkerTrial {
 /// --lab-up, --lab-forward. Throws UsageError for a bad axis name, parallel axes, or
 /// --lab-forward without --lab-up.
 MarkerInputOptions markerInputOptionsFromArgs(const Args& args, const std::string& map_option);
+/// --lab-up and --lab-forward of `args` ("auto" when absent), checked: UsageError for a bad
+/// axis name, parallel axes, or --lab-forward without --lab-up. Shared by ik, model scale and
+/// inverse-dynamics (C3D force plates).
+struct LabAxesArgs {
+  std::string up = "auto", forward = "auto";
+  bool upGiven() const;       ///< up is an axis, not auto
+  bool forwardGiven() const;  ///< forward is an axis, not auto
+};
+LabAxesArgs labAxesFromArgs(const Args& args);
+
 /// The option names (with values) these are read from, to list in Args.
 std::vector<std::string> markerInputOptionNames(const std::string& map_option);
 /// The flag names (without values): --strip-prefix.
@@ -62,9 +72,9 @@ void addMarkerMapMarkers(Model& model, const MarkerInputOptions& options);
 
 /// Reads .trc/.c3d, maps names (the model of `system` must already have the map's created
 /// markers: addMarkerMapMarkers), rotates into the model frame: explicit axes, or detection
-/// (detectLabFrame) comparing the model's markers at its default pose with the mapped markers
-/// in up to 10 frames spread over the trial's first 2 s that show at least 3 of them, each
-/// frame centred on its own centroid (with --lab-up alone: up given, forward detected). Throws
+/// (detectLabFrameInTrial: the model's markers at its default pose against the mapped markers
+/// in up to 10 frames of the trial's first 2 s; with --lab-up alone: up given, forward
+/// detected). Throws
 /// InputError for a bad file or map, when no label maps to a model marker, and when the frame
 /// cannot be detected.
 MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,

@@ -9,12 +9,15 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 namespace somato {
 
 namespace {
 
 constexpr double kDegPerRad = 180.0 / M_PI;
+constexpr int kDetectionFrames = 10;      // frames detectLabFrameInTrial fits at most
+constexpr double kDetectionSpan_s = 2.0;  // ... spread over the trial's first 2 s
 
 // Angle between unit vectors a and b (deg), robust near 0 and 180.
 double angleBetweenDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -169,6 +172,59 @@ LabFrameDetection detectLabFrame(const Eigen::Matrix3Xd& model_points_m,
     d.decision += "; up is uncertain (tilted " + degText(d.tilt_deg) +
                   " deg from the nearest axis): check the trial or give the axes";
   return d;
+}
+
+LabFrameDetection detectLabFrameInTrial(const Eigen::Matrix3Xd& model_points_m,
+                                        const Eigen::MatrixXd& trial_xyz_m,
+                                        const Eigen::VectorXd& time_s, const std::string& source,
+                                        const std::string& fixed_up) {
+  const Eigen::Index n = model_points_m.cols();
+  const Eigen::Index nframes = trial_xyz_m.rows();
+  if (trial_xyz_m.cols() != 3 * n || time_s.size() != nframes)
+    throw std::invalid_argument("detectLabFrameInTrial: sizes of points (" + std::to_string(n) +
+                                "), trial columns (" + std::to_string(trial_xyz_m.cols()) +
+                                ") and times (" + std::to_string(time_s.size()) + ") disagree");
+  std::vector<Eigen::Index> candidates;  // frames with >= 3 markers in the first 2 s
+  for (Eigen::Index f = 0; f < nframes && time_s[f] - time_s[0] <= kDetectionSpan_s; ++f) {
+    int valid = 0;
+    for (Eigen::Index j = 0; j < n; ++j)
+      valid += trial_xyz_m.block<1, 3>(f, 3 * j).allFinite() && model_points_m.col(j).allFinite();
+    if (valid >= 3) candidates.push_back(f);
+  }
+  if (candidates.empty())
+    throw InputError(
+        {{source, 0, "lab frame", "",
+          "cannot detect the lab frame: no frame in the first " +
+              text::shortestNumber(kDetectionSpan_s) + " s shows 3 of the " + std::to_string(n) +
+              " markers; give the lab's up and forward axes explicitly"}});
+  const Eigen::Index nc = static_cast<Eigen::Index>(candidates.size());
+  std::vector<Eigen::Index> frames;
+  for (Eigen::Index i = 0; i < std::min<Eigen::Index>(nc, kDetectionFrames); ++i)
+    frames.push_back(
+        candidates[nc <= kDetectionFrames ? i : (i * (nc - 1)) / (kDetectionFrames - 1)]);
+  Eigen::Matrix3Xd model_stack(3, n * frames.size()), lab_stack(3, n * frames.size());
+  Eigen::Index cols = 0;
+  for (Eigen::Index f : frames) {
+    const Eigen::Index start = cols;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const Eigen::Vector3d p = trial_xyz_m.block<1, 3>(f, 3 * j).transpose();
+      if (!p.allFinite() || !model_points_m.col(j).allFinite()) continue;
+      model_stack.col(cols) = model_points_m.col(j);
+      lab_stack.col(cols++) = p;
+    }
+    for (Eigen::Matrix3Xd* P : {&model_stack, &lab_stack}) {
+      auto block = P->middleCols(start, cols - start);
+      const Eigen::Vector3d centroid = block.rowwise().mean();
+      block.colwise() -= centroid;
+    }
+  }
+  model_stack.conservativeResize(3, cols);
+  lab_stack.conservativeResize(3, cols);
+  return detectLabFrame(model_stack, lab_stack,
+                        source + ": " + std::to_string(n) + " markers, " +
+                            std::to_string(frames.size()) + " frames in " +
+                            std::to_string(frames.front()) + ".." + std::to_string(frames.back()),
+                        fixed_up);
 }
 
 }  // namespace somato

@@ -5,6 +5,9 @@
 #include <somato/core/io/table.h>
 #include <somato/core/model/failure_load.h>
 #include <somato/core/motion/c3d.h>
+#include <somato/core/motion/lab_frame.h>
+#include <somato/core/motion/marker_map.h>
+#include <somato/plugin/kinematics/marker_ik.h>
 #include <somato/plugin/system/convert.h>
 
 #include <algorithm>
@@ -100,6 +103,44 @@ std::vector<LoadTrack> automaticPlateTracks(const ExternalLoadsSpec& spec, const
   return loadTracksFromC3dAssignment(c3d, o, candidates, a);
 }
 
+/// R_ML of a C3D lab detected from its markers (ExternalLoadsSpec::lab_frame "auto" or
+/// "auto,up=A"): labels without subject prefixes that name model markers (first of each).
+Eigen::Matrix3d detectedC3dLab(const std::string& spec, const C3dFile& c3d,
+                               const SomatoSystem& system, AnalysisInput& input) {
+  std::string fixed_up;
+  const std::string rest = spec.substr(4);  // after "auto"
+  if (!rest.empty()) {
+    if (rest.rfind(",up=", 0) != 0)
+      throw std::invalid_argument("lab frame '" + spec + "': expected auto or auto,up=A");
+    fixed_up = rest.substr(4);
+  }
+  const Model& model = system.model();
+  std::vector<std::string> names;
+  std::vector<int> points;
+  for (int k = 0; k < c3d.pointCount(); ++k) {
+    const std::string name = stripSubjectPrefix(c3d.point_labels[k]);
+    if (model.findMarker(name) >= 0 && std::find(names.begin(), names.end(), name) == names.end()) {
+      names.push_back(name);
+      points.push_back(k);
+    }
+  }
+  if (names.empty())
+    throw InputError({{c3d.path, 0, "lab frame", "",
+                       "cannot detect the lab frame: no point label names a marker of model '" +
+                           model.name + "'; give --lab-up and --lab-forward"}});
+  SimTK::State state = system.makeDefaultState();
+  system.system().realize(state, SimTK::Stage::Position);
+  const Eigen::Matrix3Xd model_points = MarkerIk(system, names).markerPositions(state).transpose();
+  Eigen::MatrixXd lab(c3d.frames, 3 * names.size());
+  Eigen::VectorXd time_s(c3d.frames);
+  for (int f = 0; f < c3d.frames; ++f) time_s[f] = f / c3d.point_rate_Hz;
+  for (size_t j = 0; j < names.size(); ++j)
+    lab.middleCols<3>(3 * j) = c3d.points.middleCols<3>(3 * points[j]) * c3d.point_to_m;
+  const LabFrameDetection d = detectLabFrameInTrial(model_points, lab, time_s, c3d.path, fixed_up);
+  input.lab_decision = d.decision;
+  return d.R_model_lab;
+}
+
 /// The tracks of every source of `spec`, bodies renamed by spec.body_map.
 std::vector<LoadTrack> gatherTracks(const ExternalLoadsSpec& spec, const SomatoSystem& system,
                                     const InverseDynamics& id, AnalysisInput& input) {
@@ -128,7 +169,9 @@ std::vector<LoadTrack> gatherTracks(const ExternalLoadsSpec& spec, const SomatoS
     warnings.insert(warnings.end(), c3d.warnings.begin(), c3d.warnings.end());
     C3dLoadOptions o;
     o.plate_bodies = spec.plates.plates;
-    o.R_model_lab = labToModelRotation(spec.lab_frame);
+    o.R_model_lab = spec.lab_frame.rfind("auto", 0) == 0
+                        ? detectedC3dLab(spec.lab_frame, c3d, system, input)
+                        : labToModelRotation(spec.lab_frame);
     o.lab_origin_in_model_m = spec.lab_origin_m;
     for (LoadTrack& tr : spec.plates.automatic
                              ? automaticPlateTracks(spec, c3d, o, system, id, input)

@@ -59,6 +59,19 @@ LabFrameDetection detectLabFrame(const Eigen::Matrix3Xd& model_points_m,
                                  const Eigen::Matrix3Xd& lab_points_m,
                                  const std::string& source = "", const std::string& fixed_up = "");
 
+/// detectLabFrame over a trial. `model_points_m`: 3 x n, the model's markers (default pose,
+/// ground); `trial_xyz_m`: frames x 3n, the same markers per frame in the lab (m, NaN where
+/// missing); `time_s`: the frames' times. Fits up to 10 frames spread over the trial's first
+/// 2 s that show at least 3 of the markers (a gait cycle: the legs' and arms' swing averages
+/// out of the fitted heading), each frame's points and the model's same markers centred on
+/// their own centroid (a subject walking through the lab and markers missing in some frames
+/// do not bias the fit). `source` names the trial; the decision adds the markers and frames
+/// used. Throws as detectLabFrame, and InputError when no frame shows 3 markers.
+LabFrameDetection detectLabFrameInTrial(const Eigen::Matrix3Xd& model_points_m,
+                                        const Eigen::MatrixXd& trial_xyz_m,
+                                        const Eigen::VectorXd& time_s, const std::string& source,
+                                        const std::string& fixed_up = "");
+
 /// The signed name of a unit axis vector ("+x", "-z"); "" if `v` is not one of the six.
 std::string labAxisName(const Eigen::Vector3d& v);
 

@@ -98,7 +98,11 @@ struct ExternalLoadsSpec {
   PlateAssignmentSpec plates;
   /// Renames the loads' bodies (applied-to and expressed-in) onto the model's: from -> to.
   std::vector<std::pair<std::string, std::string>> body_map;
-  std::string lab_frame = "z-up";    ///< C3D lab -> model axes (labToModelRotation)
+  /// C3D lab -> model axes: a labToModelRotation spec ("z-up", "up=+z,forward=-y", 9
+  /// numbers), or "auto" / "auto,up=A": detected from the C3D's markers against the model's
+  /// at its default pose (detectLabFrameInTrial; labels without subject prefixes matched to
+  /// the model's marker names; with up=A only forward is detected).
+  std::string lab_frame = "z-up";
   Vec3 lab_origin_m = Vec3::Zero();  ///< C3D lab origin in model coordinates (m)
   double cutoff_Hz = 0;              ///< low-pass of the loads (Hz); 0 = none
 };
@@ -233,6 +237,8 @@ struct AnalysisInput {
   /// was chosen (for reports).
   double floor_height_m = 0;
   std::string floor_decision;
+  /// With a detected C3D lab frame (ExternalLoadsSpec::lab_frame "auto"): the decision.
+  std::string lab_decision;
 };
 
 /// One frame of motion and loads (analyzeFrame). Sizes are checked.
