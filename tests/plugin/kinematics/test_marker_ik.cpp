@@ -460,10 +460,15 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
   // range, >= 0 at a lower limit, <= 0 at an upper limit (projected gradient ~0). Tolerance
   // 1e-6 F per rad (or m): moving any coordinate by 1 mrad the allowed way lowers F by less than
   // 1e-9 F. The motion (1.3 x the room to the limits) pushes joints against their limits.
+  // Converged as far as it goes (the default cost test may stop with a projected gradient of
+  // a few 1e-6 F: DefaultTolerancesMatchTightSolve bounds what that costs).
   const SomatoSystem& sys = human53();
   const Topology& topo = sys.topology();
   IkOptions opt;
   opt.joints = determinedJoints(sys);
+  opt.cost_tolerance = 0;
+  opt.step_tolerance = 1e-13;
+  opt.max_iterations = 1000;
   MarkerIk ik(sys, modelMarkerNames(sys.model()), opt);
   const Motion motion = makeMotion(sys, opt.joints, 23, 1.3);
   std::mt19937 rng(24);
