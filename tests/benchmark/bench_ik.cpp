@@ -1,4 +1,4 @@
-// Marker inverse kinematics per frame on human53 with its 39 Plug-in-Gait markers, warm-started
+// Marker inverse kinematics per frame on human53 with its 58 markers, warm-started
 // over a smooth synthetic motion (markers from forward kinematics, 1 mm noise): our
 // damped Newton / Levenberg-Marquardt, with and without ranges (target <= 1 ms median), and
 // Simbody's Assembler (the baseline) on the same frames
