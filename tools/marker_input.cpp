@@ -150,8 +150,9 @@ MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
     std::string list;
     for (int k = 0; k < nlabels && k < 12; ++k) list += (k ? ", " : "") + raw.labels[k];
     if (nlabels > 12) list += ", ...";
-    const bool prefixed = !options.strip_prefix && !raw.labels.empty() &&
-                          raw.labels[0].find(':') != std::string::npos;
+    bool prefixed = false;
+    for (const std::string& l : raw.labels)
+      prefixed = prefixed || (!options.strip_prefix && l.find(':') != std::string::npos);
     throw InputError(
         {{path, 0, "markers", "",
           "none of the " + std::to_string(nlabels) + " marker names of the file (" + list +

@@ -271,6 +271,35 @@ TEST(CmdIkMaps, BadOptionsAndMaps) {
   EXPECT_EQ(test::run(base + "--marker-map " + dir + "/bad.tsv", &out), 1);
   EXPECT_NE(out.find(dir + "/bad.tsv:2"), std::string::npos) << out;
   EXPECT_NE(out.find("did you mean 'LASI'"), std::string::npos) << out;
+  // The same map with a byte order mark, CRLF line ends and blanks instead of tabs: the
+  // same poses.
+  ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + r.trc +
+                          " --strip-prefix --marker-map " + r.map_file + " --out " + dir + "/tabs",
+                      &out),
+            0)
+      << out;
+  std::string crlf = "\xEF\xBB\xBF";
+  for (char ch : test::readFile(r.map_file))
+    crlf += ch == '\n'   ? std::string(" \r\n")
+            : ch == '\t' ? std::string("   ")
+                         : std::string(1, ch);
+  std::ofstream(dir + "/crlf.tsv", std::ios::binary) << crlf;
+  ASSERT_EQ(
+      test::run(bin() + " ik --model " + human() + " --markers " + r.trc +
+                    " --strip-prefix --marker-map " + dir + "/crlf.tsv --out " + dir + "/crlf",
+                &out),
+      0)
+      << out;
+  EXPECT_EQ(test::readFile(dir + "/crlf/coordinates.sto"),
+            test::readFile(dir + "/tabs/coordinates.sto"));
+  // A map naming a model marker twice, and an empty map.
+  std::ofstream(dir + "/twice.tsv") << "M_RASI RASI\nM_LASI RASI\n";
+  EXPECT_EQ(test::run(base + "--marker-map " + dir + "/twice.tsv", &out), 1);
+  EXPECT_NE(out.find(dir + "/twice.tsv:2"), std::string::npos) << out;
+  EXPECT_NE(out.find("already mapped from 'M_RASI'"), std::string::npos) << out;
+  std::ofstream(dir + "/empty.tsv") << "# nothing\n";
+  EXPECT_EQ(test::run(base + "--marker-map " + dir + "/empty.tsv", &out), 1);
+  EXPECT_NE(out.find("the map has no entries"), std::string::npos) << out;
   // --lab-up alone: up given, forward detected.
   ASSERT_EQ(test::run(base + "--marker-map " + r.map_file + " --lab-up -x", &out), 0) << out;
   EXPECT_NE(out.find("lab frame: up = -x (given), forward = +z (detected"), std::string::npos)

@@ -264,7 +264,7 @@ TEST(MarkerIk, NoisyRecoveryWithDroppedMarkers) {
   // The fit absorbs part of the noise: the residual is below the noise's RMS (sqrt(3) sigma).
   EXPECT_LT(sum_rms / n, std::sqrt(3.0) * sigma);
   EXPECT_GT(sum_rms / n, 0.2 * sigma);
-  // Mean over frames of the worst of the 19 joints (rad): the forearms' axial rotation, seen
+  // Mean over frames of the worst of the 21 joints (rad): the forearms' axial rotation, seen
   // by one marker each, takes most of the noise.
   EXPECT_LT(sum_joint / n, 0.2);
   std::cout << "noise 1 mm, 2 dropped/frame: mean RMS " << sum_rms / n << " m, mean worst joint "
