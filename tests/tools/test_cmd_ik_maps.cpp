@@ -76,6 +76,41 @@ TEST(CmdIkMaps, OpenSimWalkingTrialThroughTheShippedMap) {
             << " m, max " << *std::max_element(rms.begin(), rms.end()) << " m\n";
   EXPECT_LT(median(rms), 0.05);
 
+  // Against OpenSim's own IK of this trial (its scaled gait2392 model, subject01_walk1_ik.mot,
+  // degrees) over the times both cover (0.5-2.5 s): the sagittal joint angles follow the same
+  // curves; the offsets come from the unscaled model and the first-guess cluster markers.
+  const Table os = readSto(shared + "/opensim/gait2392_pipeline/subject01_walk1_ik.mot");
+  const Table ours = readSto(dir + "/auto/coordinates.sto");
+  struct Pair {
+    const char *opensim, *somato;
+    double min_correlation, max_rms_deg;
+  };
+  for (const Pair& p :
+       {Pair{"knee_angle_r", "knee_r.rz", 0.98, 12}, Pair{"knee_angle_l", "knee_l.rz", 0.98, 12},
+        Pair{"hip_flexion_r", "hip_r.rz", 0.98, 5}, Pair{"hip_flexion_l", "hip_l.rz", 0.98, 5},
+        Pair{"ankle_angle_r", "ankle_r.rz", 0.9, 6}, Pair{"ankle_angle_l", "ankle_l.rz", 0.9, 6}}) {
+    const Eigen::VectorXd a = column(os, p.opensim), b = column(ours, p.somato);
+    std::vector<double> x, y;
+    for (int i = 0; i < os.rows(); ++i) {
+      const double t = os.time_s[i];
+      if (t > ours.time_s[ours.rows() - 1]) break;
+      int k = 0;  // linear interpolation of ours (60 Hz) at OpenSim's time
+      while (ours.time_s[k + 1] < t) ++k;
+      const double w = (t - ours.time_s[k]) / (ours.time_s[k + 1] - ours.time_s[k]);
+      x.push_back(a[i]);
+      y.push_back(((1 - w) * b[k] + w * b[k + 1]) * 180 / M_PI);
+    }
+    ASSERT_GT(x.size(), 100u);
+    const Eigen::Map<const Eigen::VectorXd> X(x.data(), x.size()), Y(y.data(), y.size());
+    const Eigen::VectorXd xc = X.array() - X.mean(), yc = Y.array() - Y.mean();
+    const double correlation = xc.dot(yc) / (xc.norm() * yc.norm());
+    const double rms_deg = std::sqrt((X - Y).squaredNorm() / x.size());
+    std::cout << p.opensim << " vs " << p.somato << ": correlation " << correlation
+              << ", RMS difference " << rms_deg << " deg over " << x.size() << " frames\n";
+    EXPECT_GT(correlation, p.min_correlation) << p.opensim;
+    EXPECT_LT(rms_deg, p.max_rms_deg) << p.opensim;
+  }
+
   // Explicit axes equal to the detected ones: the same poses, bit for bit.
   ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + trc + " --marker-map " +
                           map("opensim_gait.map.tsv") + " --lab-up y --lab-forward +x --out " +
