@@ -157,7 +157,8 @@ MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
         {{path, 0, "markers", "",
           "none of the " + std::to_string(nlabels) + " marker names of the file (" + list +
               ") is a marker of model '" + model.name + "'" +
-              (options.map_path.empty() ? " (no marker map given: --marker-map MAP)" : "") +
+              (options.map_path.empty() ? " (no marker map given; shipped maps: models/markers/)"
+                                        : "") +
               (prefixed ? " (subject prefixes: --strip-prefix)" : "")}});
   }
 

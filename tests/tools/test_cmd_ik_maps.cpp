@@ -51,7 +51,7 @@ TEST(CmdIkMaps, OpenSimWalkingTrialThroughTheShippedMap) {
                 &out),
       1);
   EXPECT_NE(out.find("none of the 41 marker names"), std::string::npos) << out;
-  EXPECT_NE(out.find("--marker-map MAP"), std::string::npos) << out;
+  EXPECT_NE(out.find("no marker map given"), std::string::npos) << out;
 
   ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + trc + " --marker-map " +
                           map("opensim_gait.map.tsv") + " --out " + dir + "/auto",
