@@ -1,6 +1,6 @@
 // somato ik --model M.xml --markers trial.trc|trial.c3d [--weights W.tsv] [--weight N=w,...]
 //           [--solver gn|assembler] [--joints auto|all|J1,J2,...] [--regularization L]
-//           --out DIR [--digits N]
+//           --out DIR [--digits N] [--strict]
 #include "cli.h"
 
 #include <somato/core/io/pose_table.h>
@@ -8,9 +8,11 @@
 #include <somato/core/model/model_xml.h>
 #include <somato/core/motion/c3d.h>
 #include <somato/core/motion/trc.h>
+#include <somato/plugin/kinematics/ik_quality.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -86,13 +88,49 @@ MarkerData readMarkers(const std::string& path) {
   return d;
 }
 
+/// DIR/marker_errors.sto: per frame, one column per fitted marker, |p - o| (m), -1 where
+/// the marker was not used (missing, failed frame).
+void writeMarkerErrors(const MarkerIk& ik, const std::vector<IkFrameResult>& results,
+                       const Eigen::VectorXd& time_s, const std::string& path, int digits) {
+  const std::vector<std::string> fitted = ik.fittedMarkerNames();
+  std::vector<std::string> columns;
+  std::vector<int> rows;
+  for (size_t i = 0; i < fitted.size(); ++i)
+    if (!fitted[i].empty()) {
+      columns.push_back(fitted[i]);
+      rows.push_back(static_cast<int>(i));
+    }
+  Eigen::MatrixXd e(results.size(), columns.size());
+  for (size_t f = 0; f < results.size(); ++f)
+    for (size_t c = 0; c < rows.size(); ++c) {
+      const Eigen::VectorXd& v = results[f].marker_errors_m;
+      const double x = rows[c] < v.size() ? v[rows[c]] : std::nan("");
+      e(f, c) = std::isfinite(x) ? x : -1;
+    }
+  writeSto(makeTable("inverse kinematics error per marker (m, -1 where missing)", columns, time_s,
+                     e),
+           path, digits);
+}
+
+/// "marker RMS median 1.2 cm, max 2.3 cm; max marker error 3.9 cm (R.Toe.Tip, frame 88)".
+std::string qualitySummary(const IkQuality& q) {
+  if (q.solved == 0 || !std::isfinite(q.median_rms_m)) return "no solved frame";
+  char buf[160];
+  std::snprintf(buf, sizeof buf,
+                "marker RMS median %.1f cm, max %.1f cm; max marker error %.1f cm (", 100 * q.median_rms_m,
+                100 * q.max_rms_m, 100 * q.max_error_m);
+  return buf + q.max_error_marker + ", frame " + std::to_string(q.max_error_frame) + ")" +
+         (q.acceptable() ? "; quality acceptable"
+                         : "; " + std::to_string(q.warnings.size()) + " quality warning(s)");
+}
+
 }  // namespace
 
 int runIk(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"--model", "--markers", "--weights", "--weight", "--solver", "--joints",
              "--regularization", "--out", "--digits"},
-            {"--help"});
+            {"--help", "--strict"});
   if (args.has("--help")) {
     std::cout
         << "usage: somato ik --model M.xml --markers trial.trc|trial.c3d --out DIR\n"
@@ -108,7 +146,12 @@ int runIk(int argc, char** argv) {
            "  input of 'somato inverse-dynamics --motion'; failed frames left out) and\n"
            "  DIR/ik_errors.sto (every frame: RMS\n"
            "  and max marker error (m, -1 if none), markers used, iterations, status: 0 ok,\n"
-           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no markers).\n";
+           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no usable\n"
+           "  data), DIR/marker_errors.sto (per frame and marker |model - observed|, m; -1 where\n"
+           "  missing) and DIR/ik_quality.txt (trial report; its warnings also go to stderr).\n"
+           "  A marker exactly at (0,0,0) counts as missing when others are not. Exit status:\n"
+           "  0, 1 if every frame failed, 3 with --strict if the report has a warning (after\n"
+           "  writing every output).\n";
     return 0;
   }
   if (!args.positional().empty())
@@ -167,6 +210,8 @@ int runIk(int argc, char** argv) {
   Eigen::MatrixX3d obs(nobs, 3);
   int bad = 0, warned = 0;
   std::vector<char> frame_failed(nframes, 0);
+  std::vector<IkFrameResult> results;
+  results.reserve(nframes);
   for (int f = 0; f < nframes; ++f) {
     for (int k = 0; k < nobs; ++k) obs.row(k) = data.xyz_m.block<1, 3>(f, 3 * k);
     const IkFrameResult r = ik.solveFrame(obs, state);
@@ -184,6 +229,7 @@ int runIk(int argc, char** argv) {
                 << ": frame " << f << " (time " << data.time_s[f] << " s): " << r.status.str()
                 << "\n";
     }
+    results.push_back(r);
   }
   // Failed frames (no markers, solver failure) are left out of coordinates.sto, which
   // must hold finite numbers; ik_errors.sto lists every frame with its status.
@@ -203,11 +249,28 @@ int runIk(int argc, char** argv) {
                      {"rms_error_m", "max_error_m", "markers_used", "iterations", "status"},
                      data.time_s, errors),
            out + "/ik_errors.sto", digits);
+  writeMarkerErrors(ik, results, data.time_s, out + "/marker_errors.sto", digits);
+
+  IkQualityOptions quality_options;
+  const IkQuality quality = assessIkQuality(ik, results, data.time_s, quality_options);
+  std::ofstream(out + "/ik_quality.txt")
+      << formatIkQuality(quality, "somato ik quality report: " + marker_path + " on " + model_path +
+                                      " (" + toString(opt.solver) + ", " +
+                                      std::to_string(ik.solvedDofCount()) + " DOF)");
+  for (const IkQualityWarning& w : quality.warnings)
+    std::cerr << "somato ik: quality warning: " << w.message << "\n";
   std::cout << "ik (" << toString(opt.solver) << ", " << ik.solvedJoints().size() << " joints, "
             << ik.solvedDofCount() << " DOF): " << nframes << " frames, " << warned
-            << " with warnings, " << bad << " failed; marker units '" << data.units
-            << "' -> m; wrote " << out << "/coordinates.sto, ik_errors.sto\n";
-  return bad == nframes && nframes > 0 ? 1 : 0;
+            << " with warnings, " << bad << " failed; " << qualitySummary(quality)
+            << "; marker units '" << data.units << "' -> m; wrote " << out
+            << "/coordinates.sto, ik_errors.sto, marker_errors.sto, ik_quality.txt\n";
+  if (bad == nframes && nframes > 0) return 1;
+  if (args.has("--strict") && !quality.acceptable()) {
+    std::cerr << "somato ik: --strict: " << quality.warnings.size()
+              << " quality warning(s), exit status 3 (see " << out << "/ik_quality.txt)\n";
+    return 3;
+  }
+  return 0;
 }
 
 }  // namespace somato::cli

@@ -1,6 +1,8 @@
 // Tests of tools/cmd_ik.cpp: `somato ik` on a synthetic TRC of human53 (markers from forward
 // kinematics of a known pose sequence, in mm); coordinates.sto recovers the poses and loads as
-// a pose table; ik_errors.sto; unknown names, NaN-only frames, truncated files, bad options.
+// a pose table; ik_errors.sto; unknown names, NaN-only frames, truncated files, bad options;
+// the quality report: all markers at the origin fail with the reason, a displaced marker is
+// named and --strict exits 3, marker_errors.sto equals a recomputation from coordinates.sto.
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 #include <somato/core/model/model_xml.h>
@@ -21,8 +23,9 @@ std::string bin() { return test::somatoBinary(); }
 std::string human() { return test::modelPath("human53.xml"); }
 
 // A TRC (mm) of human53's markers over 12 frames where the knees, hips and pelvis move;
-// frame 5 has every marker missing; an extra marker "EXTRA" the model does not have.
-TrcFile makeTrc(const SomatoSystem& sys, std::vector<Eigen::VectorXd>& truth) {
+// frame 5 has every marker missing (unless !gap); an extra marker "EXTRA" the model does not
+// have.
+TrcFile makeTrc(const SomatoSystem& sys, std::vector<Eigen::VectorXd>& truth, bool gap = true) {
   const Topology& topo = sys.topology();
   std::vector<std::string> names;
   for (const Marker& m : sys.model().markers) names.push_back(m.name);
@@ -54,7 +57,7 @@ TrcFile makeTrc(const SomatoSystem& sys, std::vector<Eigen::VectorXd>& truth) {
     trc.frame_numbers[f] = f + 1;
     trc.time_s[f] = t;
     for (size_t k = 0; k < names.size(); ++k)
-      trc.positions.block<1, 3>(f, 3 * k) = (f == 5 || k + 1 == names.size())
+      trc.positions.block<1, 3>(f, 3 * k) = ((gap && f == 5) || k + 1 == names.size())
                                                 ? Eigen::RowVector3d::Constant(std::nan(""))
                                                 : Eigen::RowVector3d(1000 * p.row(k));
   }
@@ -156,6 +159,108 @@ TEST(CmdIk, BadInputs) {
                       &out),
             1);
   EXPECT_NE(out.find("expected .trc or .c3d"), std::string::npos) << out;
+}
+
+TEST(CmdIk, AllMarkersAtOriginFailWithTheReason) {
+  // Every marker of every frame at (0,0,0) (what some exporters write for an empty trial):
+  // every frame fails, exit status 1, the reason on stderr and in ik_quality.txt.
+  SomatoSystem sys(loadModel(human()));
+  std::vector<Eigen::VectorXd> truth;
+  TrcFile trc = makeTrc(sys, truth, false);
+  trc.positions.setZero();
+  const std::string dir = test::tempDir("cmd_ik_origin");
+  writeTrc(trc, dir + "/zero.trc");
+  std::string out;
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/zero.trc --out " +
+                          dir + "/ik",
+                      &out),
+            1);
+  EXPECT_NE(out.find("frame 0 (time 0 s): no-data: all 39 markers within 0.0 mm of (0, 0, 0) m: "
+                     "no usable data"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("12 frames, 0 with warnings, 12 failed; no solved frame"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("quality warning: 12 of 12 frames failed, their markers all at one point"),
+            std::string::npos)
+      << out;
+  const Table e = readSto(dir + "/ik/ik_errors.sto");
+  ASSERT_EQ(e.rows(), 12);
+  for (int f = 0; f < 12; ++f) EXPECT_EQ(e.data(f, 4), static_cast<int>(StatusCode::NoData));
+  const std::string report = test::readFile(dir + "/ik/ik_quality.txt");
+  EXPECT_NE(report.find("[degenerate-frames] 12 of 12 frames failed"), std::string::npos)
+      << report;
+  EXPECT_NE(report.find("verdict: NOT acceptable"), std::string::npos) << report;
+}
+
+TEST(CmdIk, DisplacedMarkerIsNamedAndStrictFails) {
+  SomatoSystem sys(loadModel(human()));
+  std::vector<Eigen::VectorXd> truth;
+  TrcFile trc = makeTrc(sys, truth, false);
+  const std::string dir = test::tempDir("cmd_ik_strict");
+  writeTrc(trc, dir + "/clean.trc");
+  std::string out;
+  // Clean trial: acceptable, --strict exits 0.
+  ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                          "/clean.trc --strict --out " + dir + "/clean",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("quality acceptable"), std::string::npos) << out;
+  EXPECT_NE(test::readFile(dir + "/clean/ik_quality.txt").find("verdict: acceptable"),
+            std::string::npos);
+  // RKNE 10 cm off (x, in mm) in every frame.
+  int rkne = -1;
+  for (size_t k = 0; k < trc.marker_names.size(); ++k)
+    if (trc.marker_names[k] == "RKNE") rkne = static_cast<int>(k);
+  ASSERT_GE(rkne, 0);
+  trc.positions.col(3 * rkne) += Eigen::VectorXd::Constant(trc.positions.rows(), 100.0);
+  writeTrc(trc, dir + "/off.trc");
+  ASSERT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/off.trc --out " +
+                          dir + "/off",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("quality warning: marker RKNE: error up to"), std::string::npos) << out;
+  EXPECT_NE(out.find("above its expected 4.0 cm in 12 of 12 frames"), std::string::npos) << out;
+  EXPECT_NE(out.find("max marker error"), std::string::npos) << out;
+  EXPECT_NE(out.find("(RKNE, frame "), std::string::npos) << out;
+  const int rc = test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                               "/off.trc --strict --out " + dir + "/strict",
+                           &out);
+  EXPECT_EQ(rc, 3) << out;
+  EXPECT_NE(out.find("--strict: 1 quality warning(s), exit status 3"), std::string::npos) << out;
+  // Every output was written before the exit.
+  for (const char* f : {"coordinates.sto", "ik_errors.sto", "marker_errors.sto", "ik_quality.txt"})
+    EXPECT_FALSE(test::readFile(dir + "/strict/" + f).empty()) << f;
+
+  // marker_errors.sto: per frame and marker |p - o| from the poses in coordinates.sto (the
+  // EXTRA column is not there: not in the model).
+  const Table me = readSto(dir + "/off/marker_errors.sto");
+  const Table q = readSto(dir + "/off/coordinates.sto");
+  const Eigen::MatrixXd c =
+      poseCoordinatesFromTable(q, sys.model(), sys.topology(), "coordinates.sto");
+  ASSERT_EQ(me.rows(), 12);
+  ASSERT_EQ(me.labels.size(), 39u);
+  std::vector<std::string> names(trc.marker_names.begin(), trc.marker_names.end() - 1);
+  MarkerIk ik(sys, names);
+  double worst = 0, rkne_min = 1;
+  const std::string report = test::readFile(dir + "/off/ik_quality.txt");
+  for (int f = 0; f < 12; ++f) {
+    SimTK::State s = sys.makeDefaultState();
+    sys.setCoordinates(s, c.row(f).transpose());
+    sys.system().realize(s, SimTK::Stage::Position);
+    const Eigen::MatrixX3d p = ik.markerPositions(s);
+    for (int k = 0; k < 39; ++k) {
+      ASSERT_EQ(me.labels[k], names[k]);
+      const double e = (p.row(k) - 1e-3 * trc.positions.block<1, 3>(f, 3 * k)).norm();
+      worst = std::max(worst, std::abs(me.data(f, k) - e));
+      if (k == rkne) rkne_min = std::min(rkne_min, me.data(f, k));
+    }
+  }
+  EXPECT_LT(worst, 1e-9);  // 17 digits in the .sto files; the TRC in mm
+  EXPECT_GT(rkne_min, 0.04);
+  EXPECT_NE(report.find("[marker-error] marker RKNE"), std::string::npos) << report;
 }
 
 }  // namespace cmd_ik_test

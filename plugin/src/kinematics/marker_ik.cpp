@@ -310,6 +310,19 @@ struct MarkerIk::Impl {
     return count;
   }
 
+  /// Pose coordinates (indices into Topology::coordinate_names) of c-space variables of P on
+  /// a range limit, appended to `out`.
+  void limitedCoordinates(const std::vector<JointPose>& P, std::vector<int>& out) const {
+    for (size_t k = 0; k < joints.size(); ++k) {
+      const FreeJoint& j = joints[k];
+      if (!j.cspace) continue;
+      for (int a = 0; a < j.ndof; ++a) {
+        const double x = variable(j, P[k], a);
+        if (x <= j.lo[a] || x >= j.hi[a]) out.push_back(j.coord + a);
+      }
+    }
+  }
+
   /// Reads the per-frame constants of the own forward kinematics from a realized state.
   void readFrameConstants(const SimTK::State& s) {
     for (int l : fk_links) {
@@ -681,6 +694,7 @@ struct MarkerIk::Impl {
     mbs.realize(state, SimTK::Stage::Position);
     res.cost = markerCost(state, o) + regularizationCost(cur, lambda);
     res.ranges_active = bounded ? activeLimits(cur) : 0;
+    if (res.ranges_active > 0) limitedCoordinates(cur, res.limited_coordinates);
     res.status.code = st;
     if (st == StatusCode::IterationLimit)
       res.status.message = "no convergence in " + std::to_string(opt.max_iterations) +
@@ -839,6 +853,7 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
   // Observations.
   std::vector<char> seen(model.markers.size(), 0);
   int matched = 0;
+  observed_ = observed_names;
   for (const std::string& name : observed_names) {
     Impl::Obs o;
     o.marker = model.findMarker(name);
@@ -1003,6 +1018,13 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
 
 MarkerIk::~MarkerIk() = default;
 
+std::vector<std::string> MarkerIk::fittedMarkerNames() const {
+  std::vector<std::string> names;
+  for (const Impl::Obs& o : impl_->obs)
+    names.push_back(o.marker >= 0 && o.weight > 0 ? system_.model().markers[o.marker].name : "");
+  return names;
+}
+
 Eigen::MatrixX3d MarkerIk::markerPositions(const SimTK::State& state) const {
   Eigen::MatrixX3d P(impl_->obs.size(), 3);
   for (size_t i = 0; i < impl_->obs.size(); ++i) {
@@ -1088,15 +1110,27 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
   IkFrameResult res;
   const SimTK::MultibodySystem& mbs = system_.system();
   mbs.realize(state, SimTK::Stage::Position);
-  double wsum = 0;
+  res.marker_errors_m = Eigen::VectorXd::Constant(I.obs.size(), kNaN);
+  // Usable markers; a marker exactly at the origin is missing when others are elsewhere.
+  int at_origin = 0, elsewhere = 0;
   for (size_t i = 0; i < I.obs.size(); ++i) {
     const Impl::Obs& m = I.obs[i];
     I.used[i] = m.marker >= 0 && m.weight > 0 && o.row(i).allFinite();
+    if (I.used[i]) (o.row(i).isZero(0) ? at_origin : elsewhere)++;
+  }
+  if (at_origin > 0 && elsewhere > 0) {
+    res.markers_at_origin = at_origin;
+    for (size_t i = 0; i < I.obs.size(); ++i)
+      if (I.used[i] && o.row(i).isZero(0)) I.used[i] = 0;
+  }
+  double wsum = 0;
+  Vec3 centre = Vec3::Zero();
+  for (size_t i = 0; i < I.obs.size(); ++i)
     if (I.used[i]) {
       ++res.markers_used;
-      wsum += m.weight;
+      wsum += I.obs[i].weight;
+      centre += o.row(i).transpose();
     }
-  }
   auto finishStats = [&](const SimTK::State& s) {
     double ss = 0, mx = 0;
     for (size_t i = 0; i < I.obs.size(); ++i) {
@@ -1104,18 +1138,40 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
       const Vec3 p =
           toEigen(system_.mobilizedBody(I.obs[i].link).getBodyTransform(s) * toSimTK(I.obs[i].p_L));
       const double e = (p - o.row(i).transpose()).norm();
+      res.marker_errors_m[i] = e;
       ss += e * e;
       mx = std::max(mx, e);
     }
     res.rms_error_m = res.markers_used ? std::sqrt(ss / res.markers_used) : kNaN;
     res.max_error_m = res.markers_used ? mx : kNaN;
   };
-  if (res.markers_used == 0) {
+  auto noData = [&](std::string message) {
     res.status.code = StatusCode::NoData;
     res.rms_error_m = res.max_error_m = kNaN;
-    res.status.message =
-        "no usable marker in this frame (all missing/NaN or weight 0): pose not solved";
+    res.status.message = std::move(message);
     return res;
+  };
+  if (res.markers_used == 0)
+    return noData("no usable marker in this frame (all missing/NaN or weight 0): pose not solved");
+  const int needed = std::max(1, std::min(options_.min_markers, (I.n + 2) / 3));
+  if (res.markers_used < needed)
+    return noData("only " + std::to_string(res.markers_used) + " usable marker" +
+                  (res.markers_used == 1 ? "" : "s") + " (at least " + std::to_string(needed) +
+                  " needed for the " + std::to_string(I.n) + " solved DOF): pose not solved");
+  if (res.markers_used > 1) {
+    centre /= res.markers_used;
+    double spread = 0;
+    for (size_t i = 0; i < I.obs.size(); ++i)
+      if (I.used[i]) spread = std::max(spread, (o.row(i).transpose() - centre).norm());
+    if (spread < options_.min_marker_spread_m) {
+      res.degenerate = true;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "all %d markers within %.1f mm of (%.4g, %.4g, %.4g) m",
+                    res.markers_used, 1e3 * spread, centre[0] + 0.0, centre[1] + 0.0,
+                    centre[2] + 0.0);
+      return noData(std::string(buf) +
+                    ": no usable data (degenerate frame, nothing fitted; pose not solved)");
+    }
   }
   const double lambda = options_.regularization;
 

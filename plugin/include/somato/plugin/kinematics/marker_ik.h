@@ -6,7 +6,9 @@
 //
 // Problem, per frame: over the pose of the *solved joints* (IkOptions::joints),
 //     minimise  F = sum_i w_i |p_GM_i(q) - o_i|^2  +  lambda sum_j |c_j(q) - c_ref_j|^2
-// i over the markers observed in the frame (NaN observations and weight 0 are dropped), w_i
+// i over the markers observed in the frame (NaN observations and weight 0 are dropped, and so
+// are observations exactly at (0,0,0) while other markers of the frame are elsewhere: a common
+// "missing" encoding in C3D files), w_i
 // the marker's weight, c_j the pose coordinates of solved joint j (rotation vector r_FM in
 // rad, position p_FM in m, pin angle in rad; Topology::coordinate_names) and c_ref the
 // reference pose (the model's default pose); the regularisation lambda (m^2 per rad^2 or per
@@ -64,6 +66,12 @@ struct IkOptions {
   double assembler_accuracy = 1e-12;  ///< Simbody Assembler::setAccuracy
   /// Per-marker weights replacing the model's (Marker::weight), by marker name.
   std::map<std::string, double> weights;
+  /// A frame whose usable markers all lie within this distance of their centroid (m) is
+  /// degenerate (e.g. every marker written as (0,0,0)): it fails with NoData, nothing fitted.
+  double min_marker_spread_m = 0.01;
+  /// A frame needs at least min(min_markers, ceil(solvedDofCount() / 3)) usable markers (3:
+  /// what places a free rigid body); fewer: NoData, nothing fitted.
+  int min_markers = 3;
 };
 
 /// Outcome of one frame: IkFrameResult::status, a Status whose code is one of
@@ -71,7 +79,10 @@ struct IkOptions {
 ///   Underdetermined solved, but the markers present do not determine every solved DOF (those
 ///                   stay at the warm start); a warning, the message names the missing markers
 ///   IterationLimit  iteration limit reached (pose = last iterate)
-///   NoData          no usable marker in the frame: pose unchanged; the frame failed
+///   NoData          no usable data in the frame: no marker, fewer than IkOptions::min_markers,
+///                   or all within IkOptions::min_marker_spread_m of one point (degenerate:
+///                   the message says "all 27 markers within 0.0 mm of (0, 0, 0) m"); pose
+///                   unchanged; the frame failed
 ///   NumericalFailure the solver threw (the message says how); the frame failed
 /// The integer written to the status column of `somato ik`'s ik_errors.sto is the StatusCode's
 /// value (somato/core/model/status.h): 0, 8, 2, 9 and 4.
@@ -88,6 +99,19 @@ struct IkFrameResult {
   double max_error_m = 0;  ///< max over used markers of |p - o| (m)
   double cost = 0;         ///< F at the solution (m^2, weighted)
   int ranges_active = 0;   ///< GaussNewton: coordinates on a range limit at the solution
+  /// The coordinates on a range limit (indices into Topology::coordinate_names; size
+  /// ranges_active; empty unless GaussNewton respects ranges).
+  std::vector<int> limited_coordinates;
+  /// |p_i - o_i| per observation row (m), in the order of the observed names; NaN for a
+  /// marker not used in this frame (missing, at the origin, weight 0, name unknown) and for
+  /// every marker of a failed frame.
+  Eigen::VectorXd marker_errors_m;
+  /// Observations exactly at (0,0,0) treated as missing (a common "missing" encoding of C3D
+  /// and TRC exporters) because other markers of the frame are elsewhere.
+  int markers_at_origin = 0;
+  /// NoData because the usable markers all lie within IkOptions::min_marker_spread_m of one
+  /// point.
+  bool degenerate = false;
 };
 
 /// Inverse kinematics for one model and one marker file layout (scratch inside: one per
@@ -110,12 +134,18 @@ class MarkerIk {
   MarkerIk(const MarkerIk&) = delete;
   MarkerIk& operator=(const MarkerIk&) = delete;
 
+  /// The observed names as given (the rows of observations and of marker_errors_m).
+  const std::vector<std::string>& observedNames() const { return observed_; }
+  /// Per observed row: the model marker it is fitted to, or "" when it never takes part
+  /// (name unknown to the model, weight 0).
+  std::vector<std::string> fittedMarkerNames() const;
   const std::vector<std::string>& unknownNames() const { return unknown_; }
   /// Model markers that the file does not have.
   const std::vector<std::string>& unobservedMarkers() const { return unobserved_; }
   const std::vector<std::string>& solvedJoints() const { return joint_names_; }
   int solvedDofCount() const { return nfree_; }
   const IkOptions& options() const { return options_; }
+  const SomatoSystem& system() const { return system_; }
 
   /// Solves one frame. `observations_m`: n_observed x 3 positions in G (m), rows in the
   /// order of `observed_names`, NaN where missing. `state`: the initial guess on entry (the
@@ -151,7 +181,7 @@ class MarkerIk {
   struct Impl;
   const SomatoSystem& system_;
   IkOptions options_;
-  std::vector<std::string> unknown_, unobserved_, joint_names_;
+  std::vector<std::string> observed_, unknown_, unobserved_, joint_names_;
   int nfree_ = 0;
   std::unique_ptr<Impl> impl_;
 };
