@@ -1,8 +1,14 @@
-// Marker inverse kinematics per frame on human53 with its 39 Plug-in-Gait markers, warm-started
-// over a smooth synthetic motion (markers from forward kinematics, 1 mm noise): our
-// damped Newton / Levenberg-Marquardt, with and without ranges (target <= 1 ms median), and
-// Simbody's Assembler (the baseline) on the same frames
-// in the same run, for the determined joint set (default of `somato ik`).
+// Marker inverse kinematics per frame on human53, warm-started over a smooth synthetic motion
+// (markers from forward kinematics, 1 mm noise): our damped Newton / Levenberg-Marquardt, with
+// and without ranges (target <= 1 ms median), and Simbody's Assembler (the baseline) on the
+// same frames in the same run. Cases:
+//   (none)     the 39 Plug-in-Gait markers, the determined joint set (default of `somato ik`)
+//   FullBody   56 markers (the 39 plus 17 cluster-like markers on thighs, shanks, feet, upper
+//              arms, forearms and the back), the joints those markers determine
+//   AllJoints  the same 56 markers, every joint with a marker beyond it (`--joints all`),
+//              regularisation 1e-4
+// The Assembler benchmarks of a case also report `speedup_vs_gn` = their median / the median of
+// GN with ranges of the same case (run first, same process).
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
@@ -11,17 +17,46 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <map>
 #include <random>
 
 namespace {
 
+somato::Model human53(bool extra_markers) {
+  somato::Model m = somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml");
+  if (!extra_markers) return m;
+  struct Extra {
+    const char* name;
+    const char* body;
+    double x, y, z;  // right side (z > 0 is right); the left one mirrored
+  };
+  static const Extra kExtra[] = {
+      {"THI2", "femur", 0.03, -0.30, 0.065}, {"THI3", "femur", -0.03, -0.14, 0.065},
+      {"SHN2", "tibia", 0.03, -0.30, 0.05},  {"SHN3", "tibia", -0.03, -0.12, 0.05},
+      {"5MT", "foot", 0.10, -0.03, 0.045},   {"1MT", "foot", 0.11, -0.03, -0.03},
+      {"UPA2", "humerus", 0.02, -0.20, 0.04}, {"FRM2", "ulna", 0.0, -0.15, -0.02}};
+  for (const char side : {'R', 'L'})
+    for (const Extra& e : kExtra) {
+      somato::Marker k;
+      k.name = std::string(1, side) + e.name;
+      k.body = std::string(e.body) + (side == 'R' ? "_r" : "_l");
+      k.position_m = somato::Vec3(e.x, e.y, side == 'R' ? e.z : -e.z);
+      m.markers.push_back(k);
+    }
+  somato::Marker back;
+  back.name = "LBAK";
+  back.body = "chest";
+  back.position_m = somato::Vec3(-0.13, 0.05, -0.08);
+  m.markers.push_back(back);
+  return m;
+}
+
 struct Data {
-  somato::SomatoSystem sys{
-      somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml")};
+  somato::SomatoSystem sys;
   std::vector<std::string> names, joints;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<Eigen::VectorXd> truth;
-  Data() {
+  explicit Data(bool extra_markers) : sys(human53(extra_markers)) {
     for (const somato::Marker& m : sys.model().markers) names.push_back(m.name);
     joints = somato::determinedJoints(sys);
     somato::MarkerIk ik(sys, names);
@@ -53,16 +88,28 @@ struct Data {
   }
 };
 
-Data& data() {
-  static Data d;
-  return d;
+Data& data(bool extra_markers) {
+  static Data pig(false), full(true);
+  return extra_markers ? full : pig;
 }
 
-void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
-  Data& d = data();
+enum class Case { PlugInGait, FullBody, AllJoints };
+
+/// Median per-frame CPU time (us) of GN with ranges per case, for the Assembler's ratio.
+std::map<Case, double>& gnMedian() {
+  static std::map<Case, double> m;
+  return m;
+}
+
+void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true,
+         Case which = Case::PlugInGait) {
+  Data& d = data(which != Case::PlugInGait);
   somato::IkOptions opt;
   opt.solver = solver;
-  opt.joints = d.joints;
+  if (which == Case::AllJoints)
+    opt.regularization = 1e-4;  // every marked joint (joints empty)
+  else
+    opt.joints = d.joints;
   opt.respect_ranges = ranges;
   somato::MarkerIk ik(d.sys, d.names, opt);
   SimTK::State s = d.sys.makeDefaultState();
@@ -95,16 +142,38 @@ void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
   bs.counters["iterations"] = iters / std::max(1L, n);
   bs.counters["rms_mm"] = 1000 * rms / std::max(1L, n);
   bs.counters["dof"] = ik.solvedDofCount();
+  bs.counters["markers"] = static_cast<double>(d.names.size());
   std::nth_element(cpu_us.begin(), cpu_us.begin() + cpu_us.size() / 2, cpu_us.end());
-  bs.counters["median_frame_cpu_us"] = cpu_us.empty() ? 0 : cpu_us[cpu_us.size() / 2];
+  const double median = cpu_us.empty() ? 0 : cpu_us[cpu_us.size() / 2];
+  bs.counters["median_frame_cpu_us"] = median;
+  if (solver == somato::IkSolver::GaussNewton && ranges) gnMedian()[which] = median;
+  if (solver == somato::IkSolver::Assembler && gnMedian().count(which) && gnMedian()[which] > 0)
+    bs.counters["speedup_vs_gn"] = median / gnMedian()[which];
 }
 
-void BM_IkGaussNewton(benchmark::State& s) { run(s, somato::IkSolver::GaussNewton); }
-void BM_IkGaussNewtonNoRanges(benchmark::State& s) { run(s, somato::IkSolver::GaussNewton, false); }
-void BM_IkAssembler(benchmark::State& s) { run(s, somato::IkSolver::Assembler); }
+using somato::IkSolver;
+void BM_IkGaussNewton(benchmark::State& s) { run(s, IkSolver::GaussNewton); }
+void BM_IkGaussNewtonNoRanges(benchmark::State& s) { run(s, IkSolver::GaussNewton, false); }
+void BM_IkAssembler(benchmark::State& s) { run(s, IkSolver::Assembler); }
+void BM_IkFullBodyGaussNewton(benchmark::State& s) {
+  run(s, IkSolver::GaussNewton, true, Case::FullBody);
+}
+void BM_IkFullBodyAssembler(benchmark::State& s) {
+  run(s, IkSolver::Assembler, true, Case::FullBody);
+}
+void BM_IkAllJointsGaussNewton(benchmark::State& s) {
+  run(s, IkSolver::GaussNewton, true, Case::AllJoints);
+}
+void BM_IkAllJointsAssembler(benchmark::State& s) {
+  run(s, IkSolver::Assembler, true, Case::AllJoints);
+}
 BENCHMARK(BM_IkGaussNewtonNoRanges)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IkGaussNewton)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IkAssembler)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkFullBodyGaussNewton)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkFullBodyAssembler)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkAllJointsGaussNewton)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkAllJointsAssembler)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 }  // namespace
 
