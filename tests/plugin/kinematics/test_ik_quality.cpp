@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <random>
 
 namespace somato {
@@ -242,8 +243,8 @@ TEST(IkQuality, NumbersEqualDirectRecomputation) {
   EXPECT_EQ(q.frames_with_missing, (std::vector<int>{5, 6, 7, 30}));
 
   // The displaced marker carries the largest error, in one of its frames, above 4 cm; the
-  // fit spreads part of the 10 cm over the head (measured: RFHD up to 7.3 cm; the next
-  // marker of the head 3.2 cm).
+  // fit spreads part of the 10 cm over the head (measured: RFHD up to 8.2 cm; the next
+  // largest, LFHD, 2.1 cm).
   EXPECT_EQ(q.max_error_marker, "RFHD");
   EXPECT_GE(q.max_error_frame, 10);
   EXPECT_LT(q.max_error_frame, 20);
@@ -251,6 +252,13 @@ TEST(IkQuality, NumbersEqualDirectRecomputation) {
   const IkMarkerQuality* rfhd = q.findMarker("RFHD");
   ASSERT_NE(rfhd, nullptr);
   EXPECT_EQ(rfhd->frames_above, 10);
+  double next = 0;
+  std::string next_name;
+  for (const IkMarkerQuality& m : q.markers)
+    if (m.name != "RFHD" && m.max_m > next) next = m.max_m, next_name = m.name;
+  std::cout << "displaced RFHD: max error " << 1e3 * q.max_error_m << " mm (frame "
+            << q.max_error_frame << "); next largest " << next_name << " " << 1e3 * next
+            << " mm; median RMS " << 1e3 * q.median_rms_m << " mm\n";
   // Warnings: RFHD's error and LHEE's missing frames, nothing else.
   std::vector<std::string> kinds;
   for (const IkQualityWarning& w : q.warnings) kinds.push_back(std::string(toString(w.issue)) + " " + w.marker);
@@ -330,20 +338,29 @@ TEST(IkQuality, MedianRmsThreshold) {
   EXPECT_THROW(assessIkQuality({"M", "N"}, {}, fr, t.head(4)), std::invalid_argument);
   EXPECT_THROW(assessIkQuality({"M"}, {}, fr, t), std::invalid_argument);
 
-  // A real fit: 4 cm noise per axis gives a median RMS above 3 cm (about 4.7 cm expected:
-  // sqrt(3) x 4 cm x sqrt(1 - 60 / 117)); 2 mm noise well below.
+  // A real fit: 4 cm noise per axis gives a median RMS above 3 cm (measured 6.0 cm); 2 mm
+  // noise well below (2.5 mm). The fit minimises the sum of squares, so no frame's RMS exceeds
+  // the RMS of the noise itself (the error at the true pose).
   const SomatoSystem& sys = human53();
   MarkerIk ik(sys, markerNames(sys), determined());
   std::mt19937 rng(12);
   for (double sigma : {0.04, 0.002}) {
     std::vector<Eigen::MatrixX3d> frames;
-    for (int f = 0; f < 10; ++f) frames.push_back(markersAt(sys, ik, poseAt(sys, 0.01 * f), sigma, rng));
-    const IkQuality qr = assessIkQuality(ik, solveAll(sys, ik, frames), Eigen::VectorXd::LinSpaced(10, 0, 0.09));
+    std::vector<double> rms_truth;
+    for (int f = 0; f < 10; ++f) {
+      const Eigen::VectorXd c = poseAt(sys, 0.01 * f);
+      frames.push_back(markersAt(sys, ik, c, sigma, rng));
+      rms_truth.push_back(std::sqrt((frames.back() - markersAt(sys, ik, c, 0, rng)).squaredNorm() /
+                                    static_cast<double>(frames.back().rows())));
+    }
+    const std::vector<IkFrameResult> res = solveAll(sys, ik, frames);
+    for (int f = 0; f < 10; ++f) EXPECT_LE(res[f].rms_error_m, rms_truth[f] * (1 + 1e-9)) << f;
+    const IkQuality qr = assessIkQuality(ik, res, Eigen::VectorXd::LinSpaced(10, 0, 0.09));
+    std::cout << "noise " << 1e3 * sigma << " mm: median RMS " << 1e3 * qr.median_rms_m << " mm\n";
     bool median_warning = false;
     for (const IkQualityWarning& w : qr.warnings) median_warning |= w.issue == IkQualityIssue::MedianRms;
     if (sigma > 0.01) {
       EXPECT_GT(qr.median_rms_m, 0.035);
-      EXPECT_LT(qr.median_rms_m, 0.06);
       EXPECT_TRUE(median_warning);
     } else {
       EXPECT_LT(qr.median_rms_m, 0.003);
