@@ -76,7 +76,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
                       &out),
             0)
       << out;
-  EXPECT_NE(out.find("not in the model, ignored: EXTRA"), std::string::npos) << out;
+  EXPECT_NE(out.find("mapped to no model marker, ignored: EXTRA"), std::string::npos) << out;
   EXPECT_NE(out.find("frame 5"), std::string::npos) << out;
   EXPECT_NE(out.find("no-data"), std::string::npos) << out;
   const Table q = readSto(dir + "/ik/coordinates.sto");
@@ -94,7 +94,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
     }
     const int row = f < 5 ? f : f - 1;
     EXPECT_EQ(e.data(f, 4), 0) << "frame " << f;
-    EXPECT_EQ(e.data(f, 2), 39);
+    EXPECT_EQ(e.data(f, 2), static_cast<int>(sys.model().markers.size()));
     EXPECT_LT(e.data(f, 0), 1e-9);  // RMS (m); the file was in mm
     for (const char* name : {"knee_r.rz", "hip_l.rz", "pelvis.px", "pelvis.ry"}) {
       const int k = sys.topology().findCoordinate(name);
@@ -128,7 +128,9 @@ TEST(CmdIk, BadInputs) {
                           dir + "/o",
                       &out),
             1);
-  EXPECT_NE(out.find("none of the 40 marker names"), std::string::npos) << out;
+  EXPECT_NE(out.find("none of the " + std::to_string(none.marker_names.size()) + " labels"),
+            std::string::npos)
+      << out;
   // Truncated TRC (header only).
   writeTrc(trc, dir + "/t.trc");
   const std::string text = test::readFile(dir + "/t.trc");
@@ -163,8 +165,10 @@ TEST(CmdIk, BadInputs) {
 
 TEST(CmdIk, AllMarkersAtOriginFailWithTheReason) {
   // Every marker of every frame at (0,0,0) (what some exporters write for an empty trial):
-  // every frame fails, exit status 1, the reason on stderr and in ik_quality.txt.
+  // the automatic lab frame cannot be found (exit 1, the reason); with the lab axes given,
+  // every frame fails as degenerate, exit status 1, the reason on stderr and in ik_quality.txt.
   SomatoSystem sys(loadModel(human()));
+  const std::string nm = std::to_string(sys.model().markers.size());
   std::vector<Eigen::VectorXd> truth;
   TrcFile trc = makeTrc(sys, truth, false);
   trc.positions.setZero();
@@ -172,11 +176,19 @@ TEST(CmdIk, AllMarkersAtOriginFailWithTheReason) {
   writeTrc(trc, dir + "/zero.trc");
   std::string out;
   EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir + "/zero.trc --out " +
-                          dir + "/ik",
+                          dir + "/auto",
                       &out),
             1);
-  EXPECT_NE(out.find("frame 0 (time 0 s): no-data: all 39 markers within 0.0 mm of (0, 0, 0) m: "
-                     "no usable data"),
+  EXPECT_NE(out.find("cannot detect the lab frame: the " + nm +
+                     " usable points of the trial are collinear or coincide"),
+            std::string::npos)
+      << out;
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                          "/zero.trc --lab-up y --lab-forward x --out " + dir + "/ik",
+                      &out),
+            1);
+  EXPECT_NE(out.find("frame 0 (time 0 s): no-data: all " + nm +
+                     " markers within 0.0 mm of (0, 0, 0) m: no usable data"),
             std::string::npos)
       << out;
   EXPECT_NE(out.find("12 frames, 0 with warnings, 12 failed; no solved frame"), std::string::npos)
@@ -241,7 +253,8 @@ TEST(CmdIk, DisplacedMarkerIsNamedAndStrictFails) {
   const Eigen::MatrixXd c =
       poseCoordinatesFromTable(q, sys.model(), sys.topology(), "coordinates.sto");
   ASSERT_EQ(me.rows(), 12);
-  ASSERT_EQ(me.labels.size(), 39u);
+  const int nm = static_cast<int>(sys.model().markers.size());
+  ASSERT_EQ(static_cast<int>(me.labels.size()), nm);
   std::vector<std::string> names(trc.marker_names.begin(), trc.marker_names.end() - 1);
   MarkerIk ik(sys, names);
   double worst = 0, rkne_min = 1;
@@ -251,7 +264,7 @@ TEST(CmdIk, DisplacedMarkerIsNamedAndStrictFails) {
     sys.setCoordinates(s, c.row(f).transpose());
     sys.system().realize(s, SimTK::Stage::Position);
     const Eigen::MatrixX3d p = ik.markerPositions(s);
-    for (int k = 0; k < 39; ++k) {
+    for (int k = 0; k < nm; ++k) {
       ASSERT_EQ(me.labels[k], names[k]);
       const double e = (p.row(k) - 1e-3 * trc.positions.block<1, 3>(f, 3 * k)).norm();
       worst = std::max(worst, std::abs(me.data(f, k) - e));

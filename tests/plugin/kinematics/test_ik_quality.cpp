@@ -81,13 +81,15 @@ TEST(IkQuality, DegenerateFramesFailWithTheReason) {
   EXPECT_EQ(r.status.code, StatusCode::NoData);
   EXPECT_TRUE(ikFrameFailed(r.status.code));
   EXPECT_TRUE(r.degenerate);
-  EXPECT_EQ(r.markers_used, 39);
+  const int nm = static_cast<int>(names.size());  // 58 on human53
+  EXPECT_EQ(r.markers_used, nm);
   EXPECT_EQ(r.markers_at_origin, 0);
-  EXPECT_NE(r.status.message.find("all 39 markers within 0.0 mm of (0, 0, 0) m: no usable data"),
+  EXPECT_NE(r.status.message.find("all " + std::to_string(nm) +
+                                  " markers within 0.0 mm of (0, 0, 0) m: no usable data"),
             std::string::npos)
       << r.status.message;
   EXPECT_EQ((sys.getCoordinates(s) - before).norm(), 0);  // pose unchanged
-  ASSERT_EQ(r.marker_errors_m.size(), 39);
+  ASSERT_EQ(r.marker_errors_m.size(), nm);
   EXPECT_TRUE(r.marker_errors_m.array().isNaN().all());
   EXPECT_TRUE(std::isnan(r.rms_error_m));
 
@@ -103,8 +105,8 @@ TEST(IkQuality, DegenerateFramesFailWithTheReason) {
   r = ik.solveFrame(o, s);
   EXPECT_TRUE(r.degenerate);
   char expect[128];
-  std::snprintf(expect, sizeof expect, "all 39 markers within %.1f mm of (%.4g, %.4g, %.4g) m",
-                1e3 * spread, centre[0], centre[1], centre[2]);
+  std::snprintf(expect, sizeof expect, "all %d markers within %.1f mm of (%.4g, %.4g, %.4g) m",
+                nm, 1e3 * spread, centre[0], centre[1], centre[2]);
   EXPECT_NE(r.status.message.find(expect), std::string::npos) << r.status.message << " / " << expect;
   // Spread just above the threshold (IkOptions::min_marker_spread_m = 1 cm) is solved.
   o.row(0) = centre + Eigen::RowVector3d(0.0102, 0, 0);
@@ -113,7 +115,7 @@ TEST(IkQuality, DegenerateFramesFailWithTheReason) {
   EXPECT_FALSE(r.degenerate) << r.status.message;
   EXPECT_FALSE(ikFrameFailed(r.status.code)) << r.status.message;
 
-  // Two usable markers: too few for 60 DOF (3 needed).
+  // Two usable markers: too few for the determined joints (3 needed).
   s = sys.makeDefaultState();
   o = markersAt(sys, ik, poseAt(sys, 0), 0, rng);
   Eigen::MatrixX3d two = Eigen::MatrixX3d::Constant(o.rows(), 3, std::nan(""));
@@ -122,7 +124,8 @@ TEST(IkQuality, DegenerateFramesFailWithTheReason) {
   r = ik.solveFrame(two, s);
   EXPECT_EQ(r.status.code, StatusCode::NoData);
   EXPECT_FALSE(r.degenerate);
-  EXPECT_NE(r.status.message.find("only 2 usable markers (at least 3 needed for the 60 solved DOF)"),
+  EXPECT_NE(r.status.message.find("only 2 usable markers (at least 3 needed for the " +
+                                  std::to_string(ik.solvedDofCount()) + " solved DOF)"),
             std::string::npos)
       << r.status.message;
 }
@@ -143,7 +146,7 @@ TEST(IkQuality, MarkerAtOriginIsMissing) {
   const IkFrameResult a = ik_a.solveFrame(zero, sa), b = ik_b.solveFrame(nan, sb);
   EXPECT_EQ(a.markers_at_origin, 1);
   EXPECT_EQ(b.markers_at_origin, 0);
-  EXPECT_EQ(a.markers_used, 38);
+  EXPECT_EQ(a.markers_used, static_cast<int>(names.size()) - 1);
   EXPECT_EQ(a.status.code, b.status.code) << a.status.message;
   EXPECT_TRUE(std::isnan(a.marker_errors_m[k]));
   EXPECT_EQ((sys.getCoordinates(sa) - sys.getCoordinates(sb)).norm(), 0);
@@ -385,8 +388,9 @@ TEST(IkQuality, FailedAndDegenerateFramesAreWarnings) {
   ASSERT_EQ(q.warnings.size(), 2u) << formatIkQuality(q, "");
   EXPECT_EQ(q.warnings[0].issue, IkQualityIssue::DegenerateFrames);
   EXPECT_NE(q.warnings[0].message.find("3 of 6 frames failed, their markers all at one point "
-                                       "(frames 0-2); frame 0 (time 0 s): all 39 markers within "
-                                       "0.0 mm of (0, 0, 0) m"),
+                                       "(frames 0-2); frame 0 (time 0 s): all " +
+                                       std::to_string(names.size()) +
+                                       " markers within 0.0 mm of (0, 0, 0) m"),
             std::string::npos)
       << q.warnings[0].message;
   EXPECT_EQ(q.warnings[1].issue, IkQualityIssue::FailedFrames);
