@@ -246,8 +246,8 @@ TEST(IkQuality, NumbersEqualDirectRecomputation) {
   EXPECT_EQ(q.frames_with_missing, (std::vector<int>{5, 6, 7, 30}));
 
   // The displaced marker carries the largest error, in one of its frames, above 4 cm; the
-  // fit spreads part of the 10 cm over the head (measured: RFHD up to 8.2 cm; the next
-  // largest, LFHD, 2.1 cm).
+  // fit spreads part of the 10 cm over the head (measured: RFHD up to 8.9 cm; the next
+  // largest, RTMP, 1.7 cm).
   EXPECT_EQ(q.max_error_marker, "RFHD");
   EXPECT_GE(q.max_error_frame, 10);
   EXPECT_LT(q.max_error_frame, 20);
@@ -342,7 +342,7 @@ TEST(IkQuality, MedianRmsThreshold) {
   EXPECT_THROW(assessIkQuality({"M"}, {}, fr, t), std::invalid_argument);
 
   // A real fit: 4 cm noise per axis gives a median RMS above 3 cm (measured 6.0 cm); 2 mm
-  // noise well below (2.5 mm). The fit minimises the sum of squares, so no frame's RMS exceeds
+  // noise well below (2.7 mm). The fit minimises the sum of squares, so no frame's RMS exceeds
   // the RMS of the noise itself (the error at the true pose).
   const SomatoSystem& sys = human53();
   MarkerIk ik(sys, markerNames(sys), determined());
