@@ -133,6 +133,10 @@ MarkerTrial readMarkerTrial(const std::string& path, const SomatoSystem& system,
   std::vector<int> mapped;
   for (int k = 0; k < nlabels; ++k)
     if (!t.model_names[k].empty()) mapped.push_back(k);
+  if (nlabels == 0)
+    throw InputError({{path, 0, "markers", "",
+                       "the file has no 3-D point (marker) data, nothing to fit model '" +
+                           model.name + "' to (analog data only?)"}});
   if (mapped.empty()) {
     std::string list;
     for (int k = 0; k < nlabels && k < 12; ++k) list += (k ? ", " : "") + raw.labels[k];
