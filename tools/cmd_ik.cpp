@@ -251,6 +251,10 @@ int runIk(int argc, char** argv) {
 
   IkQualityOptions quality_options;
   quality_options.max_marker_errors_m = trial.mapping.max_errors_m;  // the map's max_error
+  for (size_t k = 0; k < trial.labels.size(); ++k)  // name the markers as the trial does
+    if (!trial.model_names[k].empty())
+      quality_options.trial_labels[trial.model_names[k]] =
+          marker_input.strip_prefix ? stripSubjectPrefix(trial.labels[k]) : trial.labels[k];
   const IkQuality quality = assessIkQuality(ik, results, data.time_s, quality_options);
   std::ofstream(out + "/ik_quality.txt")
       << formatIkQuality(quality, "somato ik quality report: " + marker_path + " on " + model_path +

@@ -2,14 +2,17 @@
 // (markers from forward kinematics, 1 mm noise): our damped Newton / Levenberg-Marquardt, with
 // and without ranges (target <= 1 ms median), and Simbody's Assembler (the baseline) on the
 // same frames in the same run. Cases:
-//   (none)     the 39 Plug-in-Gait markers, the determined joint set (default of `somato ik`)
-//   FullBody   56 markers (the 39 plus 17 cluster-like markers on thighs, shanks, feet, upper
-//              arms, forearms and the back), the joints those markers determine
-//   AllJoints  the same 56 markers, every joint with a marker beyond it (`--joints all`),
+//   (none)     human53's own markers (58: Plug-in-Gait and landmarks), the determined joints
+//              (default of `somato ik`)
+//   FullBody   the 49 markers of OpenSim's gait marker set mapped onto human53
+//              (models/markers/opensim_gait.map.tsv: landmarks plus thigh, shank and upper-arm
+//              clusters the map creates), the joints those markers determine
+//   AllJoints  the same 49 markers, every joint with a marker beyond it (`--joints all`),
 //              regularisation 1e-4
 // The Assembler benchmarks of a case also report `speedup_vs_gn` = their median / the median of
 // GN with ranges of the same case (run first, same process).
 #include <somato/core/model/model_xml.h>
+#include <somato/core/motion/marker_map.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
 #include <benchmark/benchmark.h>
@@ -22,43 +25,33 @@
 
 namespace {
 
-somato::Model human53(bool extra_markers) {
-  somato::Model m = somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml");
-  if (!extra_markers) return m;
-  struct Extra {
-    const char* name;
-    const char* body;
-    double x, y, z;  // right side (z > 0 is right); the left one mirrored
-  };
-  static const Extra kExtra[] = {
-      {"THI2", "femur", 0.03, -0.30, 0.065}, {"THI3", "femur", -0.03, -0.14, 0.065},
-      {"SHN2", "tibia", 0.03, -0.30, 0.05},  {"SHN3", "tibia", -0.03, -0.12, 0.05},
-      {"5MT", "foot", 0.10, -0.03, 0.045},   {"1MT", "foot", 0.11, -0.03, -0.03},
-      {"UPA2", "humerus", 0.02, -0.20, 0.04}, {"FRM2", "ulna", 0.0, -0.15, -0.02}};
-  for (const char side : {'R', 'L'})
-    for (const Extra& e : kExtra) {
-      somato::Marker k;
-      k.name = std::string(1, side) + e.name;
-      k.body = std::string(e.body) + (side == 'R' ? "_r" : "_l");
-      k.position_m = somato::Vec3(e.x, e.y, side == 'R' ? e.z : -e.z);
-      m.markers.push_back(k);
-    }
-  somato::Marker back;
-  back.name = "LBAK";
-  back.body = "chest";
-  back.position_m = somato::Vec3(-0.13, 0.05, -0.08);
-  m.markers.push_back(back);
+/// human53; with `opensim_markers`, plus the markers models/markers/opensim_gait.map.tsv
+/// creates (clusters on thighs, shanks and upper arms), and `names` the map's model markers.
+somato::Model human53(bool opensim_markers, std::vector<std::string>& names) {
+  const std::string dir = SOMATO_SOURCE_DIR;
+  somato::Model m = somato::loadModel(dir + "/models/human53.xml");
+  if (!opensim_markers) {
+    for (const somato::Marker& k : m.markers) names.push_back(k.name);
+    return m;
+  }
+  const somato::MarkerMap map = somato::readMarkerMap(dir + "/models/markers/opensim_gait.map.tsv");
+  somato::addMapMarkers(m, map);
+  for (const somato::MarkerMapEntry& e : map.entries) names.push_back(e.model);
   return m;
 }
 
 struct Data {
+  std::vector<std::string> names, joints;  // (names first: filled while `sys` is built)
   somato::SomatoSystem sys;
-  std::vector<std::string> names, joints;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<Eigen::VectorXd> truth;
-  explicit Data(bool extra_markers) : sys(human53(extra_markers)) {
-    for (const somato::Marker& m : sys.model().markers) names.push_back(m.name);
-    joints = somato::determinedJoints(sys);
+  explicit Data(bool opensim_markers) : sys(human53(opensim_markers, names)) {
+    // The joints the observed markers determine (a model with only those markers).
+    somato::Model observed = sys.model();
+    observed.markers.clear();
+    for (const std::string& n : names)
+      observed.markers.push_back(sys.model().markers[sys.model().findMarker(n)]);
+    joints = somato::determinedJoints(somato::SomatoSystem(observed));
     somato::MarkerIk ik(sys, names);
     const somato::Topology& topo = sys.topology();
     std::mt19937 rng(5);

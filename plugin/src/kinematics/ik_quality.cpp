@@ -88,6 +88,10 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
     if (marker_names[i].empty()) continue;
     IkMarkerQuality m;
     m.name = marker_names[i];
+    const auto lab = options.trial_labels.find(m.name);
+    m.label = lab != options.trial_labels.end() && lab->second != m.name
+                  ? lab->second + " (" + m.name + ")"
+                  : m.name;
     const auto it = options.max_marker_errors_m.find(m.name);
     m.expected_max_m =
         it != options.max_marker_errors_m.end() ? it->second : options.default_max_marker_error_m;
@@ -134,7 +138,7 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
         if (e > m.expected_max_m) ++m.frames_above;
         if (!(e <= q.max_error_m)) {
           q.max_error_m = e;
-          q.max_error_marker = m.name;
+          q.max_error_marker = m.label;
           q.max_error_frame = f;
         }
       } else {
@@ -204,7 +208,7 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
   for (const IkMarkerQuality& m : q.markers)
     if (m.frames_above > 0)
       warn(IkQualityIssue::MarkerError, m.name, m.max_frame,
-           "marker " + m.name + ": error up to " + centimetres(m.max_m) + " at " +
+           "marker " + m.label + ": error up to " + centimetres(m.max_m) + " at " +
                frameAt(m.max_frame, time_s) + ", above its expected " +
                centimetres(m.expected_max_m) + " in " + std::to_string(m.frames_above) + " of " +
                std::to_string(m.frames_used) + " frames (RMS " + centimetres(m.rms_m) + ")");
@@ -213,11 +217,11 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
     const int f = m.missing_frames[0];
     if (m.frames_used == 0)
       warn(IkQualityIssue::MarkerNeverUsed, m.name, f,
-           "marker " + m.name + ": missing in every one of the " + std::to_string(q.solved) +
+           "marker " + m.label + ": missing in every one of the " + std::to_string(q.solved) +
                " solved frames");
     else
       warn(IkQualityIssue::MarkerMissing, m.name, f,
-           "marker " + m.name + ": missing in " + std::to_string(m.missing_frames.size()) +
+           "marker " + m.label + ": missing in " + std::to_string(m.missing_frames.size()) +
                " of " + std::to_string(q.solved) + " solved frames (" +
                formatFrameList(m.missing_frames) + "; first at " + frameAt(f, time_s) + ")");
   }
@@ -256,7 +260,7 @@ std::string formatIkQuality(const IkQuality& q, const std::string& title) {
                 "missing", "rms", "max", "max_frame", "expected", "above");
   out << line;
   for (const IkMarkerQuality& m : q.markers) {
-    std::snprintf(line, sizeof line, "%-24s %6d %8d %9s %9s %9d %9s %7d\n", m.name.c_str(),
+    std::snprintf(line, sizeof line, "%-24s %6d %8d %9s %9s %9d %9s %7d\n", m.label.c_str(),
                   m.frames_used, static_cast<int>(m.missing_frames.size()), mm(m.rms_m).c_str(),
                   mm(m.max_m).c_str(), m.max_frame, mm(m.expected_max_m).c_str(), m.frames_above);
     out << line;

@@ -294,6 +294,15 @@ TEST(IkQuality, NumbersEqualDirectRecomputation) {
   EXPECT_EQ(q2.warnings[0].issue, IkQualityIssue::MarkerMissing);
   EXPECT_EQ(q2.findMarker("RFHD")->max_m, rfhd->max_m);
   EXPECT_EQ(q2.findMarker("RFHD")->expected_max_m, 0.10);
+  // With the trial's label (a marker map's experimental name), the warnings use it.
+  IkQualityOptions named;
+  named.trial_labels["RFHD"] = "R.Head.Front";
+  const IkQuality q3 = assessIkQuality(ik, res, time, named);
+  EXPECT_EQ(q3.max_error_marker, "R.Head.Front (RFHD)");
+  EXPECT_EQ(q3.warnings[0].marker, "RFHD");
+  EXPECT_NE(q3.warnings[0].message.find("marker R.Head.Front (RFHD): error up to"),
+            std::string::npos)
+      << q3.warnings[0].message;
 }
 
 TEST(IkQuality, MedianRmsThreshold) {

@@ -460,10 +460,14 @@ TEST(MarkerIk, RangedSolutionSatisfiesKkt) {
   // range, >= 0 at a lower limit, <= 0 at an upper limit (projected gradient ~0). Tolerance
   // 1e-6 F per rad (or m): moving any coordinate by 1 mrad the allowed way lowers F by less than
   // 1e-9 F. The motion (1.3 x the room to the limits) pushes joints against their limits.
+  // Solved to the step tolerance (cost_tolerance 0): the default cost test stops once the
+  // model promises less than 1e-12 F, which bounds the cost left, not the gradient along a
+  // weakly determined direction (DefaultTolerancesMatchTightSolve checks that cost).
   const SomatoSystem& sys = human53();
   const Topology& topo = sys.topology();
   IkOptions opt;
   opt.joints = determinedJoints(sys);
+  opt.cost_tolerance = 0;
   MarkerIk ik(sys, modelMarkerNames(sys.model()), opt);
   const Motion motion = makeMotion(sys, opt.joints, 23, 1.3);
   std::mt19937 rng(24);

@@ -45,6 +45,9 @@ struct IkQualityOptions {
   double default_max_marker_error_m = 0.04;
   /// Expected largest error per model marker name (m), e.g. MarkerNameMapping::max_errors_m.
   std::map<std::string, double> max_marker_errors_m;
+  /// The trial's label per model marker name where they differ (a marker map's experimental
+  /// names, e.g. "R.Toe.Tip" for RTTP): warnings and the report then name "R.Toe.Tip (RTTP)".
+  std::map<std::string, std::string> trial_labels;
 };
 
 /// What a warning is about (see the file comment).
@@ -73,6 +76,7 @@ struct IkQualityWarning {
 /// Per-marker numbers over the solved frames.
 struct IkMarkerQuality {
   std::string name;                   ///< model marker
+  std::string label;                  ///< "R.Toe.Tip (RTTP)" with a trial label, else name
   int frames_used = 0;                ///< solved frames in which it was fitted
   std::vector<int> missing_frames;    ///< solved frames in which it was missing
   double rms_m = 0;                   ///< sqrt(mean e^2) over frames_used (NaN if none)
@@ -99,7 +103,7 @@ struct IkQuality {
   double median_rms_m = 0, p95_rms_m = 0, max_rms_m = 0;  ///< per-frame RMS (NaN if none)
   int max_rms_frame = -1;
   double max_error_m = 0;        ///< largest marker error (NaN if none)
-  std::string max_error_marker;  ///< its marker
+  std::string max_error_marker;  ///< its marker (IkMarkerQuality::label)
   int max_error_frame = -1;      ///< its frame
   std::vector<IkMarkerQuality> markers;     ///< fitted markers, in the order of the file
   std::vector<IkCoordinateAtLimit> limits;  ///< by decreasing number of frames
