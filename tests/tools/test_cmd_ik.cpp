@@ -76,7 +76,7 @@ TEST(CmdIk, RecoversPosesFromTrcInMillimetres) {
                       &out),
             0)
       << out;
-  EXPECT_NE(out.find("mapped to no model marker, ignored: EXTRA"), std::string::npos) << out;
+  EXPECT_NE(out.find("not in the model, ignored: EXTRA"), std::string::npos) << out;
   EXPECT_NE(out.find("frame 5"), std::string::npos) << out;
   EXPECT_NE(out.find("no-data"), std::string::npos) << out;
   const Table q = readSto(dir + "/ik/coordinates.sto");
@@ -128,9 +128,7 @@ TEST(CmdIk, BadInputs) {
                           dir + "/o",
                       &out),
             1);
-  EXPECT_NE(out.find("none of the " + std::to_string(none.marker_names.size()) + " labels"),
-            std::string::npos)
-      << out;
+  EXPECT_NE(out.find("none of the 59 marker names"), std::string::npos) << out;
   // Truncated TRC (header only).
   writeTrc(trc, dir + "/t.trc");
   const std::string text = test::readFile(dir + "/t.trc");
