@@ -89,9 +89,9 @@ void writeMarkerErrors(const MarkerIk& ik, const std::vector<IkFrameResult>& res
       const double x = rows[c] < v.size() ? v[rows[c]] : std::nan("");
       e(f, c) = std::isfinite(x) ? x : -1;
     }
-  writeSto(makeTable("inverse kinematics error per marker (m, -1 where missing)", columns, time_s,
-                     e),
-           path, digits);
+  writeSto(
+      makeTable("inverse kinematics error per marker (m, -1 where missing)", columns, time_s, e),
+      path, digits);
 }
 
 /// "marker RMS median 1.2 cm, max 2.3 cm; max marker error 3.9 cm (R.Toe.Tip, frame 88)".
@@ -99,8 +99,8 @@ std::string qualitySummary(const IkQuality& q) {
   if (q.solved == 0 || !std::isfinite(q.median_rms_m)) return "no solved frame";
   char buf[160];
   std::snprintf(buf, sizeof buf,
-                "marker RMS median %.1f cm, max %.1f cm; max marker error %.1f cm (", 100 * q.median_rms_m,
-                100 * q.max_rms_m, 100 * q.max_error_m);
+                "marker RMS median %.1f cm, max %.1f cm; max marker error %.1f cm (",
+                100 * q.median_rms_m, 100 * q.max_rms_m, 100 * q.max_error_m);
   return buf + q.max_error_marker + ", frame " + std::to_string(q.max_error_frame) + ")" +
          (q.acceptable() ? "; quality acceptable"
                          : "; " + std::to_string(q.warnings.size()) + " quality warning(s)");
@@ -257,10 +257,9 @@ int runIk(int argc, char** argv) {
       quality_options.trial_labels[trial.model_names[k]] =
           marker_input.strip_prefix ? stripSubjectPrefix(trial.labels[k]) : trial.labels[k];
   const IkQuality quality = assessIkQuality(ik, results, data.time_s, quality_options);
-  std::ofstream(out + "/ik_quality.txt")
-      << formatIkQuality(quality, "somato ik quality report: " + marker_path + " on " + model_path +
-                                      " (" + toString(opt.solver) + ", " +
-                                      std::to_string(ik.solvedDofCount()) + " DOF)");
+  std::ofstream(out + "/ik_quality.txt") << formatIkQuality(
+      quality, "somato ik quality report: " + marker_path + " on " + model_path + " (" +
+                   toString(opt.solver) + ", " + std::to_string(ik.solvedDofCount()) + " DOF)");
   for (const IkQualityWarning& w : quality.warnings)
     std::cerr << "somato ik: quality warning: " << w.message << "\n";
   std::cout << "ik (" << toString(opt.solver) << ", " << ik.solvedJoints().size() << " joints, "

@@ -198,8 +198,7 @@ TEST(CmdIk, AllMarkersAtOriginFailWithTheReason) {
   ASSERT_EQ(e.rows(), 12);
   for (int f = 0; f < 12; ++f) EXPECT_EQ(e.data(f, 4), static_cast<int>(StatusCode::NoData));
   const std::string report = test::readFile(dir + "/ik/ik_quality.txt");
-  EXPECT_NE(report.find("[degenerate-frames] 12 of 12 frames failed"), std::string::npos)
-      << report;
+  EXPECT_NE(report.find("[degenerate-frames] 12 of 12 frames failed"), std::string::npos) << report;
   EXPECT_NE(report.find("verdict: NOT acceptable"), std::string::npos) << report;
 }
 

@@ -34,9 +34,10 @@ const std::string kNoPig = " is a marker of model 'human53'";
 // Relative path under c3d/ -> expected outcome.
 std::map<std::string, Expected> expectations() {
   auto noPig = [](int n, const std::string& first) {
-    return Expected{1,
-                    {"none of the " + std::to_string(n) + " labels (" + first, kNoPig},
-                    "no Plug-in-Gait markers: " + std::to_string(n) + " labels (" + first + ", ...)"};
+    return Expected{
+        1,
+        {"none of the " + std::to_string(n) + " labels (" + first, kNoPig},
+        "no Plug-in-Gait markers: " + std::to_string(n) + " labels (" + first + ", ...)"};
   };
   std::map<std::string, Expected> e;
   e["c3d_org_misc/16bitanalog.c3d"] = {
@@ -91,7 +92,8 @@ std::map<std::string, Expected> expectations() {
   return e;
 }
 
-std::string command(const std::string& file, const std::string& out, const std::string& extra = "") {
+std::string command(const std::string& file, const std::string& out,
+                    const std::string& extra = "") {
   return test::somatoBinary() + " ik --model " + test::modelPath("human53.xml") + " --markers '" +
          file + "' --marker-map " + test::sourceDir() +
          "/models/markers/plug_in_gait.map.tsv --strip-prefix --strict " + extra + " --out " + out;
@@ -158,19 +160,22 @@ TEST(CmdIkC3dSuite, EveryFileFitsOrSaysWhy) {
                               "--lab-up z --lab-forward y"),
                       &text),
             1);
-  for (const char* p : {"237 frames, 0 with warnings, 237 failed; no solved frame",
-                        "no-data: all 15 markers within 0.0 mm of (0, 0, 0) m: no usable data",
-                        "quality warning: 237 of 237 frames failed, their markers all at one point"})
-    EXPECT_NE(text.find(p), std::string::npos) << p << "\n" << text.substr(text.size() > 3000 ? text.size() - 3000 : 0);
+  for (const char* p :
+       {"237 frames, 0 with warnings, 237 failed; no solved frame",
+        "no-data: all 15 markers within 0.0 mm of (0, 0, 0) m: no usable data",
+        "quality warning: 237 of 237 frames failed, their markers all at one point"})
+    EXPECT_NE(text.find(p), std::string::npos)
+        << p << "\n"
+        << text.substr(text.size() > 3000 ? text.size() - 3000 : 0);
   const Table e = readSto(out + "/ik_errors.sto");
   ASSERT_EQ(e.rows(), 237);
   for (int f = 0; f < e.rows(); ++f) EXPECT_EQ(e.data(f, 4), 9) << f;
 
   // gait-pig: the 13 mapped markers are the columns of marker_errors.sto.
   const Table me = readSto(tmp + "/gait-pig/marker_errors.sto");
-  EXPECT_EQ(me.labels, (std::vector<std::string>{"RKNE", "LKNE", "RTIB", "LTHI", "RTHI", "LTIB",
-                                                 "LTOE", "RANK", "LANK", "RASI", "LASI", "RTOE",
-                                                 "SACR"}));
+  EXPECT_EQ(me.labels,
+            (std::vector<std::string>{"RKNE", "LKNE", "RTIB", "LTHI", "RTHI", "LTIB", "LTOE",
+                                      "RANK", "LANK", "RASI", "LASI", "RTOE", "SACR"}));
   ASSERT_EQ(me.rows(), 142);
   const int rasi = me.findColumn("RASI");
   for (int f = 0; f < 142; ++f) EXPECT_EQ(me.data(f, rasi) < 0, f >= 114) << f;  // missing

@@ -98,7 +98,8 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
     q.markers.push_back(m);
   }
   std::vector<double> rms, sum_sq(q.markers.size(), 0.0);
-  std::vector<int> limit_frames(coordinate_names.size(), 0), limit_first(coordinate_names.size(), -1);
+  std::vector<int> limit_frames(coordinate_names.size(), 0),
+      limit_first(coordinate_names.size(), -1);
   // Failed frames by kind: degenerate, then per status code.
   std::vector<int> degenerate, not_converged;
   std::map<StatusCode, std::vector<int>> failed_by_code;
@@ -168,7 +169,8 @@ IkQuality assessIkQuality(const std::vector<std::string>& marker_names,
     q.p95_rms_m = rms[std::max<size_t>(rank, 1) - 1];
   }
   for (size_t c = 0; c < coordinate_names.size(); ++c)
-    if (limit_frames[c] > 0) q.limits.push_back({coordinate_names[c], limit_frames[c], limit_first[c]});
+    if (limit_frames[c] > 0)
+      q.limits.push_back({coordinate_names[c], limit_frames[c], limit_first[c]});
   std::stable_sort(q.limits.begin(), q.limits.end(),
                    [](const IkCoordinateAtLimit& a, const IkCoordinateAtLimit& b) {
                      return a.frames > b.frames;
@@ -251,8 +253,8 @@ std::string formatIkQuality(const IkQuality& q, const std::string& title) {
   out << "\nframes with missing markers: " << q.frames_with_missing.size();
   if (!q.frames_with_missing.empty()) out << " (" << formatFrameList(q.frames_with_missing) << ")";
   out << "\nthresholds: median RMS " << mm(q.options.max_median_rms_m)
-      << " mm; marker error: its expected value (default " << mm(q.options.default_max_marker_error_m)
-      << " mm)";
+      << " mm; marker error: its expected value (default "
+      << mm(q.options.default_max_marker_error_m) << " mm)";
   out << "\n\nmarkers (e = |model - observed| over the solved frames where the marker was used; "
          "mm):\n";
   char line[256];

@@ -105,9 +105,10 @@ TEST(IkQuality, DegenerateFramesFailWithTheReason) {
   r = ik.solveFrame(o, s);
   EXPECT_TRUE(r.degenerate);
   char expect[128];
-  std::snprintf(expect, sizeof expect, "all %d markers within %.1f mm of (%.4g, %.4g, %.4g) m",
-                nm, 1e3 * spread, centre[0], centre[1], centre[2]);
-  EXPECT_NE(r.status.message.find(expect), std::string::npos) << r.status.message << " / " << expect;
+  std::snprintf(expect, sizeof expect, "all %d markers within %.1f mm of (%.4g, %.4g, %.4g) m", nm,
+                1e3 * spread, centre[0], centre[1], centre[2]);
+  EXPECT_NE(r.status.message.find(expect), std::string::npos)
+      << r.status.message << " / " << expect;
   // Spread just above the threshold (IkOptions::min_marker_spread_m = 1 cm) is solved.
   o.row(0) = centre + Eigen::RowVector3d(0.0102, 0, 0);
   o.row(1) = centre - Eigen::RowVector3d(0.0102, 0, 0);
@@ -264,7 +265,8 @@ TEST(IkQuality, NumbersEqualDirectRecomputation) {
             << " mm; median RMS " << 1e3 * q.median_rms_m << " mm\n";
   // Warnings: RFHD's error and LHEE's missing frames, nothing else.
   std::vector<std::string> kinds;
-  for (const IkQualityWarning& w : q.warnings) kinds.push_back(std::string(toString(w.issue)) + " " + w.marker);
+  for (const IkQualityWarning& w : q.warnings)
+    kinds.push_back(std::string(toString(w.issue)) + " " + w.marker);
   EXPECT_EQ(kinds, (std::vector<std::string>{"marker-error RFHD", "marker-missing LHEE"}));
   ASSERT_EQ(q.warnings.size(), 2u);
   EXPECT_FALSE(q.acceptable());
@@ -370,7 +372,8 @@ TEST(IkQuality, MedianRmsThreshold) {
     const IkQuality qr = assessIkQuality(ik, res, Eigen::VectorXd::LinSpaced(10, 0, 0.09));
     std::cout << "noise " << 1e3 * sigma << " mm: median RMS " << 1e3 * qr.median_rms_m << " mm\n";
     bool median_warning = false;
-    for (const IkQualityWarning& w : qr.warnings) median_warning |= w.issue == IkQualityIssue::MedianRms;
+    for (const IkQualityWarning& w : qr.warnings)
+      median_warning |= w.issue == IkQualityIssue::MedianRms;
     if (sigma > 0.01) {
       EXPECT_GT(qr.median_rms_m, 0.035);
       EXPECT_TRUE(median_warning);
@@ -389,7 +392,8 @@ TEST(IkQuality, FailedAndDegenerateFramesAreWarnings) {
   std::mt19937 rng(13);
   std::vector<Eigen::MatrixX3d> frames(3, Eigen::MatrixX3d::Zero(names.size(), 3));
   frames.push_back(Eigen::MatrixX3d::Constant(names.size(), 3, std::nan("")));
-  for (int f = 4; f < 6; ++f) frames.push_back(markersAt(sys, ik, poseAt(sys, 0.01 * f), 0.001, rng));
+  for (int f = 4; f < 6; ++f)
+    frames.push_back(markersAt(sys, ik, poseAt(sys, 0.01 * f), 0.001, rng));
   const Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(6, 0, 0.05);
   const IkQuality q = assessIkQuality(ik, solveAll(sys, ik, frames), t);
   EXPECT_EQ(q.solved, 2);
@@ -435,7 +439,8 @@ TEST(IkQuality, RangeLimitsAreNamed) {
     res.push_back(ik.solveFrame(frames[f], s));
     const IkFrameResult& r = res.back();
     EXPECT_EQ(static_cast<int>(r.limited_coordinates.size()), r.ranges_active);
-    const bool knee_at = std::count(r.limited_coordinates.begin(), r.limited_coordinates.end(), knee);
+    const bool knee_at =
+        std::count(r.limited_coordinates.begin(), r.limited_coordinates.end(), knee);
     EXPECT_EQ(knee_at, f < 5) << "frame " << f;
     const Eigen::VectorXd c = sys.getCoordinates(s);
     if (f < 5) {

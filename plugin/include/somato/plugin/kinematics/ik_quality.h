@@ -75,15 +75,15 @@ struct IkQualityWarning {
 
 /// Per-marker numbers over the solved frames.
 struct IkMarkerQuality {
-  std::string name;                   ///< model marker
-  std::string label;                  ///< "R.Toe.Tip (RTTP)" with a trial label, else name
-  int frames_used = 0;                ///< solved frames in which it was fitted
-  std::vector<int> missing_frames;    ///< solved frames in which it was missing
-  double rms_m = 0;                   ///< sqrt(mean e^2) over frames_used (NaN if none)
-  double max_m = 0;                   ///< max e over frames_used (NaN if none)
-  int max_frame = -1;                 ///< frame of max_m
-  double expected_max_m = 0;          ///< threshold of the MarkerError warning (m)
-  int frames_above = 0;               ///< frames where e > expected_max_m
+  std::string name;                 ///< model marker
+  std::string label;                ///< "R.Toe.Tip (RTTP)" with a trial label, else name
+  int frames_used = 0;              ///< solved frames in which it was fitted
+  std::vector<int> missing_frames;  ///< solved frames in which it was missing
+  double rms_m = 0;                 ///< sqrt(mean e^2) over frames_used (NaN if none)
+  double max_m = 0;                 ///< max e over frames_used (NaN if none)
+  int max_frame = -1;               ///< frame of max_m
+  double expected_max_m = 0;        ///< threshold of the MarkerError warning (m)
+  int frames_above = 0;             ///< frames where e > expected_max_m
 };
 
 /// A pose coordinate on a range limit in some solved frames.
@@ -95,16 +95,16 @@ struct IkCoordinateAtLimit {
 
 /// The quality of one trial.
 struct IkQuality {
-  int frames = 0;         ///< all frames
-  int solved = 0;         ///< frames with a pose (not failed)
-  int with_status = 0;    ///< solved frames whose status is not Ok (underdetermined, ...)
+  int frames = 0;       ///< all frames
+  int solved = 0;       ///< frames with a pose (not failed)
+  int with_status = 0;  ///< solved frames whose status is not Ok (underdetermined, ...)
   std::vector<int> failed_frames;
   std::vector<int> frames_with_missing;  ///< solved frames with at least one missing marker
   double median_rms_m = 0, p95_rms_m = 0, max_rms_m = 0;  ///< per-frame RMS (NaN if none)
   int max_rms_frame = -1;
-  double max_error_m = 0;        ///< largest marker error (NaN if none)
-  std::string max_error_marker;  ///< its marker (IkMarkerQuality::label)
-  int max_error_frame = -1;      ///< its frame
+  double max_error_m = 0;                   ///< largest marker error (NaN if none)
+  std::string max_error_marker;             ///< its marker (IkMarkerQuality::label)
+  int max_error_frame = -1;                 ///< its frame
   std::vector<IkMarkerQuality> markers;     ///< fitted markers, in the order of the file
   std::vector<IkCoordinateAtLimit> limits;  ///< by decreasing number of frames
   std::vector<IkQualityWarning> warnings;
