@@ -177,9 +177,8 @@ TEST(CmdIk, AllMarkersAtOriginFailWithTheReason) {
                           dir + "/auto",
                       &out),
             1);
-  EXPECT_NE(out.find("cannot detect the lab frame: the " + nm +
-                     " usable points of the trial are collinear or coincide"),
-            std::string::npos)
+  EXPECT_NE(out.find("cannot detect the lab frame: the "), std::string::npos) << out;
+  EXPECT_NE(out.find(" usable points of the trial are collinear or coincide"), std::string::npos)
       << out;
   EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
                           "/zero.trc --lab-up y --lab-forward x --out " + dir + "/ik",

@@ -4,7 +4,7 @@
 // the Plug-in-Gait trials run, their lab frame is found (z up), their markers mapped, and
 // the quality report says why the fit of the unscaled model is not acceptable (numbers
 // checked against ik_errors.sto); every other file fails with its reason named (labels that
-// are not Plug-in-Gait, no point data, unreadable, all points at the origin). Prints the
+// are not Plug-in-Gait, no point data, unreadable, no valid point). Prints the
 // per-file table of docs/inverse-kinematics.md ("C3D suite").
 #include <somato/core/io/table.h>
 
@@ -36,18 +36,19 @@ std::map<std::string, Expected> expectations() {
   auto noPig = [](int n, const std::string& first) {
     return Expected{
         1,
-        {"none of the " + std::to_string(n) + " labels (" + first, kNoPig},
+        {"none of the " + std::to_string(n) + " marker names of the file (" + first, kNoPig},
         "no Plug-in-Gait markers: " + std::to_string(n) + " labels (" + first + ", ...)"};
   };
   std::map<std::string, Expected> e;
   e["c3d_org_misc/16bitanalog.c3d"] = {
       1,
-      {"cannot detect the lab frame: the 15 usable points of the trial are collinear or coincide"},
-      "Plug-in-Gait labels, every point at (0,0,0): no lab frame; with the axes given, "
-      "237 of 237 frames fail (all 15 markers within 0.0 mm of (0, 0, 0) m)"};
+      {"none of the 15 labels that map to model markers has a position in any of the 237 frames "
+       "(every point invalid or missing): no marker data"},
+      "Plug-in-Gait labels, every point invalid in every frame (float residual words): no "
+      "marker data"};
   e["c3d_org_misc/gait-pig.c3d"] = {
       3,
-      {"lab frame: up = +z", "64 label(s) mapped to no model marker",
+      {"lab frame: up = +z", "64 marker(s) not in the map or the model, ignored",
        "142 frames, 16 with warnings, 0 failed; marker RMS median 4.3 cm",
        "quality warning: median marker RMS 4.3 cm over 142 solved frames exceeds 3.0 cm",
        "quality warning: marker RTHI: error up to 8.0 cm",
@@ -60,7 +61,7 @@ std::map<std::string, Expected> expectations() {
   e["c3d_org_misc/TYPE-3.c3d"] = {
       3,
       {"lab frame: up = +z",
-       "10 label(s) mapped to no model marker, ignored: RTRC LTRC RLKN LLKN LMKN RMKN LTUB RTUB "
+       "10 marker(s) not in the map or the model, ignored: RTRC LTRC RLKN LLKN LMKN RMKN LTUB RTUB "
        "LLMA RLMA",
        "quality warning: 119 of 515 frames failed (no-data; frames 0-52, 449-514)",
        "quality warning: median marker RMS 5.9 cm over 396 solved frames exceeds 3.0 cm",
@@ -151,25 +152,6 @@ TEST(CmdIkC3dSuite, EveryFileFitsOrSaysWhy) {
       checkMedianAgainstErrors(out, report);
     }
   }
-
-  // The all-zero trial with the lab axes given: the IK itself fails every frame as
-  // degenerate instead of fitting a pose to one point.
-  const std::string out = tmp + "/16bitanalog_axes";
-  std::string text;
-  EXPECT_EQ(test::run(command((root / "c3d_org_misc/16bitanalog.c3d").string(), out,
-                              "--lab-up z --lab-forward y"),
-                      &text),
-            1);
-  for (const char* p :
-       {"237 frames, 0 with warnings, 237 failed; no solved frame",
-        "no-data: all 15 markers within 0.0 mm of (0, 0, 0) m: no usable data",
-        "quality warning: 237 of 237 frames failed, their markers all at one point"})
-    EXPECT_NE(text.find(p), std::string::npos)
-        << p << "\n"
-        << text.substr(text.size() > 3000 ? text.size() - 3000 : 0);
-  const Table e = readSto(out + "/ik_errors.sto");
-  ASSERT_EQ(e.rows(), 237);
-  for (int f = 0; f < e.rows(); ++f) EXPECT_EQ(e.data(f, 4), 9) << f;
 
   // gait-pig: the 13 mapped markers are the columns of marker_errors.sto.
   const Table me = readSto(tmp + "/gait-pig/marker_errors.sto");
