@@ -238,6 +238,18 @@ TEST(CmdIk, DisplacedMarkerIsNamedAndStrictFails) {
                            &out);
   EXPECT_EQ(rc, 3) << out;
   EXPECT_NE(out.find("--strict: 1 quality warning(s), exit status 3"), std::string::npos) << out;
+  // A marker map that expects RKNE to be up to 10 cm off (its max_error): no warning.
+  std::ofstream(dir + "/rkne.map.tsv") << "# experimental model\nRKNE RKNE max_error=0.1\n";
+  EXPECT_EQ(test::run(bin() + " ik --model " + human() + " --markers " + dir +
+                          "/off.trc --strict --marker-map " + dir + "/rkne.map.tsv --out " + dir +
+                          "/mapped",
+                      &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("max marker error 6.1 cm (RKNE, frame 11); quality acceptable"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(test::readFile(dir + "/mapped/ik_quality.txt").find("100.00"), std::string::npos);
   // Every output was written before the exit.
   for (const char* f : {"coordinates.sto", "ik_errors.sto", "marker_errors.sto", "ik_quality.txt"})
     EXPECT_FALSE(test::readFile(dir + "/strict/" + f).empty()) << f;
