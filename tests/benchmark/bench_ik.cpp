@@ -1,9 +1,18 @@
-// Marker inverse kinematics per frame on human53 with its 58 markers, warm-started
-// over a smooth synthetic motion (markers from forward kinematics, 1 mm noise): our
-// damped Newton / Levenberg-Marquardt, with and without ranges (target <= 1 ms median), and
-// Simbody's Assembler (the baseline) on the same frames
-// in the same run, for the determined joint set (default of `somato ik`).
+// Marker inverse kinematics per frame on human53, warm-started over a smooth synthetic motion
+// (markers from forward kinematics, 1 mm noise): our damped Newton / Levenberg-Marquardt, with
+// and without ranges (target <= 1 ms median), and Simbody's Assembler (the baseline) on the
+// same frames in the same run. Cases:
+//   (none)     human53's own markers (58: Plug-in-Gait and landmarks), the determined joints
+//              (default of `somato ik`)
+//   FullBody   the 49 markers of OpenSim's gait marker set mapped onto human53
+//              (models/markers/opensim_gait.map.tsv: landmarks plus thigh, shank and upper-arm
+//              clusters the map creates), the joints those markers determine
+//   AllJoints  the same 49 markers, every joint with a marker beyond it (`--joints all`),
+//              regularisation 1e-4
+// The Assembler benchmarks of a case also report `speedup_vs_gn` = their median / the median of
+// GN with ranges of the same case (run first, same process).
 #include <somato/core/model/model_xml.h>
+#include <somato/core/motion/marker_map.h>
 #include <somato/plugin/kinematics/marker_ik.h>
 
 #include <benchmark/benchmark.h>
@@ -11,19 +20,38 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <map>
 #include <random>
 
 namespace {
 
+/// human53; with `opensim_markers`, plus the markers models/markers/opensim_gait.map.tsv
+/// creates (clusters on thighs, shanks and upper arms), and `names` the map's model markers.
+somato::Model human53(bool opensim_markers, std::vector<std::string>& names) {
+  const std::string dir = SOMATO_SOURCE_DIR;
+  somato::Model m = somato::loadModel(dir + "/models/human53.xml");
+  if (!opensim_markers) {
+    for (const somato::Marker& k : m.markers) names.push_back(k.name);
+    return m;
+  }
+  const somato::MarkerMap map = somato::readMarkerMap(dir + "/models/markers/opensim_gait.map.tsv");
+  somato::addMapMarkers(m, map);
+  for (const somato::MarkerMapEntry& e : map.entries) names.push_back(e.model);
+  return m;
+}
+
 struct Data {
-  somato::SomatoSystem sys{
-      somato::loadModel(std::string(SOMATO_SOURCE_DIR) + "/models/human53.xml")};
-  std::vector<std::string> names, joints;
+  std::vector<std::string> names, joints;  // (names first: filled while `sys` is built)
+  somato::SomatoSystem sys;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<Eigen::VectorXd> truth;
-  Data() {
-    for (const somato::Marker& m : sys.model().markers) names.push_back(m.name);
-    joints = somato::determinedJoints(sys);
+  explicit Data(bool opensim_markers) : sys(human53(opensim_markers, names)) {
+    // The joints the observed markers determine (a model with only those markers).
+    somato::Model observed = sys.model();
+    observed.markers.clear();
+    for (const std::string& n : names)
+      observed.markers.push_back(sys.model().markers[sys.model().findMarker(n)]);
+    joints = somato::determinedJoints(somato::SomatoSystem(observed));
     somato::MarkerIk ik(sys, names);
     const somato::Topology& topo = sys.topology();
     std::mt19937 rng(5);
@@ -53,16 +81,28 @@ struct Data {
   }
 };
 
-Data& data() {
-  static Data d;
-  return d;
+Data& data(bool extra_markers) {
+  static Data pig(false), full(true);
+  return extra_markers ? full : pig;
 }
 
-void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
-  Data& d = data();
+enum class Case { PlugInGait, FullBody, AllJoints };
+
+/// Median per-frame CPU time (us) of GN with ranges per case, for the Assembler's ratio.
+std::map<Case, double>& gnMedian() {
+  static std::map<Case, double> m;
+  return m;
+}
+
+void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true,
+         Case which = Case::PlugInGait) {
+  Data& d = data(which != Case::PlugInGait);
   somato::IkOptions opt;
   opt.solver = solver;
-  opt.joints = d.joints;
+  if (which == Case::AllJoints)
+    opt.regularization = 1e-4;  // every marked joint (joints empty)
+  else
+    opt.joints = d.joints;
   opt.respect_ranges = ranges;
   somato::MarkerIk ik(d.sys, d.names, opt);
   SimTK::State s = d.sys.makeDefaultState();
@@ -95,16 +135,38 @@ void run(benchmark::State& bs, somato::IkSolver solver, bool ranges = true) {
   bs.counters["iterations"] = iters / std::max(1L, n);
   bs.counters["rms_mm"] = 1000 * rms / std::max(1L, n);
   bs.counters["dof"] = ik.solvedDofCount();
+  bs.counters["markers"] = static_cast<double>(d.names.size());
   std::nth_element(cpu_us.begin(), cpu_us.begin() + cpu_us.size() / 2, cpu_us.end());
-  bs.counters["median_frame_cpu_us"] = cpu_us.empty() ? 0 : cpu_us[cpu_us.size() / 2];
+  const double median = cpu_us.empty() ? 0 : cpu_us[cpu_us.size() / 2];
+  bs.counters["median_frame_cpu_us"] = median;
+  if (solver == somato::IkSolver::GaussNewton && ranges) gnMedian()[which] = median;
+  if (solver == somato::IkSolver::Assembler && gnMedian().count(which) && gnMedian()[which] > 0)
+    bs.counters["speedup_vs_gn"] = median / gnMedian()[which];
 }
 
-void BM_IkGaussNewton(benchmark::State& s) { run(s, somato::IkSolver::GaussNewton); }
-void BM_IkGaussNewtonNoRanges(benchmark::State& s) { run(s, somato::IkSolver::GaussNewton, false); }
-void BM_IkAssembler(benchmark::State& s) { run(s, somato::IkSolver::Assembler); }
+using somato::IkSolver;
+void BM_IkGaussNewton(benchmark::State& s) { run(s, IkSolver::GaussNewton); }
+void BM_IkGaussNewtonNoRanges(benchmark::State& s) { run(s, IkSolver::GaussNewton, false); }
+void BM_IkAssembler(benchmark::State& s) { run(s, IkSolver::Assembler); }
+void BM_IkFullBodyGaussNewton(benchmark::State& s) {
+  run(s, IkSolver::GaussNewton, true, Case::FullBody);
+}
+void BM_IkFullBodyAssembler(benchmark::State& s) {
+  run(s, IkSolver::Assembler, true, Case::FullBody);
+}
+void BM_IkAllJointsGaussNewton(benchmark::State& s) {
+  run(s, IkSolver::GaussNewton, true, Case::AllJoints);
+}
+void BM_IkAllJointsAssembler(benchmark::State& s) {
+  run(s, IkSolver::Assembler, true, Case::AllJoints);
+}
 BENCHMARK(BM_IkGaussNewtonNoRanges)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IkGaussNewton)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_IkAssembler)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkFullBodyGaussNewton)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkFullBodyAssembler)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkAllJointsGaussNewton)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IkAllJointsAssembler)->Unit(benchmark::kMillisecond)->Iterations(20);
 
 }  // namespace
 
