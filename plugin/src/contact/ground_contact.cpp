@@ -47,6 +47,12 @@ GroundContact::GroundContact(const SomatoSystem& system, GroundContactOptions op
   if (!(normal_norm > 0) || !o.floor_normal_G.allFinite())
     throw std::invalid_argument("GroundContactOptions: floor_normal_G must be finite and non-zero");
   o.floor_normal_G /= normal_norm;
+  if (!o.floor_velocity_G_m_per_s.allFinite() ||
+      std::abs(o.floor_normal_G.dot(o.floor_velocity_G_m_per_s)) >
+          1e-9 * (1 + o.floor_velocity_G_m_per_s.norm()))
+    throw std::invalid_argument(
+        "GroundContactOptions: floor_velocity_G_m_per_s must be finite and tangential to the "
+        "floor (a belt moves in the floor's plane)");
   if (!std::isfinite(o.floor_height_m))
     throw std::invalid_argument("GroundContactOptions: floor_height_m is not finite");
   if (!(o.friction_coefficient >= 0) || !std::isfinite(o.friction_coefficient))
@@ -197,11 +203,12 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
       v += col * u[d];
     }
     const double h = n.dot(p) - frame.floor_height_m;
-    const double s = strength(h, v.norm());
+    const double speed = (v - options_.floor_velocity_G_m_per_s).norm();  // relative to the floor
+    const double s = strength(h, speed);
     frame.p_GP_m[c] = p;
     frame.v_GP_m_per_s[c] = v;
     frame.height_m[c] = h;
-    frame.speed_m_per_s[c] = v.norm();
+    frame.speed_m_per_s[c] = speed;
     frame.point_strength[c] = s;
     for (size_t i = 0; i < dofs.size(); ++i) {
       const int d = dofs[i];

@@ -292,6 +292,8 @@ TEST(GroundContact, RejectsBadOptions) {
   throws([](GroundContactOptions& o) { o.speed_full_m_per_s = -1; });
   throws([](GroundContactOptions& o) { o.strength_body_weight = 0; });
   throws([](GroundContactOptions& o) { o.points = {"heel_r", "nose"}; });
+  throws([](GroundContactOptions& o) { o.floor_velocity_G_m_per_s = Vec3(-1, 0.1, 0); });
+  throws([](GroundContactOptions& o) { o.floor_velocity_G_m_per_s = Vec3(NAN, 0, 0); });
   GroundContactOptions o;
   o.points = {"heel_r", "mt1_r"};
   o.pyramid_edges = 6;
@@ -433,6 +435,40 @@ TEST(GroundContact, AcceleratingBodyIsPushedByTheFloorWithFriction) {
               expected.x(), expected.y(), s.grf.total.cop_G_m.x(), s.com_G_m.x());
   const double h = s.com_G_m.y();
   EXPECT_NEAR(s.grf.total.cop_G_m.x(), s.com_G_m.x() + h * 0.5 / (9.80665 + 1.0), 1e-6);
+}
+
+// A treadmill: the feet stand on a belt moving at -1.13 m/s along X (the OpenSim walking
+// trial's belt speed, docs/validation.md). The contact speed is relative to the belt.
+TEST(GroundContact, TreadmillBeltSpeedIsTheFloorsVelocity) {
+  const SomatoSystem& sys = human53();
+  const Vec3 belt(-1.13, 0, 0);
+  GroundContactOptions on_belt;
+  on_belt.floor_velocity_G_m_per_s = belt;
+  const GroundContact still_floor(sys), treadmill(sys, on_belt);
+  const Eigen::VectorXd q = doubleStance(still_floor);
+  Eigen::VectorXd u_rest = Eigen::VectorXd::Zero(sys.ndof()), u_belt = u_rest;
+  u_belt[sys.topology().findDof("pelvis.vx")] = belt.x();  // the body carried by the belt
+  SimTK::State state = sys.makeDefaultState();
+  GroundContactFrame rest, carried_still, carried_belt, rest_belt;
+  setState(sys, state, q, u_rest);
+  still_floor.evaluate(state, rest);
+  treadmill.evaluate(state, rest_belt);
+  setState(sys, state, q, u_belt);
+  still_floor.evaluate(state, carried_still);
+  treadmill.evaluate(state, carried_belt);
+  for (int c = 0; c < still_floor.pointCount(); ++c) {
+    EXPECT_NEAR((carried_belt.v_GP_m_per_s[c] - belt).norm(), 0, 1e-12) << c;
+    EXPECT_NEAR(carried_belt.speed_m_per_s[c], 0, 1e-12) << c;  // still on the belt
+    EXPECT_EQ(carried_belt.point_strength[c], 1.0) << c;
+    EXPECT_NEAR(carried_still.speed_m_per_s[c], 1.13, 1e-12) << c;  // sliding on a still floor
+    EXPECT_EQ(carried_still.point_strength[c], 0.0) << c;
+    EXPECT_NEAR(rest_belt.speed_m_per_s[c], 1.13, 1e-12) << c;  // the belt slides under it
+    EXPECT_EQ(rest_belt.point_strength[c], 0.0) << c;
+  }
+  // The rows of the carried body on the belt are those of the body at rest on a still floor.
+  EXPECT_LT((Eigen::MatrixXd(carried_belt.rows) - Eigen::MatrixXd(rest.rows)).norm(),
+            1e-12 * Eigen::MatrixXd(rest.rows).norm());
+  EXPECT_GT(rest.rows.norm(), 1.0);
 }
 
 TEST(GroundContact, BodyTenCentimetresUpGetsNoGroundForce) {

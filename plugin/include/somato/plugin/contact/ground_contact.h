@@ -18,7 +18,8 @@
 // (the pyramid is inscribed in the cone). Its generalized force is J_P^T d_k lambda_k.
 //
 // Contact detection and strength. A point's strength factor s in [0, 1] is the product of C1
-// ramps (3t^2 - 2t^3) in its height h = n . p_GP - h_floor and speed |v_GP| (defaults below):
+// ramps (3t^2 - 2t^3) in its height h = n . p_GP - h_floor and speed |v_GP - v_floor| relative
+// to the floor's surface (v_floor = 0 but on a treadmill; defaults below):
 // full (1) for -depth_full <= h <= height_full and |v| <= speed_full, zero for h >= height_zero,
 // h <= -depth_zero or |v| >= speed_zero. Each edge unknown x_e has the constant capacity
 // F_e = strength_body_weight * body weight (N) and the edge force is lambda_e = s_e x_e, so
@@ -78,6 +79,10 @@ struct GroundContactOptions {
   /// (AnyBody's LimitVelHigh = 0.8 m/s).
   double speed_full_m_per_s = 0.4;
   double speed_zero_m_per_s = 0.8;
+  /// Velocity of the floor's surface in G (m/s; tangential to the floor): a treadmill's belt.
+  /// The speed of the ramp is the point's speed relative to it, |v_GP - v_floor|, so a foot
+  /// standing on a moving belt is in contact. Zero (the default) for a floor at rest.
+  Vec3 floor_velocity_G_m_per_s = Vec3::Zero();
   /// Capacity F_e of every edge unknown, as a fraction of the body weight (total mass x |g|).
   double strength_body_weight = 1.0;
   /// The contact points used (names of Model::contact_points); empty = all of them.
@@ -100,7 +105,7 @@ struct GroundContactFrame {
   Eigen::VectorXd edge_strength;   ///< N_c, s_e in [0, 1] (lambda_e = s_e x_e)
   Eigen::VectorXd point_strength;  ///< N_p, s of each point
   Eigen::VectorXd height_m;        ///< N_p, n . p_GP - floor height (m)
-  Eigen::VectorXd speed_m_per_s;   ///< N_p, |v_GP| (m/s)
+  Eigen::VectorXd speed_m_per_s;   ///< N_p, |v_GP - v_floor| relative to the floor (m/s)
   std::vector<Vec3> p_GP_m;        ///< N_p positions in G (m)
   std::vector<Vec3> v_GP_m_per_s;  ///< N_p velocities in G (m/s)
   PoseGeometry pose;               ///< scratch of evaluate(state, ...)
@@ -141,8 +146,9 @@ double estimateFloorHeight(std::vector<double> lowest_m, double quantile = 0.05)
 class GroundContact {
  public:
   /// Throws std::invalid_argument if an option is out of range (normal zero, mu < 0, K < 3,
-  /// a ramp with full >= zero or negative, strength <= 0), names an unknown contact point, or
-  /// the model has no contact points.
+  /// a ramp with full >= zero or negative, strength <= 0, a floor velocity that is not finite
+  /// or not tangential to the floor), names an unknown contact point, or the model has no
+  /// contact points.
   explicit GroundContact(const SomatoSystem& system, GroundContactOptions options = {});
 
   const GroundContactOptions& options() const { return options_; }
@@ -162,7 +168,7 @@ class GroundContact {
   /// The sparsity of the rows (values 0): the DOFs on the path from ground to each body.
   const SparseMatrixRM& rowPattern() const { return pattern_; }
 
-  /// Strength factor of a point at height h (m) and speed |v| (m/s): the ramps above.
+  /// Strength factor of a point at height h (m) and speed |v - v_floor| (m/s): the ramps above.
   double strength(double height_m, double speed_m_per_s) const;
 
   /// Fills `frame` from link poses and DOF axes in G (`pose`, from
