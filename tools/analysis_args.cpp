@@ -31,7 +31,8 @@ std::vector<std::string> analysisOptionNames() {
           "--platform-threshold",
           "--platform-distance",
           "--floor",
-          "--friction"};
+          "--friction",
+          "--floor-velocity"};
 }
 
 namespace {
@@ -57,6 +58,23 @@ std::vector<std::pair<std::string, std::string>> pairList(const std::string& opt
     out.emplace_back(item.substr(0, eq), item.substr(eq + 1));
   }
   return out;
+}
+
+/// "x,y,z": three finite numbers (UsageError naming the option and the unit otherwise).
+Vec3 parseVec3(const std::string& option, const std::string& text, const std::string& unit) {
+  double v[3];
+  int k = 0;
+  std::size_t i = 0;
+  while (k < 3 && i <= text.size()) {
+    std::size_t j = text.find(',', i);
+    if (j == std::string::npos) j = text.size();
+    if (!parseDouble(text.substr(i, j - i), v[k]) || !std::isfinite(v[k])) break;
+    ++k;
+    i = j + 1;
+  }
+  if (k != 3 || i <= text.size())
+    throw UsageError(option + ": expected x,y,z in " + unit + ", got '" + text + "'");
+  return Vec3(v[0], v[1], v[2]);
 }
 
 }  // namespace
@@ -88,6 +106,14 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   if (args.has("--friction")) {
     if (!predict) throw UsageError("--friction needs --grf predict");
     in.ground.contact.friction_coefficient = args.number("--friction", 0.5);
+  }
+  if (args.has("--floor-velocity")) {
+    if (!predict) throw UsageError("--floor-velocity needs --grf predict");
+    Vec3& v = in.ground.contact.floor_velocity_G_m_per_s;
+    v = parseVec3("--floor-velocity", args.get("--floor-velocity", ""), "m/s");
+    if (std::abs(in.ground.contact.floor_normal_G.normalized().dot(v)) > 1e-9 * (1 + v.norm()))
+      throw UsageError("--floor-velocity: the belt moves in the floor's plane (its component "
+                       "along the floor normal, Y, must be 0)");
   }
   loads.c3d_path = args.get("--c3d", "");
   if (!loads.opensim_data_path.empty() && loads.opensim_xml_path.empty())
@@ -135,22 +161,8 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--lab-frame: ") + e.what());
   }
-  if (args.has("--lab-origin")) {
-    const std::string t = args.get("--lab-origin", "");
-    double v[3];
-    int k = 0;
-    std::size_t i = 0;
-    while (k < 3 && i <= t.size()) {
-      std::size_t j = t.find(',', i);
-      if (j == std::string::npos) j = t.size();
-      if (!parseDouble(t.substr(i, j - i), v[k]) || !std::isfinite(v[k])) break;
-      ++k;
-      i = j + 1;
-    }
-    if (k != 3 || i <= t.size())
-      throw UsageError("--lab-origin: expected x,y,z in metres, got '" + t + "'");
-    loads.lab_origin_m = Vec3(v[0], v[1], v[2]);
-  }
+  if (args.has("--lab-origin"))
+    loads.lab_origin_m = parseVec3("--lab-origin", args.get("--lab-origin", ""), "metres");
   loads.cutoff_Hz = args.number("--loads-cutoff", 0.0);
   if (loads.cutoff_Hz < 0) throw UsageError("--loads-cutoff must be >= 0");
   return a;

@@ -1,11 +1,13 @@
 // somato model moment-arms --model M --wire W --dof D --range a:b:n [--out F.csv] [--digits N]
-// somato model picture --model M [--pose P.sto] [--frame K] --out file.png|svg [--height PX]
+// somato model picture --model M [--pose P.sto] [--frame K] [--markers T.trc] --out file.png|svg
+//                      [--height PX]
 // (docs/model-tools.md)
 #include "cli.h"
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
+#include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/moment_arms.h>
 #include "picture/picture.h"
 
@@ -16,6 +18,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 namespace somato::cli {
@@ -299,28 +302,50 @@ Rgb wireColour(WireKind kind) {
 const Rgb kCartilageColour{30, 160, 60};
 const Rgb kBoneColour{232, 220, 190}, kBoneOutline{120, 108, 84};
 const Rgb kStickColour{90, 90, 90}, kMarkerColour{150, 60, 170}, kInk{20, 20, 20};
+const Rgb kTrialMarkerColour{0, 160, 160};
 
 Rgb shade(Rgb c, double f) {
   auto s = [f](std::uint8_t x) { return static_cast<std::uint8_t>(std::lround(x * f)); };
   return {s(c.r), s(c.g), s(c.b)};
 }
 
+/// An experimental marker of the trial drawn over the model (m, in G).
+struct TrialMarker {
+  std::string name;
+  Vec3 p_G_m;
+};
+
+/// The frame whose time is nearest t_s (the first on a tie; frame 0 if t_s is NaN).
+int nearestFrame(const Eigen::VectorXd& time_s, double t_s) {
+  int best = 0;
+  if (std::isnan(t_s)) return best;
+  for (int k = 1; k < time_s.size(); ++k)
+    if (std::abs(time_s[k] - t_s) < std::abs(time_s[best] - t_s)) best = k;
+  return best;
+}
+
 const char* kPictureUsage =
     "usage: somato model picture --model M.xml [--pose P.sto [--frame K]] --out F.png|F.svg\n"
-    "                            [--height PX] [--wire-width PX] [--title TEXT]\n"
+    "                            [--markers T.trc] [--height PX] [--wire-width PX]\n"
+    "                            [--title TEXT]\n"
     "  Front view (from anterior) and side view (from the right) of the model, orthographic,\n"
     "  in the default pose or in frame K (default 0) of pose file P.sto: bones from the\n"
     "  bodies' display geometry (bodies without geometry as a dot and a line to their joint),\n"
     "  wires as polylines (muscles red, tendons orange, ligaments blue, cartilages green),\n"
     "  markers as purple dots. --height: height of the views in pixels (default 700).\n"
     "  --wire-width: line width of the wires in px (default 2, or 1 for models with more\n"
-    "  than 100 paths; cartilages 1 px wider). --title: replaces the title line.\n";
+    "  than 100 paths; cartilages 1 px wider). --title: replaces the title line.\n"
+    "  --markers: a marker trial (.trc, positions in the model's axes, e.g. lab Y up) drawn\n"
+    "  over the model at the trial frame nearest in time to the pose frame (the first frame\n"
+    "  without --pose): experimental markers as teal dots, each joined by a teal line to\n"
+    "  the model marker of the same name (the marker error of that pose).\n";
 
 }  // namespace
 
 int runModelPicture(int argc, char** argv) {
   Args args(argc, argv, 3,
-            {"--model", "--pose", "--frame", "--out", "--height", "--title", "--wire-width"},
+            {"--model", "--pose", "--frame", "--out", "--height", "--title", "--wire-width",
+             "--markers"},
             {"--help"});
   if (args.has("--help")) {
     std::cout << kPictureUsage;
@@ -343,6 +368,7 @@ int runModelPicture(int argc, char** argv) {
   const Topology& t = system.topology();
   Eigen::VectorXd q = defaultCoordinates(m, t);
   std::string pose_note = "default pose";
+  double pose_time_s = std::numeric_limits<double>::quiet_NaN();
   if (args.has("--pose")) {
     const std::string pose_path = args.get("--pose", "");
     const Table table = readSto(pose_path);
@@ -354,9 +380,24 @@ int runModelPicture(int argc, char** argv) {
                              std::to_string(table.rows()) + " frames (0.." +
                              std::to_string(table.rows() - 1) + ")"}});
     q = coords.row(frame).transpose();
+    pose_time_s = table.time_s[frame];
     char buf[64];
     std::snprintf(buf, sizeof buf, " frame %d (t = %.4g s)", frame, table.time_s[frame]);
     pose_note = pose_path + buf;
+  }
+  // The trial's markers at the frame nearest the pose's time (m, model axes).
+  std::vector<TrialMarker> trial_markers;
+  if (args.has("--markers")) {
+    const std::string trial_path = args.get("--markers", "");
+    const TrcFile trc = readTrc(trial_path);
+    const int k = nearestFrame(trc.time_s, pose_time_s);
+    for (int i = 0; i < trc.markerCount(); ++i) {
+      const Vec3 p = trc.positionM(k, i);
+      if (p.allFinite()) trial_markers.push_back({trc.marker_names[i], p});
+    }
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trc.time_s[k]);
+    pose_note += buf + trial_path;
   }
   SimTK::State state = system.makeDefaultState();
   system.setCoordinates(state, q);
@@ -378,6 +419,7 @@ int runModelPicture(int argc, char** argv) {
     std::vector<Vec2> dots;                 // body origins without geometry
     std::vector<std::vector<Vec2>> wires;   // one per path
     std::vector<Vec2> markers;
+    std::vector<std::vector<Vec2>> trial;  // per trial marker: it, then its model marker if any
     double hmin = 1e300, hmax = -1e300, vmin = 1e300, vmax = -1e300;
     double dmin = 1e300, dmax = -1e300;
     void extend(const Vec2& p) {
@@ -420,6 +462,12 @@ int runModelPicture(int argc, char** argv) {
       const int b = m.findBody(mk.body);
       vc.markers.push_back(project(view, p_GB[b] + R_GB[b] * mk.position_m));
       vc.extend(vc.markers.back());
+    }
+    for (const TrialMarker& tm : trial_markers) {
+      vc.trial.push_back({project(view, tm.p_G_m)});
+      vc.extend(vc.trial.back()[0]);
+      const int i = m.findMarker(tm.name);
+      if (i >= 0) vc.trial.back().push_back(vc.markers[i]);
     }
     if (vc.hmin > vc.hmax) vc.hmin = -0.1, vc.hmax = 0.1, vc.vmin = -0.1, vc.vmax = 0.1;
   }
@@ -489,15 +537,21 @@ int runModelPicture(int argc, char** argv) {
       const Point2 p = px(mk);
       canvas.fillCircle(p.x, p.y, 3, kMarkerColour);
     }
+    for (const std::vector<Vec2>& tm : vc.trial) {
+      const Point2 p = px(tm[0]);
+      if (tm.size() > 1) canvas.line(p.x, p.y, px(tm[1]).x, px(tm[1]).y, kTrialMarkerColour, 1);
+      canvas.fillCircle(p.x, p.y, 4, kTrialMarkerColour);
+    }
   }
   // Legend.
   const double ly = total_h - legend_h / 2.0;
   double lx = 10;
-  const std::pair<const char*, Rgb> legend[] = {{"muscle", wireColour(WireKind::Muscle)},
+  std::vector<std::pair<const char*, Rgb>> legend = {{"muscle", wireColour(WireKind::Muscle)},
                                                 {"tendon", wireColour(WireKind::Tendon)},
                                                 {"ligament", wireColour(WireKind::Ligament)},
                                                 {"cartilage", kCartilageColour},
                                                 {"marker", kMarkerColour}};
+  if (!trial_markers.empty()) legend.push_back({"trial marker", kTrialMarkerColour});
   for (const auto& [name, colour] : legend) {
     canvas.line(lx, ly, lx + 24, ly, colour, 3);
     canvas.text(lx + 30, ly - 3.5, name, kInk, 1);

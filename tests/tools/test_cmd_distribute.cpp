@@ -8,6 +8,10 @@
 
 #include "test_support.h"
 
+#include <string>
+#include <utility>
+#include <vector>
+
 namespace somato {
 namespace cmd_distribute_test {
 
@@ -165,6 +169,18 @@ TEST(CmdDistribute, BadInputs) {
                       &out),
             0);
   EXPECT_NE(out.find("none.sto"), std::string::npos) << out;
+  // A treadmill belt's velocity: with --grf predict, three numbers, in the floor's plane.
+  for (const auto& [option, message] : std::vector<std::pair<std::string, std::string>>{
+           {"--floor-velocity -1,0,0", "needs --grf predict"},
+           {"--grf predict --floor-velocity -1,0", "expected x,y,z in m/s"},
+           {"--grf predict --floor-velocity -1,0.5,0", "floor's plane"}}) {
+    EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir + "/q.sto " +
+                            option + " --out " + dir + "/x",
+                        &out),
+              2)
+        << option;
+    EXPECT_NE(out.find(message), std::string::npos) << option << ": " << out;
+  }
 }
 
 }  // namespace cmd_distribute_test

@@ -9,6 +9,7 @@
 
 #include <tinyxml2.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -359,6 +360,71 @@ TEST(ModelPicture, SvgIsWellFormedWithOneElementPerWire) {
   bool titled = false;
   for (const std::string& t : texts) titled |= t.find("arm_biceps") != std::string::npos;
   EXPECT_TRUE(titled);
+}
+
+// Trial markers over the model: a .trc whose frame nearest the pose's time holds RELB (a
+// model marker, moved 5 cm), X1 (not in the model) and RWRA missing; the other frame differs.
+TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
+  const std::string dir = test::tempDir("cmd_picture_trial");
+  const std::string model = modelPath("arm_biceps.xml");
+  std::ofstream(dir + "/p.sto") << "pose\nversion=1\nendheader\ntime\telbow.angle\n0\t0\n1\t1.5\n";
+  std::ofstream(dir + "/t.trc")
+      << "PathFileType\t4\t(X/Y/Z)\tt.trc\n"
+         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\t"
+         "OrigNumFrames\n"
+         "10\t10\t2\t3\tmm\t10\t1\t2\n"
+         "Frame#\tTime\tRELB\t\t\tX1\t\t\tRWRA\t\t\n"
+         "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\tX3\tY3\tZ3\n"
+         "1\t0.1\t0\t0\t0\t10\t10\t10\t20\t20\t20\n"
+         "2\t0.9\t50\t-300\t40\t100\t-200\t0\t\t\t\n";
+  std::string out;
+  ASSERT_EQ(run(bin() + " model picture --model " + model + " --pose " + dir +
+                    "/p.sto --frame 1 --markers " + dir + "/t.trc --out " + dir + "/a.svg",
+                &out),
+            0)
+      << out;
+  tinyxml2::XMLDocument doc;
+  ASSERT_EQ(doc.LoadFile((dir + "/a.svg").c_str()), tinyxml2::XML_SUCCESS) << doc.ErrorStr();
+  std::vector<std::pair<double, double>> teal_dots, purple_dots, line_starts, line_ends;
+  bool titled = false;
+  for (const auto* e = doc.RootElement()->FirstChildElement(); e; e = e->NextSiblingElement()) {
+    const std::string name = e->Name();
+    if (name == "circle" && std::string(e->Attribute("fill")) == "#00a0a0")
+      teal_dots.emplace_back(e->DoubleAttribute("cx"), e->DoubleAttribute("cy"));
+    if (name == "circle" && std::string(e->Attribute("fill")) == "#963caa")
+      purple_dots.emplace_back(e->DoubleAttribute("cx"), e->DoubleAttribute("cy"));
+    if (name == "line" && std::string(e->Attribute("stroke")) == "#00a0a0" &&
+        e->DoubleAttribute("stroke-width") == 1) {
+      line_starts.emplace_back(e->DoubleAttribute("x1"), e->DoubleAttribute("y1"));
+      line_ends.emplace_back(e->DoubleAttribute("x2"), e->DoubleAttribute("y2"));
+    }
+    if (name == "text" && e->GetText() &&
+        std::string(e->GetText()).find("markers of frame 1 (t = 0.9 s)") != std::string::npos)
+      titled = true;
+  }
+  EXPECT_TRUE(titled);
+  EXPECT_EQ(teal_dots.size(), 4u);     // RELB and X1 (RWRA missing), front and side view
+  ASSERT_EQ(line_starts.size(), 2u);   // RELB only, in both views
+  EXPECT_EQ(purple_dots.size(), 10u);  // the model's 5 markers in both views
+  for (size_t i = 0; i < line_starts.size(); ++i) {
+    EXPECT_NE(std::find(teal_dots.begin(), teal_dots.end(), line_starts[i]), teal_dots.end());
+    EXPECT_NE(std::find(purple_dots.begin(), purple_dots.end(), line_ends[i]), purple_dots.end());
+    EXPECT_GT(std::hypot(line_starts[i].first - line_ends[i].first,
+                         line_starts[i].second - line_ends[i].second),
+              5.0);  // the trial's RELB is off the model's
+  }
+  // Without --pose the trial's first frame: all three markers there.
+  ASSERT_EQ(run(bin() + " model picture --model " + model + " --markers " + dir +
+                    "/t.trc --out " + dir + "/b.svg",
+                &out),
+            0)
+      << out;
+  EXPECT_NE(readFile(dir + "/b.svg").find("markers of frame 0 (t = 0.1 s)"), std::string::npos);
+  EXPECT_EQ(run(bin() + " model picture --model " + model + " --markers " + dir +
+                    "/none.trc --out " + dir + "/c.svg",
+                &out),
+            1);
+  EXPECT_NE(out.find("none.trc"), std::string::npos) << out;
 }
 
 TEST(ModelPicture, BadInputsAreReported) {
