@@ -42,17 +42,18 @@ struct Series {
 int runPlot(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"--sto", "--columns", "--out", "--title", "--ylabel", "--scale", "--width",
-             "--height", "--labels"},
+             "--height", "--labels", "--time"},
             {"--help"});
   if (args.has("--help")) {
     std::cout
         << "usage: somato plot --sto F.sto[,G.sto,...] --columns a,b,... --out P.svg|P.png\n"
            "         [--title T] [--ylabel Y] [--scale S] [--labels l1,l2,...]\n"
-           "         [--width PX] [--height PX]\n"
+           "         [--width PX] [--height PX] [--time FROM:TO]\n"
            "  Line plot over time of the named columns: each column is looked up in the given\n"
            "  files in order (with several files, 'file#column' picks file number file, from\n"
            "  1). --scale multiplies every value (e.g. 1/body weight); --labels renames the\n"
-           "  legend entries. Writes SVG or PNG by the extension of --out.\n";
+           "  legend entries. --time: only the samples with FROM <= t <= TO (s). Writes SVG or\n"
+           "  PNG by the extension of --out.\n";
     return 0;
   }
   if (!args.positional().empty())
@@ -94,6 +95,18 @@ int runPlot(int argc, char** argv) {
     }
     if (t < 0) throw UsageError("column '" + columns[k] + "' is in none of the --sto files");
     series.push_back({labels[k], &tables[t].time_s, tables[t].data.col(c) * scale});
+  }
+  if (args.has("--time")) {  // samples outside the window become gaps
+    const std::string w = args.get("--time", "");
+    const std::vector<std::string> ends = text::split(w, ':');
+    double from = 0, to = 0;
+    if (ends.size() != 2 || !parseDouble(ends[0], from) || !parseDouble(ends[1], to) ||
+        !std::isfinite(from) || !std::isfinite(to) || !(to > from))
+      throw UsageError("--time '" + w + "': expected FROM:TO in seconds with FROM < TO");
+    for (Series& s : series)
+      for (Eigen::Index i = 0; i < s.values.size(); ++i)
+        if ((*s.time)[i] < from || (*s.time)[i] > to)
+          s.values[i] = std::numeric_limits<double>::quiet_NaN();
   }
   // Ranges (finite values only).
   double t0 = std::numeric_limits<double>::infinity(), t1 = -t0, y0 = t0, y1 = -t0;

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates the figures and numbers of docs/validation.md: both CMU kick trials of
 # ../shared/data/mocap_kick retargeted onto human53, `somato distribute` with the physiological
-# preset and predicted ground contact, and the plots (docs/validation/*.svg).
+# preset and predicted ground contact, OpenSim's walking trial (subject01 of
+# ../shared/data/opensim/gait2392_pipeline: scaled human53, IK, inverse dynamics with its force
+# plates, predicted ground contact), and the plots (docs/validation/*.svg).
 #
 #   bash tools/validation.sh [OUT]     # OUT: scratch folder for the runs (default out/validation)
 #
@@ -41,4 +43,40 @@ for trial in 10_01 10_03; do
     --ylabel "N m" --title "CMU $trial: reserves (flexion) and the L5-S1 torque" \
     --out "$FIG/reserves_$trial.svg" > /dev/null
 done
+
+# OpenSim's walking trial (treadmill, belt at 1.13 m/s backwards: the median X velocity of the
+# toe-tip markers in stance, as tests/integration/test_opensim_walk.cpp measures it).
+W="$ROOT/../shared/data/opensim/gait2392_pipeline"
+map=models/markers/opensim_gait.map.tsv
+d="$OUT/opensim_walk"
+mkdir -p "$d"
+"$somato" model scale --model models/human53.xml --markers "$W/subject01_walk1.trc" --map "$map" \
+  --mass 72.6 --out "$d/subject01.xml" > "$d/scale.log" 2>&1
+"$somato" ik --model "$d/subject01.xml" --markers "$W/subject01_walk1.trc" --marker-map "$map" \
+  --out "$d/ik" > "$d/ik.log" 2>&1
+"$somato" inverse-dynamics --model "$d/subject01.xml" --motion "$d/ik/coordinates.sto" \
+  --external-loads "$W/subject01_walk1_grf.xml" --grf "$W/subject01_walk1_grf.mot" \
+  --body-map calcn_r=foot_r,calcn_l=foot_l --out "$d/id" > "$d/id.log" 2>&1
+"$somato" distribute --model "$d/subject01.xml" --motion "$d/ik/coordinates.sto" --grf predict \
+  --floor-velocity -1.13,0,0 --out "$d/grf" > "$d/distribute.log" 2>&1
+echo "== OpenSim walk"; sed -n '2,20p' "$d/grf/summary.txt"
+for j in hip:hip_flexion knee:knee_angle ankle:ankle_angle; do
+  ours=${j%%:*} theirs=${j##*:}
+  "$somato" plot --sto "$d/id/tau.sto,$W/InverseDynamicsOutput.sto" \
+    --columns "1#${ours}_r.wz,2#${theirs}_r_moment,1#${ours}_l.wz,2#${theirs}_l_moment" \
+    --labels "human53 right,OpenSim gait2392 right,human53 left,OpenSim gait2392 left" \
+    --ylabel "N m" --title "OpenSim walk: $ours flexion moment (+ = $theirs +)" \
+    --out "$FIG/walk_${ours}_moment.svg" > /dev/null
+done
+walk_weight=$(sed -n 's/.*body weights (\([0-9.]*\) N).*/\1/p' "$d/grf/summary.txt" | head -1)
+"$somato" plot --sto "$d/grf/grf.sto,$W/subject01_walk1_grf.mot" \
+  --columns "1#foot_r_fy,2#ground_force_vy,1#foot_l_fy,2#1_ground_force_vy" \
+  --scale "$(awk "BEGIN { print 1 / $walk_weight }")" \
+  --labels "predicted right,plate right,predicted left,plate left" \
+  --ylabel "vertical force (body weights)" \
+  --title "OpenSim walk: predicted and measured vertical ground reaction" \
+  --out "$FIG/walk_grf.svg" > /dev/null
+"$somato" model picture --model "$d/subject01.xml" --pose "$d/ik/coordinates.sto" --frame 50 \
+  --markers "$W/subject01_walk1.trc" --title "subject01 (scaled human53) and the trial's markers, frame 50" \
+  --out "$FIG/walk_markers.svg" > /dev/null
 echo "validation: figures in $FIG, runs in $OUT"

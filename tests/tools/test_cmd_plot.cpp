@@ -32,6 +32,18 @@ TEST(CmdPlot, DrawsTheColumnsAndRejectsUnknownOnes) {
   EXPECT_EQ(test::run(base + " --columns c --out " + dir + "/q.svg", &out), 2);
   EXPECT_NE(out.find("'c'"), std::string::npos) << out;
   EXPECT_EQ(test::run(base + " --columns a,b --labels x --out " + dir + "/q.svg", &out), 2);
+  // --time: the time axis spans the window only (ticks 0.2 .. 0.6 every 0.05; the whole
+  // range has ticks every 0.2).
+  ASSERT_EQ(test::run(base + " --columns b --time 0.2:0.6 --out " + dir + "/w.svg", &out), 0)
+      << out;
+  const std::string windowed = test::readFile(dir + "/w.svg");
+  EXPECT_NE(windowed.find(">0.25</text>"), std::string::npos);
+  EXPECT_NE(windowed.find(">0.55</text>"), std::string::npos);
+  EXPECT_EQ(windowed.find(">0.65</text>"), std::string::npos);
+  EXPECT_EQ(svg.find(">0.25</text>"), std::string::npos);
+  EXPECT_EQ(test::run(base + " --columns b --time 0.6:0.2 --out " + dir + "/q.svg", &out), 2);
+  EXPECT_NE(out.find("FROM:TO"), std::string::npos) << out;
+  EXPECT_EQ(test::run(base + " --columns b --time 5:6 --out " + dir + "/q.svg", &out), 2);
 }
 
 }  // namespace cmd_plot_test

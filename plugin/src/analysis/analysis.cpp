@@ -18,6 +18,13 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// The median of `v` (the upper one of an even count; NaN if empty).
+double median(std::vector<double> v) {
+  if (v.empty()) return kNaN;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
 /// Automatic plates: candidate points (marker centroids from the C3D, else body origins from
 /// the motion, both in the model frame), the assignment (reported, its warnings kept) and
 /// the tracks it gives.
@@ -520,6 +527,7 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
   GroundContactFrame frame;
   const Eigen::Index n = input.motion.time_s.size();
   std::vector<double> lowest;
+  std::vector<double> lowest_v[3];  // velocity (relative to the floor) of each frame's lowest point
   const double h0 = g.contact.floor_height_m;
   for (Eigen::Index f = 0; f < n; ++f) {
     system_.setCoordinates(state, input.motion.coordinates.row(f).transpose());
@@ -531,10 +539,26 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
       if (frame.speed_m_per_s[c] <= g.contact.speed_full_m_per_s)
         h = std::min(h, frame.height_m[c] + h0);  // height above the plane n . p = 0
     if (std::isfinite(h)) lowest.push_back(h);
+    Eigen::Index c_low = 0;
+    frame.height_m.minCoeff(&c_low);
+    const Vec3 v = frame.v_GP_m_per_s[c_low] - g.contact.floor_velocity_G_m_per_s;
+    for (int i = 0; i < 3; ++i) lowest_v[i].push_back(v[i]);
+  }
+  // Few points standing still: say how the lowest ones move (a treadmill's belt carries them).
+  std::string hint;
+  if (static_cast<Eigen::Index>(lowest.size()) < n / 2) {
+    std::ostringstream h;
+    h << "; only " << lowest.size() << " of " << n
+      << " frames have a contact point standing still: the lowest point of each frame moves at a "
+         "median ("
+      << median(lowest_v[0]) << ", " << median(lowest_v[1]) << ", " << median(lowest_v[2])
+      << ") m/s relative to the floor; on a treadmill give the belt's velocity "
+         "(GroundContactOptions::floor_velocity_G_m_per_s, --floor-velocity)";
+    hint = h.str();
   }
   if (lowest.empty()) {
     os << "floor at " << input.floor_height_m << " m (given: no contact point stands still in "
-       << "any frame)";
+       << "any frame)" << hint;
     input.floor_decision = os.str();
     return;
   }
@@ -544,7 +568,7 @@ void Analysis::chooseFloor(AnalysisInput& input) const {
      << lowest.size()
      << " of " << n << " frames that have one (lowest "
      << *std::min_element(lowest.begin(), lowest.end()) << " m, highest "
-     << *std::max_element(lowest.begin(), lowest.end()) << " m)";
+     << *std::max_element(lowest.begin(), lowest.end()) << " m)" << hint;
   input.floor_decision = os.str();
 }
 

@@ -15,6 +15,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace somato {
 namespace physiological_test {
@@ -165,6 +166,43 @@ TEST(Physiological, FramesOfHuman53KeepEveryPromise) {
   });
   EXPECT_EQ(frames, 11);
   EXPECT_EQ(r.distributions[0].failedFrames(), 0);
+}
+
+// Predicted contact on a treadmill: human53 standing at its neutral pose (every contact point
+// on the floor y = 0) carried backwards at 1.13 m/s. On a still floor no point stands still
+// and the floor decision says how the lowest points move; with the belt's velocity every
+// frame has points standing still and the floor is found at y = 0.
+TEST(Physiological, FloorOfAMotionOnATreadmill) {
+  SomatoSystem system(loadModel(test::modelPath("human53.xml")));
+  const Topology& topo = system.topology();
+  const int n = 20;
+  Eigen::VectorXd time_s(n);
+  Eigen::MatrixXd q(n, topo.ncoord);
+  const int px = topo.findCoordinate("pelvis.px");
+  ASSERT_GE(px, 0);
+  for (int f = 0; f < n; ++f) {
+    time_s[f] = 0.01 * f;
+    q.row(f) = defaultCoordinates(system.model(), topo).transpose();
+    q(f, px) = -1.13 * time_s[f];
+  }
+  AnalysisOptions o = physiological();
+  o.ground.predict = true;
+  {
+    const Analysis analysis(system, o);
+    const AnalysisInput input = analysis.prepare(time_s, q, "belt");
+    EXPECT_NE(input.floor_decision.find("no contact point stands still"), std::string::npos)
+        << input.floor_decision;
+    EXPECT_NE(input.floor_decision.find("median (-1.13, 0, 0) m/s"), std::string::npos)
+        << input.floor_decision;
+    EXPECT_NE(input.floor_decision.find("treadmill"), std::string::npos) << input.floor_decision;
+  }
+  o.ground.contact.floor_velocity_G_m_per_s = Vec3(-1.13, 0, 0);
+  const Analysis analysis(system, o);
+  const AnalysisInput input = analysis.prepare(time_s, q, "belt");
+  EXPECT_NE(input.floor_decision.find("over the 20 of 20 frames"), std::string::npos)
+      << input.floor_decision;
+  EXPECT_EQ(input.floor_decision.find("treadmill"), std::string::npos) << input.floor_decision;
+  EXPECT_NEAR(input.floor_height_m, 0, 1e-9);
 }
 
 }  // namespace physiological_test
