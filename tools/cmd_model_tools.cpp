@@ -3,11 +3,11 @@
 //                      [--height PX]
 // (docs/model-tools.md)
 #include "cli.h"
+#include "marker_input.h"
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/moment_arms.h>
 #include "picture/picture.h"
 
@@ -311,7 +311,7 @@ Rgb shade(Rgb c, double f) {
 
 /// An experimental marker of the trial drawn over the model (m, in G).
 struct TrialMarker {
-  std::string name;
+  std::string model_marker;  ///< the model marker it maps to ("" none)
   Vec3 p_G_m;
 };
 
@@ -326,8 +326,9 @@ int nearestFrame(const Eigen::VectorXd& time_s, double t_s) {
 
 const char* kPictureUsage =
     "usage: somato model picture --model M.xml [--pose P.sto [--frame K]] --out F.png|F.svg\n"
-    "                            [--markers T.trc] [--height PX] [--wire-width PX]\n"
-    "                            [--title TEXT]\n"
+    "                            [--markers T.trc|T.c3d [--marker-map MAP] [--strip-prefix]\n"
+    "                             [--lab-up AXIS] [--lab-forward AXIS]]\n"
+    "                            [--height PX] [--wire-width PX] [--title TEXT]\n"
     "  Front view (from anterior) and side view (from the right) of the model, orthographic,\n"
     "  in the default pose or in frame K (default 0) of pose file P.sto: bones from the\n"
     "  bodies' display geometry (bodies without geometry as a dot and a line to their joint),\n"
@@ -335,24 +336,30 @@ const char* kPictureUsage =
     "  markers as purple dots. --height: height of the views in pixels (default 700).\n"
     "  --wire-width: line width of the wires in px (default 2, or 1 for models with more\n"
     "  than 100 paths; cartilages 1 px wider). --title: replaces the title line.\n"
-    "  --markers: a marker trial (.trc, positions in the model's axes, e.g. lab Y up) drawn\n"
-    "  over the model at the trial frame nearest in time to the pose frame (the first frame\n"
-    "  without --pose): experimental markers as teal dots, each joined by a teal line to\n"
-    "  the model marker of the same name (the marker error of that pose).\n";
+    "  --markers: a marker trial drawn over the model at the trial frame nearest in time\n"
+    "  to the pose frame (the first frame without --pose): experimental markers as teal\n"
+    "  dots, each joined by a teal line to the model marker it maps to (the marker error\n"
+    "  of that pose). Names, lab axes and created markers as for `somato ik`:\n";
 
 }  // namespace
 
 int runModelPicture(int argc, char** argv) {
-  Args args(argc, argv, 3,
-            {"--model", "--pose", "--frame", "--out", "--height", "--title", "--wire-width",
-             "--markers"},
-            {"--help"});
+  std::vector<std::string> names = {"--model", "--pose",  "--frame",      "--out",
+                                    "--height", "--title", "--wire-width", "--markers"};
+  for (const std::string& o : markerInputOptionNames("--marker-map")) names.push_back(o);
+  std::vector<std::string> flags = markerInputFlagNames();
+  flags.push_back("--help");
+  Args args(argc, argv, 3, names, flags);
   if (args.has("--help")) {
-    std::cout << kPictureUsage;
+    std::cout << kPictureUsage << markerInputHelp("--marker-map");
     return 0;
   }
   if (!args.positional().empty())
     throw UsageError("model picture: unexpected argument '" + args.positional()[0] + "'");
+  const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--marker-map");
+  if (!args.has("--markers"))
+    for (const std::string& o : markerInputOptionNames("--marker-map"))
+      if (args.has(o)) throw UsageError(o + " needs --markers");
   const std::string model_path = args.required("--model"), out = args.required("--out");
   const std::string ext = out.size() >= 4 ? out.substr(out.size() - 4) : "";
   if (ext != ".png" && ext != ".svg")
@@ -363,7 +370,9 @@ int runModelPicture(int argc, char** argv) {
   const double wire_width = args.number("--wire-width", 0);
   if (wire_width < 0 || wire_width > 20) throw UsageError("--wire-width must be in 0..20 px");
 
-  SomatoSystem system(loadModel(model_path));
+  Model loaded = loadModel(model_path);
+  if (args.has("--markers")) addMarkerMapMarkers(loaded, marker_input);  // the map's markers
+  SomatoSystem system(std::move(loaded));
   const Model& m = system.model();
   const Topology& t = system.topology();
   Eigen::VectorXd q = defaultCoordinates(m, t);
@@ -389,14 +398,17 @@ int runModelPicture(int argc, char** argv) {
   std::vector<TrialMarker> trial_markers;
   if (args.has("--markers")) {
     const std::string trial_path = args.get("--markers", "");
-    const TrcFile trc = readTrc(trial_path);
-    const int k = nearestFrame(trc.time_s, pose_time_s);
-    for (int i = 0; i < trc.markerCount(); ++i) {
-      const Vec3 p = trc.positionM(k, i);
-      if (p.allFinite()) trial_markers.push_back({trc.marker_names[i], p});
+    const MarkerTrial trial = readMarkerTrial(trial_path, system, marker_input);
+    std::cout << "picture: " << trial.lab_decision << "\n";
+    for (const Diagnostic& w : trial.warnings)
+      std::cerr << "somato model picture: warning: " << w.str() << "\n";
+    const int k = nearestFrame(trial.time_s, pose_time_s);
+    for (size_t i = 0; i < trial.labels.size(); ++i) {
+      const Vec3 p = trial.xyz_m.block<1, 3>(k, 3 * i).transpose();
+      if (p.allFinite()) trial_markers.push_back({trial.model_names[i], p});
     }
     char buf[96];
-    std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trc.time_s[k]);
+    std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trial.time_s[k]);
     pose_note += buf + trial_path;
   }
   SimTK::State state = system.makeDefaultState();
@@ -466,7 +478,7 @@ int runModelPicture(int argc, char** argv) {
     for (const TrialMarker& tm : trial_markers) {
       vc.trial.push_back({project(view, tm.p_G_m)});
       vc.extend(vc.trial.back()[0]);
-      const int i = m.findMarker(tm.name);
+      const int i = tm.model_marker.empty() ? -1 : m.findMarker(tm.model_marker);
       if (i >= 0) vc.trial.back().push_back(vc.markers[i]);
     }
     if (vc.hmin > vc.hmax) vc.hmin = -0.1, vc.hmax = 0.1, vc.vmin = -0.1, vc.vmax = 0.1;

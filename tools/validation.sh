@@ -65,7 +65,7 @@ for j in hip:hip_flexion knee:knee_angle ankle:ankle_angle; do
   "$somato" plot --sto "$d/id/tau.sto,$W/InverseDynamicsOutput.sto" \
     --columns "1#${ours}_r.wz,2#${theirs}_r_moment,1#${ours}_l.wz,2#${theirs}_l_moment" \
     --labels "human53 right,OpenSim gait2392 right,human53 left,OpenSim gait2392 left" \
-    --ylabel "N m" --title "OpenSim walk: $ours flexion moment (+ = $theirs +)" \
+    --time 0.4:1.6 --ylabel "N m" --title "OpenSim walk: $ours flexion moment (+ = $theirs +)" \
     --out "$FIG/walk_${ours}_moment.svg" > /dev/null
 done
 walk_weight=$(sed -n 's/.*body weights (\([0-9.]*\) N).*/\1/p' "$d/grf/summary.txt" | head -1)
@@ -73,7 +73,7 @@ walk_weight=$(sed -n 's/.*body weights (\([0-9.]*\) N).*/\1/p' "$d/grf/summary.t
   --columns "1#foot_r_fy,2#ground_force_vy,1#foot_l_fy,2#1_ground_force_vy" \
   --scale "$(awk "BEGIN { print 1 / $walk_weight }")" \
   --labels "predicted right,plate right,predicted left,plate left" \
-  --ylabel "vertical force (body weights)" \
+  --time 0.4:1.6 --ylabel "vertical force (body weights)" \
   --title "OpenSim walk: predicted and measured vertical ground reaction" \
   --out "$FIG/walk_grf.svg" > /dev/null
 "$somato" model picture --model "$d/subject01.xml" --pose "$d/ik/coordinates.sto" --frame 50 \

@@ -379,7 +379,8 @@ TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
          "2\t0.9\t50\t-300\t40\t100\t-200\t0\t\t\t\n";
   std::string out;
   ASSERT_EQ(run(bin() + " model picture --model " + model + " --pose " + dir +
-                    "/p.sto --frame 1 --markers " + dir + "/t.trc --out " + dir + "/a.svg",
+                    "/p.sto --frame 1 --markers " + dir + "/t.trc --lab-up y --lab-forward x --out " +
+                    dir + "/a.svg",
                 &out),
             0)
       << out;
@@ -415,7 +416,7 @@ TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
   }
   // Without --pose the trial's first frame: all three markers there.
   ASSERT_EQ(run(bin() + " model picture --model " + model + " --markers " + dir +
-                    "/t.trc --out " + dir + "/b.svg",
+                    "/t.trc --lab-up y --lab-forward x --out " + dir + "/b.svg",
                 &out),
             0)
       << out;
@@ -425,6 +426,24 @@ TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
                 &out),
             1);
   EXPECT_NE(out.find("none.trc"), std::string::npos) << out;
+  EXPECT_EQ(run(bin() + " model picture --model " + model + " --lab-up y --out " + dir + "/c.svg",
+                &out),
+            2);
+  EXPECT_NE(out.find("--lab-up needs --markers"), std::string::npos) << out;
+  // A map: X1 -> RWRA draws a second error line (to the model's RWRA) in each view.
+  std::ofstream(dir + "/m.tsv") << "X1 RWRA\nRELB RELB\n";
+  ASSERT_EQ(run(bin() + " model picture --model " + model + " --pose " + dir +
+                    "/p.sto --frame 1 --markers " + dir + "/t.trc --marker-map " + dir +
+                    "/m.tsv --lab-up y --lab-forward x --out " + dir + "/d.svg",
+                &out),
+            0)
+      << out;
+  const std::string mapped = readFile(dir + "/d.svg");
+  int error_lines = 0;
+  for (size_t at = mapped.find("stroke=\"#00a0a0\" stroke-width=\"1.00\""); at != std::string::npos;
+       at = mapped.find("stroke=\"#00a0a0\" stroke-width=\"1.00\"", at + 1))
+    ++error_lines;
+  EXPECT_EQ(error_lines, 4);
 }
 
 TEST(ModelPicture, BadInputsAreReported) {
