@@ -1,4 +1,4 @@
-// somato model info | check | export-mjcf
+// somato model info | check | export-mjcf (and the subcommands of cmd_model_*.cpp)
 #include "cli.h"
 
 #include <somato/core/io/mjcf_export.h>
@@ -18,6 +18,7 @@ int runModelGenerate(int argc, char** argv);    // cmd_model_generate.cpp
 int runModelMirror(int argc, char** argv);      // cmd_model_generate.cpp
 int runModelMomentArms(int argc, char** argv);  // cmd_model_tools.cpp
 int runModelPicture(int argc, char** argv);     // cmd_model_tools.cpp
+int runModelScale(int argc, char** argv);       // cmd_model_scale.cpp
 
 namespace {
 
@@ -26,7 +27,9 @@ const char* kModelUsage =
     "       somato model check M.xml\n"
     "       somato model export-mjcf M.xml --out FILE\n"
     "       somato model moment-arms --model M.xml --wire W --dof D --range a:b:n [--out F.csv]\n"
-    "       somato model picture --model M.xml [--pose P.sto] --out F.png|F.svg\n";
+    "       somato model picture --model M.xml [--pose P.sto] --out F.png|F.svg\n"
+    "       somato model scale --model M.xml --mass KG [--static T.trc --setup S.tsv]\n"
+    "                          [--height M] --out S.xml   (--help for all options)\n";
 
 // The region a wire or cartilage point belongs to: its body's region; a virtual link's point
 // belongs to the region of the body the link hangs from (followed up the chain); "" for ground.
@@ -187,6 +190,7 @@ int runModel(int argc, char** argv) {
   if (sub == "mirror") return runModelMirror(argc, argv);
   if (sub == "moment-arms") return runModelMomentArms(argc, argv);
   if (sub == "picture") return runModelPicture(argc, argv);
+  if (sub == "scale") return runModelScale(argc, argv);
   if (sub == "export-mjcf") {
     Args args(argc, argv, 3, {"--out"});
     if (args.positional().size() != 1) throw UsageError("model export-mjcf takes one model file");
