@@ -1,5 +1,6 @@
 // Tests of tools/cmd_plot.cpp: `somato plot` draws the named .sto columns (SVG and PNG) and
 // reports unknown columns and empty data as usage errors.
+#include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 
 #include <gtest/gtest.h>
