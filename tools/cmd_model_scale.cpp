@@ -1,19 +1,20 @@
 // somato model scale --model M.xml [--static T.trc|T.c3d [--frames a:b] [--map MAP]
-//                    [--setup S.tsv]] --mass KG [--height M] [--model-stature M]
-//                    [--scale-max-force] [--place-markers none|created|all] [--passes N]
-//                    --out S.xml                                        (docs/scaling.md)
+//                    [--setup S.tsv] [--strip-prefix] [--lab-up A [--lab-forward B]]]
+//                    --mass KG [--height M] [--model-stature M] [--scale-max-force]
+//                    [--place-markers none|created|all] [--passes N] --out S.xml
+//                    (docs/scaling.md)
 #include "cli.h"
+#include "marker_input.h"
 
 #include <somato/core/io/table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
-#include <somato/core/motion/c3d.h>
-#include <somato/core/motion/trc.h>
 #include <somato/plugin/kinematics/model_scaling.h>
 
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <set>
 
 namespace somato::cli {
 
@@ -33,36 +34,8 @@ const char* kScaleUsage =
     "  --frames a:b: frames a .. b-1 of the trial (default: all). --height alone (no --static)\n"
     "  scales every body by height / stature (--model-stature, or the setup's 'stature').\n"
     "  Writes a model file; prints the factors, measurements, mass and the IK fit of the\n"
-    "  static frames before and after.\n";
-
-// The static frames as model-marker columns (trial labels equal to model marker names).
-StaticTrial readStaticFrames(const std::string& path, const Model& model, int from, int to) {
-  std::vector<std::string> labels;
-  Eigen::MatrixXd xyz;
-  const auto dot = path.find_last_of('.');
-  const std::string ext = text::lower(dot == std::string::npos ? "" : path.substr(dot + 1));
-  if (ext == "c3d") {
-    const C3dFile c3d = readC3d(path);
-    labels = c3d.point_labels;
-    xyz = c3d.points * c3d.point_to_m;
-  } else if (ext == "trc") {
-    const TrcFile trc = readTrc(path);
-    labels = trc.marker_names;
-    xyz = trc.positions * trc.unit_to_m;
-  } else {
-    throw InputError(
-        {{path, 0, "", "", "unknown marker file type '." + ext + "' (expected .trc or .c3d)"}});
-  }
-  const int frames = static_cast<int>(xyz.rows());
-  if (to < 0) to = frames;
-  if (from < 0 || from >= to || to > frames)
-    throw UsageError("--frames " + std::to_string(from) + ":" + std::to_string(to) +
-                     " is outside the trial's " + std::to_string(frames) + " frames");
-  StaticTrial t;
-  for (const std::string& l : labels) t.marker_names.push_back(model.findMarker(l) >= 0 ? l : "");
-  t.xyz_m = xyz.middleRows(from, to - from);
-  return t;
-}
+    "  static frames before and after. The output model has the map's created markers at\n"
+    "  their placed positions (a map used with it later keeps them).\n";
 
 void parseFrames(const std::string& text, int& from, int& to) {
   const std::vector<std::string> p = text::split(text, ':');
@@ -122,24 +95,36 @@ void printResult(const ModelScalingResult& r, std::ostream& out) {
                   "mean RMS %.4f m, max %.4f m (%s) after\n",
                   r.before.mean_rms_m, r.before.max_error_m, r.before.worst_marker.c_str(),
                   r.after.mean_rms_m, r.after.max_error_m, r.after.worst_marker.c_str());
-    out << buf;
+    out << buf << "largest marker RMS after:";
+    for (size_t k = 0; k < r.after.marker_rms_m.size() && k < 6; ++k) {
+      std::snprintf(buf, sizeof buf, " %s %.4f", r.after.marker_rms_m[k].first.c_str(),
+                    r.after.marker_rms_m[k].second);
+      out << buf;
+    }
+    out << " (m)\n";
   }
 }
 
 }  // namespace
 
 int runModelScale(int argc, char** argv) {
-  Args args(argc, argv, 3,
-            {"--model", "--static", "--frames", "--mass", "--height", "--model-stature", "--map",
-             "--setup", "--place-markers", "--passes", "--out"},
-            {"--scale-max-force", "--help"});
+  std::vector<std::string> options = {"--model",  "--static",        "--frames",
+                                      "--mass",   "--height",        "--model-stature",
+                                      "--setup",  "--place-markers", "--passes",
+                                      "--out"};
+  for (const std::string& o : markerInputOptionNames("--map")) options.push_back(o);
+  std::vector<std::string> flags = markerInputFlagNames();
+  flags.push_back("--scale-max-force");
+  flags.push_back("--help");
+  Args args(argc, argv, 3, options, flags);
   if (args.has("--help")) {
-    std::cout << kScaleUsage;
+    std::cout << kScaleUsage << markerInputHelp("--map");
     return 0;
   }
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
-  const Model model = loadModel(args.required("--model"));
+  const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--map");
+  Model model = loadModel(args.required("--model"));
   const std::string out_path = args.required("--out");
   ModelScalingOptions opt;
   opt.mass_kg = args.number("--mass", 0);
@@ -171,7 +156,28 @@ int runModelScale(int argc, char** argv) {
   if (args.has("--static")) {
     int from = 0, to = -1;
     if (args.has("--frames")) parseFrames(args.get("--frames", ""), from, to);
-    trial = readStaticFrames(args.get("--static", ""), model, from, to);
+    // The markers the map creates are the ones placement moves (--place-markers created).
+    std::set<std::string> before;
+    for (const Marker& m : model.markers) before.insert(m.name);
+    addMarkerMapMarkers(model, marker_input);
+    for (const Marker& m : model.markers)
+      if (!before.count(m.name)) opt.created_markers.insert(m.name);
+    const std::string path = args.get("--static", "");
+    const SomatoSystem system(model);
+    const MarkerTrial mt = readMarkerTrial(path, system, marker_input);
+    std::cout << mt.lab_decision << "\n";
+    for (const Diagnostic& w : mt.warnings)
+      std::cerr << "somato model scale: warning: " << w.str() << "\n";
+    const int frames = static_cast<int>(mt.xyz_m.rows());
+    if (to < 0) to = frames;
+    if (from >= frames || to > frames)
+      throw UsageError("--frames " + std::to_string(from) + ":" + std::to_string(to) +
+                       " is outside the trial's " + std::to_string(frames) + " frames");
+    trial.marker_names = mt.model_names;
+    trial.xyz_m = mt.xyz_m.middleRows(from, to - from);
+    opt.ik.weights = mt.mapping.weights;
+    std::cout << "static frames " << from << ".." << to - 1 << " of " << path << " ("
+              << mt.units << " -> m)\n";
   } else {
     if (setup) throw UsageError("--setup needs --static (the measurements need marker data)");
     if (!opt.height_m) throw UsageError("give --static T.trc (and --setup) or --height M");

@@ -59,6 +59,12 @@ std::vector<std::string> ikNames(const StaticTrial& t) {
 
 }  // namespace
 
+IkOptions scalingIkOptions() {
+  IkOptions o;
+  o.regularization = 1e-3;
+  return o;
+}
+
 ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_label) {
   ScaleSetup s;
   s.file = file_label;
@@ -193,6 +199,8 @@ StaticFit fitStaticFrames(const SomatoSystem& system, const StaticTrial& trial, 
   Eigen::MatrixX3d obs(ncol, 3);
   if (states) states->clear();
   int frames = 0;
+  std::vector<double> sum2(ncol, 0.0);
+  std::vector<int> seen(ncol, 0);
   for (Eigen::Index f = 0; f < trial.xyz_m.rows(); ++f) {
     for (int k = 0; k < ncol; ++k) obs.row(k) = trial.xyz_m.block<1, 3>(f, 3 * k);
     const IkFrameResult r = solver.solveFrame(obs, state);
@@ -203,13 +211,20 @@ StaticFit fitStaticFrames(const SomatoSystem& system, const StaticTrial& trial, 
     const Eigen::MatrixX3d p = solver.markerPositions(state);
     for (int k = 0; k < ncol; ++k) {
       const double e = (p.row(k) - obs.row(k)).norm();
-      if (std::isfinite(e) && e > fit.max_error_m) {
+      if (!std::isfinite(e)) continue;
+      sum2[k] += e * e;
+      ++seen[k];
+      if (e > fit.max_error_m) {
         fit.max_error_m = e;
         fit.worst_marker = trial.marker_names[k];
       }
     }
   }
   if (frames > 0) fit.mean_rms_m /= frames;
+  for (int k = 0; k < ncol; ++k)
+    if (seen[k] > 0) fit.marker_rms_m.emplace_back(trial.marker_names[k], std::sqrt(sum2[k] / seen[k]));
+  std::sort(fit.marker_rms_m.begin(), fit.marker_rms_m.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
   return fit;
 }
 
@@ -301,10 +316,14 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
   scale_options.name = options.name;
 
   const bool have_frames = ncol > 0 && trial.xyz_m.rows() > 0;
-  IkOptions ik = options.ik;
+  const IkOptions& ik = options.ik;
+  IkOptions measure_ik = options.ik;  // the model distances: joints the markers determine
   if (have_frames) {
     const SomatoSystem system0(model);
-    if (ik.joints.empty()) ik.joints = determinedJoints(system0);
+    if (measure_ik.joints.empty()) {
+      measure_ik.joints = determinedJoints(system0);
+      measure_ik.regularization = 0;
+    }
     result.before = fitStaticFrames(system0, trial, ik);
   }
   for (const Active& a : active) {
@@ -324,8 +343,8 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
     converged = true;
     const SomatoSystem system(scaleModel(model, factors(), scale_options));
     std::vector<SimTK::State> states;
-    fitStaticFrames(system, trial, ik, &states);
-    MarkerIk solver(system, ikNames(trial), ik);
+    fitStaticFrames(system, trial, measure_ik, &states);
+    MarkerIk solver(system, ikNames(trial), measure_ik);
     const Eigen::MatrixXd p = modelPositions(system, solver, states, ncol);
     for (size_t i = 0; i < active.size(); ++i) {
       MeasurementResult& r = result.measurements[i];

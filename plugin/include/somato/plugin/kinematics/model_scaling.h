@@ -69,6 +69,10 @@ std::vector<std::string> measurementBodies(const ScaleSetup& setup, const ScaleM
 
 enum class MarkerPlacement { None, Created, All };
 
+/// The IK options ModelScalingOptions starts from: all joints with markers beyond them,
+/// regularization 1e-3 (m^2/rad^2).
+IkOptions scalingIkOptions();
+
 struct ModelScalingOptions {
   double mass_kg = 0;              ///< subject mass (kg); <= 0: the model's masses are kept
   std::optional<double> height_m;  ///< subject height (m), for bodies no measurement covers
@@ -84,8 +88,14 @@ struct ModelScalingOptions {
   double tolerance = 1e-5;
   /// Placement stops when no marker moved more than this (m) in a round.
   double placement_tolerance_m = 1e-5;
-  /// IK for the static frames; joints empty: determinedJoints() of the unscaled model.
-  IkOptions ik;
+  /// IK for marker placement and the reported fits. The default solves every joint with a
+  /// marker beyond it (IkOptions::joints empty), regularised towards the default pose with
+  /// 1e-3 m^2/rad^2, so that a spine or shoulder girdle the markers see only as a whole
+  /// (head, acromia) bends to them. The model distances of the measurements use these options
+  /// too, except that with joints empty they solve determinedJoints() of the unscaled model
+  /// without regularization: a spine free to bend would absorb its own scale (the pose, not the
+  /// length, would close the gap and the passes would drift).
+  IkOptions ik = scalingIkOptions();
   std::string name;  ///< name of the scaled model (empty: the input's)
 };
 
@@ -118,6 +128,8 @@ struct StaticFit {
   double mean_rms_m = 0;
   double max_error_m = 0;
   std::string worst_marker;  ///< the marker of max_error_m
+  /// Per observed model marker, its RMS error over the frames (m), largest first.
+  std::vector<std::pair<std::string, double>> marker_rms_m;
 };
 
 struct ModelScalingResult {
