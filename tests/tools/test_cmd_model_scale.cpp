@@ -72,7 +72,7 @@ TEST(CmdModelScale, ScalesToAStaticTrialAndWritesACheckedModel) {
   EXPECT_NE(out.find("pelvis         factor 1.0500"), std::string::npos) << out;
   EXPECT_NE(out.find("RASI-RKNE"), std::string::npos) << out;
   EXPECT_NE(out.find("mass 80.000 kg"), std::string::npos) << out;
-  EXPECT_NE(out.find("placed 39 marker(s)"), std::string::npos) << out;
+  EXPECT_NE(out.find("placed " + std::to_string(m.markers.size()) + " marker(s)"), std::string::npos) << out;
   EXPECT_NE(out.find("static frames IK"), std::string::npos) << out;
   ASSERT_EQ(test::run(bin() + " model check " + dir + "/s.xml", &out), 0) << out;
   const Model s = loadModel(dir + "/s.xml");
