@@ -50,8 +50,9 @@ W="$ROOT/../shared/data/opensim/gait2392_pipeline"
 map=models/markers/opensim_gait.map.tsv
 d="$OUT/opensim_walk"
 mkdir -p "$d"
-"$somato" model scale --model models/human53.xml --markers "$W/subject01_walk1.trc" --map "$map" \
-  --mass 72.6 --out "$d/subject01.xml" > "$d/scale.log" 2>&1
+"$somato" model scale --model models/human53.xml --mass 72.6 --height 1.80 \
+  --static "$W/subject01_walk1.trc" --frames 0:10 --map "$map" \
+  --setup models/scale/opensim_gait.scale.tsv --out "$d/subject01.xml" > "$d/scale.log" 2>&1
 "$somato" ik --model "$d/subject01.xml" --markers "$W/subject01_walk1.trc" --marker-map "$map" \
   --out "$d/ik" > "$d/ik.log" 2>&1
 "$somato" inverse-dynamics --model "$d/subject01.xml" --motion "$d/ik/coordinates.sto" \
@@ -77,6 +78,7 @@ walk_weight=$(sed -n 's/.*body weights (\([0-9.]*\) N).*/\1/p' "$d/grf/summary.t
   --title "OpenSim walk: predicted and measured vertical ground reaction" \
   --out "$FIG/walk_grf.svg" > /dev/null
 "$somato" model picture --model "$d/subject01.xml" --pose "$d/ik/coordinates.sto" --frame 50 \
-  --markers "$W/subject01_walk1.trc" --title "subject01 (scaled human53) and the trial's markers, frame 50" \
+  --markers "$W/subject01_walk1.trc" --marker-map "$map" \
+  --title "subject01 (scaled human53) and the trial's markers, frame 50" \
   --out "$FIG/walk_markers.svg" > /dev/null
 echo "validation: figures in $FIG, runs in $OUT"
