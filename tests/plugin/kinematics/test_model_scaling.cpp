@@ -120,6 +120,10 @@ TEST(ModelScaling, PlacementMovesMarkersOntoTheObservations) {
   const StaticTrial trial = framesOf(subject, 3);
   ModelScalingOptions opt;
   opt.placement = MarkerPlacement::Created;
+  // Exact synthetic data: IK without the default regularisation (which would pull the poses,
+  // hence the placement, towards the default pose), on the joints the markers determine.
+  opt.ik.regularization = 0;
+  opt.ik.joints = determinedJoints(SomatoSystem(m));
   for (const auto& mv : moves) opt.created_markers.insert(mv.first);
   const ModelScalingResult r = scaleModelToTrial(m, trial, nullptr, opt);
   EXPECT_EQ(r.placed_markers.size(), 3u);
