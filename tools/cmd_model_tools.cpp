@@ -1,7 +1,9 @@
 // somato model moment-arms --model M --wire W --dof D --range a:b:n [--out F.csv] [--digits N]
-// somato model picture --model M [--pose P.sto] [--frame K] --out file.png|svg [--height PX]
+// somato model picture --model M [--pose P.sto] [--frame K] [--markers T.trc] --out file.png|svg
+//                      [--height PX]
 // (docs/model-tools.md)
 #include "cli.h"
+#include "marker_input.h"
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
@@ -16,6 +18,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 namespace somato::cli {
@@ -299,14 +302,32 @@ Rgb wireColour(WireKind kind) {
 const Rgb kCartilageColour{30, 160, 60};
 const Rgb kBoneColour{232, 220, 190}, kBoneOutline{120, 108, 84};
 const Rgb kStickColour{90, 90, 90}, kMarkerColour{150, 60, 170}, kInk{20, 20, 20};
+const Rgb kTrialMarkerColour{0, 160, 160};
 
 Rgb shade(Rgb c, double f) {
   auto s = [f](std::uint8_t x) { return static_cast<std::uint8_t>(std::lround(x * f)); };
   return {s(c.r), s(c.g), s(c.b)};
 }
 
+/// An experimental marker of the trial drawn over the model (m, in G).
+struct TrialMarker {
+  std::string model_marker;  ///< the model marker it maps to ("" none)
+  Vec3 p_G_m;
+};
+
+/// The frame whose time is nearest t_s (the first on a tie; frame 0 if t_s is NaN).
+int nearestFrame(const Eigen::VectorXd& time_s, double t_s) {
+  int best = 0;
+  if (std::isnan(t_s)) return best;
+  for (int k = 1; k < time_s.size(); ++k)
+    if (std::abs(time_s[k] - t_s) < std::abs(time_s[best] - t_s)) best = k;
+  return best;
+}
+
 const char* kPictureUsage =
     "usage: somato model picture --model M.xml [--pose P.sto [--frame K]] --out F.png|F.svg\n"
+    "                            [--markers T.trc|T.c3d [--marker-map MAP] [--strip-prefix]\n"
+    "                             [--lab-up AXIS] [--lab-forward AXIS]]\n"
     "                            [--height PX] [--wire-width PX] [--title TEXT]\n"
     "  Front view (from anterior) and side view (from the right) of the model, orthographic,\n"
     "  in the default pose or in frame K (default 0) of pose file P.sto: bones from the\n"
@@ -314,20 +335,31 @@ const char* kPictureUsage =
     "  wires as polylines (muscles red, tendons orange, ligaments blue, cartilages green),\n"
     "  markers as purple dots. --height: height of the views in pixels (default 700).\n"
     "  --wire-width: line width of the wires in px (default 2, or 1 for models with more\n"
-    "  than 100 paths; cartilages 1 px wider). --title: replaces the title line.\n";
+    "  than 100 paths; cartilages 1 px wider). --title: replaces the title line.\n"
+    "  --markers: a marker trial drawn over the model at the trial frame nearest in time\n"
+    "  to the pose frame (the first frame without --pose): experimental markers as teal\n"
+    "  dots, each joined by a teal line to the model marker it maps to (the marker error\n"
+    "  of that pose). Names, lab axes and created markers as for `somato ik`:\n";
 
 }  // namespace
 
 int runModelPicture(int argc, char** argv) {
-  Args args(argc, argv, 3,
-            {"--model", "--pose", "--frame", "--out", "--height", "--title", "--wire-width"},
-            {"--help"});
+  std::vector<std::string> names = {"--model", "--pose",  "--frame",      "--out",
+                                    "--height", "--title", "--wire-width", "--markers"};
+  for (const std::string& o : markerInputOptionNames("--marker-map")) names.push_back(o);
+  std::vector<std::string> flags = markerInputFlagNames();
+  flags.push_back("--help");
+  Args args(argc, argv, 3, names, flags);
   if (args.has("--help")) {
-    std::cout << kPictureUsage;
+    std::cout << kPictureUsage << markerInputHelp("--marker-map");
     return 0;
   }
   if (!args.positional().empty())
     throw UsageError("model picture: unexpected argument '" + args.positional()[0] + "'");
+  const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--marker-map");
+  if (!args.has("--markers"))
+    for (const std::string& o : markerInputOptionNames("--marker-map"))
+      if (args.has(o)) throw UsageError(o + " needs --markers");
   const std::string model_path = args.required("--model"), out = args.required("--out");
   const std::string ext = out.size() >= 4 ? out.substr(out.size() - 4) : "";
   if (ext != ".png" && ext != ".svg")
@@ -338,11 +370,14 @@ int runModelPicture(int argc, char** argv) {
   const double wire_width = args.number("--wire-width", 0);
   if (wire_width < 0 || wire_width > 20) throw UsageError("--wire-width must be in 0..20 px");
 
-  SomatoSystem system(loadModel(model_path));
+  Model loaded = loadModel(model_path);
+  if (args.has("--markers")) addMarkerMapMarkers(loaded, marker_input);  // the map's markers
+  SomatoSystem system(std::move(loaded));
   const Model& m = system.model();
   const Topology& t = system.topology();
   Eigen::VectorXd q = defaultCoordinates(m, t);
   std::string pose_note = "default pose";
+  double pose_time_s = std::numeric_limits<double>::quiet_NaN();
   if (args.has("--pose")) {
     const std::string pose_path = args.get("--pose", "");
     const Table table = readSto(pose_path);
@@ -354,9 +389,27 @@ int runModelPicture(int argc, char** argv) {
                              std::to_string(table.rows()) + " frames (0.." +
                              std::to_string(table.rows() - 1) + ")"}});
     q = coords.row(frame).transpose();
+    pose_time_s = table.time_s[frame];
     char buf[64];
     std::snprintf(buf, sizeof buf, " frame %d (t = %.4g s)", frame, table.time_s[frame]);
     pose_note = pose_path + buf;
+  }
+  // The trial's markers at the frame nearest the pose's time (m, model axes).
+  std::vector<TrialMarker> trial_markers;
+  if (args.has("--markers")) {
+    const std::string trial_path = args.get("--markers", "");
+    const MarkerTrial trial = readMarkerTrial(trial_path, system, marker_input);
+    std::cout << "picture: " << trial.lab_decision << "\n";
+    for (const Diagnostic& w : trial.warnings)
+      std::cerr << "somato model picture: warning: " << w.str() << "\n";
+    const int k = nearestFrame(trial.time_s, pose_time_s);
+    for (size_t i = 0; i < trial.labels.size(); ++i) {
+      const Vec3 p = trial.xyz_m.block<1, 3>(k, 3 * i).transpose();
+      if (p.allFinite()) trial_markers.push_back({trial.model_names[i], p});
+    }
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trial.time_s[k]);
+    pose_note += buf + trial_path;
   }
   SimTK::State state = system.makeDefaultState();
   system.setCoordinates(state, q);
@@ -378,6 +431,7 @@ int runModelPicture(int argc, char** argv) {
     std::vector<Vec2> dots;                 // body origins without geometry
     std::vector<std::vector<Vec2>> wires;   // one per path
     std::vector<Vec2> markers;
+    std::vector<std::vector<Vec2>> trial;  // per trial marker: it, then its model marker if any
     double hmin = 1e300, hmax = -1e300, vmin = 1e300, vmax = -1e300;
     double dmin = 1e300, dmax = -1e300;
     void extend(const Vec2& p) {
@@ -420,6 +474,12 @@ int runModelPicture(int argc, char** argv) {
       const int b = m.findBody(mk.body);
       vc.markers.push_back(project(view, p_GB[b] + R_GB[b] * mk.position_m));
       vc.extend(vc.markers.back());
+    }
+    for (const TrialMarker& tm : trial_markers) {
+      vc.trial.push_back({project(view, tm.p_G_m)});
+      vc.extend(vc.trial.back()[0]);
+      const int i = tm.model_marker.empty() ? -1 : m.findMarker(tm.model_marker);
+      if (i >= 0) vc.trial.back().push_back(vc.markers[i]);
     }
     if (vc.hmin > vc.hmax) vc.hmin = -0.1, vc.hmax = 0.1, vc.vmin = -0.1, vc.vmax = 0.1;
   }
@@ -489,15 +549,21 @@ int runModelPicture(int argc, char** argv) {
       const Point2 p = px(mk);
       canvas.fillCircle(p.x, p.y, 3, kMarkerColour);
     }
+    for (const std::vector<Vec2>& tm : vc.trial) {
+      const Point2 p = px(tm[0]);
+      if (tm.size() > 1) canvas.line(p.x, p.y, px(tm[1]).x, px(tm[1]).y, kTrialMarkerColour, 1);
+      canvas.fillCircle(p.x, p.y, 4, kTrialMarkerColour);
+    }
   }
   // Legend.
   const double ly = total_h - legend_h / 2.0;
   double lx = 10;
-  const std::pair<const char*, Rgb> legend[] = {{"muscle", wireColour(WireKind::Muscle)},
+  std::vector<std::pair<const char*, Rgb>> legend = {{"muscle", wireColour(WireKind::Muscle)},
                                                 {"tendon", wireColour(WireKind::Tendon)},
                                                 {"ligament", wireColour(WireKind::Ligament)},
                                                 {"cartilage", kCartilageColour},
                                                 {"marker", kMarkerColour}};
+  if (!trial_markers.empty()) legend.push_back({"trial marker", kTrialMarkerColour});
   for (const auto& [name, colour] : legend) {
     canvas.line(lx, ly, lx + 24, ly, colour, 3);
     canvas.text(lx + 30, ly - 3.5, name, kInk, 1);
