@@ -131,6 +131,17 @@ TEST(Scale, PerAxisFactorOfOneBodyMovesItsJointCentresAndMarkersOnly) {
     EXPECT_EQ(out.markers[i].position_m, expected) << m.markers[i].name;
   }
   EXPECT_GE(on_femur, 2);
+  // Display geometry: a sphere's radius by the mean factor, a capsule's radius by the mean of
+  // x and z and its half-length (local Y) by y; pose origins per axis.
+  const Body& g0 = m.bodies[m.findBody("femur_r")];
+  const Body& g1 = out.bodies[out.findBody("femur_r")];
+  ASSERT_EQ(g0.geometry.size(), 2u);
+  ASSERT_EQ(g0.geometry[1].shape, Geometry::Shape::Capsule);
+  EXPECT_NEAR(g1.geometry[0].size_m[0], s.mean() * g0.geometry[0].size_m[0], 1e-15);
+  EXPECT_NEAR(g1.geometry[1].size_m[0], 0.5 * (s[0] + s[2]) * g0.geometry[1].size_m[0], 1e-15);
+  EXPECT_NEAR(g1.geometry[1].size_m[1], s[1] * g0.geometry[1].size_m[1], 1e-15);
+  EXPECT_LT((g1.geometry[1].pose.position_m - s.cwiseProduct(g0.geometry[1].pose.position_m)).norm(),
+            1e-15);
   // Masses kept without a mass; the femur's inertia follows the principal-axis formula.
   EXPECT_NEAR(totalMass(out), totalMass(m), 1e-12);
   const Body& f0 = m.bodies[m.findBody("femur_r")];
