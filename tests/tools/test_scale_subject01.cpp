@@ -272,6 +272,19 @@ TEST(ScaleSubject01, WalkScaledFromItsFirstFramesFitsWithinTwoCentimetres) {
   EXPECT_NEAR(r.mass_kg, 72.6, 1e-9);
   EXPECT_EQ(r.placed_markers.size(), 14u);
   EXPECT_LT(r.after.mean_rms_m, 0.6 * r.before.mean_rms_m);
+  std::printf("static frames: mean RMS %.4f m before, %.4f m after (created markers placed)\n",
+              r.before.mean_rms_m, r.after.mean_rms_m);
+  {
+    // Every marker placed: the static frames fit to a few millimetres (1.9 mm measured).
+    ModelScalingOptions all = opt;
+    all.placement = MarkerPlacement::All;
+    const ModelScalingResult ra = scaleModelToTrial(model, frames, &setup, all);
+    std::printf("static frames, all markers placed: mean RMS %.4f m, max %.4f m (%s)\n",
+                ra.after.mean_rms_m, ra.after.max_error_m, ra.after.worst_marker.c_str());
+    EXPECT_EQ(ra.placed_markers.size(), 41u);
+    EXPECT_LT(ra.after.mean_rms_m, 0.003);
+    EXPECT_LT(ra.after.max_error_m, 0.015);
+  }
 
   // IK of every frame with the scaled model (the scaling's IK options: all marked joints).
   const SomatoSystem scaled(r.model);
