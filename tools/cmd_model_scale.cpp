@@ -66,8 +66,7 @@ void printResult(const ModelScalingResult& r, std::ostream& out) {
                     m.name.c_str(), m.factor, m.last_ratio, m.bodies.size());
       out << buf;
       for (const MeasuredPair& p : m.pairs) {
-        std::snprintf(buf, sizeof buf,
-                      "    %-24s experiment %.4f  model %.4f -> scaled %.4f\n",
+        std::snprintf(buf, sizeof buf, "    %-24s experiment %.4f  model %.4f -> scaled %.4f\n",
                       (p.a + "-" + p.b).c_str(), p.experimental_m, p.model_unscaled_m,
                       p.model_scaled_m);
         out << buf;
@@ -75,12 +74,14 @@ void printResult(const ModelScalingResult& r, std::ostream& out) {
     }
   }
   if (r.height_factor != 1) {
-    std::snprintf(buf, sizeof buf, "height factor %.4f on %zu bodies (axes no measurement covers)\n",
+    std::snprintf(buf, sizeof buf,
+                  "height factor %.4f on %zu bodies (axes no measurement covers)\n",
                   r.height_factor, r.height_bodies.size());
     out << buf;
   }
   out << "body factors (x y z):\n";
-  for (const Body& b : r.model.bodies) out << "  " << b.name << " " << vec(r.factors.at(b.name)) << "\n";
+  for (const Body& b : r.model.bodies)
+    out << "  " << b.name << " " << vec(r.factors.at(b.name)) << "\n";
   std::snprintf(buf, sizeof buf, "mass %.3f kg\n", r.mass_kg);
   out << buf;
   if (!r.placed_markers.empty()) {
@@ -108,10 +109,9 @@ void printResult(const ModelScalingResult& r, std::ostream& out) {
 }  // namespace
 
 int runModelScale(int argc, char** argv) {
-  std::vector<std::string> options = {"--model",  "--static",        "--frames",
-                                      "--mass",   "--height",        "--model-stature",
-                                      "--setup",  "--place-markers", "--passes",
-                                      "--out"};
+  std::vector<std::string> options = {
+      "--model",         "--static", "--frames",        "--mass",   "--height",
+      "--model-stature", "--setup",  "--place-markers", "--passes", "--out"};
   for (const std::string& o : markerInputOptionNames("--map")) options.push_back(o);
   std::vector<std::string> flags = markerInputFlagNames();
   flags.push_back("--scale-max-force");
@@ -176,8 +176,8 @@ int runModelScale(int argc, char** argv) {
     trial.marker_names = mt.model_names;
     trial.xyz_m = mt.xyz_m.middleRows(from, to - from);
     opt.ik.weights = mt.mapping.weights;
-    std::cout << "static frames " << from << ".." << to - 1 << " of " << path << " ("
-              << mt.units << " -> m)\n";
+    std::cout << "static frames " << from << ".." << to - 1 << " of " << path << " (" << mt.units
+              << " -> m)\n";
   } else {
     if (setup) throw UsageError("--setup needs --static (the measurements need marker data)");
     if (!opt.height_m) throw UsageError("give --static T.trc (and --setup) or --height M");

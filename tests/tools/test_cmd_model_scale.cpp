@@ -47,8 +47,7 @@ void writeStaticTrc(const Model& subject, const std::string& path) {
     const Eigen::MatrixX3d p = ik.markerPositions(s);
     trc.frame_numbers[f] = f + 1;
     trc.time_s[f] = 0.01 * f;
-    for (size_t k = 0; k < names.size(); ++k)
-      trc.positions.block<1, 3>(f, 3 * k) = 1000 * p.row(k);
+    for (size_t k = 0; k < names.size(); ++k) trc.positions.block<1, 3>(f, 3 * k) = 1000 * p.row(k);
   }
   writeTrc(trc, path);
 }
@@ -72,7 +71,9 @@ TEST(CmdModelScale, ScalesToAStaticTrialAndWritesACheckedModel) {
   EXPECT_NE(out.find("pelvis         factor 1.0500"), std::string::npos) << out;
   EXPECT_NE(out.find("RASI-RKNE"), std::string::npos) << out;
   EXPECT_NE(out.find("mass 80.000 kg"), std::string::npos) << out;
-  EXPECT_NE(out.find("placed " + std::to_string(m.markers.size()) + " marker(s)"), std::string::npos) << out;
+  EXPECT_NE(out.find("placed " + std::to_string(m.markers.size()) + " marker(s)"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("static frames IK"), std::string::npos) << out;
   ASSERT_EQ(test::run(bin() + " model check " + dir + "/s.xml", &out), 0) << out;
   const Model s = loadModel(dir + "/s.xml");
@@ -95,10 +96,10 @@ TEST(CmdModelScale, HeightOnlyAndBadInput) {
   EXPECT_NEAR(totalMass(loadModel(dir + "/h.xml")), 60, 1e-9);
 
   // Usage errors: exit status 2.
-  EXPECT_EQ(test::run(bin() + " model scale --model " + human() + " --height 1.6 --out " + dir +
-                          "/x.xml",
-                      &out),
-            2);
+  EXPECT_EQ(
+      test::run(bin() + " model scale --model " + human() + " --height 1.6 --out " + dir + "/x.xml",
+                &out),
+      2);
   EXPECT_NE(out.find("--mass KG is required"), std::string::npos) << out;
   EXPECT_EQ(test::run(bin() + " model scale --model " + human() + " --mass 70 --setup " +
                           pigSetup() + " --out " + dir + "/x.xml",

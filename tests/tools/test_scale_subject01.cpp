@@ -137,11 +137,13 @@ OsimModel readOsim(const std::string& path) {
   EXPECT_EQ(doc.LoadFile(path.c_str()), tinyxml2::XML_SUCCESS) << path;
   OsimModel m;
   const XMLElement* model = doc.RootElement()->FirstChildElement("Model");
-  for (const XMLElement* b = model->FirstChildElement("BodySet")->FirstChildElement("objects")
-                                 ->FirstChildElement("Body");
+  for (const XMLElement* b =
+           model->FirstChildElement("BodySet")->FirstChildElement("objects")->FirstChildElement(
+               "Body");
        b; b = b->NextSiblingElement("Body"))
     m.masses[b->Attribute("name")] = numbers(b->FirstChildElement("mass")->GetText())[0];
-  for (const XMLElement* j = model->FirstChildElement("JointSet")->FirstChildElement("objects")
+  for (const XMLElement* j = model->FirstChildElement("JointSet")
+                                 ->FirstChildElement("objects")
                                  ->FirstChildElement("CustomJoint");
        j; j = j->NextSiblingElement("CustomJoint")) {
     OsimModel::Joint J;
@@ -174,11 +176,13 @@ OsimModel readOsim(const std::string& path) {
     }
     m.joints.push_back(J);
   }
-  for (const XMLElement* k = model->FirstChildElement("MarkerSet")->FirstChildElement("objects")
+  for (const XMLElement* k = model->FirstChildElement("MarkerSet")
+                                 ->FirstChildElement("objects")
                                  ->FirstChildElement("Marker");
        k; k = k->NextSiblingElement("Marker"))
-    m.markers[k->Attribute("name")] = {lastPart(k->FirstChildElement("socket_parent_frame")->GetText()),
-                                       vec3(k->FirstChildElement("location"))};
+    m.markers[k->Attribute("name")] = {
+        lastPart(k->FirstChildElement("socket_parent_frame")->GetText()),
+        vec3(k->FirstChildElement("location"))};
   return m;
 }
 
@@ -203,8 +207,11 @@ double osimSegment(const OsimModel& m, const std::string& body, const std::strin
   const OsimModel::Joint& out = m.joint(next_child);
   Mat3 R;
   Vec3 p;
-  jointTransform(out, {{"knee_angle_r", 0.0}, {"knee_angle_l", 0.0}, {"ankle_angle_r", 0.0},
-                       {"ankle_angle_l", 0.0}},
+  jointTransform(out,
+                 {{"knee_angle_r", 0.0},
+                  {"knee_angle_l", 0.0},
+                  {"ankle_angle_r", 0.0},
+                  {"ankle_angle_l", 0.0}},
                  R, p);
   // The child's joint centre in the body frame: its offset frame plus the translation at 0.
   const Vec3 centre = out.p_PF + xyz(out.r_PF) * p;
@@ -401,8 +408,9 @@ TEST(ScaleSubject01, WalkScaledFromItsFirstFramesFitsWithinTwoCentimetres) {
   }
   ASSERT_EQ(theirs.rms.size(), 121u);  // 0.5 .. 2.5 s
   const double their_max = *std::max_element(theirs.max.begin(), theirs.max.end());
-  auto their_worst = std::max_element(theirs.worst.begin(), theirs.worst.end(),
-                                      [](const auto& a, const auto& b) { return a.second < b.second; });
+  auto their_worst =
+      std::max_element(theirs.worst.begin(), theirs.worst.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; });
   std::printf("OpenSim: median RMS %.4f m, max RMS %.4f m, max error %.4f m (%s), %zu frames\n",
               median(theirs.rms), *std::max_element(theirs.rms.begin(), theirs.rms.end()),
               their_max, their_worst->first.c_str(), theirs.rms.size());

@@ -21,8 +21,8 @@ class LinkScaling {
       if (model.findBody(name) < 0)
         problems.push_back({"", 0, "scale factor", name, "unknown body '" + name + "'"});
       else if (!s.allFinite() || !(s.array() > 0).all())
-        problems.push_back({"", 0, "scale factor", name,
-                            "scale factors must be finite and > 0 (x, y, z)"});
+        problems.push_back(
+            {"", 0, "scale factor", name, "scale factors must be finite and > 0 (x, y, z)"});
     }
     if (!problems.empty()) throw InputError(problems);
     for (const Body& b : model.bodies) {
@@ -115,7 +115,8 @@ std::vector<double> defaultPathLengths(const Model& model) {
   return lengths;
 }
 
-Model scaleModel(const Model& model, const ScaleFactors& body_factors, const ScaleOptions& options) {
+Model scaleModel(const Model& model, const ScaleFactors& body_factors,
+                 const ScaleOptions& options) {
   const LinkScaling S(model, body_factors);
   const double mass0 = totalMass(model);
   double k = 1;

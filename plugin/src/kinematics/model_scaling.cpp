@@ -24,7 +24,8 @@ double meanDistance(const Eigen::MatrixXd& xyz, int a, int b) {
   double sum = 0;
   int n = 0;
   for (Eigen::Index f = 0; f < xyz.rows(); ++f) {
-    const Vec3 pa = xyz.block<1, 3>(f, 3 * a).transpose(), pb = xyz.block<1, 3>(f, 3 * b).transpose();
+    const Vec3 pa = xyz.block<1, 3>(f, 3 * a).transpose(),
+               pb = xyz.block<1, 3>(f, 3 * b).transpose();
     if (!pa.allFinite() || !pb.allFinite()) continue;
     sum += (pa - pb).norm();
     ++n;
@@ -105,8 +106,8 @@ ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_labe
     for (const std::string& pair : text::splitNonEmpty(tok[2], ',')) {
       const std::vector<std::string> ab = text::split(pair, '-');
       if (ab.size() != 2 || ab[0].empty() || ab[1].empty() || ab[0] == ab[1]) {
-        problems.push_back(problem(s, n, m.name,
-                                   "'" + pair + "' is not a marker pair <A>-<B> of two markers"));
+        problems.push_back(
+            problem(s, n, m.name, "'" + pair + "' is not a marker pair <A>-<B> of two markers"));
         ok = false;
         continue;
       }
@@ -122,8 +123,8 @@ ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_labe
         bool axes[3] = {false, false, false};
         for (char c : value) {
           if (c < 'x' || c > 'z' || axes[c - 'x']) {
-            problems.push_back(problem(s, n, m.name,
-                                       "axes='" + value + "': expected distinct letters x, y, z"));
+            problems.push_back(
+                problem(s, n, m.name, "axes='" + value + "': expected distinct letters x, y, z"));
             ok = false;
             break;
           }
@@ -131,8 +132,8 @@ ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_labe
         }
         std::copy(axes, axes + 3, m.axes);
       } else {
-        problems.push_back(problem(s, n, m.name,
-                                   "unknown or empty key '" + tok[k] + "' (expected bodies=, axes=)"));
+        problems.push_back(problem(
+            s, n, m.name, "unknown or empty key '" + tok[k] + "' (expected bodies=, axes=)"));
         ok = false;
       }
     }
@@ -142,9 +143,8 @@ ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_labe
     }
     for (const ScaleMeasurement& other : s.measurements)
       if (other.name == m.name) {
-        problems.push_back(problem(s, n, m.name,
-                                   "duplicate measurement name (line " +
-                                       std::to_string(other.line) + ")"));
+        problems.push_back(problem(
+            s, n, m.name, "duplicate measurement name (line " + std::to_string(other.line) + ")"));
         ok = false;
       }
     if (ok) s.measurements.push_back(std::move(m));
@@ -222,7 +222,8 @@ StaticFit fitStaticFrames(const SomatoSystem& system, const StaticTrial& trial, 
   }
   if (frames > 0) fit.mean_rms_m /= frames;
   for (int k = 0; k < ncol; ++k)
-    if (seen[k] > 0) fit.marker_rms_m.emplace_back(trial.marker_names[k], std::sqrt(sum2[k] / seen[k]));
+    if (seen[k] > 0)
+      fit.marker_rms_m.emplace_back(trial.marker_names[k], std::sqrt(sum2[k] / seen[k]));
   std::sort(fit.marker_rms_m.begin(), fit.marker_rms_m.end(),
             [](const auto& a, const auto& b) { return a.second > b.second; });
   return fit;
@@ -257,7 +258,8 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
       for (const auto& [pa, pb] : m.marker_pairs) {
         for (const std::string& name : {pa, pb})
           if (model.findMarker(name) < 0)
-            problems.push_back(problem(*setup, m.line, m.name, "unknown model marker '" + name + "'"));
+            problems.push_back(
+                problem(*setup, m.line, m.name, "unknown model marker '" + name + "'"));
         const int ca = column(trial, pa), cb = column(trial, pb);
         if (ca >= 0 && cb >= 0 && std::isfinite(meanDistance(trial.xyz_m, ca, cb)))
           a.cols.emplace_back(ca, cb);
@@ -379,7 +381,8 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
       moved.push_back(k);
     }
     double moved_by = 1;
-    for (int round = 0; round < options.passes && !moved.empty() && moved_by > options.placement_tolerance_m;
+    for (int round = 0;
+         round < options.passes && !moved.empty() && moved_by > options.placement_tolerance_m;
          ++round) {
       moved_by = 0;
       result.placement_rounds = round + 1;

@@ -58,17 +58,20 @@ TEST(Scale, UniformFactorScalesEveryDistanceMassInertiaAndLength) {
   for (size_t i = 0; i < m.markers.size(); ++i)
     for (size_t j = i + 1; j < m.markers.size(); ++j) {
       const Marker &mi = m.markers[i], &mj = m.markers[j];
-      const double d0 = (a.ground(mi.body, mi.position_m) - a.ground(mj.body, mj.position_m)).norm();
+      const double d0 =
+          (a.ground(mi.body, mi.position_m) - a.ground(mj.body, mj.position_m)).norm();
       const Marker &ni = out.markers[i], &nj = out.markers[j];
-      const double d1 = (b.ground(ni.body, ni.position_m) - b.ground(nj.body, nj.position_m)).norm();
+      const double d1 =
+          (b.ground(ni.body, ni.position_m) - b.ground(nj.body, nj.position_m)).norm();
       worst = std::max(worst, std::abs(d1 - s * d0));
     }
   EXPECT_LT(worst, 1e-12);
 
   for (size_t i = 0; i < m.bodies.size(); ++i) {
     EXPECT_NEAR(out.bodies[i].mass_kg, k * m.bodies[i].mass_kg, 1e-12);
-    EXPECT_LT((out.bodies[i].inertia_com_B_kgm2 - k * s * s * m.bodies[i].inertia_com_B_kgm2).norm(),
-              1e-14);
+    EXPECT_LT(
+        (out.bodies[i].inertia_com_B_kgm2 - k * s * s * m.bodies[i].inertia_com_B_kgm2).norm(),
+        1e-14);
     EXPECT_LT((out.bodies[i].com_B_m - s * m.bodies[i].com_B_m).norm(), 1e-15);
   }
   // Slack and rest lengths: the ratio of the default path lengths, which is s.
@@ -140,14 +143,16 @@ TEST(Scale, PerAxisFactorOfOneBodyMovesItsJointCentresAndMarkersOnly) {
   EXPECT_NEAR(g1.geometry[0].size_m[0], s.mean() * g0.geometry[0].size_m[0], 1e-15);
   EXPECT_NEAR(g1.geometry[1].size_m[0], 0.5 * (s[0] + s[2]) * g0.geometry[1].size_m[0], 1e-15);
   EXPECT_NEAR(g1.geometry[1].size_m[1], s[1] * g0.geometry[1].size_m[1], 1e-15);
-  EXPECT_LT((g1.geometry[1].pose.position_m - s.cwiseProduct(g0.geometry[1].pose.position_m)).norm(),
-            1e-15);
+  EXPECT_LT(
+      (g1.geometry[1].pose.position_m - s.cwiseProduct(g0.geometry[1].pose.position_m)).norm(),
+      1e-15);
   // Masses kept without a mass; the femur's inertia follows the principal-axis formula.
   EXPECT_NEAR(totalMass(out), totalMass(m), 1e-12);
   const Body& f0 = m.bodies[m.findBody("femur_r")];
   const Body& f1 = out.bodies[out.findBody("femur_r")];
-  const Vec3 r2 = (0.5 * f0.inertia_com_B_kgm2.trace() - f0.inertia_com_B_kgm2.diagonal().array())
-                      .matrix() / f0.mass_kg;  // squared radii: C = m diag(r^2)
+  const Vec3 r2 =
+      (0.5 * f0.inertia_com_B_kgm2.trace() - f0.inertia_com_B_kgm2.diagonal().array()).matrix() /
+      f0.mass_kg;  // squared radii: C = m diag(r^2)
   const double m1 = f0.mass_kg;
   EXPECT_NEAR(f1.inertia_com_B_kgm2(0, 0), m1 * (s[1] * s[1] * r2[1] + s[2] * s[2] * r2[2]), 1e-12);
   EXPECT_NEAR(f1.inertia_com_B_kgm2(1, 1), m1 * (s[0] * s[0] * r2[0] + s[2] * s[2] * r2[2]), 1e-12);
@@ -229,10 +234,16 @@ TEST(Scale, MaxForceFollowsMassToTheTwoThirds) {
 
 TEST(Scale, RejectsUnknownBodiesBadFactorsAndBadMass) {
   const Model& m = human53();
-  test::expectInputError([&] { scaleModel(m, {{"femur_x", Vec3::Ones()}}); },
-                         {"femur_x", "unknown body"});
-  test::expectInputError([&] { scaleModel(m, {{"femur_r", Vec3(1, 0, 1)}}); },
-                         {"femur_r", "finite and > 0"});
+  test::expectInputError(
+      [&] {
+        scaleModel(m, {{"femur_x", Vec3::Ones()}});
+      },
+      {"femur_x", "unknown body"});
+  test::expectInputError(
+      [&] {
+        scaleModel(m, {{"femur_r", Vec3(1, 0, 1)}});
+      },
+      {"femur_r", "finite and > 0"});
   ScaleOptions opt;
   opt.mass_kg = -3;
   test::expectInputError([&] { scaleModel(m, {}, opt); }, {"mass", "> 0"});

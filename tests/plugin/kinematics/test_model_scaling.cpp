@@ -1,7 +1,7 @@
 // Tests of plugin/kinematics/model_scaling.cpp: recovery of known scale factors from synthetic
 // static frames of a scaled, posed human53 (Plug-in-Gait setup shipped in models/scale), marker
-// placement (moved markers found again, the static fit to a fraction of a millimetre), height-only scaling, and the setup
-// file's errors.
+// placement (moved markers found again, the static fit to a fraction of a millimetre), height-only
+// scaling, and the setup file's errors.
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/model_scaling.h>
 
@@ -67,7 +67,7 @@ TEST(ModelScaling, RecoversKnownFactorsFromPosedStaticFrames) {
   const Model& m = human53();
   // The subject: per-measurement factors on the measured bodies, height factor elsewhere.
   const double height = 1.80, hf = height / 1.741;
-  const std::map<std::string, double> truth = {{"pelvis", 1.04}, {"thigh_r", 1.09},
+  const std::map<std::string, double> truth = {{"pelvis", 1.04},  {"thigh_r", 1.09},
                                                {"thigh_l", 1.09}, {"shank_r", 0.97},
                                                {"shank_l", 0.97}, {"torso", 1.06}};
   ScaleFactors f;
@@ -113,9 +113,9 @@ TEST(ModelScaling, PlacementMovesMarkersOntoTheObservations) {
   const Model& m = human53();
   // The subject is human53 with three markers elsewhere on their bodies (3-4 cm).
   Model subject = m;
-  const std::vector<std::pair<std::string, Vec3>> moves = {
-      {"RTHI", Vec3(0.03, 0.02, -0.01)}, {"LTIB", Vec3(-0.02, 0.03, 0.01)},
-      {"RBAK", Vec3(0.0, -0.03, -0.02)}};
+  const std::vector<std::pair<std::string, Vec3>> moves = {{"RTHI", Vec3(0.03, 0.02, -0.01)},
+                                                           {"LTIB", Vec3(-0.02, 0.03, 0.01)},
+                                                           {"RBAK", Vec3(0.0, -0.03, -0.02)}};
   for (const auto& [name, d] : moves) subject.markers[subject.findMarker(name)].position_m += d;
   const StaticTrial trial = framesOf(subject, 3);
   ModelScalingOptions opt;
@@ -162,8 +162,8 @@ TEST(ModelScaling, HeightOnlyScalesEveryBodyByTheHeightRatio) {
   EXPECT_NEAR(r.mass_kg, 60, 1e-9);
   const Joint& knee = r.model.joints[r.model.findJoint("knee_r")];
   const Joint& knee0 = m.joints[m.findJoint("knee_r")];
-  EXPECT_NEAR(knee.parent_frame.position_m.norm(), 1.60 / 1.741 * knee0.parent_frame.position_m.norm(),
-              1e-14);
+  EXPECT_NEAR(knee.parent_frame.position_m.norm(),
+              1.60 / 1.741 * knee0.parent_frame.position_m.norm(), 1e-14);
   // A height without a stature is an error.
   opt.model_stature_m.reset();
   test::expectInputError([&] { scaleModelToTrial(m, empty, nullptr, opt); }, {"stature"});
@@ -173,9 +173,8 @@ TEST(ModelScaling, SetupErrorsNameFileAndLine) {
   test::expectInputError(
       [] { parseScaleSetup("stature 1.7\nmeasurment x A-B bodies=pelvis\n", "s.tsv"); },
       {"s.tsv:2", "unknown directive 'measurment'"});
-  test::expectInputError(
-      [] { parseScaleSetup("measurement x A-B,CD bodies=pelvis\n", "s.tsv"); },
-      {"s.tsv:1", "'CD' is not a marker pair"});
+  test::expectInputError([] { parseScaleSetup("measurement x A-B,CD bodies=pelvis\n", "s.tsv"); },
+                         {"s.tsv:1", "'CD' is not a marker pair"});
   test::expectInputError([] { parseScaleSetup("measurement x A-B axes=xw bodies=p\n", "s.tsv"); },
                          {"s.tsv:1", "axes='xw'"});
   test::expectInputError([] { parseScaleSetup("measurement x A-B\n", "s.tsv"); },
@@ -184,8 +183,9 @@ TEST(ModelScaling, SetupErrorsNameFileAndLine) {
       [] { parseScaleSetup("measurement x A-B bodies=a\nmeasurement x C-D bodies=b\n", "s.tsv"); },
       {"s.tsv:2", "duplicate measurement name"});
   test::expectInputError([] { parseScaleSetup("stature -1\n", "s.tsv"); }, {"s.tsv:1", "stature"});
-  test::expectInputError([] { parseScaleSetup("measurement x A-B bodies=a colour=red\n", "s.tsv"); },
-                         {"s.tsv:1", "unknown or empty key 'colour=red'"});
+  test::expectInputError(
+      [] { parseScaleSetup("measurement x A-B bodies=a colour=red\n", "s.tsv"); },
+      {"s.tsv:1", "unknown or empty key 'colour=red'"});
 
   // Against a model and a trial: unknown body, region, marker; a body axis scaled twice.
   const Model& m = human53();

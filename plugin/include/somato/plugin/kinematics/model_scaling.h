@@ -27,8 +27,8 @@
 // the mean over the frames of the observed position expressed in its body's frame,
 //     p_BM = mean_f R_GB(q_f)^T (o_f - p_GB(q_f)),
 // repeated with the moved markers (IK poses shift as markers move) until no marker moves more
-// than placement_tolerance_m (at most `passes` rounds). Averaging in the body frame (OpenSim averages
-// the marker positions in the lab first) keeps a moving trial's placement sharp.
+// than placement_tolerance_m (at most `passes` rounds). Averaging in the body frame (OpenSim
+// averages the marker positions in the lab first) keeps a moving trial's placement sharp.
 #pragma once
 
 #include <somato/core/model/scale.h>
@@ -45,7 +45,7 @@ namespace somato {
 struct ScaleMeasurement {
   std::string name;
   std::vector<std::pair<std::string, std::string>> marker_pairs;  ///< model marker names
-  std::vector<std::string> bodies;  ///< body names or "@region" as written
+  std::vector<std::string> bodies;    ///< body names or "@region" as written
   bool axes[3] = {true, true, true};  ///< body axes x, y, z the factor applies to
   int line = 0;                       ///< line in the setup file
 };
@@ -109,15 +109,15 @@ struct StaticTrial {
 /// One marker pair of a measurement: experimental and model distances (m).
 struct MeasuredPair {
   std::string a, b;
-  double experimental_m = 0;     ///< mean over the static frames
-  double model_unscaled_m = 0;   ///< the input model at its IK poses
-  double model_scaled_m = 0;     ///< the scaled model (before placement) at its IK poses
+  double experimental_m = 0;    ///< mean over the static frames
+  double model_unscaled_m = 0;  ///< the input model at its IK poses
+  double model_scaled_m = 0;    ///< the scaled model (before placement) at its IK poses
 };
 
 struct MeasurementResult {
   std::string name;
-  double factor = 1;             ///< s_m after the last pass
-  double last_ratio = 1;         ///< the last pass's correction (converged: ~1)
+  double factor = 1;      ///< s_m after the last pass
+  double last_ratio = 1;  ///< the last pass's correction (converged: ~1)
   std::vector<std::string> bodies;
   std::vector<MeasuredPair> pairs;  ///< pairs with both markers observed
 };
@@ -133,16 +133,16 @@ struct StaticFit {
 };
 
 struct ModelScalingResult {
-  Model model;                  ///< the scaled model with the placed markers
-  ScaleFactors factors;         ///< per body (every body, 1 where unscaled)
+  Model model;           ///< the scaled model with the placed markers
+  ScaleFactors factors;  ///< per body (every body, 1 where unscaled)
   std::vector<MeasurementResult> measurements;
-  double height_factor = 1;     ///< subject height / model stature (1 without a height)
+  double height_factor = 1;                ///< subject height / model stature (1 without a height)
   std::vector<std::string> height_bodies;  ///< bodies (with >= 1 axis) on the height factor
   std::vector<std::string> placed_markers;
   int passes = 0;            ///< scale passes made (factor updates)
   int placement_rounds = 0;  ///< placement rounds made
-  double mass_kg = 0;           ///< total mass of the scaled model
-  StaticFit before, after;      ///< IK of the static frames: input model, scaled and placed
+  double mass_kg = 0;        ///< total mass of the scaled model
+  StaticFit before, after;   ///< IK of the static frames: input model, scaled and placed
 };
 
 /// Scales `model` to the trial (see the file comment). `setup` may be null (height-only
@@ -154,7 +154,7 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
 
 /// IK of every frame of `trial` on `system` (warm start: the previous frame; frame 0 from the
 /// default pose): the marker fit, and optionally the solved states.
-StaticFit fitStaticFrames(const SomatoSystem& system, const StaticTrial& trial,
-                          const IkOptions& ik, std::vector<SimTK::State>* states = nullptr);
+StaticFit fitStaticFrames(const SomatoSystem& system, const StaticTrial& trial, const IkOptions& ik,
+                          std::vector<SimTK::State>* states = nullptr);
 
 }  // namespace somato
