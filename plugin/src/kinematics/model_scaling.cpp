@@ -380,15 +380,29 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
         continue;
       moved.push_back(k);
     }
+    // The poses of the placement: from the fixed markers alone when there are enough of them
+    // (the markers being placed have weight 0), so that a cluster's first-guess position
+    // cannot bend the joints it spans towards the regularised default pose (a walking trial's
+    // swing knee); else every marker, iterated to a fixed point.
+    IkOptions place_ik = ik;
+    int fixed_observed = 0;
+    for (int k = 0; k < ncol; ++k)
+      if (!trial.marker_names[k].empty() &&
+          std::find(moved.begin(), moved.end(), k) == moved.end())
+        ++fixed_observed;
+    const bool from_landmarks = options.place_from_fixed_markers && fixed_observed >= 3 &&
+                                options.placement == MarkerPlacement::Created;
+    if (from_landmarks)
+      for (int k : moved) place_ik.weights[trial.marker_names[k]] = 0;
     double moved_by = 1;
-    for (int round = 0;
-         round < options.passes && !moved.empty() && moved_by > options.placement_tolerance_m;
+    for (int round = 0; round < options.passes && !moved.empty() &&
+                    moved_by > options.placement_tolerance_m;
          ++round) {
       moved_by = 0;
       result.placement_rounds = round + 1;
       const SomatoSystem system(scaled);
       std::vector<SimTK::State> states;
-      fitStaticFrames(system, trial, ik, &states);
+      fitStaticFrames(system, trial, place_ik, &states);
       for (SimTK::State& st : states) system.system().realize(st, SimTK::Stage::Position);
       for (int k : moved) {
         Marker& mk = scaled.markers[scaled.findMarker(trial.marker_names[k])];
@@ -407,6 +421,7 @@ ModelScalingResult scaleModelToTrial(const Model& model, const StaticTrial& tria
         moved_by = std::max(moved_by, (sum / n - mk.position_m).norm());
         mk.position_m = sum / n;
       }
+      if (from_landmarks) break;  // the poses do not depend on the placed markers: one round
     }
     for (int k : moved) result.placed_markers.push_back(trial.marker_names[k]);
   }

@@ -127,15 +127,27 @@ TEST(ModelScaling, PlacementMovesMarkersOntoTheObservations) {
   for (const auto& mv : moves) opt.created_markers.insert(mv.first);
   const ModelScalingResult r = scaleModelToTrial(m, trial, nullptr, opt);
   EXPECT_EQ(r.placed_markers.size(), 3u);
-  EXPECT_GE(r.placement_rounds, 2);
-  // The shank marker, whose body pose the other markers determine, is found again; the thigh
-  // and back markers largely set their body's rotation themselves, so IK poses and placement
-  // converge slowly together (docs/scaling.md): within millimetres after the rounds.
+  // The poses come from the other markers (the placed ones have weight 0): one round, and
+  // each marker is found again exactly (the synthetic frames are exact).
+  EXPECT_EQ(r.placement_rounds, 1);
+  for (const auto& [name, d] : moves) {
+    const Vec3 want = subject.markers[subject.findMarker(name)].position_m;
+    EXPECT_LT((r.model.markers[r.model.findMarker(name)].position_m - want).norm(), 1e-9)
+        << name;
+  }
+  // With every marker in the placement's fits (place_from_fixed_markers = false) the shank
+  // marker, whose body pose the other markers determine, is found again; the thigh and back
+  // markers largely set their body's rotation themselves, so IK poses and placement converge
+  // slowly together (docs/scaling.md): within millimetres after the rounds.
+  ModelScalingOptions every = opt;
+  every.place_from_fixed_markers = false;
+  const ModelScalingResult e = scaleModelToTrial(m, trial, nullptr, every);
+  EXPECT_GE(e.placement_rounds, 2);
   const std::map<std::string, double> tolerance = {{"LTIB", 1e-3}, {"RTHI", 6e-3}, {"RBAK", 6e-3}};
   for (const auto& [name, d] : moves) {
     const Vec3 want = subject.markers[subject.findMarker(name)].position_m;
     const Vec3 was = m.markers[m.findMarker(name)].position_m;
-    const Vec3 got = r.model.markers[r.model.findMarker(name)].position_m;
+    const Vec3 got = e.model.markers[e.model.findMarker(name)].position_m;
     EXPECT_LT((got - want).norm(), tolerance.at(name)) << name;
     EXPECT_LT((got - want).norm(), 0.2 * (was - want).norm()) << name;
   }

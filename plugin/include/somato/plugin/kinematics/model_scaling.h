@@ -26,8 +26,10 @@
 // Marker placement (after scaling): IK on every static frame, then each marker to be placed gets
 // the mean over the frames of the observed position expressed in its body's frame,
 //     p_BM = mean_f R_GB(q_f)^T (o_f - p_GB(q_f)),
-// repeated with the moved markers (IK poses shift as markers move) until no marker moves more
-// than placement_tolerance_m (at most `passes` rounds). Averaging in the body frame (OpenSim
+// the IK poses q_f from the markers that are not placed (ModelScalingOptions::
+// place_from_fixed_markers, the default for placing created markers: one round), or from every
+// marker, repeated with the moved markers (IK poses shift as markers move) until no marker moves
+// more than placement_tolerance_m (at most `passes` rounds). Averaging in the body frame (OpenSim
 // averages the marker positions in the lab first) keeps a moving trial's placement sharp.
 #pragma once
 
@@ -88,6 +90,13 @@ struct ModelScalingOptions {
   double tolerance = 1e-5;
   /// Placement stops when no marker moved more than this (m) in a round.
   double placement_tolerance_m = 1e-5;
+  /// MarkerPlacement::Created: the IK poses of the placement come from the markers that are not
+  /// placed (weight 0 for the placed ones; at least 3 observed), in one round. A cluster's
+  /// first-guess position then cannot bend the joints it spans: with every marker in the fit
+  /// the regularisation pulls those joints towards the default pose and the clusters are placed
+  /// to match (on a walk the swing leg's knee). false: every marker, iterated (OpenSim's
+  /// MarkerPlacer uses one fit with every marker).
+  bool place_from_fixed_markers = true;
   /// IK for marker placement and the reported fits. The default solves every joint with a
   /// marker beyond it (IkOptions::joints empty), regularised towards the default pose with
   /// 1e-3 m^2/rad^2, so that a spine or shoulder girdle the markers see only as a whole
