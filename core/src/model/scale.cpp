@@ -160,7 +160,10 @@ Model scaleModel(const Model& model, const ScaleFactors& body_factors,
       std::any_of(model.wires.begin(), model.wires.end(),
                   [](const Wire& w) { return w.slack_length_m.has_value(); }) ||
       std::any_of(model.cartilages.begin(), model.cartilages.end(),
-                  [](const Cartilage& c) { return c.rest_length_m.has_value(); });
+                  [](const Cartilage& c) { return c.rest_length_m.has_value(); }) ||
+      std::any_of(model.wires.begin(), model.wires.end(), [](const Wire& w) {
+        return w.optimal_fiber_length_m.has_value() || w.tendon_slack_length_m.has_value();
+      });
   if (any_length) {
     const std::vector<double> before = defaultPathLengths(model), after = defaultPathLengths(out);
     auto ratio = [&](size_t i) { return before[i] > 0 ? after[i] / before[i] : 1.0; };
@@ -169,6 +172,21 @@ Model scaleModel(const Model& model, const ScaleFactors& body_factors,
     for (size_t i = 0; i < out.cartilages.size(); ++i)
       if (out.cartilages[i].rest_length_m)
         *out.cartilages[i].rest_length_m *= ratio(out.wires.size() + i);
+    // Hill-type fibre and tendon lengths: the musculotendon unit's ratio (muscle + its tendons)
+    for (size_t i = 0; i < out.wires.size(); ++i) {
+      Wire& w = out.wires[i];
+      if (w.kind != WireKind::Muscle || !(w.optimal_fiber_length_m || w.tendon_slack_length_m))
+        continue;
+      double b = before[i], a = after[i];
+      for (size_t t = 0; t < out.wires.size(); ++t)
+        if (out.wires[t].kind == WireKind::Tendon && out.wires[t].muscle == w.name) {
+          b += before[t];
+          a += after[t];
+        }
+      const double r = b > 0 ? a / b : 1.0;
+      if (w.optimal_fiber_length_m) *w.optimal_fiber_length_m *= r;
+      if (w.tendon_slack_length_m) *w.tendon_slack_length_m *= r;
+    }
   }
   if (options.scale_max_force) {
     const double f = std::pow(k, 2.0 / 3.0);

@@ -103,6 +103,39 @@ TEST(Scale, UniformFactorScalesEveryDistanceMassInertiaAndLength) {
   EXPECT_TRUE(validate(back).empty());
 }
 
+TEST(Scale, FibreAndTendonLengthsFollowTheirMusculotendonUnit) {
+  // Two muscles given Hill-type lengths (one with a coupled tendon); every body scaled per axis
+  // (1.1, 1.2, 0.9), so the unit ratio depends on each unit's direction: each length is
+  // multiplied by (muscle wire + its coupled tendons) after / before at the default pose.
+  Model m = human53();
+  std::vector<int> given;
+  for (size_t i = 0; i < m.wires.size() && given.size() < 2; ++i) {
+    Wire& w = m.wires[i];
+    if (w.kind != WireKind::Muscle || w.name.find("_r") == std::string::npos) continue;
+    bool has_tendon = false;
+    for (const Wire& t : m.wires) has_tendon = has_tendon || t.muscle == w.name;
+    if (!has_tendon && given.empty()) continue;  // the first one with a coupled tendon
+    w.optimal_fiber_length_m = 0.08;
+    w.tendon_slack_length_m = 0.2;
+    given.push_back(static_cast<int>(i));
+  }
+  ASSERT_EQ(given.size(), 2u);
+  ScaleFactors f;
+  for (const Body& b : m.bodies) f[b.name] = Vec3(1.1, 1.2, 0.9);
+  const Model out = scaleModel(m, f, {});
+  const std::vector<double> l0 = defaultPathLengths(m), l1 = defaultPathLengths(out);
+  for (int i : given) {
+    double b = l0[i], a = l1[i];
+    for (size_t t = 0; t < m.wires.size(); ++t)
+      if (m.wires[t].muscle == m.wires[i].name) b += l0[t], a += l1[t];
+    EXPECT_NEAR(*out.wires[i].optimal_fiber_length_m, 0.08 * a / b, 1e-14) << m.wires[i].name;
+    EXPECT_NEAR(*out.wires[i].tendon_slack_length_m, 0.2 * a / b, 1e-14) << m.wires[i].name;
+    EXPECT_GT(std::abs(a / b - 1), 0.01);  // the scaling did change the unit
+  }
+  const Model back = parseModel(writeModel(out), "scaled.xml");
+  EXPECT_EQ(back.wires[given[0]].optimal_fiber_length_m, out.wires[given[0]].optimal_fiber_length_m);
+}
+
 TEST(Scale, PerAxisFactorOfOneBodyMovesItsJointCentresAndMarkersOnly) {
   const Model& m = human53();
   const Vec3 s(1.1, 1.2, 0.9);

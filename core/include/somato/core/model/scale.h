@@ -30,7 +30,9 @@
 // Path lengths: a wire's slack length and a cartilage's rest length, where set, are multiplied
 // by the ratio of the path length after / before scaling at the default pose (OpenSim's
 // semantics: the strain at the default pose is kept); unset lengths stay unset (they follow
-// the default pose anyway). The default-pose geometry comes from the forward kinematics of
+// the default pose anyway). A muscle's optimal fibre length and tendon slack length, where
+// set, are multiplied by the ratio of its musculotendon length (the muscle wire plus the
+// tendons coupled to it) after / before, as OpenSim scales them. The default-pose geometry comes from the forward kinematics of
 // the topology (linkPoses, motion/retarget.h). Maximum isometric forces are multiplied by
 // k^(2/3) with ScaleOptions::scale_max_force (force ~ cross-section ~ mass^(2/3)).
 //
