@@ -94,7 +94,8 @@ TEST(Cli, ExportMjcfWritesAFile) {
   EXPECT_NE(xml.find("<spatial"), std::string::npos);
 }
 
-// motion synth -> kinematics: files, labels, exact numbers, and l̇ consistent with the lengths.
+// motion synth -> kinematics: files, labels, exact numbers, and l̇ consistent with the lengths
+// (virtual links fixed: smooth lengths; balanced links: tests/tools/test_cmd_kinematics.cpp).
 TEST(Cli, MotionSynthThenKinematics) {
   const std::string dir = test::tempDir("cli_kin");
   const std::string model = modelPath("arm_biceps.xml");
@@ -105,7 +106,7 @@ TEST(Cli, MotionSynthThenKinematics) {
             0)
       << out;
   ASSERT_EQ(run(bin() + " kinematics --model " + model + " --pose " + dir + "/q.sto --speeds " +
-                    dir + "/u.sto --out " + dir + "/kin",
+                    dir + "/u.sto --out " + dir + "/kin --virtual-links fixed",
                 &out),
             0)
       << out;

@@ -2,6 +2,7 @@
 #include <somato/core/model/scale.h>
 
 #include <somato/core/model/diagnostics.h>
+#include <somato/core/model/musculotendon.h>
 #include <somato/core/model/topology.h>
 #include <somato/core/motion/retarget.h>  // linkPoses: forward kinematics of the link frames
 
@@ -173,16 +174,14 @@ Model scaleModel(const Model& model, const ScaleFactors& body_factors,
       if (out.cartilages[i].rest_length_m)
         *out.cartilages[i].rest_length_m *= ratio(out.wires.size() + i);
     // Hill-type fibre and tendon lengths: the musculotendon unit's ratio (muscle + its tendons)
-    for (size_t i = 0; i < out.wires.size(); ++i) {
-      Wire& w = out.wires[i];
-      if (w.kind != WireKind::Muscle || !(w.optimal_fiber_length_m || w.tendon_slack_length_m))
-        continue;
-      double b = before[i], a = after[i];
-      for (size_t t = 0; t < out.wires.size(); ++t)
-        if (out.wires[t].kind == WireKind::Tendon && out.wires[t].muscle == w.name) {
-          b += before[t];
-          a += after[t];
-        }
+    for (const MusculotendonUnit& u : musculotendonUnits(out)) {
+      Wire& w = out.wires[u.muscle];
+      if (!(w.optimal_fiber_length_m || w.tendon_slack_length_m)) continue;
+      double b = 0, a = 0;
+      for (int t : u.wires) {
+        b += before[t];
+        a += after[t];
+      }
       const double r = b > 0 ? a / b : 1.0;
       if (w.optimal_fiber_length_m) *w.optimal_fiber_length_m *= r;
       if (w.tendon_slack_length_m) *w.tendon_slack_length_m *= r;
