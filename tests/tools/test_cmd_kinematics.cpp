@@ -112,47 +112,54 @@ TEST(CmdKinematics, BicepsUnitFollowsTheElbowWithBalancedLinks) {
   }
 }
 
-// Balanced lengths are those the analysis sees (Analysis::run, the workspace's wire kinematics
-// after each frame), on a synthetic motion of arm_biceps without filtering.
-TEST(CmdKinematics, BalancedLengthsAreTheAnalysisLengths) {
+// Balanced lengths and lengthening speeds are those the analysis sees (Analysis::run with the
+// physiological preset, the workspace's wire kinematics after each frame), on a synthetic
+// motion of arm_biceps without filtering, with the analysis's generalized speeds.
+TEST(CmdKinematics, BalancedLengthsAndSpeedsAreTheAnalysis) {
   const std::string dir = test::tempDir("cmd_kin_analysis");
   const std::string model = modelPath("arm_biceps.xml");
   SomatoSystem system(loadModel(model));
-  const SampledMotion motion = SyntheticMotion(system.model(), system.topology()).sample(0.3, 100);
+  const Topology& topo = system.topology();
+  const SampledMotion motion = SyntheticMotion(system.model(), topo).sample(0.3, 100);
   AnalysisOptions o;
-  o.filter.cutoff_Hz = 0;  // the poses as given
-  o.distribution.preset = DistributionPreset::Paper;
+  o.filter.cutoff_Hz = 0;                                     // the poses as given
+  o.distribution.preset = DistributionPreset::Physiological;  // wire speeds computed
   o.distribution.methods = {
-      {"qp", DistributionFormulation::RelaxedQP, DistributionSolver::ActiveSet}};
+      {"phys", DistributionFormulation::WeightedSquares, DistributionSolver::ActiveSet}};
   const Analysis analysis(system, o);
   const AnalysisInput input = analysis.prepare(motion.time_s, motion.coordinates, "synthetic");
   const int n = static_cast<int>(input.motion.time_s.size());
-  Eigen::MatrixXd lengths(n, 0);
+  const int nl = static_cast<int>(system.model().wires.size() + system.model().cartilages.size());
+  Eigen::MatrixXd lengths(n, nl), speeds(n, nl);
   int frames = 0;
   analysis.run(input, [&](const FrameResult& r, const AnalysisWorkspace& ws) {
-    const Eigen::VectorXd& l = ws.wireKinematics().data().length_m;
-    if (lengths.cols() == 0) lengths.resize(n, l.size());
-    lengths.row(r.status.frame) = l.transpose();
+    lengths.row(r.status.frame) = ws.wireKinematics().data().length_m.transpose();
+    speeds.row(r.status.frame) = ws.wireKinematics().data().lengthening_speed_m_per_s.transpose();
     ++frames;
   });
   ASSERT_EQ(frames, n);
-  const std::string pose = dir + "/q.sto";
-  writeSto(makeTable("motion", system.topology().coordinate_names, input.motion.time_s,
-                     input.motion.coordinates),
-           pose);
-  kinematics(model, pose, dir + "/k");
-  const Table L = readSto(dir + "/k/lengths.sto");
+  writeSto(
+      makeTable("motion", topo.coordinate_names, input.motion.time_s, input.motion.coordinates),
+      dir + "/q.sto");
+  writeSto(makeTable("speeds", topo.dof_names, input.motion.time_s, input.motion.speeds),
+           dir + "/u.sto");
+  kinematics(model, dir + "/q.sto", dir + "/k", "--speeds " + dir + "/u.sto");
+  const Table L = readSto(dir + "/k/lengths.sto"), V = readSto(dir + "/k/speeds.sto");
   ASSERT_EQ(L.rows(), n);
-  ASSERT_EQ(int(L.labels.size()), lengths.cols());
-  double worst = 0, moved = 0;
+  ASSERT_EQ(int(L.labels.size()), nl);
+  double worst_l = 0, worst_v = 0, moved = 0, fast = 0;
   for (int f = 0; f < n; ++f)
-    for (int i = 0; i < int(L.labels.size()); ++i) {
-      worst = std::max(worst, std::abs(L.data(f, i) - lengths(f, i)));
+    for (int i = 0; i < nl; ++i) {
+      worst_l = std::max(worst_l, std::abs(L.data(f, i) - lengths(f, i)));
+      worst_v = std::max(worst_v, std::abs(V.data(f, i) - speeds(f, i)));
       moved = std::max(moved, std::abs(lengths(f, i) - lengths(0, i)));
+      fast = std::max(fast, std::abs(speeds(f, i)));
     }
   EXPECT_GT(moved, 0.005);  // m: the motion moves the paths
-  EXPECT_LE(worst, 1e-9) << "(measured: 0, the same solves from the same warm starts) max "
-                            "|l_kinematics - l_analysis| (m)";
+  EXPECT_GT(fast, 0.01);    // m/s
+  // Measured: 0 for both (the same solves from the same warm starts).
+  EXPECT_LE(worst_l, 1e-9) << "max |l_kinematics - l_analysis| (m)";
+  EXPECT_LE(worst_v, 1e-9) << "max |v_kinematics - v_analysis| (m/s)";
 }
 
 // unit_speeds.sto: the sums of the wires' speeds, and the central differences of units.sto along
