@@ -17,7 +17,18 @@
 #include <iostream>
 #include <string>
 
+const char* kUsage =
+    "usage: gravity_drop [model.xml] [fixed body or -] [duration_s] [virtual link mass kg, or qs]\n"
+    "                    [integrator] [accuracy] [link drag fraction] [wire toe region m]\n"
+    "  The gravity-drop test: all muscle tensions zero, one body welded to ground; prints the\n"
+    "  energy budget and the final tensions. Defaults: models/human53.xml fixing head (else\n"
+    "  models/arm_biceps.xml), 2 s, qs, dopri5, 1e-6, 1e-4, 0.001 m.\n";
+
 int main(int argc, char** argv) {
+  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
   using namespace somato;
   std::string path = std::string(SOMATO_MODELS_DIR) + "/human53.xml", fixed = "head";
   if (!std::ifstream(path)) {

@@ -6,7 +6,7 @@
 //   hanging_statics [model.xml] [fixed body or "-"] [relative tolerance] [widths]
 // widths: the smoothing continuation (StaticsOptions::smoothing_widths_m), comma-separated in
 // m (e.g. 1e-3,1e-4,1e-5, the default), or "-" for the exact law from the start.
-// A fifth argument sets StaticsOptions::smoothed_relative_tolerance (default 1e-6).
+// A fifth argument sets StaticsOptions::smoothed_relative_tolerance (default 3e-3).
 // Defaults: models/human53.xml fixing "head" if it exists, else models/arm_biceps.xml (whose
 // ground is the thorax, so nothing extra is fixed); tolerance 1e-9 (of weight x 1 m).
 // Exit status 1 if the solve does not converge (the message names iterations and residual).
@@ -21,7 +21,19 @@
 #include <numeric>
 #include <string>
 
+const char* kUsage =
+    "usage: hanging_statics [model.xml] [fixed body or -] [relative tolerance] [widths]\n"
+    "                       [smoothed relative tolerance]\n"
+    "  The static equilibrium of a model hanging from a fixed body; checks the weld reaction\n"
+    "  against the total weight. widths: smoothing widths in m, comma-separated, or - for the\n"
+    "  exact law. Defaults: models/human53.xml fixing head (else models/arm_biceps.xml),\n"
+    "  1e-9, 1e-3,1e-4,1e-5, 3e-3.\n";
+
 int main(int argc, char** argv) {
+  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
   using namespace somato;
   std::string path = std::string(SOMATO_MODELS_DIR) + "/human53.xml", fixed = "head";
   if (!std::ifstream(path)) {

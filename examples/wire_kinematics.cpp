@@ -15,13 +15,23 @@
 
 #include <cstdio>
 #include <exception>
+#include <iostream>
 #include <string>
 
 #ifndef SOMATO_MODELS_DIR
 #define SOMATO_MODELS_DIR "models"
 #endif
 
+const char* kUsage =
+    "usage: wire_kinematics [model.xml] [dof]\n"
+    "  Prints every wire's length (m) and moment arm r = -dl/dtheta (m) about one DOF at the\n"
+    "  model's default pose (defaults: models/arm_biceps.xml, elbow.angle).\n";
+
 int main(int argc, char** argv) {
+  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
   const std::string path = argc > 1 ? argv[1] : std::string(SOMATO_MODELS_DIR) + "/arm_biceps.xml";
   const std::string dof_name = argc > 2 ? argv[2] : "elbow.angle";
   try {

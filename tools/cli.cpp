@@ -1,19 +1,61 @@
 #include "cli.h"
 
 #include <somato/core/io/table.h>
+#include <somato/core/model/diagnostics.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <sstream>
 
 namespace somato::cli {
 
+namespace {
+CommandInfo& current() {
+  static CommandInfo info;
+  return info;
+}
+}  // namespace
+
+const CommandInfo& currentCommand() { return current(); }
+
+void setCurrentCommand(const std::string& name, const std::string& usage) {
+  current() = CommandInfo{name, usage};
+}
+
+std::string usageErrorText(const CommandInfo& command, const std::string& what) {
+  const std::string name = command.name.empty() ? "" : " " + command.name;
+  std::string text = "somato" + name + ": " + what + "\n";
+  // The synopsis: the first line and the continuation lines (indented by three spaces or
+  // more) after it; the description that follows is left to --help.
+  std::istringstream lines(command.usage);
+  std::string line;
+  for (bool first = true; std::getline(lines, line); first = false) {
+    if (!first && line.rfind("   ", 0) != 0) break;
+    text += line + '\n';
+  }
+  return text + "Run 'somato" + name + " --help' for " +
+         (command.name.empty() ? "the commands" : "all its options") + ".\n";
+}
+
 Args::Args(int argc, char** argv, int first, const std::vector<std::string>& options,
-           const std::vector<std::string>& flags) {
+           const std::vector<std::string>& flags, const std::string& usage) {
   auto contains = [](const std::vector<std::string>& v, const std::string& s) {
     return std::find(v.begin(), v.end(), s) != v.end();
   };
+  std::string name;
+  for (int i = 1; i < first && i < argc; ++i) name += (i > 1 ? " " : "") + std::string(argv[i]);
+  setCurrentCommand(name, usage);
+  if (!usage.empty()) {
+    // --help wins over every other mistake on the line (but not as the value of an option).
+    for (int i = first; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--help" || a == "-h") throw HelpRequest{usage};
+      if (contains(options, a)) ++i;
+    }
+  }
   for (int i = first; i < argc; ++i) {
-    const std::string a = argv[i];
+    const std::string a =
+        argv[i] == std::string("-h") && contains(flags, "--help") ? "--help" : argv[i];
     if (a.rfind("--", 0) != 0) {
       positional_.push_back(a);
       continue;
@@ -24,7 +66,9 @@ Args::Args(int argc, char** argv, int first, const std::vector<std::string>& opt
       if (i + 1 >= argc) throw UsageError("option " + a + " needs a value");
       values_[a] = argv[++i];
     } else {
-      throw UsageError("unknown option " + a);
+      std::vector<std::string> known = options;
+      known.insert(known.end(), flags.begin(), flags.end());
+      throw UsageError("unknown option " + a + didYouMean(a, known));
     }
   }
 }

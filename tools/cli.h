@@ -9,16 +9,44 @@
 namespace somato::cli {
 
 /// A usage error (exit status 2): unknown option, missing value, missing required option.
+/// main() prints the message with the usage of the subcommand that was running (see
+/// currentCommand()), not the top-level usage.
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// `--help` or `-h` given to a subcommand that declared its usage: main() prints `usage` to
+/// stdout and exits with status 0.
+struct HelpRequest {
+  std::string usage;
+};
+
+/// The subcommand being run: its name as typed ("model info") and its usage text (the first
+/// paragraph is the synopsis; empty if the subcommand did not declare one).
+struct CommandInfo {
+  std::string name;
+  std::string usage;
+};
+
+/// The subcommand whose Args were parsed last (or named with setCurrentCommand()).
+const CommandInfo& currentCommand();
+
+/// Declares the subcommand being run, for usage errors thrown before its Args are parsed.
+void setCurrentCommand(const std::string& name, const std::string& usage);
+
+/// The message main() prints for a usage error `what` of `command`: "somato NAME: WHAT", the
+/// synopsis of the command's usage and a pointer to 'somato NAME --help'.
+std::string usageErrorText(const CommandInfo& command, const std::string& what);
+
 /// Options of one subcommand: "--name value" pairs and "--flag"s; positional arguments.
 class Args {
  public:
-  /// Parses argv[first..]; `flags` take no value, `options` take one. Throws UsageError.
+  /// Parses argv[first..]; `flags` take no value, `options` take one. The subcommand's name is
+  /// argv[1..first) and it becomes currentCommand(). With a `usage`, `--help`/`-h` anywhere
+  /// throws HelpRequest{usage}. Throws UsageError on an unknown option (with "did you mean")
+  /// or an option without its value.
   Args(int argc, char** argv, int first, const std::vector<std::string>& options,
-       const std::vector<std::string>& flags = {});
+       const std::vector<std::string>& flags = {}, const std::string& usage = {});
   bool has(const std::string& name) const { return values_.count(name) > 0; }
   /// The value of a required option (UsageError if absent).
   const std::string& required(const std::string& name) const;

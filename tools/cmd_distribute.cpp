@@ -78,14 +78,15 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
     }
   }
   const char* cap_name = id.max_force_N.size() ? "F_max fl fv cos(alpha)" : "F_max";
-  os << "  muscles above " << cap_name << ": " << over_fmax << "; largest T/(" << cap_name
-     << ") " << worst << " (" << worst_name << ")\n";
+  os << "  muscles above " << cap_name << ": " << over_fmax << "; largest T/(" << cap_name << ") "
+     << worst << " (" << worst_name << ")\n";
   if (id.max_force_N.size()) {  // how far the fibres take the capacities from F_max
     int estimated = 0;
     std::vector<double> frac;
     for (const Analysis::FiberMuscle& fm : analysis.fiberMuscles()) {
       estimated += fm.estimated;
-      for (int f : solved) frac.push_back(id.max_force_N(f, fm.path) / problem.max_force_N[fm.path]);
+      for (int f : solved)
+        frac.push_back(id.max_force_N(f, fm.path) / problem.max_force_N[fm.path]);
     }
     std::sort(frac.begin(), frac.end());
     if (!frac.empty())
@@ -104,8 +105,8 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
     double m = 0;
     int frames = 0;
     for (int f : solved) {
-      const double load = problem.kind[i] == PathKind::FreeSign ? -r.tension_N(f, i)
-                                                                : r.tension_N(f, i);
+      const double load =
+          problem.kind[i] == PathKind::FreeSign ? -r.tension_N(f, i) : r.tension_N(f, i);
       m = std::max(m, load / fail[i]);
       frames += load > fail[i];
     }
@@ -166,10 +167,9 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
        << " body weights, largest " << *std::max_element(vertical.begin(), vertical.end()) / weight
        << "\n";
   }
-  os << "  root residual force: median " << median(force) << " N = "
-     << median(force) / weight << " body weights (" << weight << " N)\n"
-     << "  balance on the distributed DOFs: largest ||tau + J^T T - R|| / ||tau|| " << bal
-     << "\n";
+  os << "  root residual force: median " << median(force) << " N = " << median(force) / weight
+     << " body weights (" << weight << " N)\n"
+     << "  balance on the distributed DOFs: largest ||tau + J^T T - R|| / ||tau|| " << bal << "\n";
 }
 
 /// --method / --criterion text -> a criterion formulation (pow2, pow3, minmax and the long
@@ -185,64 +185,62 @@ std::optional<DistributionFormulation> criterionOf(const std::string& text) {
 
 int runDistribute(int argc, char** argv) {
   std::vector<std::string> names = analysisOptionNames();
-  names.insert(names.end(),
-               {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual", "--lp-solver",
-                "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force",
-                "--preset", "--reserve-torque", "--reserve-force", "--passive-deformation",
-                "--cartilage-deformation"});
-  Args args(argc, argv, 2, names, {"--help", "--compare", "--exact", "--unbounded", "--force-length-velocity"});
-  if (args.has("--help")) {
-    std::cout
-        << "usage: somato distribute --model M.xml --motion Q.sto [--preset physiological|paper]\n"
-           "         physiological (the default): [--method pow2|pow3|minmax] [--solver S]\n"
-           "           [--reserve-torque NM] [--reserve-force N] [--passive-deformation M]\n"
-           "           [--cartilage-deformation M]\n"
-           "           [--unbounded] [--force-length-velocity]\n"
-           "           [--grf predict [--floor auto|H] [--friction MU]\n"
-           "           [--floor-velocity vx,vy,vz]]\n"
-           "         paper: [--method lp|qp|both] [--compare] [--exact] [--w-lp W] [--w-qp W]\n"
-           "           [--lp-solver glpk|ipopt] [--qp-solver active-set|ipopt]\n"
-           "           [--criterion weighted-squares|weighted-cubes|min-max [--solver S]\n"
-           "           [--w-residual W] [--max-force N]] [--nominal-tension N]\n"
-           "         [--cutoff HZ] [--rate HZ] [external loads as `somato inverse-dynamics`:\n"
-           "          --loads L.sto | --external-loads X.xml [--grf G.mot] | --c3d T.c3d\n"
-           "          --platform N=body,...] --out DIR [--digits N]\n"
-           "  Inverse dynamics as `somato inverse-dynamics`, then per frame the wire tensions T\n"
-           "  (N, positive pulls) with tau_G = -J^T T + R.\n"
-           "  physiological: min sum (T/F_max)^p (pow2 = OpenSim's static optimisation, the\n"
-           "  default; pow3; minmax = AnyBody's min-max) with 0 <= T <= F_max for muscles\n"
-           "  (--unbounded: T >= 0), passive tissues (ligaments, cartilages) held at their\n"
-           "  path-law tension (a deviation of k x 0.25 mm, cartilages k x 1 mm, costs as much\n"
-           "  as one muscle at F_max;\n"
-           "  --passive-deformation, --cartilage-deformation), tendons that continue a muscle\n"
-           "  carrying its tension, a virtual link's wrap reaction on its bone (100 N scale),\n"
-           "  reserve actuators R on every skeletal DOF but the root's (cost (R/R_opt)^2,\n"
-           "  R_opt 1 N m and 10 N; --reserve-torque, --reserve-force), virtual links balanced\n"
-           "  exactly, only the root's six rows residual. Solver: active-set (default) or ipopt.\n"
-           "  --force-length-velocity: F_max per frame scaled by the active force-length-velocity\n"
-           "  curves with a rigid tendon (OpenSim's physiological static optimisation; muscles\n"
-           "  without optimal_fiber_length: l_opt = the muscle wire at the default pose); writes\n"
-           "  DIR/capacity.sto (each muscle's F_max fl fv cos(alpha), N).\n"
-           "  --grf predict (no force plates): the model's contact points push on the floor\n"
-           "  (unilateral, friction cone mu = 0.5) as extra unknowns; contact from height and\n"
-           "  speed; the floor from the motion (--floor auto) or at H m; writes DIR/grf.sto.\n"
-           "  --floor-velocity: a treadmill belt's velocity (m/s, model axes, e.g. -1.1,0,0):\n"
-           "  contact speeds are taken relative to it.\n"
-           "  paper: the paper's forms; lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32);\n"
-           "  --exact: eq. 11-13, 20-24; free-joint rows residual. Defaults: w_LP 1e8, w_QP 1e6,\n"
-           "  GLPK, active set. (--method lp|qp|both and --compare select the paper preset.)\n"
-           "  Writes DIR/tensions.sto (every wire and cartilage), reserves.sto (N m or N per\n"
-           "  distributed skeletal DOF), residuals.sto (the root's six generalized forces),\n"
-           "  pose.sto (the coordinates used, virtual links balanced), tau.sto, metrics.sto and\n"
-           "  summary.txt; with two methods tensions_<m>.sto etc.; --compare (or --method both)\n"
-           "  also compare.sto and the side-by-side summary.\n"
-           "  metrics: status (0 solved, 1 infeasible, 2 iteration limit, 3 invalid input,\n"
-           "  4 numerical failure, 5 unsupported, 6 frame failed before the solve), iterations,\n"
-           "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual,\n"
-           "  balance_rel, max_activation (T/F_max), over_failure (passive paths beyond their\n"
-           "  failure load), reserve_max, root_force_N, root_moment_Nm.\n";
-    return 0;
-  }
+  names.insert(
+      names.end(),
+      {"--method", "--out", "--digits", "--w-lp", "--w-qp", "--w-residual", "--lp-solver",
+       "--qp-solver", "--criterion", "--solver", "--nominal-tension", "--max-force", "--preset",
+       "--reserve-torque", "--reserve-force", "--passive-deformation", "--cartilage-deformation"});
+  const std::string usage =
+      "usage: somato distribute --model M.xml --motion Q.sto [--preset physiological|paper]\n"
+      "         physiological (the default): [--method pow2|pow3|minmax] [--solver S]\n"
+      "           [--reserve-torque NM] [--reserve-force N] [--passive-deformation M]\n"
+      "           [--cartilage-deformation M]\n"
+      "           [--unbounded] [--force-length-velocity]\n"
+      "           [--grf predict [--floor auto|H] [--friction MU]\n"
+      "           [--floor-velocity vx,vy,vz]]\n"
+      "         paper: [--method lp|qp|both] [--compare] [--exact] [--w-lp W] [--w-qp W]\n"
+      "           [--lp-solver glpk|ipopt] [--qp-solver active-set|ipopt]\n"
+      "           [--criterion weighted-squares|weighted-cubes|min-max [--solver S]\n"
+      "           [--w-residual W] [--max-force N]] [--nominal-tension N]\n"
+      "         [--cutoff HZ] [--rate HZ] [external loads as `somato inverse-dynamics`:\n"
+      "          --loads L.sto | --external-loads X.xml [--grf G.mot] | --c3d T.c3d\n"
+      "          --platform N=body,...] --out DIR [--digits N]\n"
+      "  Inverse dynamics as `somato inverse-dynamics`, then per frame the wire tensions T\n"
+      "  (N, positive pulls) with tau_G = -J^T T + R.\n"
+      "  physiological: min sum (T/F_max)^p (pow2 = OpenSim's static optimisation, the\n"
+      "  default; pow3; minmax = AnyBody's min-max) with 0 <= T <= F_max for muscles\n"
+      "  (--unbounded: T >= 0), passive tissues (ligaments, cartilages) held at their\n"
+      "  path-law tension (a deviation of k x 0.25 mm, cartilages k x 1 mm, costs as much\n"
+      "  as one muscle at F_max;\n"
+      "  --passive-deformation, --cartilage-deformation), tendons that continue a muscle\n"
+      "  carrying its tension, a virtual link's wrap reaction on its bone (100 N scale),\n"
+      "  reserve actuators R on every skeletal DOF but the root's (cost (R/R_opt)^2,\n"
+      "  R_opt 1 N m and 10 N; --reserve-torque, --reserve-force), virtual links balanced\n"
+      "  exactly, only the root's six rows residual. Solver: active-set (default) or ipopt.\n"
+      "  --force-length-velocity: F_max per frame scaled by the active force-length-velocity\n"
+      "  curves with a rigid tendon (OpenSim's physiological static optimisation; muscles\n"
+      "  without optimal_fiber_length: l_opt = the muscle wire at the default pose); writes\n"
+      "  DIR/capacity.sto (each muscle's F_max fl fv cos(alpha), N).\n"
+      "  --grf predict (no force plates): the model's contact points push on the floor\n"
+      "  (unilateral, friction cone mu = 0.5) as extra unknowns; contact from height and\n"
+      "  speed; the floor from the motion (--floor auto) or at H m; writes DIR/grf.sto.\n"
+      "  --floor-velocity: a treadmill belt's velocity (m/s, model axes, e.g. -1.1,0,0):\n"
+      "  contact speeds are taken relative to it.\n"
+      "  paper: the paper's forms; lp = relaxed LP (eq. 25-30), qp = relaxed QP (eq. 31-32);\n"
+      "  --exact: eq. 11-13, 20-24; free-joint rows residual. Defaults: w_LP 1e8, w_QP 1e6,\n"
+      "  GLPK, active set. (--method lp|qp|both and --compare select the paper preset.)\n"
+      "  Writes DIR/tensions.sto (every wire and cartilage), reserves.sto (N m or N per\n"
+      "  distributed skeletal DOF), residuals.sto (the root's six generalized forces),\n"
+      "  pose.sto (the coordinates used, virtual links balanced), tau.sto, metrics.sto and\n"
+      "  summary.txt; with two methods tensions_<m>.sto etc.; --compare (or --method both)\n"
+      "  also compare.sto and the side-by-side summary.\n"
+      "  metrics: status (0 solved, 1 infeasible, 2 iteration limit, 3 invalid input,\n"
+      "  4 numerical failure, 5 unsupported, 6 frame failed before the solve), iterations,\n"
+      "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual,\n"
+      "  balance_rel, max_activation (T/F_max), over_failure (passive paths beyond their\n"
+      "  failure load), reserve_max, root_force_N, root_moment_Nm.\n";
+  Args args(argc, argv, 2, names,
+            {"--compare", "--exact", "--unbounded", "--force-length-velocity"}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   AnalysisArgs in = analysisArgsFromArgs(args);
@@ -261,10 +259,9 @@ int runDistribute(int argc, char** argv) {
   // The preset: given, or implied by the paper's options.
   const std::string method_text = args.get("--method", "");
   const bool paper_method = method_text == "lp" || method_text == "qp" || method_text == "both";
-  const bool paper_options = paper_method || args.has("--compare") || exact ||
-                             args.has("--w-lp") || args.has("--w-qp") ||
-                             args.has("--lp-solver") || args.has("--qp-solver") ||
-                             args.has("--nominal-tension");
+  const bool paper_options = paper_method || args.has("--compare") || exact || args.has("--w-lp") ||
+                             args.has("--w-qp") || args.has("--lp-solver") ||
+                             args.has("--qp-solver") || args.has("--nominal-tension");
   const std::string preset = args.get("--preset", paper_options ? "paper" : "physiological");
   if (preset != "physiological" && preset != "paper")
     throw UsageError("--preset must be physiological or paper, not '" + preset + "'");
@@ -279,15 +276,16 @@ int runDistribute(int argc, char** argv) {
                                                      : (method_text.empty() ? "pow2" : method_text);
     const std::optional<DistributionFormulation> f = criterionOf(text);
     if (!f)
-      throw UsageError("--method must be pow2, pow3 or minmax (physiological preset) or lp, qp, "
-                       "both (paper preset), not '" + text + "'");
+      throw UsageError(
+          "--method must be pow2, pow3 or minmax (physiological preset) or lp, qp, "
+          "both (paper preset), not '" +
+          text + "'");
     runs.push_back({text, *f, solverOf(args.get("--solver", "active-set"))});
     PhysiologicalOptions& ph = settings.physiological;
     ph.reserve_optimal_torque_Nm = args.number("--reserve-torque", ph.reserve_optimal_torque_Nm);
     ph.reserve_optimal_force_N = args.number("--reserve-force", ph.reserve_optimal_force_N);
     ph.passive_deformation_m = args.number("--passive-deformation", ph.passive_deformation_m);
-    ph.cartilage_deformation_m =
-        args.number("--cartilage-deformation", ph.cartilage_deformation_m);
+    ph.cartilage_deformation_m = args.number("--cartilage-deformation", ph.cartilage_deformation_m);
     ph.bound_muscles = !args.has("--unbounded");
     ph.force_length_velocity = args.has("--force-length-velocity");
   } else {
@@ -295,8 +293,9 @@ int runDistribute(int argc, char** argv) {
     if (args.has("--reserve-torque") || args.has("--reserve-force") ||
         args.has("--passive-deformation") || args.has("--cartilage-deformation") ||
         args.has("--unbounded") || args.has("--force-length-velocity"))
-      throw UsageError("--reserve-torque, --reserve-force, --passive-deformation, --unbounded "
-                       "and --force-length-velocity are the physiological preset's");
+      throw UsageError(
+          "--reserve-torque, --reserve-force, --passive-deformation, --unbounded "
+          "and --force-length-velocity are the physiological preset's");
     if (args.has("--criterion")) {
       DistributionFormulation f;
       try {
@@ -307,18 +306,18 @@ int runDistribute(int argc, char** argv) {
       const DistributionSolver s = solverOf(args.get("--solver", "ipopt"));
       runs.push_back({args.get("--criterion", ""), f, s});
     } else {
-      const std::string method = method_text.empty() ? (args.has("--compare") ? "both" : "qp")
-                                                     : method_text;
+      const std::string method =
+          method_text.empty() ? (args.has("--compare") ? "both" : "qp") : method_text;
       if (method != "lp" && method != "qp" && method != "both")
         throw UsageError("--method must be lp, qp or both (paper preset), not '" + method + "'");
       if (method == "lp" || method == "both")
-        runs.push_back({"lp",
-                        exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
-                        solverOf(args.get("--lp-solver", "glpk"))});
+        runs.push_back(
+            {"lp", exact ? DistributionFormulation::ExactLP : DistributionFormulation::RelaxedLP,
+             solverOf(args.get("--lp-solver", "glpk"))});
       if (method == "qp" || method == "both")
-        runs.push_back({"qp",
-                        exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
-                        solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
+        runs.push_back(
+            {"qp", exact ? DistributionFormulation::ExactQP : DistributionFormulation::RelaxedQP,
+             solverOf(args.get("--qp-solver", exact ? "ipopt" : "active-set"))});
     }
   }
   const bool compare = args.has("--compare") || runs.size() == 2;
@@ -384,13 +383,14 @@ int runDistribute(int argc, char** argv) {
     if (analysis.groundContact()) {
       const std::string suffix = dist.size() == 1 ? "" : "_" + r.method.tag;
       writeSto(makeTable("predicted ground reaction per foot, in ground: force (N), centre of "
-                         "pressure (m), free moment (N m), " + r.method.tag,
+                         "pressure (m), free moment (N m), " +
+                             r.method.tag,
                          analysis.groundReactionLabels(), time, r.ground_reaction),
                out + "/grf" + suffix + ".sto", digits);
-      writeSto(makeTable("joint torques with the predicted ground reaction (N m, N), " +
-                             r.method.tag,
-                         topo.dof_names, time, r.joint_torque),
-               out + "/tau_grf" + suffix + ".sto", digits);
+      writeSto(
+          makeTable("joint torques with the predicted ground reaction (N m, N), " + r.method.tag,
+                    topo.dof_names, time, r.joint_torque),
+          out + "/tau_grf" + suffix + ".sto", digits);
     }
   writeSto(makeTable("pose coordinates used (rad, m), virtual links balanced",
                      topo.coordinate_names, time, id.motion.coordinates),
@@ -424,7 +424,10 @@ int runDistribute(int argc, char** argv) {
     const int solved = static_cast<int>(t.size());
     summary << m.tag << " (" << toString(m.formulation) << " / " << toString(m.solver)
             << "): solved " << solved << ", failed " << n - solved << "\n";
-    if (solved == 0) continue;
+    if (solved == 0) {
+      summary << "  no frame solved: no means\n";
+      continue;
+    }
     const double mean_t = std::accumulate(t.begin(), t.end(), 0.0) / solved;
     std::nth_element(t.begin(), t.begin() + solved / 2, t.end());
     summary << "  time per frame (s): mean " << mean_t << " median " << t[solved / 2] << "\n"
@@ -474,17 +477,21 @@ int runDistribute(int argc, char** argv) {
        << ", w_LP = " << problem.w_LP << "\n"
        << "QP: " << toString(qp.method.formulation) << " / " << toString(qp.method.solver)
        << ", w_QP = " << problem.w_QP << "\n"
-       << "frames: " << n << ", solved by both: " << common << "\n"
-       << "mean time per frame (s): LP " << lt << "  QP " << qt << "  ratio LP/QP " << lt / qt
-       << "\n";
-    stats(lp, 3, &a, &b);
-    os << "||tau - J^T f||^2: LP mean " << a << " max " << b;
-    stats(qp, 3, &a, &b);
-    os << "  QP mean " << a << " max " << b << "\n";
-    stats(lp, 4, &a, &b);
-    os << "||f - f_s||^2 (N^2): LP mean " << a << " max " << b;
-    stats(qp, 4, &a, &b);
-    os << "  QP mean " << a << " max " << b << "\n";
+       << "frames: " << n << ", solved by both: " << common << "\n";
+    if (common == 0) {  // no means over an empty set
+      os << "no frame solved by both: no side-by-side means\n";
+    } else {
+      os << "mean time per frame (s): LP " << lt << "  QP " << qt << "  ratio LP/QP " << lt / qt
+         << "\n";
+      stats(lp, 3, &a, &b);
+      os << "||tau - J^T f||^2: LP mean " << a << " max " << b;
+      stats(qp, 3, &a, &b);
+      os << "  QP mean " << a << " max " << b << "\n";
+      stats(lp, 4, &a, &b);
+      os << "||f - f_s||^2 (N^2): LP mean " << a << " max " << b;
+      stats(qp, 4, &a, &b);
+      os << "  QP mean " << a << " max " << b << "\n";
+    }
     os << "\n" << summary.str();
     std::ofstream(out + "/summary.txt") << os.str();
     std::cout << os.str();

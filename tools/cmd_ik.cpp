@@ -112,35 +112,32 @@ int runIk(int argc, char** argv) {
                                       "--regularization", "--out",     "--digits"};
   for (const std::string& o : markerInputOptionNames("--marker-map")) options.push_back(o);
   std::vector<std::string> flags = markerInputFlagNames();
-  flags.push_back("--help");
   flags.push_back("--strict");
-  Args args(argc, argv, 2, options, flags);
-  if (args.has("--help")) {
-    std::cout
-        << "usage: somato ik --model M.xml --markers trial.trc|trial.c3d --out DIR\n"
-           "         [--marker-map MAP] [--strip-prefix] [--lab-up AXIS] [--lab-forward AXIS]\n"
-           "         [--weights W.tsv] [--weight NAME=w,NAME2=w2] [--solver gn|assembler]\n"
-           "         [--joints auto|all|J1,J2,...] [--regularization L] [--digits N] [--strict]\n"
-           "  Marker-based inverse kinematics (docs/inverse-kinematics.md). Units of the marker\n"
-           "  file (TRC Units, C3D POINT:UNITS) are converted to metres. W.tsv: '<marker> "
-           "<weight>'\n"
-           "  per line; weights replace the model's. --joints: auto (default: the joints the\n"
-           "  markers determine), all (every joint with a marker beyond it; use with\n"
-           "  --regularization, m^2/rad^2) or a list. Other joints and virtual links stay at the\n"
-           "  model's default pose. Writes DIR/coordinates.sto (pose coordinates, rad and m;\n"
-           "  input of 'somato inverse-dynamics --motion'; failed frames left out),\n"
-           "  DIR/ik_errors.sto (every frame: RMS\n"
-           "  and max marker error (m, -1 if none), markers used, iterations, status: 0 ok,\n"
-           "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no usable\n"
-           "  data), DIR/marker_errors.sto (per frame and marker |model - observed|, m; -1 where\n"
-           "  missing) and DIR/ik_quality.txt (trial report; its warnings also go to stderr).\n"
-           "  A marker exactly at (0,0,0) counts as missing when others are not. Exit status:\n"
-           "  0, 1 if every frame failed, 3 with --strict if the report has a warning (after\n"
-           "  writing every output).\n"
-           "  Weights: the model's, then the map's, then W.tsv, then --weight.\n"
-        << markerInputHelp("--marker-map");
-    return 0;
-  }
+  const std::string usage =
+      std::string(
+          "usage: somato ik --model M.xml --markers trial.trc|trial.c3d --out DIR\n"
+          "         [--marker-map MAP] [--strip-prefix] [--lab-up AXIS] [--lab-forward AXIS]\n"
+          "         [--weights W.tsv] [--weight NAME=w,NAME2=w2] [--solver gn|assembler]\n"
+          "         [--joints auto|all|J1,J2,...] [--regularization L] [--digits N] [--strict]\n"
+          "  Marker-based inverse kinematics (docs/inverse-kinematics.md). Units of the marker\n"
+          "  file (TRC Units, C3D POINT:UNITS) are converted to metres. W.tsv: '<marker> "
+          "<weight>'\n"
+          "  per line; weights replace the model's. --joints: auto (default: the joints the\n"
+          "  markers determine), all (every joint with a marker beyond it; use with\n"
+          "  --regularization, m^2/rad^2) or a list. Other joints and virtual links stay at the\n"
+          "  model's default pose. Writes DIR/coordinates.sto (pose coordinates, rad and m;\n"
+          "  input of 'somato inverse-dynamics --motion'; failed frames left out),\n"
+          "  DIR/ik_errors.sto (every frame: RMS\n"
+          "  and max marker error (m, -1 if none), markers used, iterations, status: 0 ok,\n"
+          "  2 iteration limit, 4 solver failed, 8 underdetermined (a warning), 9 no usable\n"
+          "  data), DIR/marker_errors.sto (per frame and marker |model - observed|, m; -1 where\n"
+          "  missing) and DIR/ik_quality.txt (trial report; its warnings also go to stderr).\n"
+          "  A marker exactly at (0,0,0) counts as missing when others are not. Exit status:\n"
+          "  0, 1 if every frame failed, 3 with --strict if the report has a warning (after\n"
+          "  writing every output).\n"
+          "  Weights: the model's, then the map's, then W.tsv, then --weight.\n") +
+      markerInputHelp("--marker-map");
+  Args args(argc, argv, 2, options, flags, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), marker_path = args.required("--markers");

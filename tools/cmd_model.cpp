@@ -26,10 +26,13 @@ const char* kModelUsage =
     "usage: somato model info M.xml\n"
     "       somato model check M.xml\n"
     "       somato model export-mjcf M.xml --out FILE\n"
+    "       somato model generate --tables DIR --out FILE.xml\n"
+    "       somato model mirror M.xml [--from _r] [--to _l] [--whole] --out OUT.xml\n"
     "       somato model moment-arms --model M.xml --wire W --dof D --range a:b:n [--out F.csv]\n"
     "       somato model picture --model M.xml [--pose P.sto] --out F.png|F.svg\n"
     "       somato model scale --model M.xml --mass KG [--static T.trc --setup S.tsv]\n"
-    "                          [--height M] --out S.xml   (--help for all options)\n";
+    "                          [--height M] --out S.xml\n"
+    "  Run 'somato model <subcommand> --help' for a subcommand's options.\n";
 
 // The region a wire or cartilage point belongs to: its body's region; a virtual link's point
 // belongs to the region of the body the link hangs from (followed up the chain); "" for ground.
@@ -161,13 +164,19 @@ void printInfo(const Model& m, std::ostream& out) {
 }  // namespace
 
 int runModel(int argc, char** argv) {
-  if (argc < 3 || std::string(argv[2]) == "--help") {
-    std::cout << kModelUsage;
-    return argc < 3 ? 2 : 0;
-  }
+  setCurrentCommand("model", kModelUsage);
+  if (argc < 3) throw UsageError("which model subcommand?");
   const std::string sub = argv[2];
+  if (sub == "--help" || sub == "-h") throw HelpRequest{kModelUsage};
   if (sub == "info" || sub == "check") {
-    Args args(argc, argv, 3, {});
+    const std::string usage =
+        sub == "info" ? "usage: somato model info M.xml\n"
+                        "  Prints the dimensions of a model (the paper's Table 1 layout), its\n"
+                        "  total mass (kg), markers and regions.\n"
+                      : "usage: somato model check M.xml\n"
+                        "  Validates a model and prints every problem with its file and line\n"
+                        "  (exit status 1 if there is any).\n";
+    Args args(argc, argv, 3, {}, {}, usage);
     if (args.positional().size() != 1) throw UsageError("model " + sub + " takes one model file");
     const std::string path = args.positional()[0];
     if (sub == "check") {
@@ -192,7 +201,9 @@ int runModel(int argc, char** argv) {
   if (sub == "picture") return runModelPicture(argc, argv);
   if (sub == "scale") return runModelScale(argc, argv);
   if (sub == "export-mjcf") {
-    Args args(argc, argv, 3, {"--out"});
+    Args args(argc, argv, 3, {"--out"}, {},
+              "usage: somato model export-mjcf M.xml --out FILE\n"
+              "  Writes the model as MuJoCo MJCF (wires as spatial tendons).\n");
     if (args.positional().size() != 1) throw UsageError("model export-mjcf takes one model file");
     const Model m = loadModel(args.positional()[0]);
     const std::string out = args.required("--out");

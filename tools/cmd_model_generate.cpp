@@ -22,7 +22,10 @@ void writeText(const std::string& path, const std::string& text) {
 
 // somato model generate --tables DIR --out FILE.xml
 int runModelGenerate(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--tables", "--out"});
+  Args args(argc, argv, 3, {"--tables", "--out"}, {},
+            "usage: somato model generate --tables DIR --out FILE.xml\n"
+            "  Writes a model file from the authoring tables in DIR (every problem in the\n"
+            "  tables is printed with its file and line; exit status 1).\n");
   if (!args.positional().empty()) throw UsageError("model generate takes --tables DIR --out FILE");
   const std::string dir = args.required("--tables"), out = args.required("--out");
   std::string xml;
@@ -43,8 +46,12 @@ int runModelGenerate(int argc, char** argv) {
 
 // somato model mirror M.xml --from _r --to _l --out OUT.xml [--whole]
 int runModelMirror(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"},
-            {"--whole"});
+  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"}, {"--whole"},
+            "usage: somato model mirror M.xml [--from _r] [--to _l] [--marker-from S]\n"
+            "         [--marker-to S] [--whole] --out OUT.xml\n"
+            "  Mirrors one side of a model onto the other: bodies, wires and markers named\n"
+            "  with the --from suffix are copied with the --to suffix (markers with\n"
+            "  --marker-from/--marker-to); --whole mirrors the whole model.\n");
   if (args.positional().size() != 1) throw UsageError("model mirror takes one model file");
   MirrorNames names;
   names.from = args.get("--from", names.from);

@@ -115,12 +115,8 @@ int runModelScale(int argc, char** argv) {
   for (const std::string& o : markerInputOptionNames("--map")) options.push_back(o);
   std::vector<std::string> flags = markerInputFlagNames();
   flags.push_back("--scale-max-force");
-  flags.push_back("--help");
-  Args args(argc, argv, 3, options, flags);
-  if (args.has("--help")) {
-    std::cout << kScaleUsage << markerInputHelp("--map");
-    return 0;
-  }
+  const std::string usage = std::string(kScaleUsage) + markerInputHelp("--map");
+  Args args(argc, argv, 3, options, flags, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--map");

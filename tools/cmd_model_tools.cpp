@@ -74,15 +74,12 @@ const char* kMomentArmsUsage =
 }  // namespace
 
 int runModelMomentArms(int argc, char** argv) {
+  const std::string usage = kMomentArmsUsage;
   Args args(argc, argv, 3,
-            {"--model", "--wire", "--dof", "--range", "--out", "--digits", "--virtual-links"},
-            {"--help"});
-  if (args.has("--help")) {
-    std::cout << kMomentArmsUsage;
-    return 0;
-  }
+            {"--model", "--wire", "--dof", "--range", "--out", "--digits", "--virtual-links"}, {},
+            usage);
   if (!args.positional().empty())
-    throw UsageError("model moment-arms: unexpected argument '" + args.positional()[0] + "'");
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), wire = args.required("--wire");
   const std::string dof = args.required("--dof");
   const Range range = parseRange(args.required("--range"));
@@ -109,19 +106,22 @@ int runModelMomentArms(int argc, char** argv) {
     while (std::getline(s, name, '+')) {
       const auto it = std::find(paths.begin(), paths.end(), name);
       if (it == paths.end())
-        throw InputError({{model_path, 0, "wire", name,
-                           "no wire or cartilage named '" + name + "' in the model (it has " +
-                               listSome(paths) + ")"}});
+        throw UsageError("--wire '" + name + "': " + model_path +
+                         " has no wire or cartilage of that name" + didYouMean(name, paths) +
+                         " (it has " + listSome(paths) + ")");
       selected.push_back(static_cast<int>(it - paths.begin()));
     }
     if (selected.empty() || wire.back() == '+')
       throw UsageError("--wire '" + wire + "': expected a name or names joined by '+'");
   }
   const int c = findSweepCoordinate(t, dof);
-  if (c < 0)
-    throw InputError({{model_path, 0, "dof", dof,
-                       "no DOF or pose coordinate named '" + dof +
-                           "' in the model (DOFs: " + listSome(t.dof_names) + ")"}});
+  if (c < 0) {
+    std::vector<std::string> known = t.dof_names;
+    known.insert(known.end(), t.coordinate_names.begin(), t.coordinate_names.end());
+    throw UsageError("--dof '" + dof + "': " + model_path +
+                     " has no DOF or pose coordinate of that name" + didYouMean(dof, known) +
+                     " (DOFs: " + listSome(t.dof_names) + ")");
+  }
   MomentArmSweep sweep(range.n);
   int unconverged = 0;
   Eigen::VectorXd q = defaultCoordinates(m, t);
@@ -344,18 +344,14 @@ const char* kPictureUsage =
 }  // namespace
 
 int runModelPicture(int argc, char** argv) {
-  std::vector<std::string> names = {"--model", "--pose",  "--frame",      "--out",
+  std::vector<std::string> names = {"--model",  "--pose",  "--frame",      "--out",
                                     "--height", "--title", "--wire-width", "--markers"};
   for (const std::string& o : markerInputOptionNames("--marker-map")) names.push_back(o);
   std::vector<std::string> flags = markerInputFlagNames();
-  flags.push_back("--help");
-  Args args(argc, argv, 3, names, flags);
-  if (args.has("--help")) {
-    std::cout << kPictureUsage << markerInputHelp("--marker-map");
-    return 0;
-  }
+  const std::string usage = std::string(kPictureUsage) + markerInputHelp("--marker-map");
+  Args args(argc, argv, 3, names, flags, usage);
   if (!args.positional().empty())
-    throw UsageError("model picture: unexpected argument '" + args.positional()[0] + "'");
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--marker-map");
   if (!args.has("--markers"))
     for (const std::string& o : markerInputOptionNames("--marker-map"))
@@ -363,7 +359,7 @@ int runModelPicture(int argc, char** argv) {
   const std::string model_path = args.required("--model"), out = args.required("--out");
   const std::string ext = out.size() >= 4 ? out.substr(out.size() - 4) : "";
   if (ext != ".png" && ext != ".svg")
-    throw UsageError("model picture: --out '" + out + "' must end in .png or .svg");
+    throw UsageError("--out '" + out + "' must end in .png or .svg");
   const int height = args.integer("--height", 700);
   if (height < 100 || height > 8000) throw UsageError("--height must be in 100..8000 px");
   if (args.has("--frame") && !args.has("--pose")) throw UsageError("--frame needs --pose");
@@ -559,10 +555,10 @@ int runModelPicture(int argc, char** argv) {
   const double ly = total_h - legend_h / 2.0;
   double lx = 10;
   std::vector<std::pair<const char*, Rgb>> legend = {{"muscle", wireColour(WireKind::Muscle)},
-                                                {"tendon", wireColour(WireKind::Tendon)},
-                                                {"ligament", wireColour(WireKind::Ligament)},
-                                                {"cartilage", kCartilageColour},
-                                                {"marker", kMarkerColour}};
+                                                     {"tendon", wireColour(WireKind::Tendon)},
+                                                     {"ligament", wireColour(WireKind::Ligament)},
+                                                     {"cartilage", kCartilageColour},
+                                                     {"marker", kMarkerColour}};
   if (!trial_markers.empty()) legend.push_back({"trial marker", kTrialMarkerColour});
   for (const auto& [name, colour] : legend) {
     canvas.line(lx, ly, lx + 24, ly, colour, 3);

@@ -32,13 +32,10 @@ const char* kRetargetUsage =
     "  Q.sto loads in `somato inverse-dynamics` and `somato distribute`.\n";
 
 int runRetarget(int argc, char** argv) {
+  const std::string usage = kRetargetUsage;
   Args args(argc, argv, 3,
             {"--bvh", "--map", "--model", "--out", "--start", "--end", "--violations", "--digits"},
-            {"--clamp", "--help"});
-  if (args.has("--help")) {
-    std::cout << kRetargetUsage;
-    return 0;
-  }
+            {"--clamp"}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string out = args.required("--out");
@@ -119,13 +116,24 @@ int runRetarget(int argc, char** argv) {
 }  // namespace
 
 int runMotion(int argc, char** argv) {
-  if (argc >= 3 && std::string(argv[2]) == "retarget") return runRetarget(argc, argv);
-  if (argc < 3 || std::string(argv[2]) != "synth")
-    throw UsageError(
-        "usage: somato motion synth --model M.xml --out P.sto [--speeds-out U.sto]"
-        " [--duration S] [--rate HZ]\n" +
-        std::string(kRetargetUsage));
-  Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"});
+  const char* synth_usage =
+      "usage: somato motion synth --model M.xml --out P.sto [--speeds-out U.sto]\n"
+      "         [--duration S] [--rate HZ]\n"
+      "  A smooth synthetic motion of every joint (default 2 s at 100 Hz): the pose\n"
+      "  coordinates to P.sto, the generalized speeds to U.sto.\n";
+  const std::string motion_usage =
+      "usage: somato motion synth --model M.xml --out P.sto [options]\n"
+      "       somato motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [options]\n"
+      "\n" +
+      std::string(synth_usage) + "\n" + kRetargetUsage;
+  setCurrentCommand("motion", motion_usage);
+  if (argc < 3) throw UsageError("which motion subcommand?");
+  const std::string sub = argv[2];
+  if (sub == "--help" || sub == "-h") throw HelpRequest{motion_usage};
+  if (sub == "retarget") return runRetarget(argc, argv);
+  if (sub != "synth") throw UsageError("unknown motion subcommand '" + sub + "'");
+  Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"}, {},
+            synth_usage);
   const Model model = loadModel(args.required("--model"));
   const Topology topo = buildTopology(model);
   const double duration = args.number("--duration", 2.0), rate = args.number("--rate", 100.0);

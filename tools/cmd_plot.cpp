@@ -40,22 +40,19 @@ struct Series {
 }  // namespace
 
 int runPlot(int argc, char** argv) {
+  const std::string usage =
+      "usage: somato plot --sto F.sto[,G.sto,...] --columns a,b,... --out P.svg|P.png\n"
+      "         [--title T] [--ylabel Y] [--scale S] [--labels l1,l2,...]\n"
+      "         [--width PX] [--height PX] [--time FROM:TO]\n"
+      "  Line plot over time of the named columns: each column is looked up in the given\n"
+      "  files in order (with several files, 'file#column' picks file number file, from\n"
+      "  1). --scale multiplies every value (e.g. 1/body weight); --labels renames the\n"
+      "  legend entries. --time: only the samples with FROM <= t <= TO (s). Writes SVG or\n"
+      "  PNG by the extension of --out.\n";
   Args args(argc, argv, 2,
-            {"--sto", "--columns", "--out", "--title", "--ylabel", "--scale", "--width",
-             "--height", "--labels", "--time"},
-            {"--help"});
-  if (args.has("--help")) {
-    std::cout
-        << "usage: somato plot --sto F.sto[,G.sto,...] --columns a,b,... --out P.svg|P.png\n"
-           "         [--title T] [--ylabel Y] [--scale S] [--labels l1,l2,...]\n"
-           "         [--width PX] [--height PX] [--time FROM:TO]\n"
-           "  Line plot over time of the named columns: each column is looked up in the given\n"
-           "  files in order (with several files, 'file#column' picks file number file, from\n"
-           "  1). --scale multiplies every value (e.g. 1/body weight); --labels renames the\n"
-           "  legend entries. --time: only the samples with FROM <= t <= TO (s). Writes SVG or\n"
-           "  PNG by the extension of --out.\n";
-    return 0;
-  }
+            {"--sto", "--columns", "--out", "--title", "--ylabel", "--scale", "--width", "--height",
+             "--labels", "--time"},
+            {}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::vector<std::string> files = text::split(args.required("--sto"), ',');
@@ -81,8 +78,7 @@ int runPlot(int argc, char** argv) {
       file = std::stoi(name.substr(0, hash)) - 1;
       name = name.substr(hash + 1);
       if (file < 0 || file >= static_cast<int>(tables.size()))
-        throw UsageError("column '" + columns[k] + "': no file number " +
-                         std::to_string(file + 1));
+        throw UsageError("column '" + columns[k] + "': no file number " + std::to_string(file + 1));
     }
     int t = -1, c = -1;
     for (int i = 0; i < static_cast<int>(tables.size()); ++i) {
@@ -151,8 +147,8 @@ int runPlot(int argc, char** argv) {
   if (args.has("--title"))
     canvas.text(left + pw / 2 - Canvas::textWidth(args.get("--title", ""), 2) / 2.0, 4,
                 args.get("--title", ""), ink, 2);
-  static const Rgb palette[] = {{31, 119, 180}, {214, 39, 40},   {44, 160, 44},  {255, 127, 14},
-                                {148, 103, 189}, {140, 86, 75},  {227, 119, 194}, {127, 127, 127},
+  static const Rgb palette[] = {{31, 119, 180},  {214, 39, 40}, {44, 160, 44},   {255, 127, 14},
+                                {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127},
                                 {188, 189, 34},  {23, 190, 207}};
   double legend_x = left;
   for (std::size_t k = 0; k < series.size(); ++k) {

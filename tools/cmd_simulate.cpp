@@ -23,31 +23,28 @@ Eigen::MatrixXd stack(const std::vector<Eigen::VectorXd>& rows, int cols) {
 }  // namespace
 
 int runSimulate(int argc, char** argv) {
+  const std::string usage =
+      "usage: somato simulate --model M.xml [--fix B1,B2,...] --duration S --out DIR\n"
+      "         [--accuracy A] [--integrator "
+      "dopri5|rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
+      "         [--interval S] [--vl-mass KG] [--no-dampers] [--toe-stretch M] [--digits N]\n"
+      "  Forward dynamics from the default pose at rest, all active muscle tensions zero\n"
+      "  (the gravity-drop test). --fix welds bodies to ground (besides the model's\n"
+      "  <fixed> bodies; the first becomes the root of the simulated tree). Defaults:\n"
+      "  accuracy 1e-6, dopri5 (explicit Dormand-Prince 5(4)), interval 0.01 s, massless\n"
+      "  quasi-static virtual links (--vl-mass KG gives them a regularising mass instead;\n"
+      "  --no-dampers implies 0.01 kg), toe region 0.001 m. --toe-stretch M (m): spring\n"
+      "  and damper of every wire engage linearly over the first M of stretch,\n"
+      "  T = min(1, s/M) (k s + c ldot), so tensions are continuous at slack; 0 = none\n"
+      "  (the linear law; the human53 drop then takes ~3x longer). Writes DIR/states.sto\n"
+      "  (model pose coordinates, rad and m, then generalized speeds, rad/s and m/s),\n"
+      "  tensions.sto (N), lengths.sto (m) and energy.sto (J: kinetic, gravity, elastic,\n"
+      "  dissipated, active work, total).\n"
+      "  On a failure every frame before it is written and the exit status is 1.\n";
   Args args(argc, argv, 2,
             {"--model", "--fix", "--duration", "--out", "--accuracy", "--integrator", "--interval",
              "--vl-mass", "--toe-stretch", "--digits"},
-            {"--help", "--no-dampers"});
-  if (args.has("--help")) {
-    std::cout
-        << "usage: somato simulate --model M.xml [--fix B1,B2,...] --duration S --out DIR\n"
-           "         [--accuracy A] [--integrator "
-           "dopri5|rkmerson|rosenbrock|rkfeldberg|rk3|cpodes|verlet]\n"
-           "         [--interval S] [--vl-mass KG] [--no-dampers] [--toe-stretch M] [--digits N]\n"
-           "  Forward dynamics from the default pose at rest, all active muscle tensions zero\n"
-           "  (the gravity-drop test). --fix welds bodies to ground (besides the model's\n"
-           "  <fixed> bodies; the first becomes the root of the simulated tree). Defaults:\n"
-           "  accuracy 1e-6, dopri5 (explicit Dormand-Prince 5(4)), interval 0.01 s, massless\n"
-           "  quasi-static virtual links (--vl-mass KG gives them a regularising mass instead;\n"
-           "  --no-dampers implies 0.01 kg), toe region 0.001 m. --toe-stretch M (m): spring\n"
-           "  and damper of every wire engage linearly over the first M of stretch,\n"
-           "  T = min(1, s/M) (k s + c ldot), so tensions are continuous at slack; 0 = none\n"
-           "  (the linear law; the human53 drop then takes ~3x longer). Writes DIR/states.sto\n"
-           "  (model pose coordinates, rad and m, then generalized speeds, rad/s and m/s),\n"
-           "  tensions.sto (N), lengths.sto (m) and energy.sto (J: kinetic, gravity, elastic,\n"
-           "  dissipated, active work, total).\n"
-           "  On a failure every frame before it is written and the exit status is 1.\n";
-    return 0;
-  }
+            {"--no-dampers"}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), out = args.required("--out");

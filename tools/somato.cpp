@@ -71,8 +71,14 @@ int main(int argc, char** argv) {
       return 0;
     }
     throw UsageError("unknown command '" + cmd + "'");
+  } catch (const HelpRequest& h) {
+    std::cout << h.usage;
+    return 0;
   } catch (const UsageError& e) {
-    std::cerr << "somato: " << e.what() << "\n\n" << kUsage;
+    if (currentCommand().name.empty())
+      std::cerr << "somato: " << e.what() << "\n\n" << kUsage;
+    else
+      std::cerr << usageErrorText(currentCommand(), e.what());
     return 2;
   } catch (const somato::InputError& e) {
     std::cerr << e.what();

@@ -188,6 +188,35 @@ TEST(CmdDistribute, ForceLengthVelocityWritesCapacitiesThatBoundTheMuscles) {
   EXPECT_NE(out.find("physiological preset"), std::string::npos) << out;
 }
 
+// The paper's exact forms (eq. 11-13) leave arm_biceps's 17 torque equations unmet by its 8
+// paths in every frame: the summaries say so instead of printing means over no frame (NaN).
+TEST(CmdDistribute, SummariesOfNoSolvedFrameSaySoWithoutNan) {
+  const std::string dir = test::tempDir("cmd_distribute_none");
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.05 --rate 100",
+                      &out),
+            0)
+      << out;
+  EXPECT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --method both --exact --out " + dir + "/d",
+                      &out),
+            1)
+      << out;
+  const std::string summary = test::readFile(dir + "/d/summary.txt");
+  for (const std::string& text : {out, summary}) {
+    EXPECT_NE(text.find("frames: 6, solved by both: 0\nno frame solved by both"), std::string::npos)
+        << text;
+    EXPECT_NE(text.find("lp (exact-lp / glpk): solved 0, failed 6\n  no frame solved"),
+              std::string::npos)
+        << text;
+    EXPECT_NE(text.find("): solved 0, failed 6\n  no frame solved: no means\n"), std::string::npos)
+        << text;
+    EXPECT_EQ(text.find("nan"), std::string::npos) << text;
+    EXPECT_EQ(text.find("mean time per frame"), std::string::npos) << text;
+  }
+}
+
 TEST(CmdDistribute, BadInputs) {
   const std::string dir = test::tempDir("cmd_distribute_bad");
   std::string out;

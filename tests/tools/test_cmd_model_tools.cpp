@@ -173,7 +173,7 @@ TEST(ModelMomentArms, PlusJoinedWiresAreSummed) {
   EXPECT_NE(out.find("expected balanced or fixed"), std::string::npos) << out;
   EXPECT_EQ(run(base + "/x.csv --wire biceps_long_head+", &out), 2);
   EXPECT_NE(out.find("joined by '+'"), std::string::npos) << out;
-  EXPECT_EQ(run(base + "/x.csv --wire biceps_long_head+nope", &out), 1);
+  EXPECT_EQ(run(base + "/x.csv --wire biceps_long_head+nope", &out), 2);
   EXPECT_NE(out.find("'nope'"), std::string::npos) << out;
 }
 
@@ -181,13 +181,25 @@ TEST(ModelMomentArms, BadInputsAreReported) {
   const std::string model = modelPath("arm_biceps.xml");
   const std::string base = bin() + " model moment-arms --model " + model;
   std::string out;
-  EXPECT_EQ(run(base + " --wire bicep --dof elbow.angle --range 0:1:3", &out), 1);
-  EXPECT_NE(out.find("no wire or cartilage named 'bicep'"), std::string::npos) << out;
-  EXPECT_NE(out.find(model), std::string::npos) << out;
+  // A wrong --wire or --dof is a command-line mistake (exit 2, naming the option), not an
+  // error in the model file.
+  EXPECT_EQ(run(base + " --wire bicep --dof elbow.angle --range 0:1:3", &out), 2);
+  EXPECT_NE(out.find("--wire 'bicep': " + model + " has no wire or cartilage of that name"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("brachialis"), std::string::npos) << out;  // lists what exists
-  EXPECT_EQ(run(base + " --wire brachialis --dof elbow.flexion --range 0:1:3", &out), 1);
-  EXPECT_NE(out.find("no DOF or pose coordinate named 'elbow.flexion'"), std::string::npos) << out;
+  EXPECT_EQ(out.find("error"), std::string::npos) << out;
+  EXPECT_NE(out.find("usage: somato model moment-arms"), std::string::npos) << out;
+  EXPECT_EQ(run(base + " --wire brachialsi --dof elbow.angle --range 0:1:3", &out), 2);
+  EXPECT_NE(out.find("(did you mean 'brachialis'?)"), std::string::npos) << out;
+  EXPECT_EQ(run(base + " --wire brachialis --dof elbow.flexion --range 0:1:3", &out), 2);
+  EXPECT_NE(
+      out.find("--dof 'elbow.flexion': " + model + " has no DOF or pose coordinate of that name"),
+      std::string::npos)
+      << out;
   EXPECT_NE(out.find("elbow.angle"), std::string::npos) << out;
+  EXPECT_EQ(run(base + " --wire brachialis --dof elbow.angel --range 0:1:3", &out), 2);
+  EXPECT_NE(out.find("(did you mean 'elbow.angle'?)"), std::string::npos) << out;
   for (const char* bad : {"0:1", "0:1:3:4", "a:1:3", "0:1:2.5", "0:1:0", "0:1:", "0:inf:3"}) {
     EXPECT_EQ(run(base + " --wire brachialis --dof elbow.angle --range '" + bad + "'", &out), 2)
         << bad;
@@ -379,8 +391,8 @@ TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
          "2\t0.9\t50\t-300\t40\t100\t-200\t0\t\t\t\n";
   std::string out;
   ASSERT_EQ(run(bin() + " model picture --model " + model + " --pose " + dir +
-                    "/p.sto --frame 1 --markers " + dir + "/t.trc --lab-up y --lab-forward x --out " +
-                    dir + "/a.svg",
+                    "/p.sto --frame 1 --markers " + dir +
+                    "/t.trc --lab-up y --lab-forward x --out " + dir + "/a.svg",
                 &out),
             0)
       << out;
@@ -426,9 +438,9 @@ TEST(ModelPicture, TrialMarkersAreDrawnWithTheirErrorLines) {
                 &out),
             1);
   EXPECT_NE(out.find("none.trc"), std::string::npos) << out;
-  EXPECT_EQ(run(bin() + " model picture --model " + model + " --lab-up y --out " + dir + "/c.svg",
-                &out),
-            2);
+  EXPECT_EQ(
+      run(bin() + " model picture --model " + model + " --lab-up y --out " + dir + "/c.svg", &out),
+      2);
   EXPECT_NE(out.find("--lab-up needs --markers"), std::string::npos) << out;
   // A map: X1 -> RWRA draws a second error line (to the model's RWRA) in each view.
   std::ofstream(dir + "/m.tsv") << "X1 RWRA\nRELB RELB\n";
