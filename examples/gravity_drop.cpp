@@ -8,11 +8,14 @@
 // (whose ground is the thorax, so nothing extra is fixed); 2 s; quasi-static virtual links
 // ("qs"; a mass in kg gives them that regularising mass instead); dopri5; 1e-6; 1e-4; 0.001 m
 // (0 = the linear law).
+#include "arguments.h"
+
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/simulation/simulation.h>
 
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -24,11 +27,13 @@ const char* kUsage =
     "  energy budget and the final tensions. Defaults: models/human53.xml fixing head (else\n"
     "  models/arm_biceps.xml), 2 s, qs, dopri5, 1e-6, 1e-4, 0.001 m.\n";
 
+// `text`, argument k, as a number (a usage error, exit status 2, otherwise).
+double number(const std::string& text, int k) {
+  return somato::examples::numberArgument(text, k, "gravity_drop", kUsage);
+}
+
 int main(int argc, char** argv) {
-  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-    std::cout << kUsage;
-    return 0;
-  }
+  if (somato::examples::helpRequested(argc, argv, kUsage)) return 0;
   using namespace somato;
   std::string path = std::string(SOMATO_MODELS_DIR) + "/human53.xml", fixed = "head";
   if (!std::ifstream(path)) {
@@ -37,16 +42,23 @@ int main(int argc, char** argv) {
   }
   if (argc > 1) path = argv[1];
   if (argc > 2) fixed = argv[2];
-  const double duration = argc > 3 ? std::stod(argv[3]) : 2.0;
+  const double duration = argc > 3 ? number(argv[3], 3) : 2.0;
   SimulationOptions opt;
   if (argc > 4 && std::string(argv[4]) != "qs") {
-    opt.virtual_link_mass_kg = std::stod(argv[4]);
+    opt.virtual_link_mass_kg = number(argv[4], 4);
     opt.quasi_static_virtual_links = false;
   }
-  if (argc > 5) opt.integrator = integratorFromString(argv[5]);
-  if (argc > 6) opt.accuracy = std::stod(argv[6]);
-  if (argc > 7) opt.forces.link_drag_fraction = std::stod(argv[7]);
-  if (argc > 8) opt.forces.toe_stretch_m = std::stod(argv[8]);  // 0: no toe region
+  if (argc > 5) {
+    try {
+      opt.integrator = integratorFromString(argv[5]);
+    } catch (const std::exception& e) {
+      std::cerr << "gravity_drop: argument 5: " << e.what() << "\n" << kUsage;
+      return 2;
+    }
+  }
+  if (argc > 6) opt.accuracy = number(argv[6], 6);
+  if (argc > 7) opt.forces.link_drag_fraction = number(argv[7], 7);
+  if (argc > 8) opt.forces.toe_stretch_m = number(argv[8], 8);  // 0: no toe region
   if (fixed != "-") opt.fixed_bodies.push_back(fixed);
   try {
     Simulation sim(loadModel(path), opt);

@@ -10,12 +10,15 @@
 // Defaults: models/human53.xml fixing "head" if it exists, else models/arm_biceps.xml (whose
 // ground is the thorax, so nothing extra is fixed); tolerance 1e-9 (of weight x 1 m).
 // Exit status 1 if the solve does not converge (the message names iterations and residual).
+#include "arguments.h"
+
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/dynamics/statics.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <iostream>
 #include <numeric>
@@ -29,11 +32,13 @@ const char* kUsage =
     "  exact law. Defaults: models/human53.xml fixing head (else models/arm_biceps.xml),\n"
     "  1e-9, 1e-3,1e-4,1e-5, 3e-3.\n";
 
+// `text`, argument k, as a number (a usage error, exit status 2, otherwise).
+double number(const std::string& text, int k) {
+  return somato::examples::numberArgument(text, k, "hanging_statics", kUsage);
+}
+
 int main(int argc, char** argv) {
-  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-    std::cout << kUsage;
-    return 0;
-  }
+  if (somato::examples::helpRequested(argc, argv, kUsage)) return 0;
   using namespace somato;
   std::string path = std::string(SOMATO_MODELS_DIR) + "/human53.xml", fixed = "head";
   if (!std::ifstream(path)) {
@@ -44,13 +49,13 @@ int main(int argc, char** argv) {
   if (argc > 2) fixed = argv[2];
   StaticsOptions opt;
   if (fixed != "-") opt.fixed_bodies.push_back(fixed);
-  if (argc > 3) opt.relative_tolerance = std::stod(argv[3]);
-  if (argc > 5) opt.smoothed_relative_tolerance = std::stod(argv[5]);
+  if (argc > 3) opt.relative_tolerance = number(argv[3], 3);
+  if (argc > 5) opt.smoothed_relative_tolerance = number(argv[5], 5);
   if (argc > 4) {
     opt.smoothing_widths_m.clear();
     for (std::string w = argv[4]; w != "-" && !w.empty();) {
       const size_t c = w.find(',');
-      opt.smoothing_widths_m.push_back(std::stod(w.substr(0, c)));
+      opt.smoothing_widths_m.push_back(number(w.substr(0, c), 4));
       w = c == std::string::npos ? "" : w.substr(c + 1);
     }
   }

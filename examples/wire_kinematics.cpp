@@ -9,6 +9,8 @@
 // positive moment arm and, pulling with tension T, produces the generalized force r T.
 // A wire between a bone and a virtual link (the biceps heads and their common tendon in
 // arm_biceps.xml) has no elbow moment arm of its own: the link's 6 DOF carry its motion.
+#include "arguments.h"
+
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
@@ -28,10 +30,7 @@ const char* kUsage =
     "  model's default pose (defaults: models/arm_biceps.xml, elbow.angle).\n";
 
 int main(int argc, char** argv) {
-  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
-    std::cout << kUsage;
-    return 0;
-  }
+  if (somato::examples::helpRequested(argc, argv, kUsage)) return 0;
   const std::string path = argc > 1 ? argv[1] : std::string(SOMATO_MODELS_DIR) + "/arm_biceps.xml";
   const std::string dof_name = argc > 2 ? argv[2] : "elbow.angle";
   try {

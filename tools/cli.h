@@ -21,8 +21,9 @@ struct HelpRequest {
   std::string usage;
 };
 
-/// The subcommand being run: its name as typed ("model info") and its usage text (the first
-/// paragraph is the synopsis; empty if the subcommand did not declare one).
+/// The subcommand being run: its name as typed ("model info") and its usage text (empty if the
+/// subcommand did not declare one). The synopsis is the usage's first line with the lines
+/// indented by three spaces or more that follow it; the description after it is for --help.
 struct CommandInfo {
   std::string name;
   std::string usage;

@@ -167,6 +167,25 @@ TEST(CliHelp, ExamplesAnswerHelpWithTheirUsage) {
       EXPECT_TRUE(startsWith(out, std::string("usage: ") + name + " [model.xml]")) << out;
     }
   }
+  // A number argument that is not a number is a usage error (exit 2, with the usage), checked
+  // before the model is loaded.
+  const std::string dir = std::string(SOMATO_BINARY_DIR) + "/bin/examples/";
+  const std::string arm = test::modelPath("arm_biceps.xml");
+  struct Case {
+    std::string command, message;
+  };
+  for (const Case& k : std::vector<Case>{
+           {"gravity_drop " + arm + " - 2s", "gravity_drop: argument 3: '2s' is not a number"},
+           {"gravity_drop " + arm + " - 0.1 qs warp", "gravity_drop: argument 5: "},
+           {"hanging_statics " + arm + " - abc",
+            "hanging_statics: argument 3: 'abc' is not a number"},
+           {"hanging_statics " + arm + " - 1e-9 1e-3,x",
+            "hanging_statics: argument 4: 'x' is not a number"}}) {
+    std::string out;
+    EXPECT_EQ(test::run(dir + k.command, &out), 2) << k.command << "\n" << out;
+    EXPECT_TRUE(startsWith(out, k.message)) << k.command << ":\n" << out;
+    EXPECT_NE(out.find("usage: "), std::string::npos) << out;
+  }
 }
 
 }  // namespace cli_help_test
