@@ -79,6 +79,13 @@ const std::string& Args::required(const std::string& name) const {
   return it->second;
 }
 
+const std::string& Args::onePositional(const std::string& what) const {
+  if (positional_.size() != 1)
+    throw UsageError("expected one " + what + ", got " + std::to_string(positional_.size()) +
+                     (positional_.empty() ? "" : " ('" + positional_[0] + "', ...)"));
+  return positional_[0];
+}
+
 std::string Args::get(const std::string& name, const std::string& fallback) const {
   auto it = values_.find(name);
   return it == values_.end() ? fallback : it->second;

@@ -57,6 +57,8 @@ class Args {
   /// --digits: significant digits of numbers in output files, 1..17 (default 17, lossless).
   int digits() const;
   const std::vector<std::string>& positional() const { return positional_; }
+  /// The only positional argument, `what` it is ("model file"); UsageError unless exactly one.
+  const std::string& onePositional(const std::string& what) const;
 
  private:
   std::map<std::string, std::string> values_;

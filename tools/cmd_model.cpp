@@ -177,8 +177,7 @@ int runModel(int argc, char** argv) {
                         "  Validates a model and prints every problem with its file and line\n"
                         "  (exit status 1 if there is any).\n";
     Args args(argc, argv, 3, {}, {}, usage);
-    if (args.positional().size() != 1) throw UsageError("model " + sub + " takes one model file");
-    const std::string path = args.positional()[0];
+    const std::string path = args.onePositional("model file");
     if (sub == "check") {
       try {
         const Model m = loadModel(path);
@@ -204,8 +203,7 @@ int runModel(int argc, char** argv) {
     Args args(argc, argv, 3, {"--out"}, {},
               "usage: somato model export-mjcf M.xml --out FILE\n"
               "  Writes the model as MuJoCo MJCF (wires as spatial tendons).\n");
-    if (args.positional().size() != 1) throw UsageError("model export-mjcf takes one model file");
-    const Model m = loadModel(args.positional()[0]);
+    const Model m = loadModel(args.onePositional("model file"));
     const std::string out = args.required("--out");
     std::ofstream f(out);
     if (!f) throw std::runtime_error("cannot write '" + out + "'");

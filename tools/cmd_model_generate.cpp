@@ -26,7 +26,8 @@ int runModelGenerate(int argc, char** argv) {
             "usage: somato model generate --tables DIR --out FILE.xml\n"
             "  Writes a model file from the authoring tables in DIR (every problem in the\n"
             "  tables is printed with its file and line; exit status 1).\n");
-  if (!args.positional().empty()) throw UsageError("model generate takes --tables DIR --out FILE");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string dir = args.required("--tables"), out = args.required("--out");
   std::string xml;
   try {
@@ -52,7 +53,7 @@ int runModelMirror(int argc, char** argv) {
             "  Mirrors one side of a model onto the other: bodies, wires and markers named\n"
             "  with the --from suffix are copied with the --to suffix (markers with\n"
             "  --marker-from/--marker-to); --whole mirrors the whole model.\n");
-  if (args.positional().size() != 1) throw UsageError("model mirror takes one model file");
+  const std::string& model_path = args.onePositional("model file");
   MirrorNames names;
   names.from = args.get("--from", names.from);
   names.to = args.get("--to", names.to);
@@ -60,7 +61,7 @@ int runModelMirror(int argc, char** argv) {
   names.marker_to = args.get("--marker-to", names.marker_to);
   if (names.from.empty() || names.to.empty() || names.from == names.to)
     throw UsageError("--from and --to must be two different non-empty suffixes");
-  const Model in = loadModel(args.positional()[0]);
+  const Model in = loadModel(model_path);
   const Model out = args.has("--whole") ? mirrorModel(in, names) : mirrorSide(in, names);
   const std::vector<Diagnostic> problems = validate(out);
   if (!problems.empty()) throw InputError(problems);

@@ -138,6 +138,17 @@ TEST(CliHelp, UsageErrorsShowTheSubcommandsSynopsis) {
        "usage: somato plot --sto"},
       {"model moment-arms --model " + arm + " --wire brachialis --dof elbow.angle --range 0:1",
        "somato model moment-arms: --range '0:1'", "usage: somato model moment-arms --model M.xml"},
+      // the model file missing or given twice
+      {"model info", "somato model info: expected one model file, got 0\n",
+       "usage: somato model info M.xml"},
+      {"model check a.xml b.xml",
+       "somato model check: expected one model file, got 2 ('a.xml', ...)\n",
+       "usage: somato model check M.xml"},
+      {"model mirror --out x.xml", "somato model mirror: expected one model file, got 0\n",
+       "usage: somato model mirror M.xml"},
+      {"model generate extra --tables t --out x.xml",
+       "somato model generate: unexpected argument 'extra'\n",
+       "usage: somato model generate --tables DIR --out FILE.xml"},
       // unknown subcommands of the groups
       {"model frob", "somato model: unknown model subcommand 'frob'",
        "usage: somato model info M.xml"},
