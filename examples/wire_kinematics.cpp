@@ -9,19 +9,28 @@
 // positive moment arm and, pulling with tension T, produces the generalized force r T.
 // A wire between a bone and a virtual link (the biceps heads and their common tendon in
 // arm_biceps.xml) has no elbow moment arm of its own: the link's 6 DOF carry its motion.
+#include "arguments.h"
+
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/kinematics/kinematics.h>
 #include <somato/plugin/system/system.h>
 
 #include <cstdio>
 #include <exception>
+#include <iostream>
 #include <string>
 
 #ifndef SOMATO_MODELS_DIR
 #define SOMATO_MODELS_DIR "models"
 #endif
 
+const char* kUsage =
+    "usage: wire_kinematics [model.xml] [dof]\n"
+    "  Prints every wire's length (m) and moment arm r = -dl/dtheta (m) about one DOF at the\n"
+    "  model's default pose (defaults: models/arm_biceps.xml, elbow.angle).\n";
+
 int main(int argc, char** argv) {
+  if (somato::examples::helpRequested(argc, argv, kUsage)) return 0;
   const std::string path = argc > 1 ? argv[1] : std::string(SOMATO_MODELS_DIR) + "/arm_biceps.xml";
   const std::string dof_name = argc > 2 ? argv[2] : "elbow.angle";
   try {

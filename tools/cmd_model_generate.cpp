@@ -22,8 +22,12 @@ void writeText(const std::string& path, const std::string& text) {
 
 // somato model generate --tables DIR --out FILE.xml
 int runModelGenerate(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--tables", "--out"});
-  if (!args.positional().empty()) throw UsageError("model generate takes --tables DIR --out FILE");
+  Args args(argc, argv, 3, {"--tables", "--out"}, {},
+            "usage: somato model generate --tables DIR --out FILE.xml\n"
+            "  Writes a model file from the authoring tables in DIR (every problem in the\n"
+            "  tables is printed with its file and line; exit status 1).\n");
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string dir = args.required("--tables"), out = args.required("--out");
   std::string xml;
   try {
@@ -43,9 +47,13 @@ int runModelGenerate(int argc, char** argv) {
 
 // somato model mirror M.xml --from _r --to _l --out OUT.xml [--whole]
 int runModelMirror(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"},
-            {"--whole"});
-  if (args.positional().size() != 1) throw UsageError("model mirror takes one model file");
+  Args args(argc, argv, 3, {"--from", "--to", "--out", "--marker-from", "--marker-to"}, {"--whole"},
+            "usage: somato model mirror M.xml [--from _r] [--to _l] [--marker-from S]\n"
+            "         [--marker-to S] [--whole] --out OUT.xml\n"
+            "  Mirrors one side of a model onto the other: bodies, wires and markers named\n"
+            "  with the --from suffix are copied with the --to suffix (markers with\n"
+            "  --marker-from/--marker-to); --whole mirrors the whole model.\n");
+  const std::string& model_path = args.onePositional("model file");
   MirrorNames names;
   names.from = args.get("--from", names.from);
   names.to = args.get("--to", names.to);
@@ -53,7 +61,7 @@ int runModelMirror(int argc, char** argv) {
   names.marker_to = args.get("--marker-to", names.marker_to);
   if (names.from.empty() || names.to.empty() || names.from == names.to)
     throw UsageError("--from and --to must be two different non-empty suffixes");
-  const Model in = loadModel(args.positional()[0]);
+  const Model in = loadModel(model_path);
   const Model out = args.has("--whole") ? mirrorModel(in, names) : mirrorSide(in, names);
   const std::vector<Diagnostic> problems = validate(out);
   if (!problems.empty()) throw InputError(problems);
