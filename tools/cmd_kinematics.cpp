@@ -20,27 +20,25 @@
 namespace somato::cli {
 
 int runKinematics(int argc, char** argv) {
+  const std::string usage =
+      "usage: somato kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR"
+      " [--digits N]\n"
+      "       [--virtual-links balanced|fixed]\n"
+      "  P.sto columns: pose coordinates (<joint>.rx/.ry/.rz rotation vector in the\n"
+      "  parent joint frame, <joint>.px/.py/.pz, <joint>.angle); omitted ones take\n"
+      "  the default pose. U.sto columns: generalized speeds (<joint>.wx ... .vz,\n"
+      "  <joint>.angle), same frames as P.sto; omitted ones are zero.\n"
+      "  Writes DIR/lengths.sto (m), DIR/speeds.sto (m/s, with --speeds) and\n"
+      "  DIR/jacobian.csv (first frame; m/rad and m/m) and DIR/bodies.sto (world pose\n"
+      "  of every body: <body>.px/.py/.pz origin in ground (m), <body>.rx/.ry/.rz\n"
+      "  rotation vector of R_GB (rad)).\n"
+      "  DIR/units.sto (m) and DIR/unit_speeds.sto (m/s, with --speeds): per muscle\n"
+      "  its musculotendon unit (the muscle wire plus its tendons), named after it.\n"
+      "  --virtual-links balanced (default): each frame's virtual links balanced as\n"
+      "  `somato distribute` balances them; fixed: held at their default pose\n"
+      "  relative to their parents.\n";
   Args args(argc, argv, 2,
-            {"--model", "--pose", "--speeds", "--out", "--digits", "--virtual-links"}, {"--help"});
-  if (args.has("--help")) {
-    std::cout << "usage: somato kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR"
-                 " [--digits N]\n"
-                 "       [--virtual-links balanced|fixed]\n"
-                 "  P.sto columns: pose coordinates (<joint>.rx/.ry/.rz rotation vector in the\n"
-                 "  parent joint frame, <joint>.px/.py/.pz, <joint>.angle); omitted ones take\n"
-                 "  the default pose. U.sto columns: generalized speeds (<joint>.wx ... .vz,\n"
-                 "  <joint>.angle), same frames as P.sto; omitted ones are zero.\n"
-                 "  Writes DIR/lengths.sto (m), DIR/speeds.sto (m/s, with --speeds) and\n"
-                 "  DIR/jacobian.csv (first frame; m/rad and m/m) and DIR/bodies.sto (world pose\n"
-                 "  of every body: <body>.px/.py/.pz origin in ground (m), <body>.rx/.ry/.rz\n"
-                 "  rotation vector of R_GB (rad)).\n"
-                 "  DIR/units.sto (m) and DIR/unit_speeds.sto (m/s, with --speeds): per muscle\n"
-                 "  its musculotendon unit (the muscle wire plus its tendons), named after it.\n"
-                 "  --virtual-links balanced (default): each frame's virtual links balanced as\n"
-                 "  `somato distribute` balances them; fixed: held at their default pose\n"
-                 "  relative to their parents.\n";
-    return 0;
-  }
+            {"--model", "--pose", "--speeds", "--out", "--digits", "--virtual-links"}, {}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string model_path = args.required("--model"), pose_path = args.required("--pose");
