@@ -66,19 +66,10 @@ std::vector<std::pair<std::string, std::string>> pairList(const std::string& opt
 
 /// "x,y,z": three finite numbers (UsageError naming the option and the unit otherwise).
 Vec3 parseVec3(const std::string& option, const std::string& text, const std::string& unit) {
-  double v[3];
-  int k = 0;
-  std::size_t i = 0;
-  while (k < 3 && i <= text.size()) {
-    std::size_t j = text.find(',', i);
-    if (j == std::string::npos) j = text.size();
-    if (!parseDouble(text.substr(i, j - i), v[k]) || !std::isfinite(v[k])) break;
-    ++k;
-    i = j + 1;
-  }
-  if (k != 3 || i <= text.size())
+  Vec3 v;
+  if (!somato::parseVec3(text, v))
     throw UsageError(option + ": expected x,y,z in " + unit + ", got '" + text + "'");
-  return Vec3(v[0], v[1], v[2]);
+  return v;
 }
 
 }  // namespace

@@ -94,31 +94,23 @@ int runKinematics(int argc, char** argv) {
   std::vector<Vec3> p_GB;
   Eigen::VectorXd body_row(body_labels.size());
   SimTK::State state = system.makeDefaultState();
-  Eigen::VectorXd q, q_links = system.getCoordinates(state);
+  Eigen::VectorXd q, u, q_merged, q_links = system.getCoordinates(state);
   int done = 0, unbalanced = 0;
   std::string failure;
   for (int f = 0; f < nframes; ++f) {
     try {
       q = coords.row(f).transpose();
       if (balance) {  // skeletal q from the file; the links' from the previous frame
-        for (const Link& L : topo.links)
-          if (L.is_virtual)
-            q.segment(L.coord_offset, L.coord_count) =
-                q_links.segment(L.coord_offset, L.coord_count);
         state.setTime(pose_table.time_s[f]);
-        system.setCoordinates(state, q);
-        const VirtualLinkReport r = balance->solvePoses(state, *balance_ws);
-        if (!r.ok() && unbalanced++ < 5)
+        if (with_speeds) u = speeds.row(f).transpose();
+        const VirtualLinkBalance::FrameReport r = balance->balanceFrame(
+            state, *balance_ws, q, with_speeds ? &u : nullptr, q_links, q_merged);
+        if (!r.pose.ok() && unbalanced++ < 5)
           std::cerr << "kinematics: frame " << f << " (time " << pose_table.time_s[f]
-                    << " s): virtual links: " << r.status.message << "\n";
-        if (with_speeds) {
-          system.setSpeeds(state, speeds.row(f).transpose());
-          const VirtualLinkReport rs = balance->solveSpeeds(state, *balance_ws);
-          if (!rs.ok() && unbalanced++ < 5)
-            std::cerr << "kinematics: frame " << f << " (time " << pose_table.time_s[f]
-                      << " s): virtual-link speeds: " << rs.status.message << "\n";
-        }
-        q_links = system.getCoordinates(state);
+                    << " s): virtual links: " << r.pose.status.message << "\n";
+        if (with_speeds && !r.speed.ok() && unbalanced++ < 5)
+          std::cerr << "kinematics: frame " << f << " (time " << pose_table.time_s[f]
+                    << " s): virtual-link speeds: " << r.speed.status.message << "\n";
       } else {
         system.setCoordinates(state, q);
         if (with_speeds) system.setSpeeds(state, speeds.row(f).transpose());

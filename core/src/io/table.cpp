@@ -141,6 +141,15 @@ bool parseDouble(const std::string& text, double& value) {
   return true;
 }
 
+bool parseVec3(const std::string& text, Eigen::Vector3d& value) {
+  const std::vector<std::string> parts = text::split(text, ',');
+  if (parts.size() != 3) return false;
+  for (int i = 0; i < 3; ++i)
+    if (!parseDouble(std::string(text::trim(parts[i])), value[i]) || !std::isfinite(value[i]))
+      return false;
+  return true;
+}
+
 Table parseSto(const std::string& text, const std::string& file_label) {
   Problems problems(file_label);
 

@@ -1,7 +1,7 @@
 // Marker maps (somato/core/motion/marker_map.h).
 #include <somato/core/motion/marker_map.h>
 
-#include <somato/core/io/table.h>  // parseDouble
+#include <somato/core/io/table.h>  // parseDouble, parseVec3
 #include <somato/core/io/text.h>
 
 #include <cmath>
@@ -114,10 +114,7 @@ MarkerMap parseMarkerMap(const std::string& text_in, const std::string& file_lab
         }
         e.body = value;
       } else if (key == "pos") {
-        const std::vector<std::string> xyz = text::split(value, ',');
-        bool good = xyz.size() == 3;
-        for (size_t i = 0; good && i < 3; ++i)
-          good = mapNumber(std::string(text::trim(xyz[i])), e.position_m[i]);
+        const bool good = parseVec3(value, e.position_m);
         if (!good) {
           problem("pos '" + value + "' is not x,y,z (three finite numbers, m)");
           ok = false;

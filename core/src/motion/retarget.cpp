@@ -1,7 +1,7 @@
 // BVH retargeting onto a model (somato/core/motion/retarget.h, docs/retargeting.md).
 #include <somato/core/motion/retarget.h>
 
-#include <somato/core/io/table.h>  // parseDouble
+#include <somato/core/io/table.h>  // parseDouble, parseVec3
 #include <somato/core/io/text.h>
 #include <somato/core/model/joint_limit.h>
 
@@ -55,14 +55,6 @@ bool parseRotation(const std::string& s, Eigen::Matrix3d& R, std::string& why) {
     }
     R = R * Eigen::AngleAxisd(deg * kDeg, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
   }
-  return true;
-}
-
-bool parseVec3(const std::string& s, Eigen::Vector3d& v) {
-  const auto p = split(s, ',');
-  if (p.size() != 3) return false;
-  for (int i = 0; i < 3; ++i)
-    if (!parseDouble(p[i], v[i]) || !std::isfinite(v[i])) return false;
   return true;
 }
 

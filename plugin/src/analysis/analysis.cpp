@@ -696,18 +696,11 @@ void Analysis::analyzeFrame(AnalysisWorkspace& ws, const FrameInput& in, FrameRe
   bool distributed = false;
   try {
     // 1-2. Skeletal pose and speeds; the virtual links balanced from the last frame's pose.
-    ws.q_ = in.q;
-    for (const Link& L : topo.links)
-      if (L.is_virtual)
-        ws.q_.segment(L.coord_offset, L.coord_count) =
-            ws.q_links_.segment(L.coord_offset, L.coord_count);
     state.setTime(in.time_s);  // nominal-tension callbacks and messages see the frame's time
-    system_.setCoordinates(state, ws.q_);
-    out.vl_pose = vl_.solvePoses(state, ws.vl_);
-    ws.u_ = in.u;
-    system_.setSpeeds(state, ws.u_);
-    out.vl_speed = vl_.solveSpeeds(state, ws.vl_);
-    ws.q_links_ = system_.getCoordinates(state);
+    const VirtualLinkBalance::FrameReport vr =
+        vl_.balanceFrame(state, ws.vl_, in.q, &in.u, ws.q_links_, ws.q_);
+    out.vl_pose = vr.pose;
+    out.vl_speed = vr.speed;
     out.q = ws.q_links_;
     out.u = system_.getSpeeds(state);
     // 3. External loads in ground, with the balanced pose.

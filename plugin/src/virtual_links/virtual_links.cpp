@@ -623,6 +623,25 @@ VirtualLinkReport VirtualLinkBalance::solvePoses(SimTK::State& state) const {
   return solvePoses(state, ws);
 }
 
+VirtualLinkBalance::FrameReport VirtualLinkBalance::balanceFrame(
+    SimTK::State& state, VirtualLinkWorkspace& ws, const Eigen::VectorXd& q,
+    const Eigen::VectorXd* u, Eigen::VectorXd& q_links, Eigen::VectorXd& scratch_q) const {
+  scratch_q = q;
+  for (const Link& L : system_.topology().links)
+    if (L.is_virtual)
+      scratch_q.segment(L.coord_offset, L.coord_count) =
+          q_links.segment(L.coord_offset, L.coord_count);
+  system_.setCoordinates(state, scratch_q);
+  FrameReport r;
+  r.pose = solvePoses(state, ws);
+  if (u) {
+    system_.setSpeeds(state, *u);
+    r.speed = solveSpeeds(state, ws);
+  }
+  q_links = system_.getCoordinates(state);
+  return r;
+}
+
 VirtualLinkReport VirtualLinkBalance::solveSpeeds(SimTK::State& state) const {
   VirtualLinkWorkspace ws(*this);
   return solveSpeeds(state, ws);

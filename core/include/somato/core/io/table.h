@@ -58,5 +58,8 @@ void writeCsv(const std::string& path, const std::vector<std::string>& header,
 /// Parses a number the way every somato reader does (C locale, whole string, finite or not).
 /// Returns false if `text` is not entirely a number.
 bool parseDouble(const std::string& text, double& value);
+/// Parses "x,y,z": three finite numbers (parseDouble; blanks around each allowed). Returns
+/// false (and leaves `value` unspecified) otherwise.
+bool parseVec3(const std::string& text, Eigen::Vector3d& value);
 
 }  // namespace somato

@@ -374,7 +374,7 @@ class AnalysisWorkspace {
   VirtualLinkWorkspace vl_;
   StateWireKinematics kin_;
   std::vector<ForceDistributor> distributors_;
-  Eigen::VectorXd q_links_, q_, u_, tau_w_;  ///< warm start and scratch
+  Eigen::VectorXd q_links_, q_, tau_w_;  ///< warm start and scratch
   DistributionFrame frame_;
   GroundContactFrame contact_frame_;
   SparseMatrixRM J_all_;  ///< the wires' rows with the contact rows under them

@@ -176,6 +176,19 @@ class VirtualLinkBalance {
   /// links' speeds; realizes Stage::Velocity.
   VirtualLinkReport solveSpeeds(SimTK::State& state, VirtualLinkWorkspace& ws) const;
 
+  /// One frame of a motion, as the analysis pipeline and `somato kinematics` run it: the
+  /// skeletal coordinates of `q` (ncoord; its virtual-link entries are replaced by those of
+  /// `q_links`, the previous frame's balanced links: the warm start) into `state`, solvePoses,
+  /// then with `u` (ndof, the links' entries ignored; may be null) setSpeeds and solveSpeeds.
+  /// On return `q_links` holds the state's coordinates (the links balanced). `scratch_q` is
+  /// the merged q (kept by the caller, so no allocation per frame). Reports of both solves.
+  struct FrameReport {
+    VirtualLinkReport pose, speed;
+  };
+  FrameReport balanceFrame(SimTK::State& state, VirtualLinkWorkspace& ws, const Eigen::VectorXd& q,
+                           const Eigen::VectorXd* u, Eigen::VectorXd& q_links,
+                           Eigen::VectorXd& scratch_q) const;
+
   /// Conveniences with a workspace made for the call (it allocates).
   VirtualLinkReport solvePoses(SimTK::State& state) const;
   VirtualLinkReport solveSpeeds(SimTK::State& state) const;
