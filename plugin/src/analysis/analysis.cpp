@@ -1,9 +1,12 @@
 // The analysis pipeline (see analysis.h).
 #include <somato/plugin/analysis/analysis.h>
 
+#include <somato/core/model/musculotendon.h>
+
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 #include <somato/core/model/failure_load.h>
+#include <somato/core/model/musculotendon.h>
 #include <somato/core/motion/c3d.h>
 #include <somato/core/motion/lab_frame.h>
 #include <somato/core/motion/marker_map.h>
@@ -461,14 +464,12 @@ void Analysis::buildProblem() {
         !(c.min_fraction > 0 && c.min_fraction <= 1))
       throw std::invalid_argument("force-length-velocity curves: gamma and A_f must be > 0, "
                                   "the lengthening plateau > 1, the floor in (0, 1]");
-    for (int i = 0; i < nw; ++i) {
+    for (const MusculotendonUnit& u : musculotendonUnits(model)) {
+      const int i = u.muscle;
       const Wire& w = model.wires[i];
-      if (w.kind != WireKind::Muscle) continue;
       FiberMuscle fm;
       fm.path = i;
-      fm.unit.push_back(i);
-      for (int t = 0; t < nw; ++t)
-        if (problem_.series_with[t] == i) fm.unit.push_back(t);
+      fm.unit = u.wires;
       fm.params = c;
       double unit0 = 0;
       for (int p : fm.unit) unit0 += default_length_m[p];

@@ -1,8 +1,8 @@
 // The physiological preset with active force-length-velocity (PhysiologicalOptions::
 // force_length_velocity) on human53: each muscle's per-frame F_max is F_max fl fv cos(alpha)
-// at its unit's length and speed (recomputed here from the wire kinematics and the series
-// ties), the tensions stay within it and are optimal (KKT) for it, max_activation is that of
-// these capacities, and muscles given short optimal fibre lengths lose force away from them.
+// at its unit's length and speed (recomputed here from the wire kinematics and the coupled
+// tendons), the tensions stay within it and are optimal (KKT) for it, max_activation is that
+// of these capacities, and muscles given short optimal fibre lengths lose force away from them.
 #include <somato/core/model/model_xml.h>
 #include <somato/core/motion/synthetic_motion.h>
 #include <somato/core/paths/muscle_curves.h>
@@ -69,10 +69,11 @@ TEST(ForceLengthVelocity, CapacitiesFollowTheFibresAndBoundTheMuscles) {
     double act = 0;
     for (const Analysis::FiberMuscle& fm : analysis.fiberMuscles()) {
       const int i = fm.path;
-      // the unit: the muscle wire and every wire the problem ties to it
+      // the unit: the muscle wire and every tendon coupled to it (Wire::muscle)
       double l = kd.length_m[i], v = kd.lengthening_speed_m_per_s[i];
-      for (std::size_t t = 0; t < p.series_with.size(); ++t)
-        if (p.series_with[t] == i) {
+      for (std::size_t t = 0; t < model.wires.size(); ++t)
+        if (model.wires[t].kind == WireKind::Tendon &&
+            model.wires[t].muscle == model.wires[i].name) {
           l += kd.length_m[t];
           v += kd.lengthening_speed_m_per_s[t];
         }

@@ -6,8 +6,9 @@
 // tendon crosses moves. The unit of a muscle wire m is m plus every tendon t with
 // `t.muscle == m.name` (Wire::muscle); its length is the sum of their lengths,
 //     l_MT = l_m + sum_t l_t   (m),   and its lengthening speed  dl_MT/dt = sum of theirs (m/s).
-// Users: `somato kinematics` (units.sto, unit_speeds.sto) and scaleModel (the unit's ratio
-// scales the fibre and tendon slack lengths). Documented in docs/coordinates.md.
+// Users: `somato kinematics` (units.sto, unit_speeds.sto), scaleModel (the unit's ratio
+// scales the fibre and tendon slack lengths) and the analysis's force-length-velocity option
+// (the fibre follows the unit). Documented in docs/coordinates.md.
 #pragma once
 
 #include <somato/core/model/model.h>

@@ -157,7 +157,8 @@ struct PhysiologicalOptions {
   /// Active force-length-velocity with a rigid tendon (OpenSim's "physiological" static
   /// optimisation, core/paths/muscle_curves.h): per frame a muscle's F_max (its bound and its
   /// criterion normaliser) becomes F_max fl(l~) fv(v~) cos(alpha) at the fibre length and
-  /// speed of its unit (the muscle wire and the tendons in series with it). Muscles without
+  /// speed of its musculotendon unit (core/model/musculotendon.h: the muscle wire and its
+  /// coupled tendons). Muscles without
   /// optimal_fiber_length take the estimate below, or keep F_max if estimation is off.
   bool force_length_velocity = false;
   /// A muscle without optimal_fiber_length: l_opt = its muscle wire's length at the default
@@ -422,7 +423,7 @@ class Analysis {
   /// lengths were estimated); else empty.
   struct FiberMuscle {
     int path = -1;              ///< the muscle wire
-    std::vector<int> unit;      ///< the muscle wire and the wires in series with it
+    std::vector<int> unit;      ///< its musculotendon unit (musculotendonUnits)
     MuscleCurveParams params;   ///< with the muscle's l_opt, l_ts, alpha_0, v_max
     bool estimated = false;     ///< l_opt and l_ts estimated from the default pose
   };
