@@ -36,6 +36,8 @@ const char* toString(JointType t) {
       return "pin";
     case JointType::Weld:
       return "weld";
+    case JointType::Custom:
+      return "custom";
   }
   return "?";
 }
@@ -78,8 +80,34 @@ int dofCount(JointType t) {
       return 1;
     case JointType::Weld:
       return 0;
+    case JointType::Custom:
+      return -1;  // per joint: dofCount(const Joint&)
   }
   return 0;
+}
+
+int dofCount(const Joint& j) {
+  return j.type == JointType::Custom ? static_cast<int>(j.coordinates.size()) : dofCount(j.type);
+}
+
+const char* toString(WrapSurface::Shape s) {
+  switch (s) {
+    case WrapSurface::Shape::Cylinder:
+      return "cylinder";
+    case WrapSurface::Shape::Sphere:
+      return "sphere";
+    case WrapSurface::Shape::Ellipsoid:
+      return "ellipsoid";
+    case WrapSurface::Shape::Torus:
+      return "torus";
+  }
+  return "?";
+}
+
+int Model::findWrapSurface(const std::string& n) const {
+  for (size_t i = 0; i < wrap_surfaces.size(); ++i)
+    if (wrap_surfaces[i].name == n) return static_cast<int>(i);
+  return -1;
 }
 
 }  // namespace somato

@@ -10,12 +10,15 @@
 // guarantees the consistency rules listed in docs/model-format.md.
 #pragma once
 
+#include <somato/core/math/function.h>  // ScalarFunction: custom joints, moving path points
 #include <somato/core/math/so3.h>  // rotation vectors: rotationFromVector, vectorFromRotation
 
 #include <Eigen/Core>
+#include <array>
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace somato {
@@ -58,7 +61,7 @@ struct Body {
   SourceLocation where;
 };
 
-enum class JointType { Free, Ball, Pin, Weld };
+enum class JointType { Free, Ball, Pin, Weld, Custom };
 
 /// Range of one pose coordinate of a joint (name as in pose files: rx, ry, rz, px, py, pz,
 /// angle). Radians for rotations, metres for translations.
@@ -68,12 +71,41 @@ struct CoordinateRange {
   double max = 0;
 };
 
+/// A generalized coordinate of a custom joint (OpenSim's Coordinate). Its name is unique in
+/// the model and is at once the DOF name, the pose coordinate name and the pose-file column
+/// (so OpenSim .mot/.sto files load as they are). Radians for rotational coordinates, metres
+/// for translational ones. A custom joint's generalized speed is the coordinate's rate
+/// (q = the coordinate, u = dq/dt).
+struct JointCoordinate {
+  std::string name;
+  bool rotational = true;  ///< rad (true) or m (false)
+  double default_value = 0;
+  double min = -std::numeric_limits<double>::infinity();  ///< range (rad or m)
+  double max = std::numeric_limits<double>::infinity();
+  bool clamped = false;  ///< inverse kinematics keeps the coordinate in [min, max]
+  SourceLocation where;
+};
+
+/// One of the six axes of a custom joint's spatial transform (OpenSim's TransformAxis):
+/// a rotation about, or a translation along, the unit `axis` by function(coordinate) (rad
+/// or m). An axis without a coordinate is fixed at the function's constant value.
+struct TransformAxis {
+  Vec3 axis = Vec3::UnitX();
+  std::string coordinate;  ///< a JointCoordinate of the same joint, or empty
+  ScalarFunction function = ScalarFunction::constant(0);
+};
+
 /// A joint between a parent body (or "ground") and a child body. The joint moves the child's
 /// joint frame M relative to the parent's joint frame F; at the zero pose F and M coincide.
 ///   free: 6 DOF (rotation vector r_FM and position p_FM, both expressed in F)
 ///   ball: 3 DOF (rotation vector r_FM in F)
 ///   pin : 1 DOF (rotation by `angle` about `axis`, the axis given in F (equal to it in M))
 ///   weld: 0 DOF
+///   custom: one DOF per coordinate (OpenSim's CustomJoint, Simbody's FunctionBased
+///           mobilizer): R_FM = Rot(a_1, f_1) Rot(a_2, f_2) Rot(a_3, f_3) for the three
+///           rotation axes (each about its axis as already turned by the previous rotations,
+///           axes given in F), then p_FM = sum_k f_k t_k for the three translation axes t_k
+///           (in F); f_k = the axis's function of its coordinate
 struct Joint {
   std::string name;
   JointType type = JointType::Ball;
@@ -86,6 +118,10 @@ struct Joint {
   Vec3 default_position_m = Vec3::Zero();    ///< free: default p_FM
   double default_angle_rad = 0;              ///< pin: default angle
   std::vector<CoordinateRange> ranges;       ///< optional
+  /// custom only: the coordinates (DOF order) and the six transform axes
+  std::vector<JointCoordinate> coordinates;
+  std::array<TransformAxis, 3> rotations;
+  std::array<TransformAxis, 3> translations;
   SourceLocation where;
 };
 
@@ -140,10 +176,55 @@ struct VirtualLink {
 
 enum class WireKind { Muscle, Tendon, Ligament };
 
+/// A path point whose position in its body is a function of coordinates (OpenSim's
+/// MovingPathPoint): component k of p_BQ is function[k](coordinate[k]) (m); a component
+/// without a coordinate keeps AttachmentPoint::position_m's value.
+struct MovingPoint {
+  std::array<std::string, 3> coordinate;  ///< a 1-DOF coordinate (custom joint coordinate
+                                          ///< or pin joint "<joint>.angle"), or empty
+  std::array<ScalarFunction, 3> function;
+};
+
 /// A point fixed in a body's (or virtual link's, or ground's) frame.
 struct AttachmentPoint {
+  AttachmentPoint() = default;
+  AttachmentPoint(std::string body_name, const Vec3& p_BQ_m)
+      : body(std::move(body_name)), position_m(p_BQ_m) {}
   std::string body;                ///< body, virtual link or "ground"
   Vec3 position_m = Vec3::Zero();  ///< p_BQ, in the body's frame
+  /// OpenSim's ConditionalPathPoint: the point belongs to the path only while this
+  /// coordinate is within [condition_min, condition_max] (rad or m). Empty: always.
+  std::string condition_coordinate;
+  double condition_min = -std::numeric_limits<double>::infinity();
+  double condition_max = std::numeric_limits<double>::infinity();
+  std::optional<MovingPoint> moving;  ///< OpenSim's MovingPathPoint, or empty (fixed)
+};
+
+/// A smooth obstacle fixed on a body that wires wrap over (OpenSim's WrapObject). The wire
+/// takes the shortest path over the surface between its neighbouring points when the straight
+/// segment would pass through it. Surface frame S: pose in the body frame; the cylinder's and
+/// the torus's axis is S's Z axis (OpenSim's convention), the shapes are centred at S's origin.
+struct WrapSurface {
+  enum class Shape { Cylinder, Sphere, Ellipsoid, Torus };
+  std::string name;
+  std::string body;  ///< body or "ground"
+  Shape shape = Shape::Cylinder;
+  FramePose pose;  ///< X_BS
+  /// Sphere (radius); cylinder (radius, length along Z); ellipsoid (semi-axes x, y, z);
+  /// torus (inner radius = tube radius, outer radius = distance of the tube centre). Metres.
+  Vec3 dimensions_m = Vec3::Zero();
+  /// OpenSim's quadrant: the side the wire may wrap on ("all", "+x", "-x", "+y", "-y", "+z",
+  /// "-z", in S).
+  std::string quadrant = "all";
+  SourceLocation where;
+};
+
+/// A wire's wrap over a surface (OpenSim's PathWrap), applied to the segments between path
+/// points range_begin and range_end (0-based, inclusive; -1 = the path's first / last point).
+struct WireWrap {
+  std::string surface;  ///< a WrapSurface name
+  int range_begin = -1;
+  int range_end = -1;
 };
 
 /// A wire: origin, frictionless via-points, end. Tension is uniform and only pulls.
@@ -169,6 +250,7 @@ struct Wire {
   /// Tension at which the tissue fails (N, > 0); empty: the kind default (failure_load.h).
   std::optional<double> failure_load_N;
   std::string muscle;  ///< tendons: name of the muscle wire it is coupled to (may be empty)
+  std::vector<WireWrap> wraps;  ///< surfaces the wire wraps over, in path order
   SourceLocation where;
 };
 
@@ -235,6 +317,7 @@ struct Model {
   std::vector<FixedBody> fixed_bodies;
   std::vector<JointLimit> joint_limits;  ///< optional anatomical limits (ball joints)
   std::vector<ContactPoint> contact_points;  ///< optional floor contact points
+  std::vector<WrapSurface> wrap_surfaces;    ///< optional wrapping obstacles
   KindDefaults muscle_defaults, tendon_defaults, ligament_defaults, cartilage_defaults;
   std::string source_file;  ///< file it was loaded from (empty if built in code)
 
@@ -247,13 +330,18 @@ struct Model {
   int findMarker(const std::string& name) const;
   int findJointLimit(const std::string& joint) const;  ///< by joint name
   int findContactPoint(const std::string& name) const;
+  int findWrapSurface(const std::string& name) const;
 };
 
 const char* toString(JointType);
 const char* toString(WireKind);
 const char* toString(Geometry::Shape);
+const char* toString(WrapSurface::Shape);
 
-/// Number of degrees of freedom (generalized speeds) of a joint type: 6, 3, 1, 0.
+/// Number of degrees of freedom (generalized speeds) of a joint type: 6, 3, 1, 0; for
+/// custom joints the number depends on the joint: use dofCount(const Joint&).
 int dofCount(JointType);
+/// Number of degrees of freedom of a joint (custom: its coordinates).
+int dofCount(const Joint&);
 
 }  // namespace somato
