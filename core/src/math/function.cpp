@@ -169,17 +169,29 @@ ScalarFunction ScalarFunction::piecewiseLinear(std::vector<double> x, std::vecto
   return ScalarFunction(Kind::PiecewiseLinear, std::move(data));
 }
 
+namespace {
+
+/// Coefficients of a cubic spline through the knots (two knots: the straight line).
+void splineCoefficients(const std::vector<double>& x, const std::vector<double>& y, bool natural,
+                        std::vector<double>& b, std::vector<double>& c, std::vector<double>& d) {
+  if (x.size() == 2) {
+    const double s = (y[1] - y[0]) / (x[1] - x[0]);
+    b = {s, s};
+    c = {0, 0};
+    d = {0, 0};
+  } else if (natural) {
+    naturalSpline(x, y, b, c, d);
+  } else {
+    fmmSpline(x, y, b, c, d);
+  }
+}
+
+}  // namespace
+
 ScalarFunction ScalarFunction::naturalCubicSpline(std::vector<double> x, std::vector<double> y) {
   checkKnots(x, y, 2, "natural_cubic_spline");
   auto data = std::make_shared<Data>();
-  if (x.size() == 2) {
-    const double s = (y[1] - y[0]) / (x[1] - x[0]);
-    data->b = {s, s};
-    data->c = {0, 0};
-    data->d = {0, 0};
-  } else {
-    naturalSpline(x, y, data->b, data->c, data->d);
-  }
+  splineCoefficients(x, y, true, data->b, data->c, data->d);
   data->x = std::move(x);
   data->y = std::move(y);
   return ScalarFunction(Kind::NaturalCubicSpline, std::move(data));
@@ -188,14 +200,7 @@ ScalarFunction ScalarFunction::naturalCubicSpline(std::vector<double> x, std::ve
 ScalarFunction ScalarFunction::simmSpline(std::vector<double> x, std::vector<double> y) {
   checkKnots(x, y, 2, "simm_spline");
   auto data = std::make_shared<Data>();
-  if (x.size() == 2) {
-    const double s = (y[1] - y[0]) / (x[1] - x[0]);
-    data->b = {s, s};
-    data->c = {0, 0};
-    data->d = {0, 0};
-  } else {
-    fmmSpline(x, y, data->b, data->c, data->d);
-  }
+  splineCoefficients(x, y, false, data->b, data->c, data->d);
   data->x = std::move(x);
   data->y = std::move(y);
   return ScalarFunction(Kind::SimmSpline, std::move(data));
