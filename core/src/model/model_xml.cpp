@@ -121,6 +121,7 @@ std::vector<std::string> coordinatesOf(JointType type) {
     case JointType::Pin:
       return {"angle"};
     case JointType::Weld:
+    case JointType::Custom:  // named by its <coordinate> elements
       return {};
   }
   return {};
@@ -142,7 +143,8 @@ int sizeCountOf(Geometry::Shape shape) {
 }
 
 bool parseJointType(const std::string& s, JointType* type) {
-  for (JointType t : {JointType::Free, JointType::Ball, JointType::Pin, JointType::Weld})
+  for (JointType t :
+       {JointType::Free, JointType::Ball, JointType::Pin, JointType::Weld, JointType::Custom})
     if (s == toString(t)) return *type = t, true;
   return false;
 }
@@ -151,6 +153,39 @@ bool parseWireKind(const std::string& s, WireKind* kind) {
   for (WireKind k : {WireKind::Muscle, WireKind::Tendon, WireKind::Ligament})
     if (s == toString(k)) return *kind = k, true;
   return false;
+}
+
+bool parseWrapShape(const std::string& s, WrapSurface::Shape* shape) {
+  using S = WrapSurface::Shape;
+  for (S k : {S::Cylinder, S::Sphere, S::Ellipsoid, S::Torus})
+    if (s == toString(k)) return *shape = k, true;
+  return false;
+}
+
+// Number of meaningful dimensions of a wrap surface shape (WrapSurface::dimensions_m).
+int dimensionCountOf(WrapSurface::Shape shape) {
+  switch (shape) {
+    case WrapSurface::Shape::Sphere:
+      return 1;
+    case WrapSurface::Shape::Cylinder:
+    case WrapSurface::Shape::Torus:
+      return 2;
+    case WrapSurface::Shape::Ellipsoid:
+      return 3;
+  }
+  return 3;
+}
+
+const std::vector<std::string>& wrapQuadrants() {
+  static const std::vector<std::string> q = {"all", "+x", "-x", "+y", "-y", "+z", "-z"};
+  return q;
+}
+
+const std::vector<std::string>& functionTags() {
+  static const std::vector<std::string> tags = {"constant",         "linear",
+                                                "polynomial",       "piecewise_linear",
+                                                "natural_cubic_spline", "simm_spline"};
+  return tags;
 }
 
 bool parseShape(const std::string& s, Geometry::Shape* shape) {
@@ -184,6 +219,7 @@ class Validator {
     checkVirtualLinks();
     checkWires();
     checkCartilages();
+    checkWrapSurfaces();
     checkMarkers();
     checkFixedBodies();
     checkJointLimits();
@@ -317,6 +353,97 @@ class Validator {
     for (const Body& b : model_.bodies) candidates_.push_back(b.name);
     for (const VirtualLink& v : model_.virtual_links) candidates_.push_back(v.name);
     candidates_.push_back(kGround);
+
+    // Scalar (1-DOF) coordinates path points may depend on: custom joint coordinates (one
+    // namespace with each other) and pin angles.
+    Namespace coordinates;
+    for (const Joint& j : model_.joints) {
+      if (j.type == JointType::Pin) scalar_coordinates_.push_back(j.name + ".angle");
+      if (j.type != JointType::Custom) continue;
+      for (const JointCoordinate& q : j.coordinates) {
+        if (q.name.empty()) continue;  // reported by checkJoints
+        addName(&coordinates, q.name, "coordinate", q.where.line ? q.where : j.where);
+        scalar_coordinates_.push_back(q.name);
+      }
+    }
+    Namespace surfaces;
+    for (const WrapSurface& w : model_.wrap_surfaces) {
+      requireName(w.name, w.where, "wrap_surface", false);
+      addName(&surfaces, w.name, "wrap_surface", w.where);
+    }
+  }
+
+  bool isScalarCoordinate(const std::string& name) const {
+    return std::find(scalar_coordinates_.begin(), scalar_coordinates_.end(), name) !=
+           scalar_coordinates_.end();
+  }
+
+  std::string unknownCoordinate(const std::string& name) const {
+    return "unknown coordinate '" + name +
+           "' (a custom joint's coordinate or a pin joint's '<joint>.angle')" +
+           didYouMean(name, scalar_coordinates_);
+  }
+
+  void checkUnitAxis(const Vec3& axis, const SourceLocation& w, const char* element,
+                     const std::string& name, const std::string& what) {
+    const double n = axis.norm();
+    if (!axis.allFinite())
+      report(w, element, name, what + " is not finite");
+    else if (n == 0)
+      report(w, element, name, what + " is zero");
+    else if (std::abs(n - 1) > 1e-9)
+      report(w, element, name, what + " is not a unit vector (norm " + shortestNumber(n) + ")");
+  }
+
+  void checkCustomJoint(const Joint& j) {
+    const SourceLocation& w = j.where;
+    if (j.coordinates.empty())
+      report(w, "joint", j.name,
+             "a custom joint needs at least one <coordinate> (use a weld joint for none)");
+    std::vector<std::string> names;
+    for (size_t i = 0; i < j.coordinates.size(); ++i) {
+      const JointCoordinate& q = j.coordinates[i];
+      const SourceLocation& at = q.where.line ? q.where : w;
+      const std::string prefix = "coordinate " + (q.name.empty() ? std::to_string(i + 1) : "'" + q.name + "'") + ": ";
+      if (q.name.empty()) report(at, "joint", j.name, prefix + "has no name");
+      names.push_back(q.name);
+      if (!std::isfinite(q.default_value))
+        report(at, "joint", j.name, prefix + "default is not finite");
+      if (std::isnan(q.min) || std::isnan(q.max) || !(q.min < q.max))
+        report(at, "joint", j.name,
+               prefix + "min must be < max (min " + shortestNumber(q.min) + ", max " +
+                   shortestNumber(q.max) + ")");
+      else if (q.clamped && !(q.default_value >= q.min && q.default_value <= q.max))
+        report(at, "joint", j.name,
+               prefix + "clamped, but its default " + shortestNumber(q.default_value) +
+                   " is outside [" + shortestNumber(q.min) + ", " + shortestNumber(q.max) + "]");
+    }
+    std::vector<bool> used(j.coordinates.size(), false);
+    for (int k = 0; k < 6; ++k) {
+      const bool rotation = k < 3;
+      const TransformAxis& a = rotation ? j.rotations[k] : j.translations[k - 3];
+      const std::string what =
+          std::string(rotation ? "rotation " : "translation ") + std::to_string(k % 3 + 1);
+      checkUnitAxis(a.axis, w, "joint", j.name, what + " axis");
+      if (a.coordinate.empty()) {
+        if (!a.function.isConstant())
+          report(w, "joint", j.name,
+                 what + ": a function of no coordinate must be a constant (is " +
+                     a.function.describe() + ")");
+        continue;
+      }
+      const auto it = std::find(names.begin(), names.end(), a.coordinate);
+      if (it == names.end())
+        report(w, "joint", j.name,
+               what + ": '" + a.coordinate + "' is not a coordinate of this joint" +
+                   didYouMean(a.coordinate, names));
+      else
+        used[it - names.begin()] = true;
+    }
+    for (size_t i = 0; i < used.size(); ++i)
+      if (!used[i] && !j.coordinates[i].name.empty())
+        report(j.coordinates[i].where.line ? j.coordinates[i].where : w, "joint", j.name,
+               "coordinate '" + j.coordinates[i].name + "' moves no transform axis");
   }
 
   bool isBody(const std::string& name) const { return body_index_.count(name) > 0; }
@@ -438,14 +565,13 @@ class Validator {
         report(w, "joint", j.name, "default angle is not finite");
 
       const std::string type = toString(j.type);
+      if (j.type == JointType::Custom)
+        checkCustomJoint(j);
+      else if (!j.coordinates.empty())
+        report(w, "joint", j.name,
+               "coordinates apply to custom joints only (this is a " + type + ")");
       if (j.type == JointType::Pin) {
-        const double n = j.axis.norm();
-        if (!j.axis.allFinite())
-          report(w, "joint", j.name, "axis is not finite");
-        else if (n == 0)
-          report(w, "joint", j.name, "axis is zero");
-        else if (std::abs(n - 1) > 1e-9)
-          report(w, "joint", j.name, "axis is not a unit vector (norm " + shortestNumber(n) + ")");
+        checkUnitAxis(j.axis, w, "joint", j.name, "axis");
       } else if (j.axis != Vec3::UnitZ()) {
         report(w, "joint", j.name, "axis applies to pin joints only (this is a " + type + ")");
       }
@@ -575,6 +701,23 @@ class Validator {
                   const char* element, const std::string& name) {
     const std::string prefix = "point " + std::to_string(index + 1);
     checkFinite(p.position_m, where, element, name, prefix + ": pos");
+    if (!p.condition_coordinate.empty()) {
+      if (!isScalarCoordinate(p.condition_coordinate))
+        report(where, element, name, prefix + ": condition: " + unknownCoordinate(p.condition_coordinate));
+      if (std::isnan(p.condition_min) || std::isnan(p.condition_max) ||
+          !(p.condition_min <= p.condition_max))
+        report(where, element, name,
+               prefix + ": condition_range must have min <= max (" +
+                   shortestNumber(p.condition_min) + ", " + shortestNumber(p.condition_max) + ")");
+    }
+    if (p.moving) {
+      for (int k = 0; k < 3; ++k) {
+        const std::string& q = p.moving->coordinate[k];
+        if (!q.empty() && !isScalarCoordinate(q))
+          report(where, element, name,
+                 prefix + ": moving " + "xyz"[k] + ": " + unknownCoordinate(q));
+      }
+    }
     if (p.body.empty()) {
       report(where, element, name, prefix + " has no body");
       return false;
@@ -657,6 +800,50 @@ class Validator {
                    " rad: must be below 1.5 rad (86 deg)");
       if (w.failure_load_N)
         checkPositive(*w.failure_load_N, at, "wire", w.name, "failure_load", false);
+      checkWireWraps(w);
+    }
+  }
+
+  void checkWireWraps(const Wire& w) {
+    std::vector<std::string> surfaces;
+    for (const WrapSurface& s : model_.wrap_surfaces) surfaces.push_back(s.name);
+    const int n = static_cast<int>(w.points.size());
+    for (size_t i = 0; i < w.wraps.size(); ++i) {
+      const WireWrap& r = w.wraps[i];
+      const std::string prefix = "wrap " + std::to_string(i + 1) + ": ";
+      if (!r.surface.empty() && model_.findWrapSurface(r.surface) < 0)
+        report(w.where, "wire", w.name,
+               prefix + "unknown wrap surface '" + r.surface + "'" + didYouMean(r.surface, surfaces));
+      const int b = r.range_begin < 0 ? 0 : r.range_begin;
+      const int e = r.range_end < 0 ? n - 1 : r.range_end;
+      if (r.range_begin < -1 || r.range_end < -1 || b >= n || e >= n || b >= e)
+        report(w.where, "wire", w.name,
+               prefix + "range " + std::to_string(r.range_begin) + " " +
+                   std::to_string(r.range_end) + " does not name two points of the wire's " +
+                   std::to_string(n) + " in order (0-based, -1 = the first / last point)");
+    }
+  }
+
+  void checkWrapSurfaces() {
+    for (const WrapSurface& s : model_.wrap_surfaces) {
+      if (s.body.empty())
+        report(s.where, "wrap_surface", s.name, "has no body");
+      else if (s.body != kGround && !isLink(s.body))
+        report(s.where, "wrap_surface", s.name, unknownBody(s.body));
+      checkFinite(s.pose.position_m, s.where, "wrap_surface", s.name, "pos");
+      checkFinite(s.pose.rotation_rad, s.where, "wrap_surface", s.name, "rot");
+      const int n = dimensionCountOf(s.shape);
+      for (int k = 0; k < n; ++k)
+        checkPositive(s.dimensions_m[k], s.where, "wrap_surface", s.name,
+                      "dimension " + std::to_string(k + 1), false);
+      if (s.shape == WrapSurface::Shape::Torus && s.dimensions_m[0] >= s.dimensions_m[1])
+        report(s.where, "wrap_surface", s.name,
+               "a torus's inner (tube) radius must be below its outer radius");
+      const std::vector<std::string>& quadrants = wrapQuadrants();
+      if (std::find(quadrants.begin(), quadrants.end(), s.quadrant) == quadrants.end())
+        report(s.where, "wrap_surface", s.name,
+               "unknown quadrant '" + s.quadrant + "' (all, +x, -x, +y, -y, +z or -z)" +
+                   didYouMean(s.quadrant, quadrants));
     }
   }
 
@@ -746,6 +933,7 @@ class Validator {
   std::vector<bool> duplicate_body_;                 // bodies whose name was taken
   std::unordered_set<std::string> link_names_;       // virtual links
   std::vector<std::string> candidates_;              // for "did you mean"
+  std::vector<std::string> scalar_coordinates_;      // custom coordinates, "<pin>.angle"
 };
 
 // ---------------------------------------------------------------------------------------
@@ -856,7 +1044,8 @@ class Parser {
     return number(e, attr, c).value_or(placeholder);
   }
 
-  // A list of numbers whose length is one of `counts`; empty if absent or bad (reported).
+  // A list of numbers whose length is one of `counts` (empty `counts`: any length >= 1);
+  // empty if absent or bad (reported).
   std::optional<std::vector<double>> numbers(const XMLElement* e, const char* attr,
                                              const Context& c, const std::vector<int>& counts) {
     const char* text = e->Attribute(attr);
@@ -871,7 +1060,11 @@ class Parser {
         ok = false;
       }
     }
-    if (std::find(counts.begin(), counts.end(), int(tokens.size())) == counts.end()) {
+    if (counts.empty() && tokens.empty()) {
+      report(c, std::string("attribute '") + attr + "' is empty");
+      ok = false;
+    } else if (!counts.empty() &&
+               std::find(counts.begin(), counts.end(), int(tokens.size())) == counts.end()) {
       std::string expected;
       for (size_t i = 0; i < counts.size(); ++i)
         expected += (i == 0 ? "" : " or ") + std::to_string(counts[i]);
@@ -929,7 +1122,8 @@ class Parser {
 
     const std::vector<std::string> allowed = {"description",  "defaults",   "body",      "joint",
                                               "virtual_link", "wire",       "cartilage", "marker",
-                                              "fixed",        "joint_limit", "contact_point"};
+                                              "fixed",        "joint_limit", "contact_point",
+                                              "wrap_surface"};
     int description_line = 0;
     for (const XMLElement* e : children(root, c)) {
       const std::string tag = e->Name();
@@ -958,6 +1152,8 @@ class Parser {
         model->joint_limits.push_back(parseJointLimit(e));
       } else if (tag == "contact_point") {
         model->contact_points.push_back(parseContactPoint(e));
+      } else if (tag == "wrap_surface") {
+        model->wrap_surfaces.push_back(parseWrapSurface(e));
       } else {
         unknownChild(e, c, allowed, "somato_model");
       }
@@ -1081,11 +1277,11 @@ class Parser {
     const char* type = e->Attribute("type");
     bool type_known = false;
     if (!type)
-      report(c, "missing attribute 'type' (free, ball, pin or weld)");
+      report(c, "missing attribute 'type' (free, ball, pin, weld or custom)");
     else if (!(type_known = parseJointType(type, &joint.type)))
       report(c, std::string("unknown joint type '") + type +
-                    "' (expected free, ball, pin or weld)" +
-                    didYouMean(type, {"free", "ball", "pin", "weld"}));
+                    "' (expected free, ball, pin, weld or custom)" +
+                    didYouMean(type, {"free", "ball", "pin", "weld", "custom"}));
     const std::string type_name = toString(joint.type);
 
     if (e->Attribute("axis")) {
@@ -1102,10 +1298,31 @@ class Parser {
     }
 
     int parent_frame_line = 0, child_frame_line = 0, default_line = 0;
+    int rotation_count = 0, translation_count = 0;
     std::vector<CoordinateRange> ranges;
+    const bool custom = type_known && joint.type == JointType::Custom;
     for (const XMLElement* child : children(e, c)) {
       const std::string tag = child->Name();
-      if (tag == "parent_frame" || tag == "child_frame") {
+      if ((tag == "coordinate" || tag == "rotation" || tag == "translation") && type_known &&
+          !custom) {
+        report(subContext(c, child, ""),
+               "<" + tag + "> applies to custom joints only (this is a " + type_name + ")");
+        continue;
+      }
+      if (tag == "coordinate") {
+        joint.coordinates.push_back(parseJointCoordinate(
+            child,
+            subContext(c, child, "coordinate " + std::to_string(joint.coordinates.size() + 1) + ": ")));
+      } else if (tag == "rotation" || tag == "translation") {
+        int& count = tag == "rotation" ? rotation_count : translation_count;
+        const Context ac = subContext(c, child, tag + " " + std::to_string(count + 1) + ": ");
+        if (count == 3) {
+          report(ac, "a custom joint has exactly 3 <" + tag + "> axes");
+          continue;
+        }
+        (tag == "rotation" ? joint.rotations : joint.translations)[count++] =
+            parseTransformAxis(child, ac, tag == "rotation");
+      } else if (tag == "parent_frame" || tag == "child_frame") {
         const Context fc = subContext(c, child, tag + ": ");
         checkAttributes(child, fc, {"pos", "rot"});
         for (const XMLElement* x : children(child, fc)) unknownChild(x, fc, {}, tag.c_str());
@@ -1134,11 +1351,139 @@ class Parser {
         if (std::isnan(range.max)) range.max = range.min + 1 + std::abs(range.min);
         ranges.push_back(range);
       } else {
-        unknownChild(child, c, {"parent_frame", "child_frame", "default", "range"}, "joint");
+        unknownChild(child, c,
+                     {"parent_frame", "child_frame", "default", "range", "coordinate", "rotation",
+                      "translation"},
+                     "joint");
       }
     }
-    if (type_known) joint.ranges = ranges;  // their validity depends on the type
+    if (custom) {
+      if (rotation_count != 3 || translation_count != 3)
+        report(c, "a custom joint has exactly 3 <rotation> and 3 <translation> axes (has " +
+                      std::to_string(rotation_count) + " and " +
+                      std::to_string(translation_count) + ")");
+      if (!ranges.empty())
+        report(c, "a custom joint's ranges are the min and max of its <coordinate> elements, "
+                  "not <range>");
+    } else if (type_known) {
+      joint.ranges = ranges;  // their validity depends on the type
+    }
     return joint;
+  }
+
+  JointCoordinate parseJointCoordinate(const XMLElement* e, const Context& c) {
+    checkAttributes(e, c, {"name", "rotational", "default", "min", "max", "clamped"});
+    for (const XMLElement* x : children(e, c)) unknownChild(x, c, {}, "coordinate");
+    JointCoordinate q;
+    q.where = locate(e);
+    q.name = attribute(e, "name");
+    q.rotational = flag(e, "rotational", c, true);
+    q.clamped = flag(e, "clamped", c, false);
+    q.default_value = number(e, "default", c).value_or(0.0);
+    if (const auto v = number(e, "min", c)) q.min = *v;
+    if (const auto v = number(e, "max", c)) q.max = *v;
+    return q;
+  }
+
+  // "true" / "false" attribute; `fallback` if absent or bad (reported).
+  bool flag(const XMLElement* e, const char* attr, const Context& c, bool fallback) {
+    const char* text = e->Attribute(attr);
+    if (!text) return fallback;
+    if (std::string(text) == "true") return true;
+    if (std::string(text) == "false") return false;
+    report(c, std::string("attribute '") + attr + "': '" + text + "' is not true or false");
+    return fallback;
+  }
+
+  // <rotation>/<translation axis= [coordinate=]> with an optional function element: without
+  // one the axis follows its coordinate one to one (or is fixed at 0 without a coordinate).
+  TransformAxis parseTransformAxis(const XMLElement* e, const Context& c, bool rotation) {
+    checkAttributes(e, c, {"axis", "coordinate"});
+    TransformAxis axis;
+    axis.axis = requiredVec3(e, "axis", c);
+    axis.coordinate = attribute(e, "coordinate");
+    axis.function =
+        axis.coordinate.empty() ? ScalarFunction::constant(0) : ScalarFunction::linear(1, 0);
+    int function_line = 0;
+    for (const XMLElement* child : children(e, c)) {
+      if (!isFunctionTag(child->Name())) {
+        unknownChild(child, c, functionTags(), rotation ? "rotation" : "translation");
+        continue;
+      }
+      if (!once(child, c, &function_line)) continue;
+      if (const std::optional<ScalarFunction> f = parseFunction(child, c)) axis.function = *f;
+    }
+    return axis;
+  }
+
+  static bool isFunctionTag(const std::string& tag) {
+    const std::vector<std::string>& tags = functionTags();
+    return std::find(tags.begin(), tags.end(), tag) != tags.end();
+  }
+
+  // A function element (docs/model-format.md, "Functions"); empty if it is bad (reported).
+  std::optional<ScalarFunction> parseFunction(const XMLElement* e, const Context& owner) {
+    const std::string tag = e->Name();
+    const Context c = subContext(owner, e, owner.prefix + "<" + tag + ">: ");
+    std::optional<ScalarFunction> f;
+    const auto required = [&](const char* attr, const std::vector<int>& counts) {
+      if (!e->Attribute(attr)) report(c, std::string("missing attribute '") + attr + "'");
+      return numbers(e, attr, c, counts);
+    };
+    const std::vector<int> any_count;  // any number of values
+    try {
+      if (tag == "constant") {
+        checkAttributes(e, c, {"value", "scale"});
+        f = ScalarFunction::constant(requiredNumber(e, "value", c, 0.0));
+      } else if (tag == "linear") {
+        checkAttributes(e, c, {"slope", "intercept", "scale"});
+        f = ScalarFunction::linear(requiredNumber(e, "slope", c, 1.0),
+                                   number(e, "intercept", c).value_or(0.0));
+      } else if (tag == "polynomial") {
+        checkAttributes(e, c, {"coefficients", "scale"});
+        if (const auto k = required("coefficients", any_count)) f = ScalarFunction::polynomial(*k);
+      } else {
+        checkAttributes(e, c, {"x", "y", "scale"});
+        const auto x = required("x", any_count);
+        const auto y = required("y", any_count);
+        if (x && y) {
+          if (tag == "piecewise_linear")
+            f = ScalarFunction::piecewiseLinear(*x, *y);
+          else if (tag == "natural_cubic_spline")
+            f = ScalarFunction::naturalCubicSpline(*x, *y);
+          else
+            f = ScalarFunction::simmSpline(*x, *y);
+        }
+      }
+      if (f && e->Attribute("scale")) {
+        if (const auto k = number(e, "scale", c)) f = f->scaled(*k);
+      }
+    } catch (const std::invalid_argument& error) {  // its text names the function kind
+      report(Context{c.line, c.element, c.name, owner.prefix}, error.what());
+      f.reset();
+    }
+    int of_line = 0;
+    for (const XMLElement* child : children(e, c)) {
+      if (std::string(child->Name()) != "of") {
+        unknownChild(child, c, {"of"}, tag.c_str());
+        continue;
+      }
+      if (!once(child, c, &of_line)) continue;
+      const Context oc = subContext(c, child, c.prefix + "<of>: ");
+      checkAttributes(child, oc, {});
+      int inner_line = 0;
+      std::optional<ScalarFunction> inner;
+      for (const XMLElement* x : children(child, oc)) {
+        if (!isFunctionTag(x->Name())) {
+          unknownChild(x, oc, functionTags(), "of");
+          continue;
+        }
+        if (once(x, oc, &inner_line)) inner = parseFunction(x, oc);
+      }
+      if (!inner_line) report(oc, "<of> holds the inner function element");
+      if (f && inner) f = f->composed(*inner);
+    }
+    return f;
   }
 
   void parseJointDefault(const XMLElement* e, const Context& c, bool type_known, Joint* joint) {
@@ -1182,13 +1527,115 @@ class Parser {
     return link;
   }
 
-  AttachmentPoint parsePoint(const XMLElement* e, const Context& c) {
-    checkAttributes(e, c, {"body", "pos"});
-    for (const XMLElement* x : children(e, c)) unknownChild(x, c, {}, "point");
+  AttachmentPoint parsePoint(const XMLElement* e, const Context& c, bool pose_dependent) {
+    checkAttributes(e, c,
+                    pose_dependent ? std::vector<std::string>{"body", "pos", "condition",
+                                                              "condition_range"}
+                                   : std::vector<std::string>{"body", "pos"});
     AttachmentPoint point;
     point.body = attribute(e, "body");
     point.position_m = requiredVec3(e, "pos", c);
+    if (pose_dependent) {
+      point.condition_coordinate = attribute(e, "condition");
+      if (const auto range = numbers(e, "condition_range", c, {2})) {
+        point.condition_min = (*range)[0];
+        point.condition_max = (*range)[1];
+      }
+      if (point.condition_coordinate.empty() != !e->Attribute("condition_range"))
+        report(c, "'condition' and 'condition_range' go together");
+    }
+    for (const XMLElement* x : children(e, c)) {
+      if (!pose_dependent || std::string(x->Name()) != "moving") {
+        unknownChild(x, c, pose_dependent ? std::vector<std::string>{"moving"}
+                                          : std::vector<std::string>{},
+                     "point");
+        continue;
+      }
+      parseMoving(x, c, &point);
+    }
     return point;
+  }
+
+  // <moving component="x|y|z" coordinate="c"> function </moving>
+  void parseMoving(const XMLElement* e, const Context& owner, AttachmentPoint* point) {
+    const Context c = subContext(owner, e, owner.prefix + "<moving>: ");
+    checkAttributes(e, c, {"component", "coordinate"});
+    const std::string component = attribute(e, "component");
+    int k = -1;
+    if (component == "x") k = 0;
+    if (component == "y") k = 1;
+    if (component == "z") k = 2;
+    if (k < 0) {
+      report(c, component.empty() ? std::string("missing attribute 'component' (x, y or z)")
+                                  : "component '" + component + "' is not x, y or z");
+    }
+    const std::string coordinate = attribute(e, "coordinate");
+    if (coordinate.empty()) report(c, "missing attribute 'coordinate'");
+    int function_line = 0;
+    std::optional<ScalarFunction> f;
+    for (const XMLElement* child : children(e, c)) {
+      if (!isFunctionTag(child->Name())) {
+        unknownChild(child, c, functionTags(), "moving");
+        continue;
+      }
+      if (once(child, c, &function_line)) f = parseFunction(child, c);
+    }
+    if (!function_line) report(c, "<moving> holds the function of its coordinate");
+    if (k < 0 || !f || coordinate.empty()) return;
+    if (!point->moving) point->moving.emplace();
+    if (!point->moving->coordinate[k].empty()) {
+      report(c, "component " + component + " moves twice");
+      return;
+    }
+    point->moving->coordinate[k] = coordinate;
+    point->moving->function[k] = *f;
+  }
+
+  WireWrap parseWireWrap(const XMLElement* e, const Context& c) {
+    checkAttributes(e, c, {"surface", "range"});
+    for (const XMLElement* x : children(e, c)) unknownChild(x, c, {}, "wrap");
+    WireWrap wrap;
+    wrap.surface = attribute(e, "surface");
+    if (wrap.surface.empty()) report(c, "missing attribute 'surface'");
+    if (const auto range = numbers(e, "range", c, {2})) {
+      for (int k = 0; k < 2; ++k) {
+        const double v = (*range)[k];
+        if (v != std::floor(v) || v < -1 || v > 1e6) {
+          report(c, "range: '" + shortestNumber(v) + "' is not a point index (0-based, or -1)");
+          return wrap;
+        }
+      }
+      wrap.range_begin = static_cast<int>((*range)[0]);
+      wrap.range_end = static_cast<int>((*range)[1]);
+    }
+    return wrap;
+  }
+
+  WrapSurface parseWrapSurface(const XMLElement* e) {
+    const Context c = contextOf(e);
+    checkAttributes(e, c, {"name", "body", "shape", "dimensions", "pos", "rot", "quadrant"});
+    for (const XMLElement* x : children(e, c)) unknownChild(x, c, {}, "wrap_surface");
+    WrapSurface w;
+    w.where = locate(e);
+    w.name = attribute(e, "name");
+    w.body = attribute(e, "body");
+    const char* shape = e->Attribute("shape");
+    bool shape_known = false;
+    if (!shape)
+      report(c, "missing attribute 'shape' (cylinder, sphere, ellipsoid or torus)");
+    else if (!(shape_known = parseWrapShape(shape, &w.shape)))
+      report(c, std::string("unknown shape '") + shape +
+                    "' (expected cylinder, sphere, ellipsoid or torus)" +
+                    didYouMean(shape, {"cylinder", "sphere", "ellipsoid", "torus"}));
+    if (shape_known) {
+      const int n = dimensionCountOf(w.shape);
+      if (!e->Attribute("dimensions")) report(c, "missing attribute 'dimensions'");
+      if (const auto d = numbers(e, "dimensions", c, {n}))
+        for (int k = 0; k < n; ++k) w.dimensions_m[k] = (*d)[k];
+    }
+    w.pose = framePose(e, c);
+    if (e->Attribute("quadrant")) w.quadrant = attribute(e, "quadrant");
+    return w;
   }
 
   Wire parseWire(const XMLElement* e) {
@@ -1221,11 +1668,16 @@ class Parser {
     wire.pennation_angle_rad = number(e, "pennation_angle", c);
     wire.max_contraction_velocity_per_s = number(e, "max_contraction_velocity", c);
     for (const XMLElement* child : children(e, c)) {
-      if (std::string(child->Name()) == "point")
+      const std::string tag = child->Name();
+      if (tag == "point")
         wire.points.push_back(parsePoint(
-            child, subContext(c, child, "point " + std::to_string(wire.points.size() + 1) + ": ")));
+            child, subContext(c, child, "point " + std::to_string(wire.points.size() + 1) + ": "),
+            true));
+      else if (tag == "wrap")
+        wire.wraps.push_back(parseWireWrap(
+            child, subContext(c, child, "wrap " + std::to_string(wire.wraps.size() + 1) + ": ")));
       else
-        unknownChild(child, c, {"point"}, "wire");
+        unknownChild(child, c, {"point", "wrap"}, "wire");
     }
     return wire;
   }
@@ -1253,7 +1705,8 @@ class Parser {
         continue;
       }
       const AttachmentPoint p =
-          parsePoint(child, subContext(c, child, "point " + std::to_string(count + 1) + ": "));
+          parsePoint(child, subContext(c, child, "point " + std::to_string(count + 1) + ": "),
+                     false);
       if (count == 0) cartilage.a = p;
       if (count == 1) cartilage.b = p;
       ++count;
@@ -1468,6 +1921,19 @@ class Writer {
       pose(v.default_pose);
       printer_.CloseElement();
     }
+    for (const WrapSurface& w : m.wrap_surfaces) {
+      printer_.OpenElement("wrap_surface");
+      attr("name", w.name);
+      attr("body", w.body);
+      attr("shape", toString(w.shape));
+      std::string dims;
+      for (int k = 0; k < dimensionCountOf(w.shape); ++k)
+        dims += (k == 0 ? "" : " ") + exactNumber(w.dimensions_m[k]);
+      attr("dimensions", dims);
+      pose(w.pose);
+      if (w.quadrant != "all") attr("quadrant", w.quadrant);
+      printer_.CloseElement();
+    }
     for (const Wire& w : m.wires) wire(w);
     for (const Cartilage& c : m.cartilages) cartilage(c);
     for (const Marker& k : m.markers) {
@@ -1510,7 +1976,77 @@ class Writer {
     printer_.OpenElement("point");
     attr("body", p.body);
     attr("pos", exactVector(p.position_m));
+    if (!p.condition_coordinate.empty()) {
+      attr("condition", p.condition_coordinate);
+      attr("condition_range", exactNumber(p.condition_min) + " " + exactNumber(p.condition_max));
+    }
+    if (p.moving) {
+      for (int k = 0; k < 3; ++k) {
+        if (p.moving->coordinate[k].empty()) continue;
+        printer_.OpenElement("moving");
+        attr("component", std::string(1, "xyz"[k]));
+        attr("coordinate", p.moving->coordinate[k]);
+        function(p.moving->function[k]);
+        printer_.CloseElement();
+      }
+    }
     printer_.CloseElement();
+  }
+
+  static std::string exactNumbers(const std::vector<double>& values) {
+    std::string text;
+    for (double v : values) text += (text.empty() ? "" : " ") + exactNumber(v);
+    return text;
+  }
+
+  void function(const ScalarFunction& f) {
+    printer_.OpenElement(toString(f.kind()));
+    const std::vector<double>& k = f.coefficients();
+    switch (f.kind()) {
+      case ScalarFunction::Kind::Constant:
+        attr("value", exactNumber(k[0]));
+        break;
+      case ScalarFunction::Kind::Linear:
+        attr("slope", exactNumber(k[0]));
+        attr("intercept", exactNumber(k[1]));
+        break;
+      case ScalarFunction::Kind::Polynomial:
+        attr("coefficients", exactNumbers(k));
+        break;
+      default:
+        attr("x", exactNumbers(f.x()));
+        attr("y", exactNumbers(f.y()));
+    }
+    if (f.scale() != 1) attr("scale", exactNumber(f.scale()));
+    if (f.inner()) {
+      printer_.OpenElement("of");
+      function(*f.inner());
+      printer_.CloseElement();
+    }
+    printer_.CloseElement();
+  }
+
+  void transformAxis(const char* tag, const TransformAxis& a) {
+    printer_.OpenElement(tag);
+    attr("axis", exactVector(a.axis));
+    if (!a.coordinate.empty()) attr("coordinate", a.coordinate);
+    function(a.function);
+    printer_.CloseElement();
+  }
+
+  void customJoint(const Joint& j) {
+    for (const JointCoordinate& q : j.coordinates) {
+      printer_.OpenElement("coordinate");
+      attr("name", q.name);
+      attr("rotational", q.rotational ? "true" : "false");
+      attr("default", exactNumber(q.default_value));
+      if (std::isfinite(q.min)) attr("min", exactNumber(q.min));
+      if (std::isfinite(q.max)) attr("max", exactNumber(q.max));
+      if (q.clamped) attr("clamped", "true");
+      printer_.CloseElement();
+    }
+    for (const TransformAxis& a : j.rotations) transformAxis("rotation", a);
+    for (const TransformAxis& a : j.translations) transformAxis("translation", a);
   }
 
   void body(const Body& b) {
@@ -1556,7 +2092,8 @@ class Writer {
     printer_.OpenElement("child_frame");
     pose(j.child_frame);
     printer_.CloseElement();
-    if (j.type != JointType::Weld) {
+    if (j.type == JointType::Custom) customJoint(j);
+    if (j.type != JointType::Weld && j.type != JointType::Custom) {
       printer_.OpenElement("default");
       if (j.type == JointType::Free || j.type == JointType::Ball)
         attr("rot", exactVector(j.default_rotation_rad));
@@ -1618,6 +2155,13 @@ class Writer {
     optionalNumber("max_contraction_velocity", w.max_contraction_velocity_per_s);
     if (!w.muscle.empty()) attr("muscle", w.muscle);
     for (const AttachmentPoint& p : w.points) point(p);
+    for (const WireWrap& r : w.wraps) {
+      printer_.OpenElement("wrap");
+      attr("surface", r.surface);
+      if (r.range_begin != -1 || r.range_end != -1)
+        attr("range", std::to_string(r.range_begin) + " " + std::to_string(r.range_end));
+      printer_.CloseElement();
+    }
     printer_.CloseElement();
   }
 

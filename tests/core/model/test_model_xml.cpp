@@ -1134,7 +1134,7 @@ TEST(Joints, TypesAxesDefaultsAndRanges) {
             std::string::npos)
       << d.str();
   d = onlyProblem(joint("type=\"hinge\""));
-  EXPECT_NE(d.message.find("unknown joint type 'hinge' (expected free, ball, pin or weld)"),
+  EXPECT_NE(d.message.find("unknown joint type 'hinge' (expected free, ball, pin, weld or custom)"),
             std::string::npos)
       << d.str();
   d = onlyProblem(joint(""));
