@@ -2,6 +2,7 @@
 //           [--marker-map MAP] [--strip-prefix] [--lab-up AXIS] [--lab-forward AXIS]
 //           [--solver gn|assembler] [--joints auto|all|J1,J2,...] [--regularization L]
 //           --out DIR [--digits N] [--strict]
+#include <somato/core/io/files.h>
 #include "cli.h"
 #include "marker_input.h"
 
@@ -31,8 +32,7 @@ double parseWeight(const std::string& text, const std::string& where) {
 
 /// W.tsv: one "<marker> <weight>" per line (tabs or blanks); '#' starts a comment.
 void readWeights(const std::string& path, std::map<std::string, double>& weights) {
-  std::ifstream in(path);
-  if (!in) throw InputError({{path, 0, "", "", "cannot open the weights file"}});
+  std::istringstream in(readInputFile(path, "weights file"));
   std::string line;
   std::vector<Diagnostic> problems;
   for (int n = 1; std::getline(in, line); ++n) {
@@ -252,9 +252,11 @@ int runIk(int argc, char** argv) {
       quality_options.trial_labels[trial.model_names[k]] =
           marker_input.strip_prefix ? stripSubjectPrefix(trial.labels[k]) : trial.labels[k];
   const IkQuality quality = assessIkQuality(ik, results, data.time_s, quality_options);
-  std::ofstream(out + "/ik_quality.txt") << formatIkQuality(
-      quality, "somato ik quality report: " + marker_path + " on " + model_path + " (" +
-                   toString(opt.solver) + ", " + std::to_string(ik.solvedDofCount()) + " DOF)");
+  writeFileAtomically(out + "/ik_quality.txt",
+                      formatIkQuality(quality, "somato ik quality report: " + marker_path +
+                                                   " on " + model_path + " (" +
+                                                   toString(opt.solver) + ", " +
+                                                   std::to_string(ik.solvedDofCount()) + " DOF)"));
   for (const IkQualityWarning& w : quality.warnings)
     std::cerr << "somato ik: quality warning: " << w.message << "\n";
   std::cout << "ik (" << toString(opt.solver) << ", " << ik.solvedJoints().size() << " joints, "

@@ -1,4 +1,5 @@
 // somato model info | check | export-mjcf (and the subcommands of cmd_model_*.cpp)
+#include <somato/core/io/files.h>
 #include "cli.h"
 
 #include <somato/core/io/mjcf_export.h>
@@ -205,10 +206,7 @@ int runModel(int argc, char** argv) {
               "  Writes the model as MuJoCo MJCF (wires as spatial tendons).\n");
     const Model m = loadModel(args.onePositional("model file"));
     const std::string out = args.required("--out");
-    std::ofstream f(out);
-    if (!f) throw std::runtime_error("cannot write '" + out + "'");
-    f << exportMjcf(m);
-    if (!f) throw std::runtime_error("error writing '" + out + "'");
+    writeFileAtomically(out, exportMjcf(m));
     std::cout << "wrote " << out << '\n';
     return 0;
   }

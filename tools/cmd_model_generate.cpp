@@ -1,4 +1,5 @@
 // somato model generate | mirror -- model authoring (docs/human53.md).
+#include <somato/core/io/files.h>
 #include "cli.h"
 
 #include <somato/core/model/mirror.h>
@@ -12,10 +13,7 @@ namespace somato::cli {
 namespace {
 
 void writeText(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot write '" + path + "'");
-  f << text;
-  if (!f) throw std::runtime_error("error writing '" + path + "'");
+  writeFileAtomically(path, text);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // somato model picture --model M [--pose P.sto] [--frame K] [--markers T.trc] --out file.png|svg
 //                      [--height PX]
 // (docs/model-tools.md)
+#include <somato/core/io/files.h>
 #include "cli.h"
 #include "marker_input.h"
 
@@ -159,10 +160,7 @@ int runModelMomentArms(int argc, char** argv) {
     return 0;
   }
   const std::string out = args.get("--out", "");
-  std::ofstream f(out);
-  if (!f) throw std::runtime_error("cannot write '" + out + "'");
-  f << csv.str();
-  if (!f) throw std::runtime_error("error writing '" + out + "'");
+  writeFileAtomically(out, csv.str());
   std::cout << "moment-arms: " << wire << " about " << t.coordinate_names[c] << ", " << sweep.size()
             << " samples"
             << (arms.balanced() ? ", virtual links balanced" : ", virtual links fixed")

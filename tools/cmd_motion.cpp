@@ -3,6 +3,7 @@
 //                        [--clamp] [--violations V.tsv] [--digits N]
 //
 // synth: the synthetic motion of core/motion/synthetic_motion.h.
+#include <somato/core/io/files.h>
 #include "cli.h"
 
 #include <somato/core/io/pose_table.h>
@@ -100,14 +101,14 @@ int runRetarget(int argc, char** argv) {
   }
   if (args.has("--violations")) {
     const std::string vpath = args.get("--violations", "");
-    std::ofstream f(vpath);
-    if (!f) throw std::runtime_error("cannot write " + vpath);
+    std::ostringstream f;
     f << "# joint-range violations of the unclamped retargeted motion; SI units (rad, m)\n"
          "time_s\tbvh_frame\tcoordinate\tvalue\tmin\tmax\texcess\n";
     f << std::setprecision(10);
     for (const RangeViolation& v : res.violations)
       f << v.time_s << '\t' << res.bvh_frame[v.frame] << '\t' << v.coordinate << '\t' << v.value
         << '\t' << v.min << '\t' << v.max << '\t' << v.excess() << '\n';
+    writeFileAtomically(vpath, f.str());
     std::cout << "  violations -> " << vpath << '\n';
   }
   return 0;

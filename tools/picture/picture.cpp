@@ -1,3 +1,4 @@
+#include <somato/core/io/files.h>
 #include "picture/picture.h"
 
 #include <somato/core/io/text.h>
@@ -137,10 +138,7 @@ void appendChunk(std::string& png, const char type[4], const std::string& data) 
 }
 
 void writeFile(const std::string& path, const std::string& bytes) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot write '" + path + "'");
-  f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!f) throw std::runtime_error("error writing '" + path + "'");
+  writeFileAtomically(path, bytes);
 }
 
 }  // namespace

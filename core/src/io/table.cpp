@@ -1,4 +1,5 @@
 // Time series tables: OpenSim .sto/.mot reader and writer, CSV writer (somato/core/io/table.h).
+#include <somato/core/io/files.h>
 #include <somato/core/io/table.h>
 #include <somato/core/io/text.h>
 
@@ -101,11 +102,7 @@ void checkLabelText(const std::string& label, const char* what) {
 }
 
 void writeTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write '" + path + "': " + std::strerror(errno));
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  out.close();
-  if (!out) throw std::runtime_error("error while writing '" + path + "'");
+  writeFileAtomically(path, text);
 }
 
 std::string csvField(const std::string& s) {
@@ -367,18 +364,7 @@ Table parseSto(const std::string& text, const std::string& file_label) {
 }
 
 Table readSto(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    Diagnostic d;
-    d.file = path;
-    d.element = "file";
-    d.message = "cannot open '" + path + "'" + (err ? std::string(": ") + std::strerror(err) : "");
-    throw InputError({d});
-  }
-  std::ostringstream s;
-  s << in.rdbuf();
-  return parseSto(s.str(), path);
+  return parseSto(readInputFile(path, "storage file"), path);
 }
 
 std::string formatSto(const Table& table, int digits) {

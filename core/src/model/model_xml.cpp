@@ -8,6 +8,7 @@
 // parseModel() runs both and throws one InputError with every problem, sorted by line.
 // When a value cannot be read the parser stores a harmless placeholder so that validate()
 // does not report the same problem a second time.
+#include <somato/core/io/files.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/joint_limit.h>
 #include <somato/core/model/model_xml.h>
@@ -2228,18 +2229,7 @@ Model parseModel(const std::string& xml, const std::string& file_label) {
 }
 
 Model loadModel(const std::string& path) {
-  auto fail = [&](const std::string& why) {
-    throw InputError(
-        {Diagnostic{path, 0, "", "", "cannot read model file '" + path + "': " + why}});
-  };
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) fail("it is a directory");
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(errno ? std::strerror(errno) : "cannot open it");
-  const std::string xml{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  if (in.bad()) fail(errno ? std::strerror(errno) : "read error");
-  Model model = parseModel(xml, path);
+  Model model = parseModel(readInputFile(path, "model file"), path);
   model.source_file = path;
   return model;
 }
@@ -2249,16 +2239,7 @@ std::vector<Diagnostic> validate(const Model& model) { return Validator(model, n
 std::string writeModel(const Model& model) { return Writer().write(model); }
 
 void saveModel(const Model& model, const std::string& path) {
-  const std::string xml = writeModel(model);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) {
-    const int error = errno;
-    throw std::runtime_error("cannot write model file '" + path +
-                             "': " + (error ? std::strerror(error) : "unknown error"));
-  }
-  out << xml;
-  out.close();
-  if (!out) throw std::runtime_error("cannot write model file '" + path + "'");
+  writeFileAtomically(path, writeModel(model));
 }
 
 }  // namespace somato

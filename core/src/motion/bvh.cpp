@@ -1,4 +1,5 @@
 // BVH reader and forward kinematics (somato/core/motion/bvh.h).
+#include <somato/core/io/files.h>
 #include <somato/core/motion/bvh.h>
 
 #include <somato/core/io/table.h>  // parseDouble
@@ -238,11 +239,7 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
 }
 
 BvhFile readBvh(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({{path, 0, "", "", "cannot open the file"}});
-  std::ostringstream s;
-  s << in.rdbuf();
-  return parseBvh(s.str(), path);
+  return parseBvh(readInputFile(path, "BVH file"), path);
 }
 
 Eigen::Matrix3d bvhLocalRotation(const BvhFile& bvh, int joint, int frame) {

@@ -1,4 +1,5 @@
 // C3D reader (somato/core/motion/c3d.h). Every byte read goes through Reader, which checks bounds.
+#include <somato/core/io/files.h>
 #include <somato/core/io/text.h>
 #include <somato/core/motion/c3d.h>
 
@@ -783,11 +784,8 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
 }
 
 C3dFile readC3d(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "", "", "cannot open the file");
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
-  if (in.bad()) fail(path, "", "", "read error");
+  const std::string raw = readInputFile(path, "C3D file");
+  const std::vector<std::uint8_t> bytes(raw.begin(), raw.end());
   return parseC3d(bytes, path);
 }
 

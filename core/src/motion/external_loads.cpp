@@ -1,5 +1,6 @@
 // External loads: OpenSim ExternalLoads .xml + GRF tables, C3D force platforms, somato's
 // load tables, resampling onto a motion (somato/core/motion/external_loads.h).
+#include <somato/core/io/files.h>
 #include <somato/core/io/text.h>
 #include <somato/core/motion/external_loads.h>
 #include <somato/core/motion/filter.h>
@@ -143,16 +144,8 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
 }
 
 ExternalLoadsFile readExternalLoadsXml(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int err = errno;
-    throw InputError(
-        {{path, 0, "file", "",
-          "cannot open '" + path + "'" + (err ? std::string(": ") + std::strerror(err) : "")}});
-  }
-  std::ostringstream s;
-  s << in.rdbuf();
-  return parseExternalLoadsXml(s.str(), path, std::filesystem::path(path).parent_path().string());
+  return parseExternalLoadsXml(readInputFile(path, "ExternalLoads file"), path,
+                               std::filesystem::path(path).parent_path().string());
 }
 
 namespace {

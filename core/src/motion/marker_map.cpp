@@ -1,4 +1,5 @@
 // Marker maps (somato/core/motion/marker_map.h).
+#include <somato/core/io/files.h>
 #include <somato/core/motion/marker_map.h>
 
 #include <somato/core/io/table.h>  // parseDouble, parseVec3
@@ -150,11 +151,7 @@ MarkerMap parseMarkerMap(const std::string& text_in, const std::string& file_lab
 }
 
 MarkerMap readMarkerMap(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({{path, 0, kMapElement, "", "cannot open the marker map"}});
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseMarkerMap(ss.str(), path);
+  return parseMarkerMap(readInputFile(path, "marker map"), path);
 }
 
 std::string stripSubjectPrefix(const std::string& label) {

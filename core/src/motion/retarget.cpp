@@ -1,4 +1,5 @@
 // BVH retargeting onto a model (somato/core/motion/retarget.h, docs/retargeting.md).
+#include <somato/core/io/files.h>
 #include <somato/core/motion/retarget.h>
 
 #include <somato/core/io/table.h>  // parseDouble, parseVec3
@@ -290,11 +291,7 @@ RetargetMap parseRetargetMap(const std::string& text, const std::string& file) {
 }
 
 RetargetMap readRetargetMap(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError({{path, 0, "", "", "cannot open the retargeting map"}});
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return parseRetargetMap(ss.str(), path);
+  return parseRetargetMap(readInputFile(path, "retargeting map"), path);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
 // OpenSim .trc marker files (somato/core/motion/trc.h).
+#include <somato/core/io/files.h>
 #include <somato/core/motion/trc.h>
 
 #include <somato/core/io/table.h>  // parseDouble
@@ -241,11 +242,7 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
 }
 
 TrcFile readTrc(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({{path, 0, "", "", "cannot open the file"}});
-  std::ostringstream s;
-  s << in.rdbuf();
-  return parseTrc(s.str(), path);
+  return parseTrc(readInputFile(path, "TRC marker file"), path);
 }
 
 std::string formatTrc(const TrcFile& trc, int digits) {
@@ -285,11 +282,7 @@ std::string formatTrc(const TrcFile& trc, int digits) {
 }
 
 void writeTrc(const TrcFile& trc, const std::string& path, int digits) {
-  const std::string text = formatTrc(trc, digits);
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw std::runtime_error("cannot write " + path);
-  out << text;
-  if (!out) throw std::runtime_error("error writing " + path);
+  writeFileAtomically(path, formatTrc(trc, digits));
 }
 
 }  // namespace somato

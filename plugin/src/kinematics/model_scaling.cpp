@@ -1,4 +1,5 @@
 // Scaling a model to a subject from a static trial (see model_scaling.h).
+#include <somato/core/io/files.h>
 #include <somato/plugin/kinematics/model_scaling.h>
 
 #include <somato/core/io/table.h>
@@ -154,11 +155,7 @@ ScaleSetup parseScaleSetup(const std::string& text, const std::string& file_labe
 }
 
 ScaleSetup readScaleSetup(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError({{path, 0, "", "", "cannot open the scale setup"}});
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseScaleSetup(ss.str(), path);
+  return parseScaleSetup(readInputFile(path, "scale setup"), path);
 }
 
 std::vector<std::string> measurementBodies(const ScaleSetup& setup, const ScaleMeasurement& m,

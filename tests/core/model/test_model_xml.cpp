@@ -1481,7 +1481,7 @@ TEST(LoadModel, MissingFileNamesThePath) {
   } catch (const InputError& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find(path), std::string::npos) << what;
-    EXPECT_NE(what.find("No such file or directory"), std::string::npos) << what;
+    EXPECT_NE(what.find("cannot read the model file: the file does not exist"), std::string::npos) << what;
     ASSERT_EQ(e.problems().size(), 1u);
     EXPECT_EQ(e.problems()[0].file, path);
   }

@@ -174,7 +174,7 @@ TEST(Bvh, SharedKickFiles) {
 }
 
 TEST(Bvh, BadInput) {
-  expectInputError([] { readBvh("/nonexistent/k.bvh"); }, {"/nonexistent/k.bvh", "cannot open"});
+  expectInputError([] { readBvh("/nonexistent/k.bvh"); }, {"/nonexistent/k.bvh", "cannot read the BVH file: the file does not exist"});
   const std::string s = kTiny;
   auto with = [&](const std::string& from, const std::string& to) {
     std::string t = s;

@@ -781,7 +781,7 @@ TEST(C3dShared, AnalogOffsetsAndEvents) {
 // Bad input.
 
 TEST(C3dBadInput, MissingShortAndWrongKey) {
-  expectInputError([] { readC3d("/nonexistent/x.c3d"); }, {"/nonexistent/x.c3d", "cannot open"});
+  expectInputError([] { readC3d("/nonexistent/x.c3d"); }, {"/nonexistent/x.c3d", "cannot read the C3D file: the file does not exist"});
   expectInputError([] { parseC3d(Bytes(100, 0), "short.c3d"); },
                    {"short.c3d", "fewer than the 512-byte"});
   Bytes b = smallTrial(C3dProcessor::Intel, false).build();

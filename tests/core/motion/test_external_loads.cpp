@@ -232,7 +232,7 @@ TEST(ExternalLoadsBadInput, XmlProblemsNameFileLineAndElement) {
   test::expectInputError([&] { parseExternalLoadsXml(s, "e.xml"); },
                          {"e.xml:5", "PrescribedForce", "only <ExternalForce>"});
   test::expectInputError([] { readExternalLoadsXml("/nonexistent/loads.xml"); },
-                         {"/nonexistent/loads.xml", "cannot open"});
+                         {"/nonexistent/loads.xml", "cannot read the ExternalLoads file: the file does not exist"});
 }
 
 TEST(ExternalLoadsBadInput, MissingOrAmbiguousColumnsNameTheForceAndDataFile) {

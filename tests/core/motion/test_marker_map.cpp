@@ -141,7 +141,7 @@ TEST(MarkerMap, ReadsFilesAndNamesAMissingOne) {
   EXPECT_EQ(map.file, path);
   EXPECT_EQ(map.entries.size(), 4u);
   expectInputError([&] { readMarkerMap(dir + "/missing.tsv"); },
-                   {dir + "/missing.tsv", "cannot open the marker map"});
+                   {dir + "/missing.tsv", "cannot read the marker map: the file does not exist"});
   std::ofstream(dir + "/bad.tsv") << "A RASI\nA LASI\n";
   expectInputError([&] { readMarkerMap(dir + "/bad.tsv"); }, {dir + "/bad.tsv:2", "twice"});
 }

@@ -244,7 +244,7 @@ TEST(Retarget, MapErrorsNameFileAndLine) {
       {"chain.tsv:5: body 'femur_r': spread weights sum to 0.5",
        "chain.tsv:6: body 'tibia_r': spread: joint 'L1_L2' is not in its chain (knee_r)"});
   expectInputError([&] { readRetargetMap("/nonexistent/x.map.tsv"); },
-                   {"/nonexistent/x.map.tsv", "cannot open"});
+                   {"/nonexistent/x.map.tsv", "cannot read the retargeting map: the file does not exist"});
   expectInputError([&] { parseRetargetMap("unit 1\n", "empty.tsv"); },
                    {"empty.tsv: no 'axes' line"});
 }

@@ -100,7 +100,7 @@ TEST(Trc, OpenSimFilesMatchTheirHeaders) {
 }
 
 TEST(Trc, BadInput) {
-  expectInputError([] { readTrc("/nonexistent/a.trc"); }, {"/nonexistent/a.trc", "cannot open"});
+  expectInputError([] { readTrc("/nonexistent/a.trc"); }, {"/nonexistent/a.trc", "cannot read the TRC marker file: the file does not exist"});
   expectInputError([] { parseTrc("PathFileType\t4\n", "short.trc"); },
                    {"short.trc", "5 header lines"});
   std::string s = kSmall;
