@@ -14,6 +14,11 @@ namespace somato {
 
 namespace {
 
+// A channel value beyond this (degrees, or the file's length unit) is corrupt data
+// (docs/motion-capture.md, "Plausibility checks").
+constexpr double kMaxPlausibleChannel = 1e7;
+
+
 /// Whitespace tokens with their 1-based line numbers.
 struct Tokens {
   std::vector<std::string> text;
@@ -222,6 +227,10 @@ BvhFile parseBvh(const std::string& text, const std::string& file) {
         fail(line_no, "frame",
              "frame " + std::to_string(row + 1) + ", value " + std::to_string(k + 1) + ": '" + s +
                  "' is not a finite number");
+      if (std::abs(v) > kMaxPlausibleChannel)
+        fail(line_no, "frame",
+             "frame " + std::to_string(row + 1) + ", value " + std::to_string(k + 1) + ": " + s +
+                 " is beyond 1e7 (degrees or file length units): not a motion");
       if (k < out.channel_count) out.motion(row, k) = v;
       ++k;
     }

@@ -17,6 +17,14 @@ namespace somato {
 
 namespace {
 
+// Plausibility bounds on a C3D's numbers (docs/motion-capture.md, "Plausibility checks"):
+// a point rate above 1 MHz, an analog scale above 1e6 or a marker coordinate beyond 1e8 file
+// units (100 km in mm) is a corrupt file, not a measurement.
+constexpr double kMaxPlausibleRate_Hz = 1e6;
+constexpr double kMaxPlausibleAnalogScale = 1e6;
+constexpr double kMaxPlausibleCoordinate = 1e8;
+
+
 constexpr std::size_t kBlock = 512;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -582,6 +590,13 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
   if (const std::vector<double>* pr = numbersOf(out, "POINT", "RATE"))
     if (std::isfinite((*pr)[0]) && (*pr)[0] > 0) out.point_rate_Hz = (*pr)[0];
 
+  if (!(out.point_rate_Hz > 0 && out.point_rate_Hz <= kMaxPlausibleRate_Hz))
+    fail(file, H, "POINT:RATE",
+         "the frame rate is " + std::to_string(out.point_rate_Hz) +
+             " Hz in the header and POINT:RATE gives no usable one; a rate must be in (0, " +
+             std::to_string(static_cast<long>(kMaxPlausibleRate_Hz)) +
+             "] Hz (a corrupt header or a file in another processor's format?)");
+
   // Points.
   if (const std::vector<double>* pu = numbersOf(out, "POINT", "USED")) {
     const int used = toInt((*pu)[0], -1, -32768, 65535) & 0xffff;
@@ -634,6 +649,10 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
   out.analog_rate_Hz = out.point_rate_Hz * out.analog_per_frame;
   if (const std::vector<double>* ar = numbersOf(out, "ANALOG", "RATE"))
     if (std::isfinite((*ar)[0]) && (*ar)[0] > 0) out.analog_rate_Hz = (*ar)[0];
+  if (nchannels > 0 && !(out.analog_rate_Hz > 0 && out.analog_rate_Hz <= 100 * kMaxPlausibleRate_Hz))
+    fail(file, "parameter", "ANALOG:RATE",
+         "the analog rate is " + std::to_string(out.analog_rate_Hz) + " Hz; it must be in (0, " +
+             std::to_string(static_cast<long>(100 * kMaxPlausibleRate_Hz)) + "] Hz");
   {
     std::vector<std::string> al = labelsOf(out, "ANALOG", "LABELS");
     std::vector<std::string> au = labelsOf(out, "ANALOG", "UNITS");
@@ -707,12 +726,24 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
   // Analog scaling.
   double gen_scale = 1;
   if (const std::vector<double>* g = numbersOf(out, "ANALOG", "GEN_SCALE")) gen_scale = (*g)[0];
+  if (nchannels > 0 && !(std::isfinite(gen_scale) && gen_scale != 0 &&
+                         std::abs(gen_scale) <= kMaxPlausibleAnalogScale))
+    fail(file, "parameter", "ANALOG:GEN_SCALE",
+         "is " + std::to_string(gen_scale) + "; it must be finite, non-zero and at most " +
+             std::to_string(static_cast<long>(kMaxPlausibleAnalogScale)) + " in magnitude");
   Eigen::VectorXd ascale = Eigen::VectorXd::Ones(nchannels);
   Eigen::VectorXd aoffset = Eigen::VectorXd::Zero(nchannels);
   const std::vector<std::string> aformat = stringsOf(out, "ANALOG", "FORMAT");
   const bool unsigned_analog = !aformat.empty() && upper(aformat[0]) == "UNSIGNED";
   if (const std::vector<double>* sc = numbersOf(out, "ANALOG", "SCALE"))
-    for (int i = 0; i < nchannels && i < static_cast<int>(sc->size()); ++i) ascale(i) = (*sc)[i];
+    for (int i = 0; i < nchannels && i < static_cast<int>(sc->size()); ++i) {
+      ascale(i) = (*sc)[i];
+      if (!(std::isfinite(ascale(i)) && std::abs(ascale(i)) <= kMaxPlausibleAnalogScale))
+        fail(file, "parameter", "ANALOG:SCALE",
+             "channel " + std::to_string(i + 1) + "'s scale is " + std::to_string(ascale(i)) +
+                 "; it must be finite and at most " +
+                 std::to_string(static_cast<long>(kMaxPlausibleAnalogScale)) + " in magnitude");
+    }
   if (const C3dParameter* of = out.findParameter("ANALOG", "OFFSET"))
     for (int i = 0; i < nchannels && i < static_cast<int>(of->numbers.size()); ++i) {
       double v = of->numbers[i];
@@ -747,7 +778,15 @@ C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file
         rword = static_cast<std::int16_t>(r.u16At(o + 6));
         valid = rword >= 0;
       }
-      if (valid && std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) {
+      valid = valid && std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
+      if (valid && (std::abs(x) > kMaxPlausibleCoordinate || std::abs(y) > kMaxPlausibleCoordinate ||
+                    std::abs(z) > kMaxPlausibleCoordinate))
+        fail(file, "data", out.point_labels[i],
+             "frame " + std::to_string(out.first_frame + f) + ": coordinate (" +
+                 std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z) +
+                 ") is beyond " + std::to_string(static_cast<long>(kMaxPlausibleCoordinate)) +
+                 " file units (a corrupt file, or one written in another processor's format?)");
+      if (valid) {
         out.points(f, 3 * i) = x;
         out.points(f, 3 * i + 1) = y;
         out.points(f, 3 * i + 2) = z;

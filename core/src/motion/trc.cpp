@@ -17,6 +17,11 @@ namespace somato {
 
 namespace {
 
+// A marker coordinate beyond this (file units) is corrupt data (docs/motion-capture.md,
+// "Plausibility checks").
+constexpr double kMaxPlausibleCoordinate = 1e8;
+
+
 /// Fields separated by tabs (empty fields kept) or, in a line without tabs, by spaces.
 std::vector<std::string> splitFields(const std::string& line) {
   std::vector<std::string> out;
@@ -188,6 +193,10 @@ TrcFile parseTrc(const std::string& text, const std::string& file) {
                     f[k] + "' is not a number");
       if (std::isinf(v))
         problem(line_no, "row", "marker '" + out.marker_names[(k - 2) / 3] + "' is infinite");
+      else if (std::abs(v) > kMaxPlausibleCoordinate)
+        problem(line_no, "row",
+                "marker '" + out.marker_names[(k - 2) / 3] + "' " + "XYZ"[(k - 2) % 3] + " = " +
+                    f[k] + " is beyond 1e8 file units (100 km in mm): not a measurement");
       values_all.push_back(v);
     }
     frame_numbers.push_back(static_cast<int>(fn));

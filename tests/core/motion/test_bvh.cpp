@@ -248,5 +248,12 @@ TEST(Bvh, EveryTruncationLoadsAllFramesOrFailsClearly) {
   EXPECT_GT(rejected, 400);
 }
 
+TEST(Bvh, ImplausibleChannelValuesAreRejectedWithTheirLine) {
+  std::string text = kTiny;
+  text.replace(text.find("1 2 3 90 0 0"), 1, "1e308");
+  expectInputError([&] { parseBvh(text, "far.bvh"); },
+                   {"far.bvh:28", "frame 1, value 1: 1e308 is beyond 1e7"});
+}
+
 }  // namespace bvh_test
 }  // namespace somato

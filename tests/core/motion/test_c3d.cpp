@@ -959,5 +959,29 @@ TEST(C3dBadInput, RandomCorruptionNeverCrashes) {
   EXPECT_GT(rejected, 0);
 }
 
+TEST(C3dBadInput, ImplausibleRatesScalesAndCoordinates) {
+  // A rate of 0 in the header and in POINT:RATE (a flipped processor byte gives such files):
+  // refused, instead of a time column of NaN.
+  TestC3d t = smallTrial(C3dProcessor::Intel, true);
+  t.rate = 0;
+  t.params[2].numbers = {0};
+  expectInputError([&] { parseC3d(t.build(), "rate.c3d"); },
+                   {"rate.c3d", "POINT:RATE", "the frame rate is 0", "must be in (0, 1000000] Hz"});
+  // ANALOG:GEN_SCALE = inf would make every load NaN.
+  t = smallTrial(C3dProcessor::Intel, true);
+  t.params[8].numbers = {std::numeric_limits<double>::infinity()};
+  expectInputError([&] { parseC3d(t.build(), "gen.c3d"); },
+                   {"gen.c3d", "ANALOG:GEN_SCALE", "must be finite, non-zero"});
+  t = smallTrial(C3dProcessor::Intel, true);
+  t.params[9].numbers = {2.0, 1e30};
+  expectInputError([&] { parseC3d(t.build(), "scale.c3d"); },
+                   {"scale.c3d", "ANALOG:SCALE", "channel 2's scale"});
+  // A finite coordinate of 1e30 mm is corrupt data, named with its marker and frame.
+  t = smallTrial(C3dProcessor::Intel, true);
+  t.data[4] = 1e30;  // frame 1, point 2 (RASI), x
+  expectInputError([&] { parseC3d(t.build(), "far.c3d"); },
+                   {"far.c3d", "RASI", "frame 1", "is beyond 100000000 file units"});
+}
+
 }  // namespace c3d_test
 }  // namespace somato

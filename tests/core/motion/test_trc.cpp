@@ -200,5 +200,12 @@ TEST(Trc, EveryTruncationLoadsWithAWarningOrFailsClearly) {
   EXPECT_GT(rejected, 10);
 }
 
+TEST(Trc, ImplausibleCoordinatesAreRejectedWithTheirLine) {
+  std::string text = kSmall;
+  text.replace(text.find("1e3\t-2"), 3, "1e308");
+  expectInputError([&] { parseTrc(text, "far.trc"); },
+                   {"far.trc:9", "marker 'A' X = 1e308 is beyond 1e8 file units"});
+}
+
 }  // namespace trc_test
 }  // namespace somato
