@@ -130,6 +130,7 @@ const char* SomatosensoryOutputs::fileStem(OutputGroup g) {
     case OutputGroup::FailureFraction: return "failure_fraction";
     case OutputGroup::Cartilage: return "cartilage";
     case OutputGroup::JointReactions: return "joint_reactions";
+    case OutputGroup::JointContact: return "joint_contact";
     case OutputGroup::BoneStress: return "bone_stress";
     case OutputGroup::Count: break;
   }
@@ -151,6 +152,9 @@ const char* SomatosensoryOutputs::title(OutputGroup g) {
     case OutputGroup::JointReactions:
       return "joint reactions, parent on child at the child joint frame origin (N, N m), "
              "in the child's and the parent's body frames";
+    case OutputGroup::JointContact:
+      return "force across each joint on the child, reaction plus the cartilages between parent "
+             "and child, in the child's body frame, and its magnitude (N)";
     case OutputGroup::BoneStress:
       return "bone sections: internal load, distal on proximal part, section frame (N, N m); "
              "stresses (Pa)";
@@ -232,8 +236,23 @@ SomatosensoryOutputs::SomatosensoryOutputs(const Analysis& analysis,
       for (const char* q : {"_fx", "_fy", "_fz", "_mx", "_my", "_mz"})
         label(OutputGroup::JointReactions).push_back(model.joints[j].name + q + frame);
   }
-  // Path points' links.
+  // Path points' links; the cartilages across each joint.
   const WirePaths& paths = kin.paths();
+  for (std::size_t k = 0; k < joints_.size(); ++k) {
+    const int C = joint_link_[k], P = topo.links[C].parent;
+    const std::string& joint = model.joints[joints_[k]].name;
+    std::vector<int> points;
+    for (int c = 0; c < static_cast<int>(model.cartilages.size()); ++c) {
+      const int first = paths.pointOffset(nw + c);
+      const int la = paths.points(nw + c)[0].link, lb = paths.points(nw + c)[1].link;
+      if (la == C && lb == P) points.push_back(first);
+      if (lb == C && la == P) points.push_back(first + 1);
+    }
+    joint_cartilage_points_.push_back(points);
+    for (const char* q : {"_contact_fx_child", "_contact_fy_child", "_contact_fz_child"})
+      label(OutputGroup::JointContact).push_back(joint + q);
+    label(OutputGroup::JointContact).push_back(joint + "_contact_N");
+  }
   for (int i = 0; i <= paths.size(); ++i) path_offset_.push_back(paths.pointOffset(i));
   for (int i = 0; i < paths.size(); ++i)
     for (const WirePaths::Point& p : paths.points(i)) point_link_.push_back(p.link);
@@ -439,6 +458,10 @@ void SomatosensoryOutputs::compute(const SimTK::State& state, const WireKinemati
     jr.segment<3>(12 * k + 3) = R_GC.transpose() * M;
     jr.segment<3>(12 * k + 6) = R_GP.transpose() * F;
     jr.segment<3>(12 * k + 9) = R_GP.transpose() * M;
+    Vec3 across = F;
+    for (int q : joint_cartilage_points_[k]) across += ws.point_force_[q];
+    out.row(OutputGroup::JointContact).segment<3>(4 * k) = R_GC.transpose() * across;
+    out.row(OutputGroup::JointContact)[4 * k + 3] = across.norm();
   }
   // Bone sections.
   Eigen::VectorXd& bs = out.row(OutputGroup::BoneStress);

@@ -216,17 +216,19 @@ TEST(Outputs, PinJointReactionIsTheSumOfMuscleLoadAndInertiaByHand) {
   load.point_G_m = O + R * Vec3(0.4, 0, 0.05);
   load.force_G_N = Vec3(5, -20, 3);
   load.moment_G_Nm = Vec3(0.1, 0.2, 0.3);
-  // only the muscle pulls (the ligament and cartilages carry nothing)
-  out.compute(fr.state, fr.kin.data(), vec({T, 0, 0, 0}), vec({alpha}), {load}, ws, row);
+  // the muscle pulls, the cartilage 'pad' pushes with 200 N, the others carry nothing
+  out.compute(fr.state, fr.kin.data(), vec({T, 0, -200, 0}), vec({alpha}), {load}, ws, row);
   // by hand: F = m a_c - m g - F_muscle - F_load, moments about the pin
   const Vec3 r = R * Vec3(0.3, 0, 0), a_c = alpha * z.cross(r) - w * w * r;
   const Vec3 p_m = O + R * Vec3(0.25, 0, 0);
   const Vec3 F_m = T * (Vec3(0, 1.3, 0) - p_m).normalized();
-  const Vec3 F = m * a_c - m * g - F_m - load.force_G_N;
+  const Vec3 p_pad = O + R * Vec3(0, 0, 0.03);
+  const Vec3 F_c = 200 * (p_pad - Vec3(0, 0.99, 0.03)).normalized();  // pushes the arm away
+  const Vec3 F = m * a_c - m * g - F_m - load.force_G_N - F_c;
   const Mat3 I = R * Vec3(0.01, 0.04, 0.05).asDiagonal() * R.transpose();
   const Vec3 M = r.cross(m * (a_c - g)) + I * (alpha * z) + (w * z).cross(I * (w * z)) -
                  (p_m - O).cross(F_m) - (load.point_G_m - O).cross(load.force_G_N) -
-                 load.moment_G_Nm;
+                 load.moment_G_Nm - (p_pad - O).cross(F_c);
   const Eigen::VectorXd& jr = row.row(OutputGroup::JointReactions);
   ASSERT_EQ(jr.size(), 12);
   EXPECT_EQ(out.labels(OutputGroup::JointReactions)[0], "hinge_fx_child");
@@ -235,12 +237,18 @@ TEST(Outputs, PinJointReactionIsTheSumOfMuscleLoadAndInertiaByHand) {
   EXPECT_LT((jr.segment<3>(9) - M).norm(), 1e-10 * M.norm());
   EXPECT_LT((jr.segment<3>(0) - R.transpose() * F).norm(), 1e-10 * F.norm());
   EXPECT_LT((jr.segment<3>(3) - R.transpose() * M).norm(), 1e-10 * M.norm());
+  // the force across the joint: the reaction and the cartilage between ground and arm
+  const Eigen::VectorXd& jc = row.row(OutputGroup::JointContact);
+  ASSERT_EQ(jc.size(), 4);
+  EXPECT_LT((jc.head<3>() - R.transpose() * (F + F_c)).norm(), 1e-10 * F.norm());
+  EXPECT_NEAR(jc[3], (F + F_c).norm(), 1e-10 * F.norm());
   // the pin's moment about its axis is the torque the joint must add to the muscle's:
   // tau_G + J^T T (inverse dynamics with the load)
   InverseDynamics id(sys);
   Eigen::VectorXd tau;
   id.compute(fr.state, vec({alpha}), {load}, tau);
-  const double needed = tau[0] + fr.kin.data().J.coeff(0, 0) * T;
+  const double needed =
+      tau[0] + fr.kin.data().J.coeff(0, 0) * T + fr.kin.data().J.coeff(2, 0) * -200.0;
   EXPECT_NEAR(M.z(), needed, 1e-10 * (1 + std::abs(needed)));
 }
 
@@ -447,6 +455,65 @@ TEST(Outputs, MusculotendonUnitsFollowTheirWiresAndFiniteDifferences) {
   std::sort(fd_error.begin(), fd_error.end());
   EXPECT_LT(fd_error[fd_error.size() * 95 / 100], 1e-3 * scale);
   EXPECT_LT(fd_error.back(), 0.05 * scale);
+}
+
+/// Along an analysed motion every joint's reaction, projected on the joint's DOFs, is the
+/// generalized force the paths leave to the joint, tau_G + J^T T = r (the reserve or the root
+/// residual): a ball joint's moment in F is r, a pin's moment along its axis, the root's force
+/// and moment.
+void checkReactionsCarryTheReserves(const std::string& model_file, int frames) {
+  const Model model = loadModel(test::modelPath(model_file));
+  SomatoSystem sys(model);
+  const Topology& topo = sys.topology();
+  AnalysisOptions o;
+  o.distribution.methods = {
+      {"pow2", DistributionFormulation::WeightedSquares, DistributionSolver::ActiveSet}};
+  const Analysis analysis(sys, o);
+  const SomatosensoryOutputs out(analysis);
+  OutputsWorkspace ws(out);
+  OutputsFrame row(out);
+  const SampledMotion m = SyntheticMotion(model, topo).sample(0.1, 10.0 * frames);
+  const AnalysisInput input = analysis.prepare(m.time_s, m.coordinates, "synthetic");
+  int checked = 0;
+  analysis.run(input, [&](const FrameResult& f, const AnalysisWorkspace& aws) {
+    ASSERT_TRUE(f.distribution_status[0].ok()) << f.distribution_status[0].message;
+    out.compute(aws, f, 0, input.motion.accelerations.row(f.status.frame).transpose(), ws, row);
+    const Eigen::VectorXd& r = f.distribution[0].residual;
+    const double scale = 1 + f.tau_G.cwiseAbs().maxCoeff();
+    const Eigen::VectorXd& jr = row.row(OutputGroup::JointReactions);
+    for (std::size_t k = 0; k < out.reactionJoints().size(); ++k) {
+      const int L = topo.findLink(model.joints[out.reactionJoints()[k]].child);
+      const Link& link = topo.links[L];
+      const Mat3 R_PF = rotationFromVector(link.X_PF.rotation_rad);
+      const Vec3 F_F = R_PF.transpose() * jr.segment<3>(12 * k + 6);
+      const Vec3 M_F = R_PF.transpose() * jr.segment<3>(12 * k + 9);
+      const int d = link.dof_offset;
+      switch (link.type) {
+        case JointType::Ball:
+          EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
+          break;
+        case JointType::Free:
+          EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
+          EXPECT_LT((F_F - r.segment<3>(d + 3)).norm(), 1e-6 * scale) << link.name;
+          break;
+        case JointType::Pin:
+          EXPECT_NEAR(M_F.dot(link.pin_axis_F.normalized()), r[d], 1e-6 * scale) << link.name;
+          break;
+        case JointType::Weld:
+          break;
+      }
+      ++checked;
+    }
+  });
+  EXPECT_GE(checked, frames * static_cast<int>(model.joints.size()) / 2);
+}
+
+TEST(Outputs, ArmReactionsCarryTheReservesAndResiduals) {
+  checkReactionsCarryTheReserves("arm_biceps.xml", 5);
+}
+
+TEST(Outputs, Human53ReactionsCarryTheReservesAndResiduals) {
+  checkReactionsCarryTheReserves("human53.xml", 5);
 }
 
 }  // namespace outputs_test

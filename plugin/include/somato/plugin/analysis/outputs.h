@@ -120,6 +120,10 @@ enum class OutputGroup {
   Cartilage,              ///< per cartilage <name>_force_N (compression > 0), then per
                           ///< cartilage <name>_pressure_Pa (force / contact area)
   JointReactions,         ///< per joint 12: <joint>_fx/fy/fz/mx/my/mz_child, ..._parent
+  /// per joint 4: the force across the joint on the child, the reaction plus the cartilages
+  /// between parent and child (their force on the child's points), in the child's frame
+  /// (<joint>_contact_fx/fy/fz_child, N) and its magnitude (<joint>_contact_N)
+  JointContact,
   BoneStress,             ///< per section 11 (docs/outputs.md)
   Count
 };
@@ -229,6 +233,7 @@ class SomatosensoryOutputs {
   std::vector<PathForceParameters> laws_;
   std::vector<int> cartilage_area_;  ///< cartilages with a contact area (validated models: all)
   std::vector<int> joints_, joint_link_;
+  std::vector<std::vector<int>> joint_cartilage_points_;  ///< per joint: child-side points
   std::vector<BoneSectionSpec> sections_;
   std::vector<SectionProperties> props_;
   std::vector<SectionData> section_data_;
