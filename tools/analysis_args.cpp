@@ -172,8 +172,8 @@ AnalysisArgs analysisArgsFromArgs(const Args& args) {
   return a;
 }
 
-AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path) {
-  const AnalysisInput input = analysis.prepare(motion_path);
+AnalysisInput prepareAnalysis(const Analysis& analysis, const std::string& motion_path) {
+  AnalysisInput input = analysis.prepare(motion_path);
   if (!input.lab_decision.empty()) std::cerr << "somato: " << input.lab_decision << "\n";
   if (input.plate_assignment)
     for (const std::string& line : input.plate_assignment->lines())
@@ -181,7 +181,11 @@ AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_p
   for (const Diagnostic& w : input.warnings) std::cerr << "somato: warning: " << w.str() << "\n";
   if (analysis.groundContact())
     std::cerr << "somato: ground contact: " << input.floor_decision << "\n";
-  return analysis.run(input);
+  return input;
+}
+
+AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path) {
+  return analysis.run(prepareAnalysis(analysis, motion_path));
 }
 
 }  // namespace somato::cli

@@ -28,8 +28,10 @@ std::vector<std::string> analysisOptionNames();
 /// Reads them from parsed arguments (UsageError on bad numbers and inconsistent options).
 AnalysisArgs analysisArgsFromArgs(const Args& args);
 
-/// analysis.prepare(motion_path), its plate assignment and warnings printed to stderr, then
-/// analysis.run. Throws InputError for bad files.
+/// analysis.prepare(motion_path), its lab frame, plate assignment, warnings and floor printed to
+/// stderr. Throws InputError for bad files.
+AnalysisInput prepareAnalysis(const Analysis& analysis, const std::string& motion_path);
+/// prepareAnalysis then analysis.run.
 AnalysisResult runAnalysis(const Analysis& analysis, const std::string& motion_path);
 
 }  // namespace somato::cli

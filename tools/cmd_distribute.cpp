@@ -3,10 +3,13 @@
 #include "cli.h"
 
 #include <somato/core/distribution/force_distribution.h>
+#include <somato/core/io/json.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
 #include <somato/core/model/model_xml.h>
+#include <somato/core/io/text.h>
 #include <somato/plugin/analysis/analysis.h>
+#include <somato/plugin/analysis/outputs.h>
 
 #include <algorithm>
 #include <cmath>
@@ -172,6 +175,42 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
      << "  balance on the distributed DOFs: largest ||tau + J^T T - R|| / ||tau|| " << bal << "\n";
 }
 
+/// A table as CSV: a "time" column, then its labels.
+void writeTableCsv(const Table& t, const std::string& path, int digits) {
+  std::vector<std::string> header = {"time"}, rows;
+  header.insert(header.end(), t.labels.begin(), t.labels.end());
+  for (Eigen::Index f = 0; f < t.time_s.size(); ++f) rows.push_back(text::roundTripNumber(t.time_s[f]));
+  writeCsv(path, header, rows, t.data, digits);
+}
+
+/// The joint contact peaks of one run in body weights: the largest joints and the hips, knees
+/// and lumbar joints.
+void contactSummary(std::ostream& os, const SomatosensoryOutputs& outputs,
+                    const Eigen::MatrixXd& contact, const DistributionRun& r) {
+  const Model& model = outputs.analysis().system().model();
+  double mass = 0;
+  for (const Body& b : model.bodies) mass += b.mass_kg;
+  const double weight = mass * model.gravity_m_per_s2.norm();
+  std::vector<std::pair<double, std::string>> peaks;
+  for (std::size_t k = 0; k < outputs.reactionJoints().size(); ++k) {
+    double m = 0;
+    for (Eigen::Index f = 0; f < contact.rows(); ++f)
+      if (r.status[f].ok() && std::isfinite(contact(f, 4 * k + 3)))
+        m = std::max(m, contact(f, 4 * k + 3));
+    peaks.emplace_back(m / weight, model.joints[outputs.reactionJoints()[k]].name);
+  }
+  os << "  joint contact force peaks (reaction + cartilages, body weights):";
+  for (const auto& [bw, joint] : peaks)
+    for (const char* j : {"hip_r", "hip_l", "knee_r", "knee_l", "ankle_r", "ankle_l", "L4_L5",
+                          "L5_S1"})
+      if (joint == j) os << " " << joint << " " << bw;
+  std::sort(peaks.rbegin(), peaks.rend());
+  os << "; largest:";
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, peaks.size()); ++k)
+    os << " " << peaks[k].second << " " << peaks[k].first;
+  os << "\n";
+}
+
 /// --method / --criterion text -> a criterion formulation (pow2, pow3, minmax and the long
 /// names); nullopt for anything else.
 std::optional<DistributionFormulation> criterionOf(const std::string& text) {
@@ -238,9 +277,17 @@ int runDistribute(int argc, char** argv) {
       "  4 numerical failure, 5 unsupported, 6 frame failed before the solve), iterations,\n"
       "  time_s, ||tau - J^T f||^2, ||f - f_s||^2 (N^2), at_bound, objective, kkt_residual,\n"
       "  balance_rel, max_activation (T/F_max), over_failure (passive paths beyond their\n"
-      "  failure load), reserve_max, root_force_N, root_moment_Nm.\n";
+      "  failure load), reserve_max, root_force_N, root_moment_Nm.\n"
+      "  Somatosensory outputs (docs/outputs.md), per method: muscle_lengths.sto,\n"
+      "  muscle_speeds.sto (musculotendon units, m, m/s), fiber_lengths.sto,\n"
+      "  fiber_lengths_normalized.sto, fiber_speeds.sto (elastic tendons), \n"
+      "  muscle_force_fraction.sto (T/F_max), strain.sto, failure_fraction.sto (tendons,\n"
+      "  ligaments), cartilage.sto (force N, pressure Pa), joint_reactions.sto (N, N m, child\n"
+      "  and parent frames), joint_contact.sto (reaction + cartilages, N), bone_stress.sto\n"
+      "  (long-bone mid-shaft sections, N, N m, Pa) and summary.json; --csv: also .csv of\n"
+      "  these and of tensions.\n";
   Args args(argc, argv, 2, names,
-            {"--compare", "--exact", "--unbounded", "--force-length-velocity"}, usage);
+            {"--compare", "--exact", "--unbounded", "--force-length-velocity", "--csv"}, usage);
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   AnalysisArgs in = analysisArgsFromArgs(args);
@@ -341,9 +388,31 @@ int runDistribute(int argc, char** argv) {
   const DistributionProblem& problem = analysis.problem();
   const int nl = analysis.pathCount();
   const std::vector<std::string> path_names(problem.names.begin(), problem.names.begin() + nl);
-  const AnalysisResult id = runAnalysis(analysis, in.motion_path);
+  // The somatosensory outputs of every frame and method, computed as the frames are analysed.
+  const SomatosensoryOutputs outputs(analysis);
+  const AnalysisInput input = prepareAnalysis(analysis, in.motion_path);
+  const int n = static_cast<int>(input.motion.time_s.size());
+  const std::size_t nm = runs.size();
+  std::vector<OutputsWorkspace> out_ws(nm, OutputsWorkspace(outputs));
+  std::vector<OutputsFrame> out_row(nm, OutputsFrame(outputs));
+  std::vector<std::vector<Eigen::MatrixXd>> out_values(nm);
+  for (std::vector<Eigen::MatrixXd>& v : out_values)
+    for (int g = 0; g < kOutputGroupCount; ++g)
+      v.push_back(Eigen::MatrixXd::Constant(
+          n, static_cast<Eigen::Index>(outputs.labels(static_cast<OutputGroup>(g)).size()),
+          std::numeric_limits<double>::quiet_NaN()));
+  const AnalysisResult id =
+      analysis.run(input, [&](const FrameResult& frame, const AnalysisWorkspace& ws) {
+        const int f = frame.status.frame;
+        for (std::size_t m = 0; m < nm; ++m) {
+          outputs.compute(ws, frame, static_cast<int>(m),
+                          input.motion.accelerations.row(f).transpose(), out_ws[m], out_row[m]);
+          for (int g = 0; g < kOutputGroupCount; ++g)
+            out_values[m][g].row(f) = out_row[m].values[g].transpose();
+        }
+      });
   const std::vector<DistributionRun>& dist = id.distributions;
-  const int n = static_cast<int>(id.motion.time_s.size());
+  const bool csv = args.has("--csv");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   makeDirectory(out);
   const Eigen::VectorXd& time = id.motion.time_s;
@@ -362,10 +431,20 @@ int runDistribute(int argc, char** argv) {
   for (const DistributionRun& r : dist) {
     const DistributionMethod& m = r.method;
     const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;
-    writeSto(makeTable(std::string("tensions (N), ") + toString(m.formulation) + " / " +
-                           toString(m.solver),
-                       path_names, time, r.tension_N),
-             out + "/tensions" + suffix + ".sto", digits);
+    const Table tensions = makeTable(std::string("tensions (N), ") + toString(m.formulation) +
+                                         " / " + toString(m.solver),
+                                     path_names, time, r.tension_N);
+    writeSto(tensions, out + "/tensions" + suffix + ".sto", digits);
+    if (csv) writeTableCsv(tensions, out + "/tensions" + suffix + ".csv", digits);
+    const std::size_t k = &r - dist.data();
+    for (int g = 0; g < kOutputGroupCount; ++g) {
+      const OutputGroup group = static_cast<OutputGroup>(g);
+      const Table t = makeTable(std::string(SomatosensoryOutputs::title(group)) + ", " + m.tag,
+                                outputs.labels(group), time, out_values[k][g]);
+      const std::string stem = out + "/" + SomatosensoryOutputs::fileStem(group) + suffix;
+      writeSto(t, stem + ".sto", digits);
+      if (csv) writeTableCsv(t, stem + ".csv", digits);
+    }
     writeSto(
         makeTable(std::string("metrics, ") + toString(m.formulation) + " / " + toString(m.solver),
                   distributionMetricLabels(), time, r.metrics),
@@ -436,6 +515,20 @@ int runDistribute(int argc, char** argv) {
             << "  ||tau - J^T f||^2: mean " << res_sum / solved << " max " << res_max << "\n"
             << "  ||f - f_s||^2 (N^2): mean " << dev_sum / solved << " max " << dev_max << "\n";
     physiologySummary(summary, analysis, id, r);
+    contactSummary(summary, outputs,
+                   out_values[&r - dist.data()][static_cast<int>(OutputGroup::JointContact)], r);
+  }
+  {  // summary.json: every method's peaks, means, reserves and residuals
+    JsonWriter w;
+    w.beginObject().key("program").value("somato distribute");
+    w.key("motion").value(in.motion_path).key("model").value(system.model().name);
+    w.key("frames").value(n);
+    w.key("null_means").value("no solved frame gave a finite value (JSON has no NaN)");
+    w.key("methods").beginArray();
+    for (std::size_t k = 0; k < dist.size(); ++k)
+      writeOutputsSummary(w, outputs, id, static_cast<int>(k), out_values[k]);
+    w.endArray().endObject();
+    std::ofstream(out + "/summary.json") << w.str() << "\n";
   }
   if (!compare) {
     std::ofstream(out + "/summary.txt") << summary.str();

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "json_reader.h"
 #include "test_support.h"
 
 #include <string>
@@ -215,6 +216,92 @@ TEST(CmdDistribute, SummariesOfNoSolvedFrameSaySoWithoutNan) {
     EXPECT_EQ(text.find("nan"), std::string::npos) << text;
     EXPECT_EQ(text.find("mean time per frame"), std::string::npos) << text;
   }
+  // summary.json parses; with nothing solved its peaks and means are null
+  const test::JsonValue j = test::parseJson(test::readFile(dir + "/d/summary.json"));
+  ASSERT_EQ(j.at("methods").array.size(), 2u);
+  for (const test::JsonValue& m : j.at("methods").array) {
+    EXPECT_EQ(m.at("frames_solved").number, 0);
+    const test::JsonValue& q = m.at("quantities").at("muscle_tension");
+    EXPECT_EQ(q.at("mean_abs").type, test::JsonValue::Type::Null);
+    EXPECT_EQ(q.at("peak").at("value").type, test::JsonValue::Type::Null);
+    EXPECT_EQ(q.at("peak").at("frame").type, test::JsonValue::Type::Null);
+  }
+}
+
+TEST(CmdDistribute, OutputsFilesAndSummaryJsonAgree) {
+  const std::string dir = test::tempDir("cmd_distribute_outputs");
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
+                          "/q.sto --duration 0.3 --rate 100",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
+                          "/q.sto --csv --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  const Model model = loadModel(arm());
+  const Table T = readSto(dir + "/d/tensions.sto"), mt = readSto(dir + "/d/muscle_lengths.sto");
+  const Table jr = readSto(dir + "/d/joint_reactions.sto"), jc = readSto(dir + "/d/joint_contact.sto");
+  const Table bone = readSto(dir + "/d/bone_stress.sto"), frac = readSto(dir + "/d/muscle_force_fraction.sto");
+  ASSERT_EQ(T.rows(), 31);
+  EXPECT_EQ(mt.labels.size(), 5u);  // one unit per muscle wire
+  EXPECT_EQ(jr.labels.size(), 12 * model.joints.size());
+  EXPECT_EQ(jr.labels[0], "shoulder_fx_child");
+  EXPECT_EQ(jc.labels.size(), 4 * model.joints.size());
+  EXPECT_EQ(bone.labels.size(), 11u * 3);  // humerus, ulna, radius mid-shafts
+  EXPECT_EQ(bone.labels[0], "humerus_mid_axial_N");
+  EXPECT_TRUE(jr.data.allFinite());
+  EXPECT_TRUE(bone.data.allFinite());
+  // T / F_max from the tensions
+  const int bra = T.findColumn("brachialis"), bra_frac = frac.findColumn("brachialis");
+  ASSERT_GE(bra, 0);
+  ASSERT_GE(bra_frac, 0);
+  for (int f = 0; f < T.rows(); ++f)
+    EXPECT_NEAR(frac.data(f, bra_frac), T.data(f, bra) / 987.3, 1e-12);
+  // the CSV holds the same numbers
+  const std::string csv = test::readFile(dir + "/d/joint_reactions.csv");
+  EXPECT_EQ(csv.rfind("time,shoulder_fx_child,", 0), 0u) << csv.substr(0, 80);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 32);
+  // summary.json: valid, its peaks are those of the files
+  const test::JsonValue j = test::parseJson(test::readFile(dir + "/d/summary.json"));
+  EXPECT_EQ(j.at("frames").number, 31);
+  const test::JsonValue& m = j.at("methods").array.at(0);
+  EXPECT_EQ(m.at("frames_solved").number, 31);
+  const test::JsonValue& tension = m.at("quantities").at("muscle_tension");
+  double peak = 0;
+  std::string peak_col;
+  int peak_frame = -1;
+  for (std::size_t c = 0; c < T.labels.size(); ++c) {
+    if (model.wires[c].kind != WireKind::Muscle) continue;
+    for (int f = 0; f < T.rows(); ++f)
+      if (std::abs(T.data(f, c)) > peak) {
+        peak = std::abs(T.data(f, c));
+        peak_col = T.labels[c];
+        peak_frame = f;
+      }
+  }
+  EXPECT_EQ(tension.at("peak").at("column").string, peak_col);
+  EXPECT_NEAR(tension.at("peak").at("value").number, peak, 1e-6 * peak);
+  EXPECT_EQ(tension.at("peak").at("frame").number, peak_frame);
+  EXPECT_NEAR(tension.at("peak").at("time_s").number, T.time_s[peak_frame], 1e-12);
+  EXPECT_EQ(tension.at("largest").array.size(), 5u);
+  const test::JsonValue& contact = m.at("quantities").at("joint_contact_force");
+  double cpeak = 0;
+  for (std::size_t c = 3; c < jc.labels.size(); c += 4) cpeak = std::max(cpeak, jc.data.col(c).maxCoeff());
+  EXPECT_NEAR(contact.at("peak").at("value").number, cpeak, 1e-6 * cpeak);
+  EXPECT_NEAR(contact.at("peak").at("body_weights").number * m.at("body_weight_N").number, cpeak,
+              1e-6 * cpeak);
+  // reserves: the worst DOF's RMS from reserves.sto
+  const Table res = readSto(dir + "/d/reserves.sto");
+  double worst = 0;
+  for (Eigen::Index c = 0; c < res.data.cols(); ++c)
+    worst = std::max(worst, std::sqrt(res.data.col(c).squaredNorm() / res.rows()));
+  ASSERT_GE(m.at("reserves").array.size(), 1u);
+  EXPECT_NEAR(m.at("reserves").array[0].at("rms").number, worst, 1e-6 * (worst + 1e-12));
+  // the residual DOFs of residuals.sto (none here: the shoulder ball on ground is no free root)
+  EXPECT_EQ(m.at("residuals").array.size(), readSto(dir + "/d/residuals.sto").labels.size());
 }
 
 TEST(CmdDistribute, BadInputs) {

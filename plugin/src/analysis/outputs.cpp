@@ -1,6 +1,7 @@
 // The somatosensory outputs of one frame (outputs.h; docs/outputs.md).
 #include <somato/core/model/musculotendon.h>
 #include <somato/core/paths/path_law.h>
+#include <somato/core/io/json.h>
 #include <somato/core/io/text.h>
 #include <somato/plugin/analysis/outputs.h>
 #include <somato/plugin/system/convert.h>
@@ -10,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 namespace somato {
@@ -534,6 +536,174 @@ void SomatosensoryOutputs::compute(const AnalysisWorkspace& analysis_ws, const F
   }
   compute(analysis_ws.state(), analysis_ws.wireKinematics().data(), d.tension_N, udot, ws.loads_,
           ws, out);
+}
+
+namespace {
+
+/// The peak |value| of one column over the frames `ok` (NaN-free cells only).
+struct ColumnPeak {
+  int column = -1, frame = -1;
+  double value = kOutputsNaN;  ///< signed, at the peak
+  double abs() const { return std::isfinite(value) ? std::abs(value) : -1.0; }
+};
+
+ColumnPeak columnPeak(const Eigen::MatrixXd& m, int c, const std::vector<int>& ok) {
+  ColumnPeak p;
+  p.column = c;
+  for (int f : ok)
+    if (std::isfinite(m(f, c)) && std::abs(m(f, c)) > p.abs()) {
+      p.value = m(f, c);
+      p.frame = f;
+    }
+  return p;
+}
+
+void writePeak(JsonWriter& w, const ColumnPeak& p, const std::vector<std::string>& labels,
+               const Eigen::VectorXd& time, double scale, const char* scaled_name) {
+  w.beginObject().key("column").value(p.column >= 0 ? labels[p.column] : std::string());
+  w.key("value").value(p.value);
+  if (scaled_name) w.key(scaled_name).value(p.value / scale);
+  if (p.frame >= 0)
+    w.key("frame").value(p.frame).key("time_s").value(time[p.frame]);
+  else
+    w.key("frame").null().key("time_s").null();
+  w.endObject();
+}
+
+/// One quantity: the columns `cols` of `m`.
+void writeQuantity(JsonWriter& w, const char* name, const char* unit, const Eigen::MatrixXd& m,
+                   const std::vector<std::string>& labels, const std::vector<int>& cols,
+                   const std::vector<int>& ok, const Eigen::VectorXd& time, double scale = 1,
+                   const char* scaled_name = nullptr) {
+  std::vector<ColumnPeak> peaks;
+  double sum = 0;
+  long count = 0;
+  for (int c : cols) {
+    peaks.push_back(columnPeak(m, c, ok));
+    for (int f : ok)
+      if (std::isfinite(m(f, c))) {
+        sum += std::abs(m(f, c));
+        ++count;
+      }
+  }
+  std::sort(peaks.begin(), peaks.end(),
+            [](const ColumnPeak& a, const ColumnPeak& b) { return a.abs() > b.abs(); });
+  w.key(name).beginObject().key("unit").value(unit);
+  w.key("columns").value(static_cast<int>(cols.size()));
+  w.key("mean_abs").value(count ? sum / count : kOutputsNaN);
+  w.key("peak");
+  writePeak(w, peaks.empty() ? ColumnPeak{} : peaks.front(), labels, time, scale, scaled_name);
+  w.key("largest").beginArray();
+  for (std::size_t k = 0; k < std::min<std::size_t>(5, peaks.size()); ++k)
+    writePeak(w, peaks[k], labels, time, scale, scaled_name);
+  w.endArray().endObject();
+}
+
+std::vector<int> columnsEndingWith(const std::vector<std::string>& labels, const std::string& end) {
+  std::vector<int> cols;
+  for (int c = 0; c < static_cast<int>(labels.size()); ++c)
+    if (end.empty() || (labels[c].size() >= end.size() &&
+                        labels[c].compare(labels[c].size() - end.size(), end.size(), end) == 0))
+      cols.push_back(c);
+  return cols;
+}
+
+/// Generalized forces r of some DOFs: per DOF its RMS and peak over the frames, largest RMS
+/// first (at most `top`).
+void writeDofs(JsonWriter& w, const Eigen::MatrixXd& r, const std::vector<int>& dofs,
+               const std::vector<std::string>& names, const std::vector<int>& ok,
+               const Eigen::VectorXd& time, std::size_t top) {
+  std::vector<std::pair<double, int>> rms;
+  for (int j : dofs) {
+    double sq = 0;
+    int n = 0;
+    for (int f : ok)
+      if (std::isfinite(r(f, j))) {
+        sq += r(f, j) * r(f, j);
+        ++n;
+      }
+    rms.emplace_back(n ? std::sqrt(sq / n) : kOutputsNaN, j);
+  }
+  std::stable_sort(rms.begin(), rms.end(), [](const auto& a, const auto& b) {
+    return (std::isfinite(a.first) ? a.first : -1) > (std::isfinite(b.first) ? b.first : -1);
+  });
+  w.beginArray();
+  for (std::size_t k = 0; k < std::min(top, rms.size()); ++k) {
+    const int j = rms[k].second;
+    const ColumnPeak p = columnPeak(r, j, ok);
+    w.beginObject().key("dof").value(names[j]).key("rms").value(rms[k].first);
+    w.key("peak").value(p.value);
+    if (p.frame >= 0)
+      w.key("frame").value(p.frame).key("time_s").value(time[p.frame]);
+    else
+      w.key("frame").null().key("time_s").null();
+    w.endObject();
+  }
+  w.endArray();
+}
+
+}  // namespace
+
+void writeOutputsSummary(JsonWriter& w, const SomatosensoryOutputs& outputs,
+                         const AnalysisResult& result, int method,
+                         const std::vector<Eigen::MatrixXd>& groups) {
+  const Analysis& analysis = outputs.analysis();
+  const Model& model = analysis.system().model();
+  const Topology& topo = analysis.system().topology();
+  const DistributionRun& run = result.distributions.at(method);
+  const Eigen::VectorXd& time = result.motion.time_s;
+  const int n = static_cast<int>(time.size());
+  if (static_cast<int>(groups.size()) != kOutputGroupCount)
+    throw std::invalid_argument("writeOutputsSummary: one matrix per output group expected");
+  std::vector<int> ok;
+  for (int f = 0; f < n; ++f)
+    if (run.status[f].ok()) ok.push_back(f);
+  double mass = 0;
+  for (const Body& b : model.bodies) mass += b.mass_kg;
+  const double weight = mass * model.gravity_m_per_s2.norm();
+  w.beginObject().key("method").value(run.method.tag);
+  w.key("formulation").value(toString(run.method.formulation));
+  w.key("solver").value(toString(run.method.solver));
+  w.key("frames").value(n).key("frames_solved").value(static_cast<int>(ok.size()));
+  w.key("body_weight_N").value(weight);
+  w.key("quantities").beginObject();
+  {
+    std::vector<int> muscles;
+    for (int i = 0; i < static_cast<int>(model.wires.size()); ++i)
+      if (model.wires[i].kind == WireKind::Muscle) muscles.push_back(i);
+    const std::vector<std::string>& names = analysis.problem().names;
+    writeQuantity(w, "muscle_tension", "N", run.tension_N, names, muscles, ok, time);
+  }
+  auto group = [&](OutputGroup g) -> const Eigen::MatrixXd& {
+    return groups[static_cast<int>(g)];
+  };
+  auto quantity = [&](const char* name, const char* unit, OutputGroup g, const std::string& end,
+                      double scale = 1, const char* scaled = nullptr) {
+    const std::vector<std::string>& labels = outputs.labels(g);
+    writeQuantity(w, name, unit, group(g), labels, columnsEndingWith(labels, end), ok, time, scale,
+                  scaled);
+  };
+  quantity("muscle_force_fraction", "1", OutputGroup::MuscleForceFraction, "");
+  quantity("musculotendon_length", "m", OutputGroup::MuscleLengths, "");
+  quantity("musculotendon_speed", "m/s", OutputGroup::MuscleSpeeds, "");
+  quantity("fiber_length", "m", OutputGroup::FiberLengths, "");
+  quantity("fiber_length_normalized", "1", OutputGroup::FiberLengthsNormalized, "");
+  quantity("fiber_speed", "m/s", OutputGroup::FiberSpeeds, "");
+  quantity("strain", "1", OutputGroup::Strain, "");
+  quantity("failure_fraction", "1", OutputGroup::FailureFraction, "");
+  quantity("cartilage_force", "N", OutputGroup::Cartilage, "_force_N");
+  quantity("cartilage_pressure", "Pa", OutputGroup::Cartilage, "_pressure_Pa");
+  quantity("joint_contact_force", "N", OutputGroup::JointContact, "_contact_N", weight,
+           "body_weights");
+  quantity("bone_axial_force", "N", OutputGroup::BoneStress, "_axial_N");
+  quantity("bone_von_mises_stress", "Pa", OutputGroup::BoneStress, "_von_mises_Pa");
+  w.endObject();
+  w.key("reserves");
+  writeDofs(w, run.residual, analysis.reserveDofs(), topo.dof_names, ok, time, 5);
+  w.key("residuals");
+  writeDofs(w, run.residual, analysis.residualDofs(), topo.dof_names, ok, time,
+            analysis.residualDofs().size());
+  w.endObject();
 }
 
 }  // namespace somato

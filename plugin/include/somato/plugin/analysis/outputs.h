@@ -243,4 +243,17 @@ class SomatosensoryOutputs {
   std::vector<Vec3> contact_p_L_m_;  ///< predicted contact points (GroundContact order)
 };
 
+class JsonWriter;
+
+/// Writes one method's summary object of summary.json (docs/outputs.md, "summary.json") into
+/// `w`: frames solved; per output quantity (muscle tensions, each group's columns of one unit)
+/// the mean |value| and the peak |value| (signed value, column, frame, time) with the five
+/// largest columns; the joint contact peaks in body weights; the reserves' worst DOFs (RMS and
+/// peak) and the root residuals. `groups[g]`: frames x labels(g) of OutputGroup g over the run
+/// (NaN rows where not computed); only frames whose method solved count. A number without any
+/// finite value (no frame solved) is null.
+void writeOutputsSummary(JsonWriter& w, const SomatosensoryOutputs& outputs,
+                         const AnalysisResult& result, int method,
+                         const std::vector<Eigen::MatrixXd>& groups);
+
 }  // namespace somato
