@@ -238,6 +238,7 @@ SomatosensoryOutputs::SomatosensoryOutputs(const Analysis& analysis,
       for (const char* q : {"_fx", "_fy", "_fz", "_mx", "_my", "_mz"})
         label(OutputGroup::JointReactions).push_back(model.joints[j].name + q + frame);
   }
+  for (const Link& link : topo.links) R_PF_.push_back(rotationFromVector(link.X_PF.rotation_rad));
   // Path points' links; the cartilages across each joint.
   const WirePaths& paths = kin.paths();
   for (std::size_t k = 0; k < joints_.size(); ++k) {
@@ -309,9 +310,12 @@ OutputsFrame::OutputsFrame(const SomatosensoryOutputs& outputs) : values(kOutput
 
 OutputsWorkspace::OutputsWorkspace(const SomatosensoryOutputs& outputs) {
   const SomatoSystem& system = outputs.analysis().system();
-  udot_.resize(system.ndof());
-  A_GB_.resize(system.matter().getNumBodies());
+  udot_ = Eigen::VectorXd::Zero(system.ndof());
+  u_ = Eigen::VectorXd::Zero(system.ndof());
   const std::size_t nlinks = system.topology().links.size();
+  omega_.assign(nlinks, Vec3::Zero());
+  alpha_.assign(nlinks, Vec3::Zero());
+  a_origin_.assign(nlinks, Vec3::Zero());
   force_.assign(nlinks, Vec3::Zero());
   moment_.assign(nlinks, Vec3::Zero());
   inertial_force_.assign(nlinks, Vec3::Zero());
@@ -331,19 +335,63 @@ void SomatosensoryOutputs::bodyLoads(const SimTK::State& state, const WireKinema
   const Model& model = system.model();
   const Topology& topo = system.topology();
   const int nlinks = static_cast<int>(topo.links.size());
-  system.matter().calcBodyAccelerationFromUDot(state, ws.udot_, ws.A_GB_);
+  // Link accelerations from udot, parents first (u of ball and free joints: w_FM in F; free
+  // translations: the velocity of M's origin in F; pin: the rate about its axis in F).
+  for (int L = 0; L < nlinks; ++L) {
+    const Link& link = topo.links[L];
+    const SimTK::Transform& X = system.mobilizedBody(L).getBodyTransform(state);
+    const Mat3 R_GL = toEigen(X.R());
+    const Vec3 p_L = toEigen(X.p());
+    Vec3 w_P = Vec3::Zero(), al_P = Vec3::Zero(), a_P = Vec3::Zero(), p_P = Vec3::Zero();
+    Mat3 R_GP = Mat3::Identity();
+    if (link.parent >= 0) {
+      const SimTK::Transform& XP = system.mobilizedBody(link.parent).getBodyTransform(state);
+      R_GP = toEigen(XP.R());
+      p_P = toEigen(XP.p());
+      w_P = ws.omega_[link.parent];
+      al_P = ws.alpha_[link.parent];
+      a_P = ws.a_origin_[link.parent];
+    }
+    const Mat3 R_GF = R_GP * R_PF_[L];
+    const Vec3 o_F = p_P + R_GP * link.X_PF.position_m;  // F's origin, fixed in the parent
+    const Vec3 d_F = o_F - p_P;
+    Vec3 a_M = a_P + al_P.cross(d_F) + w_P.cross(w_P.cross(d_F));
+    Vec3 w_rel = Vec3::Zero(), wdot_rel = Vec3::Zero();
+    const int d = link.dof_offset;
+    switch (link.type) {
+      case JointType::Pin:
+        w_rel = R_GF * (link.pin_axis_F.normalized() * ws.u_(d));
+        wdot_rel = R_GF * (link.pin_axis_F.normalized() * ws.udot_[d]);
+        break;
+      case JointType::Ball:
+      case JointType::Free:
+        w_rel = R_GF * ws.u_.segment<3>(d);
+        wdot_rel = R_GF * ws.udot_.segment<3>(d);
+        break;
+      case JointType::Weld:
+        break;
+    }
+    if (link.type == JointType::Free) {  // M's origin moves in F
+      const Vec3 o_M = p_L + R_GL * link.X_LM.position_m;
+      const Vec3 r = o_M - o_F, v = R_GF * ws.u_.segment<3>(d + 3);
+      a_M += al_P.cross(r) + w_P.cross(w_P.cross(r)) + 2 * w_P.cross(v) +
+             R_GF * ws.udot_.segment<3>(d + 3);
+    }
+    const Vec3 w = w_P + w_rel, al = al_P + w_P.cross(w_rel) + wdot_rel;
+    const Vec3 r_LM = -(R_GL * link.X_LM.position_m);  // from M's origin to L's origin
+    ws.omega_[L] = w;
+    ws.alpha_[L] = al;
+    ws.a_origin_[L] = a_M + al.cross(r_LM) + w.cross(w.cross(r_LM));
+  }
   const Vec3 g = model.gravity_m_per_s2;
   for (int L = 0; L < nlinks; ++L) {
     ws.inertial_force_[L].setZero();
     ws.inertial_moment_[L].setZero();
     if (topo.links[L].is_virtual) continue;  // massless
     const Body& b = model.bodies[topo.links[L].element];
-    const SimTK::MobilizedBody& mb = system.mobilizedBody(L);
-    const SimTK::Transform& X = mb.getBodyTransform(state);
+    const SimTK::Transform& X = system.mobilizedBody(L).getBodyTransform(state);
     const Mat3 R = toEigen(X.R());
-    const Vec3 w = toEigen(mb.getBodyAngularVelocity(state));
-    const SimTK::SpatialVec& A = ws.A_GB_[mb.getMobilizedBodyIndex()];
-    const Vec3 alpha = toEigen(A[0]), a_o = toEigen(A[1]);
+    const Vec3 w = ws.omega_[L], alpha = ws.alpha_[L], a_o = ws.a_origin_[L];
     const Vec3 r = R * b.com_B_m, p_c = toEigen(X.p()) + r;
     const Vec3 a_c = a_o + alpha.cross(r) + w.cross(w.cross(r));
     const Mat3 I = R * b.inertia_com_B_kgm2 * R.transpose();
@@ -395,8 +443,12 @@ void SomatosensoryOutputs::compute(const SimTK::State& state, const WireKinemati
       kin.length_m.size() != analysis_.pathCount() ||
       static_cast<int>(out.values.size()) != kOutputGroupCount)
     throw std::invalid_argument("SomatosensoryOutputs::compute: wrong sizes");
-  for (int j = 0; j < topo.ndof; ++j)
-    ws.udot_[j] = topo.links[topo.dof_link[j]].is_virtual ? 0.0 : udot[j];
+  const SimTK::Vector& u = state.getU();
+  for (int j = 0; j < topo.ndof; ++j) {
+    const bool link = topo.links[topo.dof_link[j]].is_virtual;
+    ws.udot_[j] = link ? 0.0 : udot[j];
+    ws.u_[j] = u[j];
+  }
   // Muscles and musculotendon units.
   const double time = state.getTime();
   const double dt = ws.has_prev_ ? time - ws.time_prev_s_ : 0.0;
