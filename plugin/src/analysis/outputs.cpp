@@ -38,8 +38,8 @@ struct BoneSize {
   const char* source;
 };
 const BoneSize kBoneSizes[] = {
-    {"femur", 0.0145, 0.0140, 0.0060, "Ruff & Hayes 1983 (femur mid-shaft, rounded)"},
-    {"tibia", 0.0150, 0.0105, 0.0050, "Ruff & Hayes 1983 (tibia mid-shaft, rounded)"},
+    {"femur", 0.0145, 0.0140, 0.0060, "order of Ruff & Hayes 1983 (femur mid-shaft)"},
+    {"tibia", 0.0150, 0.0105, 0.0050, "order of Ruff & Hayes 1983 (tibia mid-shaft)"},
     {"fibula", 0.0070, 0.0060, 0.0030, "typical adult mid-shaft (estimate)"},
     {"humerus", 0.0110, 0.0095, 0.0045, "typical adult mid-shaft (estimate)"},
     {"radius", 0.0070, 0.0055, 0.0025, "typical adult mid-shaft (estimate)"},
