@@ -61,6 +61,20 @@ mkdir -p "$d"
 "$somato" distribute --model "$d/subject01.xml" --motion "$d/ik/coordinates.sto" --grf predict \
   --floor-velocity -1.13,0,0 --out "$d/grf" > "$d/distribute.log" 2>&1
 echo "== OpenSim walk"; sed -n '2,20p' "$d/grf/summary.txt"
+# The somatosensory outputs with the force plates, and standing still in the default pose
+# (predicted contact): joint contact forces against instrumented implants and discs.
+"$somato" distribute --model "$d/subject01.xml" --motion "$d/ik/coordinates.sto" \
+  --external-loads "$W/subject01_walk1_grf.xml" --grf "$W/subject01_walk1_grf.mot" \
+  --body-map calcn_r=foot_r,calcn_l=foot_l --out "$d/plates" > "$d/plates.log" 2>&1
+awk -F'\t' 'BEGIN { OFS = "\t" } /^time/ { print "standing: the default pose (rad, m)";
+  print "version=1"; print "nRows=51"; print "nColumns=" NF; print "inDegrees=no";
+  print "endheader"; print; for (f = 0; f < 51; ++f) { row = f * 0.02;
+  for (c = 2; c <= NF; ++c) row = row OFS 0; print row }; exit }' \
+  "$d/ik/coordinates.sto" > "$d/standing.sto"
+"$somato" distribute --model "$d/subject01.xml" --motion "$d/standing.sto" --grf predict \
+  --out "$d/standing" > "$d/standing.log" 2>&1
+echo "== OpenSim walk, plates"; grep "joint contact" "$d/plates/summary.txt"
+echo "== standing"; grep "joint contact" "$d/standing/summary.txt"
 for j in hip:hip_flexion knee:knee_angle ankle:ankle_angle; do
   ours=${j%%:*} theirs=${j##*:}
   "$somato" plot --sto "$d/id/tau.sto,$W/InverseDynamicsOutput.sto" \
@@ -77,6 +91,13 @@ walk_weight=$(sed -n 's/.*body weights (\([0-9.]*\) N).*/\1/p' "$d/grf/summary.t
   --time 0.4:1.6 --ylabel "vertical force (body weights)" \
   --title "OpenSim walk: predicted and measured vertical ground reaction" \
   --out "$FIG/walk_grf.svg" > /dev/null
+"$somato" plot --sto "$d/plates/joint_contact.sto" \
+  --columns hip_r_contact_N,hip_l_contact_N,knee_r_contact_N,knee_l_contact_N \
+  --scale "$(awk "BEGIN { print 1 / $walk_weight }")" \
+  --labels "hip right,hip left,knee right,knee left" --time 0.4:1.6 \
+  --ylabel "force across the joint (body weights)" \
+  --title "OpenSim walk: hip and knee contact force (reaction + cartilages)" \
+  --out "$FIG/walk_joint_contact.svg" > /dev/null
 "$somato" model picture --model "$d/subject01.xml" --pose "$d/ik/coordinates.sto" --frame 50 \
   --markers "$W/subject01_walk1.trc" --marker-map "$map" \
   --title "subject01 (scaled human53) and the trial's markers, frame 50" \
