@@ -6,8 +6,8 @@
 #include <somato/core/io/json.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/table.h>
-#include <somato/core/model/model_xml.h>
 #include <somato/core/io/text.h>
+#include <somato/core/model/model_xml.h>
 #include <somato/plugin/analysis/analysis.h>
 #include <somato/plugin/analysis/outputs.h>
 
@@ -179,7 +179,8 @@ void physiologySummary(std::ostream& os, const Analysis& analysis, const Analysi
 void writeTableCsv(const Table& t, const std::string& path, int digits) {
   std::vector<std::string> header = {"time"}, rows;
   header.insert(header.end(), t.labels.begin(), t.labels.end());
-  for (Eigen::Index f = 0; f < t.time_s.size(); ++f) rows.push_back(text::roundTripNumber(t.time_s[f]));
+  for (Eigen::Index f = 0; f < t.time_s.size(); ++f)
+    rows.push_back(text::roundTripNumber(t.time_s[f]));
   writeCsv(path, header, rows, t.data, digits);
 }
 
@@ -201,8 +202,8 @@ void contactSummary(std::ostream& os, const SomatosensoryOutputs& outputs,
   }
   os << "  joint contact force peaks (reaction + cartilages, body weights):";
   for (const auto& [bw, joint] : peaks)
-    for (const char* j : {"hip_r", "hip_l", "knee_r", "knee_l", "ankle_r", "ankle_l", "L4_L5",
-                          "L5_S1"})
+    for (const char* j :
+         {"hip_r", "hip_l", "knee_r", "knee_l", "ankle_r", "ankle_l", "L4_L5", "L5_S1"})
       if (joint == j) os << " " << joint << " " << bw;
   std::sort(peaks.rbegin(), peaks.rend());
   os << "; largest:";
@@ -431,9 +432,9 @@ int runDistribute(int argc, char** argv) {
   for (const DistributionRun& r : dist) {
     const DistributionMethod& m = r.method;
     const std::string suffix = dist.size() == 1 ? "" : "_" + m.tag;
-    const Table tensions = makeTable(std::string("tensions (N), ") + toString(m.formulation) +
-                                         " / " + toString(m.solver),
-                                     path_names, time, r.tension_N);
+    const Table tensions = makeTable(
+        std::string("tensions (N), ") + toString(m.formulation) + " / " + toString(m.solver),
+        path_names, time, r.tension_N);
     writeSto(tensions, out + "/tensions" + suffix + ".sto", digits);
     if (csv) writeTableCsv(tensions, out + "/tensions" + suffix + ".csv", digits);
     const std::size_t k = &r - dist.data();

@@ -49,23 +49,42 @@ struct Reader {
       if (i >= s.size()) fail("bad escape");
       const char e = s[i++];
       switch (e) {
-        case '"': out += '"'; break;
-        case '\\': out += '\\'; break;
-        case '/': out += '/'; break;
-        case 'b': out += '\b'; break;
-        case 'f': out += '\f'; break;
-        case 'n': out += '\n'; break;
-        case 'r': out += '\r'; break;
-        case 't': out += '\t'; break;
+        case '"':
+          out += '"';
+          break;
+        case '\\':
+          out += '\\';
+          break;
+        case '/':
+          out += '/';
+          break;
+        case 'b':
+          out += '\b';
+          break;
+        case 'f':
+          out += '\f';
+          break;
+        case 'n':
+          out += '\n';
+          break;
+        case 'r':
+          out += '\r';
+          break;
+        case 't':
+          out += '\t';
+          break;
         case 'u': {
           if (i + 4 > s.size()) fail("bad \\u escape");
           const unsigned long code = std::strtoul(s.substr(i, 4).c_str(), nullptr, 16);
           i += 4;
-          if (code < 0x80) out += static_cast<char>(code);
-          else out += '?';  // tests do not need other code points
+          if (code < 0x80)
+            out += static_cast<char>(code);
+          else
+            out += '?';  // tests do not need other code points
           break;
         }
-        default: fail("bad escape");
+        default:
+          fail("bad escape");
       }
     }
   }
@@ -73,7 +92,8 @@ struct Reader {
     const std::size_t start = i;
     if (i < s.size() && s[i] == '-') ++i;
     if (i >= s.size() || !std::isdigit(static_cast<unsigned char>(s[i]))) fail("bad number");
-    if (s[i] == '0') ++i;
+    if (s[i] == '0')
+      ++i;
     else
       while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) ++i;
     if (i < s.size() && s[i] == '.') {
@@ -133,7 +153,8 @@ struct Reader {
 }  // namespace
 
 const JsonValue& JsonValue::at(const std::string& key) const {
-  if (type != Type::Object) throw std::runtime_error("JSON: not an object (looking for '" + key + "')");
+  if (type != Type::Object)
+    throw std::runtime_error("JSON: not an object (looking for '" + key + "')");
   const auto it = object.find(key);
   if (it == object.end()) throw std::runtime_error("JSON: no member '" + key + "'");
   return it->second;

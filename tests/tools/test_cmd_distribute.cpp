@@ -243,8 +243,10 @@ TEST(CmdDistribute, OutputsFilesAndSummaryJsonAgree) {
       << out;
   const Model model = loadModel(arm());
   const Table T = readSto(dir + "/d/tensions.sto"), mt = readSto(dir + "/d/muscle_lengths.sto");
-  const Table jr = readSto(dir + "/d/joint_reactions.sto"), jc = readSto(dir + "/d/joint_contact.sto");
-  const Table bone = readSto(dir + "/d/bone_stress.sto"), frac = readSto(dir + "/d/muscle_force_fraction.sto");
+  const Table jr = readSto(dir + "/d/joint_reactions.sto"),
+              jc = readSto(dir + "/d/joint_contact.sto");
+  const Table bone = readSto(dir + "/d/bone_stress.sto"),
+              frac = readSto(dir + "/d/muscle_force_fraction.sto");
   ASSERT_EQ(T.rows(), 31);
   EXPECT_EQ(mt.labels.size(), 5u);  // one unit per muscle wire
   EXPECT_EQ(jr.labels.size(), 12 * model.joints.size());
@@ -289,7 +291,8 @@ TEST(CmdDistribute, OutputsFilesAndSummaryJsonAgree) {
   EXPECT_EQ(tension.at("largest").array.size(), 5u);
   const test::JsonValue& contact = m.at("quantities").at("joint_contact_force");
   double cpeak = 0;
-  for (std::size_t c = 3; c < jc.labels.size(); c += 4) cpeak = std::max(cpeak, jc.data.col(c).maxCoeff());
+  for (std::size_t c = 3; c < jc.labels.size(); c += 4)
+    cpeak = std::max(cpeak, jc.data.col(c).maxCoeff());
   EXPECT_NEAR(contact.at("peak").at("value").number, cpeak, 1e-6 * cpeak);
   EXPECT_NEAR(contact.at("peak").at("body_weights").number * m.at("body_weight_N").number, cpeak,
               1e-6 * cpeak);

@@ -1,8 +1,8 @@
 // The somatosensory outputs of one frame (outputs.h; docs/outputs.md).
-#include <somato/core/model/musculotendon.h>
-#include <somato/core/paths/path_law.h>
 #include <somato/core/io/json.h>
 #include <somato/core/io/text.h>
+#include <somato/core/model/musculotendon.h>
+#include <somato/core/paths/path_law.h>
 #include <somato/plugin/analysis/outputs.h>
 #include <somato/plugin/system/convert.h>
 
@@ -122,33 +122,54 @@ std::vector<BoneSectionSpec> defaultBoneSections(const Model& model, const Topol
 
 const char* SomatosensoryOutputs::fileStem(OutputGroup g) {
   switch (g) {
-    case OutputGroup::MuscleLengths: return "muscle_lengths";
-    case OutputGroup::MuscleSpeeds: return "muscle_speeds";
-    case OutputGroup::FiberLengths: return "fiber_lengths";
-    case OutputGroup::FiberLengthsNormalized: return "fiber_lengths_normalized";
-    case OutputGroup::FiberSpeeds: return "fiber_speeds";
-    case OutputGroup::MuscleForceFraction: return "muscle_force_fraction";
-    case OutputGroup::Strain: return "strain";
-    case OutputGroup::FailureFraction: return "failure_fraction";
-    case OutputGroup::Cartilage: return "cartilage";
-    case OutputGroup::JointReactions: return "joint_reactions";
-    case OutputGroup::JointContact: return "joint_contact";
-    case OutputGroup::BoneStress: return "bone_stress";
-    case OutputGroup::Count: break;
+    case OutputGroup::MuscleLengths:
+      return "muscle_lengths";
+    case OutputGroup::MuscleSpeeds:
+      return "muscle_speeds";
+    case OutputGroup::FiberLengths:
+      return "fiber_lengths";
+    case OutputGroup::FiberLengthsNormalized:
+      return "fiber_lengths_normalized";
+    case OutputGroup::FiberSpeeds:
+      return "fiber_speeds";
+    case OutputGroup::MuscleForceFraction:
+      return "muscle_force_fraction";
+    case OutputGroup::Strain:
+      return "strain";
+    case OutputGroup::FailureFraction:
+      return "failure_fraction";
+    case OutputGroup::Cartilage:
+      return "cartilage";
+    case OutputGroup::JointReactions:
+      return "joint_reactions";
+    case OutputGroup::JointContact:
+      return "joint_contact";
+    case OutputGroup::BoneStress:
+      return "bone_stress";
+    case OutputGroup::Count:
+      break;
   }
   return "";
 }
 
 const char* SomatosensoryOutputs::title(OutputGroup g) {
   switch (g) {
-    case OutputGroup::MuscleLengths: return "musculotendon unit lengths l_MT (m)";
-    case OutputGroup::MuscleSpeeds: return "musculotendon unit lengthening speeds (m/s)";
-    case OutputGroup::FiberLengths: return "fibre lengths with elastic tendons (m)";
-    case OutputGroup::FiberLengthsNormalized: return "fibre lengths / optimal fibre length";
-    case OutputGroup::FiberSpeeds: return "fibre lengthening speeds with elastic tendons (m/s)";
-    case OutputGroup::MuscleForceFraction: return "muscle tension / max isometric force";
-    case OutputGroup::Strain: return "tendon and ligament strain l / l_slack - 1";
-    case OutputGroup::FailureFraction: return "tendon and ligament tension / failure load";
+    case OutputGroup::MuscleLengths:
+      return "musculotendon unit lengths l_MT (m)";
+    case OutputGroup::MuscleSpeeds:
+      return "musculotendon unit lengthening speeds (m/s)";
+    case OutputGroup::FiberLengths:
+      return "fibre lengths with elastic tendons (m)";
+    case OutputGroup::FiberLengthsNormalized:
+      return "fibre lengths / optimal fibre length";
+    case OutputGroup::FiberSpeeds:
+      return "fibre lengthening speeds with elastic tendons (m/s)";
+    case OutputGroup::MuscleForceFraction:
+      return "muscle tension / max isometric force";
+    case OutputGroup::Strain:
+      return "tendon and ligament strain l / l_slack - 1";
+    case OutputGroup::FailureFraction:
+      return "tendon and ligament tension / failure load";
     case OutputGroup::Cartilage:
       return "cartilage compressive force (N) and mean pressure force / contact area (Pa)";
     case OutputGroup::JointReactions:
@@ -160,7 +181,8 @@ const char* SomatosensoryOutputs::title(OutputGroup g) {
     case OutputGroup::BoneStress:
       return "bone sections: internal load, distal on proximal part, section frame (N, N m); "
              "stresses (Pa)";
-    case OutputGroup::Count: break;
+    case OutputGroup::Count:
+      break;
   }
   return "";
 }
@@ -506,8 +528,8 @@ void SomatosensoryOutputs::compute(const SimTK::State& state, const WireKinemati
     const Mat3 R_GC = toEigen(X_GC.R());
     const Vec3 origin = toEigen(X_GC.p()) + R_GC * topo.links[C].X_LM.position_m;
     const Vec3 F = ws.force_[C], M = ws.moment_[C] - origin.cross(F);
-    const Mat3 R_GP = P < 0 ? Mat3::Identity()
-                            : toEigen(system.mobilizedBody(P).getBodyTransform(state).R());
+    const Mat3 R_GP =
+        P < 0 ? Mat3::Identity() : toEigen(system.mobilizedBody(P).getBodyTransform(state).R());
     jr.segment<3>(12 * k) = R_GC.transpose() * F;
     jr.segment<3>(12 * k + 3) = R_GC.transpose() * M;
     jr.segment<3>(12 * k + 6) = R_GP.transpose() * F;
@@ -726,9 +748,7 @@ void writeOutputsSummary(JsonWriter& w, const SomatosensoryOutputs& outputs,
     const std::vector<std::string>& names = analysis.problem().names;
     writeQuantity(w, "muscle_tension", "N", run.tension_N, names, muscles, ok, time);
   }
-  auto group = [&](OutputGroup g) -> const Eigen::MatrixXd& {
-    return groups[static_cast<int>(g)];
-  };
+  auto group = [&](OutputGroup g) -> const Eigen::MatrixXd& { return groups[static_cast<int>(g)]; };
   auto quantity = [&](const char* name, const char* unit, OutputGroup g, const std::string& end,
                       double scale = 1, const char* scaled = nullptr) {
     const std::vector<std::string>& labels = outputs.labels(g);

@@ -15,16 +15,32 @@ namespace json_test {
 TEST(Json, WrittenDocumentParsesBackToItsValues) {
   JsonWriter w;
   w.beginObject()
-      .key("name").value("knee \"r\"\\\n\x01")
-      .key("frames").value(51)
-      .key("ok").value(true)
-      .key("tiny").value(1e-300)
-      .key("third").value(1.0 / 3)
-      .key("nan").value(std::numeric_limits<double>::quiet_NaN())
-      .key("inf").value(-std::numeric_limits<double>::infinity())
-      .key("list").beginArray().value(1.5).null().beginObject().endObject().beginArray()
-      .endArray().endArray()
-      .key("empty").beginObject().endObject()
+      .key("name")
+      .value("knee \"r\"\\\n\x01")
+      .key("frames")
+      .value(51)
+      .key("ok")
+      .value(true)
+      .key("tiny")
+      .value(1e-300)
+      .key("third")
+      .value(1.0 / 3)
+      .key("nan")
+      .value(std::numeric_limits<double>::quiet_NaN())
+      .key("inf")
+      .value(-std::numeric_limits<double>::infinity())
+      .key("list")
+      .beginArray()
+      .value(1.5)
+      .null()
+      .beginObject()
+      .endObject()
+      .beginArray()
+      .endArray()
+      .endArray()
+      .key("empty")
+      .beginObject()
+      .endObject()
       .endObject();
   const test::JsonValue v = test::parseJson(w.str());
   EXPECT_EQ(v.at("name").string, "knee \"r\"\\\n\x01");
@@ -54,7 +70,7 @@ TEST(Json, MisuseIsRefused) {
   EXPECT_THROW(b.key("x"), std::logic_error);
   EXPECT_THROW(b.endObject(), std::logic_error);
   b.endArray();
-  EXPECT_THROW(b.value(2), std::logic_error);  // after the document
+  EXPECT_THROW(b.value(2), std::logic_error);                        // after the document
   EXPECT_THROW(test::parseJson("{\"a\": 1,}"), std::runtime_error);  // the reader is strict
   EXPECT_THROW(test::parseJson("{\"a\": NaN}"), std::runtime_error);
 }

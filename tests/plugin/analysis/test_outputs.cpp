@@ -7,8 +7,8 @@
 #include <somato/plugin/analysis/outputs.h>
 #include <somato/plugin/system/convert.h>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "test_support.h"
 
@@ -196,8 +196,7 @@ TEST(Outputs, StrainFailurePressureAndFibreFormulas) {
   const double lt = 0.15 * (1 + thelenTendonStrain(1.0));
   const double lf = std::hypot(l_mt - lt, h);
   EXPECT_NEAR(row.row(OutputGroup::FiberLengths)[0], lf, 1e-12);
-  EXPECT_NEAR(row.row(OutputGroup::FiberSpeeds)[0], (l_mt - lt) / lf * (-(lt - 0.15) / 0.1),
-              1e-10);
+  EXPECT_NEAR(row.row(OutputGroup::FiberSpeeds)[0], (l_mt - lt) / lf * (-(lt - 0.15) / 0.1), 1e-10);
   EXPECT_NEAR(row.row(OutputGroup::MuscleForceFraction)[0], 1.0, 1e-12);
 }
 
@@ -277,9 +276,8 @@ TEST(Outputs, JointReactionsMatchSimbodyMobilizerReactions) {
     if (L < 0) continue;
     const Vec3 F = -T * lengthGradientAt(kd.segment_u_G.data(), 3, k);
     const SimTK::MobilizedBody& mb = sys.mobilizedBody(L);
-    applied.addForceToBodyPoint(fr.state, mb,
-                                mb.findStationAtGroundPoint(fr.state, toSimTK(kd.point_G_m[k])),
-                                toSimTK(F));
+    applied.addForceToBodyPoint(
+        fr.state, mb, mb.findStationAtGroundPoint(fr.state, toSimTK(kd.point_G_m[k])), toSimTK(F));
   }
   applied.addForceToBodyPoint(fr.state, lower, SimTK::Vec3(0.2, -0.03, 0.01),
                               toSimTK(load.force_G_N));
@@ -303,8 +301,8 @@ TEST(Outputs, JointReactionsMatchSimbodyMobilizerReactions) {
     const SimTK::SpatialVec& r = reactions[mb.getMobilizedBodyIndex()];
     const Vec3 F_G = toEigen(r[1]), M_G = toEigen(r[0]);  // at M's origin, in G
     const int P = sys.topology().links[k].parent;
-    const Mat3 R_GP = P < 0 ? Mat3::Identity()
-                            : toEigen(sys.mobilizedBody(P).getBodyTransform(fr.state).R());
+    const Mat3 R_GP =
+        P < 0 ? Mat3::Identity() : toEigen(sys.mobilizedBody(P).getBodyTransform(fr.state).R());
     const Vec3 F_P = jr.segment<3>(12 * k + 6), M_P = jr.segment<3>(12 * k + 9);
     EXPECT_LT((R_GP * F_P - F_G).norm(), 1e-9 * (1 + F_G.norm())) << k;
     // Simbody's reaction, as ours, includes the joint's mobility forces (its actuators)
@@ -338,8 +336,8 @@ TEST(Outputs, BoneSectionLoadsAndStressesFollowBeamTheory) {
   const Vec3 c(0, 0.8, 0), p_below(0.01, 0.7, 0);
   const Vec3 F_lig = 100 * (Vec3(0.3, 0.7, 0) - p_below).normalized();
   const Vec3 R = tip.force_G_N + F_lig;  // the distal part's load on the proximal part
-  const Vec3 M = (tip.point_G_m - c).cross(tip.force_G_N) + tip.moment_G_Nm +
-                 (p_below - c).cross(F_lig);
+  const Vec3 M =
+      (tip.point_G_m - c).cross(tip.force_G_N) + tip.moment_G_Nm + (p_below - c).cross(F_lig);
   const Vec3 e1(1, 0, 0), e2(0, 0, 1), n(0, -1, 0);
   const Eigen::VectorXd& b = row.row(OutputGroup::BoneStress);
   ASSERT_EQ(b.size(), 11);
@@ -416,8 +414,8 @@ TEST(Outputs, MusculotendonUnitsFollowTheirWiresAndFiniteDifferences) {
   ASSERT_EQ(r.distributions[0].failedFrames(), 0);
   // the long head's unit: the muscle and the three tendons coupled to it
   const std::vector<std::string>& names = out.labels(OutputGroup::MuscleLengths);
-  const int u = static_cast<int>(std::find(names.begin(), names.end(), "biceps_long_head") -
-                                 names.begin());
+  const int u =
+      static_cast<int>(std::find(names.begin(), names.end(), "biceps_long_head") - names.begin());
   ASSERT_LT(u, nu);
   const std::vector<int> wires = {model.findWire("biceps_long_head"),
                                   model.findWire("biceps_tendon"),

@@ -1,7 +1,8 @@
-// somato/plugin/analysis/outputs.h -- the somatosensory outputs of one analysed frame (docs/method.md
-// section 6; every file and column in docs/outputs.md): muscles and musculotendon units, tendons
-// and ligaments, cartilages, joint reactions and bone-section stresses, from the frame's balanced
-// pose, its accelerations, the distribution's tensions and the external loads.
+// somato/plugin/analysis/outputs.h -- the somatosensory outputs of one analysed frame
+// (docs/method.md section 6; every file and column in docs/outputs.md): muscles and
+// musculotendon units, tendons and ligaments, cartilages, joint reactions and bone-section
+// stresses, from the frame's balanced pose, its accelerations, the distribution's tensions and
+// the external loads.
 //
 // Notation (SI: m, m/s, N, N m, Pa; vectors in ground G unless a frame is named):
 //   T_i        tension of path i (N; positive pulls, a cartilage pushes with T < 0)
@@ -62,9 +63,9 @@ double thelenTendonStrain(double force_fraction, double strain_at_max_force = 0.
 /// e2), wall (cortical) thickness t < min(a, b), inner semi-axes a - t, b - t. SI.
 struct SectionProperties {
   double a_m = 0, b_m = 0, thickness_m = 0;
-  double area_m2 = 0;   ///< pi (a b - a_i b_i)
-  double I1_m4 = 0;     ///< second moment about e1: integral of y^2 = pi/4 (a b^3 - a_i b_i^3)
-  double I2_m4 = 0;     ///< about e2: integral of x^2 = pi/4 (a^3 b - a_i^3 b_i)
+  double area_m2 = 0;      ///< pi (a b - a_i b_i)
+  double I1_m4 = 0;        ///< second moment about e1: integral of y^2 = pi/4 (a b^3 - a_i b_i^3)
+  double I2_m4 = 0;        ///< about e2: integral of x^2 = pi/4 (a^3 b - a_i^3 b_i)
   double enclosed_m2 = 0;  ///< area inside the wall's mid-line pi (a - t/2)(b - t/2) (Bredt)
 };
 /// Throws std::invalid_argument unless 0 < t < min(a, b).
@@ -74,7 +75,7 @@ SectionProperties hollowEllipse(double a_m, double b_m, double thickness_m);
 /// section frame (e1, e2, n), the load the distal part exerts on the proximal part (N > 0
 /// tension). Pa.
 struct SectionStress {
-  double axial_Pa = 0;    ///< N / A (tension positive)
+  double axial_Pa = 0;  ///< N / A (tension positive)
   /// Largest |M1 y / I1 - M2 x / I2| on the outer ellipse:
   /// sqrt((M1 b / I1)^2 + (M2 a / I2)^2).
   double bending_Pa = 0;
@@ -89,13 +90,13 @@ SectionStress sectionStress(const SectionProperties& p, const Vec3& force_S_N,
 
 /// A bone section: a plane of a body, with its hollow-ellipse geometry.
 struct BoneSectionSpec {
-  std::string name;               ///< column prefix, e.g. "femur_r_mid"
-  std::string body;               ///< a body of the model
-  Vec3 center_B_m = Vec3::Zero();  ///< c, in the body frame
-  Vec3 normal_B = Vec3::UnitY();   ///< n (unit), pointing to the distal part
-  Vec3 axis1_B = Vec3::UnitX();    ///< e1 (unit, normal to n): the semi-axis a
+  std::string name;                                     ///< column prefix, e.g. "femur_r_mid"
+  std::string body;                                     ///< a body of the model
+  Vec3 center_B_m = Vec3::Zero();                       ///< c, in the body frame
+  Vec3 normal_B = Vec3::UnitY();                        ///< n (unit), pointing to the distal part
+  Vec3 axis1_B = Vec3::UnitX();                         ///< e1 (unit, normal to n): the semi-axis a
   double outer_a_m = 0, outer_b_m = 0, cortical_m = 0;  ///< hollowEllipse's a, b, t
-  std::string source;             ///< where the geometry comes from
+  std::string source;                                   ///< where the geometry comes from
 };
 
 /// The default mid-shaft sections of a model's long bones: every body named femur*, tibia*,
@@ -109,22 +110,22 @@ std::vector<BoneSectionSpec> defaultBoneSections(const Model& model, const Topol
 /// The quantity groups, one output file each (OutputsFrame::values, SomatosensoryOutputs::
 /// labels and fileStem).
 enum class OutputGroup {
-  MuscleLengths,          ///< l_MT per unit (m)
-  MuscleSpeeds,           ///< dl_MT/dt per unit (m/s)
-  FiberLengths,           ///< l_f per unit (m)
-  FiberLengthsNormalized, ///< l_f / l_opt per unit
-  FiberSpeeds,            ///< dl_f/dt per unit (m/s)
-  MuscleForceFraction,    ///< T / F_max per unit (the muscle wire's constant F_max)
-  Strain,                 ///< l / l_slack - 1 per tendon and ligament
-  FailureFraction,        ///< T / failure load per tendon and ligament
-  Cartilage,              ///< per cartilage <name>_force_N (compression > 0), then per
-                          ///< cartilage <name>_pressure_Pa (force / contact area)
-  JointReactions,         ///< per joint 12: <joint>_fx/fy/fz/mx/my/mz_child, ..._parent
+  MuscleLengths,           ///< l_MT per unit (m)
+  MuscleSpeeds,            ///< dl_MT/dt per unit (m/s)
+  FiberLengths,            ///< l_f per unit (m)
+  FiberLengthsNormalized,  ///< l_f / l_opt per unit
+  FiberSpeeds,             ///< dl_f/dt per unit (m/s)
+  MuscleForceFraction,     ///< T / F_max per unit (the muscle wire's constant F_max)
+  Strain,                  ///< l / l_slack - 1 per tendon and ligament
+  FailureFraction,         ///< T / failure load per tendon and ligament
+  Cartilage,               ///< per cartilage <name>_force_N (compression > 0), then per
+                           ///< cartilage <name>_pressure_Pa (force / contact area)
+  JointReactions,          ///< per joint 12: <joint>_fx/fy/fz/mx/my/mz_child, ..._parent
   /// per joint 4: the force across the joint on the child, the reaction plus the cartilages
   /// between parent and child (their force on the child's points), in the child's frame
   /// (<joint>_contact_fx/fy/fz_child, N) and its magnitude (<joint>_contact_N)
   JointContact,
-  BoneStress,             ///< per section 11 (docs/outputs.md)
+  BoneStress,  ///< per section 11 (docs/outputs.md)
   Count
 };
 constexpr int kOutputGroupCount = static_cast<int>(OutputGroup::Count);
@@ -155,8 +156,8 @@ class OutputsWorkspace {
   /// Per link: inertial minus applied over its subtree, about G's origin (N, N m), and its own
   /// inertial minus gravity part; per path point the force its path puts on it (N).
   std::vector<Vec3> force_, moment_, inertial_force_, inertial_moment_, point_force_;
-  std::vector<ExternalLoad> loads_;   ///< the frame's loads and predicted contact forces
-  Eigen::VectorXd tendon_prev_m_;     ///< per unit: l_T of the previous frame
+  std::vector<ExternalLoad> loads_;  ///< the frame's loads and predicted contact forces
+  Eigen::VectorXd tendon_prev_m_;    ///< per unit: l_T of the previous frame
   double time_prev_s_ = 0;
   bool has_prev_ = false;
 };
@@ -218,8 +219,8 @@ class SomatosensoryOutputs {
   };
   struct SectionData {
     int link = -1;
-    std::vector<int> points;      ///< flat path-point indices on the body, distal side
-    std::vector<int> children;    ///< child links whose joint lies on the distal side
+    std::vector<int> points;    ///< flat path-point indices on the body, distal side
+    std::vector<int> children;  ///< child links whose joint lies on the distal side
     bool com_distal = false;
   };
   void bodyLoads(const SimTK::State& state, const WireKinematicsData& kin,
