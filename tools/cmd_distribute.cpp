@@ -201,12 +201,14 @@ void contactSummary(std::ostream& os, const SomatosensoryOutputs& outputs,
     peaks.emplace_back(m / weight, model.joints[outputs.reactionJoints()[k]].name);
   }
   os << "  joint contact force peaks (reaction + cartilages, body weights):";
+  std::string named;
   for (const auto& [bw, joint] : peaks)
     for (const char* j :
          {"hip_r", "hip_l", "knee_r", "knee_l", "ankle_r", "ankle_l", "L4_L5", "L5_S1"})
-      if (joint == j) os << " " << joint << " " << bw;
+      if (joint == j) named += " " + joint + " " + text::significantNumber(bw, 6);
+  if (!named.empty()) os << named << ";";
   std::sort(peaks.rbegin(), peaks.rend());
-  os << "; largest:";
+  os << " largest:";
   for (std::size_t k = 0; k < std::min<std::size_t>(3, peaks.size()); ++k)
     os << " " << peaks[k].second << " " << peaks[k].first;
   os << "\n";
