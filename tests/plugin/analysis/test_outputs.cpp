@@ -13,6 +13,7 @@
 #include "test_support.h"
 
 #include <cmath>
+#include <thread>
 
 namespace somato {
 namespace outputs_test {
@@ -198,6 +199,35 @@ TEST(Outputs, StrainFailurePressureAndFibreFormulas) {
   EXPECT_NEAR(row.row(OutputGroup::FiberLengths)[0], lf, 1e-12);
   EXPECT_NEAR(row.row(OutputGroup::FiberSpeeds)[0], (l_mt - lt) / lf * (-(lt - 0.15) / 0.1), 1e-10);
   EXPECT_NEAR(row.row(OutputGroup::MuscleForceFraction)[0], 1.0, 1e-12);
+}
+
+TEST(Outputs, OneOutputsServesTwoThreads) {
+  SomatoSystem sys(pinModel());
+  const Analysis analysis(sys);
+  const SomatosensoryOutputs out(analysis);
+  // per thread: its own state, kinematics, workspace and rows; the same frames in both
+  auto run = [&](std::vector<Eigen::VectorXd>& rows) {
+    OutputsWorkspace ws(out);
+    OutputsFrame row(out);
+    for (int f = 0; f < 200; ++f) {
+      Frame fr(sys, vec({0.01 * f}), vec({1.0 - 0.01 * f}));
+      fr.state.setTime(0.01 * f);
+      out.compute(fr.state, fr.kin.data(), vec({100.0 + f, 50, -300, -20}), vec({0.5}), {}, ws,
+                  row);
+      rows.push_back(row.row(OutputGroup::JointReactions));
+      rows.push_back(row.row(OutputGroup::FiberSpeeds));
+    }
+  };
+  std::vector<Eigen::VectorXd> a, b, serial;
+  std::thread ta(run, std::ref(a)), tb(run, std::ref(b));
+  ta.join();
+  tb.join();
+  run(serial);
+  ASSERT_EQ(a.size(), serial.size());
+  for (std::size_t k = 0; k < serial.size(); ++k) {
+    EXPECT_EQ(a[k], serial[k]) << k;
+    EXPECT_EQ(b[k], serial[k]) << k;
+  }
 }
 
 TEST(Outputs, PinJointReactionIsTheSumOfMuscleLoadAndInertiaByHand) {
