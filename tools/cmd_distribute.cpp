@@ -527,6 +527,17 @@ int runDistribute(int argc, char** argv) {
     w.key("motion").value(in.motion_path).key("model").value(system.model().name);
     w.key("frames").value(n);
     w.key("null_means").value("no solved frame gave a finite value (JSON has no NaN)");
+    w.key("bone_sections").beginArray();  // the geometry behind bone_stress.sto
+    for (std::size_t k = 0; k < outputs.sections().size(); ++k) {
+      const BoneSectionSpec& b = outputs.sections()[k];
+      const SectionProperties& p = outputs.sectionProperties()[k];
+      w.beginObject().key("name").value(b.name).key("body").value(b.body);
+      w.key("outer_a_m").value(p.a_m).key("outer_b_m").value(p.b_m);
+      w.key("cortical_m").value(p.thickness_m).key("area_m2").value(p.area_m2);
+      w.key("I1_m4").value(p.I1_m4).key("I2_m4").value(p.I2_m4);
+      w.key("source").value(b.source).endObject();
+    }
+    w.endArray();
     w.key("methods").beginArray();
     for (std::size_t k = 0; k < dist.size(); ++k)
       writeOutputsSummary(w, outputs, id, static_cast<int>(k), out_values[k]);

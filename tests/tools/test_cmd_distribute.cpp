@@ -269,6 +269,13 @@ TEST(CmdDistribute, OutputsFilesAndSummaryJsonAgree) {
   // summary.json: valid, its peaks are those of the files
   const test::JsonValue j = test::parseJson(test::readFile(dir + "/d/summary.json"));
   EXPECT_EQ(j.at("frames").number, 31);
+  const test::JsonValue& sections = j.at("bone_sections");
+  ASSERT_EQ(sections.array.size(), 3u);
+  const test::JsonValue& humerus = sections.array[0];
+  EXPECT_EQ(humerus.at("body").string, "humerus");
+  const double a = humerus.at("outer_a_m").number, b = humerus.at("outer_b_m").number,
+               t = humerus.at("cortical_m").number;
+  EXPECT_NEAR(humerus.at("area_m2").number, 3.14159265358979 * (a * b - (a - t) * (b - t)), 1e-12);
   const test::JsonValue& m = j.at("methods").array.at(0);
   EXPECT_EQ(m.at("frames_solved").number, 31);
   const test::JsonValue& tension = m.at("quantities").at("muscle_tension");
