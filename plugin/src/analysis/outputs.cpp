@@ -312,9 +312,13 @@ SomatosensoryOutputs::SomatosensoryOutputs(const Analysis& analysis,
         if (p.link == L && distal(p.p_L_m)) d.points.push_back(flat);
         ++flat;
       }
-    for (int c = 0; c < static_cast<int>(topo.links.size()); ++c)
-      if (topo.links[c].parent == L && distal(topo.links[c].X_PF.position_m))
+    for (int c = 0; c < static_cast<int>(topo.links.size()); ++c) {
+      if (topo.links[c].parent != L) continue;
+      if (topo.links[c].is_virtual)
+        d.links.push_back(c);  // its side is where it is, frame by frame
+      else if (distal(topo.links[c].X_PF.position_m))
         d.children.push_back(c);
+    }
     d.com_distal = distal(model.bodies[topo.links[L].element].com_B_m);
     section_data_.push_back(d);
     for (const char* q : {"_axial_N", "_shear1_N", "_shear2_N", "_bending1_Nm", "_bending2_Nm",
@@ -558,6 +562,11 @@ void SomatosensoryOutputs::compute(const SimTK::State& state, const WireKinemati
       Wf += ws.force_[ch];
       Wm += ws.moment_[ch];
     }
+    for (int vl : d.links)  // a virtual link on the body: on the side of its origin
+      if ((toEigen(system.mobilizedBody(vl).getBodyTransform(state).p()) - c).dot(n) > 0) {
+        Wf += ws.force_[vl];
+        Wm += ws.moment_[vl];
+      }
     for (int q : d.points) {
       Wf -= ws.point_force_[q];
       Wm -= kin.point_G_m[q].cross(ws.point_force_[q]);

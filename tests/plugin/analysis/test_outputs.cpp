@@ -65,7 +65,7 @@ const char* kChainModel = R"(<somato_model version="1" name="chain_test" gravity
 </somato_model>)";
 
 /// A rod welded to ground at (0, 1, 0), along -Y; no gravity; a ligament to a point below the
-/// section and one above it.
+/// section and one above it, and one to each of two virtual links on the rod, below and above.
 const char* kRodModel = R"(<somato_model version="1" name="rod_test" gravity="0 0 0">
   <body name="rod" mass="1" com="0 -0.2 0" inertia="0.01 0 0  0 0.001 0  0 0 0.01"/>
   <joint name="fix" type="weld" parent="ground" child="rod">
@@ -78,6 +78,16 @@ const char* kRodModel = R"(<somato_model version="1" name="rod_test" gravity="0 
   <wire name="above" kind="ligament">
     <point body="ground" pos="0.3 0.9 0"/>
     <point body="rod" pos="0.01 -0.1 0"/>
+  </wire>
+  <virtual_link name="vl_low" parent="rod" pos="0.02 -0.3 0"/>
+  <virtual_link name="vl_high" parent="rod" pos="0.02 -0.1 0"/>
+  <wire name="to_low" kind="ligament">
+    <point body="ground" pos="0.3 0.75 0.05"/>
+    <point body="vl_low" pos="0 0 0"/>
+  </wire>
+  <wire name="to_high" kind="ligament">
+    <point body="ground" pos="0.3 0.95 0.05"/>
+    <point body="vl_high" pos="0 0 0"/>
   </wire>
 </somato_model>)";
 
@@ -355,19 +365,23 @@ TEST(Outputs, BoneSectionLoadsAndStressesFollowBeamTheory) {
   const SomatosensoryOutputs out(analysis, {spec});
   OutputsWorkspace ws(out);
   OutputsFrame row(out);
-  Frame fr(sys, Eigen::VectorXd(0), Eigen::VectorXd(0));
+  const Eigen::VectorXd q0 = sys.getCoordinates(sys.makeDefaultState());
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(sys.ndof());
+  Frame fr(sys, q0, zero);
   ExternalLoad tip;
   tip.link = 0;
   tip.point_G_m = Vec3(0, 0.6, 0);  // the rod's end
   tip.force_G_N = Vec3(30, -400, 20);
   tip.moment_G_Nm = Vec3(0, 5, 0);
-  // the ligament below the section pulls with 100 N, the one above with 70 N (not counted)
-  out.compute(fr.state, fr.kin.data(), vec({100, 70}), Eigen::VectorXd(0), {tip}, ws, row);
-  const Vec3 c(0, 0.8, 0), p_below(0.01, 0.7, 0);
+  // the ligament below the section pulls with 100 N, the one above with 70 N (not counted); the
+  // link below with 40 N, the one above with 30 N (not counted)
+  out.compute(fr.state, fr.kin.data(), vec({100, 70, 40, 30}), zero, {tip}, ws, row);
+  const Vec3 c(0, 0.8, 0), p_below(0.01, 0.7, 0), p_link(0.02, 0.7, 0);
   const Vec3 F_lig = 100 * (Vec3(0.3, 0.7, 0) - p_below).normalized();
-  const Vec3 R = tip.force_G_N + F_lig;  // the distal part's load on the proximal part
-  const Vec3 M =
-      (tip.point_G_m - c).cross(tip.force_G_N) + tip.moment_G_Nm + (p_below - c).cross(F_lig);
+  const Vec3 F_link = 40 * (Vec3(0.3, 0.75, 0.05) - p_link).normalized();
+  const Vec3 R = tip.force_G_N + F_lig + F_link;  // the distal part's load on the proximal part
+  const Vec3 M = (tip.point_G_m - c).cross(tip.force_G_N) + tip.moment_G_Nm +
+                 (p_below - c).cross(F_lig) + (p_link - c).cross(F_link);
   const Vec3 e1(1, 0, 0), e2(0, 0, 1), n(0, -1, 0);
   const Eigen::VectorXd& b = row.row(OutputGroup::BoneStress);
   ASSERT_EQ(b.size(), 11);

@@ -28,7 +28,8 @@
 //   bone section on body B: the plane through c (B frame) with unit normal n (distal); the
 //              internal load is the wrench the distal part exerts on the proximal part at c:
 //              R = -(sum over the distal part of B and the subtrees of B's distal child joints
-//              of inertial minus applied), in the section frame (e1, e2, n)
+//              of inertial minus applied), in the section frame (e1, e2, n); a virtual link on
+//              B counts on the side where its origin is in the frame
 //
 // Model and data: SomatosensoryOutputs is built once from an Analysis and is immutable; a frame's
 // scratch and the previous tendon lengths live in an OutputsWorkspace, its values in an
@@ -220,7 +221,8 @@ class SomatosensoryOutputs {
   struct SectionData {
     int link = -1;
     std::vector<int> points;    ///< flat path-point indices on the body, distal side
-    std::vector<int> children;  ///< child links whose joint lies on the distal side
+    std::vector<int> children;  ///< child bodies whose joint lies on the distal side
+    std::vector<int> links;     ///< virtual links on the body (side decided per frame)
     bool com_distal = false;
   };
   void bodyLoads(const SimTK::State& state, const WireKinematicsData& kin,
