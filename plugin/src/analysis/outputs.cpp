@@ -260,7 +260,6 @@ SomatosensoryOutputs::SomatosensoryOutputs(const Analysis& analysis,
       for (const char* q : {"_fx", "_fy", "_fz", "_mx", "_my", "_mz"})
         label(OutputGroup::JointReactions).push_back(model.joints[j].name + q + frame);
   }
-  for (const Link& link : topo.links) R_PF_.push_back(rotationFromVector(link.X_PF.rotation_rad));
   // Path points' links; the cartilages across each joint.
   const WirePaths& paths = kin.paths();
   for (std::size_t k = 0; k < joints_.size(); ++k) {
@@ -337,11 +336,12 @@ OutputsFrame::OutputsFrame(const SomatosensoryOutputs& outputs) : values(kOutput
 OutputsWorkspace::OutputsWorkspace(const SomatosensoryOutputs& outputs) {
   const SomatoSystem& system = outputs.analysis().system();
   udot_ = Eigen::VectorXd::Zero(system.ndof());
-  u_ = Eigen::VectorXd::Zero(system.ndof());
   const std::size_t nlinks = system.topology().links.size();
   omega_.assign(nlinks, Vec3::Zero());
   alpha_.assign(nlinks, Vec3::Zero());
   a_origin_.assign(nlinks, Vec3::Zero());
+  alpha_total_.assign(nlinks, Vec3::Zero());
+  a_total_.assign(nlinks, Vec3::Zero());
   force_.assign(nlinks, Vec3::Zero());
   moment_.assign(nlinks, Vec3::Zero());
   inertial_force_.assign(nlinks, Vec3::Zero());
@@ -361,53 +361,36 @@ void SomatosensoryOutputs::bodyLoads(const SimTK::State& state, const WireKinema
   const Model& model = system.model();
   const Topology& topo = system.topology();
   const int nlinks = static_cast<int>(topo.links.size());
-  // Link accelerations from udot, parents first (u of ball and free joints: w_FM in F; free
-  // translations: the velocity of M's origin in F; pin: the rate about its axis in F).
+  // Link accelerations A = J udot + Jdot u, parents first: the J udot part carried from the
+  // parent's origin rigidly and each mobility's hinge column H (Simbody's, in G) times its
+  // udot added; Jdot u is Simbody's total Coriolis acceleration of the state. Any mobilizer.
+  const SimTK::SimbodyMatterSubsystem& matter = system.matter();
   for (int L = 0; L < nlinks; ++L) {
     const Link& link = topo.links[L];
-    const SimTK::Transform& X = system.mobilizedBody(L).getBodyTransform(state);
-    const Mat3 R_GL = toEigen(X.R());
-    const Vec3 p_L = toEigen(X.p());
-    Vec3 w_P = Vec3::Zero(), al_P = Vec3::Zero(), a_P = Vec3::Zero(), p_P = Vec3::Zero();
-    Mat3 R_GP = Mat3::Identity();
+    const SimTK::MobilizedBody& mb = system.mobilizedBody(L);
+    const Vec3 p_L = toEigen(mb.getBodyTransform(state).p());
+    Vec3 al = Vec3::Zero(), a = Vec3::Zero();  // J udot
     if (link.parent >= 0) {
-      const SimTK::Transform& XP = system.mobilizedBody(link.parent).getBodyTransform(state);
-      R_GP = toEigen(XP.R());
-      p_P = toEigen(XP.p());
-      w_P = ws.omega_[link.parent];
-      al_P = ws.alpha_[link.parent];
-      a_P = ws.a_origin_[link.parent];
+      const Vec3 p_P = toEigen(system.mobilizedBody(link.parent).getBodyTransform(state).p());
+      al = ws.alpha_[link.parent];
+      a = ws.a_origin_[link.parent] + al.cross(p_L - p_P);
     }
-    const Mat3 R_GF = R_GP * R_PF_[L];
-    const Vec3 o_F = p_P + R_GP * link.X_PF.position_m;  // F's origin, fixed in the parent
-    const Vec3 d_F = o_F - p_P;
-    Vec3 a_M = a_P + al_P.cross(d_F) + w_P.cross(w_P.cross(d_F));
-    Vec3 w_rel = Vec3::Zero(), wdot_rel = Vec3::Zero();
-    const int d = link.dof_offset;
-    switch (link.type) {
-      case JointType::Pin:
-        w_rel = R_GF * (link.pin_axis_F.normalized() * ws.u_(d));
-        wdot_rel = R_GF * (link.pin_axis_F.normalized() * ws.udot_[d]);
-        break;
-      case JointType::Ball:
-      case JointType::Free:
-        w_rel = R_GF * ws.u_.segment<3>(d);
-        wdot_rel = R_GF * ws.udot_.segment<3>(d);
-        break;
-      case JointType::Weld:
-        break;
+    for (int k = 0; k < link.dof_count; ++k) {
+      const SimTK::SpatialVec H = mb.getHCol(state, SimTK::MobilizerUIndex(k));
+      const double ud = ws.udot_[link.dof_offset + k];
+      al += toEigen(H[0]) * ud;
+      a += toEigen(H[1]) * ud;
     }
-    if (link.type == JointType::Free) {  // M's origin moves in F
-      const Vec3 o_M = p_L + R_GL * link.X_LM.position_m;
-      const Vec3 r = o_M - o_F, v = R_GF * ws.u_.segment<3>(d + 3);
-      a_M += al_P.cross(r) + w_P.cross(w_P.cross(r)) + 2 * w_P.cross(v) +
-             R_GF * ws.udot_.segment<3>(d + 3);
-    }
-    const Vec3 w = w_P + w_rel, al = al_P + w_P.cross(w_rel) + wdot_rel;
-    const Vec3 r_LM = -(R_GL * link.X_LM.position_m);  // from M's origin to L's origin
-    ws.omega_[L] = w;
     ws.alpha_[L] = al;
-    ws.a_origin_[L] = a_M + al.cross(r_LM) + w.cross(w.cross(r_LM));
+    ws.a_origin_[L] = a;
+  }
+  for (int L = 0; L < nlinks; ++L) {  // the totals: + Jdot u
+    const SimTK::MobilizedBody& mb = system.mobilizedBody(L);
+    const SimTK::SpatialVec& C =
+        matter.getTotalCoriolisAcceleration(state, mb.getMobilizedBodyIndex());
+    ws.omega_[L] = toEigen(mb.getBodyAngularVelocity(state));
+    ws.alpha_total_[L] = ws.alpha_[L] + toEigen(C[0]);
+    ws.a_total_[L] = ws.a_origin_[L] + toEigen(C[1]);
   }
   const Vec3 g = model.gravity_m_per_s2;
   for (int L = 0; L < nlinks; ++L) {
@@ -417,7 +400,7 @@ void SomatosensoryOutputs::bodyLoads(const SimTK::State& state, const WireKinema
     const Body& b = model.bodies[topo.links[L].element];
     const SimTK::Transform& X = system.mobilizedBody(L).getBodyTransform(state);
     const Mat3 R = toEigen(X.R());
-    const Vec3 w = ws.omega_[L], alpha = ws.alpha_[L], a_o = ws.a_origin_[L];
+    const Vec3 w = ws.omega_[L], alpha = ws.alpha_total_[L], a_o = ws.a_total_[L];
     const Vec3 r = R * b.com_B_m, p_c = toEigen(X.p()) + r;
     const Vec3 a_c = a_o + alpha.cross(r) + w.cross(w.cross(r));
     const Mat3 I = R * b.inertia_com_B_kgm2 * R.transpose();
@@ -469,12 +452,8 @@ void SomatosensoryOutputs::compute(const SimTK::State& state, const WireKinemati
       kin.length_m.size() != analysis_.pathCount() ||
       static_cast<int>(out.values.size()) != kOutputGroupCount)
     throw std::invalid_argument("SomatosensoryOutputs::compute: wrong sizes");
-  const SimTK::Vector& u = state.getU();
-  for (int j = 0; j < topo.ndof; ++j) {
-    const bool link = topo.links[topo.dof_link[j]].is_virtual;
-    ws.udot_[j] = link ? 0.0 : udot[j];
-    ws.u_[j] = u[j];
-  }
+  for (int j = 0; j < topo.ndof; ++j)
+    ws.udot_[j] = topo.links[topo.dof_link[j]].is_virtual ? 0.0 : udot[j];
   // Muscles and musculotendon units.
   const double time = state.getTime();
   const double dt = ws.has_prev_ ? time - ws.time_prev_s_ : 0.0;

@@ -530,19 +530,13 @@ void checkReactionsCarryTheReserves(const std::string& model_file, int frames) {
       const Vec3 F_F = R_PF.transpose() * jr.segment<3>(12 * k + 6);
       const Vec3 M_F = R_PF.transpose() * jr.segment<3>(12 * k + 9);
       const int d = link.dof_offset;
-      switch (link.type) {
-        case JointType::Ball:
-          EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
-          break;
-        case JointType::Free:
-          EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
-          EXPECT_LT((F_F - r.segment<3>(d + 3)).norm(), 1e-6 * scale) << link.name;
-          break;
-        case JointType::Pin:
-          EXPECT_NEAR(M_F.dot(link.pin_axis_F.normalized()), r[d], 1e-6 * scale) << link.name;
-          break;
-        case JointType::Weld:
-          break;
+      if (link.type == JointType::Ball) {
+        EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
+      } else if (link.type == JointType::Free) {
+        EXPECT_LT((M_F - r.segment<3>(d)).norm(), 1e-6 * scale) << link.name;
+        EXPECT_LT((F_F - r.segment<3>(d + 3)).norm(), 1e-6 * scale) << link.name;
+      } else if (link.type == JointType::Pin) {
+        EXPECT_NEAR(M_F.dot(link.pin_axis_F.normalized()), r[d], 1e-6 * scale) << link.name;
       }
       ++checked;
     }

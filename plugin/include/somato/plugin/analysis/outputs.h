@@ -151,9 +151,9 @@ class OutputsWorkspace {
  private:
   friend class SomatosensoryOutputs;
   Eigen::VectorXd udot_;  ///< udot with the virtual-link entries zeroed
-  Eigen::VectorXd u_;     ///< the state's u
-  /// Per link, in G: angular velocity and acceleration, acceleration of the link frame's origin.
-  std::vector<Vec3> omega_, alpha_, a_origin_;
+  /// Per link, in G: angular velocity; the J udot part of the angular acceleration and of the
+  /// acceleration of the link frame's origin; the totals (J udot + Jdot u).
+  std::vector<Vec3> omega_, alpha_, a_origin_, alpha_total_, a_total_;
   /// Per link: inertial minus applied over its subtree, about G's origin (N, N m), and its own
   /// inertial minus gravity part; per path point the force its path puts on it (N).
   std::vector<Vec3> force_, moment_, inertial_force_, inertial_moment_, point_force_;
@@ -242,7 +242,6 @@ class SomatosensoryOutputs {
   std::vector<BoneSectionSpec> sections_;
   std::vector<SectionProperties> props_;
   std::vector<SectionData> section_data_;
-  std::vector<Mat3> R_PF_;        ///< per link: its parent joint frame F in the parent's frame
   std::vector<int> path_offset_;  ///< WirePaths::pointOffset, N_l + 1
   std::vector<int> point_link_;   ///< per flat path point: its link (-1 ground)
   std::vector<int> contact_link_;
