@@ -2,6 +2,7 @@
 #include "analysis_args.h"
 #include "cli.h"
 
+#include <somato/core/io/files.h>
 #include <somato/core/distribution/force_distribution.h>
 #include <somato/core/io/json.h>
 #include <somato/core/io/pose_table.h>
@@ -542,10 +543,10 @@ int runDistribute(int argc, char** argv) {
     for (std::size_t k = 0; k < dist.size(); ++k)
       writeOutputsSummary(w, outputs, id, static_cast<int>(k), out_values[k]);
     w.endArray().endObject();
-    std::ofstream(out + "/summary.json") << w.str() << "\n";
+    writeFileAtomically(out + "/summary.json", w.str() + "\n");
   }
   if (!compare) {
-    std::ofstream(out + "/summary.txt") << summary.str();
+    writeFileAtomically(out + "/summary.txt", summary.str());
     std::cout << summary.str();
   }
   if (compare) {
@@ -600,7 +601,7 @@ int runDistribute(int argc, char** argv) {
       os << "  QP mean " << a << " max " << b << "\n";
     }
     os << "\n" << summary.str();
-    std::ofstream(out + "/summary.txt") << os.str();
+    writeFileAtomically(out + "/summary.txt", os.str());
     std::cout << os.str();
   }
   std::cout << "distribute: " << n << " frames, " << nl << " paths, " << topo.ndof << " DOF -> "
