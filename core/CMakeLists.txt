@@ -16,7 +16,8 @@ target_compile_options(somato_core PRIVATE -Wall -Wextra)
 # Unity build: the sources are compiled eight at a time (Eigen's templates instantiated once
 # per batch). A file whose file-local helpers share names with another's stays on its own.
 set_target_properties(somato_core PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
-set_source_files_properties(src/motion/c3d.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+set_source_files_properties(src/motion/c3d.cpp src/motion/kick_motion.cpp
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 install(TARGETS somato_core EXPORT somatoTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -1,17 +1,25 @@
 // somato motion synth --model M.xml --out P.sto [--speeds-out U.sto] [--duration S] [--rate HZ]
 // somato motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [--start S] [--end S]
 //                        [--clamp] [--violations V.tsv] [--digits N]
+// somato motion kick --model M.xml --out DIR [--rate HZ] [--seed N] [--noise MM]
+//                    [--marker-map MAP]
 //
-// synth: the synthetic motion of core/motion/synthetic_motion.h.
+// synth: the synthetic motion of core/motion/synthetic_motion.h; kick: the authored kick of
+// core/motion/kick_motion.h with its synthesised markers (docs/default-motion.md).
 #include "cli.h"
 
 #include <somato/core/io/pose_table.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/motion/bvh.h>
+#include <somato/core/motion/c3d.h>
+#include <somato/core/motion/kick_motion.h>
+#include <somato/core/motion/marker_map.h>
+#include <somato/core/motion/marker_synthesis.h>
 #include <somato/core/motion/retarget.h>
 #include <somato/core/motion/synthetic_motion.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -113,6 +121,81 @@ int runRetarget(int argc, char** argv) {
   return 0;
 }
 
+const char* kKickUsage =
+    "usage: somato motion kick --model M.xml --out DIR [--rate HZ] [--seed N] [--noise MM]\n"
+    "         [--marker-map MAP]\n"
+    "  The built-in default motion (docs/default-motion.md): an authored right-foot instep kick\n"
+    "  of human53 (2.8 s, ball contact at 1.68 s), sampled at HZ (default 100), and its\n"
+    "  markers in a Z-up lab (mm) with Gaussian noise of MM mm RMS (default 1; 3-D\n"
+    "  displacement) from seed N (default 1) and three occlusion gaps. Labels: the marker map's\n"
+    "  (e.g. models/markers/plug_in_gait.map.tsv), else every model marker by its name.\n"
+    "  Writes DIR/kick.sto (pose coordinates), DIR/kick_speeds.sto (generalized speeds),\n"
+    "  DIR/kick.trc and DIR/kick.c3d (the same markers; gaps as missing).\n";
+
+int runKick(int argc, char** argv) {
+  Args args(argc, argv, 3, {"--model", "--out", "--rate", "--seed", "--noise", "--marker-map"}, {},
+            kKickUsage);
+  if (!args.positional().empty())
+    throw UsageError("unexpected argument '" + args.positional()[0] + "'");
+  const auto start = std::chrono::steady_clock::now();
+  const std::string out = args.required("--out");
+  KickOptions options;
+  options.rate_Hz = args.number("--rate", 100.0);
+  if (!(options.rate_Hz >= 20) || !(options.rate_Hz <= 2000))
+    throw UsageError("--rate must be between 20 and 2000 Hz");
+  const int seed = args.integer("--seed", 1);
+  if (seed < 0) throw UsageError("--seed must be >= 0");
+  MarkerSynthesisOptions markers;
+  markers.seed = static_cast<std::uint32_t>(seed);
+  markers.noise_rms_m = args.number("--noise", 1.0) * 1e-3;
+  if (!(markers.noise_rms_m >= 0) || markers.noise_rms_m > 0.1)
+    throw UsageError("--noise must be between 0 and 100 mm");
+  const Model model = loadModel(args.required("--model"));
+  const Topology topo = buildTopology(model);
+  std::vector<std::pair<std::string, std::string>> labels;
+  if (args.has("--marker-map")) {
+    const MarkerMap map = readMarkerMap(args.get("--marker-map", ""));
+    // Entries whose model marker the model has (a map's body= markers are not synthesised).
+    for (const MarkerMapEntry& e : map.entries)
+      if (model.findMarker(e.model) >= 0) labels.push_back({e.experimental, e.model});
+  } else {
+    for (const Marker& m : model.markers) labels.push_back({m.name, m.name});
+  }
+  std::vector<MarkerGap> gaps;
+  for (const MarkerGap& g : kickMarkerGaps())
+    for (const auto& l : labels)
+      if (l.first == g.label) gaps.push_back(g);
+  markers.gaps = gaps;
+  KickMotion kick;
+  SynthesizedMarkers synth;
+  try {
+    kick = authorKick(model, topo, options);
+    synth = synthesizeMarkers(model, topo, kick.motion, labels, markers);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string(e.what()) + " (model " + model.source_file + ")");
+  }
+  makeDirectory(out);
+  const SampledMotion& m = kick.motion;
+  writeSto(makeTable("authored kick of " + model.name + " (docs/default-motion.md)",
+                     topo.coordinate_names, m.time_s, m.coordinates),
+           out + "/kick.sto");
+  writeSto(makeTable("generalized speeds of the authored kick of " + model.name, topo.dof_names,
+                     m.time_s, m.speeds),
+           out + "/kick_speeds.sto");
+  writeTrc(markersToTrc(synth, "kick.trc"), out + "/kick.trc");
+  writeC3d(markersToC3d(synth), out + "/kick.c3d");
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const KickPhases& p = kick.phases;
+  std::cout << "motion kick: " << m.time_s.size() << " frames at " << options.rate_Hz << " Hz ("
+            << p.end_s << " s; single support " << p.right_off_s << "-" << p.right_on_s
+            << " s, ball contact " << p.contact_s << " s), " << labels.size() << " markers, noise "
+            << markers.noise_rms_m * 1e3 << " mm RMS, seed " << seed << ", " << gaps.size()
+            << " gaps -> " << out << "/kick.sto, kick_speeds.sto, kick.trc, kick.c3d ("
+            << std::setprecision(2) << seconds << " s)\n";
+  return 0;
+}
+
 }  // namespace
 
 int runMotion(int argc, char** argv) {
@@ -124,13 +207,15 @@ int runMotion(int argc, char** argv) {
   const std::string motion_usage =
       "usage: somato motion synth --model M.xml --out P.sto [options]\n"
       "       somato motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [options]\n"
+      "       somato motion kick --model M.xml --out DIR [options]\n"
       "\n" +
-      std::string(synth_usage) + "\n" + kRetargetUsage;
+      std::string(synth_usage) + "\n" + kRetargetUsage + "\n" + kKickUsage;
   setCurrentCommand("motion", motion_usage);
   if (argc < 3) throw UsageError("which motion subcommand?");
   const std::string sub = argv[2];
   if (sub == "--help" || sub == "-h") throw HelpRequest{motion_usage};
   if (sub == "retarget") return runRetarget(argc, argv);
+  if (sub == "kick") return runKick(argc, argv);
   if (sub != "synth") throw UsageError("unknown motion subcommand '" + sub + "'");
   Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"}, {},
             synth_usage);

@@ -1,4 +1,5 @@
-// C3D reader (somato/core/motion/c3d.h). Every byte read goes through Reader, which checks bounds.
+// C3D reader and writer (somato/core/motion/c3d.h). Every byte read goes through Reader, which
+// checks bounds; the writer builds Intel-format files with float storage (ParameterWriter).
 #include <somato/core/io/text.h>
 #include <somato/core/motion/c3d.h>
 
@@ -11,6 +12,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <stdexcept>
 
 namespace somato {
 
@@ -789,6 +791,268 @@ C3dFile readC3d(const std::string& path) {
                                   std::istreambuf_iterator<char>());
   if (in.bad()) fail(path, "", "", "read error");
   return parseC3d(bytes, path);
+}
+
+namespace {
+
+/// Little-endian bytes of the writer (Intel format: LE integers, IEEE floats).
+void putU16(std::vector<std::uint8_t>& b, std::size_t off, std::uint16_t v) {
+  b[off] = static_cast<std::uint8_t>(v & 0xff);
+  b[off + 1] = static_cast<std::uint8_t>(v >> 8);
+}
+void putF32(std::vector<std::uint8_t>& b, std::size_t off, float f) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, 4);
+  for (int k = 0; k < 4; ++k) b[off + k] = static_cast<std::uint8_t>((u >> (8 * k)) & 0xff);
+}
+
+/// The parameter section as a list of records (group and parameter), each record's
+/// "offset to the next record" filled in when the section is closed.
+class ParameterWriter {
+ public:
+  /// Adds group `id` (1-based).
+  void group(int id, const std::string& name, const std::string& description) {
+    std::vector<std::uint8_t> r;
+    header(r, name, -id);
+    r.push_back(0);
+    r.push_back(0);  // offset, patched in finish()
+    describe(r, description);
+    records_.push_back(std::move(r));
+  }
+  void int16(int group, const std::string& name, const std::vector<int>& values,
+             const std::string& description, bool scalar = false) {
+    std::vector<std::uint8_t> r = begin(group, name, 2, scalar ? std::vector<int>{}
+                                                            : std::vector<int>{int(values.size())});
+    for (int v : values) {
+      r.push_back(static_cast<std::uint8_t>(v & 0xff));
+      r.push_back(static_cast<std::uint8_t>((v >> 8) & 0xff));
+    }
+    describe(r, description);
+    records_.push_back(std::move(r));
+  }
+  void float32(int group, const std::string& name, const std::vector<float>& values,
+               const std::string& description, bool scalar = false) {
+    std::vector<std::uint8_t> r = begin(group, name, 4, scalar ? std::vector<int>{}
+                                                            : std::vector<int>{int(values.size())});
+    for (float v : values) {
+      const std::size_t o = r.size();
+      r.resize(o + 4);
+      putF32(r, o, v);
+    }
+    describe(r, description);
+    records_.push_back(std::move(r));
+  }
+  /// A char parameter: one string (1-D) or an array of strings padded to the longest (2-D).
+  void chars(int group, const std::string& name, const std::vector<std::string>& values,
+             const std::string& description, bool array) {
+    std::size_t width = 0;
+    for (const std::string& v : values) width = std::max(width, v.size());
+    if (width > 255)
+      throw std::invalid_argument("C3D writer: " + name + " holds a string of " +
+                                  std::to_string(width) + " characters (at most 255)");
+    std::vector<int> dims = {static_cast<int>(width)};
+    if (array) dims.push_back(static_cast<int>(values.size()));
+    std::vector<std::uint8_t> r = begin(group, name, -1, dims);
+    for (const std::string& v : values) {
+      std::string padded = v;
+      padded.resize(width, ' ');
+      r.insert(r.end(), padded.begin(), padded.end());
+    }
+    describe(r, description);
+    records_.push_back(std::move(r));
+  }
+
+  /// The section (first byte of block 2 onwards), padded to whole blocks: the 4-byte section
+  /// header (first parameter block 1, key 0x50, block count, processor 84 = Intel), the
+  /// records with their offsets, the last record's offset 0.
+  std::vector<std::uint8_t> finish() {
+    std::vector<std::uint8_t> out = {1, 0x50, 0, 84};
+    for (std::size_t i = 0; i < records_.size(); ++i) {
+      std::vector<std::uint8_t>& r = records_[i];
+      const std::size_t off_pos = 2 + static_cast<std::size_t>(std::abs(static_cast<std::int8_t>(r[0])));
+      const std::size_t next = i + 1 == records_.size() ? 0 : r.size() - off_pos;
+      if (next > 65535)
+        throw std::invalid_argument("C3D writer: a parameter record of " +
+                                    std::to_string(r.size()) + " bytes (at most 65535)");
+      putU16(r, off_pos, static_cast<std::uint16_t>(next));
+      out.insert(out.end(), r.begin(), r.end());
+    }
+    const std::size_t blocks = (out.size() + kBlock - 1) / kBlock;
+    if (blocks > 255)
+      throw std::invalid_argument("C3D writer: the parameter section needs " +
+                                  std::to_string(blocks) + " blocks (at most 255)");
+    out.resize(blocks * kBlock, 0);
+    out[2] = static_cast<std::uint8_t>(blocks);
+    return out;
+  }
+
+ private:
+  static void header(std::vector<std::uint8_t>& r, const std::string& name, int id) {
+    r.push_back(static_cast<std::uint8_t>(static_cast<std::int8_t>(name.size())));
+    r.push_back(static_cast<std::uint8_t>(static_cast<std::int8_t>(id)));
+    const std::string up = upper(name);
+    r.insert(r.end(), up.begin(), up.end());
+  }
+  static std::vector<std::uint8_t> begin(int group, const std::string& name, int type,
+                                         const std::vector<int>& dims) {
+    std::vector<std::uint8_t> r;
+    header(r, name, group);
+    r.push_back(0);
+    r.push_back(0);  // offset, patched in finish()
+    r.push_back(static_cast<std::uint8_t>(static_cast<std::int8_t>(type)));
+    r.push_back(static_cast<std::uint8_t>(dims.size()));
+    for (int d : dims) {
+      if (d < 0 || d > 255)
+        throw std::invalid_argument("C3D writer: " + name + " has a dimension of " +
+                                    std::to_string(d) + " (at most 255)");
+      r.push_back(static_cast<std::uint8_t>(d));
+    }
+    return r;
+  }
+  static void describe(std::vector<std::uint8_t>& r, const std::string& description) {
+    const std::string d = description.substr(0, 255);
+    r.push_back(static_cast<std::uint8_t>(d.size()));
+    r.insert(r.end(), d.begin(), d.end());
+  }
+  std::vector<std::vector<std::uint8_t>> records_;
+};
+
+/// int16 words holding an unsigned count up to 65535 (C3D stores counts unsigned).
+int countWord(long v, const std::string& what) {
+  if (v < 0 || v > 65535)
+    throw std::invalid_argument("C3D writer: " + what + " is " + std::to_string(v) +
+                                " (at most 65535)");
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> formatC3d(const C3dFile& c3d) {
+  const int npoints = c3d.pointCount();
+  const int nchannels = c3d.analogCount();
+  if (c3d.points.cols() != 3 * npoints && !(npoints == 0 && c3d.points.size() == 0))
+    throw std::invalid_argument("C3D writer: points have " + std::to_string(c3d.points.cols()) +
+                                " columns for " + std::to_string(npoints) + " labels");
+  const int per = nchannels > 0 ? c3d.analog_per_frame : 0;
+  if (nchannels > 0 && per <= 0)
+    throw std::invalid_argument("C3D writer: analog channels need analog_per_frame >= 1");
+  const long frames = npoints > 0 ? c3d.points.rows() : (per > 0 ? c3d.analog.rows() / per : 0);
+  if (nchannels > 0 && (c3d.analog.cols() != nchannels || c3d.analog.rows() != frames * per))
+    throw std::invalid_argument("C3D writer: analog data are " +
+                                std::to_string(c3d.analog.rows()) + " x " +
+                                std::to_string(c3d.analog.cols()) + ", expected " +
+                                std::to_string(frames * per) + " x " + std::to_string(nchannels));
+  if (c3d.residuals.size() != 0 &&
+      (c3d.residuals.rows() != frames || c3d.residuals.cols() != npoints))
+    throw std::invalid_argument("C3D writer: residuals are not frames x points");
+  if (!(c3d.point_rate_Hz > 0) || !std::isfinite(c3d.point_rate_Hz))
+    throw std::invalid_argument("C3D writer: the point rate must be > 0 Hz");
+  countWord(frames, "the number of frames");
+  countWord(npoints, "the number of points");
+  countWord(static_cast<long>(nchannels) * per, "the number of analog samples per frame");
+  const int first = countWord(c3d.first_frame < 1 ? 1 : c3d.first_frame, "the first frame");
+  const int last = countWord(first + frames - 1 < first ? first : first + frames - 1,
+                             "the last frame");
+  const std::string units = c3d.point_units.empty() ? "mm" : c3d.point_units;
+  const float scale = -1.0f;  // float storage; coordinates as stored, in `units`
+  const double analog_rate =
+      c3d.analog_rate_Hz > 0 ? c3d.analog_rate_Hz : c3d.point_rate_Hz * std::max(per, 1);
+
+  // Parameter section (block 2 onwards); DATA_START is known once its size is: it is written
+  // once with a placeholder and once with the value (the size does not change).
+  auto parameters = [&](int data_start) {
+    ParameterWriter w;
+    w.group(1, "POINT", "3-D point parameters");
+    w.int16(1, "USED", {npoints}, "number of points", true);
+    w.float32(1, "SCALE", {scale}, "negative: float storage", true);
+    w.float32(1, "RATE", {static_cast<float>(c3d.point_rate_Hz)}, "frames per second", true);
+    w.int16(1, "DATA_START", {data_start}, "first block of the data section", true);
+    w.int16(1, "FRAMES", {static_cast<int>(frames)}, "number of frames", true);
+    w.chars(1, "UNITS", {units}, "point units", false);
+    for (int k = 0; k == 0 || k * 255 < npoints; ++k) {
+      const int b = k * 255, e = std::min(npoints, b + 255);
+      std::vector<std::string> labels(c3d.point_labels.begin() + b, c3d.point_labels.begin() + e);
+      const std::string suffix = k == 0 ? "" : std::to_string(k + 1);
+      w.chars(1, "LABELS" + suffix, labels, "point labels", true);
+      w.chars(1, "DESCRIPTIONS" + suffix, std::vector<std::string>(labels.size()),
+              "point descriptions", true);
+    }
+    w.chars(1, "X_SCREEN", {"+X"}, "lab axis to the right on screen", false);
+    w.chars(1, "Y_SCREEN", {"+Z"}, "lab axis up on screen", false);
+    w.group(2, "ANALOG", "analog data parameters");
+    w.int16(2, "USED", {nchannels}, "number of analog channels", true);
+    w.float32(2, "RATE", {static_cast<float>(analog_rate)}, "analog samples per second", true);
+    w.float32(2, "GEN_SCALE", {1.0f}, "analog general scale", true);
+    if (nchannels > 0) {
+      std::vector<std::string> units_a = c3d.analog_units;
+      units_a.resize(nchannels);
+      w.chars(2, "LABELS", c3d.analog_labels, "channel labels", true);
+      w.chars(2, "DESCRIPTIONS", std::vector<std::string>(nchannels), "channel descriptions",
+              true);
+      w.chars(2, "UNITS", units_a, "channel units", true);
+      w.float32(2, "SCALE", std::vector<float>(nchannels, 1.0f), "channel scales", false);
+      w.int16(2, "OFFSET", std::vector<int>(nchannels, 0), "channel offsets", false);
+      w.chars(2, "FORMAT", {"SIGNED"}, "analog number format", false);
+    }
+    w.group(3, "TRIAL", "trial parameters");
+    w.int16(3, "ACTUAL_START_FIELD", {first, 0}, "first frame (low word, high word)", false);
+    w.int16(3, "ACTUAL_END_FIELD", {last, 0}, "last frame (low word, high word)", false);
+    w.float32(3, "CAMERA_RATE", {static_cast<float>(c3d.point_rate_Hz)}, "camera rate", true);
+    return w.finish();
+  };
+  const std::size_t param_blocks = parameters(0).size() / kBlock;
+  const int data_start = countWord(static_cast<long>(2 + param_blocks), "the data start block");
+  const std::vector<std::uint8_t> params = parameters(data_start);
+
+  std::vector<std::uint8_t> b(kBlock, 0);
+  b[0] = 2;  // parameter section at block 2
+  b[1] = 0x50;
+  putU16(b, 2, static_cast<std::uint16_t>(npoints));
+  putU16(b, 4, static_cast<std::uint16_t>(nchannels * per));
+  putU16(b, 6, static_cast<std::uint16_t>(first));
+  putU16(b, 8, static_cast<std::uint16_t>(last));
+  putU16(b, 10, 0);  // largest interpolation gap
+  putF32(b, 12, scale);
+  putU16(b, 16, static_cast<std::uint16_t>(data_start));
+  putU16(b, 18, static_cast<std::uint16_t>(per));
+  putF32(b, 20, static_cast<float>(c3d.point_rate_Hz));
+  putU16(b, 298, 12345);  // word 150: four-character event labels; word 151: 0 events
+  b.insert(b.end(), params.begin(), params.end());
+
+  const std::size_t per_frame = (4 * static_cast<std::size_t>(npoints) + nchannels * per) * 4;
+  std::size_t o = b.size();
+  b.resize(o + frames * per_frame, 0);
+  for (long f = 0; f < frames; ++f) {
+    for (int i = 0; i < npoints; ++i, o += 16) {
+      const double x = c3d.points(f, 3 * i), y = c3d.points(f, 3 * i + 1),
+                   z = c3d.points(f, 3 * i + 2);
+      if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
+        putF32(b, o + 12, -1.0f);  // invalid point: residual word -1, coordinates 0
+        continue;
+      }
+      putF32(b, o, static_cast<float>(x));
+      putF32(b, o + 4, static_cast<float>(y));
+      putF32(b, o + 8, static_cast<float>(z));
+      double res = c3d.residuals.size() != 0 ? c3d.residuals(f, i) : 0.0;
+      // The residual byte in units of |scale|, camera mask 0.
+      res = std::isfinite(res) ? std::clamp(std::round(res / std::abs(scale)), 0.0, 255.0) : 0.0;
+      putF32(b, o + 12, static_cast<float>(res));
+    }
+    for (int s = 0; s < per; ++s)
+      for (int c = 0; c < nchannels; ++c, o += 4)
+        putF32(b, o, static_cast<float>(c3d.analog(f * per + s, c)));
+  }
+  // Pad the data section to whole blocks, as most writers do.
+  b.resize((b.size() + kBlock - 1) / kBlock * kBlock, 0);
+  return b;
+}
+
+void writeC3d(const C3dFile& c3d, const std::string& path) {
+  const std::vector<std::uint8_t> bytes = formatC3d(c3d);
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw std::runtime_error("error writing " + path);
 }
 
 }  // namespace somato

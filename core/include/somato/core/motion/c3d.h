@@ -1,4 +1,5 @@
-// somato/core/motion/c3d.h -- C3D motion capture files (c3d.org): reader, written by us.
+// somato/core/motion/c3d.h -- C3D motion capture files (c3d.org): reader and writer, written by
+// us.
 //
 // A C3D file is a sequence of 512-byte blocks: a header block, a parameter section
 // (groups and typed, multi-dimensional parameters) and a data section (per 3-D frame:
@@ -125,6 +126,22 @@ struct C3dFile {
 C3dFile readC3d(const std::string& path);
 /// The same from bytes in memory; `file_label` names the input in messages.
 C3dFile parseC3d(const std::vector<std::uint8_t>& bytes, const std::string& file_label);
+
+/// Writes a C3D file in Intel format with float storage (POINT:SCALE < 0): the header block,
+/// a parameter section with the groups POINT (USED, SCALE, RATE, DATA_START, FRAMES, UNITS,
+/// LABELS/LABELS2..., DESCRIPTIONS, X_SCREEN, Y_SCREEN), ANALOG (USED, RATE, GEN_SCALE and,
+/// with channels, LABELS, DESCRIPTIONS, UNITS, SCALE = 1, OFFSET = 0, FORMAT) and TRIAL
+/// (ACTUAL_START_FIELD, ACTUAL_END_FIELD, CAMERA_RATE), then the frames. Uses of `c3d`:
+/// point_labels, point_units (empty: "mm"), point_rate_Hz, first_frame, points (NaN x, y or z:
+/// the point is written invalid, residual word -1), residuals (optional, point units; absent
+/// or NaN: 0), analog_per_frame, analog_rate_Hz, analog_labels, analog_units, analog (values
+/// as stored, since the scale is 1 and the offset 0). Frames: points.rows(), or
+/// analog.rows() / analog_per_frame without points. Every other field is ignored. Throws
+/// std::invalid_argument for inconsistent sizes, a non-positive rate, more than 65535 frames,
+/// points or analog words per frame, a label longer than 255 characters, and
+/// std::runtime_error if the file cannot be written.
+std::vector<std::uint8_t> formatC3d(const C3dFile& c3d);
+void writeC3d(const C3dFile& c3d, const std::string& path);
 
 /// Metres per unit for a length unit name ("mm", "cm", "m", "in"; case-insensitive,
 /// blanks ignored); returns 0 for an unknown unit.
