@@ -1,7 +1,8 @@
 // somato -- the command-line program. Subcommands:
 //   somato model info|check|export-mjcf ...   model files (cmd_model.cpp)
 //   somato kinematics ...                      wire lengths, speeds, Jacobian (cmd_kinematics.cpp)
-//   somato motion synth|retarget ...           synthetic motions, BVH retargeting (cmd_motion.cpp)
+//   somato motion synth|retarget|kick ...      synthetic motions, BVH retargeting, the default kick
+//                                              (cmd_motion.cpp)
 #include "cli.h"
 
 #include <somato/core/model/diagnostics.h>
@@ -46,6 +47,8 @@ const char* kUsage =
     "               [--rate HZ]  a smooth synthetic motion of every joint\n"
     "  motion retarget --bvh F.bvh --map M.tsv --model M.xml --out Q.sto [--start S] [--end S]\n"
     "                            a BVH motion as pose coordinates of the model\n"
+    "  motion kick --model M.xml --out DIR [--rate HZ] [--seed N] [--noise MM]\n"
+    "                            the built-in default motion: an authored kick with its markers\n"
     "\n"
     "Units are SI (m, kg, s, N, rad). Run 'somato <command> --help' for details.\n";
 }  // namespace

@@ -93,8 +93,8 @@ TEST(CmdMotionKick, SupportFootStaysFlatAndSpeedsAreThoseOfAKick) {
   EXPECT_LT(height, 1e-6);  // (the file's 17 digits keep the exact placement)
   const double knee = speeds.data.col(speeds.findColumn("knee_r.wz")).maxCoeff() * kRadToDeg;
   const double hip = speeds.data.col(speeds.findColumn("hip_r.wz")).maxCoeff() * kRadToDeg;
-  std::cout << "kick_speeds.sto: knee extension peak " << knee << " deg/s, hip flexion peak "
-            << hip << " deg/s\n";
+  std::cout << "kick_speeds.sto: knee extension peak " << knee << " deg/s, hip flexion peak " << hip
+            << " deg/s\n";
   EXPECT_GT(knee, 1500);
   EXPECT_LT(knee, 2000);
   EXPECT_GT(hip, 600);
@@ -141,8 +141,8 @@ TEST(CmdMotionKick, MarkersAreNoisyWithGapsMarkedMissingInTrcAndC3d) {
       ASSERT_EQ(b, static_cast<double>(static_cast<float>(a)));
     }
   EXPECT_EQ(gaps, 3 * (8 + 12 + 15));
-  for (auto [label, first, count] : {std::tuple{"RTOE", 162, 8}, std::tuple{"LKNE", 130, 12},
-                                     std::tuple{"LWRB", 190, 15}}) {
+  for (auto [label, first, count] :
+       {std::tuple{"RTOE", 162, 8}, std::tuple{"LKNE", 130, 12}, std::tuple{"LWRB", 190, 15}}) {
     const int m = trc.findMarker(label);
     ASSERT_GE(m, 0);
     EXPECT_FALSE(std::isnan(trc.positions(first - 1, 3 * m))) << label;
@@ -185,8 +185,7 @@ TEST(CmdMotionKick, MarkersAreNoisyWithGapsMarkedMissingInTrcAndC3d) {
     }
   }
   const double rms = std::sqrt(sum / n);
-  std::cout << "kick.trc: noise RMS (3-D) " << rms * 1e3 << " mm over " << n
-            << " marker-frames\n";
+  std::cout << "kick.trc: noise RMS (3-D) " << rms * 1e3 << " mm over " << n << " marker-frames\n";
   EXPECT_NEAR(rms, 1e-3, 0.03e-3);
 }
 
@@ -222,9 +221,9 @@ TEST(CmdMotionKick, InverseKinematicsOnTheC3dRecoversTheAuthoredAngles) {
       }
       const Mat3 Ra = rotationFromVector(a), Rb = rotationFromVector(b);
       worst = std::max(worst, vectorFromRotation(Ra.transpose() * Rb).norm() * kRadToDeg);
-      flex = std::max(flex, std::abs(anglesFromRotation("ZXY", Ra)[0] -
-                                     anglesFromRotation("ZXY", Rb)[0]) *
-                                kRadToDeg);
+      flex = std::max(
+          flex, std::abs(anglesFromRotation("ZXY", Ra)[0] - anglesFromRotation("ZXY", Rb)[0]) *
+                    kRadToDeg);
     }
     report += std::string(" ") + j + " " + std::to_string(worst).substr(0, 4) + " (flexion " +
               std::to_string(flex).substr(0, 4) + ")";
@@ -243,19 +242,22 @@ TEST(CmdMotionKick, OptionsAreCheckedAndHelpIsPrinted) {
   std::string out;
   EXPECT_EQ(test::run(bin + " motion kick --help", &out), 0);
   EXPECT_NE(out.find("usage: somato motion kick"), std::string::npos) << out;
-  EXPECT_EQ(test::run(bin + " motion kick --model " + human() + " --out " + dir + " --rate 0", &out), 2);
+  EXPECT_EQ(
+      test::run(bin + " motion kick --model " + human() + " --out " + dir + " --rate 0", &out), 2);
   EXPECT_NE(out.find("--rate"), std::string::npos) << out;
   EXPECT_EQ(test::run(bin + " motion kick --model " + human(), &out), 2);
   EXPECT_NE(out.find("--out"), std::string::npos) << out;
-  EXPECT_EQ(test::run(bin + " motion kick --model " + human() + " --out " + dir + " --noise -1", &out), 2);
-  EXPECT_EQ(test::run(bin + " motion kick --model " + test::modelPath("arm_biceps.xml") +
-                          " --out " + dir, &out),
-            1);
+  EXPECT_EQ(
+      test::run(bin + " motion kick --model " + human() + " --out " + dir + " --noise -1", &out),
+      2);
+  EXPECT_EQ(
+      test::run(bin + " motion kick --model " + test::modelPath("arm_biceps.xml") + " --out " + dir,
+                &out),
+      1);
   EXPECT_NE(out.find("pelvis"), std::string::npos) << out;
   // 200 Hz: twice the frames, gaps twice as long.
-  ASSERT_EQ(test::run(bin + " motion kick --model " + human() + " --out " + dir + " --rate 200",
-                      &out),
-            0)
+  ASSERT_EQ(
+      test::run(bin + " motion kick --model " + human() + " --out " + dir + " --rate 200", &out), 0)
       << out;
   const C3dFile c = readC3d(dir + "/kick.c3d");
   EXPECT_EQ(c.frames, 561);

@@ -821,8 +821,8 @@ class ParameterWriter {
   }
   void int16(int group, const std::string& name, const std::vector<int>& values,
              const std::string& description, bool scalar = false) {
-    std::vector<std::uint8_t> r = begin(group, name, 2, scalar ? std::vector<int>{}
-                                                            : std::vector<int>{int(values.size())});
+    std::vector<std::uint8_t> r =
+        begin(group, name, 2, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())});
     for (int v : values) {
       r.push_back(static_cast<std::uint8_t>(v & 0xff));
       r.push_back(static_cast<std::uint8_t>((v >> 8) & 0xff));
@@ -832,8 +832,8 @@ class ParameterWriter {
   }
   void float32(int group, const std::string& name, const std::vector<float>& values,
                const std::string& description, bool scalar = false) {
-    std::vector<std::uint8_t> r = begin(group, name, 4, scalar ? std::vector<int>{}
-                                                            : std::vector<int>{int(values.size())});
+    std::vector<std::uint8_t> r =
+        begin(group, name, 4, scalar ? std::vector<int>{} : std::vector<int>{int(values.size())});
     for (float v : values) {
       const std::size_t o = r.size();
       r.resize(o + 4);
@@ -869,7 +869,8 @@ class ParameterWriter {
     std::vector<std::uint8_t> out = {1, 0x50, 0, 84};
     for (std::size_t i = 0; i < records_.size(); ++i) {
       std::vector<std::uint8_t>& r = records_[i];
-      const std::size_t off_pos = 2 + static_cast<std::size_t>(std::abs(static_cast<std::int8_t>(r[0])));
+      const std::size_t off_pos =
+          2 + static_cast<std::size_t>(std::abs(static_cast<std::int8_t>(r[0])));
       const std::size_t next = i + 1 == records_.size() ? 0 : r.size() - off_pos;
       if (next > 65535)
         throw std::invalid_argument("C3D writer: a parameter record of " +
@@ -938,9 +939,8 @@ std::vector<std::uint8_t> formatC3d(const C3dFile& c3d) {
     throw std::invalid_argument("C3D writer: analog channels need analog_per_frame >= 1");
   const long frames = npoints > 0 ? c3d.points.rows() : (per > 0 ? c3d.analog.rows() / per : 0);
   if (nchannels > 0 && (c3d.analog.cols() != nchannels || c3d.analog.rows() != frames * per))
-    throw std::invalid_argument("C3D writer: analog data are " +
-                                std::to_string(c3d.analog.rows()) + " x " +
-                                std::to_string(c3d.analog.cols()) + ", expected " +
+    throw std::invalid_argument("C3D writer: analog data are " + std::to_string(c3d.analog.rows()) +
+                                " x " + std::to_string(c3d.analog.cols()) + ", expected " +
                                 std::to_string(frames * per) + " x " + std::to_string(nchannels));
   if (c3d.residuals.size() != 0 &&
       (c3d.residuals.rows() != frames || c3d.residuals.cols() != npoints))
@@ -951,8 +951,8 @@ std::vector<std::uint8_t> formatC3d(const C3dFile& c3d) {
   countWord(npoints, "the number of points");
   countWord(static_cast<long>(nchannels) * per, "the number of analog samples per frame");
   const int first = countWord(c3d.first_frame < 1 ? 1 : c3d.first_frame, "the first frame");
-  const int last = countWord(first + frames - 1 < first ? first : first + frames - 1,
-                             "the last frame");
+  const int last =
+      countWord(first + frames - 1 < first ? first : first + frames - 1, "the last frame");
   const std::string units = c3d.point_units.empty() ? "mm" : c3d.point_units;
   const float scale = -1.0f;  // float storage; coordinates as stored, in `units`
   const double analog_rate =
@@ -987,8 +987,7 @@ std::vector<std::uint8_t> formatC3d(const C3dFile& c3d) {
       std::vector<std::string> units_a = c3d.analog_units;
       units_a.resize(nchannels);
       w.chars(2, "LABELS", c3d.analog_labels, "channel labels", true);
-      w.chars(2, "DESCRIPTIONS", std::vector<std::string>(nchannels), "channel descriptions",
-              true);
+      w.chars(2, "DESCRIPTIONS", std::vector<std::string>(nchannels), "channel descriptions", true);
       w.chars(2, "UNITS", units_a, "channel units", true);
       w.float32(2, "SCALE", std::vector<float>(nchannels, 1.0f), "channel scales", false);
       w.int16(2, "OFFSET", std::vector<int>(nchannels, 0), "channel offsets", false);
@@ -1051,7 +1050,8 @@ void writeC3d(const C3dFile& c3d, const std::string& path) {
   const std::vector<std::uint8_t> bytes = formatC3d(c3d);
   std::ofstream out(path, std::ios::binary);
   if (!out) throw std::runtime_error("cannot write " + path);
-  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
   if (!out) throw std::runtime_error("error writing " + path);
 }
 

@@ -8,7 +8,6 @@
 #include <cmath>
 #include <initializer_list>
 #include <limits>
-#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -110,13 +109,13 @@ class KickAuthor {
     legs_[0] = makeLeg("_r");
     legs_[1] = makeLeg("_l");
     // Default ankle centres (world): the pelvis at its default pose.
-    const Vec3 p0 = topo.links[pelvis_].X_PF.position_m +
-                    q0_.segment<3>(topo.links[pelvis_].coord_offset + 3);
+    const Vec3 p0 =
+        topo.links[pelvis_].X_PF.position_m + q0_.segment<3>(topo.links[pelvis_].coord_offset + 3);
     const Mat3 R0 = rotationFromVector(q0_.segment<3>(topo.links[pelvis_].coord_offset));
     pelvis_height_ = p0.y();
     for (int s = 0; s < 2; ++s) {
-      ankle0_[s] = p0 + R0 * legs_[s].p_pelvis_hip -
-                   Vec3(0, legs_[s].thigh_m + legs_[s].shank_m, 0);
+      ankle0_[s] =
+          p0 + R0 * legs_[s].p_pelvis_hip - Vec3(0, legs_[s].thigh_m + legs_[s].shank_m, 0);
       if (std::abs(R0.trace() - 3) > 1e-12)
         throw std::invalid_argument("kick: the pelvis's default rotation must be zero");
     }
@@ -295,9 +294,9 @@ class KickAuthor {
   const Topology& topo_;
   Eigen::VectorXd q0_;
   int pelvis_ = -1;
-  std::array<Leg, 2> legs_;      ///< right, left
-  std::array<Vec3, 2> ankle0_;   ///< default ankle centres (world, m)
-  double pelvis_height_ = 0;     ///< default pelvis origin height (m)
+  std::array<Leg, 2> legs_;     ///< right, left
+  std::array<Vec3, 2> ankle0_;  ///< default ankle centres (world, m)
+  double pelvis_height_ = 0;    ///< default pelvis origin height (m)
   KickPhases phases_;
   Curve pelvis_x_, pelvis_dy_, pelvis_z_, pelvis_yaw_, pelvis_tilt_, pelvis_obliquity_;
   std::array<Curve, 2> foot_x_, foot_z_, foot_yaw_, foot_lift_;
@@ -331,20 +330,33 @@ void KickAuthor::authorKeys() {
 
   // Pelvis: origin (mid-hip) position, height change from the default, yaw (+: turned to the
   // left, the right hip forward), tilt (+: posterior), obliquity (+: right side down).
-  pelvis_x_ = curve({{0, -0.02}, {0.30, -0.02}, {ln, 0.10}, {ro, 0.14}, {bs, 0.22}, {ct, 0.30},
-                     {2.0, 0.37}, {rn, 0.40}, {T, 0.41}});
-  pelvis_dy_ = curve({{0, -0.01}, {0.30, -0.01}, {ln, -0.04}, {ro, -0.035}, {bs, -0.035},
-                      {ct, -0.03}, {2.0, -0.02}, {rn, -0.045}, {T, -0.03}});
-  pelvis_z_ = curve({{0, 0.0}, {0.30, 0.0}, {0.6, 0.03}, {ln, 0.0}, {ro, -0.03}, {bs, -0.05},
-                     {ct, -0.05}, {2.0, -0.04}, {rn, -0.02}, {T, -0.01}});
-  pelvis_yaw_ = curve({{0, 0}, {0.30, 0}, {ln, -8}, {ro, -12}, {bs, -20}, {ct, 8}, {1.85, 22},
-                       {rn, 12}, {T, 4}},
-                      kDeg);
-  pelvis_tilt_ = curve({{0, 0}, {0.30, 0}, {ro, -4}, {bs, -10}, {ct, -4}, {1.85, 2}, {rn, -2},
-                        {T, 0}},
-                       kDeg);
-  pelvis_obliquity_ = curve({{0, 0}, {ro, 0}, {bs, -5}, {ct, -8}, {1.85, -5}, {rn, 0}, {T, 0}},
-                            kDeg);
+  pelvis_x_ = curve({{0, -0.02},
+                     {0.30, -0.02},
+                     {ln, 0.10},
+                     {ro, 0.14},
+                     {bs, 0.22},
+                     {ct, 0.30},
+                     {2.0, 0.37},
+                     {rn, 0.40},
+                     {T, 0.41}});
+  pelvis_dy_ = curve({{0, -0.01},
+                      {0.30, -0.01},
+                      {ln, -0.04},
+                      {ro, -0.035},
+                      {bs, -0.035},
+                      {ct, -0.03},
+                      {2.0, -0.02},
+                      {rn, -0.045},
+                      {T, -0.03}});
+  pelvis_z_ = curve({{0, 0.0}, {0.30, 0.0}, {0.6, 0.05}, {ln, 0.0}, {ro, -0.05}, {bs, -0.09},
+                     {ct, -0.10}, {2.0, -0.09}, {rn, -0.05}, {T, -0.02}});
+  pelvis_yaw_ = curve(
+      {{0, 0}, {0.30, 0}, {ln, -8}, {ro, -12}, {bs, -20}, {ct, 8}, {1.85, 22}, {rn, 12}, {T, 4}},
+      kDeg);
+  pelvis_tilt_ =
+      curve({{0, 0}, {0.30, 0}, {ro, -4}, {bs, -10}, {ct, -4}, {1.85, 2}, {rn, -2}, {T, 0}}, kDeg);
+  pelvis_obliquity_ =
+      curve({{0, 0}, {ro, 0}, {bs, -5}, {ct, -8}, {1.85, -5}, {rn, 0}, {T, 0}}, kDeg);
 
   // Kicking leg between toe-off and landing, ZXY angles (flexion, adduction, rotation; rad).
   // Knee flexion is negative; the instep kick holds the ankle plantarflexed (rz < 0).
@@ -356,66 +368,95 @@ void KickAuthor::authorKeys() {
   landing.ankle_m += Vec3(-0.04, 0.03, 0);
   const auto up = ikKeys(1.15, lifted), down = ikKeys(2.25, landing);
   // hip: backswing (extension), swing through contact, follow-through, descent.
-  swing_[0][0] = Curve({off[0][0], open(up[0][0]), {1.50, -24 * kDeg, 0}, {1.60, 12 * kDeg, 11.5},
-                        {ct, 45 * kDeg, 3}, {1.80, 55 * kDeg, 0}, {2.05, 38 * kDeg},
-                        open(down[0][0]), on[0][0]});
-  swing_[0][1] = Curve({off[0][1], open(up[0][1]), {bs, -8 * kDeg}, {ct, -12 * kDeg},
-                        {1.85, -4 * kDeg}, open(down[0][1]), on[0][1]});
-  swing_[0][2] = Curve({off[0][2], open(up[0][2]), {bs, -10 * kDeg}, {ct, 0}, {1.85, 5 * kDeg},
-                        open(down[0][2]), on[0][2]});
+  swing_[0][0] = Curve({off[0][0],
+                        open(up[0][0]),
+                        {1.50, -24 * kDeg, 0},
+                        {1.60, 12 * kDeg, 11.5},
+                        {ct, 45 * kDeg, 3},
+                        {1.80, 55 * kDeg, 0},
+                        {2.05, 38 * kDeg},
+                        open(down[0][0]),
+                        on[0][0]});
+  swing_[0][1] = Curve({off[0][1],
+                        open(up[0][1]),
+                        {bs, -8 * kDeg},
+                        {ct, -12 * kDeg},
+                        {1.85, -4 * kDeg},
+                        open(down[0][1]),
+                        on[0][1]});
+  swing_[0][2] = Curve({off[0][2],
+                        open(up[0][2]),
+                        {bs, -10 * kDeg},
+                        {ct, 0},
+                        {1.85, 5 * kDeg},
+                        open(down[0][2]),
+                        on[0][2]});
   // knee: flexion to -105 deg just after the hip's backswing, extension through contact,
   // stopped near full extension in the follow-through.
-  swing_[1][0] = Curve({off[1][0], open(up[1][0]), {bs, -90 * kDeg}, {1.62, -105 * kDeg, 0},
-                        {1.66, -72 * kDeg, 30.0}, {ct, -40 * kDeg, 26.0}, {1.726, -6 * kDeg, 0},
-                        {1.95, -24 * kDeg}, {2.10, -50 * kDeg}, open(down[1][0]), on[1][0]});
+  swing_[1][0] = Curve({off[1][0],
+                        open(up[1][0]),
+                        {bs, -90 * kDeg},
+                        {1.62, -105 * kDeg, 0},
+                        {1.66, -72 * kDeg, 30.0},
+                        {ct, -40 * kDeg, 26.0},
+                        {1.726, -6 * kDeg, 0},
+                        {1.95, -24 * kDeg},
+                        {2.10, -50 * kDeg},
+                        open(down[1][0]),
+                        on[1][0]});
   swing_[1][1] = Curve({off[1][1], on[1][1]});
   swing_[1][2] = Curve({off[1][2], on[1][2]});
   // ankle: plantarflexed for the instep from the backswing to the follow-through.
-  swing_[2][0] = Curve({off[2][0], open(up[2][0]), {bs, -30 * kDeg}, {ct, -34 * kDeg},
-                        {1.85, -30 * kDeg}, {2.05, -5 * kDeg}, open(down[2][0]), on[2][0]});
+  swing_[2][0] = Curve({off[2][0],
+                        open(up[2][0]),
+                        {bs, -30 * kDeg},
+                        {ct, -34 * kDeg},
+                        {1.85, -30 * kDeg},
+                        {2.05, -5 * kDeg},
+                        open(down[2][0]),
+                        on[2][0]});
   swing_[2][1] = Curve({off[2][1], open(up[2][1]), {ct, 5 * kDeg}, open(down[2][1]), on[2][1]});
   swing_[2][2] = Curve({off[2][2], open(up[2][2]), {ct, 0}, open(down[2][2]), on[2][2]});
 
   // Trunk (summed over the lumbar and thoracic joints): flexion (negative), lateral bending
   // (+: to the right; the trunk leans away from the kicking side at contact), axial rotation
   // counter to the pelvis.
-  trunk_flex_ = curve({{0, 0}, {0.30, 0}, {ro, -6}, {bs, 2}, {ct, -10}, {1.85, -14}, {rn, -6},
-                       {T, -2}},
-                      kDeg);
+  trunk_flex_ = curve(
+      {{0, 0}, {0.30, 0}, {ro, -6}, {bs, 2}, {ct, -10}, {1.85, -14}, {rn, -6}, {T, -2}}, kDeg);
   trunk_bend_ = curve({{0, 0}, {ro, 0}, {bs, -6}, {ct, -12}, {1.85, -8}, {rn, -2}, {T, 0}}, kDeg);
-  trunk_rot_ = curve({{0, 0}, {0.30, 0}, {ro, 6}, {bs, 14}, {ct, -4}, {1.85, -14}, {rn, -8},
-                      {T, -2}},
-                     kDeg);
+  trunk_rot_ =
+      curve({{0, 0}, {0.30, 0}, {ro, 6}, {bs, 14}, {ct, -4}, {1.85, -14}, {rn, -8}, {T, -2}}, kDeg);
   head_flex_ = curve({{0, 0}, {0.30, -4}, {ro, -10}, {ct, -14}, {2.0, -8}, {T, -2}}, kDeg);
 
   // Arms, ZXY angles of the glenohumeral joints and the elbows. The left arm (opposite the
   // kicking leg) abducts and extends in the backswing and swings across in the
   // follow-through; the right arm swings the other way. Left: +rx is abduction.
-  arms_.push_back({"glenohumeral_l",
-                   {curve({{0, 0}, {0.30, 0}, {ro, -10}, {bs, -25}, {ct, 20}, {1.85, 45}, {rn, 20},
-                           {T, 4}},
-                          kDeg),
-                    curve({{0, 8}, {0.30, 8}, {ro, 35}, {bs, 65}, {ct, 55}, {1.85, 35}, {rn, 20},
-                           {T, 8}},
-                          kDeg),
-                    curve({{0, 0}, {T, 0}})}});
-  arms_.push_back({"elbow_l", {curve({{0, 15}, {ro, 25}, {bs, 20}, {1.85, 45}, {T, 15}}, kDeg),
-                               curve({{0, 0}, {T, 0}}), curve({{0, 0}, {T, 0}})}});
-  arms_.push_back({"glenohumeral_r",
-                   {curve({{0, 0}, {0.30, 0}, {ro, 10}, {bs, 25}, {ct, -15}, {1.85, -30},
-                           {rn, -10}, {T, -2}},
-                          kDeg),
-                    curve({{0, -8}, {0.30, -8}, {ro, -20}, {bs, -35}, {ct, -30}, {1.85, -25},
-                           {rn, -15}, {T, -8}},
-                          kDeg),
-                    curve({{0, 0}, {T, 0}})}});
-  arms_.push_back({"elbow_r", {curve({{0, 15}, {ro, 30}, {bs, 45}, {ct, 30}, {T, 15}}, kDeg),
-                               curve({{0, 0}, {T, 0}}), curve({{0, 0}, {T, 0}})}});
+  arms_.push_back(
+      {"glenohumeral_l",
+       {curve({{0, 0}, {0.30, 0}, {ro, -10}, {bs, -25}, {ct, 20}, {1.85, 45}, {rn, 20}, {T, 4}},
+              kDeg),
+        curve({{0, 8}, {0.30, 8}, {ro, 35}, {bs, 65}, {ct, 55}, {1.85, 35}, {rn, 20}, {T, 8}},
+              kDeg),
+        curve({{0, 0}, {T, 0}})}});
+  arms_.push_back({"elbow_l",
+                   {curve({{0, 15}, {ro, 25}, {bs, 20}, {1.85, 45}, {T, 15}}, kDeg),
+                    curve({{0, 0}, {T, 0}}), curve({{0, 0}, {T, 0}})}});
+  arms_.push_back(
+      {"glenohumeral_r",
+       {curve({{0, 0}, {0.30, 0}, {ro, 10}, {bs, 25}, {ct, -15}, {1.85, -30}, {rn, -10}, {T, -2}},
+              kDeg),
+        curve(
+            {{0, -8}, {0.30, -8}, {ro, -20}, {bs, -35}, {ct, -30}, {1.85, -25}, {rn, -15}, {T, -8}},
+            kDeg),
+        curve({{0, 0}, {T, 0}})}});
+  arms_.push_back({"elbow_r",
+                   {curve({{0, 15}, {ro, 30}, {bs, 45}, {ct, 30}, {T, 15}}, kDeg),
+                    curve({{0, 0}, {T, 0}}), curve({{0, 0}, {T, 0}})}});
 
   // Shares of the trunk's angles: each lumbar and thoracic joint in proportion to its range.
-  const char* spine[] = {"L5_S1", "L4_L5", "L3_L4", "L2_L3",  "L1_L2",  "T12_L1", "T11_T12",
-                         "T10_T11", "T9_T10", "T8_T9", "T7_T8", "T6_T7", "T5_T6", "T4_T5",
-                         "T3_T4", "T2_T3", "T1_T2"};
+  const char* spine[] = {"L5_S1",   "L4_L5",   "L3_L4",  "L2_L3", "L1_L2", "T12_L1",
+                         "T11_T12", "T10_T11", "T9_T10", "T8_T9", "T7_T8", "T6_T7",
+                         "T5_T6",   "T4_T5",   "T3_T4",  "T2_T3", "T1_T2"};
   std::array<double, 4> total = {0, 0, 0, 0};
   for (const char* j : spine) {
     const Joint& J = model_.joints[topo_.links[jointLink(j)].joint];
@@ -465,7 +506,8 @@ KickMotion authorKick(const Model& model, const Topology& topology, const KickOp
                      Rp = rotationFromVector(qp.segment<3>(c));
           m.speeds.row(f).segment<3>(d) = vectorFromRotation(Rp * Rm.transpose()) / (2 * h);
           if (L.type == JointType::Free)
-            m.speeds.row(f).segment<3>(d + 3) = (qp.segment<3>(c + 3) - qm.segment<3>(c + 3)) / (2 * h);
+            m.speeds.row(f).segment<3>(d + 3) =
+                (qp.segment<3>(c + 3) - qm.segment<3>(c + 3)) / (2 * h);
           break;
         }
         case JointType::Pin:

@@ -58,8 +58,8 @@ SynthesizedMarkers synthesizeMarkers(const Model& model, const Topology& topolog
     out.labels.push_back(labels[i].first);
     const int m = model.findMarker(labels[i].second);
     if (m < 0)
-      throw std::invalid_argument("marker synthesis: the model has no marker '" +
-                                  labels[i].second + "' (label '" + labels[i].first + "')");
+      throw std::invalid_argument("marker synthesis: the model has no marker '" + labels[i].second +
+                                  "' (label '" + labels[i].first + "')");
     link[i] = topology.findLink(model.markers[m].body);
     p_LM[i] = model.markers[m].position_m;
   }
@@ -89,7 +89,8 @@ SynthesizedMarkers synthesizeMarkers(const Model& model, const Topology& topolog
     if (first < 0 || count < 1 || first + count > frames)
       throw std::invalid_argument("marker synthesis: the gap of '" + g.label +
                                   "' is not inside the motion");
-    out.positions_m.block(first, 3 * i, count, 3).setConstant(std::numeric_limits<double>::quiet_NaN());
+    out.positions_m.block(first, 3 * i, count, 3)
+        .setConstant(std::numeric_limits<double>::quiet_NaN());
     out.noise_m.block(first, 3 * i, count, 3).setZero();
     out.gap_frames.push_back({i, first, count});
   }

@@ -99,12 +99,12 @@ TEST(C3dWriter, HeaderAndParameterWordsFollowTheSpecification) {
   // Header word 1: parameter section block (2), key 0x50.
   EXPECT_EQ(b[0], 2);
   EXPECT_EQ(b[1], 0x50);
-  EXPECT_EQ(word(b, 2), 3);       // points
-  EXPECT_EQ(word(b, 3), 2 * 5);   // analog samples per 3-D frame (all channels)
-  EXPECT_EQ(word(b, 4), 1);       // first frame
-  EXPECT_EQ(word(b, 5), 7);       // last frame
-  EXPECT_EQ(floatAt(b, 12), -1);  // words 7-8: scale, negative = float storage
-  EXPECT_EQ(word(b, 10), 5);      // analog samples per channel per frame
+  EXPECT_EQ(word(b, 2), 3);        // points
+  EXPECT_EQ(word(b, 3), 2 * 5);    // analog samples per 3-D frame (all channels)
+  EXPECT_EQ(word(b, 4), 1);        // first frame
+  EXPECT_EQ(word(b, 5), 7);        // last frame
+  EXPECT_EQ(floatAt(b, 12), -1);   // words 7-8: scale, negative = float storage
+  EXPECT_EQ(word(b, 10), 5);       // analog samples per channel per frame
   EXPECT_EQ(floatAt(b, 20), 200);  // words 11-12: frame rate
   EXPECT_EQ(word(b, 150), 12345);  // four-character event labels
   EXPECT_EQ(word(b, 151), 0);      // no events

@@ -102,8 +102,10 @@ TEST(KickMotion, SpeedsAreTheRatesOfTheCoordinatesWithoutJumps) {
         fd[0] = (m.coordinates(f + 1, L.coord_offset) - m.coordinates(f - 1, L.coord_offset)) /
                 (2 * dt);
       } else {
-        const Mat3 Rm = rotationFromVector(m.coordinates.row(f - 1).segment<3>(L.coord_offset).transpose());
-        const Mat3 Rp = rotationFromVector(m.coordinates.row(f + 1).segment<3>(L.coord_offset).transpose());
+        const Mat3 Rm =
+            rotationFromVector(m.coordinates.row(f - 1).segment<3>(L.coord_offset).transpose());
+        const Mat3 Rp =
+            rotationFromVector(m.coordinates.row(f + 1).segment<3>(L.coord_offset).transpose());
         fd.head<3>() = vectorFromRotation(Rp * Rm.transpose()) / (2 * dt);
         if (L.type == JointType::Free)
           fd.tail<3>() = (m.coordinates.row(f + 1).segment<3>(L.coord_offset + 3) -
@@ -172,7 +174,8 @@ TEST(KickMotion, CoordinatesStayInsideRangesAndJointLimits) {
     double worst = 0;
     for (int f = 0; f < q.rows(); ++f) {
       const Vec3 r = q.row(f).segment<3>(h.topo.links[link].coord_offset).transpose();
-      worst = std::max(worst, jointLimitExcess(L, jointAngles(L, rotationFromVector(r))).maxCoeff());
+      worst =
+          std::max(worst, jointLimitExcess(L, jointAngles(L, rotationFromVector(r))).maxCoeff());
     }
     EXPECT_EQ(worst, 0) << L.joint;
   }
@@ -207,8 +210,8 @@ TEST(KickMotion, MarkersHaveTheNoiseGapsAndLabAxesAsked) {
   int n = 0;
   for (int f = 0; f < a.positions_m.rows(); ++f)
     for (int i = 0; i < static_cast<int>(labels.size()); ++i) {
-      const Eigen::RowVector3d d = a.positions_m.block<1, 3>(f, 3 * i) -
-                                   clean.positions_m.block<1, 3>(f, 3 * i);
+      const Eigen::RowVector3d d =
+          a.positions_m.block<1, 3>(f, 3 * i) - clean.positions_m.block<1, 3>(f, 3 * i);
       if (!d.allFinite()) continue;
       EXPECT_LT((d - a.noise_m.block<1, 3>(f, 3 * i)).norm(), 1e-12);
       sum += d.squaredNorm();

@@ -10,7 +10,7 @@
 //   * the feet's world poses while they are planted or stepping (foot origin = ankle centre,
 //     yaw about Y; the sole flat);
 // each a C2 curve through its keys: quintic Hermite segments with the value, rate and second
-// derivative of every key (a rate left open is Fritsch-Carlson's monotone estimate, zero at
+// derivative of every key (a rate left open is the Fritsch-Butland estimate, zero at
 // an extremum; second derivatives are zero unless given).
 //
 // A leg whose foot is on the floor (planted or stepping) is solved from the foot's pose and
@@ -26,10 +26,10 @@
 // w_FM = log(R_FM(t+h) R_FM(t-h)^T) / (2h), translations and pins (q(t+h) - q(t-h)) / (2h);
 // error O(h^2), below 1e-5 rad/s here. Virtual links keep their default pose (speed 0).
 //
-// Requires human53's names (pelvis, hip_*, knee_*, ankle_*, mtp_*, glenohumeral_*, elbow_*,
-// spine and neck joints; bodies foot_r, foot_l) and a straight leg at the default pose (hip,
-// knee and ankle centres on one line); authorKick throws std::invalid_argument naming what is
-// missing otherwise.
+// Requires human53's joints (the free joint pelvis to ground; hip_*, knee_*, ankle_* as ball
+// joints with unrotated frames and a straight leg along -Y at the default pose; L5_S1 ... T1_T2
+// with ranges; C1_C2, atlantooccipital, glenohumeral_*, elbow_*); authorKick throws
+// std::invalid_argument naming what is missing or different otherwise.
 //
 // Example:
 //   const Topology topo = buildTopology(model);
