@@ -828,7 +828,9 @@ class Importer {
       if (version_ < 40000 && !s.motion_type.empty())  // 3.x files state it
         mt = s.motion_type == "rotational" ? 1 : s.motion_type == "translational" ? 2 : 3;
       s.c.rotational = mt == 1;
-      if (mt == 3)
+      bool turns = false;  // drives a rotation (a coupled translation is harmless)
+      for (const TransformAxis& a : j->rotations) turns |= a.coordinate == s.c.name;
+      if (mt == 3 && turns)
         warn(s.e,
              "coupled motion type: the values are taken as they are (pose files in degrees "
              "do not convert this coordinate, as in OpenSim)");
