@@ -1,4 +1,5 @@
 // Tests of core/src/io/pose_table.cpp: pose and speed tables mapped onto a model.
+#include <somato/core/io/osim_import.h>
 #include <somato/core/io/pose_table.h>
 
 #include "random_model.h"
@@ -67,6 +68,77 @@ TEST(PoseTable, SpeedsDefaultToZero) {
   EXPECT_EQ(u.row(0).cwiseAbs().sum(), 3.5);
   tab.labels = {t.coordinate_names[0] + "x"};
   EXPECT_THROW(speedsFromTable(tab, t, "u.sto"), InputError);
+}
+
+// The coordinate layout of an imported (custom-joint) model as docs/opensim.md gives it: one
+// pose coordinate and one generalized speed per JointCoordinate, named by it.
+Topology coordinateLayout(const Model& m) {
+  Topology t;
+  for (const Joint& j : m.joints)
+    for (const JointCoordinate& c : j.coordinates) {
+      t.coordinate_names.push_back(c.name);
+      t.dof_names.push_back(c.name);
+    }
+  t.ncoord = t.ndof = static_cast<int>(t.coordinate_names.size());
+  return t;
+}
+
+// OpenSim IK output with the old SIMM header (no inDegrees line: degrees), 23 coordinates
+// and 141 marker and force columns next to them.
+TEST(PoseTable, OpenSimCoordinatesOfGait2392) {
+  SOMATO_REQUIRE_SHARED_DATA(dir);
+  const std::string folder = dir + "/opensim/gait2392_pipeline/";
+  const Model m = importOsim(folder + "subject01_simbody.osim").model;
+  const Topology t = coordinateLayout(m);
+  ASSERT_EQ(t.ncoord, 23);
+  const Table tab = readSto(folder + "subject01_walk1_ik.mot");
+  ASSERT_TRUE(tab.in_degrees);
+  ASSERT_EQ(tab.rows(), 211);
+  // Without skipping, the marker columns are errors.
+  EXPECT_THROW(poseCoordinatesFromTable(tab, m, t, "ik.mot"), InputError);
+  std::vector<std::string> skipped;
+  PoseTableOptions options;
+  options.skip_unknown_columns = true;
+  const Eigen::MatrixXd q = poseCoordinatesFromTable(tab, m, t, "ik.mot", options, &skipped);
+  EXPECT_EQ(skipped.size(), 164u - 23u);
+  EXPECT_EQ(skipped.front(), "R.ASIS_tx");
+  ASSERT_EQ(q.rows(), 211);
+  // First row of the file: knee_angle_r -19.88552911045664800000 deg, pelvis_tx 0.589... m.
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("knee_angle_r")), -19.88552911045664800000 * M_PI / 180);
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("hip_flexion_r")), 19.25296658866297500000 * M_PI / 180);
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("pelvis_tx")), 0.58979038325851030000);
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("pelvis_ty")), 1.03317669587242710000);
+  // Over the trial the right knee reaches -70.18 deg (../shared/data/opensim/README.md).
+  EXPECT_NEAR(q.col(t.findCoordinate("knee_angle_r")).minCoeff() * 180 / M_PI, -70.18, 0.005);
+  // Speeds by the same names convert the same way.
+  const Eigen::MatrixXd u = speedsFromTable(tab, m, t, "ik.mot", options);
+  EXPECT_DOUBLE_EQ(u(0, t.findDof("knee_angle_r")), q(0, t.findCoordinate("knee_angle_r")));
+}
+
+// The arm26 core test's IK output: SIMM header, marker columns; and the tutorial's, which
+// says inDegrees=yes.
+TEST(PoseTable, OpenSimCoordinatesOfArm26) {
+  SOMATO_REQUIRE_SHARED_DATA(dir);
+  const std::string folder = dir + "/opensim/";
+  const Model m = importOsim(folder + "arm26_core_test/arm26.osim").model;
+  const Topology t = coordinateLayout(m);
+  PoseTableOptions options;
+  options.skip_unknown_columns = true;
+  std::vector<std::string> skipped;
+  const Table core = readSto(folder + "arm26_core_test/arm26_InverseKinematics.mot");
+  const Eigen::MatrixXd q = poseCoordinatesFromTable(core, m, t, "ik.mot", options, &skipped);
+  EXPECT_EQ(skipped.size(), 9u);  // three markers' x, y, z
+  ASSERT_EQ(q.rows(), 121);
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("r_elbow_flex")), 0.89932091 * M_PI / 180);
+  EXPECT_DOUBLE_EQ(q(0, t.findCoordinate("r_shoulder_elev")), -0.36571172 * M_PI / 180);
+  EXPECT_NEAR(q.col(t.findCoordinate("r_elbow_flex")).maxCoeff() * 180 / M_PI, 90.11, 0.005);
+  const Table tut = readSto(folder + "arm26_tutorial/arm26_InverseKinematics.mot");
+  const Eigen::MatrixXd q4 = poseCoordinatesFromTable(tut, m, t, "tut.mot");
+  EXPECT_NEAR(q4.col(t.findCoordinate("r_elbow_flex")).maxCoeff() * 180 / M_PI, 90.17, 0.005);
+  // In radians (inDegrees=no) nothing converts.
+  Table rad = tut;
+  rad.in_degrees = false;
+  EXPECT_DOUBLE_EQ(poseCoordinatesFromTable(rad, m, t, "r.sto")(5, 1), tut.data(5, 1));
 }
 
 }  // namespace pose_table_test
