@@ -1,10 +1,14 @@
 #include "cli.h"
 
+#include <somato/core/io/osim_import.h>
 #include <somato/core/io/table.h>
 #include <somato/core/model/diagnostics.h>
+#include <somato/core/model/model_xml.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <iostream>
+#include <set>
 #include <sstream>
 
 namespace somato::cli {
@@ -117,6 +121,15 @@ void makeDirectory(const std::string& path) {
   std::filesystem::create_directories(path, ec);
   if (ec || !std::filesystem::is_directory(path))
     throw std::runtime_error("cannot create output directory '" + path + "': " + ec.message());
+}
+
+Model loadModelFile(const std::string& path) {
+  if (!isOsimPath(path)) return loadModel(path);
+  OsimImport imported = importOsim(path);
+  static std::set<std::string> reported;
+  if (reported.insert(path).second)
+    std::cerr << path << ": imported " << formatOsimReport(imported);
+  return std::move(imported.model);
 }
 
 }  // namespace somato::cli

@@ -1,6 +1,8 @@
 // Command-line helpers shared by the somato subcommands.
 #pragma once
 
+#include <somato/core/model/model.h>
+
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -67,5 +69,11 @@ class Args {
 
 /// Creates a directory (and parents); throws std::runtime_error naming it on failure.
 void makeDirectory(const std::string& path);
+
+/// The model file of a subcommand: a somato model (model_xml.h: loadModel) or, by the ".osim"
+/// extension, an OpenSim model imported on the fly (osim_import.h); the import's report
+/// (counts and one line per element left out or changed) goes to stderr, once per path.
+/// Throws InputError as the readers do.
+Model loadModelFile(const std::string& path);
 
 }  // namespace somato::cli

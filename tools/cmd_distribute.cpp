@@ -335,7 +335,7 @@ int runDistribute(int argc, char** argv) {
   if (args.has("--nominal-tension"))
     settings.nominal_tension_N = args.number("--nominal-tension", 0);
 
-  SomatoSystem system(loadModel(in.model_path));
+  SomatoSystem system(loadModelFile(in.model_path));
   const Topology& topo = system.topology();
   const Analysis analysis(system, in.options);
   const DistributionProblem& problem = analysis.problem();

@@ -165,7 +165,7 @@ int runIk(int argc, char** argv) {
       cli_weights[item.substr(0, eq)] = parseWeight(item.substr(eq + 1), "--weight " + item);
     }
 
-  Model model = loadModel(model_path);
+  Model model = loadModelFile(model_path);
   addMarkerMapMarkers(model, marker_input);
   SomatoSystem system(std::move(model));
   const std::string joints = args.get("--joints", "auto");

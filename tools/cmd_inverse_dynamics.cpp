@@ -64,7 +64,7 @@ int runInverseDynamics(int argc, char** argv) {
         "distribution: use `somato distribute --grf predict`");
   const std::string out = args.required("--out");
   const int digits = args.digits();
-  SomatoSystem system(loadModel(in.model_path));
+  SomatoSystem system(loadModelFile(in.model_path));
   const Topology& topo = system.topology();
   const Analysis analysis(system, in.options);
   const AnalysisResult r = runAnalysis(analysis, in.motion_path);

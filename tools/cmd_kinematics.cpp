@@ -6,6 +6,7 @@
 // Jacobian, and the musculotendon units' lengths and speeds (musculotendonUnits).
 #include "cli.h"
 
+#include <somato/core/io/osim_import.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/core/model/musculotendon.h>
@@ -48,11 +49,14 @@ int runKinematics(int argc, char** argv) {
   if (vl_mode != "balanced" && vl_mode != "fixed")
     throw UsageError("--virtual-links must be balanced or fixed, not '" + vl_mode + "'");
 
-  SomatoSystem system(loadModel(model_path));
+  SomatoSystem system(loadModelFile(model_path));
   const Topology& topo = system.topology();
   const Table pose_table = readSto(pose_path);
+  // OpenSim's coordinate files carry marker and force columns next to the coordinates.
+  PoseTableOptions columns;
+  columns.skip_unknown_columns = isOsimPath(model_path);
   const Eigen::MatrixXd coords =
-      poseCoordinatesFromTable(pose_table, system.model(), topo, pose_path);
+      poseCoordinatesFromTable(pose_table, system.model(), topo, pose_path, columns);
   const bool with_speeds = args.has("--speeds");
   Eigen::MatrixXd speeds;
   if (with_speeds) {
@@ -68,7 +72,7 @@ int runKinematics(int argc, char** argv) {
                            "frame " + std::to_string(f) + " at time " +
                                std::to_string(st.time_s[f]) + " s does not match " + pose_path +
                                " (time " + std::to_string(pose_table.time_s[f]) + " s)"}});
-    speeds = speedsFromTable(st, topo, speeds_path);
+    speeds = speedsFromTable(st, system.model(), topo, speeds_path, columns);
   }
   makeDirectory(out);
 

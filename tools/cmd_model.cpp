@@ -15,6 +15,7 @@ namespace somato::cli {
 
 // argv[2] is the model subcommand.
 int runModelGenerate(int argc, char** argv);    // cmd_model_generate.cpp
+int runModelImportOsim(int argc, char** argv);  // cmd_model_import.cpp
 int runModelMirror(int argc, char** argv);      // cmd_model_generate.cpp
 int runModelMomentArms(int argc, char** argv);  // cmd_model_tools.cpp
 int runModelPicture(int argc, char** argv);     // cmd_model_tools.cpp
@@ -27,11 +28,13 @@ const char* kModelUsage =
     "       somato model check M.xml\n"
     "       somato model export-mjcf M.xml --out FILE\n"
     "       somato model generate --tables DIR --out FILE.xml\n"
+    "       somato model import-osim IN.osim OUT.xml\n"
     "       somato model mirror M.xml [--from _r] [--to _l] [--whole] --out OUT.xml\n"
     "       somato model moment-arms --model M.xml --wire W --dof D --range a:b:n [--out F.csv]\n"
     "       somato model picture --model M.xml [--pose P.sto] --out F.png|F.svg\n"
     "       somato model scale --model M.xml --mass KG [--static T.trc --setup S.tsv]\n"
     "                          [--height M] --out S.xml\n"
+    "  A model file M.xml may also be an OpenSim model M.osim (imported on the fly).\n"
     "  Run 'somato model <subcommand> --help' for a subcommand's options.\n";
 
 // The region a wire or cartilage point belongs to: its body's region; a virtual link's point
@@ -180,7 +183,7 @@ int runModel(int argc, char** argv) {
     const std::string path = args.onePositional("model file");
     if (sub == "check") {
       try {
-        const Model m = loadModel(path);
+        const Model m = loadModelFile(path);
         std::cout << path << ": ok (" << m.bodies.size() << " bodies, " << m.virtual_links.size()
                   << " virtual links, " << m.wires.size() << " wires, " << m.cartilages.size()
                   << " cartilages, " << m.markers.size() << " markers)\n";
@@ -191,10 +194,11 @@ int runModel(int argc, char** argv) {
         return 1;
       }
     }
-    printInfo(loadModel(path), std::cout);
+    printInfo(loadModelFile(path), std::cout);
     return 0;
   }
   if (sub == "generate") return runModelGenerate(argc, argv);
+  if (sub == "import-osim") return runModelImportOsim(argc, argv);
   if (sub == "mirror") return runModelMirror(argc, argv);
   if (sub == "moment-arms") return runModelMomentArms(argc, argv);
   if (sub == "picture") return runModelPicture(argc, argv);
@@ -203,7 +207,7 @@ int runModel(int argc, char** argv) {
     Args args(argc, argv, 3, {"--out"}, {},
               "usage: somato model export-mjcf M.xml --out FILE\n"
               "  Writes the model as MuJoCo MJCF (wires as spatial tendons).\n");
-    const Model m = loadModel(args.onePositional("model file"));
+    const Model m = loadModelFile(args.onePositional("model file"));
     const std::string out = args.required("--out");
     std::ofstream f(out);
     if (!f) throw std::runtime_error("cannot write '" + out + "'");

@@ -61,7 +61,7 @@ int runModelMirror(int argc, char** argv) {
   names.marker_to = args.get("--marker-to", names.marker_to);
   if (names.from.empty() || names.to.empty() || names.from == names.to)
     throw UsageError("--from and --to must be two different non-empty suffixes");
-  const Model in = loadModel(model_path);
+  const Model in = loadModelFile(model_path);
   const Model out = args.has("--whole") ? mirrorModel(in, names) : mirrorSide(in, names);
   const std::vector<Diagnostic> problems = validate(out);
   if (!problems.empty()) throw InputError(problems);

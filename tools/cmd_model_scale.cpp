@@ -120,7 +120,7 @@ int runModelScale(int argc, char** argv) {
   if (!args.positional().empty())
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const MarkerInputOptions marker_input = markerInputOptionsFromArgs(args, "--map");
-  Model model = loadModel(args.required("--model"));
+  Model model = loadModelFile(args.required("--model"));
   const std::string out_path = args.required("--out");
   ModelScalingOptions opt;
   opt.mass_kg = args.number("--mass", 0);

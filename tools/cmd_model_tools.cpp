@@ -5,6 +5,7 @@
 #include "cli.h"
 #include "marker_input.h"
 
+#include <somato/core/io/osim_import.h>
 #include <somato/core/io/pose_table.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/model_xml.h>
@@ -91,7 +92,7 @@ int runModelMomentArms(int argc, char** argv) {
   else if (vl_mode != "balanced")
     throw UsageError("--virtual-links '" + vl_mode + "': expected balanced or fixed");
 
-  SomatoSystem system(loadModel(model_path));
+  SomatoSystem system(loadModelFile(model_path));
   const Model& m = system.model();
   const Topology& t = system.topology();
   MomentArms arms(system, options);
@@ -366,7 +367,7 @@ int runModelPicture(int argc, char** argv) {
   const double wire_width = args.number("--wire-width", 0);
   if (wire_width < 0 || wire_width > 20) throw UsageError("--wire-width must be in 0..20 px");
 
-  Model loaded = loadModel(model_path);
+  Model loaded = loadModelFile(model_path);
   if (args.has("--markers")) addMarkerMapMarkers(loaded, marker_input);  // the map's markers
   SomatoSystem system(std::move(loaded));
   const Model& m = system.model();
@@ -377,7 +378,9 @@ int runModelPicture(int argc, char** argv) {
   if (args.has("--pose")) {
     const std::string pose_path = args.get("--pose", "");
     const Table table = readSto(pose_path);
-    const Eigen::MatrixXd coords = poseCoordinatesFromTable(table, m, t, pose_path);
+    PoseTableOptions columns;  // OpenSim's coordinate files: marker and force columns too
+    columns.skip_unknown_columns = isOsimPath(model_path);
+    const Eigen::MatrixXd coords = poseCoordinatesFromTable(table, m, t, pose_path, columns);
     const int frame = args.integer("--frame", 0);
     if (frame < 0 || frame >= table.rows())
       throw InputError({{pose_path, 0, "frame", "",

@@ -40,7 +40,7 @@ int runRetarget(int argc, char** argv) {
     throw UsageError("unexpected argument '" + args.positional()[0] + "'");
   const std::string out = args.required("--out");
   const int digits = args.digits();
-  const Model model = loadModel(args.required("--model"));
+  const Model model = loadModelFile(args.required("--model"));
   const Topology topo = buildTopology(model);
   const BvhFile bvh = readBvh(args.required("--bvh"));
   const RetargetMap map = readRetargetMap(args.required("--map"));
@@ -134,7 +134,7 @@ int runMotion(int argc, char** argv) {
   if (sub != "synth") throw UsageError("unknown motion subcommand '" + sub + "'");
   Args args(argc, argv, 3, {"--model", "--out", "--speeds-out", "--duration", "--rate"}, {},
             synth_usage);
-  const Model model = loadModel(args.required("--model"));
+  const Model model = loadModelFile(args.required("--model"));
   const Topology topo = buildTopology(model);
   const double duration = args.number("--duration", 2.0), rate = args.number("--rate", 100.0);
   if (!(duration > 0) || !(rate > 0)) throw UsageError("--duration and --rate must be > 0");

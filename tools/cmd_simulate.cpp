@@ -73,7 +73,7 @@ int runSimulate(int argc, char** argv) {
     for (std::string& b : text::splitNonEmpty(args.get("--fix", ""), ','))
       opt.fixed_bodies.push_back(std::move(b));
   }
-  Model model = loadModel(model_path);
+  Model model = loadModelFile(model_path);
   for (const std::string& b : opt.fixed_bodies)
     if (model.findBody(b) < 0)
       throw InputError({{"--fix", 0, "fixed", b, "'" + b + "' is not a body of " + model_path}});

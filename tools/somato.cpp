@@ -29,6 +29,8 @@ const char* kUsage =
     "  model check M.xml         validate a model; print every problem (exit 1 if any)\n"
     "  model export-mjcf M.xml --out M.mjcf.xml\n"
     "                            write the model as MuJoCo MJCF (spatial tendons)\n"
+    "  model import-osim IN.osim OUT.xml\n"
+    "                            import an OpenSim model (.osim works wherever M.xml does)\n"
     "  model generate | mirror | moment-arms | picture | scale ...\n"
     "                            author and scale models: see 'somato model --help'\n"
     "  simulate ...              forward dynamics (gravity drop): see 'somato simulate --help'\n"

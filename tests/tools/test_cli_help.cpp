@@ -54,11 +54,12 @@ std::vector<std::string> commands() {
 TEST(CliHelp, TheTopLevelHelpListsEveryCommand) {
   const std::vector<std::string> listed = commands();
   for (const char* c :
-       {"model info", "model check", "model export-mjcf", "model generate", "model mirror",
-        "model moment-arms", "model picture", "model scale", "simulate", "inverse-dynamics",
-        "distribute", "plot", "ik", "kinematics", "motion synth", "motion retarget"})
+       {"model info", "model check", "model export-mjcf", "model import-osim", "model generate",
+        "model mirror", "model moment-arms", "model picture", "model scale", "simulate",
+        "inverse-dynamics", "distribute", "plot", "ik", "kinematics", "motion synth",
+        "motion retarget"})
     EXPECT_NE(std::find(listed.begin(), listed.end(), c), listed.end()) << c;
-  EXPECT_EQ(listed.size(), 16u);
+  EXPECT_EQ(listed.size(), 17u);
 }
 
 TEST(CliHelp, EverySubcommandAnswersHelpWithItsUsage) {
@@ -146,6 +147,9 @@ TEST(CliHelp, UsageErrorsShowTheSubcommandsSynopsis) {
        "usage: somato model check M.xml"},
       {"model mirror --out x.xml", "somato model mirror: expected one model file, got 0\n",
        "usage: somato model mirror M.xml"},
+      {"model import-osim a.osim",
+       "somato model import-osim: expected IN.osim and OUT.xml (1 file name(s) given)\n",
+       "usage: somato model import-osim IN.osim OUT.xml"},
       {"model generate extra --tables t --out x.xml",
        "somato model generate: unexpected argument 'extra'\n",
        "usage: somato model generate --tables DIR --out FILE.xml"},

@@ -33,7 +33,8 @@
 
 namespace somato {
 
-namespace {
+// Named (not anonymous): core is a unity build, and its other files' helpers must not meet these.
+namespace osim_import_detail {
 
 using tinyxml2::XMLElement;
 
@@ -1457,7 +1458,9 @@ OsimImport parseDocument(tinyxml2::XMLDocument& doc, const std::string& label,
   return out;
 }
 
-}  // namespace
+}  // namespace osim_import_detail
+
+using osim_import_detail::parseDocument;
 
 OsimImport parseOsim(const std::string& xml, const std::string& file_label,
                      const OsimImportOptions& options) {
