@@ -42,15 +42,17 @@ constexpr const char* kGround = "ground";
 const char* const kAxisNames[6] = {"rotation1",    "rotation2",    "rotation3",
                                    "translation1", "translation2", "translation3"};
 
-// A rigid transform X_AB.
-struct Pose {
-  Mat3 R = Mat3::Identity();
-  Vec3 p = Vec3::Zero();
-  Pose operator*(const Pose& o) const { return {R * o.R, p + R * o.p}; }
-  Pose inverse() const { return {R.transpose(), -(R.transpose() * p)}; }
-  Vec3 apply(const Vec3& q) const { return p + R * q; }
-  FramePose framePose() const { return {p, vectorFromRotation(R)}; }
-};
+// A rigid transform X_AB (R_AB, p_AB).
+using Pose = Eigen::Isometry3d;
+
+Pose makePose(const Mat3& R, const Vec3& p) {
+  Pose X = Pose::Identity();
+  X.linear() = R;
+  X.translation() = p;
+  return X;
+}
+
+FramePose framePoseOf(const Pose& X) { return {X.translation(), vectorFromRotation(X.linear())}; }
 
 Mat3 bodyFixedXYZ(const Vec3& a) {
   return (Eigen::AngleAxisd(a.x(), Vec3::UnitX()) * Eigen::AngleAxisd(a.y(), Vec3::UnitY()) *
@@ -61,7 +63,7 @@ Mat3 bodyFixedXYZ(const Vec3& a) {
 // Where something is attached: a body of the file (or "ground") and a frame's pose in it.
 struct Place {
   std::string body;
-  Pose X;
+  Pose X = Pose::Identity();
 };
 
 std::string nameOf(const XMLElement* e) {
@@ -185,7 +187,7 @@ struct RawBody {
 struct FrameDecl {
   const XMLElement* e = nullptr;
   std::string parent_ref;  // its socket_parent
-  Pose X;                  // X_PF: the frame in its parent frame
+  Pose X = Pose::Identity();  // X_PF: the frame in its parent frame
 };
 
 // Where a coordinate lives in the model being built.
@@ -450,7 +452,7 @@ class Importer {
   void collectBodies(const XMLElement* m) {
     if (const XMLElement* g = child(m, "Ground")) {  // 4.x
       ground_name_ = nameOf(g).empty() ? kGround : nameOf(g);
-      wrap_sets_.push_back({child(g, "WrapObjectSet"), Place{kGround, Pose()}});
+      wrap_sets_.push_back({child(g, "WrapObjectSet"), Place{kGround, Pose::Identity()}});
     }
     for (const XMLElement* e : objectsOf(child(m, "BodySet"))) {
       if (!is(e, "Body")) {
@@ -463,7 +465,7 @@ class Importer {
         continue;
       }
       if (version_ < 40000 && name == ground_name_) {  // 3.x: ground is a body named "ground"
-        wrap_sets_.push_back({child(e, "WrapObjectSet"), Place{kGround, Pose()}});
+        wrap_sets_.push_back({child(e, "WrapObjectSet"), Place{kGround, Pose::Identity()}});
         continue;
       }
       if (body_index_.count(name)) {
@@ -472,7 +474,7 @@ class Importer {
       }
       body_index_[name] = raw_bodies_.size();
       raw_bodies_.push_back({e, readBody(e)});
-      wrap_sets_.push_back({child(e, "WrapObjectSet"), Place{name, Pose()}});
+      wrap_sets_.push_back({child(e, "WrapObjectSet"), Place{name, Pose::Identity()}});
     }
   }
 
@@ -486,8 +488,8 @@ class Importer {
   // A body named in a 3.x file (<parent_body>, <body>).
   std::optional<Place> bodyPlace(const std::string& name, const XMLElement* at,
                                  const XMLElement* owner) {
-    if (name == ground_name_ || name == kGround) return Place{kGround, Pose()};
-    if (body_index_.count(name)) return Place{name, Pose()};
+    if (name == ground_name_ || name == kGround) return Place{kGround, Pose::Identity()};
+    if (body_index_.count(name)) return Place{name, Pose::Identity()};
     error(at, owner,
           (name.empty() ? std::string("no body given") : "unknown body '" + name + "'") +
               didYouMean(name, bodyCandidates()));
@@ -499,8 +501,7 @@ class Importer {
     FrameDecl d;
     d.e = f;
     d.parent_ref = textOf(childOf(f, {"socket_parent", "socket_parent_frame"}));
-    d.X.R = bodyFixedXYZ(vector3(f, "orientation"));
-    d.X.p = vector3(f, "translation");
+    d.X = makePose(bodyFixedXYZ(vector3(f, "orientation")), vector3(f, "translation"));
     frames_[path] = d;
   }
 
@@ -533,15 +534,15 @@ class Importer {
       return std::nullopt;
     }
     const std::string path = normalizePath(ref, from);
-    if (path == "/ground" || path == "/" + ground_name_) return Place{kGround, Pose()};
+    if (path == "/ground" || path == "/" + ground_name_) return Place{kGround, Pose::Identity()};
     const std::vector<std::string> parts = text::splitNonEmpty(path, '/');
     if (parts.size() == 2 && parts[0] == "bodyset" && body_index_.count(parts[1]))
-      return Place{parts[1], Pose()};
+      return Place{parts[1], Pose::Identity()};
     auto it = frames_.find(path);
     if (it == frames_.end()) {  // not by path: by name, if that names one thing
       const std::string name = lastComponent(path);
-      if (body_index_.count(name)) return Place{name, Pose()};
-      if (name == ground_name_) return Place{kGround, Pose()};
+      if (body_index_.count(name)) return Place{name, Pose::Identity()};
+      if (name == ground_name_) return Place{kGround, Pose::Identity()};
       int hits = 0;
       for (auto f = frames_.begin(); f != frames_.end(); ++f)
         if (lastComponent(f->first) == name) it = f, ++hits;
@@ -608,10 +609,10 @@ class Importer {
       RawJoint r;
       r.e = j;
       r.parent = *parent;
-      r.parent.X = Pose{bodyFixedXYZ(vector3(j, "orientation_in_parent")),
-                        vector3(j, "location_in_parent")};
-      r.child = Place{nameOf(e), Pose{bodyFixedXYZ(vector3(j, "orientation")),
-                                      vector3(j, "location")}};
+      r.parent.X = makePose(bodyFixedXYZ(vector3(j, "orientation_in_parent")),
+                            vector3(j, "location_in_parent"));
+      r.child = Place{nameOf(e), makePose(bodyFixedXYZ(vector3(j, "orientation")),
+                                          vector3(j, "location"))};
       r.coordinates = coordinateElements(j);
       raw_joints_.push_back(r);
     }
@@ -644,7 +645,7 @@ class Importer {
         if (r.parent.body != kGround && !merged_.count(r.parent.body)) continue;
         const auto b = body_index_.find(r.child.body);
         if (b == body_index_.end() || raw_bodies_[b->second].body.mass_kg > 0) continue;
-        const Pose X_GP = r.parent.body == kGround ? Pose() : merged_[r.parent.body];
+        const Pose X_GP = r.parent.body == kGround ? Pose::Identity() : merged_[r.parent.body];
         merged_[r.child.body] = X_GP * r.parent.X * r.child.X.inverse();
         merge_joints_.insert(r.e);
         warn(raw_bodies_[b->second].e,
@@ -857,8 +858,8 @@ class Importer {
       }
       j.parent = parent.body;
       j.child = kid.body;
-      j.parent_frame = parent.X.framePose();
-      j.child_frame = kid.X.framePose();
+      j.parent_frame = framePoseOf(parent.X);
+      j.child_frame = framePoseOf(kid.X);
       std::vector<CoordSpec> specs;
       for (const XMLElement* c : r.coordinates) specs.push_back(readCoordinate(c, r.e));
       if (type == "WeldJoint") {
@@ -993,9 +994,8 @@ class Importer {
           s.quadrant = qi->second;
         const Place p = mapped(place);
         s.body = p.body;
-        s.pose = (p.X * Pose{bodyFixedXYZ(vector3(w, "xyz_body_rotation")),
-                             vector3(w, "translation")})
-                     .framePose();
+        s.pose = framePoseOf(p.X * makePose(bodyFixedXYZ(vector3(w, "xyz_body_rotation")),
+                                            vector3(w, "translation")));
         wraps_[name] = true;
         model_.wrap_surfaces.push_back(s);
       }
@@ -1014,7 +1014,7 @@ class Importer {
       Marker mk;
       mk.name = nameOf(e);
       mk.body = p.body;
-      mk.position_m = p.X.apply(vector3(e, "location"));
+      mk.position_m = p.X * (vector3(e, "location"));
       mk.where = where(e);
       model_.markers.push_back(mk);
     }
@@ -1036,7 +1036,7 @@ class Importer {
     AttachmentPoint q;
     q.body = p.body;
     const Vec3 location = vector3(e, "location");
-    q.position_m = p.X.apply(location);
+    q.position_m = p.X * (location);
     if (conditional) {
       q.condition_coordinate = coordinateName(childOf(e, {"coordinate", "socket_coordinate"}), force);
       if (q.condition_coordinate.empty()) {
@@ -1056,7 +1056,7 @@ class Importer {
     }
     if (moving) {
       MovingPoint mp;
-      const bool rotated = !p.X.R.isApprox(Mat3::Identity(), 1e-12);
+      const bool rotated = !p.X.linear().isApprox(Mat3::Identity(), 1e-12);
       bool any = false;
       for (int k = 0; k < 3; ++k) {
         const std::string axis(1, "xyz"[k]);
@@ -1084,16 +1084,16 @@ class Importer {
         Vec3 fixed = q.position_m;  // components without a coordinate, in the frame
         for (int k = 0; k < 3; ++k) {
           if (mp.coordinate[k].empty()) {
-            q.position_m[k] = fixed[k] + p.X.p[k];
+            q.position_m[k] = fixed[k] + p.X.translation()[k];
             continue;
           }
-          mp.function[k] = shifted(mp.function[k], p.X.p[k]);
+          mp.function[k] = shifted(mp.function[k], p.X.translation()[k]);
           const JointCoordinate* c = findCoordinate(mp.coordinate[k]);
           q.position_m[k] = mp.function[k].value(c ? c->default_value : 0);
         }
         q.moving = mp;
       } else {
-        q.position_m = p.X.apply(q.position_m);
+        q.position_m = p.X * (q.position_m);
       }
     }
     points_.push_back(PointRef{static_cast<int>(model_.wires.size()), wire->points.size(), e});
@@ -1374,12 +1374,14 @@ class Importer {
     for (size_t i = 0; i < model_.joints.size(); ++i) {
       Joint& j = model_.joints[i];
       if (j.type != JointType::Custom || !j.coordinates.empty()) continue;
-      Pose X_FM;
+      Pose X_FM = Pose::Identity();
       for (const TransformAxis& a : j.rotations)
-        X_FM.R = X_FM.R * Eigen::AngleAxisd(a.function.value(0), a.axis).toRotationMatrix();
-      for (const TransformAxis& a : j.translations) X_FM.p += a.function.value(0) * a.axis;
-      const Pose X_CM{rotationFromVector(j.child_frame.rotation_rad), j.child_frame.position_m};
-      j.child_frame = (X_CM * X_FM.inverse()).framePose();
+        X_FM.rotate(Eigen::AngleAxisd(a.function.value(0), a.axis));
+      for (const TransformAxis& a : j.translations)
+        X_FM.translation() += a.function.value(0) * a.axis;
+      const Pose X_CM =
+          makePose(rotationFromVector(j.child_frame.rotation_rad), j.child_frame.position_m);
+      j.child_frame = framePoseOf(X_CM * X_FM.inverse());
       j.type = JointType::Weld;
       j.rotations = {};
       j.translations = {};

@@ -90,6 +90,18 @@ void replaceOnce(std::string& s, const std::string& from, const std::string& to)
   s.replace(at, from.size(), to);
 }
 
+// A muscle's parameters, exactly as the file writes them.
+void expectMuscle(const Wire& w, double F_N, double l_opt_m, double l_ts_m, double alpha_rad,
+                  double v_max) {
+  ASSERT_TRUE(w.max_isometric_force_N && w.optimal_fiber_length_m && w.tendon_slack_length_m &&
+              w.pennation_angle_rad && w.max_contraction_velocity_per_s);
+  EXPECT_EQ(*w.max_isometric_force_N, F_N);
+  EXPECT_EQ(*w.optimal_fiber_length_m, l_opt_m);
+  EXPECT_EQ(*w.tendon_slack_length_m, l_ts_m);
+  EXPECT_EQ(*w.pennation_angle_rad, alpha_rad);
+  EXPECT_EQ(*w.max_contraction_velocity_per_s, v_max);
+}
+
 // The 1-based line of the first occurrence of `needle` in a file (0 if absent).
 int lineOf(const std::string& path, const std::string& needle) {
   std::ifstream in(path);
@@ -225,11 +237,7 @@ TEST(OsimImport, Gait2392Numbers) {
   // Muscles: med_gas_r.
   const Wire& g = wire(m, "med_gas_r");
   EXPECT_EQ(g.kind, WireKind::Muscle);
-  EXPECT_EQ(*g.max_isometric_force_N, 1558);
-  EXPECT_DOUBLE_EQ(*g.optimal_fiber_length_m, 0.06);
-  EXPECT_DOUBLE_EQ(*g.tendon_slack_length_m, 0.39);
-  EXPECT_DOUBLE_EQ(*g.pennation_angle_rad, 0.29670596999999999);
-  EXPECT_EQ(*g.max_contraction_velocity_per_s, 10);
+  expectMuscle(g, 1558, 0.059999999999999998, 0.39000000000000001, 0.29670596999999999, 10);
   ASSERT_EQ(g.points.size(), 3u);
   EXPECT_EQ(g.points[1].body, "femur_r");
   EXPECT_EQ(g.points[1].condition_coordinate, "knee_angle_r");
@@ -386,11 +394,7 @@ TEST(OsimImport, Arm26Numbers) {
   SOMATO_REQUIRE_SHARED_DATA(dir);
   const Model m = importOsim(dataFile(dir, "arm26_core_test/arm26.osim")).model;
   const Wire& tri = wire(m, "TRIlong");
-  EXPECT_EQ(*tri.max_isometric_force_N, 798.52);
-  EXPECT_EQ(*tri.optimal_fiber_length_m, 0.134);
-  EXPECT_EQ(*tri.tendon_slack_length_m, 0.143);
-  EXPECT_EQ(*tri.pennation_angle_rad, 0.20943951);
-  EXPECT_EQ(*tri.max_contraction_velocity_per_s, 10);
+  expectMuscle(tri, 798.52, 0.134, 0.143, 0.20943951, 10);
   ASSERT_EQ(tri.points.size(), 5u);
   EXPECT_EQ(tri.points[0].body, "ground");
   EXPECT_EQ(tri.points[0].position_m, Vec3(-0.05365, -0.01373, 0.14723));
