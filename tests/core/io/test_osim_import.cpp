@@ -7,6 +7,7 @@
 #include "test_support.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -676,6 +677,75 @@ TEST(OsimImport, JointTypesAndFrames) {
   for (const Diagnostic& d : in.warnings)
     mass_fixes += d.element == "Body" && (d.name == "foot" || d.name == "toe") && d.line > 0;
   EXPECT_EQ(mass_fixes, 2) << formatOsimReport(in);
+}
+
+TEST(OsimImport, LeftOutElementsAreWarnedWithTheirLines) {
+  std::string text = model4(customKnee(), std::string(kMuscle) + R"(
+      <CoordinateLimitForce name="knee_limit"><coordinate>knee_angle</coordinate></CoordinateLimitForce>)",
+                            R"(
+      <WeldConstraint name="weld"/>)");
+  replaceOnce(text, "<Ground name=\"ground\"/>", R"(<Ground name="ground">
+      <WrapObjectSet><objects>
+        <WrapCylinder name="off"><active>false</active><radius>0.02</radius><length>0.1</length></WrapCylinder>
+        <WrapSphere name="ball"><translation>0 0.5 0</translation><quadrant>-x</quadrant><radius>0.03</radius></WrapSphere>
+      </objects></WrapObjectSet></Ground>)");
+  replaceOnce(text, "</objects></PathPointSet>",
+              "</objects></PathPointSet><PathWrapSet><objects>"
+              "<PathWrap><wrap_object>off</wrap_object></PathWrap>"
+              "<PathWrap><wrap_object>ball</wrap_object><range>1 2</range></PathWrap>"
+              "</objects></PathWrapSet>");
+  replaceOnce(text, "</Model>",
+              "<ControllerSet><objects><PrescribedController name=\"pc\"/></objects>"
+              "</ControllerSet></Model>");
+  const OsimImport in = parseOsim(text, "left_out.osim");
+  EXPECT_TRUE(validate(in.model).empty());
+  ASSERT_EQ(in.model.wrap_surfaces.size(), 1u);
+  const WrapSurface& ball = in.model.wrap_surfaces[0];
+  EXPECT_EQ(ball.name, "ball");
+  EXPECT_EQ(ball.body, "ground");
+  EXPECT_EQ(ball.shape, WrapSurface::Shape::Sphere);
+  EXPECT_EQ(ball.dimensions_m, Vec3(0.03, 0, 0));
+  EXPECT_EQ(ball.quadrant, "-x");
+  EXPECT_EQ(ball.pose.position_m, Vec3(0, 0.5, 0));
+  const Wire& vas = wire(in.model, "vas");
+  ASSERT_EQ(vas.wraps.size(), 1u);
+  EXPECT_EQ(vas.wraps[0].surface, "ball");
+  EXPECT_EQ(vas.wraps[0].range_begin, 0);
+  EXPECT_EQ(vas.wraps[0].range_end, 1);
+  // One warning per element left out, on the element's own line in the text.
+  std::map<std::string, int> lines;
+  for (const Diagnostic& d : in.warnings) lines[d.element + " " + d.name] = d.line;
+  auto lineInText = [&](const std::string& needle) {
+    const size_t at = text.find(needle);
+    return at == std::string::npos ? -1 : 1 + static_cast<int>(std::count(
+                                                   text.begin(), text.begin() + at, '\n'));
+  };
+  EXPECT_EQ(lines["WrapCylinder off"], lineInText("<active>false"));
+  EXPECT_EQ(lines["Thelen2003Muscle vas"], lineInText("<PathWrap><wrap_object>off"));
+  EXPECT_EQ(lines["CoordinateLimitForce knee_limit"], lineInText("<CoordinateLimitForce"));
+  EXPECT_EQ(lines["WeldConstraint weld"], lineInText("<WeldConstraint"));
+  EXPECT_EQ(lines["PrescribedController pc"], lineInText("<PrescribedController"));
+  EXPECT_EQ(in.warnings.size(), 5u) << formatOsimReport(in);
+}
+
+TEST(OsimImport, MasslessGroundWeldsCanStayBodies) {
+  SOMATO_REQUIRE_SHARED_DATA(dir);
+  OsimImportOptions keep;
+  keep.merge_massless_ground_welds = false;
+  keep.min_mass_kg = 0.01;
+  const OsimImport in = importOsim(dataFile(dir, "arm26_tutorial/arm26.osim"), keep);
+  const Model& m = in.model;
+  EXPECT_TRUE(validate(m).empty());
+  ASSERT_EQ(m.bodies.size(), 3u);
+  const Body& base = m.bodies[m.findBody("base")];
+  EXPECT_EQ(base.mass_kg, 0.01);
+  EXPECT_NEAR(base.inertia_com_B_kgm2(0, 0), keep.min_inertia_kgm2, 1e-20);
+  const Joint& offset = joint(m, "offset");
+  EXPECT_EQ(offset.type, JointType::Weld);
+  EXPECT_EQ(offset.parent_frame.position_m, Vec3(0, 0.8, 0));
+  EXPECT_EQ(m.markers[m.findMarker("r_acromion")].body, "base");
+  EXPECT_EQ(m.wrap_surfaces[m.findWrapSurface("TRIlongglen")].body, "base");
+  EXPECT_EQ(m.markers.size(), 3u);
 }
 
 TEST(OsimImport, MalformedInputNamesFileAndLine) {
