@@ -29,8 +29,7 @@ const char* kImportUsage =
 }  // namespace
 
 int runModelImportOsim(int argc, char** argv) {
-  Args args(argc, argv, 3, {"--min-mass", "--min-inertia"}, {"--keep-ground-welds"},
-            kImportUsage);
+  Args args(argc, argv, 3, {"--min-mass", "--min-inertia"}, {"--keep-ground-welds"}, kImportUsage);
   if (args.positional().size() != 2)
     throw UsageError("expected IN.osim and OUT.xml (" + std::to_string(args.positional().size()) +
                      " file name(s) given)");

@@ -38,8 +38,9 @@ TEST(CmdModelImport, BadFilesAreInputErrors) {
                         "<Model name=\"m\"/>\n</OpenSimDocument>\n";
   std::string text;
   EXPECT_EQ(test::run(bin() + " model import-osim " + bad + " " + d + "/out.xml", &text), 1);
-  EXPECT_NE(text.find(bad + ":2: element 'OpenSimDocument': unsupported OpenSim file Version 12000"),
-            std::string::npos)
+  EXPECT_NE(
+      text.find(bad + ":2: element 'OpenSimDocument': unsupported OpenSim file Version 12000"),
+      std::string::npos)
       << text;
   EXPECT_FALSE(std::ifstream(d + "/out.xml").good());
   // The same file where another subcommand takes a model.

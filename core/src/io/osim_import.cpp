@@ -186,7 +186,7 @@ struct RawBody {
 // A declared PhysicalOffsetFrame (4.x).
 struct FrameDecl {
   const XMLElement* e = nullptr;
-  std::string parent_ref;  // its socket_parent
+  std::string parent_ref;     // its socket_parent
   Pose X = Pose::Identity();  // X_PF: the frame in its parent frame
 };
 
@@ -205,11 +205,16 @@ struct PointRef {
 };
 
 const std::set<std::string>& muscleClasses() {
-  static const std::set<std::string> s = {
-      "Thelen2003Muscle",          "Thelen2003Muscle_Deprecated",  "Millard2012EquilibriumMuscle",
-      "Millard2012AccelerationMuscle", "RigidTendonMuscle",        "DeGrooteFregly2016Muscle",
-      "Schutte1993Muscle",         "Schutte1993Muscle_Deprecated", "Delp1990Muscle",
-      "Delp1990Muscle_Deprecated"};
+  static const std::set<std::string> s = {"Thelen2003Muscle",
+                                          "Thelen2003Muscle_Deprecated",
+                                          "Millard2012EquilibriumMuscle",
+                                          "Millard2012AccelerationMuscle",
+                                          "RigidTendonMuscle",
+                                          "DeGrooteFregly2016Muscle",
+                                          "Schutte1993Muscle",
+                                          "Schutte1993Muscle_Deprecated",
+                                          "Delp1990Muscle",
+                                          "Delp1990Muscle_Deprecated"};
   return s;
 }
 
@@ -278,8 +283,9 @@ class Importer {
     for (std::string_view field : text::splitWhitespace(t)) {
       double v = 0;
       if (!parseDouble(std::string(field), v) || !std::isfinite(v)) {
-        error(e, owner, "<" + std::string(e->Name()) + ">: '" + std::string(field) +
-                            "' is not a finite number");
+        error(e, owner,
+              "<" + std::string(e->Name()) + ">: '" + std::string(field) +
+                  "' is not a finite number");
         return false;
       }
       out->push_back(v);
@@ -423,8 +429,7 @@ class Importer {
     model_.gravity_m_per_s2 = vector3(m, "gravity", Vec3(0, -9.80665, 0));
     const std::string length = text::lower(textOf(child(m, "length_units")));
     if (!length.empty() && length != "meters" && length != "meter" && length != "m")
-      error(child(m, "length_units"), m,
-            "length_units '" + length + "': only meters are imported");
+      error(child(m, "length_units"), m, "length_units '" + length + "': only meters are imported");
     const std::string force = text::lower(textOf(child(m, "force_units")));
     if (!force.empty() && force != "n" && force != "newtons" && force != "newton")
       error(child(m, "force_units"), m, "force_units '" + force + "': only N are imported");
@@ -611,8 +616,8 @@ class Importer {
       r.parent = *parent;
       r.parent.X = makePose(bodyFixedXYZ(vector3(j, "orientation_in_parent")),
                             vector3(j, "location_in_parent"));
-      r.child = Place{nameOf(e), makePose(bodyFixedXYZ(vector3(j, "orientation")),
-                                          vector3(j, "location"))};
+      r.child = Place{nameOf(e),
+                      makePose(bodyFixedXYZ(vector3(j, "orientation")), vector3(j, "location"))};
       r.coordinates = coordinateElements(j);
       raw_joints_.push_back(r);
     }
@@ -680,8 +685,9 @@ class Importer {
       std::vector<double> v;
       if (numbers(r, e, 2, &v)) {
         if (v[0] > v[1])
-          error(r, e, "range: min " + text::shortestNumber(v[0]) + " > max " +
-                          text::shortestNumber(v[1]));
+          error(
+              r, e,
+              "range: min " + text::shortestNumber(v[0]) + " > max " + text::shortestNumber(v[1]));
         s.c.min = v[0];
         s.c.max = v[1];
       }
@@ -771,15 +777,16 @@ class Importer {
       if (names.size() > 1) {
         error(child(t, "coordinates"), je,
               std::string(kAxisNames[k]) + " depends on " + std::to_string(names.size()) +
-                  " coordinates (" + coords +
-                  "); somato's transform axes take 0 or 1 coordinate");
+                  " coordinates (" + coords + "); somato's transform axes take 0 or 1 coordinate");
         ok = false;
         continue;
       }
       if (const XMLElement* f = functionElement(t, "function")) {
         std::optional<ScalarFunction> fn = function(f, je);
-        if (!fn) ok = false;
-        else a.function = *fn;
+        if (!fn)
+          ok = false;
+        else
+          a.function = *fn;
       }
       if (names.empty()) continue;
       a.coordinate = std::string(names[0]);
@@ -812,8 +819,9 @@ class Importer {
       for (int p = 0; p < 3; ++p)
         for (int q = p + 1; q < 3; ++q)
           if (g[p].axis.cross(g[q].axis).norm() < 1e-5) {
-            error(st, je, std::string(kAxisNames[start + p]) + " and " + kAxisNames[start + q] +
-                              " are collinear");
+            error(st, je,
+                  std::string(kAxisNames[start + p]) + " and " + kAxisNames[start + q] +
+                      " are collinear");
             ok = false;
           }
     }
@@ -824,8 +832,10 @@ class Importer {
       for (int k = 0; k < 6; ++k) {
         const TransformAxis& a = k < 3 ? j->rotations[k] : j->translations[k - 3];
         if (a.coordinate != s.c.name) continue;
-        if (isLinearUnitSlope(a.function)) mt = k < 3 ? 1 : 2;
-        else if (mt == 0) mt = 3;
+        if (isLinearUnitSlope(a.function))
+          mt = k < 3 ? 1 : 2;
+        else if (mt == 0)
+          mt = 3;
       }
       if (version_ < 40000 && !s.motion_type.empty())  // 3.x files state it
         mt = s.motion_type == "rotational" ? 1 : s.motion_type == "translational" ? 2 : 3;
@@ -965,13 +975,14 @@ class Importer {
           s.shape = WrapSurface::Shape::Torus;
           s.dimensions_m = Vec3(scalar(w, "inner_radius", 0), scalar(w, "outer_radius", 0), 0);
         } else {
-          warn(w, "wrap object class " + type + " not imported (imported: WrapCylinder, "
-                  "WrapSphere, WrapEllipsoid, WrapTorus); paths lose their wrap over it");
+          warn(w, "wrap object class " + type +
+                      " not imported (imported: WrapCylinder, "
+                      "WrapSphere, WrapEllipsoid, WrapTorus); paths lose their wrap over it");
           continue;
         }
         const int used = s.shape == WrapSurface::Shape::Sphere      ? 1
                          : s.shape == WrapSurface::Shape::Ellipsoid ? 3
-                                                                     : 2;
+                                                                    : 2;
         for (int k = 0; k < used; ++k)
           if (!(s.dimensions_m[k] > 0)) {
             error(w, w, "wrap object dimensions must be > 0");
@@ -984,9 +995,8 @@ class Importer {
         }
         const std::string q = text::lower(textOf(child(w, "quadrant")));
         static const std::map<std::string, std::string> quadrants = {
-            {"", "all"},   {"all", "all"}, {"x", "+x"},  {"+x", "+x"}, {"-x", "-x"},
-            {"y", "+y"},   {"+y", "+y"},   {"-y", "-y"}, {"z", "+z"},  {"+z", "+z"},
-            {"-z", "-z"}};
+            {"", "all"},  {"all", "all"}, {"x", "+x"}, {"+x", "+x"}, {"-x", "-x"}, {"y", "+y"},
+            {"+y", "+y"}, {"-y", "-y"},   {"z", "+z"}, {"+z", "+z"}, {"-z", "-z"}};
         const auto qi = quadrants.find(q);
         if (qi == quadrants.end())
           error(child(w, "quadrant"), w, "quadrant '" + q + "': expected all, x, -x, y, -y, z, -z");
@@ -1026,8 +1036,9 @@ class Importer {
     const bool conditional = type == "ConditionalPathPoint" || type == "MuscleViaPoint";
     const bool moving = type == "MovingPathPoint" || type == "MovingMusclePoint";
     if (!conditional && !moving && type != "PathPoint" && type != "MusclePoint") {
-      error(e, force, "unsupported path point class '" + type +
-                          "' (imported: PathPoint, ConditionalPathPoint, MovingPathPoint)");
+      error(e, force,
+            "unsupported path point class '" + type +
+                "' (imported: PathPoint, ConditionalPathPoint, MovingPathPoint)");
       return false;
     }
     std::optional<Place> at = attachment(e, force);
@@ -1038,7 +1049,8 @@ class Importer {
     const Vec3 location = vector3(e, "location");
     q.position_m = p.X * (location);
     if (conditional) {
-      q.condition_coordinate = coordinateName(childOf(e, {"coordinate", "socket_coordinate"}), force);
+      q.condition_coordinate =
+          coordinateName(childOf(e, {"coordinate", "socket_coordinate"}), force);
       if (q.condition_coordinate.empty()) {
         if (!childOf(e, {"coordinate", "socket_coordinate"}))
           error(e, force, type + " '" + nameOf(e) + "' names no coordinate");
@@ -1066,7 +1078,8 @@ class Importer {
         const std::string coord = coordinateName(ce, force);
         if (ce && !textOf(ce).empty() && coord.empty()) return false;
         std::optional<ScalarFunction> fn =
-            f ? function(f, force) : std::optional<ScalarFunction>(ScalarFunction::constant(location[k]));
+            f ? function(f, force)
+              : std::optional<ScalarFunction>(ScalarFunction::constant(location[k]));
         if (!fn) return false;
         if (coord.empty()) {  // OpenSim evaluates it at 0
           q.position_m[k] = fn->value(0);
@@ -1118,7 +1131,8 @@ class Importer {
       if (it == wraps_.end()) {
         std::vector<std::string> known;
         for (const auto& k : wraps_) known.push_back(k.first);
-        error(obj ? obj : pw, force, "unknown wrap object '" + name + "'" + didYouMean(name, known));
+        error(obj ? obj : pw, force,
+              "unknown wrap object '" + name + "'" + didYouMean(name, known));
         ok = false;
         continue;
       }
@@ -1136,9 +1150,9 @@ class Importer {
         }
         for (int k = 0; k < 2; ++k) {
           if (v[k] != std::floor(v[k]) || v[k] > n) {
-            error(r, force, "wrap range " + text::shortestNumber(v[k]) +
-                                ": not a path point number (1.." + std::to_string(n) +
-                                ", or -1 for the end)");
+            error(r, force,
+                  "wrap range " + text::shortestNumber(v[k]) + ": not a path point number (1.." +
+                      std::to_string(n) + ", or -1 for the end)");
             ok = false;
           }
         }
@@ -1177,8 +1191,9 @@ class Importer {
         bool has = false;
         const double l0 = scalar(f, "resting_length", 0, &has);
         if (has) w.slack_length_m = l0;
-        warn(f, "Ligament: resting_length imported as slack_length; its force-length curve "
-                "and pcsa_force are not imported");
+        warn(f,
+             "Ligament: resting_length imported as slack_length; its force-length curve "
+             "and pcsa_force are not imported");
       } else {
         muscleParameters(f, type, &w);
       }
@@ -1205,8 +1220,9 @@ class Importer {
     w->pennation_angle_rad =
         param({"pennation_angle_at_optimal", "pennation_angle"}, 0, "pennation angle", false);
     if (type.rfind("Schutte1993", 0) == 0 || type.rfind("Delp1990", 0) == 0) {
-      warn(f, type + ": F_max, l_opt, l_ts and pennation imported; its curves and its "
-                     "time-scaled contraction velocity are not (somato's defaults apply)");
+      warn(f, type +
+                  ": F_max, l_opt, l_ts and pennation imported; its curves and its "
+                  "time-scaled contraction velocity are not (somato's defaults apply)");
       return;
     }
     // Thelen2003Muscle_Deprecated (and 2.x Thelen2003Muscle) call it Vmax.
@@ -1307,14 +1323,17 @@ class Importer {
       const XMLElement* ie = child(c, "independent_coordinate_names");
       const XMLElement* de = child(c, "dependent_coordinate_name");
       if (!fe || !ie || !de) {
-        error(c, c, "needs coupled_coordinates_function, independent_coordinate_names and "
-                    "dependent_coordinate_name");
+        error(c, c,
+              "needs coupled_coordinates_function, independent_coordinate_names and "
+              "dependent_coordinate_name");
         continue;
       }
       const std::vector<std::string_view> ind = text::splitWhitespace(textOf(ie));
       if (ind.size() != 1) {
-        warn(c, "coupler with " + std::to_string(ind.size()) +
-                    " independent coordinates: not imported (its coordinates stay free)", ie);
+        warn(c,
+             "coupler with " + std::to_string(ind.size()) +
+                 " independent coordinates: not imported (its coordinates stay free)",
+             ie);
         continue;
       }
       const std::string dependent = coordinateName(de, c);
@@ -1335,8 +1354,8 @@ class Importer {
       const int uses = substitute(dependent, independent, g, c);
       removeCoordinate(dependent);
       warn(c, "coupler baked: '" + dependent + "' = " + g.describe() + " of '" + independent +
-                  "' in its " + std::to_string(uses) +
-                  " use(s); '" + dependent + "' is no longer a coordinate");
+                  "' in its " + std::to_string(uses) + " use(s); '" + dependent +
+                  "' is no longer a coordinate");
     }
   }
 
@@ -1395,11 +1414,14 @@ class Importer {
         if (!is(e, "PhysicalOffsetFrame"))
           warn(e, std::string(e->Name()) + " (in " + set + ") not imported");
     static const std::set<std::string> known = {
-        "credits",    "publications",  "length_units", "force_units", "gravity",
-        "Ground",     "BodySet",       "JointSet",     "ConstraintSet", "ForceSet",
-        "MarkerSet",  "ContactGeometrySet", "ControllerSet", "ProbeSet", "ComponentSet",
-        "defaults",   "FrameGeometry", "attached_geometry", "components", "WrapObjectSet",
-        "assembly_accuracy", "validate_mesh", "Appearance"};
+        "credits",       "publications",  "length_units",
+        "force_units",   "gravity",       "Ground",
+        "BodySet",       "JointSet",      "ConstraintSet",
+        "ForceSet",      "MarkerSet",     "ContactGeometrySet",
+        "ControllerSet", "ProbeSet",      "ComponentSet",
+        "defaults",      "FrameGeometry", "attached_geometry",
+        "components",    "WrapObjectSet", "assembly_accuracy",
+        "validate_mesh", "Appearance"};
     for (const XMLElement* e = m->FirstChildElement(); e; e = e->NextSiblingElement())
       if (!known.count(e->Name())) warn(e, "<" + std::string(e->Name()) + "> not imported");
   }
@@ -1409,20 +1431,20 @@ class Importer {
       const RawBody& raw = raw_bodies_[body_index_[b.name]];
       if (!(b.mass_kg > 0)) {
         warn(raw.e, "mass " + text::shortestNumber(b.mass_kg) + " kg: set to " +
-                        text::shortestNumber(options_.min_mass_kg) + " kg (somato's bodies need mass > 0)");
+                        text::shortestNumber(options_.min_mass_kg) +
+                        " kg (somato's bodies need mass > 0)");
         b.mass_kg = options_.min_mass_kg;
       }
       Mat3& I = b.inertia_com_B_kgm2;
       if (!I.allFinite()) continue;  // reported by validate
       const Vec3 m = Eigen::SelfAdjointEigenSolver<Mat3>(I, Eigen::EigenvaluesOnly).eigenvalues();
       if (m(0) > 0 && m(0) + m(1) >= m(2) * (1 - 1e-9)) continue;
-      const double add =
-          std::max({0.0, m(2) - m(0) - m(1), -m(0)}) + options_.min_inertia_kgm2;
+      const double add = std::max({0.0, m(2) - m(0) - m(1), -m(0)}) + options_.min_inertia_kgm2;
       I += add * Mat3::Identity();
       warn(raw.e, "inertia (principal moments " + text::shortestNumber(m(0)) + ", " +
                       text::shortestNumber(m(1)) + ", " + text::shortestNumber(m(2)) +
-                      " kg m^2) is not a valid rigid-body inertia: " +
-                      text::shortestNumber(add) + " kg m^2 added to each principal moment");
+                      " kg m^2) is not a valid rigid-body inertia: " + text::shortestNumber(add) +
+                      " kg m^2 added to each principal moment");
     }
   }
 
@@ -1494,21 +1516,23 @@ std::string formatOsimReport(const OsimImport& in) {
     muscles += w.kind == WireKind::Muscle;
     wraps += w.wraps.size();
     for (const AttachmentPoint& p : w.points) {
-      if (p.moving) ++moving;
-      else if (!p.condition_coordinate.empty()) ++conditional;
-      else ++fixed;
+      if (p.moving)
+        ++moving;
+      else if (!p.condition_coordinate.empty())
+        ++conditional;
+      else
+        ++fixed;
     }
   }
-  std::string out = "OpenSim Version " + std::to_string(in.version) + ": " +
-                    std::to_string(m.bodies.size()) + " bodies, " +
-                    std::to_string(m.joints.size()) + " joints, " + std::to_string(coordinates) +
-                    " coordinates, " + std::to_string(muscles) + " muscles, " +
-                    std::to_string(m.wires.size() - muscles) + " other wires, path points " +
-                    std::to_string(fixed) + " fixed + " + std::to_string(conditional) +
-                    " conditional + " + std::to_string(moving) + " moving, " +
-                    std::to_string(m.wrap_surfaces.size()) + " wrap surfaces (" +
-                    std::to_string(wraps) + " wraps), " + std::to_string(m.markers.size()) +
-                    " markers; " + std::to_string(in.warnings.size()) + " warning(s)\n";
+  std::string out =
+      "OpenSim Version " + std::to_string(in.version) + ": " + std::to_string(m.bodies.size()) +
+      " bodies, " + std::to_string(m.joints.size()) + " joints, " + std::to_string(coordinates) +
+      " coordinates, " + std::to_string(muscles) + " muscles, " +
+      std::to_string(m.wires.size() - muscles) + " other wires, path points " +
+      std::to_string(fixed) + " fixed + " + std::to_string(conditional) + " conditional + " +
+      std::to_string(moving) + " moving, " + std::to_string(m.wrap_surfaces.size()) +
+      " wrap surfaces (" + std::to_string(wraps) + " wraps), " + std::to_string(m.markers.size()) +
+      " markers; " + std::to_string(in.warnings.size()) + " warning(s)\n";
   for (const Diagnostic& d : in.warnings) out += "warning: " + d.str() + "\n";
   return out;
 }

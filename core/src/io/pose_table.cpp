@@ -31,9 +31,9 @@ std::unordered_set<std::string> rotationalCoordinates(const Model* model) {
 }
 
 Eigen::MatrixXd mapColumns(const Table& table, const std::vector<std::string>& names,
-                           const Model* model, const Eigen::VectorXd& fill,
-                           const std::string& file, const char* what,
-                           const PoseTableOptions& options, std::vector<std::string>* skipped) {
+                           const Model* model, const Eigen::VectorXd& fill, const std::string& file,
+                           const char* what, const PoseTableOptions& options,
+                           std::vector<std::string>* skipped) {
   std::unordered_map<std::string, int> index;
   for (size_t k = 0; k < names.size(); ++k) index.emplace(names[k], static_cast<int>(k));
   const std::unordered_set<std::string> rotational = rotationalCoordinates(model);
@@ -73,22 +73,21 @@ Eigen::MatrixXd poseCoordinatesFromTable(const Table& table, const Model& model,
                                          const Topology& topology, const std::string& file,
                                          const PoseTableOptions& options,
                                          std::vector<std::string>* skipped) {
-  return mapColumns(table, topology.coordinate_names, &model,
-                    defaultCoordinates(model, topology), file, "pose coordinate", options,
-                    skipped);
+  return mapColumns(table, topology.coordinate_names, &model, defaultCoordinates(model, topology),
+                    file, "pose coordinate", options, skipped);
 }
 
 Eigen::MatrixXd speedsFromTable(const Table& table, const Topology& topology,
                                 const std::string& file) {
-  return mapColumns(table, topology.dof_names, nullptr, Eigen::VectorXd::Zero(topology.ndof),
-                    file, "generalized speed", PoseTableOptions{}, nullptr);
+  return mapColumns(table, topology.dof_names, nullptr, Eigen::VectorXd::Zero(topology.ndof), file,
+                    "generalized speed", PoseTableOptions{}, nullptr);
 }
 
 Eigen::MatrixXd speedsFromTable(const Table& table, const Model& model, const Topology& topology,
                                 const std::string& file, const PoseTableOptions& options,
                                 std::vector<std::string>* skipped) {
-  return mapColumns(table, topology.dof_names, &model, Eigen::VectorXd::Zero(topology.ndof),
-                    file, "generalized speed", options, skipped);
+  return mapColumns(table, topology.dof_names, &model, Eigen::VectorXd::Zero(topology.ndof), file,
+                    "generalized speed", options, skipped);
 }
 
 Table makeTable(const std::string& name, const std::vector<std::string>& labels,

@@ -53,8 +53,7 @@ Eigen::Isometry3d isometry(const FramePose& f) {
 }
 
 struct Counts {
-  size_t bodies, joints, coordinates, muscles, fixed, conditional, moving, surfaces, wraps,
-      markers;
+  size_t bodies, joints, coordinates, muscles, fixed, conditional, moving, surfaces, wraps, markers;
 };
 
 Counts countsOf(const Model& m) {
@@ -65,9 +64,12 @@ Counts countsOf(const Model& m) {
     c.muscles += w.kind == WireKind::Muscle;
     c.wraps += w.wraps.size();
     for (const AttachmentPoint& p : w.points) {
-      if (p.moving) ++c.moving;
-      else if (!p.condition_coordinate.empty()) ++c.conditional;
-      else ++c.fixed;
+      if (p.moving)
+        ++c.moving;
+      else if (!p.condition_coordinate.empty())
+        ++c.conditional;
+      else
+        ++c.fixed;
     }
   }
   return c;
@@ -127,9 +129,14 @@ TEST(OsimImport, CountsOfEverySharedModel) {
       {"arm26_core_test/arm26.osim", 30000, {2, 2, 2, 6, 32, 0, 0, 4, 7, 2}, 1},
       {"arm26_tutorial/arm26.osim", 40000, {2, 2, 2, 6, 32, 0, 0, 4, 7, 2}, 2},
       {"gait10dof18musc/subject01.osim", 40000, {12, 12, 10, 18, 48, 8, 4, 0, 0, 39}, 0},
-      {"gait10dof18musc_SO_spring_core_test/subject01_adjusted_spring.osim", 30000,
-       {12, 12, 10, 18, 48, 8, 4, 0, 0, 39}, 11},
-      {"gait2392_pipeline/subject01_simbody.osim", 40000, {12, 12, 23, 92, 288, 26, 8, 0, 0, 39}, 0},
+      {"gait10dof18musc_SO_spring_core_test/subject01_adjusted_spring.osim",
+       30000,
+       {12, 12, 10, 18, 48, 8, 4, 0, 0, 39},
+       11},
+      {"gait2392_pipeline/subject01_simbody.osim",
+       40000,
+       {12, 12, 23, 92, 288, 26, 8, 0, 0, 39},
+       0},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.file);
@@ -166,8 +173,7 @@ TEST(OsimImport, WarningsPointAtTheLeftOutElements) {
   std::map<std::string, const Diagnostic*> by_name;
   for (const Diagnostic& d : in.warnings) by_name[d.name] = &d;
   // The file's CoordinateLimitForce, 2 PointActuators, a TorqueActuator, 7 reserves.
-  for (const auto& [element, name] :
-       std::vector<std::pair<std::string, std::string>>{
+  for (const auto& [element, name] : std::vector<std::pair<std::string, std::string>>{
            {"CoordinateLimitForce", "AnkleLimitSpringDamper"},
            {"PointActuator", "FX"},
            {"PointActuator", "FY"},
@@ -205,15 +211,14 @@ TEST(OsimImport, Gait2392Numbers) {
   EXPECT_EQ(tx.coordinate, "knee_angle_r");
   EXPECT_EQ(tx.function.kind(), ScalarFunction::Kind::SimmSpline);
   EXPECT_DOUBLE_EQ(tx.function.scale(), 1.14724);
-  const std::vector<double> x = {-2.0944,  -1.74533, -1.39626, -1.0472,  -0.698132, -0.349066,
+  const std::vector<double> x = {-2.0944,   -1.74533, -1.39626, -1.0472,  -0.698132, -0.349066,
                                  -0.174533, 0.197344, 0.337395, 0.490178, 1.52146,   2.0944};
-  const std::vector<double> y = {-0.0032,   0.00179,   0.00411,   0.0041,    0.00212,  -0.001,
-                                 -0.0031,   -0.005227, -0.005435, -0.005574, -0.005435, -0.00525};
+  const std::vector<double> y = {-0.0032, 0.00179,   0.00411,   0.0041,    0.00212,   -0.001,
+                                 -0.0031, -0.005227, -0.005435, -0.005574, -0.005435, -0.00525};
   EXPECT_EQ(tx.function.x(), x);
   EXPECT_EQ(tx.function.y(), y);
   // Through the knots, scaled.
-  for (size_t i = 0; i < x.size(); ++i)
-    EXPECT_NEAR(tx.function.value(x[i]), 1.14724 * y[i], 1e-15);
+  for (size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(tx.function.value(x[i]), 1.14724 * y[i], 1e-15);
   EXPECT_EQ(knee.translations[1].function.x().size(), 7u);
 
   // Frames: hip_r's parent frame is pelvis_offset at (-0.0724376, -0.0677245, 0.0855522).
@@ -258,8 +263,8 @@ TEST(OsimImport, Gait2392Numbers) {
   // A marker.
   const Marker& heel = m.markers[m.findMarker("R.Heel")];
   EXPECT_EQ(heel.body, "calcn_r");
-  EXPECT_TRUE(heel.position_m.isApprox(
-      Vec3(-0.020342579999999999, 0.01725088, -0.0055813599999999996)));
+  EXPECT_TRUE(
+      heel.position_m.isApprox(Vec3(-0.020342579999999999, 0.01725088, -0.0055813599999999996)));
 }
 
 TEST(OsimImport, Gait10dofMovingAndConditionalPoints) {
@@ -339,8 +344,9 @@ TEST(OsimImport, Arm26InThreeVersionsIsOneModel) {
       // 20300 turns rotation3, 30000 rotation1 about the same axis: same X_FM(q).
       for (double q : {-0.7, 0.2, 1.3}) {
         const std::string& c = b.coordinates[0].name;
-        EXPECT_TRUE(jointTransform(a, {{c, q}}).matrix().isApprox(
-            jointTransform(b, {{c, q}}).matrix(), 1e-7))
+        EXPECT_TRUE(jointTransform(a, {{c, q}})
+                        .matrix()
+                        .isApprox(jointTransform(b, {{c, q}}).matrix(), 1e-7))
             << a.name << " q=" << q;
       }
     }
@@ -717,8 +723,9 @@ TEST(OsimImport, LeftOutElementsAreWarnedWithTheirLines) {
   for (const Diagnostic& d : in.warnings) lines[d.element + " " + d.name] = d.line;
   auto lineInText = [&](const std::string& needle) {
     const size_t at = text.find(needle);
-    return at == std::string::npos ? -1 : 1 + static_cast<int>(std::count(
-                                                   text.begin(), text.begin() + at, '\n'));
+    return at == std::string::npos
+               ? -1
+               : 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
   };
   EXPECT_EQ(lines["WrapCylinder off"], lineInText("<active>false"));
   EXPECT_EQ(lines["Thelen2003Muscle vas"], lineInText("<PathWrap><wrap_object>off"));
@@ -772,8 +779,9 @@ TEST(OsimImport, MalformedInputNamesFileAndLine) {
   std::string bad = v3;
   replaceOnce(bad, "grund", "ground");
   replaceOnce(bad, "<mass>1</mass>", "<mass>1.2kg</mass>");
-  test::expectInputError([&] { parseOsim(bad, "bad_number.osim"); },
-                         {"bad_number.osim:6:", "Body", "humerus", "'1.2kg' is not a finite number"});
+  test::expectInputError(
+      [&] { parseOsim(bad, "bad_number.osim"); },
+      {"bad_number.osim:6:", "Body", "humerus", "'1.2kg' is not a finite number"});
   // Unsupported and missing versions.
   std::string old = v3;
   replaceOnce(old, "30000", "10901");
@@ -790,7 +798,8 @@ TEST(OsimImport, MalformedInputNamesFileAndLine) {
                           "did you mean 'shank'"});
   // A transform axis with two coordinates.
   std::string two = model4(customKnee());
-  replaceOnce(two, "<coordinates>knee_tx</coordinates>", "<coordinates>knee_tx knee_angle</coordinates>");
+  replaceOnce(two, "<coordinates>knee_tx</coordinates>",
+              "<coordinates>knee_tx knee_angle</coordinates>");
   test::expectInputError([&] { parseOsim(two, "two.osim"); },
                          {"two.osim:", "translation1 depends on 2 coordinates", "0 or 1"});
   // An unknown coordinate in a conditional path point, an unknown wrap object.
@@ -799,16 +808,17 @@ TEST(OsimImport, MalformedInputNamesFileAndLine) {
               "/jointset/knee/knee_ty</socket_coordinate>");
   test::expectInputError([&] { parseOsim(coord, "coord.osim"); },
                          {"coord.osim:", "Thelen2003Muscle", "vas",
-                          "unknown coordinate '/jointset/knee/knee_ty'",
-                          "did you mean 'knee_tx'"});
+                          "unknown coordinate '/jointset/knee/knee_ty'", "did you mean 'knee_tx'"});
   std::string wrap = model4(customKnee(), kMuscle);
-  replaceOnce(wrap, "</objects></PathPointSet>", "</objects></PathPointSet><PathWrapSet><objects><PathWrap><wrap_object>cyl"
-               "</wrap_object><range>-1 -1</range></PathWrap></objects></PathWrapSet>");
+  replaceOnce(wrap, "</objects></PathPointSet>",
+              "</objects></PathPointSet><PathWrapSet><objects><PathWrap><wrap_object>cyl"
+              "</wrap_object><range>-1 -1</range></PathWrap></objects></PathWrapSet>");
   test::expectInputError([&] { parseOsim(wrap, "wrap.osim"); },
                          {"wrap.osim:", "unknown wrap object 'cyl'"});
   // An unsupported function class, an unsupported joint type.
   std::string fn = model4(customKnee());
-  replaceOnce(fn, "<Constant name=\"function\"><value>-0.4</value></Constant>", "<GCVSpline name=\"function\"><x>0 1</x><y>0 1</y></GCVSpline>");
+  replaceOnce(fn, "<Constant name=\"function\"><value>-0.4</value></Constant>",
+              "<GCVSpline name=\"function\"><x>0 1</x><y>0 1</y></GCVSpline>");
   test::expectInputError([&] { parseOsim(fn, "fn.osim"); },
                          {"fn.osim:", "unsupported function class 'GCVSpline'"});
   std::string type = model4(customKnee());

@@ -47,8 +47,8 @@ struct OsimImportOptions {
 
 /// An imported model and what the import had to change or leave out.
 struct OsimImport {
-  Model model;       ///< passes validate() (model_xml.h)
-  int version = 0;   ///< the file's OpenSimDocument Version, e.g. 30000, 40000
+  Model model;      ///< passes validate() (model_xml.h)
+  int version = 0;  ///< the file's OpenSimDocument Version, e.g. 30000, 40000
   /// Every element left out or changed, and every coordinate baked or removed: file, line,
   /// the OpenSim element (e.g. "CoordinateLimitForce"), its name, and what was done.
   std::vector<Diagnostic> warnings;
