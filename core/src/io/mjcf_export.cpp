@@ -135,8 +135,10 @@ class Exporter {
   void writeBody(int k, int level) {
     const Link& L = topo_.links[k];
     const Pose X_PF = toPose(L.X_PF);  // F in the parent's body frame
-    const Pose X_MpF = X_BM(L.parent).inverse() * X_PF;
+    Pose X_MpF = X_BM(L.parent).inverse() * X_PF;
     const Pose X_MB = X_BM(k).inverse();
+    std::vector<int> hinges;  // custom joints: rotation axes that are hinges, in order
+    if (L.type == JointType::Custom) X_MpF = X_MpF * customHinges(k, hinges);
     const bool top = L.parent < 0;
     std::ostringstream& o = out_;
     o << indent(level) << "<body" << attr("name", L.name) << poseAttrs(X_MpF) << ">\n";
@@ -168,6 +170,16 @@ class Exporter {
         break;
       case JointType::Weld:
         break;
+      case JointType::Custom: {
+        const Joint& J = model_.joints[L.joint];
+        for (int a : hinges) {
+          const JointCoordinate& c = J.coordinates[customCoordinate(J, a)];
+          o << in << "<joint" << attr("name", c.name) << " type=\"hinge\""
+            << attr("axis", vec(J.rotations[a].axis.normalized())) << "/>\n";
+          qpos_.push_back({c.name, k, QposKind::CustomHinge, customCoordinate(J, a)});
+        }
+        break;
+      }
     }
     // Inertia, in the M frame.
     if (L.is_virtual) {
@@ -265,17 +277,67 @@ class Exporter {
         case QposKind::Hinge:
           add(num(c[o]));
           break;
+        case QposKind::CustomHinge:
+          add(num(c[o + e.coordinate]));
+          break;
       }
     }
     out_ << "  <keyframe>\n    <key name=\"default\"" << attr("qpos", q) << "/>\n  </keyframe>\n";
   }
 
-  enum class QposKind { TopFree, NestedFree, Ball, Hinge };
+  enum class QposKind { TopFree, NestedFree, Ball, Hinge, CustomHinge };
   struct Qpos {
     std::string joint;
     int link;
     QposKind kind;
+    int coordinate = 0;  ///< CustomHinge: index into the joint's coordinates
   };
+
+  /// Index of the coordinate of rotation axis a of a custom joint, -1 if none.
+  static int customCoordinate(const Joint& J, int a) {
+    for (size_t i = 0; i < J.coordinates.size(); ++i)
+      if (J.coordinates[i].name == J.rotations[a].coordinate) return static_cast<int>(i);
+    return -1;
+  }
+
+  /// A custom joint MuJoCo can express: each rotation the identity function of its own
+  /// coordinate (a hinge, written in rotation order: MuJoCo composes a body's joints as the
+  /// body-fixed sequence) or a constant 0, each translation a constant (the returned offset of
+  /// the body, in F). Throws std::invalid_argument naming the joint otherwise.
+  Pose customHinges(int k, std::vector<int>& hinges) const {
+    const Joint& J = model_.joints[topo_.links[k].joint];
+    auto fail = [&](const std::string& what) {
+      throw std::invalid_argument("exportMjcf: joint '" + J.name + "': " + what +
+                                  "; MJCF export supports custom joints whose rotations are "
+                                  "each the identity of one coordinate (hinges) or 0 and whose "
+                                  "translations are constant");
+    };
+    std::vector<int> uses(J.coordinates.size(), 0);
+    for (int a = 0; a < 3; ++a) {
+      const ScalarFunction& f = J.rotations[a].function;
+      const int c = customCoordinate(J, a);
+      if (f.isConstant() && f.value(0) == 0) continue;
+      const bool identity = f.kind() == ScalarFunction::Kind::Linear && f.inner() == nullptr &&
+                            f.scale() == 1 && f.coefficients()[0] == 1 && f.coefficients()[1] == 0;
+      if (c < 0 || !identity)
+        fail("rotation " + std::to_string(a + 1) + " is " + f.describe() +
+             (c < 0 ? " of no coordinate" : ""));
+      ++uses[c];
+      hinges.push_back(a);
+    }
+    Pose X;
+    for (int a = 0; a < 3; ++a) {
+      const TransformAxis& t = J.translations[a];
+      if (!t.function.isConstant())
+        fail("translation " + std::to_string(a + 1) + " is " + t.function.describe());
+      X.p += t.function.value(0) * t.axis.normalized();
+    }
+    for (size_t i = 0; i < uses.size(); ++i)
+      if (uses[i] != 1)
+        fail("coordinate '" + J.coordinates[i].name + "' drives " + std::to_string(uses[i]) +
+             " rotations");
+    return X;
+  }
 
   const Model& model_;
   MjcfOptions opt_;

@@ -78,6 +78,17 @@ Joint mirrorJoint(const Joint& j, const MirrorNames& n) {
   m.default_rotation_rad = mirrorRotationVector(j.default_rotation_rad);
   m.default_position_m = mirrorPoint(j.default_position_m);
   for (CoordinateRange& r : m.ranges) r = mirrorRange(r);
+  // Custom joints: the rotation axes mirror as a pin's axis and the translation axes as
+  // points, so every function value (angle, distance) and every coordinate range stays.
+  for (JointCoordinate& c : m.coordinates) c.name = mirrorName(c.name, n);
+  for (TransformAxis& t : m.rotations) {
+    t.axis = mirrorPinAxis(t.axis);
+    t.coordinate = mirrorName(t.coordinate, n);
+  }
+  for (TransformAxis& t : m.translations) {
+    t.axis = mirrorPoint(t.axis);
+    t.coordinate = mirrorName(t.coordinate, n);
+  }
   return m;
 }
 

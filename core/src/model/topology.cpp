@@ -1,5 +1,8 @@
 #include <somato/core/model/topology.h>
 
+#include <somato/core/model/custom_joint.h>
+#include <somato/core/model/diagnostics.h>
+
 #include <stdexcept>
 #include <unordered_map>
 
@@ -8,6 +11,38 @@ namespace somato {
 namespace {
 const char* const kFreeCoords[] = {"rx", "ry", "rz", "px", "py", "pz"};
 const char* const kFreeDofs[] = {"wx", "wy", "wz", "vx", "vy", "vz"};
+
+/// Every custom joint resolves (custom_joint.h); throws InputError with all problems.
+void checkCustomJoints(const Model& model) {
+  std::vector<Diagnostic> problems;
+  for (const Joint& j : model.joints) {
+    if (j.type != JointType::Custom) continue;
+    try {
+      resolveCustomJoint(j);
+    } catch (const InputError& e) {
+      problems.insert(problems.end(), e.problems().begin(), e.problems().end());
+    }
+  }
+  if (!problems.empty()) throw InputError(std::move(problems));
+}
+
+/// Custom joints' coordinate names are model-wide names: no two DOFs may share one.
+void checkUniqueNames(const Model& model, const Topology& topo) {
+  std::unordered_map<std::string, int> first;  // DOF name -> DOF
+  std::vector<Diagnostic> problems;
+  for (int d = 0; d < topo.ndof; ++d) {
+    const auto [it, inserted] = first.emplace(topo.dof_names[d], d);
+    if (inserted) continue;
+    const Link& L = topo.links[topo.dof_link[d]];
+    const Link& other = topo.links[topo.dof_link[it->second]];
+    const SourceLocation where = L.joint >= 0 ? model.joints[L.joint].where : SourceLocation{};
+    problems.push_back(Diagnostic{where.file, where.line, "joint", L.joint_name,
+                                  "coordinate name '" + topo.dof_names[d] +
+                                      "' is already a coordinate of '" + other.joint_name +
+                                      "' (coordinate names must be unique in the model)"});
+  }
+  if (!problems.empty()) throw InputError(std::move(problems));
+}
 }  // namespace
 
 Topology buildTopology(const Model& model) {
@@ -24,6 +59,7 @@ Topology buildTopology(const Model& model) {
     cand.push_back(
         {model.virtual_links[v].parent, model.virtual_links[v].name, -1, static_cast<int>(v)});
 
+  checkCustomJoints(model);
   Topology topo;
   std::unordered_map<std::string, int> placed;  // link name -> link index
   std::vector<char> done(cand.size(), 0);
@@ -67,11 +103,22 @@ Topology buildTopology(const Model& model) {
       if (placed.count(L.name))
         throw std::invalid_argument("link '" + L.name + "' is moved by more than one joint");
       L.dof_offset = topo.ndof;
-      L.dof_count = dofCount(L.type);
+      const Joint* custom = L.type == JointType::Custom ? &model.joints[L.joint] : nullptr;
+      L.dof_count = custom ? dofCount(*custom) : dofCount(L.type);
       L.coord_offset = topo.ncoord;
       L.coord_count = L.dof_count;
       const int index = static_cast<int>(topo.links.size());
       for (int k = 0; k < L.dof_count; ++k) {
+        if (custom) {  // the coordinate's own name: DOF, pose coordinate and pose-file column
+          topo.dof_names.push_back(custom->coordinates[k].name);
+          topo.coordinate_names.push_back(custom->coordinates[k].name);
+          topo.dof_link.push_back(index);
+          topo.dof_translation.push_back(custom->coordinates[k].rotational ? 0 : 1);
+          topo.coordinate_translation.push_back(topo.dof_translation.back());
+          continue;
+        }
+        topo.dof_translation.push_back(L.type == JointType::Free && k >= 3 ? 1 : 0);
+        topo.coordinate_translation.push_back(topo.dof_translation.back());
         const std::string suffix = L.type == JointType::Pin ? "angle" : kFreeDofs[k];
         const std::string csuffix = L.type == JointType::Pin ? "angle" : kFreeCoords[k];
         topo.dof_names.push_back(L.joint_name + "." + suffix);
@@ -90,6 +137,7 @@ Topology buildTopology(const Model& model) {
       throw std::invalid_argument(
           "model is not a tree rooted at ground (a cycle or an unknown parent)");
   }
+  checkUniqueNames(model, topo);
   return topo;
 }
 
@@ -156,6 +204,9 @@ Eigen::VectorXd defaultCoordinates(const Model& model, const Topology& topology)
         c[o] = J.default_angle_rad;
         break;
       case JointType::Weld:
+        break;
+      case JointType::Custom:
+        for (int k = 0; k < L.coord_count; ++k) c[o + k] = J.coordinates[k].default_value;
         break;
     }
   }

@@ -206,7 +206,7 @@ FilteredMotion filterMotion(const Topology& topo, const Eigen::VectorXd& time_s,
   if (opt.resample_rate_Hz < 0) throw std::invalid_argument("resample rate must be >= 0 Hz");
 
   // Channels: quaternions (4 per ball/free link, sign-continuous) and scalars (positions,
-  // pin angles).
+  // pin angles, custom joints' coordinates).
   struct Chan {
     int link, coord, col;
     bool rotation;
@@ -221,8 +221,9 @@ FilteredMotion filterMotion(const Topology& topo, const Eigen::VectorXd& time_s,
       if (L.type == JointType::Free) {
         for (int i = 0; i < 3; ++i) chans.push_back({l, L.coord_offset + 3 + i, ncols++, false});
       }
-    } else if (L.type == JointType::Pin) {
-      chans.push_back({l, L.coord_offset, ncols++, false});
+    } else if (L.type == JointType::Pin || L.type == JointType::Custom) {
+      for (int i = 0; i < L.coord_count; ++i)
+        chans.push_back({l, L.coord_offset + i, ncols++, false});
     }
   }
   Eigen::MatrixXd raw(n, ncols);

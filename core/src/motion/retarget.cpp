@@ -92,6 +92,9 @@ void linkPoses(const Topology& topo, const Eigen::VectorXd& q, std::vector<Eigen
         break;
       case JointType::Weld:
         break;
+      case JointType::Custom:  // the Retargeter rejects such models
+        throw std::invalid_argument("linkPoses: joint '" + L.joint_name +
+                                    "' is a custom joint (not supported)");
     }
     const Eigen::Matrix3d R_GM = R_GF * R_FM;
     const Vec3 p_GM = p_GF + R_GF * p_FM;
@@ -312,6 +315,13 @@ Retargeter::Retargeter(const RetargetMap& map, const BvhFile& bvh, const Model& 
     if (j < 0) bad(line, "BVH joint '" + name + "' is not in " + bvh.path);
     return j;
   };
+  for (const Link& L : topology.links)
+    if (L.type == JointType::Custom)
+      problems.push_back({model.joints[L.joint].where.file, model.joints[L.joint].where.line,
+                          "joint", L.joint_name,
+                          "custom joint: BVH retargeting supports models of free, ball, pin and "
+                          "weld joints only"});
+  if (!problems.empty()) throw InputError(std::move(problems));
   q0_ = defaultCoordinates(model, topology);
   limit_of_link_.assign(topology.links.size(), -1);
   for (size_t l = 0; l < topology.links.size(); ++l) {
@@ -766,6 +776,7 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
           seg[0] = twistAngle(F, L.pin_axis_F);
           break;
         case JointType::Weld:
+        case JointType::Custom:  // rejected by the constructor
           break;
       }
       // Limb joints are clamped after the limb's redistribution (clampLimb), which may bring
@@ -780,6 +791,7 @@ Eigen::VectorXd Retargeter::solve(const BvhPose& pose, bool clamp,
           F = Eigen::AngleAxisd(q[L.coord_offset], L.pin_axis_F).toRotationMatrix();
           break;
         case JointType::Weld:
+        case JointType::Custom:  // rejected by the constructor
           F.setIdentity();
           break;
       }

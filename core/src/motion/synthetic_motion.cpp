@@ -12,11 +12,23 @@ SyntheticMotion::SyntheticMotion(const Model& model, const Topology& topology)
   const int n = topology.ncoord;
   centre_ = amplitude_ = omega_ = phase_ = Eigen::VectorXd::Zero(n);
   for (const Link& L : topology.links) {
-    mobilizers_.push_back({L.type, L.coord_offset, L.dof_offset});
+    mobilizers_.push_back({L.type, L.coord_offset, L.dof_offset, L.dof_count});
     if (L.is_virtual) continue;  // default pose: amplitude and frequency 0
     const Joint& J = model.joints[L.joint];
     for (int k = 0; k < L.coord_count; ++k) {
       const int i = L.coord_offset + k;
+      omega_[i] = 2 * M_PI * (0.4 + 0.15 * (i % 5));
+      phase_[i] = 0.9 * i;
+      if (L.type == JointType::Custom) {  // its coordinate's range, when finite
+        const JointCoordinate& c = J.coordinates[k];
+        centre_[i] = default_[i];
+        amplitude_[i] = c.rotational ? 0.3 : 0.02;  // rad, m
+        if (std::isfinite(c.min) && std::isfinite(c.max)) {
+          centre_[i] = 0.5 * (c.min + c.max);
+          amplitude_[i] = 0.4 * (c.max - c.min);
+        }
+        continue;
+      }
       const std::string coord = topology.coordinate_names[i].substr(J.name.size() + 1);
       const bool translation = coord[0] == 'p';
       centre_[i] = default_[i];
@@ -26,8 +38,6 @@ SyntheticMotion::SyntheticMotion(const Model& model, const Topology& topology)
           centre_[i] = 0.5 * (r.min + r.max);
           amplitude_[i] = 0.4 * (r.max - r.min);
         }
-      omega_[i] = 2 * M_PI * (0.4 + 0.15 * (i % 5));
-      phase_[i] = 0.9 * i;
     }
   }
 }
@@ -62,6 +72,9 @@ void SyntheticMotion::evaluate(double t_s, Eigen::VectorXd& q, Eigen::VectorXd& 
         u[d] = rate(c);
         break;
       case JointType::Weld:
+        break;
+      case JointType::Custom:  // u = dq/dt
+        for (int k = 0; k < m.count; ++k) u[d + k] = rate(c + k);
         break;
     }
   }

@@ -14,9 +14,13 @@ void PoseGeometry::resize(const Topology& topology) {
   dof_axis_G.assign(nd, Vec3::UnitZ());
   joint_origin_G_m.assign(nl, Vec3::Zero());
   dof_prismatic.assign(nd, 0);
+  dof_screw.assign(nd, 0);
+  dof_linear_G.assign(nd, Vec3::Zero());
+  dof_link = topology.dof_link;
   for (size_t d = 0; d < nd; ++d) {
     const Link& L = topology.links[topology.dof_link[d]];
     dof_prismatic[d] = (L.type == JointType::Free && int(d) - L.dof_offset >= 3) ? 1 : 0;
+    dof_screw[d] = L.type == JointType::Custom ? 1 : 0;
   }
 }
 
@@ -40,10 +44,12 @@ WirePaths::WirePaths(const Model& model, const Topology& topology) : ndof_(topol
   point_offset_.assign(1, 0);
   for (const auto& pts : points_) point_offset_.push_back(point_offset_.back() + int(pts.size()));
 
-  revolute_.resize(ndof_);
+  dof_kind_.resize(ndof_);
   for (int d = 0; d < ndof_; ++d) {
     const Link& L = topology.links[topology.dof_link[d]];
-    revolute_[d] = !(L.type == JointType::Free && d - L.dof_offset >= 3);
+    dof_kind_[d] = L.type == JointType::Custom                        ? 2
+                   : (L.type == JointType::Free && d - L.dof_offset >= 3) ? 0
+                                                                          : 1;
   }
 
   const int npaths = size();
@@ -181,11 +187,15 @@ void computeWireKinematics(const WirePaths& paths, const PoseGeometry& pose,
       const auto& pl = links[s];
       const Vec3& F = data.force_[s];
       const Vec3& M = data.moment_[s];
-      // Moment about the joint origin, shared by the mobilizer's rotational DOFs.
+      // Moment about the joint origin, shared by the mobilizer's rotational DOFs; a DOF's
+      // entry is its twist (w_d, v_d) paired with the spatial force (M_o, F): w_d.M_o + v_d.F.
       const Vec3 M_o = M - pose.joint_origin_G_m[pl.link].cross(F);
       for (int q = 0; q < pl.dof_count; ++q) {
         const int d = pl.dof_offset + q;
-        row[pl.value_offset + q] = pose.dof_axis_G[d].dot(paths.revolute_[d] ? M_o : F);
+        const char kind = paths.dof_kind_[d];
+        row[pl.value_offset + q] =
+            kind == 2 ? pose.dof_axis_G[d].dot(M_o) + pose.dof_linear_G[d].dot(F)
+                      : pose.dof_axis_G[d].dot(kind ? M_o : F);
       }
       if (pl.parent_slot >= 0) {
         data.force_[pl.parent_slot] += F;

@@ -267,11 +267,8 @@ void toGround(const SomatoSystem& system, const SimTK::State& state, const Sourc
 }
 
 /// True if DOF `dof` is a translation (N) rather than a rotation (N m): the last three DOFs of
-/// a free joint.
-bool isTranslationDof(const Topology& topo, int dof) {
-  const Link& L = topo.links[topo.dof_link[dof]];
-  return L.type == JointType::Free && dof - L.dof_offset >= 3;
-}
+/// a free joint, a custom joint's translational coordinates.
+bool isTranslationDof(const Topology& topo, int dof) { return topo.dof_translation[dof] != 0; }
 
 void checkSize(const Eigen::VectorXd& v, int n, const char* what) {
   if (v.size() != n)

@@ -28,13 +28,6 @@ void contactRequireRamp(double full, double zero, const char* what) {
                                 std::to_string(full) + ", zero = " + std::to_string(zero));
 }
 
-/// Column d of the station Jacobian of the point at p_G (m): the DOF axis for a translation,
-/// axis x (p - joint origin) for a rotation (u = angular velocity about that axis).
-Vec3 contactStationColumn(const PoseGeometry& pose, const Topology& topology, int d,
-                          const Vec3& p_G_m) {
-  if (pose.dof_prismatic[d]) return pose.dof_axis_G[d];
-  return pose.dof_axis_G[d].cross(p_G_m - pose.joint_origin_G_m[topology.dof_link[d]]);
-}
 
 }  // namespace
 
@@ -163,11 +156,10 @@ double GroundContact::strength(double height_m, double speed_m_per_s) const {
 Eigen::MatrixXd GroundContact::stationJacobian(const PoseGeometry& pose, int point) const {
   if (point < 0 || point >= pointCount())
     throw std::invalid_argument("GroundContact::stationJacobian: no point " + std::to_string(point));
-  const Topology& topology = system_.topology();
   const Vec3 p = pose.pointInGround(point_link_[point], p_LP_m_[point]);
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(3, ndof_);
   for (int d : point_dofs_[point])
-    J.col(d) = contactStationColumn(pose, topology, d, p);
+    J.col(d) = pose.dofPointVelocity(d, p);
   return J;
 }
 
@@ -189,7 +181,6 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
     frame.p_GP_m.resize(np);
     frame.v_GP_m_per_s.resize(np);
   }
-  const Topology& topology = system_.topology();
   const Vec3& n = options_.floor_normal_G;
   const int* outer = frame.rows.outerIndexPtr();
   double* values = frame.rows.valuePtr();
@@ -199,7 +190,7 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
     Vec3 v = Vec3::Zero();
     const std::vector<int>& dofs = point_dofs_[c];
     for (int d : dofs) {
-      const Vec3 col = contactStationColumn(pose, topology, d, p);
+      const Vec3 col = pose.dofPointVelocity(d, p);
       v += col * u[d];
     }
     const double h = n.dot(p) - frame.floor_height_m;
@@ -212,7 +203,7 @@ void GroundContact::evaluate(const PoseGeometry& pose, const Eigen::VectorXd& u,
     frame.point_strength[c] = s;
     for (size_t i = 0; i < dofs.size(); ++i) {
       const int d = dofs[i];
-      const Vec3 col = contactStationColumn(pose, topology, d, p);
+      const Vec3 col = pose.dofPointVelocity(d, p);
       for (int k = 0; k < K; ++k) values[outer[c * K + k] + i] = -s * edge_dir_G_[k].dot(col);
     }
     for (int k = 0; k < K; ++k) frame.edge_strength[c * K + k] = s;

@@ -218,8 +218,9 @@ void StaticSolver::perturb(SimTK::State& state, const Eigen::VectorXd& du) const
     if (L.dof_count == 0) continue;
     const SimTK::MobilizedBody& mb = system_->mobilizedBody(static_cast<int>(k));
     const int o = L.dof_offset;
-    if (L.type == JointType::Pin) {
-      if (du[o] != 0) mb.setOneQ(state, 0, mb.getOneQ(state, 0) + du[o]);
+    if (L.type == JointType::Pin || L.type == JointType::Custom) {  // q = u-integral
+      for (int i = 0; i < L.dof_count; ++i)
+        if (du[o + i] != 0) mb.setOneQ(state, i, mb.getOneQ(state, i) + du[o + i]);
       continue;
     }
     const Vec3 dr = du.segment<3>(o);
@@ -243,9 +244,18 @@ void StaticSolver::limitStep(Eigen::VectorXd& step, bool per_mobilizer) const {
   for (const Link& L : st.links) {
     if (L.dof_count == 0) continue;
     const int o = L.dof_offset;
-    const int nr = L.type == JointType::Pin ? 1 : 3;
-    const double rot = step.segment(o, nr).norm();
-    const double tr = L.type == JointType::Free ? step.segment<3>(o + 3).norm() : 0.0;
+    double rot = 0, tr = 0;
+    if (L.type == JointType::Custom) {  // each coordinate by its kind (rad or m)
+      const Joint& J = system_->model().joints[L.joint];
+      for (int i = 0; i < L.dof_count; ++i)
+        (J.coordinates[i].rotational ? rot : tr) += step[o + i] * step[o + i];
+      rot = std::sqrt(rot);
+      tr = std::sqrt(tr);
+    } else {
+      const int nr = L.type == JointType::Pin ? 1 : 3;
+      rot = step.segment(o, nr).norm();
+      tr = L.type == JointType::Free ? step.segment<3>(o + 3).norm() : 0.0;
+    }
     double s = 1;
     if (rot > options_.max_rotation_step_rad) s = std::min(s, options_.max_rotation_step_rad / rot);
     if (tr > options_.max_translation_step_m) s = std::min(s, options_.max_translation_step_m / tr);

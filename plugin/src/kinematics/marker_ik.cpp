@@ -1,6 +1,7 @@
 #include <somato/plugin/kinematics/marker_ik.h>
 
 #include <somato/core/math/so3.h>
+#include <somato/core/model/custom_joint.h>
 #include <somato/core/model/diagnostics.h>
 #include <somato/plugin/system/convert.h>
 
@@ -44,14 +45,21 @@ struct FreeJoint {
   bool cspace = false;
   double lo[6], hi[6];
   double ref[6];  ///< reference pose coordinates
+  /// Custom joints: the resolved transform. Their variables are their coordinates (q = the
+  /// u-integral, as a pin's angle) in u-space and c-space alike.
+  std::shared_ptr<const CustomJointMap> custom;
 };
 
-/// The per-joint pose: rotation R_FM, position p_FM (free), angle (pin).
+/// Joints whose pose coordinates are Simbody's q, one per DOF (pin, custom).
+bool scalarJoint(JointType t) { return t == JointType::Pin || t == JointType::Custom; }
+
+/// The per-joint pose: rotation R_FM, position p_FM (free), angle (pin), coordinates (custom).
 struct JointPose {
   Mat3 R = Mat3::Identity();
   Vec3 p = Vec3::Zero();
   double angle = 0;
   Vec3 r = Vec3::Zero();  ///< rotation vector of R (kept for c-space joints only)
+  double q[6] = {0, 0, 0, 0, 0, 0};  ///< custom joints' coordinates (rad or m)
 };
 
 }  // namespace
@@ -74,8 +82,8 @@ class IkRegularizationGoal : public SimTK::AssemblyCondition {
       const SimTK::Transform X = sys_.mobilizedBody(j.link).getMobilizerTransform(s);
       double c[6] = {0};
       int n = 0;
-      if (j.type == JointType::Pin) {
-        c[n++] = sys_.mobilizedBody(j.link).getOneQ(s, 0);
+      if (scalarJoint(j.type)) {
+        for (int a = 0; a < j.ncoord; ++a) c[n++] = sys_.mobilizedBody(j.link).getOneQ(s, a);
       } else {
         const Vec3 r = vectorFromRotation(toEigen(X.R()));
         for (int a = 0; a < 3; ++a) c[n++] = r[a];
@@ -94,8 +102,9 @@ class IkRegularizationGoal : public SimTK::AssemblyCondition {
       if (!j.regularized) continue;
       const SimTK::MobilizedBody& mb = sys_.mobilizedBody(j.link);
       const int u0 = sys_.topology().links[j.link].dof_offset;
-      if (j.type == JointType::Pin) {
-        dGdu[u0] = 2 * lambda_ / scale * (mb.getOneQ(s, 0) - j.ref[0]);
+      if (scalarJoint(j.type)) {
+        for (int a = 0; a < j.ncoord; ++a)
+          dGdu[u0 + a] = 2 * lambda_ / scale * (mb.getOneQ(s, a) - j.ref[a]);
         continue;
       }
       const SimTK::Transform X = mb.getMobilizerTransform(s);
@@ -221,6 +230,8 @@ struct MarkerIk::Impl {
       const FreeJoint& j = joints[k];
       if (j.type == JointType::Pin) {
         out[k].angle = mb(j.link).getOneQ(s, 0);
+      } else if (j.type == JointType::Custom) {
+        for (int a = 0; a < j.ndof; ++a) out[k].q[a] = mb(j.link).getOneQ(s, a);
       } else {
         const SimTK::Transform X = mb(j.link).getMobilizerTransform(s);
         out[k].R = toEigen(X.R());
@@ -237,6 +248,10 @@ struct MarkerIk::Impl {
       c[0] = P.angle;
       return;
     }
+    if (j.type == JointType::Custom) {
+      for (int a = 0; a < j.ncoord; ++a) c[a] = P.q[a];
+      return;
+    }
     const Vec3 r = j.cspace ? P.r : vectorFromRotation(P.R);
     for (int a = 0; a < 3; ++a) c[a] = r[a];
     if (j.type == JointType::Free)
@@ -246,12 +261,15 @@ struct MarkerIk::Impl {
   /// Variable a of c-space joint k (pin angle, rotation-vector component, position).
   static double variable(const FreeJoint& j, const JointPose& P, int a) {
     if (j.type == JointType::Pin) return P.angle;
+    if (j.type == JointType::Custom) return P.q[a];
     return a < 3 ? P.r[a] : P.p[a - 3];
   }
   /// Sets variable a of P (the rotation matrix is not updated).
   static void setVariable(const FreeJoint& j, JointPose& P, int a, double value) {
     if (j.type == JointType::Pin)
       P.angle = value;
+    else if (j.type == JointType::Custom)
+      P.q[a] = value;
     else if (a < 3)
       P.r[a] = value;
     else
@@ -273,6 +291,9 @@ struct MarkerIk::Impl {
         break;
       case JointType::Weld:
         break;
+      case JointType::Custom:
+        for (int a = 0; a < j.ndof; ++a) m.setOneQ(s, a, P.q[a]);
+        break;
     }
   }
 
@@ -291,7 +312,7 @@ struct MarkerIk::Impl {
         ++moved;
         setVariable(j, T, a, y);
       }
-      if (any && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
+      if (any && !scalarJoint(j.type)) T.R = rotationFromVector(T.r);
     }
     return moved;
   }
@@ -353,6 +374,8 @@ struct MarkerIk::Impl {
           const double c = std::cos(P[k].angle), s = std::sin(P[k].angle);
           X.R_FM << c, -s, 0, s, c, 0, 0, 0, 1;  // Simbody's pin: about F's z axis
           X.p_FM.setZero();
+        } else if (j.type == JointType::Custom) {
+          customJointTransform(*j.custom, P[k].q, X.R_FM, X.p_FM);
         } else {
           X.R_FM = P[k].R;
           X.p_FM = j.type == JointType::Free ? P[k].p : Vec3::Zero();
@@ -422,14 +445,7 @@ struct MarkerIk::Impl {
       const Vec3 p = pose.pointInGround(m.link, m.p_L);
       int col = 0;
       for (int d = m.top; d >= 0; d = parent[d], ++col) {
-        const int D = full_of_reduced[d];
-        const int link = topo.dof_link[D];
-        Vec3 c;
-        if (pose.dof_prismatic[D])
-          c = pose.dof_axis_G[D];
-        else
-          c = pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[link]);
-        Jm.block<3, 1>(3 * i, col) = c;
+        Jm.block<3, 1>(3 * i, col) = pose.dofPointVelocity(full_of_reduced[d], p);
       }
     }
   }
@@ -469,6 +485,13 @@ struct MarkerIk::Impl {
       if (j.type == JointType::Pin) {
         w_u[0] = X.R_GF.col(2);
         v_u[0] = o.cross(w_u[0]);
+      } else if (j.type == JointType::Custom) {  // twist (w, v at M's origin) moved to c0
+        Vec3 w_F[6], v_F[6];
+        customJointTwists(*j.custom, P[k].q, w_F, v_F);
+        for (int a = 0; a < j.ndof; ++a) {
+          w_u[a] = X.R_GF * w_F[a];
+          v_u[a] = o.cross(w_u[a]) + X.R_GF * v_F[a];
+        }
       } else {
         for (int a = 0; a < 3; ++a) {
           w_u[a] = X.R_GF.col(a);
@@ -481,7 +504,7 @@ struct MarkerIk::Impl {
           }
       }
       Mat3 Jl = Mat3::Identity();
-      const bool crot = j.cspace && j.type != JointType::Pin;
+      const bool crot = j.cspace && !scalarJoint(j.type);
       if (crot) Jl = leftJacobian(P[k].r);
       for (int a = 0; a < j.ndof; ++a) {
         const int d = j.dof + a;
@@ -532,7 +555,7 @@ struct MarkerIk::Impl {
     }
     for (size_t k = 0; k < joints.size(); ++k) {
       const FreeJoint& j = joints[k];
-      if (!j.cspace || j.type == JointType::Pin) continue;
+      if (!j.cspace || scalarJoint(j.type)) continue;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b <= a; ++b) H2[at(j.dof + a, j.dof + b)] += curv[k](a, b);
     }
@@ -542,9 +565,11 @@ struct MarkerIk::Impl {
       if (!j.regularized) continue;
       double c[6] = {0};
       coordinates(static_cast<int>(k), P[k], c);
-      if (j.type == JointType::Pin) {
-        H[at(j.dof, j.dof)] += lambda;
-        g[j.dof] += lambda * (c[0] - j.ref[0]);
+      if (scalarJoint(j.type)) {
+        for (int a = 0; a < j.ncoord; ++a) {
+          H[at(j.dof + a, j.dof + a)] += lambda;
+          g[j.dof + a] += lambda * (c[a] - j.ref[a]);
+        }
         continue;
       }
       // c-space: dc/dvar = I; u-space: dc/du = Jl^-1(c).
@@ -644,6 +669,8 @@ struct MarkerIk::Impl {
       const JointPose& C = cur[k];
       if (j.type == JointType::Pin) {
         T.angle = C.angle + dx[j.dof];
+      } else if (j.type == JointType::Custom) {
+        for (int a = 0; a < j.ndof; ++a) T.q[a] = C.q[a] + dx[j.dof + a];
       } else if (!j.cspace) {
         T.R = rotationFromVector(dx.segment<3>(j.dof)) * C.R;
         if (j.type == JointType::Free) T.p = C.p + dx.segment<3>(j.dof + 3);
@@ -659,7 +686,7 @@ struct MarkerIk::Impl {
           setVariable(j, T, a, y);
           dx[j.dof + a] = y - variable(j, C, a);
         }
-      if (j.cspace && j.type != JointType::Pin) T.R = rotationFromVector(T.r);
+      if (j.cspace && !scalarJoint(j.type)) T.R = rotationFromVector(T.r);
       for (int a = 0; a < j.ndof; ++a) max_change = std::max(max_change, std::abs(dx[j.dof + a]));
     }
     return max_change;
@@ -938,6 +965,15 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
     for (int a = 0; a < j.ncoord; ++a) j.ref[a] = ref[j.coord + a];
     static const char* kFree[6] = {"rx", "ry", "rz", "px", "py", "pz"};
     const Joint& J = model.joints[L.joint];
+    if (L.type == JointType::Custom) {  // ranges of clamped coordinates
+      j.custom = std::make_shared<const CustomJointMap>(resolveCustomJoint(J));
+      for (int a = 0; a < j.ncoord; ++a)
+        if (J.coordinates[a].clamped) {
+          j.lo[a] = J.coordinates[a].min;
+          j.hi[a] = J.coordinates[a].max;
+          j.has_range = true;
+        }
+    }
     for (const CoordinateRange& r : J.ranges)
       for (int a = 0; a < j.ncoord; ++a)
         if ((L.type == JointType::Pin && r.coordinate == "angle") ||
@@ -951,7 +987,8 @@ MarkerIk::MarkerIk(const SomatoSystem& system, const std::vector<std::string>& o
       I.reduced_of_full[L.dof_offset + a] = I.n + a;
       I.full_of_reduced.push_back(L.dof_offset + a);
       I.joint_of_reduced.push_back(static_cast<int>(I.joints.size()));
-      I.dof_rotation.push_back(L.type == JointType::Pin || a < 3);
+      // Custom joints: no second-order term between their own DOFs (Gauss-Newton there).
+      I.dof_rotation.push_back(L.type == JointType::Pin || (L.type != JointType::Custom && a < 3));
       I.var_lo.push_back(j.cspace ? j.lo[a] : -kInf);
       I.var_hi.push_back(j.cspace ? j.hi[a] : kInf);
     }
@@ -1051,9 +1088,7 @@ Eigen::MatrixXd MarkerIk::markerJacobian(const SimTK::State& state) const {
     for (int l = o.link; l >= 0; l = topo.links[l].parent) {
       const Link& L = topo.links[l];
       for (int D = L.dof_offset; D < L.dof_offset + L.dof_count; ++D)
-        J.block<3, 1>(3 * i, D) =
-            pose.dof_prismatic[D] ? pose.dof_axis_G[D]
-                                  : Vec3(pose.dof_axis_G[D].cross(p - pose.joint_origin_G_m[l]));
+        J.block<3, 1>(3 * i, D) = pose.dofPointVelocity(D, p);
     }
   }
   return J;
@@ -1210,6 +1245,13 @@ IkFrameResult MarkerIk::solveFrame(const Eigen::MatrixX3d& o, SimTK::State& stat
           if (!solved[l] && system_.topology().links[l].dof_count > 0)
             I.assembler->lockMobilizer(
                 system_.mobilizedBody(static_cast<int>(l)).getMobilizedBodyIndex());
+        // Custom joints' clamped coordinates are q's: the Assembler keeps them in range.
+        for (const FreeJoint& j : I.joints)
+          if (j.type == JointType::Custom && options_.respect_ranges)
+            for (int a = 0; a < j.ncoord; ++a)
+              if (j.lo[a] > -kInf || j.hi[a] < kInf)
+                I.assembler->restrictQ(system_.mobilizedBody(j.link).getMobilizedBodyIndex(),
+                                       SimTK::MobilizerQIndex(a), j.lo[a], j.hi[a]);
         I.assembler->setAccuracy(options_.assembler_accuracy);
         I.asm_obs.resize(I.obs.size());
       }

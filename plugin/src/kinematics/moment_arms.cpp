@@ -31,8 +31,8 @@ int findSweepCoordinate(const Topology& t, const std::string& name) {
 }
 
 bool isRotationalCoordinate(const Topology& t, int c) {
-  const Link& L = linkOfCoordinate(t, c);
-  return !(L.type == JointType::Free && c - L.coord_offset >= 3);
+  linkOfCoordinate(t, c);  // checks c
+  return !t.coordinate_translation[c];
 }
 
 void speedsPerCoordinateRate(const Topology& t, const Eigen::VectorXd& q, int c,
@@ -44,8 +44,8 @@ void speedsPerCoordinateRate(const Topology& t, const Eigen::VectorXd& q, int c,
   if (du_dq.size() != t.ndof) du_dq.resize(t.ndof);
   du_dq.setZero();
   const int k = c - L.coord_offset;
-  if (L.type == JointType::Pin) {
-    du_dq[L.dof_offset] = 1;
+  if (L.type == JointType::Pin || L.type == JointType::Custom) {  // u = dq/dt
+    du_dq[L.dof_offset + k] = 1;
   } else if (k >= 3) {  // free joint position: v_FM = d/dt p_FM
     du_dq[L.dof_offset + k] = 1;
   } else {  // rotation vector component k: w_FM = J_l(r) e_k

@@ -1,5 +1,6 @@
 #include "system/reroot.h"
 
+#include <somato/core/model/diagnostics.h>
 #include <somato/plugin/system/convert.h>
 
 #include <algorithm>
@@ -26,6 +27,10 @@ Model rerootedModel(const Model& m, const std::string& body, const SimTK::Transf
   std::vector<std::string> reversed;
   for (size_t k = 0; k + 1 < path.size(); ++k) {
     Joint& J = r.joints[path[k]];
+    if (J.type == JointType::Custom)  // its functions describe M in F, not the inverse
+      throw InputError({Diagnostic{J.where.file, J.where.line, "joint", J.name,
+                                   "custom joints cannot be reversed to fix body '" + body +
+                                       "' to ground (the joint lies between it and the root)"}});
     std::swap(J.parent, J.child);
     std::swap(J.parent_frame, J.child_frame);
     const Mat3 R = rotationFromVector(J.default_rotation_rad);  // R_FM

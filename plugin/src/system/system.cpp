@@ -1,5 +1,6 @@
 #include <somato/plugin/system/system.h>
 
+#include <somato/core/model/custom_joint.h>
 #include <somato/core/model/model_xml.h>
 #include <somato/plugin/system/convert.h>
 
@@ -27,6 +28,57 @@ SimTK::MassProperties massProperties(const Body& b) {
   const SimTK::Inertia I_com(I);
   const SimTK::Vec3 com = toSimTK(b.com_B_m);
   return SimTK::MassProperties(b.mass_kg, com, I_com.shiftFromMassCenter(com, b.mass_kg));
+}
+
+/// A ScalarFunction as the SimTK::Function of one FunctionBased axis: one argument (the
+/// axis's coordinate) or none (a fixed axis: the function at 0). Simbody asks for the value,
+/// first derivatives (H) and second derivatives (H-dot); getMaxDerivativeOrder() must be >= 2.
+class AxisFunction : public SimTK::Function {
+ public:
+  AxisFunction(ScalarFunction f, bool has_argument) : f_(std::move(f)), has_argument_(has_argument) {}
+  SimTK::Real calcValue(const SimTK::Vector& x) const override {
+    return f_.value(has_argument_ ? x[0] : 0.0);
+  }
+  SimTK::Real calcDerivative(const SimTK::Array_<int>& components,
+                             const SimTK::Vector& x) const override {
+    const int order = static_cast<int>(components.size());
+    if (!has_argument_ || order > 2) return 0;  // order > 2: Simbody never asks
+    return order == 0 ? f_.value(x[0]) : f_.derivative(x[0], order);
+  }
+  using SimTK::Function::calcDerivative;
+  int getArgumentSize() const override { return has_argument_ ? 1 : 0; }
+  int getMaxDerivativeOrder() const override { return 2; }
+
+ private:
+  ScalarFunction f_;
+  bool has_argument_;
+};
+
+/// The FunctionBased mobilizer of a custom joint with >= 1 coordinate; one without
+/// coordinates is a weld at its fixed transform.
+SimTK::MobilizedBodyIndex addCustomMobilizer(SimTK::MobilizedBody& parent,
+                                             const SimTK::Transform& X_PF,
+                                             const SimTK::Body::Rigid& body,
+                                             const SimTK::Transform& X_BM, const Joint& joint) {
+  const CustomJointMap map = resolveCustomJoint(joint);
+  if (map.ncoord == 0) {
+    Mat3 R_FM;
+    Vec3 p_FM;
+    customJointTransform(map, nullptr, R_FM, p_FM);
+    const SimTK::Transform X_FM(toSimTK(R_FM), toSimTK(p_FM));
+    return SimTK::MobilizedBody::Weld(parent, X_PF * X_FM, body, X_BM);
+  }
+  std::vector<const SimTK::Function*> functions;
+  std::vector<std::vector<int>> coordinates;
+  std::vector<SimTK::Vec3> axes;
+  for (int a = 0; a < 6; ++a) {
+    const bool has = map.coordinate[a] >= 0;
+    functions.push_back(new AxisFunction(map.function[a], has));  // the mobilizer owns them
+    coordinates.push_back(has ? std::vector<int>{map.coordinate[a]} : std::vector<int>{});
+    axes.push_back(toSimTK(map.axis[a]));
+  }
+  return SimTK::MobilizedBody::FunctionBased(parent, X_PF, body, X_BM, map.ncoord, functions,
+                                             coordinates, axes);
 }
 
 }  // namespace
@@ -76,6 +128,9 @@ SomatoSystem::SomatoSystem(Model model, SystemOptions options)
       case JointType::Weld:
         index = SimTK::MobilizedBody::Weld(parent, X_PF, body, X_BM);
         break;
+      case JointType::Custom:
+        index = addCustomMobilizer(parent, X_PF, body, X_BM, model_.joints[L.joint]);
+        break;
     }
     mobod_.push_back(index);
   }
@@ -124,6 +179,9 @@ void SomatoSystem::setCoordinates(SimTK::State& state, const Eigen::VectorXd& c)
         break;
       case JointType::Weld:
         break;
+      case JointType::Custom:  // q = the coordinates
+        for (int i = 0; i < L.coord_count; ++i) mb.setOneQ(state, i, c[o + i]);
+        break;
     }
   }
 }
@@ -148,6 +206,9 @@ Eigen::VectorXd SomatoSystem::getCoordinates(const SimTK::State& state) const {
         c[o] = mb.getOneQ(state, 0);
         break;
       case JointType::Weld:
+        break;
+      case JointType::Custom:
+        for (int i = 0; i < L.coord_count; ++i) c[o + i] = mb.getOneQ(state, i);
         break;
     }
   }
@@ -183,6 +244,14 @@ void SomatoSystem::fillPoseGeometry(const SimTK::State& state, PoseGeometry& pos
     const SimTK::Vec3 p_GM = X_GB * mb.getOutboardFrame(state).p();
     pose.joint_origin_G_m[k] = toEigen(p_GM);
     const int o = L.dof_offset;
+    if (L.type == JointType::Custom) {  // H_FM's columns (in F), turned into G
+      for (int i = 0; i < L.dof_count; ++i) {
+        const SimTK::SpatialVec H = mb.getH_FMCol(state, SimTK::MobilizerUIndex(i));
+        pose.dof_axis_G[o + i] = toEigen(X_GF.R() * H[0]);
+        pose.dof_linear_G[o + i] = toEigen(X_GF.R() * H[1]);
+      }
+      continue;
+    }
     if (L.type == JointType::Pin) {
       pose.dof_axis_G[o] = column(X_GF.R(), 2);
       continue;

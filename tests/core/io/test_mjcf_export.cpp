@@ -253,6 +253,10 @@ void checkExport(const Model& model, const MjcfOptions& options = {}) {
           expected_nq += 7;
         }
         break;
+      case JointType::Custom:  // hinges, one per coordinate (test_custom_joint.cpp)
+        expected_joints += static_cast<int>(js.size());
+        expected_nq += static_cast<int>(js.size());
+        break;
     }
     // Inertia: same COM, mass and inertia in the world at the zero pose.
     ASSERT_EQ(mj.mass.count(L.name), 1u);

@@ -13,11 +13,15 @@
 //   ball : wx wy wz           -- w_FM expressed in F (Simbody's Ball mobilizer)
 //   pin  : angle              -- rate of the angle about the pin axis
 //   weld : (none)
+//   custom: one per coordinate, in the joint's order -- the coordinate's rate dq/dt
+//           (rad/s or m/s; Simbody's FunctionBased mobilizer, core/model/custom_joint.h)
 // DOF names are "<joint>.wx" ... "<joint>.angle"; a virtual link's implicit joint has the
-// link's name.
+// link's name; a custom joint's DOFs are named by its coordinates' names ("knee_angle_r"),
+// which must be unique in the model.
 //
 // Pose coordinates (pose files, default pose): free "rx ry rz px py pz", ball "rx ry rz"
-// (rotation vector r_FM in F, rad; position p_FM in F, m), pin "angle" (rad).
+// (rotation vector r_FM in F, rad; position p_FM in F, m), pin "angle" (rad), custom: its
+// coordinates' values (rad or m), named as its DOFs (q = the coordinate, u = dq/dt).
 #pragma once
 
 #include <somato/core/model/model.h>
@@ -51,6 +55,11 @@ struct Topology {
   std::vector<std::string> dof_names;         ///< size ndof
   std::vector<std::string> coordinate_names;  ///< pose coordinates, size ncoord
   std::vector<int> dof_link;                  ///< link owning each DOF, size ndof
+  /// Per DOF: 1 for a translation (m/s: a free joint's v, a custom joint's translational
+  /// coordinate), 0 for a rotation (rad/s). Pose coordinates of a link are laid out as its
+  /// DOFs, so coordinate_translation says the same per pose coordinate (m or rad).
+  std::vector<char> dof_translation;
+  std::vector<char> coordinate_translation;  ///< per pose coordinate, size ncoord
   int ndof = 0;
   int ncoord = 0;
 
@@ -65,7 +74,9 @@ struct Topology {
 };
 
 /// Builds the layout. Requires a model that passed validation (model_xml.h: validate());
-/// throws std::invalid_argument on a model that is not a tree.
+/// throws std::invalid_argument on a model that is not a tree, and InputError (the joint's
+/// file:line) for a custom joint that does not resolve (resolveCustomJoint) or a DOF name
+/// used twice (a custom joint's coordinate named as another DOF).
 Topology buildTopology(const Model& model);
 
 /// The default pose of the model as pose coordinates (size ncoord).

@@ -190,7 +190,8 @@ class Retargeter {
 };
 
 /// Forward kinematics of the link frames at pose coordinates q (size ncoord): orientation
-/// R_GL and origin p_GL (m) of every link in ground.
+/// R_GL and origin p_GL (m) of every link in ground. Throws std::invalid_argument for a model
+/// with custom joints (the Retargeter rejects such models with an InputError).
 void linkPoses(const Topology& topology, const Eigen::VectorXd& q,
                std::vector<Eigen::Matrix3d>& R_GL, std::vector<Eigen::Vector3d>& p_GL);
 

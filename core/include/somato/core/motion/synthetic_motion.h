@@ -5,10 +5,11 @@
 // Pose coordinate i of a skeletal joint (pose-coordinate order of core/model/topology.h):
 //   q_i(t) = c_i + a_i sin(omega_i t + phi_i),
 //   c_i = middle of the coordinate's range, a_i = 0.4 x its width (rad or m); without a range
-//         c_i = its default, a_i = 0.3 rad (rotation) or 0.02 m (translation);
+//         c_i = its default, a_i = 0.3 rad (rotation) or 0.02 m (translation); a custom
+//         joint's coordinate has a range when its min and max are both finite;
 //   omega_i = 2 pi (0.4 + 0.15 (i mod 5)) rad/s,  phi_i = 0.9 i rad.
 // Virtual links keep their default pose relative to their parent (speed 0). Speeds u are the
-// exact generalized speeds of that motion: pin u = qdot; ball and free w_FM = J_left(r) rdot
+// exact generalized speeds of that motion: pin and custom u = qdot; ball and free w_FM = J_left(r) rdot
 // (model.h angularVelocityFromRotationVectorRate); free translation u = pdot.
 //
 // Example:
@@ -53,7 +54,7 @@ class SyntheticMotion {
  private:
   struct Mobilizer {
     JointType type;
-    int coord_offset, dof_offset;
+    int coord_offset, dof_offset, count;  ///< count: DOFs (custom joints)
   };
   Eigen::VectorXd default_, centre_, amplitude_, omega_, phase_;  ///< per pose coordinate
   std::vector<Mobilizer> mobilizers_;                             ///< per link, link order

@@ -32,22 +32,40 @@ using SparseMatrixRM = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
 struct WireKinematicsData;
 
 /// Geometry of one pose of the tree, all in ground (G) frame.
-/// The velocity of a point Q fixed on link L is v_GQ = sum over DOFs d on the path from
-/// ground to L of  (revolute)  dof_axis_G[d] x (p_GQ - joint_origin_G[link of d]) * u[d]
-///                 (prismatic) dof_axis_G[d] * u[d].
+/// Each DOF d moves the points of its link's subtree: a point Q moves with velocity
+///   v_GQ = sum over DOFs d on the path from ground to Q's link of  v_d(Q) u[d],
+///   v_d(Q) = w_d x (p_GQ - o_d) + v_d        (dofPointVelocity),
+/// the twist (w_d, v_d) of DOF d at o_d = joint_origin_G_m[link of d], the origin of its
+/// link's child joint frame M:
+///   revolute (ball, pin, free rotations): w_d = dof_axis_G[d] (unit), v_d = 0;
+///   prismatic (free translations):        w_d = 0, v_d = dof_axis_G[d] (unit);
+///   custom joints (dof_screw):            w_d = dof_axis_G[d], v_d = dof_linear_G[d], both
+///                                         from Simbody's H_FM columns, any length, either
+///                                         may be zero (custom_joint.h).
 /// All rotational DOFs of one mobilizer turn about its child joint frame's origin (true of
-/// Simbody's Free, Ball and Pin mobilizers).
+/// Simbody's Free, Ball and Pin mobilizers; a custom joint's twists are referred to it).
 struct PoseGeometry {
   std::vector<Mat3> R_GL;              ///< per link, orientation of the link frame
   std::vector<Vec3> p_GL_m;            ///< per link, origin of the link frame (m)
-  std::vector<Vec3> dof_axis_G;        ///< per DOF, unit axis
+  std::vector<Vec3> dof_axis_G;        ///< per DOF, the axis (w_d, or v_d if prismatic)
   std::vector<Vec3> joint_origin_G_m;  ///< per link, origin of its child joint frame M (m)
-  std::vector<char> dof_prismatic;     ///< per DOF, 1 for translations
+  std::vector<char> dof_prismatic;     ///< per DOF, 1 for translations (free joints)
+  std::vector<char> dof_screw;         ///< per DOF, 1 for custom-joint DOFs
+  std::vector<Vec3> dof_linear_G;      ///< per DOF, v_d (m/s per unit u) of custom DOFs, else 0
+  std::vector<int> dof_link;           ///< per DOF, its link (Topology::dof_link)
 
   void resize(const Topology& topology);
   /// Position in ground of a point fixed on a link (-1 = ground).
   Vec3 pointInGround(int link, const Vec3& p_L_m) const {
     return link < 0 ? p_L_m : Vec3(p_GL_m[link] + R_GL[link] * p_L_m);
+  }
+  /// w_d (rad/s per unit u_d; zero for prismatic DOFs).
+  Vec3 dofAngular(int d) const { return dof_prismatic[d] ? Vec3::Zero() : dof_axis_G[d]; }
+  /// v_d(Q): velocity (in G) of the point at p_G_m on DOF d's subtree per unit u_d.
+  Vec3 dofPointVelocity(int d, const Vec3& p_G_m) const {
+    if (dof_prismatic[d]) return dof_axis_G[d];
+    const Vec3 v = dof_axis_G[d].cross(p_G_m - joint_origin_G_m[dof_link[d]]);
+    return dof_screw[d] ? Vec3(v + dof_linear_G[d]) : v;
   }
 };
 
@@ -151,7 +169,7 @@ class WirePaths {
   std::vector<int> point_offset_;             ///< N_l + 1
   std::vector<std::vector<PathLink>> links_;  ///< per path, deepest-first order
   std::vector<std::vector<PathPoint>> point_slot_;
-  std::vector<int> revolute_;  ///< per DOF: 1 revolute, 0 prismatic
+  std::vector<char> dof_kind_;  ///< per DOF: 0 prismatic, 1 revolute, 2 screw (custom)
   SparseMatrixRM pattern_;
   int max_links_ = 0;
 };

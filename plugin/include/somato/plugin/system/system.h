@@ -2,7 +2,9 @@
 //
 // Mobilizers: free -> MobilizedBody::Free, ball -> MobilizedBody::Ball (quaternions),
 // pin -> MobilizedBody::Pin (its Z axis turned onto the model's axis), weld ->
-// MobilizedBody::Weld; each virtual link -> MobilizedBody::Free with the link's (zero or
+// MobilizedBody::Weld, custom -> MobilizedBody::FunctionBased (its six axes and functions,
+// core/model/custom_joint.h; a custom joint without coordinates -> Weld at its fixed
+// transform); each virtual link -> MobilizedBody::Free with the link's (zero or
 // regularising, see SystemOptions) mass.
 //
 // Generalized coordinates and speeds: the mobilized bodies are added in Topology link order
@@ -11,7 +13,8 @@
 //          parent joint frame F, expressed in F (rad/s);
 //   free:  u = (wx, wy, wz, vx, vy, vz): w_FM as for ball, then the velocity of M's origin
 //          relative to F, expressed in F (m/s);
-//   pin:   u = d(angle)/dt about the pin axis (rad/s);  weld: none.
+//   pin:   u = d(angle)/dt about the pin axis (rad/s);  weld: none;
+//   custom: q = the joint's coordinates (rad or m), u = dq/dt.
 // Simbody's q (quaternions for ball and free) is internal; read and write poses through the
 // pose coordinates (rotation vectors, positions, angles) with set/getCoordinates.
 #pragma once
@@ -72,8 +75,8 @@ class SomatoSystem {
   void setSpeeds(SimTK::State& state, const Eigen::VectorXd& u) const;
   Eigen::VectorXd getSpeeds(const SimTK::State& state) const;
 
-  /// Fills link poses and DOF screw axes (all in Ground) from a state realized to at least
-  /// Stage::Position. `pose` is resized on first use; no allocation afterwards.
+  /// Fills link poses and DOF twists (all in Ground; custom joints from Simbody's H_FM
+  /// columns) from a state realized to at least Stage::Position. `pose` is resized on first use; no allocation afterwards.
   void fillPoseGeometry(const SimTK::State& state, PoseGeometry& pose) const;
 
  private:
