@@ -489,6 +489,14 @@ SimulationModel::SimulationModel(Model model, SimulationOptions options)
       for (int sample = 0; sample < 500; ++sample) {
         Eigen::VectorXd c = c0;
         for (const Link& L : topo.links) {
+          if (L.type == JointType::Custom) {  // its coordinates' finite ranges
+            for (int a = 0; a < L.coord_count; ++a) {
+              const JointCoordinate& jc = m.joints[L.joint].coordinates[a];
+              if (std::isfinite(jc.min) && std::isfinite(jc.max))
+                c[L.coord_offset + a] = jc.min + 0.5 * (uni(rng) + 1) * (jc.max - jc.min);
+            }
+            continue;
+          }
           const int nrot = L.type == JointType::Pin ? 1 : (L.type == JointType::Weld ? 0 : 3);
           for (int a = 0; a < nrot; ++a)
             c[L.coord_offset + a] = (L.type == JointType::Pin ? 3.14 : 1.8) * uni(rng);

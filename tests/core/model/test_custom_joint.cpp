@@ -10,6 +10,7 @@
 #include "test_support.h"
 
 #include <Eigen/Geometry>
+#include <cstdio>
 #include <random>
 
 namespace somato {
@@ -83,6 +84,7 @@ TEST(CustomJoint, TwistsMatchDifferencesOfTheTransform) {
       }
     }
   }
+  std::printf("custom joints: twists vs differences of X_FM: %.3g\n", worst);
   EXPECT_LT(worst, 1e-8);
 }
 

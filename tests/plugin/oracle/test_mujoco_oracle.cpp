@@ -102,6 +102,14 @@ class Oracle {
       switch (L.type) {
         case JointType::Weld:
           break;
+        case JointType::Custom:  // hinge-only custom joints: one hinge per coordinate
+          for (int i = 0; i < L.dof_count; ++i) {
+            const int j = joint(T.coordinate_names[o + i]);
+            d_->qpos[m_->jnt_qposadr[j]] = c[o + i];
+            d_->qvel[m_->jnt_dofadr[j]] = u[du + i];
+            D(du + i, m_->jnt_dofadr[j]) = 1;
+          }
+          break;
         case JointType::Pin: {
           const int j = joint(L.joint_name);
           d_->qpos[m_->jnt_qposadr[j]] = c[o];

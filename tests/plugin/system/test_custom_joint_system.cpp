@@ -53,6 +53,7 @@ TEST(CustomJointSystem, CoordinatesRoundTripAndSimbodyMatchesTheJointDefinition)
                         (toEigen(X.p()) - p).cwiseAbs().maxCoeff()});
     }
   }
+  std::printf("custom joints: Simbody X_FM vs customJointTransform: %.3g\n", worst);
   EXPECT_LT(worst, 1e-14);
 }
 
@@ -83,6 +84,7 @@ TEST(CustomJointSystem, PoseGeometryPointVelocitiesEqualSimbodyStationVelocities
       worst = std::max(worst, (v - v_simbody).norm());
     }
   }
+  std::printf("custom joints: point velocity vs Simbody station velocity: %.3g m/s\n", worst);
   EXPECT_LT(worst, 1e-12);
 }
 
@@ -116,6 +118,8 @@ TEST(CustomJointSystem, WireJacobianMatchesCentralDifferencesOfLengths) {
       largest = std::max(largest, J.col(d).cwiseAbs().maxCoeff());
     }
   }
+  std::printf("custom joints: J vs central differences: %.3g (largest |J| %.3g m)\n", worst,
+              largest);
   EXPECT_GT(largest, 0.01);  // the wires do span the joints
   EXPECT_LT(worst, 1e-8);
 }
@@ -147,6 +151,7 @@ TEST(CustomJointSystem, InverseDynamicsOfACustomPendulumMatchesLagrange) {
                             b.mass_kg * m.gravity_m_per_s2.dot(dc);
     worst = std::max(worst, std::abs(tau[0] - expected));
   }
+  std::printf("custom pendulum: inverse dynamics vs Lagrange: %.3g N m\n", worst);
   EXPECT_LT(worst, 1e-10);
 }
 

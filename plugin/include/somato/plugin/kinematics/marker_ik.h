@@ -10,7 +10,8 @@
 // are observations exactly at (0,0,0) while other markers of the frame are elsewhere: a common
 // "missing" encoding in C3D files), w_i
 // the marker's weight, c_j the pose coordinates of solved joint j (rotation vector r_FM in
-// rad, position p_FM in m, pin angle in rad; Topology::coordinate_names) and c_ref the
+// rad, position p_FM in m, pin angle in rad, a custom joint's coordinates in rad or m;
+// Topology::coordinate_names) and c_ref the
 // reference pose (the model's default pose); the regularisation lambda (m^2 per rad^2 or per
 // m^2, default 0) is not applied to joints whose parent is ground. Every other joint and
 // every virtual link keeps the pose it has in the state on entry (the previous frame, i.e.
@@ -31,7 +32,11 @@
 //   Assembler: Simbody's Assembler with a Markers goal (the reference), the joints not solved
 //     locked; the regularisation, if any, is an extra goal with a numerical gradient. It
 //     works on Euler angles internally; ranges are not applied (status says if the solution
-//     lies outside them).
+//     lies outside them), except a custom joint's clamped coordinates (Assembler::restrictQ).
+// Custom joints (OpenSim's CustomJoint): their variables are their coordinates (Simbody's q,
+// u = dq/dt) in both solvers; a coordinate with `clamped` has the box range [min, max] when
+// ranges are respected. GaussNewton uses their exact twists (custom_joint.h) but no
+// second-order term between two DOFs of the same custom joint (Gauss-Newton there).
 #pragma once
 
 #include <somato/core/model/status.h>
@@ -53,7 +58,9 @@ struct IkOptions {
   /// model marker. See determinedJoints() for a set the markers determine.
   std::vector<std::string> joints;
   double regularization = 0;   ///< lambda (m^2/rad^2, m^2/m^2), see the file comment
-  bool respect_ranges = true;  ///< GaussNewton: keep the coordinates inside Joint::ranges
+  /// GaussNewton: keep the coordinates inside Joint::ranges; both solvers: keep clamped
+  /// custom-joint coordinates inside [min, max].
+  bool respect_ranges = true;
   int max_iterations = 100;
   /// Converged when the step is below this (rad, m; max norm) or F stops decreasing.
   double step_tolerance = 1e-10;
