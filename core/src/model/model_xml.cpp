@@ -425,7 +425,12 @@ class Validator {
       const TransformAxis& a = rotation ? j.rotations[k] : j.translations[k - 3];
       const std::string what =
           std::string(rotation ? "rotation " : "translation ") + std::to_string(k % 3 + 1);
-      checkUnitAxis(a.axis, w, "joint", j.name, what + " axis");
+      // Transform axes need not be unit vectors (OpenSim normalises them; so does
+      // resolveCustomJoint): finite and non-zero.
+      if (!a.axis.allFinite())
+        report(w, "joint", j.name, what + " axis is not finite");
+      else if (a.axis.isZero(0))
+        report(w, "joint", j.name, what + " axis is zero");
       if (a.coordinate.empty()) {
         if (!a.function.isConstant())
           report(w, "joint", j.name,
