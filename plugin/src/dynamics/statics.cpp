@@ -478,10 +478,9 @@ void StaticSolver::fixedBodyReaction(const SimTK::State& state, StaticsWorkspace
   for (int i = 0; i < paths.size(); ++i) {
     const double T = passiveTension(params_[i], data.length_m[i], 0);
     if (T == 0) continue;
-    const auto& pts = paths.points(i);
-    const int b = paths.pointOffset(i), n = static_cast<int>(pts.size());
+    const int b = paths.pointOffset(i), n = data.point_count[i];
     for (int k = 0; k < n; ++k) {
-      if (pts[k].link < 0) continue;  // on ground: not a force on the model
+      if (data.point_link[b + k] < 0) continue;  // on ground: not a force on the model
       const Vec3 dir = -lengthGradientAt(&data.segment_u_G[b], n, k);
       f += T * dir;
       mo += (data.point_G_m[b + k] - o).cross(T * dir);

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <memory>
 
 #include <cmath>
 #include <sstream>
@@ -97,6 +98,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       seg.assign(np, 0.0);
       length = Eigen::VectorXd::Zero(impl.np_);
       ldot = ldot0 = passive = total = length;
+      if (impl.pose_paths_) current.emplace_back(*impl.pose_paths_);
     }
     BodyMotion bodies;
     VirtualLinkFrames frames;            ///< ground frames of the quasi-static links
@@ -108,6 +110,10 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     std::vector<double> seg;
     Eigen::VectorXd length, ldot, ldot0, passive, total;  ///< per path (m, m/s, N)
     VirtualLinkRateWorkspace rates;
+    /// Pose-dependent paths (Impl::pose_paths_): the pose and, in current[0], their current
+    /// points, lengths and J from the core (empty without such paths).
+    PoseGeometry pose;
+    std::vector<WireKinematicsData> current;
     Status problem;  ///< the last non-finite length, speed or tension met on this State
     // linearize(): per-path DOF lists (dofs[dof_offset[i] .. dof_offset[i+1]]), scratch.
     std::vector<int> dof_offset, dofs;
@@ -139,7 +145,36 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
         options_(opt),
         set_(sys, paths_model, LinkPoseSource::External),
         rates_(set_, lawsOf(params_, set_), {opt.link_drag_fraction, opt.link_drag_limits_rates}),
-        np_(set_.pathCount()) {}
+        np_(set_.pathCount()) {
+    auto paths = std::make_shared<const WirePaths>(paths_model, buildTopology(paths_model));
+    if (paths->anyPoseDependent()) {
+      if (set_.linkCount() > 0)
+        throw std::invalid_argument(
+            "WireForceElement: conditional or moving path points and wrapping surfaces are not "
+            "supported with virtual links");
+      pose_paths_ = std::make_shared<const WirePaths>(paths_model, sys.topology());
+    }
+  }
+
+  bool poseDependent(int i) const { return pose_paths_ && pose_paths_->poseDependent(i); }
+
+  /// Pose-dependent paths: their points, lengths (and with `speeds` the lengthening speeds
+  /// J u) by the core's path law on the state, into ws.current[0], ws.length and ws.ldot0.
+  void computePoseDependent(const SimTK::State& state, bool speeds, Workspace& ws) const {
+    if (!pose_paths_) return;
+    WireKinematicsData& d = ws.current[0];
+    sys_.fillPoseGeometry(state, ws.pose);
+    computeWireKinematics(*pose_paths_, ws.pose, d);
+    const SimTK::Vector& U = state.getU();
+    for (int i = 0; i < np_; ++i) {
+      if (!pose_paths_->poseDependent(i)) continue;
+      ws.length[i] = d.length_m[i];
+      if (!speeds) continue;
+      double ldot = 0;
+      for (SparseMatrixRM::InnerIterator it(d.J, i); it; ++it) ldot += it.value() * U[it.col()];
+      ws.ldot0[i] = ldot;
+    }
+  }
 
   void realizeTopology(SimTK::State& state) const override {
     dv_ = state.allocateDiscreteVariable(sub_, SimTK::Stage::Dynamics,
@@ -205,6 +240,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const int b = set_.pathBegin(i);
       ws.ldot0[i] = pathLengtheningSpeed(&ws.dir[b], &ws.vel[b], set_.pathEnd(i) - b);
     }
+    computePoseDependent(state, true, ws);
     const SimTK::Vector& av = active(state);
     const double* a = av.getContiguousScalarData();  // one Vector(np_): contiguous
     double dissipation = 0, active_power = 0;
@@ -267,6 +303,14 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     for (int i = 0; i < np_; ++i) {
       const double t = ws.total[i];
       if (t == 0) continue;
+      if (poseDependent(i)) {
+        addPoseDependentWrenches(ws, i, t, [&](SimTK::MobilizedBodyIndex body,
+                                               const SimTK::Vec3& r, const SimTK::Vec3& f) {
+          F[body][0] += r % f;
+          F[body][1] += f;
+        });
+        continue;
+      }
       const int b = set_.pathBegin(i), e = set_.pathEnd(i);
       for (int j = b; j < e; ++j) {
         // Onto a link point's parent: the balanced link's wrench is only the regularising
@@ -282,11 +326,37 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     }
   }
 
+  /// Point forces -t dl/dp of pose-dependent path i at its current points (tangent points
+  /// included, on their surfaces' bodies): add(body, station from its origin in G, force in G).
+  template <class Add>
+  void addPoseDependentWrenches(const Workspace& ws, int i, double t, Add add) const {
+    const WireKinematicsData& d = ws.current[0];
+    const int o = pose_paths_->pointOffset(i), n = d.point_count[i];
+    for (int a = 0; a < n; ++a) {
+      const int link = d.point_link[o + a];
+      if (link < 0) continue;
+      const SimTK::MobilizedBodyIndex body = sys_.mobilizedBody(link).getMobilizedBodyIndex();
+      const SimTK::Vec3 r = toSimTK(d.point_G_m[o + a]) - ws.bodies.X_GB[body].p();
+      add(body, r, toSimTK(Vec3(-t * lengthGradientAt(&d.segment_u_G[o], n, a))));
+    }
+  }
+
+  /// Moving path points: -T dl/dq_c on their coordinates' DOFs (generalized forces).
+  void addMobilityForces(const Workspace& ws, SimTK::Vector& mobility) const {
+    if (!pose_paths_) return;
+    for (int i = 0; i < np_; ++i)
+      for (int t = pose_paths_->coordinateTermOffset(i); t < pose_paths_->coordinateTermOffset(i + 1);
+           ++t)
+        mobility[pose_paths_->coordinateTermDof(t)] -=
+            ws.total[i] * ws.current[0].coordinate_term_dl_m[t];
+  }
+
   void calcForce(const SimTK::State& state, SimTK::Vector_<SimTK::SpatialVec>& bodyForces,
-                 SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector&) const override {
+                 SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector& mobilityForces) const override {
     Workspace& ws = workspace(state);
     const auto powers = compute(state, ws);
     addBodyForces(ws, bodyForces);
+    addMobilityForces(ws, mobilityForces);
     SimTK::Vector& zdot_v = state.updZDot(sub_);
     const SimTK::Vector& z_v = state.getZ(sub_);
     double* zdot = zdot_v.updContiguousScalarData();  // the State's z: contiguous
@@ -365,6 +435,15 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
       const double kc = springStiffness(p, ws.length[i]);
       const double cc = dampingCoefficient(p, ws.length[i]);
       if (kc == 0 && cc == 0) continue;
+      if (poseDependent(i)) {  // the core's J row
+        const SparseMatrixRM& J = ws.current[0].J;
+        for (SparseMatrixRM::InnerIterator r(J, i); r; ++r)
+          for (SparseMatrixRM::InnerIterator c(J, i); c; ++c) {
+            K(r.col(), c.col()) += kc * r.value() * c.value();
+            C(r.col(), c.col()) += cc * r.value() * c.value();
+          }
+        continue;
+      }
       // Body wrenches (about body origins, in G) of a unit tension.
       wb.clear();
       wf.clear();
@@ -408,6 +487,7 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
     Workspace& ws = workspace(state);
     computePositions(state, false, ws);
     computeLengths(ws);
+    computePoseDependent(state, false, ws);
     double e = 0;
     for (int i = 0; i < np_; ++i) e += elasticEnergy(params_[i], ws.length[i]);
     return e;
@@ -426,6 +506,9 @@ class WireForceElement::Impl : public SimTK::Force::Custom::Implementation {
   VirtualLinkSet set_;  ///< the quasi-static links and every path's points
   VirtualLinkRateBalance rates_;
   int np_ = 0;
+  /// The paths by the core's path law when some are pose-dependent (conditional or moving
+  /// points, wraps): those rows' lengths, speeds and forces come from it; null otherwise.
+  std::shared_ptr<const WirePaths> pose_paths_;
   SimTK::SubsystemIndex sub_;
   // Indices into the State, set by realizeTopology (const in Simbody's interface): the Simbody
   // idiom for a force element's state variables and cache entries, hence mutable. Everything
@@ -558,6 +641,7 @@ Eigen::VectorXd WireForceElement::generalizedForces(const SimTK::State& state) c
   impl_->addBodyForces(ws, F);
   SimTK::Vector f;
   matter.multiplyBySystemJacobianTranspose(state, F, f);
+  impl_->addMobilityForces(ws, f);
   Eigen::VectorXd out(f.size());
   for (int i = 0; i < f.size(); ++i) out[i] = f[i];
   return out;

@@ -1,5 +1,7 @@
 #include <somato/plugin/kinematics/kinematics.h>
 
+#include <somato/plugin/system/convert.h>
+
 #include <stdexcept>
 
 namespace somato {
@@ -34,29 +36,45 @@ Eigen::VectorXd StateWireKinematics::generalizedForcesFromTensions(
   SimTK::Vector_<SimTK::SpatialVec> body_forces(matter.getNumBodies());
   body_forces.setToZero();
   // Simbody's station positions and its own normalisation, not the core segment rule: this is
-  // the independent check of -J^T T.
+  // the independent check of -J^T T for fixed paths. Pose-dependent paths take their current
+  // points (links and stations) and segment directions from the core on this state.
+  WireKinematicsData current(paths_);
+  if (paths_.anyPoseDependent()) {
+    PoseGeometry pose;
+    system_.fillPoseGeometry(state, pose);
+    computeWireKinematics(paths_, pose, current);
+  }
   for (int i = 0; i < paths_.size(); ++i) {
-    const auto& pts = paths_.points(i);
-    std::vector<SimTK::Vec3> p_G(pts.size());
-    for (size_t k = 0; k < pts.size(); ++k) {
-      const SimTK::Vec3 station(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z());
-      p_G[k] = system_.mobilizedBody(pts[k].link).findStationLocationInGround(state, station);
-    }
-    for (size_t k = 0; k < pts.size(); ++k) {
-      // The wire pulls point k towards its neighbours: T (u_k - u_{k-1}).
+    const int o = paths_.pointOffset(i), n = current.point_count[i];
+    std::vector<SimTK::Vec3> p_G(n);
+    auto station = [&](int k) { return toSimTK(current.point_L_m[o + k]); };
+    auto body = [&](int k) -> const SimTK::MobilizedBody& {
+      return system_.mobilizedBody(current.point_link[o + k]);
+    };
+    for (int k = 0; k < n; ++k) p_G[k] = body(k).findStationLocationInGround(state, station(k));
+    const bool core_directions = paths_.poseDependent(i);
+    for (int k = 0; k < n; ++k) {
+      // The wire pulls point k towards its neighbours: T (u_k - u_{k-1}); pose-dependent
+      // paths with the core's directions (a wrap's segments are not chords).
       SimTK::Vec3 f(0);
-      if (k + 1 < pts.size()) f += (p_G[k + 1] - p_G[k]).normalize();
-      if (k > 0) f -= (p_G[k] - p_G[k - 1]).normalize();
-      const SimTK::MobilizedBody& mb = system_.mobilizedBody(pts[k].link);
-      const SimTK::Vec3 station(pts[k].p_L_m.x(), pts[k].p_L_m.y(), pts[k].p_L_m.z());
-      matter.addInStationForce(state, mb.getMobilizedBodyIndex(), station, tensions_N[i] * f,
-                               body_forces);
+      if (core_directions) {
+        f = toSimTK(Vec3(-lengthGradientAt(&current.segment_u_G[o], n, k)));
+      } else {
+        if (k + 1 < n) f += (p_G[k + 1] - p_G[k]).normalize();
+        if (k > 0) f -= (p_G[k] - p_G[k - 1]).normalize();
+      }
+      matter.addInStationForce(state, body(k).getMobilizedBodyIndex(), station(k),
+                               tensions_N[i] * f, body_forces);
     }
   }
   SimTK::Vector f;
   matter.multiplyBySystemJacobianTranspose(state, body_forces, f);
   Eigen::VectorXd out(f.size());
   for (int i = 0; i < f.size(); ++i) out[i] = f[i];
+  // Moving points: -T dl/dq on their coordinates' DOFs.
+  for (int i = 0; i < paths_.size(); ++i)
+    for (int t = paths_.coordinateTermOffset(i); t < paths_.coordinateTermOffset(i + 1); ++t)
+      out[paths_.coordinateTermDof(t)] -= tensions_N[i] * current.coordinate_term_dl_m[t];
   return out;
 }
 

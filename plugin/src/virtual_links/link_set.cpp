@@ -90,6 +90,10 @@ VirtualLinkSet::VirtualLinkSet(const SomatoSystem& system, const Model& paths_mo
       }
       points_.push_back(pt);
     }
+    if (paths.poseDependent(i) && static_cast<int>(touched_.size()) > first)
+      throw std::invalid_argument("wire '" + paths.names()[i] +
+                                  "': conditional or moving points and wrapping surfaces are "
+                                  "not supported with virtual links (it touches one)");
     for (size_t t = first + 1; t < touched_.size(); ++t)
       uf[find(touched_[t])] = find(touched_[first]);
     path_begin_.push_back(static_cast<int>(points_.size()));

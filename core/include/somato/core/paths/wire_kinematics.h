@@ -14,14 +14,25 @@
 // zero. Only the DOFs on that sub-tree are touched; the sparsity pattern is fixed at
 // construction and no memory is allocated per pose.
 //
+// Pose-dependent paths (docs/wrapping.md): a conditional point is in the path only while its
+// coordinate is in range; a moving point's coordinates in its body are functions of a
+// coordinate, which adds u-direction-weighted R_GB e_k f_k'(q_c) on that coordinate's DOF;
+// a wrap over a surface inserts two tangent points fixed on the surface's body, joined by a
+// geodesic of the surface that contributes its length but nothing to J (envelope theorem:
+// the tangent points minimise the length, so l's derivative is that of the path through them
+// held fixed on the surface). Such a path's points vary per pose (WireKinematicsData::
+// point_count); J's sparsity pattern is the union over all poses.
+//
 // The geometry (link poses, DOF screw axes) comes from a multibody engine: the plugin fills
 // it from a realized Simbody state (somato/plugin/kinematics/kinematics.h).
 #pragma once
 
 #include <somato/core/model/model.h>
 #include <somato/core/model/topology.h>
+#include <somato/core/paths/wrapping.h>
 
 #include <Eigen/SparseCore>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -43,6 +54,9 @@ struct PoseGeometry {
   std::vector<Vec3> dof_axis_G;        ///< per DOF, unit axis
   std::vector<Vec3> joint_origin_G_m;  ///< per link, origin of its child joint frame M (m)
   std::vector<char> dof_prismatic;     ///< per DOF, 1 for translations
+  /// Pose coordinates (size Topology::ncoord; rad, m): the values conditional and moving
+  /// path points read (1-DOF coordinates, q = the coordinate's value).
+  Eigen::VectorXd coordinate_values;
 
   void resize(const Topology& topology);
   /// Position in ground of a point fixed on a link (-1 = ground).
@@ -104,26 +118,41 @@ inline Vec3 lengthGradientAt(const Vec3* u_G, int n, int k) {
 /// velocities v_G[0..n) (m/s, in G): sum_k u_k . (v_{k+1} - v_k).
 double pathLengtheningSpeed(const Vec3* u_G, const Vec3* v_G_m_per_s, int n);
 
-/// The fixed-via-point path of every wire and cartilage, resolved against a topology.
-/// Immutable after construction; share it between threads.
+/// The path of every wire and cartilage, resolved against a topology: fixed via points, and
+/// for wires conditional and moving points and wraps. Immutable after construction; share it
+/// between threads.
 class WirePaths {
  public:
   struct Point {
     int link = -1;  ///< -1 = ground
-    Vec3 p_L_m = Vec3::Zero();
+    Vec3 p_L_m = Vec3::Zero();  ///< AttachmentPoint::position_m (a moving point's fixed part)
   };
 
   /// Requires a validated model and its topology. Throws std::invalid_argument if a point
-  /// names an unknown body.
+  /// names an unknown body, InputError (naming the wire) for an unknown or non-scalar
+  /// coordinate of a conditional or moving point, an unknown wrap surface, an unsupported
+  /// shape (torus), bad dimensions or quadrant, or a wrap range outside the path.
   WirePaths(const Model& model, const Topology& topology);
 
   int size() const { return static_cast<int>(names_.size()); }
   int ndof() const { return ndof_; }
   const std::vector<std::string>& names() const { return names_; }
+  /// The model's points of path `path` (all of them, conditional ones included).
   const std::vector<Point>& points(int path) const { return points_[path]; }
+  /// True if path `path`'s points depend on the pose (conditional or moving points, wraps):
+  /// use WireKinematicsData::point_count, point_link and point_L_m for its current points.
+  bool poseDependent(int path) const { return dynamic_[path] >= 0; }
+  /// True if any path is pose-dependent.
+  bool anyPoseDependent() const { return !dynamic_paths_.empty(); }
   /// Index of path `path`'s first point in the flat per-point arrays of WireKinematicsData
-  /// (path i owns [pointOffset(i), pointOffset(i + 1)); pointOffset(size()) = all points).
+  /// (path i owns [pointOffset(i), pointOffset(i + 1)), room for its most points: its model
+  /// points plus two per wrap; pointOffset(size()) = all points).
   int pointOffset(int path) const { return point_offset_[path]; }
+  /// Moving-point terms of path `path`: [coordinateTermOffset(path),
+  /// coordinateTermOffset(path + 1)) index WireKinematicsData::coordinate_term_dl_m.
+  int coordinateTermOffset(int path) const { return term_offset_[path]; }
+  /// The DOF (generalized speed index) of moving-point term t.
+  int coordinateTermDof(int term) const { return term_dof_[term]; }
   /// The DOFs row `path` of J may touch (sorted), i.e. its sparsity pattern.
   std::vector<int> dofsOf(int path) const;
   /// Empty N_l x N_G matrix with J's sparsity pattern (values zero, compressed).
@@ -134,6 +163,7 @@ class WirePaths {
   friend void computeWireLengths(const WirePaths&, const PoseGeometry&,
                                  Eigen::Ref<Eigen::VectorXd>);
   friend void computeWireKinematics(const WirePaths&, const PoseGeometry&, WireKinematicsData&);
+  friend struct PathGatherer;
   struct PathLink {
     int link;         ///< link index
     int parent_slot;  ///< slot of the parent link in this path's list, -1 if the parent is
@@ -145,12 +175,48 @@ class WirePaths {
     int slot;  ///< slot of the point's link in the path's PathLink list, -1 if the point is
                ///< on the common ancestor (or ground) and so moves no DOF of this row
   };
+  /// A pose-dependent path's model point: its condition and moving components.
+  struct PointLaw {
+    int condition_coordinate = -1;  ///< pose coordinate index, -1 = always in the path
+    double condition_min = 0, condition_max = 0;
+    std::array<int, 3> moving_coordinate{{-1, -1, -1}};  ///< pose coordinate per component
+    std::array<int, 3> term{{-1, -1, -1}};  ///< moving-point term index per component
+    std::array<ScalarFunction, 3> function;
+  };
+  struct Surface {
+    std::string name;
+    int link = -1;
+    Mat3 R_LS = Mat3::Identity();
+    Vec3 p_LS_m = Vec3::Zero();
+    WrapShape shape;
+  };
+  struct PathWrap {
+    int surface = 0;
+    int begin = 0, end = 0;  ///< model point range, inclusive
+    int slot = -1;           ///< slot of the surface's link (PathPoint::slot)
+  };
+  struct DynamicPath {
+    std::vector<PointLaw> laws;   ///< per model point
+    std::vector<PathWrap> wraps;  ///< in path order
+    /// Values of the row whose columns only moving-point terms touch (zeroed per pose).
+    std::vector<int> term_only_values;
+  };
+  /// Resolves a wire's conditions, moving points and wraps; returns its dynamic_paths_ index,
+  /// or -1 if all its points are fixed.
+  int addDynamicPath(const Model& model, const Topology& topology, const Wire& wire);
   int ndof_ = 0;
   std::vector<std::string> names_;
+  std::vector<int> dynamic_;  ///< per path, index into dynamic_paths_ or -1 (fixed points)
+  std::vector<DynamicPath> dynamic_paths_;
+  std::vector<Surface> surfaces_;
+  std::vector<int> term_offset_;  ///< N_l + 1
+  std::vector<int> term_dof_;     ///< per moving-point term
+  std::vector<int> term_value_;   ///< per term: index among its row's stored values
   std::vector<std::vector<Point>> points_;
   std::vector<int> point_offset_;             ///< N_l + 1
   std::vector<std::vector<PathLink>> links_;  ///< per path, deepest-first order
   std::vector<std::vector<PathPoint>> point_slot_;
+  std::vector<std::vector<int>> slot_of_point_;  ///< PathPoint::slot per model point
   std::vector<int> revolute_;  ///< per DOF: 1 revolute, 0 prismatic
   SparseMatrixRM pattern_;
   int max_links_ = 0;
@@ -164,11 +230,27 @@ struct WireKinematicsData {
   Eigen::VectorXd lengthening_speed_m_per_s;  ///< N_l, filled by computeLengtheningSpeeds
   /// Per point of all paths (flat, WirePaths::pointOffset), filled by computeWireKinematics:
   /// position in G (m), and of the segment to the next point of its path (0 at a path's last
-  /// point) the unit direction and the length (m), by the segment rule with r = 0.
+  /// point) the unit direction and the length (m), by the segment rule with r = 0. A wrap's
+  /// segment over its surface (between its two tangent points) has direction 0 and the
+  /// geodesic's length.
   std::vector<Vec3> point_G_m, segment_u_G;
   std::vector<double> segment_length_m;
+  /// Per path, the number of its points in this pose (path i's points are
+  /// [pointOffset(i), pointOffset(i) + point_count[i])); fixed paths: all model points.
+  std::vector<int> point_count;
+  /// Per point: its link (-1 = ground; a tangent point: the surface's body) and its position
+  /// in that link's frame (m), filled for pose-dependent paths (fixed paths: points()).
+  std::vector<int> point_link;
+  std::vector<Vec3> point_L_m;
+  /// Per moving-point term (WirePaths::coordinateTermOffset): its part of dl/du on the
+  /// coordinate's DOF, g . R_GB e_k f_k'(q) (m per rad or m/m; 0 while the point is out of
+  /// the path). The force element applies -T times it as a generalized force.
+  std::vector<double> coordinate_term_dl_m;
   // scratch
   std::vector<Vec3> force_, moment_;
+  std::vector<int> slot_;
+  std::vector<int> key_;
+  std::vector<char> surf_;
 };
 
 /// Lengths only (cheapest). lengths_m: size N_l.
