@@ -21,7 +21,7 @@ set(SOMATO_TEST_DEFS
   SOMATO_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 add_library(somato_test_support STATIC support/test_support.cpp support/random_model.cpp
-            support/hanging_model.cpp)
+            support/hanging_model.cpp support/wrap_leg_model.cpp)
 target_include_directories(somato_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(somato_test_support PUBLIC somato_core GTest::gtest tinyxml2::tinyxml2)
 target_compile_definitions(somato_test_support PUBLIC ${SOMATO_TEST_DEFS})

@@ -416,6 +416,8 @@ int runModelPicture(int argc, char** argv) {
   std::vector<Vec3> p_GB;
   computeBodyPoses(system, state, R_GB, p_GB);
   WirePaths paths(m, t);
+  WireKinematicsData path_points(paths);
+  computeWireKinematics(paths, pose, path_points);
   // Thin wires on big models, so that the bones stay visible.
   const double muscle_w = wire_width > 0 ? wire_width : paths.size() > 100 ? 1 : 2;
   const double cartilage_w = wire_width > 0 ? wire_width : paths.size() > 100 ? 2 : 3;
@@ -458,10 +460,10 @@ int runModelPicture(int argc, char** argv) {
     }
     std::stable_sort(vc.bones.begin(), vc.bones.end(),
                      [](const Outline& a, const Outline& b) { return a.depth < b.depth; });
-    for (int i = 0; i < paths.size(); ++i) {
+    for (int i = 0; i < paths.size(); ++i) {  // the current points (wraps, conditions)
       std::vector<Vec2> line;
-      for (const WirePaths::Point& pt : paths.points(i)) {
-        line.push_back(project(view, pose.pointInGround(pt.link, pt.p_L_m)));
+      for (int k = 0; k < path_points.point_count[i]; ++k) {
+        line.push_back(project(view, path_points.point_G_m[paths.pointOffset(i) + k]));
         vc.extend(line.back());
       }
       vc.wires.push_back(line);

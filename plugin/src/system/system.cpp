@@ -192,21 +192,16 @@ void SomatoSystem::fillPoseGeometry(const SimTK::State& state, PoseGeometry& pos
       if (L.type == JointType::Free) pose.dof_axis_G[o + 3 + a] = pose.dof_axis_G[o + a];
     }
   }
-  // Pose coordinates (getCoordinates' values, without allocating): conditional and moving
-  // path points read them. A 1-DOF coordinate is its mobilizer's q.
-  pose.coordinate_values.resize(topology_.ncoord);
+  // The 1-DOF pose coordinates (pins, custom joints: q itself), which conditional and moving
+  // path points read; ball and free joints' rotation vectors stay 0 (getCoordinates has them).
+  if (pose.coordinate_values.size() != topology_.ncoord)
+    pose.coordinate_values = Eigen::VectorXd::Zero(topology_.ncoord);
   for (size_t k = 0; k < topology_.links.size(); ++k) {
     const Link& L = topology_.links[k];
+    if (L.type == JointType::Free || L.type == JointType::Ball) continue;
     const SimTK::MobilizedBody& mb = mobilizedBody(static_cast<int>(k));
-    if (L.type == JointType::Free || L.type == JointType::Ball) {
-      const SimTK::Transform& X_FM = mb.getMobilizerTransform(state);
-      pose.coordinate_values.segment<3>(L.coord_offset) = vectorFromRotation(toEigen(X_FM.R()));
-      if (L.type == JointType::Free)
-        pose.coordinate_values.segment<3>(L.coord_offset + 3) = toEigen(X_FM.p());
-    } else {
-      for (int c = 0; c < L.coord_count; ++c)
-        pose.coordinate_values[L.coord_offset + c] = mb.getOneQ(state, c);
-    }
+    for (int c = 0; c < L.coord_count; ++c)
+      pose.coordinate_values[L.coord_offset + c] = mb.getOneQ(state, c);
   }
 }
 

@@ -6,6 +6,7 @@
 #include <somato/core/paths/wire_kinematics.h>
 
 #include "test_support.h"
+#include "wrap_leg_model.h"
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -152,31 +153,8 @@ TEST(Wrapping, EllipsoidGeodesicAccuracy) {
 }
 
 // ---------------------------------------------------------------------------------------
-// Pose-dependent paths on ground -> pin "knee" (about Z at the origin) -> "shank" -> pin
-// "ankle" (about X, at (0, -0.4, 0) in the shank) -> "foot".
-Model leg() {
-  Model m;
-  for (const char* n : {"shank", "foot"}) {
-    Body b;
-    b.name = n;
-    b.mass_kg = 1;
-    m.bodies.push_back(b);
-  }
-  Joint knee;
-  knee.name = "knee";
-  knee.type = JointType::Pin;
-  knee.parent = "ground";
-  knee.child = "shank";
-  m.joints.push_back(knee);
-  Joint ankle = knee;
-  ankle.name = "ankle";
-  ankle.parent = "shank";
-  ankle.child = "foot";
-  ankle.axis = Vec3::UnitX();
-  ankle.parent_frame.position_m = Vec3(0, -0.4, 0);
-  m.joints.push_back(ankle);
-  return m;
-}
+// Pose-dependent paths on the two-pin leg (wrap_leg_model.h).
+Model leg() { return test::wrapLegModel(); }
 
 struct LegPose {
   PoseGeometry pose;
@@ -199,15 +177,7 @@ struct LegPose {
 WrapSurface surface(const std::string& name, const std::string& body, WrapSurface::Shape s,
                     const Vec3& dims, const Vec3& pos, const Vec3& rot = Vec3::Zero(),
                     const std::string& quadrant = "all") {
-  WrapSurface w;
-  w.name = name;
-  w.body = body;
-  w.shape = s;
-  w.dimensions_m = dims;
-  w.pose.position_m = pos;
-  w.pose.rotation_rad = rot;
-  w.quadrant = quadrant;
-  return w;
+  return test::wrapSurface(name, body, s, dims, pos, rot, quadrant);
 }
 
 /// A wire from ground over the knee to the foot, wrapping `surf` (on the shank).

@@ -54,8 +54,9 @@ struct PoseGeometry {
   std::vector<Vec3> dof_axis_G;        ///< per DOF, unit axis
   std::vector<Vec3> joint_origin_G_m;  ///< per link, origin of its child joint frame M (m)
   std::vector<char> dof_prismatic;     ///< per DOF, 1 for translations
-  /// Pose coordinates (size Topology::ncoord; rad, m): the values conditional and moving
-  /// path points read (1-DOF coordinates, q = the coordinate's value).
+  /// Pose coordinates (size Topology::ncoord; rad, m) that conditional and moving path points
+  /// read: the 1-DOF coordinates (pin angles, custom joints' coordinates; q = the value).
+  /// SomatoSystem::fillPoseGeometry leaves ball and free joints' entries 0.
   Eigen::VectorXd coordinate_values;
 
   void resize(const Topology& topology);
