@@ -4,6 +4,7 @@ namespace somato::test {
 
 Model wrapLegModel() {
   Model m;
+  m.name = "wrap_leg";
   for (const char* n : {"shank", "foot"}) {
     Body b;
     b.name = n;

@@ -62,6 +62,7 @@ Model leg() {
   k.b = {"foot", Vec3(0, 0.02, 0)};
   k.stiffness_N_per_m = 1e4;
   k.rest_length_m = 0.03;
+  k.contact_area_m2 = 1e-3;
   m.cartilages.push_back(k);
   return m;
 }
@@ -130,7 +131,7 @@ TEST(PoseDependentPathsOnSimbody, ForceElementDoesVirtualWork) {
     kin.compute(s, true);
     EXPECT_LT((l - kin.data().length_m).cwiseAbs().maxCoeff(), 1e-15);
     EXPECT_LT((ldot - kin.data().lengthening_speed_m_per_s).cwiseAbs().maxCoeff(), 1e-14);
-    EXPECT_GT(t.minCoeff(), 1.0);
+    EXPECT_GT(t.head(4).minCoeff(), 1.0);  // every wire taut
     const Eigen::VectorXd tau = forces.generalizedForces(s);
     const Eigen::VectorXd tau_j = -(Eigen::MatrixXd(kin.data().J).transpose() * t);
     const Eigen::VectorXd tau_s = kin.generalizedForcesFromTensions(s, t);
