@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 
 namespace somato {
 namespace wrapping_test {
@@ -250,6 +251,7 @@ TEST(PoseDependentPaths, WrapJacobiansMatchFiniteDifferences) {
   m.wires.push_back(two);
   const double err = jacobianError(m, kPoses);
   EXPECT_LT(err, 1e-7);
+  std::printf("wrapped paths: largest |J - central difference| = %.3g m/rad\n", err);
   // Every wrap is taken at the default pose (two tangent points per wrap).
   const Topology topo = buildTopology(m);
   const WirePaths paths(m, topo);
@@ -305,7 +307,10 @@ TEST(PoseDependentPaths, ConditionalAndMovingPoints) {
   // Poses with the knee away from the condition's switches at 0.05 and 0.25.
   const std::vector<std::pair<double, double>> poses = {
       {0.0, 0.1}, {0.15, -0.2}, {-0.2, 0.3}, {0.3, 0.25}, {0.2, -0.35}};
-  EXPECT_LT(jacobianError(m, poses), 1e-7);
+  const double err = jacobianError(m, poses);
+  EXPECT_LT(err, 1e-7);
+  std::printf("conditional and moving points: largest |J - central difference| = %.3g m/rad\n",
+              err);
   const Topology topo = buildTopology(m);
   const WirePaths paths(m, topo);
   EXPECT_EQ(paths.dofsOf(1), (std::vector<int>{0, 1}));  // knee (the link) and ankle (the term)

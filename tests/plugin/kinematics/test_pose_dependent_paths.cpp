@@ -7,6 +7,7 @@
 #include <somato/plugin/forces/forces.h>
 #include <somato/plugin/kinematics/kinematics.h>
 
+#include <cstdio>
 #include <random>
 
 #include "test_support.h"
@@ -108,6 +109,8 @@ TEST(PoseDependentPathsOnSimbody, JacobianAndSpeedsMatchFiniteDifferences) {
   }
   EXPECT_LT(worst, 1e-7);
   EXPECT_LT(worst_speed, 1e-7);
+  std::printf("Simbody states: largest |J - central difference| = %.3g m/rad, speeds %.3g m/s\n",
+              worst, worst_speed);
 }
 
 TEST(PoseDependentPathsOnSimbody, ForceElementDoesVirtualWork) {
@@ -163,6 +166,8 @@ TEST(PoseDependentPathsOnSimbody, ForceElementDoesVirtualWork) {
   EXPECT_LT(worst_j, 1e-13);
   EXPECT_LT(worst_simbody, 1e-12);
   EXPECT_LT(worst_collected, 1e-12);
+  std::printf("virtual work (relative): element vs -J^T T %.3g, vs Simbody stations %.3g, vs "
+              "collected %.3g\n", worst_j, worst_simbody, worst_collected);
 }
 
 TEST(PoseDependentPathsOnSimbody, VirtualLinksAreAClearError) {

@@ -5,9 +5,9 @@
 // angle: lengths and moment arms (-dl/dangle: MuJoCo's ten_J, somato's J) agree to rounding
 // where both wrap or both run straight. Both solve the same problem in closed form (the
 // great circle in the plane of centre, P and Q; the unrolled cylinder's straight line); a
-// sidesite and a quadrant pick the side the same way while the straight segment passes
-// through the surface (MuJoCo also wraps, towards the sidesite, some segments that miss it:
-// those poses are not compared, see docs/wrapping.md).
+// sidesite and a quadrant pick the side the same way where both wrap, but decide differently
+// in some poses whether to wrap at all (MuJoCo's sidesite rule is not OpenSim's quadrant
+// rule): those poses are counted, not compared (docs/wrapping.md).
 #include <somato/plugin/kinematics/kinematics.h>
 
 #include <mujoco/mujoco.h>
@@ -97,7 +97,7 @@ TEST(MujocoWrapping, SphereAndCylinderLengthsAndMomentArms) {
   StateWireKinematics kin(sys);
   const Vec3 origin(0.02, 0.25, 0.01);
   double worst_l = 0, worst_arm = 0;
-  int compared = 0, wrapped = 0;
+  int compared = 0, wrapped = 0, mujoco_only = 0, somato_only = 0;
   for (double angle = -1.5; angle <= 0.6 + 1e-9; angle += 0.05) {
     d->qpos[0] = angle;
     mj_fwdPosition(m.get(), d.get());
@@ -114,8 +114,9 @@ TEST(MujocoWrapping, SphereAndCylinderLengthsAndMomentArms) {
       const bool wraps = k.point_count[i] == 4;
       if (wraps) ++wrapped;
       if (mj_wraps != wraps) {
-        // Only the sidesite's wraps of segments that miss the sphere.
+        // Only where a sidesite and a quadrant decide differently whether to wrap.
         EXPECT_EQ(i, 2) << "angle " << angle;
+        ++(mj_wraps ? mujoco_only : somato_only);
         continue;
       }
       ++compared;
@@ -128,8 +129,9 @@ TEST(MujocoWrapping, SphereAndCylinderLengthsAndMomentArms) {
   EXPECT_GT(compared, 100);
   EXPECT_GT(wrapped, 25);
   std::printf("MuJoCo wrapping: %d comparisons (%d wrapped in somato), max |dl| = %.3g m, "
-              "max |d moment arm| = %.3g m\n",
-              compared, wrapped, worst_l, worst_arm);
+              "max |d moment arm| = %.3g m; sidesite vs quadrant: %d poses only MuJoCo wraps, "
+              "%d only somato\n",
+              compared, wrapped, worst_l, worst_arm, mujoco_only, somato_only);
 }
 
 }  // namespace mujoco_wrapping_test
