@@ -1,5 +1,6 @@
 // Tests of custom joints (Simbody's FunctionBased mobilizer) through plugin/src/system,
 // the wire Jacobian (core/src/paths/wire_kinematics.cpp), inverse dynamics and marker IK.
+#include <Eigen/Geometry>
 #include <somato/core/model/custom_joint.h>
 #include <somato/plugin/dynamics/inverse_dynamics.h>
 #include <somato/plugin/kinematics/kinematics.h>
