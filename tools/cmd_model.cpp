@@ -1,6 +1,7 @@
 // somato model info | check | export-mjcf (and the subcommands of cmd_model_*.cpp)
 #include <somato/core/io/files.h>
 #include "cli.h"
+#include "picture/model_views.h"
 
 #include <somato/core/io/mjcf_export.h>
 #include <somato/core/model/model_xml.h>
@@ -21,6 +22,17 @@ int runModelMomentArms(int argc, char** argv);  // cmd_model_tools.cpp
 int runModelPicture(int argc, char** argv);     // cmd_model_tools.cpp
 int runModelScale(int argc, char** argv);       // cmd_model_scale.cpp
 
+std::string regionOfPoint(const Model& m, std::string body) {
+  for (size_t guard = 0; guard <= m.virtual_links.size(); ++guard) {
+    const int b = m.findBody(body);
+    if (b >= 0) return m.bodies[b].region.empty() ? "(none)" : m.bodies[b].region;
+    const int v = m.findVirtualLink(body);
+    if (v < 0) return "";  // ground
+    body = m.virtual_links[v].parent;
+  }
+  return "";
+}
+
 namespace {
 
 const char* kModelUsage =
@@ -35,18 +47,6 @@ const char* kModelUsage =
     "                          [--height M] --out S.xml\n"
     "  Run 'somato model <subcommand> --help' for a subcommand's options.\n";
 
-// The region a wire or cartilage point belongs to: its body's region; a virtual link's point
-// belongs to the region of the body the link hangs from (followed up the chain); "" for ground.
-std::string regionOfPoint(const Model& m, std::string body) {
-  for (size_t guard = 0; guard <= m.virtual_links.size(); ++guard) {
-    const int b = m.findBody(body);
-    if (b >= 0) return m.bodies[b].region.empty() ? "(none)" : m.bodies[b].region;
-    const int v = m.findVirtualLink(body);
-    if (v < 0) return "";  // ground
-    body = m.virtual_links[v].parent;
-  }
-  return "";
-}
 
 // Per region (Body::region, "(none)" for bodies without one), in order of first appearance:
 // links, bones, skeletal DOF, mass, and wires counted at their origin -- the first point not
