@@ -21,7 +21,7 @@ set(SOMATO_TEST_DEFS
   SOMATO_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 add_library(somato_test_support STATIC support/test_support.cpp support/random_model.cpp
-            support/json_reader.cpp
+            support/json_reader.cpp support/png_reader.cpp
             support/hanging_model.cpp)
 target_include_directories(somato_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(somato_test_support PUBLIC somato_core GTest::gtest tinyxml2::tinyxml2)

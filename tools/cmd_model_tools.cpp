@@ -200,6 +200,25 @@ const char* kPictureUsage =
 
 }  // namespace
 
+std::vector<TrialMarker> readTrialMarkers(const std::string& trial_path, const SomatoSystem& system,
+                                          const MarkerInputOptions& marker_input, double t_s,
+                                          const std::string& command, std::string& note) {
+  const MarkerTrial trial = readMarkerTrial(trial_path, system, marker_input);
+  std::cout << "picture: " << trial.lab_decision << "\n";
+  for (const Diagnostic& w : trial.warnings)
+    std::cerr << command << ": warning: " << w.str() << "\n";
+  const int k = nearestFrame(trial.time_s, t_s);
+  std::vector<TrialMarker> trial_markers;
+  for (size_t i = 0; i < trial.labels.size(); ++i) {
+    const Vec3 p = trial.xyz_m.block<1, 3>(k, 3 * i).transpose();
+    if (p.allFinite()) trial_markers.push_back({trial.model_names[i], p});
+  }
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trial.time_s[k]);
+  note += buf + trial_path;
+  return trial_markers;
+}
+
 int runModelPicture(int argc, char** argv) {
   std::vector<std::string> names = {"--model",  "--pose",  "--frame",      "--out",
                                     "--height", "--title", "--wire-width", "--markers"};
@@ -249,21 +268,9 @@ int runModelPicture(int argc, char** argv) {
   }
   // The trial's markers at the frame nearest the pose's time (m, model axes).
   std::vector<TrialMarker> trial_markers;
-  if (args.has("--markers")) {
-    const std::string trial_path = args.get("--markers", "");
-    const MarkerTrial trial = readMarkerTrial(trial_path, system, marker_input);
-    std::cout << "picture: " << trial.lab_decision << "\n";
-    for (const Diagnostic& w : trial.warnings)
-      std::cerr << "somato model picture: warning: " << w.str() << "\n";
-    const int k = nearestFrame(trial.time_s, pose_time_s);
-    for (size_t i = 0; i < trial.labels.size(); ++i) {
-      const Vec3 p = trial.xyz_m.block<1, 3>(k, 3 * i).transpose();
-      if (p.allFinite()) trial_markers.push_back({trial.model_names[i], p});
-    }
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "; markers of frame %d (t = %.4g s) of ", k, trial.time_s[k]);
-    pose_note += buf + trial_path;
-  }
+  if (args.has("--markers"))
+    trial_markers = readTrialMarkers(args.get("--markers", ""), system, marker_input, pose_time_s,
+                                     "somato model picture", pose_note);
   ModelViewsStyle style;
   kindStyle(m, wire_width, style);
   style.title = args.get("--title", "somato model '" + m.name + "' - " + pose_note);

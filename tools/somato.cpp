@@ -18,6 +18,8 @@ int runInverseDynamics(int argc, char** argv);  // "inverse-dynamics" (cmd_inver
 int runDistribute(int argc, char** argv);       // argv[1] == "distribute" (cmd_distribute.cpp)
 int runIk(int argc, char** argv);               // argv[1] == "ik" (cmd_ik.cpp)
 int runPlot(int argc, char** argv);             // argv[1] == "plot" (cmd_plot.cpp)
+int runResultsPicture(int argc, char** argv);   // argv[1] == "picture" (cmd_picture.cpp)
+int runView(int argc, char** argv);             // argv[1] == "view" (cmd_view.cpp)
 }  // namespace somato::cli
 
 namespace {
@@ -37,6 +39,10 @@ const char* kUsage =
     "                            paper's QP/LP), reserves, predicted ground reactions\n"
     "  plot --sto F.sto --columns a,b --out P.svg|P.png\n"
     "                            line plots of .sto columns over time\n"
+    "  picture --model M.xml --results DIR --out F.png|F.svg\n"
+    "                            a frame of distribute's results: wires coloured by tension\n"
+    "  view --model M.xml --results DIR --out V.html\n"
+    "                            a 3-D player of the results in one HTML file\n"
     "  ik --model M.xml --markers T.trc|T.c3d --out DIR\n"
     "                            marker inverse kinematics: see 'somato ik --help'\n"
     "  kinematics --model M.xml --pose P.sto [--speeds U.sto] --out DIR [--digits N]\n"
@@ -66,6 +72,8 @@ int main(int argc, char** argv) {
     if (cmd == "distribute") return runDistribute(argc, argv);
     if (cmd == "ik") return runIk(argc, argv);
     if (cmd == "plot") return runPlot(argc, argv);
+    if (cmd == "picture") return runResultsPicture(argc, argv);
+    if (cmd == "view") return runView(argc, argv);
     if (cmd == "--version") {
       std::cout << "somato 0.1.0\n";
       return 0;

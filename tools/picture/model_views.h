@@ -13,6 +13,7 @@
 
 #include <somato/plugin/system/system.h>
 
+#include "marker_input.h"
 #include "picture/picture.h"
 
 #include <Eigen/Core>
@@ -68,6 +69,14 @@ std::vector<LegendEntry> kindLegend();
 ModelViews drawModelViews(const SomatoSystem& system, const Eigen::VectorXd& q,
                           const std::vector<TrialMarker>& trial_markers,
                           const ModelViewsStyle& style);
+
+/// The experimental markers of trial `trial_path` (read as `somato ik` reads it) at its frame
+/// nearest in time to t_s (its first frame if t_s is NaN); prints the lab-frame decision,
+/// warnings prefixed by `command`, and appends "; markers of frame K (t = ...) of FILE" to
+/// `note` (cmd_model_tools.cpp).
+std::vector<TrialMarker> readTrialMarkers(const std::string& trial_path, const SomatoSystem& system,
+                                          const MarkerInputOptions& marker_input, double t_s,
+                                          const std::string& command, std::string& note);
 
 /// The region of a wire or cartilage point on `body`: the body's region ("(none)" without
 /// one); a virtual link's point belongs to the region of the body the link hangs from
