@@ -24,8 +24,9 @@ PACKAGES=(
   libsimbody-dev libeigen3-dev libtinyxml2-dev
   coinor-libipopt-dev libnlopt-cxx-dev libglpk-dev pkg-config
 )
-# Tests and benchmarks only: GoogleTest, Google Benchmark, MuJoCo (an independent oracle).
-TEST_PACKAGES=(libgtest-dev libgmock-dev googletest libbenchmark-dev libmujoco-dev)
+# Tests and benchmarks only: GoogleTest, Google Benchmark, MuJoCo (an independent oracle),
+# Chromium (runs the page of `somato view` headless).
+TEST_PACKAGES=(libgtest-dev libgmock-dev googletest libbenchmark-dev libmujoco-dev chromium)
 [[ "$MODE" == test ]] && PACKAGES+=("${TEST_PACKAGES[@]}")
 
 install_packages() {
