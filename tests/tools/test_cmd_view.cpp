@@ -115,9 +115,11 @@ TEST(CmdView, EmbedsTheTensionsAndTheLengthsOfThePose) {
 std::string dumpDom(const std::string& page, const std::string& hash, std::string& log) {
   const std::string err = page + "." + std::to_string(std::hash<std::string>()(hash)) + ".log";
   std::string dom;
-  const int status = test::run("timeout 120 chromium --headless --no-sandbox --disable-gpu "
+  // In a subshell: the browser's standard error goes to the log, not into the DOM that run()
+  // captures.
+  const int status = test::run("(timeout 120 chromium --headless --no-sandbox --disable-gpu "
                                "--enable-logging=stderr --v=0 --virtual-time-budget=2000 "
-                               "--dump-dom 'file://" + page + "#" + hash + "' 2>" + err,
+                               "--dump-dom 'file://" + page + "#" + hash + "' 2>" + err + ")",
                                &dom);
   log = test::readFile(err);
   EXPECT_EQ(status, 0) << log;
