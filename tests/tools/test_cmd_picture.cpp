@@ -11,6 +11,7 @@
 #include "test_support.h"
 
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -159,6 +160,68 @@ TEST(CmdPicture, SvgHasTheLabelsAndTheColourBars) {
   std::snprintf(label, sizeof label, ">1 %s %.4g</text>", best_name.c_str(), best);
   EXPECT_NE(f.find(label), std::string::npos) << label;
   EXPECT_LT(best, 1 + 1e-9);  // the physiological preset keeps muscles within F_max
+}
+
+TEST(CmdPicture, TrialMarkersOfTheFrameTimeAreDrawn) {
+  const std::string dir = test::tempDir("cmd_picture_markers");
+  distribute(dir);
+  std::ofstream(dir + "/t.trc")
+      << "PathFileType\t4\t(X/Y/Z)\tt.trc\n"
+         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\t"
+         "OrigNumFrames\n"
+         "25\t25\t2\t2\tmm\t25\t1\t2\n"
+         "Frame#\tTime\tRELB\t\t\tX1\t\t\n"
+         "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"
+         "1\t0\t0\t0\t0\t10\t10\t10\n"
+         "2\t0.04\t50\t-300\t40\t\t\t\n";
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " picture --model " + arm() + " --results " + dir +
+                          "/d --frame 4 --markers " + dir +
+                          "/t.trc --lab-up y --lab-forward x --out " + dir + "/a.svg",
+                      &out),
+            0)
+      << out;
+  const std::string svg = test::readFile(dir + "/a.svg");
+  // Results frame 4 is at 0.04 s: trial frame 1, where only RELB is present (both views),
+  // with its error line to the model's RELB.
+  EXPECT_NE(svg.find("markers of frame 1 (t = 0.04 s)"), std::string::npos);
+  EXPECT_EQ(countOf(svg, "fill=\"#00a0a0\""), 2);
+  EXPECT_EQ(countOf(svg, "stroke=\"#00a0a0\" stroke-width=\"1.00\""), 2);
+}
+
+TEST(CmdPicture, Human53ShowsCartilagesAndTenLabels) {
+  const std::string dir = test::tempDir("cmd_picture_h53");
+  const std::string model = test::modelPath("human53.xml");
+  std::string out;
+  ASSERT_EQ(test::run(bin() + " motion synth --model " + model + " --out " + dir +
+                          "/q.sto --duration 0.04 --rate 100",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " distribute --model " + model + " --motion " + dir +
+                          "/q.sto --out " + dir + "/d",
+                      &out),
+            0)
+      << out;
+  ASSERT_EQ(test::run(bin() + " picture --model " + model + " --results " + dir +
+                          "/d --frame 2 --out " + dir + "/h.png",
+                      &out),
+            0)
+      << out;
+  int w = 0, h = 0;
+  std::vector<std::uint8_t> rgb;
+  std::string why;
+  ASSERT_TRUE(test::decodePng(test::readFile(dir + "/h.png"), w, h, rgb, why)) << why;
+  EXPECT_GT(countColour(rgb, 30, 160, 60), 100);  // the 76 cartilages
+  EXPECT_GT(countColour(rgb, 200, 0, 0), 20);     // the most loaded muscle
+  ASSERT_EQ(test::run(bin() + " picture --model " + model + " --results " + dir +
+                          "/d --frame 2 --out " + dir + "/h.svg",
+                      &out),
+            0)
+      << out;
+  const std::string svg = test::readFile(dir + "/h.svg");
+  EXPECT_NE(svg.find(">10 m_"), std::string::npos);  // ten labels in the panel
+  EXPECT_EQ(svg.find(">11 m_"), std::string::npos);
 }
 
 TEST(CmdPicture, UnknownFramesTimesAndFilesAreReported) {
