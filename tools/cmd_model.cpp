@@ -47,7 +47,6 @@ const char* kModelUsage =
     "                          [--height M] --out S.xml\n"
     "  Run 'somato model <subcommand> --help' for a subcommand's options.\n";
 
-
 // Per region (Body::region, "(none)" for bodies without one), in order of first appearance:
 // links, bones, skeletal DOF, mass, and wires counted at their origin -- the first point not
 // on ground (virtual links resolved to the body they hang from) -- and markers by body.

@@ -88,9 +88,8 @@ void colourBar(Canvas& c, double x, double y, double h, const std::string& title
 }  // namespace
 
 int runResultsPicture(int argc, char** argv) {
-  std::vector<std::string> names = {"--model",  "--results", "--frame",  "--time",
-                                    "--quantity", "--method", "--out",    "--height",
-                                    "--title",  "--markers"};
+  std::vector<std::string> names = {"--model",  "--results", "--frame",  "--time",  "--quantity",
+                                    "--method", "--out",     "--height", "--title", "--markers"};
   for (const std::string& o : markerInputOptionNames("--marker-map")) names.push_back(o);
   const std::string usage = std::string(kResultsPictureUsage) + markerInputHelp("--marker-map");
   Args args(argc, argv, 2, names, markerInputFlagNames(), usage);
@@ -189,17 +188,16 @@ int runResultsPicture(int argc, char** argv) {
     const Point2 p = views.path_middle_px[0][top[k]];
     const std::string label = std::to_string(k + 1);
     const double w = Canvas::textWidth(label) + 2;
-    c.fillPolygon({{p.x + 3, p.y - 5}, {p.x + 3 + w, p.y - 5}, {p.x + 3 + w, p.y + 5},
-                   {p.x + 3, p.y + 5}},
-                  {255, 255, 255}, 1, kPictureInk);
+    c.fillPolygon(
+        {{p.x + 3, p.y - 5}, {p.x + 3 + w, p.y - 5}, {p.x + 3 + w, p.y + 5}, {p.x + 3, p.y + 5}},
+        {255, 255, 255}, 1, kPictureInk);
     c.text(p.x + 4, p.y - 3.5, label, kPictureInk, 1);
   }
   const double x = views.views_width_px + 16;
   double y = views.views_top_px + 16;
   const double bar_h = std::min(200.0, (height - 60) / 4.0);
-  colourBar(c, x, y, bar_h,
-            quantity == "fraction" ? "muscle T/Fmax (1)" : "muscle tension (N)", muscle_max,
-            muscleRamp);
+  colourBar(c, x, y, bar_h, quantity == "fraction" ? "muscle T/Fmax (1)" : "muscle tension (N)",
+            muscle_max, muscleRamp);
   y += bar_h + 36;
   colourBar(c, x, y, bar_h, "tendon, ligament tension (N)", passive_max, passiveRamp);
   y += bar_h + 30;

@@ -91,8 +91,8 @@ std::vector<Vec3> shapePoints(const Geometry& g) {
     case Geometry::Shape::Cylinder:
       for (int end = -1; end <= 1; end += 2)
         for (int k = 0; k < 16; ++k)
-          local.push_back(Vec3(r * std::cos(M_PI * k / 8), end * g.size_m[1],
-                               r * std::sin(M_PI * k / 8)));
+          local.push_back(
+              Vec3(r * std::cos(M_PI * k / 8), end * g.size_m[1], r * std::sin(M_PI * k / 8)));
       break;
     case Geometry::Shape::Box:
       for (int i = 0; i < 8; ++i)
@@ -145,15 +145,14 @@ int runView(int argc, char** argv) {
                    ",\"frames_in_file\":" + std::to_string(nframes) + ",\"paths\":[";
   for (int i = 0; i < np; ++i) {
     const bool wire = i < nw;
-    const std::string& first =
-        wire ? m.wires[i].points.front().body : m.cartilages[i - nw].a.body;
+    const std::string& first = wire ? m.wires[i].points.front().body : m.cartilages[i - nw].a.body;
     std::string reg = regionOfPoint(m, first);
     if (reg.empty() && wire && m.wires[i].points.size() > 1)
       reg = regionOfPoint(m, m.wires[i].points[1].body);
     if (reg.empty() && !wire) reg = regionOfPoint(m, m.cartilages[i - nw].b.body);
     js += std::string(i ? "," : "") + "{\"name\":" + quoted(paths.names()[i]) + ",\"kind\":\"" +
-          (wire ? kindName(m.wires[i].kind) : "cartilage") + "\",\"region\":" +
-          quoted(reg.empty() ? "(ground)" : reg) +
+          (wire ? kindName(m.wires[i].kind) : "cartilage") +
+          "\",\"region\":" + quoted(reg.empty() ? "(ground)" : reg) +
           ",\"n\":" + std::to_string(paths.points(i).size()) + "}";
   }
   js += "],\"shapes\":[";

@@ -59,18 +59,17 @@ DistributeResults readDistributeResults(const std::string& dir, const std::strin
   }
   const Table tensions = readSto(r.tensions_file);
   const Table pose = readSto(r.pose_file);
-  if (tensions.rows() < 1)
-    throw InputError({{r.tensions_file, 0, "file", "", "has no frames"}});
+  if (tensions.rows() < 1) throw InputError({{r.tensions_file, 0, "file", "", "has no frames"}});
   if (pose.rows() != tensions.rows())
     throw InputError({{r.pose_file, 0, "file", "",
                        std::to_string(pose.rows()) + " frames, but " + r.tensions_file + " has " +
                            std::to_string(tensions.rows())}});
   for (int k = 0; k < pose.rows(); ++k)
     if (std::abs(pose.time_s[k] - tensions.time_s[k]) > 1e-9 * (1 + std::abs(pose.time_s[k])))
-      throw InputError({{r.pose_file, 0, "time", "",
-                         "frame " + std::to_string(k) + " has time " +
-                             std::to_string(pose.time_s[k]) + " s, " + r.tensions_file +
-                             " has " + std::to_string(tensions.time_s[k]) + " s"}});
+      throw InputError(
+          {{r.pose_file, 0, "time", "",
+            "frame " + std::to_string(k) + " has time " + std::to_string(pose.time_s[k]) + " s, " +
+                r.tensions_file + " has " + std::to_string(tensions.time_s[k]) + " s"}});
   r.time_s = tensions.time_s;
   r.q = poseCoordinatesFromTable(pose, system.model(), system.topology(), r.pose_file);
   const WirePaths paths(system.model(), system.topology());

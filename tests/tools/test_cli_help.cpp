@@ -53,10 +53,10 @@ std::vector<std::string> commands() {
 
 TEST(CliHelp, TheTopLevelHelpListsEveryCommand) {
   const std::vector<std::string> listed = commands();
-  for (const char* c :
-       {"model info", "model check", "model export-mjcf", "model generate", "model mirror",
-        "model moment-arms", "model picture", "model scale", "simulate", "inverse-dynamics",
-        "distribute", "plot", "ik", "kinematics", "motion synth", "motion retarget", "picture", "view"})
+  for (const char* c : {"model info", "model check", "model export-mjcf", "model generate",
+                        "model mirror", "model moment-arms", "model picture", "model scale",
+                        "simulate", "inverse-dynamics", "distribute", "plot", "ik", "kinematics",
+                        "motion synth", "motion retarget", "picture", "view"})
     EXPECT_NE(std::find(listed.begin(), listed.end(), c), listed.end()) << c;
   EXPECT_EQ(listed.size(), 18u);
 }

@@ -77,8 +77,8 @@ TEST(CmdView, EmbedsTheTensionsAndTheLengthsOfThePose) {
       const int c = T.findColumn(name);
       ASSERT_GE(c, 0) << name;
       const double t = T.data(f, c), l = kin.data().length_m[i];
-      worst_T = std::max(worst_T, std::abs(D.at("tension").array[f].array[i].number - t) /
-                                      (1e-9 + std::abs(t)));
+      worst_T = std::max(
+          worst_T, std::abs(D.at("tension").array[f].array[i].number - t) / (1e-9 + std::abs(t)));
       worst_l = std::max(worst_l, std::abs(D.at("length").array[f].array[i].number - l) / l);
     }
   }
@@ -103,8 +103,8 @@ TEST(CmdView, EmbedsTheTensionsAndTheLengthsOfThePose) {
                           "/v.htm",
                       &out),
             2);
-  EXPECT_EQ(test::run(bin() + " view --model " + arm() + " --results " + dir +
-                          "/nothing --out " + dir + "/v.html",
+  EXPECT_EQ(test::run(bin() + " view --model " + arm() + " --results " + dir + "/nothing --out " +
+                          dir + "/v.html",
                       &out),
             1);
   EXPECT_NE(out.find("nothing/tensions.sto"), std::string::npos) << out;
@@ -117,10 +117,12 @@ std::string dumpDom(const std::string& page, const std::string& hash, std::strin
   std::string dom;
   // In a subshell: the browser's standard error goes to the log, not into the DOM that run()
   // captures.
-  const int status = test::run("(timeout 120 chromium --headless --no-sandbox --disable-gpu "
-                               "--enable-logging=stderr --v=0 --virtual-time-budget=2000 "
-                               "--dump-dom 'file://" + page + "#" + hash + "' 2>" + err + ")",
-                               &dom);
+  const int status = test::run(
+      "(timeout 120 chromium --headless --no-sandbox --disable-gpu "
+      "--enable-logging=stderr --v=0 --virtual-time-budget=2000 "
+      "--dump-dom 'file://" +
+          page + "#" + hash + "' 2>" + err + ")",
+      &dom);
   log = test::readFile(err);
   EXPECT_EQ(status, 0) << log;
   return dom;
@@ -179,10 +181,12 @@ TEST(CmdView, HeadlessChromiumDrawsFramesAndSelectsWires) {
   std::string logb;
   const std::string domb = dumpDom(page, "select=no_such_wire", logb);
   EXPECT_NE(logb.find("Uncaught Error: no wire named 'no_such_wire'"), std::string::npos) << logb;
-  EXPECT_NE(domb.find("<div id=\"errors\">error: Uncaught Error: no wire named"), std::string::npos);
+  EXPECT_NE(domb.find("<div id=\"errors\">error: Uncaught Error: no wire named"),
+            std::string::npos);
   const Table T = readSto(dir + "/d/tensions.sto");
   char tension[64];
-  std::snprintf(tension, sizeof tension, "tension %.4g N", T.data(2, T.findColumn("biceps_long_head")));
+  std::snprintf(tension, sizeof tension, "tension %.4g N",
+                T.data(2, T.findColumn("biceps_long_head")));
   EXPECT_NE(doms.find(tension), std::string::npos) << tension << "\n" << doms;
 }
 

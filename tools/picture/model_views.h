@@ -44,8 +44,8 @@ struct ModelViewsStyle {
   std::string title;  ///< first line
   std::string note;   ///< second line, before the counts and the scale
   std::vector<LegendEntry> legend;
-  int height_px = 700;       ///< height of the views (px)
-  int right_panel_px = 0;    ///< width of a blank panel right of the views (px)
+  int height_px = 700;     ///< height of the views (px)
+  int right_panel_px = 0;  ///< width of a blank panel right of the views (px)
 };
 
 /// The drawn picture and where things landed on it.
