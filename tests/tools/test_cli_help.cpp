@@ -56,9 +56,10 @@ TEST(CliHelp, TheTopLevelHelpListsEveryCommand) {
   for (const char* c : {"model info", "model check", "model export-mjcf", "model import-osim",
                         "model generate", "model mirror", "model moment-arms", "model picture",
                         "model scale", "simulate", "inverse-dynamics", "distribute", "plot", "ik",
-                        "kinematics", "motion synth", "motion retarget", "motion kick"})
+                        "kinematics", "motion synth", "motion retarget", "motion kick", "picture",
+                        "view"})
     EXPECT_NE(std::find(listed.begin(), listed.end(), c), listed.end()) << c;
-  EXPECT_EQ(listed.size(), 18u);
+  EXPECT_EQ(listed.size(), 20u);
 }
 
 TEST(CliHelp, EverySubcommandAnswersHelpWithItsUsage) {
