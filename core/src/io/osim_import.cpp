@@ -12,6 +12,8 @@
 //      inertia somato requires.
 // Poses: X_AB is frame B in frame A (R_AB, p_AB); OpenSim orientations are body-fixed X-Y-Z
 // angles, R = Rx(a) Ry(b) Rz(c).
+#include "io/xml_error.h"
+#include <somato/core/io/files.h>
 #include <somato/core/io/osim_import.h>
 
 #include <somato/core/io/table.h>
@@ -1472,8 +1474,7 @@ class Importer {
 OsimImport parseDocument(tinyxml2::XMLDocument& doc, const std::string& label,
                          const OsimImportOptions& options) {
   if (doc.Error())
-    throw InputError({Diagnostic{label, doc.ErrorLineNum(), "", "",
-                                 std::string("XML error: ") + doc.ErrorStr()}});
+    throw InputError({Diagnostic{label, doc.ErrorLineNum(), "", "", describeXmlError(doc)}});
   const XMLElement* root = doc.RootElement();
   if (!root) throw InputError({Diagnostic{label, 0, "", "", "no XML root element"}});
   Importer importer(label, options);
@@ -1494,12 +1495,7 @@ OsimImport parseOsim(const std::string& xml, const std::string& file_label,
 }
 
 OsimImport importOsim(const std::string& path, const OsimImportOptions& options) {
-  tinyxml2::XMLDocument doc;
-  if (doc.LoadFile(path.c_str()) == tinyxml2::XML_ERROR_FILE_NOT_FOUND ||
-      doc.ErrorID() == tinyxml2::XML_ERROR_FILE_COULD_NOT_BE_OPENED ||
-      doc.ErrorID() == tinyxml2::XML_ERROR_FILE_READ_ERROR)
-    throw InputError({Diagnostic{path, 0, "", "", "cannot read the file"}});
-  OsimImport out = parseDocument(doc, path, options);
+  OsimImport out = parseOsim(readInputFile(path, "OpenSim model file"), path, options);
   out.model.source_file = path;
   return out;
 }

@@ -8,6 +8,7 @@
 // parseModel() runs both and throws one InputError with every problem, sorted by line.
 // When a value cannot be read the parser stores a harmless placeholder so that validate()
 // does not report the same problem a second time.
+#include "io/xml_error.h"
 #include <somato/core/io/files.h>
 #include <somato/core/io/text.h>
 #include <somato/core/model/joint_limit.h>
@@ -1844,46 +1845,6 @@ class Parser {
   ParseHints hints_;
   std::vector<size_t> missing_stiffness_, missing_damping_;
 };
-
-// tinyxml2's error, in words.
-std::string describeXmlError(const tinyxml2::XMLDocument& doc) {
-  std::string what;
-  switch (doc.ErrorID()) {
-    case tinyxml2::XML_ERROR_EMPTY_DOCUMENT:
-      what = "the document is empty";
-      break;
-    case tinyxml2::XML_ERROR_MISMATCHED_ELEMENT:
-      what = "element is not closed (mismatched end tag)";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_ATTRIBUTE:
-      what = "malformed or duplicated attribute";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_ELEMENT:
-      what = "malformed element";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_TEXT:
-      what = "malformed text";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_COMMENT:
-      what = "malformed comment";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_CDATA:
-      what = "malformed CDATA section";
-      break;
-    case tinyxml2::XML_ERROR_PARSING_DECLARATION:
-      what = "malformed declaration";
-      break;
-    default:
-      what = "malformed XML";
-      break;
-  }
-  // ErrorStr(): "Error=NAME ErrorID=14 (0xe) Line number=2: detail".
-  const std::string full = doc.ErrorStr() ? doc.ErrorStr() : "";
-  const size_t colon = full.find(": ", full.find("Line number="));
-  std::string detail = std::string(doc.ErrorName());
-  if (colon != std::string::npos) detail += ", " + full.substr(colon + 2);
-  return "XML syntax error: " + what + " (" + detail + ")";
-}
 
 void throwIfAny(std::vector<Diagnostic> problems) {
   if (problems.empty()) return;

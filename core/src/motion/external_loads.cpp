@@ -1,5 +1,6 @@
 // External loads: OpenSim ExternalLoads .xml + GRF tables, C3D force platforms, somato's
 // load tables, resampling onto a motion (somato/core/motion/external_loads.h).
+#include "io/xml_error.h"
 #include <somato/core/io/files.h>
 #include <somato/core/io/text.h>
 #include <somato/core/motion/external_loads.h>
@@ -47,9 +48,7 @@ ExternalLoadsFile parseExternalLoadsXml(const std::string& xml, const std::strin
   tinyxml2::XMLDocument doc;
   doc.Parse(xml.data(), xml.size());
   if (doc.Error())
-    throw InputError({{file_label, doc.ErrorLineNum(), "xml", "",
-                       std::string("not well-formed XML: ") + doc.ErrorName() +
-                           (doc.ErrorStr() ? std::string(" (") + doc.ErrorStr() + ")" : "")}});
+    throw InputError({{file_label, doc.ErrorLineNum(), "xml", "", describeXmlError(doc)}});
   ExternalLoadsFile out;
   out.path = file_label;
   const XMLElement* root = doc.RootElement();

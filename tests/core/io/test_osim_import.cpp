@@ -827,11 +827,11 @@ TEST(OsimImport, MalformedInputNamesFileAndLine) {
   test::expectInputError([&] { parseOsim(type, "type.osim"); },
                          {"type.osim:", "unsupported joint type 'EllipsoidJoint'"});
   // Not XML / not OpenSim.
-  test::expectInputError([&] { parseOsim("<a><b></a>", "x.osim"); }, {"x.osim:1:", "XML error"});
+  test::expectInputError([&] { parseOsim("<a><b></a>", "x.osim"); }, {"x.osim:1:", "XML syntax error: element is not closed"});
   test::expectInputError([&] { parseOsim("<somato_model/>", "y.osim"); },
                          {"y.osim:1:", "not an OpenSim model file"});
   test::expectInputError([&] { importOsim("/nonexistent/m.osim"); },
-                         {"/nonexistent/m.osim", "cannot read"});
+                         {"/nonexistent/m.osim", "cannot read the OpenSim model file: the file does not exist"});
 }
 
 TEST(OsimImport, OsimPaths) {

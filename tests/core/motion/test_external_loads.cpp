@@ -215,7 +215,18 @@ Table grfTable(const std::string& labels) {
 
 TEST(ExternalLoadsBadInput, XmlProblemsNameFileLineAndElement) {
   test::expectInputError([] { parseExternalLoadsXml("<OpenSimDocument><ExternalLoads>", "a.xml"); },
-                         {"a.xml", "not well-formed XML"});
+                         {"a.xml", "XML syntax error"});
+  // An empty file: our words, not the XML library's dump.
+  try {
+    parseExternalLoadsXml("", "empty.xml");
+    ADD_FAILURE() << "accepted an empty file";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("empty.xml: element 'xml': XML syntax error: the document is empty"),
+              std::string::npos)
+        << what;
+    EXPECT_EQ(what.find("ErrorID="), std::string::npos) << what;
+  }
   test::expectInputError([] { parseExternalLoadsXml("<OpenSimDocument/>", "b.xml"); },
                          {"b.xml:1", "no <ExternalLoads> element"});
   std::string s = kXml;
