@@ -70,5 +70,33 @@ TEST(ResidualRows, RootIsOnlyTheFreeJointToGround) {
   EXPECT_TRUE(residualDofs(buildTopology(arm), ResidualRows::Root).empty());
 }
 
+TEST(ResidualRows, ATranslatingCustomJointToGroundIsTheFloatingBase) {
+  // An imported OpenSim gait model's shape: a planar pelvis (tilt, tx, ty) on a custom joint
+  // to ground and a custom knee that only rotates.
+  const Model m = parseModel(R"(<somato_model version="1" name="planar">
+  <body name="pelvis" mass="10" com="0 0 0" inertia="0.1 0.1 0.1"/>
+  <body name="shank" mass="3" com="0 -0.2 0" inertia="0.05 0.006 0.05"/>
+  <joint name="ground_pelvis" type="custom" parent="ground" child="pelvis">
+    <coordinate name="pelvis_tilt"/>
+    <coordinate name="pelvis_tx" rotational="false"/>
+    <coordinate name="pelvis_ty" rotational="false"/>
+    <rotation axis="0 0 1" coordinate="pelvis_tilt"/><rotation axis="1 0 0"/><rotation axis="0 1 0"/>
+    <translation axis="1 0 0" coordinate="pelvis_tx"/><translation axis="0 1 0" coordinate="pelvis_ty"/>
+    <translation axis="0 0 1"/>
+  </joint>
+  <joint name="knee" type="custom" parent="pelvis" child="shank">
+    <coordinate name="knee_angle"/>
+    <rotation axis="0 0 1" coordinate="knee_angle"/><rotation axis="1 0 0"/><rotation axis="0 1 0"/>
+    <translation axis="1 0 0"/><translation axis="0 1 0"/><translation axis="0 0 1"/>
+  </joint>
+</somato_model>)");
+  const Topology topo = buildTopology(m);
+  const std::vector<int> expected = {topo.findDof("pelvis_tilt"), topo.findDof("pelvis_tx"),
+                                     topo.findDof("pelvis_ty")};
+  EXPECT_EQ(residualDofs(topo, ResidualRows::Root), expected);
+  EXPECT_EQ(residualDofs(topo, ResidualRows::FreeJoints), expected);
+  EXPECT_EQ(distributedDofWeights(topo, ResidualRows::Root)[topo.findDof("knee_angle")], 1.0);
+}
+
 }  // namespace residual_rows_test
 }  // namespace somato

@@ -20,6 +20,9 @@
 //               then an interior joint between two parts of a tree closed through ground. Only
 //               the overloads that take the Model see fixed bodies; the Topology-only ones
 //               apply the rule as for a model without one.
+//   A custom joint with a translational coordinate (an imported OpenSim pelvis: FreeJoint,
+//   PlanarJoint or a CustomJoint that translates) counts as a free joint here: all its rows
+//   (OpenSim's residual actuators act on every pelvis coordinate).
 //   None:       no row.
 #pragma once
 
