@@ -65,4 +65,19 @@ int run(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+void distributeSyntheticArm(const std::string& dir) {
+  const std::string bin = somatoBinary(), arm = modelPath("arm_biceps.xml");
+  std::string out;
+  ASSERT_EQ(run(bin + " motion synth --model " + arm + " --out " + dir +
+                    "/q.sto --duration 0.05 --rate 100",
+                &out),
+            0)
+      << out;
+  ASSERT_EQ(run(bin + " distribute --model " + arm + " --motion " + dir + "/q.sto --out " + dir +
+                    "/d",
+                &out),
+            0)
+      << out;
+}
+
 }  // namespace somato::test

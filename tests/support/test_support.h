@@ -26,6 +26,10 @@ std::string somatoBinary();
 /// Runs a shell command, returns its exit status and captures stdout+stderr into `output`.
 int run(const std::string& command, std::string* output = nullptr);
 
+/// Runs `somato motion synth` (arm_biceps.xml, 0.05 s at 100 Hz: 6 frames) into dir/q.sto and
+/// `somato distribute` on it into dir/d; a failing command fails the test with its output.
+void distributeSyntheticArm(const std::string& dir);
+
 /// Expects `fn` to throw somato::InputError whose text contains every string in `parts`.
 template <class F>
 void expectInputError(F fn, const std::vector<std::string>& parts) {

@@ -21,20 +21,7 @@ namespace cmd_picture_test {
 std::string bin() { return test::somatoBinary(); }
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
 
-// Distributes a 6-frame (0.05 s at 100 Hz) synthetic motion of arm_biceps into dir/d.
-void distribute(const std::string& dir) {
-  std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
-                          "/q.sto --duration 0.05 --rate 100",
-                      &out),
-            0)
-      << out;
-  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
-                          "/q.sto --out " + dir + "/d",
-                      &out),
-            0)
-      << out;
-}
+void distribute(const std::string& dir) { test::distributeSyntheticArm(dir); }
 
 // The most loaded wire of `kind` at frame f of tensions.sto: its index and tension (N).
 std::pair<int, double> mostLoaded(const Model& m, const Table& T, int f, WireKind kind) {

@@ -22,19 +22,7 @@ namespace cmd_view_test {
 std::string bin() { return test::somatoBinary(); }
 std::string arm() { return test::modelPath("arm_biceps.xml"); }
 
-void distribute(const std::string& dir) {
-  std::string out;
-  ASSERT_EQ(test::run(bin() + " motion synth --model " + arm() + " --out " + dir +
-                          "/q.sto --duration 0.05 --rate 100",
-                      &out),
-            0)
-      << out;
-  ASSERT_EQ(test::run(bin() + " distribute --model " + arm() + " --motion " + dir +
-                          "/q.sto --out " + dir + "/d",
-                      &out),
-            0)
-      << out;
-}
+void distribute(const std::string& dir) { test::distributeSyntheticArm(dir); }
 
 // The JSON between "const D = " and the ";" ending its line.
 test::JsonValue embedded(const std::string& html) {
